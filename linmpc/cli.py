@@ -1,0 +1,179 @@
+"""The ``linmpc`` command: demo, run, solvers (DESIGN.md section 7).
+
+Exit codes: 0 the run completed (goal reached or not), 2 bad input or usage, 1 internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from linmpc.errors import LinmpcError
+
+EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:  # one line, exit 2
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``linmpc`` command."""
+    p = _Parser(prog="linmpc", description="A* + linear time-varying MPC path tracking.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    demo = sub.add_parser("demo", help="the paper's scenario, end to end")
+    demo.add_argument("--out", default="linmpc-out", help="directory for figures and result")
+    demo.add_argument("--solver", default=None, help="QP solver name (default: the scenario's)")
+    demo.add_argument("--no-plots", action="store_true", help="skip the figures")
+
+    run = sub.add_parser("run", help="one closed-loop run of a scenario file")
+    run.add_argument("scenario", help="scenario TOML file")
+    run.add_argument("--solver", default=None, help="QP solver name")
+    run.add_argument("--controller", choices=("ltv", "nmpc"), default="ltv")
+    run.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N")
+    run.add_argument("--out", default=None, help="directory for figures")
+    run.add_argument("--json", default=None, help="write the result JSON here")
+    run.add_argument("--no-plots", action="store_true", help="skip the figures")
+
+    sub.add_parser("solvers", help="list the QP solvers available here")
+    return p
+
+
+def paper_scenario_path() -> Path:
+    """Path of the paper's scenario file shipped with the package."""
+    return Path(str(resources.files("linmpc") / "scenarios" / "paper.toml"))
+
+
+def run_scenario(
+    path: str | Path,
+    *,
+    solver: str | None = None,
+    controller: str = "ltv",
+    horizon: int | None = None,
+) -> tuple[Any, dict[str, Any]]:
+    """Load, plan and simulate one scenario; return the simulation and its result JSON."""
+    from linmpc.metrics import result
+    from linmpc.pipeline import make_tracker, plan
+    from linmpc.scenario import load_scenario
+    from linmpc.sim import simulate
+
+    scenario = load_scenario(path)
+    if controller != "ltv":
+        raise LinmpcError(f"controller {controller!r} is not available yet; use --controller ltv")
+    p = plan(scenario)
+    tracker = make_tracker(p, solver=solver, horizon=horizon)
+    sim = simulate(p, tracker)
+    res = result(
+        sim, controller=controller, solver=tracker.config.solver, horizon=tracker.config.horizon
+    )
+    return sim, res
+
+
+def format_summary(res: dict[str, Any]) -> str:
+    """A few human-readable lines about one result."""
+    reached = (
+        f"reached the goal in {res['time_to_goal_s']:.1f} s"
+        if res["reached_goal"]
+        else "did NOT reach the goal"
+    )
+    clear = res["min_clearance_m"]
+    clear_text = "n/a" if clear is None else f"{clear:.3f} m"
+    lines = [
+        f"{res['scenario']}: {res['controller']}:{res['solver']} N={res['horizon']} {reached} "
+        f"({res['steps']} steps)",
+        f"  collisions {res['collisions']}, min clearance {clear_text}, "
+        f"limit violation {res['limit_violation']:.2g}",
+        f"  tracking RMSE {res['tracking_rmse_m']:.3f} m "
+        f"(max {res['max_tracking_error_m']:.3f} m), energy {res['energy']:.1f}, "
+        f"path {res['path_length_m']:.1f} m",
+        f"  step time median {res['step_time_ms']['median']:.3f} ms, p95 "
+        f"{res['step_time_ms']['p95']:.3f} ms, max {res['step_time_ms']['max']:.3f} ms; "
+        f"solver median {res['solve_time_ms']['median']:.3f} ms",
+        f"  status {res['status_counts']}",
+    ]
+    return "\n".join(lines)
+
+
+def _finish(
+    sim: Any, res: dict[str, Any], out: str | None, json_path: str | None, plots: bool
+) -> None:
+    from linmpc.metrics import write_json
+
+    print(format_summary(res))
+    if json_path:
+        write_json(json_path, res)
+    if out:
+        write_json(Path(out) / "result.json", res)
+        if plots:
+            try:
+                from linmpc.plots import save_figures
+
+                files = save_figures(sim, out)
+                print(f"  figures: {', '.join(str(f) for f in files)}")
+            except ImportError as exc:
+                print(f"  (no figures: {exc})", file=sys.stderr)
+
+
+def _solvers() -> None:
+    from linmpc.solvers import EXTRAS, available_solvers, install_hint, is_native
+
+    avail = available_solvers()
+    print("available:")
+    for name in avail:
+        kind = "native" if is_native(name) else "via qpsolvers"
+        print(f"  {name:<12} {kind}")
+    missing = [n for n in EXTRAS if n not in avail and n != "proxqp"]
+    if missing:
+        print("not installed:")
+        for name in missing:
+            print(f"  {name:<12} {install_hint(name)}")
+    print("any name also works as qpsolvers:NAME (the generic qpsolvers path)")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``linmpc`` command; returns the exit code."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed by argparse
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    try:
+        if args.command == "solvers":
+            _solvers()
+        elif args.command == "demo":
+            sim, res = run_scenario(paper_scenario_path(), solver=args.solver)
+            _finish(sim, res, args.out, None, not args.no_plots)
+        elif args.command == "run":
+            sim, res = run_scenario(
+                args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon
+            )
+            _finish(sim, res, args.out, args.json, not args.no_plots)
+    except LinmpcError as exc:
+        print(f"linmpc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("linmpc: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        print(f"linmpc: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_INTERNAL
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

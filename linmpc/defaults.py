@@ -1,0 +1,46 @@
+"""Central defaults: the paper's limits and the tuned controller settings, in SI units.
+
+Every default used by more than one module lives here, so a user can read (or patch) one place.
+"""
+
+from __future__ import annotations
+
+import math
+
+# The paper's robot and arena.
+V_MAX = 2.0  # m/s
+W_MAX = math.pi / 4  # rad/s
+ROBOT_RADIUS = 0.5  # m
+MASS = 2.0  # kg
+ARENA_WIDTH = 50.0  # m
+ARENA_HEIGHT = 50.0  # m
+GRID_RESOLUTION = 0.25  # m per planner cell
+GOAL_TOLERANCE = 0.5  # m
+
+# MPC.
+HORIZON = 20  # steps
+DT = 0.1  # s
+ENERGY_WEIGHT = 0.1  # weight on v^2, the paper's kinetic energy with m = 2 kg
+STATE_WEIGHTS = (10.0, 10.0, 1.0)  # Q on (x, y, theta)
+INPUT_WEIGHTS = (1.0, 1.0)  # R on (v - v_ref, w - w_ref)
+RATE_WEIGHTS = (1.0, 1.0)  # S on the change of (v, w) between stages
+TERMINAL_FACTOR = 5.0  # P = TERMINAL_FACTOR * Q
+OBSTACLE_SLOTS = 4  # obstacle rows per stage (the nearest obstacles fill them)
+OBSTACLE_MARGIN = 0.03  # m, added to r_robot + r_obstacle in the cuts
+SLACK_L1 = 1e4  # exact-penalty weight on each obstacle slack
+SLACK_L2 = 1e2  # small quadratic weight on each obstacle slack
+LINEARIZE = "previous"  # "previous" (shifted previous plan) or "reference"
+JACOBIAN_MIN_SPEED = 0.5  # m/s, floor on |v| inside the Jacobians when moving
+MAX_FALLBACKS = 5  # failed solves in a row before braking to a stop
+SOLVER = "osqp"
+
+# Reference.
+REFERENCE_SPEED = 1.0  # m/s cruise speed
+REFERENCE_TURN_RATE = 0.6  # rad/s, below W_MAX to leave room for corrections
+REFERENCE_ACCEL = 0.5  # m/s^2
+MAX_CORNER_DEVIATION = 0.2  # m between a rounded corner and its vertex
+
+# Simulation.
+MAX_TIME = 120.0  # s
+COLLISION_SUBSTEPS = 10  # plant samples per control step for collision checks
+REST_SPEED = 0.05  # m/s; below this, at the goal, the robot counts as at rest

@@ -1,0 +1,27 @@
+"""The project's exceptions. Every error linmpc raises on purpose derives from LinmpcError."""
+
+from __future__ import annotations
+
+
+class LinmpcError(Exception):
+    """Base class of every error raised on purpose by linmpc."""
+
+
+class ConfigError(LinmpcError, ValueError):
+    """A controller, reference or obstacle parameter is out of range or of the wrong type."""
+
+
+class ScenarioError(LinmpcError, ValueError):
+    """A scenario file is unreadable, or one of its fields is invalid. The message names both."""
+
+
+class PlanningError(LinmpcError):
+    """The planner cannot join the start and the goal (blocked, outside the grid or unreachable)."""
+
+
+class SolverNotFound(LinmpcError, LookupError):
+    """A QP solver name is unknown or not installed. The message lists the available ones."""
+
+
+class MissingDependency(LinmpcError, ImportError):
+    """An optional extra is needed for this feature. The message names the extra to install."""

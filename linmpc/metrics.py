@@ -1,0 +1,137 @@
+"""The result JSON of a run (DESIGN.md section 8), and writing it atomically."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from linmpc.sim import SimResult
+
+RESULT_KEYS = (
+    "scenario",
+    "controller",
+    "solver",
+    "horizon",
+    "dt",
+    "reached_goal",
+    "time_to_goal_s",
+    "steps",
+    "collisions",
+    "min_clearance_m",
+    "tracking_rmse_m",
+    "max_tracking_error_m",
+    "energy",
+    "path_length_m",
+    "max_abs_v",
+    "max_abs_w",
+    "limit_violation",
+    "step_time_ms",
+    "solve_time_ms",
+    "status_counts",
+)
+TIMING_KEYS = ("step_time_ms", "solve_time_ms")
+"""Keys that change from run to run; everything else is deterministic."""
+
+_TOLERANCE = 1e-6  # m or m/s: solver tolerance, not a violation
+
+
+def _stats_ms(seconds: list[float]) -> dict[str, float]:
+    if not seconds:
+        return {"median": 0.0, "p95": 0.0, "max": 0.0}
+    ms = 1e3 * np.asarray(seconds, dtype=float)
+    return {
+        "median": float(np.median(ms)),
+        "p95": float(np.percentile(ms, 95)),
+        "max": float(ms.max()),
+    }
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def tracking_errors(sim: SimResult) -> np.ndarray:
+    """Position error in metres against the reference at the same time, per control step."""
+    ref = np.array([sim.plan.reference.state_at(t)[:2] for t in sim.times])
+    return np.asarray(np.linalg.norm(sim.states[:, :2] - ref, axis=1))
+
+
+def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dict[str, Any]:
+    """The result object of one run, every key of DESIGN.md section 8 present.
+
+    Parameters
+    ----------
+    sim : SimResult
+        The run.
+    controller : str
+        "ltv" or "nmpc".
+    solver : str
+        The solver as named, e.g. "osqp", "qpsolvers:osqp", "ipopt".
+    horizon : int
+        N.
+    """
+    sc = sim.plan.scenario
+    dt = sim.plan.reference.dt
+    u = sim.controls
+    err = tracking_errors(sim)
+    r = sc.radius
+    pos = sim.samples[:, :2]
+    arena_excess = max(
+        float(np.max(r - pos[:, 0])),
+        float(np.max(pos[:, 0] - (sc.width - r))),
+        float(np.max(r - pos[:, 1])),
+        float(np.max(pos[:, 1] - (sc.height - r))),
+    )
+    max_v = float(np.abs(u[:, 0]).max(initial=0.0))
+    max_w = float(np.abs(u[:, 1]).max(initial=0.0))
+    violation = max(0.0, max_v - sc.v_max, max_w - sc.w_max, arena_excess)
+    counts = Counter(rec.status for rec in sim.records)
+    for rec in sim.records:
+        if rec.fallback is not None:
+            counts[rec.fallback] += 1
+    return {
+        "scenario": sc.name,
+        "controller": controller,
+        "solver": solver,
+        "horizon": int(horizon),
+        "dt": float(dt),
+        "reached_goal": bool(sim.reached_goal),
+        "time_to_goal_s": sim.time_to_goal_s,
+        "steps": len(sim.records),
+        "collisions": int(sim.collisions),
+        "min_clearance_m": _finite_or_none(sim.min_clearance_m),
+        "tracking_rmse_m": float(np.sqrt(np.mean(err**2))),
+        "max_tracking_error_m": float(err.max()),
+        "energy": float(np.sum(u[:, 0] ** 2) * dt),
+        "path_length_m": sim.plan.path_length,
+        "max_abs_v": max_v,
+        "max_abs_w": max_w,
+        "limit_violation": violation if violation > _TOLERANCE else 0.0,
+        "step_time_ms": _stats_ms([rec.step_time_s for rec in sim.records]),
+        "solve_time_ms": _stats_ms([rec.solve_time_s for rec in sim.records]),
+        "status_counts": dict(sorted(counts.items())),
+    }
+
+
+def write_json(path: str | Path, data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` atomically: a temporary file, then a rename."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

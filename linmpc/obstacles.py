@@ -1,0 +1,203 @@
+"""Obstacles seen by the controller, and the half-plane cuts tangent to them.
+
+A disc may move at constant velocity. A box is axis-aligned. For a point p, each obstacle gives
+its nearest surface point q, the unit normal n from q towards p and the clearance |p - q| (negative
+inside). The MPC keeps the robot on the far side of the tangent line through q:
+``n' p >= n' q + r_robot + margin``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc.errors import ConfigError
+
+Array = NDArray[np.float64]
+
+
+def _num(name: str, value: object) -> float:
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ConfigError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A disc, optionally moving at constant velocity.
+
+    Parameters
+    ----------
+    x, y : float
+        Centre in metres at time ``t0``.
+    radius : float
+        Radius in metres (>= 0).
+    velocity : tuple of float
+        (vx, vy) in m/s.
+    t0 : float
+        Time in seconds at which the centre is at (x, y).
+    """
+
+    x: float
+    y: float
+    radius: float
+    velocity: tuple[float, float] = (0.0, 0.0)
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "radius", "t0"):
+            object.__setattr__(self, name, _num(f"circle {name}", getattr(self, name)))
+        if self.radius < 0:
+            raise ConfigError(f"circle radius must be >= 0 m, got {self.radius}")
+        vel = tuple(self.velocity)
+        if len(vel) != 2:
+            raise ConfigError(f"circle velocity must be (vx, vy), got {self.velocity!r}")
+        object.__setattr__(self, "velocity", (_num("vx", vel[0]), _num("vy", vel[1])))
+
+    def center_at(self, t: float) -> tuple[float, float]:
+        """Centre (x, y) in metres at time ``t`` in seconds."""
+        dt = t - self.t0
+        return self.x + self.velocity[0] * dt, self.y + self.velocity[1] * dt
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box [x0, x1] x [y0, y1] in metres."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+    def __post_init__(self) -> None:
+        vals = [_num(f"box {n}", getattr(self, n)) for n in ("x0", "y0", "x1", "y1")]
+        x0, x1 = sorted((vals[0], vals[2]))
+        y0, y1 = sorted((vals[1], vals[3]))
+        for name, v in zip(("x0", "y0", "x1", "y1"), (x0, y0, x1, y1), strict=True):
+            object.__setattr__(self, name, v)
+
+
+Obstacle = Circle | Box
+
+
+class ObstacleSet:
+    """Obstacles packed into arrays for vectorised distance and cut computations.
+
+    Parameters
+    ----------
+    obstacles : iterable of Circle or Box, or array (n, 3) of discs (x, y, radius)
+        What the controller sees.
+    """
+
+    def __init__(self, obstacles: Iterable[Obstacle] | ArrayLike = ()) -> None:
+        circles: list[Circle] = []
+        boxes: list[Box] = []
+        if isinstance(obstacles, np.ndarray):
+            arr = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+            circles = [Circle(*row) for row in arr]
+        else:
+            for i, ob in enumerate(obstacles):  # type: ignore[arg-type]
+                if isinstance(ob, Circle):
+                    circles.append(ob)
+                elif isinstance(ob, Box):
+                    boxes.append(ob)
+                elif isinstance(ob, Sequence) and len(ob) == 3:
+                    circles.append(Circle(*ob))
+                else:
+                    raise ConfigError(
+                        f"obstacles[{i}] must be a Circle, a Box or (x, y, r): {ob!r}"
+                    )
+        self.circles = tuple(circles)
+        self.boxes = tuple(boxes)
+        self._c = np.array([[c.x, c.y, c.velocity[0], c.velocity[1], c.t0] for c in circles])
+        self._c = self._c.reshape(-1, 5)
+        self._r = np.array([c.radius for c in circles], dtype=float)
+        self._b = np.array([[b.x0, b.y0, b.x1, b.y1] for b in boxes], dtype=float).reshape(-1, 4)
+
+    def __len__(self) -> int:
+        return len(self.circles) + len(self.boxes)
+
+    def nearest(
+        self, points: ArrayLike, times: ArrayLike, fallback_normal: ArrayLike | None = None
+    ) -> tuple[Array, Array, Array]:
+        """Nearest surface point, outward normal and clearance of every obstacle from each point.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Query points in metres.
+        times : array (P,)
+            Time in seconds of each point (moving discs are placed at that time).
+        fallback_normal : array (P, 2), optional
+            Unit normal to use where a point sits exactly at a disc's centre; defaults to +x.
+
+        Returns
+        -------
+        surface : ndarray (P, n, 2)
+            Nearest point on each obstacle's boundary.
+        normal : ndarray (P, n, 2)
+            Unit normal pointing from the obstacle towards the point.
+        clearance : ndarray (P, n)
+            Distance from the point to the obstacle, negative inside, in metres.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        t = np.asarray(times, dtype=float).reshape(-1)
+        fb = (
+            np.tile([1.0, 0.0], (len(p), 1))
+            if fallback_normal is None
+            else np.asarray(fallback_normal, dtype=float).reshape(-1, 2)
+        )
+        parts = [self._circle_part(p, t, fb), self._box_part(p)]
+        surface = np.concatenate([q for q, _, _ in parts], axis=1)
+        normal = np.concatenate([n for _, n, _ in parts], axis=1)
+        clearance = np.concatenate([d for _, _, d in parts], axis=1)
+        return surface, normal, clearance
+
+    def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
+        """Clearance (P, n) in metres of each obstacle from each point; negative inside."""
+        return self.nearest(points, times)[2]
+
+    def _circle_part(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
+        c = self._c
+        centre = c[None, :, 0:2] + c[None, :, 2:4] * (t[:, None, None] - c[None, :, 4:5])
+        d = p[:, None, :] - centre
+        dist = np.hypot(d[..., 0], d[..., 1])
+        at_centre = dist < 1e-9
+        safe = np.where(at_centre, 1.0, dist)
+        n = np.where(at_centre[..., None], fb[:, None, :], d / safe[..., None])
+        surface = centre + n * self._r[None, :, None]
+        return surface, n, dist - self._r[None, :]
+
+    def _box_part(self, p: Array) -> tuple[Array, Array, Array]:
+        b = self._b
+        lo, hi = b[None, :, 0:2], b[None, :, 2:4]
+        q = np.clip(p[:, None, :], lo, hi)
+        d = p[:, None, :] - q
+        dist = np.hypot(d[..., 0], d[..., 1])
+        inside = dist < 1e-12
+        # Inside: leave through the nearest face.
+        pen = np.stack(
+            [
+                p[:, None, 0] - lo[..., 0],
+                hi[..., 0] - p[:, None, 0],
+                p[:, None, 1] - lo[..., 1],
+                hi[..., 1] - p[:, None, 1],
+            ],
+            axis=-1,
+        )
+        face = np.argmin(pen, axis=-1)
+        face_n = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])[face]
+        depth = np.take_along_axis(pen, face[..., None], axis=-1)[..., 0]
+        safe = np.where(inside, 1.0, dist)
+        n = np.where(inside[..., None], face_n, d / safe[..., None])
+        q_in = p[:, None, :] + face_n * depth[..., None]
+        surface = np.where(inside[..., None], q_in, q)
+        return surface, n, np.where(inside, -depth, dist)

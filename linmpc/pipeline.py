@@ -1,0 +1,172 @@
+"""Where the planner meets the tracker: plan a scenario and build its reference and controller."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+import planners
+from linmpc import defaults
+from linmpc.errors import PlanningError, ScenarioError
+from linmpc.obstacles import Box, Circle
+from linmpc.reference import Reference
+from linmpc.scenario import Scenario
+from linmpc.tracker import LTVTracker, MPCConfig
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A scenario after planning.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    grid : planners.OccupancyGrid
+        The known obstacles rasterised.
+    inflated : planners.OccupancyGrid
+        ``grid`` inflated by the robot radius and the rasterisation error, walls included.
+    grid_path : planners.GridPath
+        A*'s cell path on ``inflated``.
+    path : ndarray (k, 2)
+        The planned polyline in metres after shortcutting, exact start and goal at its ends.
+    reference : Reference
+        The time-parameterised path.
+    known : tuple of Circle and Box
+        Obstacles known to the planner (and to the controller).
+    surprises : tuple of Circle
+        Obstacles unknown to the planner, placed; each visible from its ``t0`` on.
+    """
+
+    scenario: Scenario
+    grid: planners.OccupancyGrid
+    inflated: planners.OccupancyGrid
+    grid_path: planners.GridPath
+    path: Array
+    reference: Reference
+    known: tuple[Circle | Box, ...]
+    surprises: tuple[Circle, ...]
+
+    @property
+    def path_length(self) -> float:
+        """Length of the planned polyline in metres."""
+        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
+
+
+def inflation_radius(scenario: Scenario) -> float:
+    """Planner inflation in metres: the robot radius plus half a cell diagonal.
+
+    A free cell's centre is then at least about the robot radius from the obstacle itself; the
+    MPC's obstacle rows, not the grid, keep the robot off the obstacles.
+    """
+    return scenario.radius + 0.5 * math.sqrt(2.0) * scenario.resolution
+
+
+def plan(scenario: Scenario) -> Plan:
+    """Plan the scenario: rasterise, inflate, A* (the paper's Euclidean heuristic), shortcut.
+
+    Raises
+    ------
+    PlanningError
+        No path joins the start and the goal.
+    """
+    grid = planners.OccupancyGrid.from_shapes(
+        scenario.width,
+        scenario.height,
+        scenario.resolution,
+        circles=[(c.x, c.y, c.radius) for c in scenario.obstacles],
+        rectangles=[(b.x0, b.y0, b.x1, b.y1) for b in scenario.rectangles],
+    )
+    inflated = grid.inflate(inflation_radius(scenario), border=True)
+    reach = 2.0 * inflation_radius(scenario)
+    ends = []
+    for label, (x, y) in (("start", scenario.start[:2]), ("goal", scenario.goal)):
+        cell = inflated.cell_of(x, y)
+        cell = (
+            min(max(cell[0], 0), inflated.shape[0] - 1),
+            min(max(cell[1], 0), inflated.shape[1] - 1),
+        )
+        free = inflated.nearest_free(cell, reach)
+        if free is None:
+            raise PlanningError(
+                f"{scenario.source}: {label} ({x:g}, {y:g}) has no free planner cell within "
+                f"{reach:.2f} m (it is boxed in by obstacles)"
+            )
+        ends.append(free)
+    try:
+        grid_path = planners.astar(inflated, ends[0], ends[1], heuristic="euclidean")
+    except planners.NoPathError:
+        raise PlanningError(
+            f"{scenario.source}: goal ({scenario.goal[0]:g}, {scenario.goal[1]:g}) is unreachable "
+            f"from start ({scenario.start[0]:g}, {scenario.start[1]:g})"
+        ) from None
+    cells = planners.shortcut(inflated, grid_path.cells)
+    pts = inflated.centers(cells)
+    path = np.vstack([scenario.start[:2], pts, scenario.goal])
+    keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9]
+    path = path[keep]
+    reference = Reference.from_path(
+        path,
+        float(scenario.mpc.get("dt", defaults.DT)),
+        speed=min(
+            float(scenario.mpc.get("reference_speed", defaults.REFERENCE_SPEED)),
+            0.9 * scenario.v_max,
+        ),
+        turn_rate=min(defaults.REFERENCE_TURN_RATE, 0.8 * scenario.w_max),
+        start_heading=scenario.start[2],
+    )
+    surprises = tuple(_place(scenario, path, i) for i in range(len(scenario.surprises)))
+    return Plan(
+        scenario,
+        grid,
+        inflated,
+        grid_path,
+        path,
+        reference,
+        (*scenario.obstacles, *scenario.rectangles),
+        surprises,
+    )
+
+
+def _place(scenario: Scenario, path: Array, i: int) -> Circle:
+    s = scenario.surprises[i]
+    if s.on_path is None:
+        assert s.x is not None and s.y is not None
+        x, y = s.x, s.y
+    else:
+        x, y = point_along(path, s.on_path)
+    return Circle(x, y, s.radius, s.velocity, s.appear_at)
+
+
+def point_along(path: Array, fraction: float) -> tuple[float, float]:
+    """The point at ``fraction`` (0..1) of a polyline's length, in metres."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    target = fraction * cum[-1]
+    return float(np.interp(target, cum, path[:, 0])), float(np.interp(target, cum, path[:, 1]))
+
+
+def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
+    """The tracker settings a scenario gives: its robot, arena and [mpc] table, then overrides."""
+    options = {k: v for k, v in scenario.mpc.items() if k != "reference_speed"}
+    options.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        return MPCConfig(
+            v_max=scenario.v_max,
+            w_max=scenario.w_max,
+            robot_radius=scenario.radius,
+            arena=(0.0, 0.0, scenario.width, scenario.height),
+            **options,
+        )
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{scenario.source}: [mpc] {exc}") from None
+
+
+def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
+    """The LTV tracker for a planned scenario; ``overrides`` are MPCConfig fields."""
+    return LTVTracker(p.reference, mpc_config(p.scenario, **overrides))

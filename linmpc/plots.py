@@ -1,0 +1,120 @@
+"""The paper's figures from a run (extra ``plot``: matplotlib)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from linmpc.errors import MissingDependency
+from linmpc.metrics import tracking_errors
+from linmpc.obstacles import Box, Circle
+from linmpc.pipeline import Plan
+from linmpc.sim import SimResult
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+    except ImportError as exc:
+        raise MissingDependency("plots need matplotlib: pip install 'linmpc[plot]'") from exc
+    return plt
+
+
+def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
+    """Draw the arena, the known obstacles and (optionally) the surprises on ``ax``."""
+    plt = _pyplot()
+    sc = plan.scenario
+    ax.set_xlim(0, sc.width)
+    ax.set_ylim(0, sc.height)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    for ob in plan.known:
+        if isinstance(ob, Circle):
+            ax.add_patch(plt.Circle((ob.x, ob.y), ob.radius, color="0.35"))
+        elif isinstance(ob, Box):
+            ax.add_patch(plt.Rectangle((ob.x0, ob.y0), ob.x1 - ob.x0, ob.y1 - ob.y0, color="0.35"))
+    if surprises:
+        for s in plan.surprises:
+            ax.add_patch(plt.Circle((s.x, s.y), s.radius, color="tab:blue", alpha=0.7))
+    ax.plot(*sc.start[:2], "go", label="start")
+    ax.plot(*sc.goal, "r*", markersize=12, label="goal")
+
+
+def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
+    """Write the paper's figures as PNG files into ``out_dir`` and return their paths.
+
+    Fig. 2 the planned path; Figs. 4-6 the trajectory with the obstacles and the surprise;
+    Figs. 7-8 linear and angular velocity; Fig. 9 kinetic energy; Fig. 10 x and y error.
+    """
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = sim.plan
+    written: list[Path] = []
+
+    def save(fig: Any, name: str) -> None:
+        path = out / name
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    draw_map(ax, plan, surprises=False)
+    ax.plot(*plan.grid.centers(plan.grid_path.cells).T, color="0.6", lw=1, label="A* cells")
+    ax.plot(*plan.path.T, "k--", lw=1.5, label="planned path")
+    ax.set_title("Path planned by A*")
+    ax.legend(loc="upper left")
+    save(fig, "fig2_path.png")
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    draw_map(ax, plan)
+    ax.plot(*plan.path.T, "k--", lw=1, label="planned path")
+    ax.plot(sim.states[:, 0], sim.states[:, 1], "r-", lw=1.8, label="MPC trajectory")
+    ax.set_title("MPC tracking and obstacle avoidance")
+    ax.legend(loc="upper left")
+    save(fig, "fig4_trajectory.png")
+
+    t = sim.times[:-1]
+    fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    axes[0].plot(t, sim.controls[:, 0], label="v")
+    axes[0].plot(
+        plan.reference.dt * np.arange(len(plan.reference.inputs)),
+        plan.reference.inputs[:, 0],
+        "k--",
+        lw=0.8,
+        label="reference",
+    )
+    axes[0].set_ylabel("v [m/s]")
+    axes[0].legend()
+    axes[1].plot(t, sim.controls[:, 1], color="tab:orange")
+    axes[1].set_ylabel("w [rad/s]")
+    axes[1].set_xlabel("t [s]")
+    axes[0].set_title("Linear and angular velocity")
+    save(fig, "fig7_8_velocities.png")
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ke = 0.5 * plan.scenario.mass * sim.controls[:, 0] ** 2
+    ax.plot(t, ke)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("kinetic energy [J]")
+    ax.set_title("Kinetic energy (m = 2 kg: kE = v^2)")
+    save(fig, "fig9_energy.png")
+
+    ref = np.array([plan.reference.state_at(tt)[:2] for tt in sim.times])
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(sim.times, sim.states[:, 0] - ref[:, 0], label="x error")
+    ax.plot(sim.times, sim.states[:, 1] - ref[:, 1], label="y error")
+    ax.plot(sim.times, tracking_errors(sim), "k:", lw=0.8, label="|error|")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("error [m]")
+    ax.set_title("Tracking error")
+    ax.legend()
+    save(fig, "fig10_error.png")
+    return written

@@ -1,0 +1,366 @@
+"""Scenario files (TOML): the arena, the robot, start and goal, obstacles, surprises, MPC and sim.
+
+Every key but ``[start]`` and ``[goal]`` has a default, the paper's value. Unknown keys are an
+error, so a typo never silently falls back to a default. See DESIGN.md section 6.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from linmpc import defaults
+from linmpc.errors import ScenarioError
+from linmpc.obstacles import Box, Circle
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+MPC_KEYS = {
+    "horizon": int,
+    "dt": float,
+    "solver": str,
+    "linearize": str,
+    "energy_weight": float,
+    "state_weights": list,
+    "input_weights": list,
+    "rate_weights": list,
+    "terminal_factor": float,
+    "obstacle_slots": int,
+    "obstacle_margin": float,
+    "slack_l1": float,
+    "slack_l2": float,
+    "reference_speed": float,
+}
+"""Keys of ``[mpc]`` and their types. Those other than ``reference_speed`` are MPCConfig fields."""
+
+
+@dataclass(frozen=True)
+class Surprise:
+    """An obstacle the planner does not know, seen by the controller from ``appear_at`` on.
+
+    Attributes
+    ----------
+    radius : float
+        Metres.
+    appear_at : float
+        Seconds.
+    velocity : (vx, vy)
+        m/s, from ``appear_at`` on.
+    on_path : float or None
+        Fraction (0..1) of the planned path's length where its centre is placed.
+    x, y : float or None
+        Its centre in metres at ``appear_at``, when ``on_path`` is not given.
+    """
+
+    radius: float
+    appear_at: float = 0.0
+    velocity: tuple[float, float] = (0.0, 0.0)
+    on_path: float | None = None
+    x: float | None = None
+    y: float | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario. Units: metres, seconds, radians."""
+
+    name: str
+    width: float
+    height: float
+    resolution: float
+    map: str | None
+    radius: float
+    v_max: float
+    w_max: float
+    mass: float
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    goal_tolerance: float
+    obstacles: tuple[Circle, ...]
+    rectangles: tuple[Box, ...]
+    surprises: tuple[Surprise, ...]
+    mpc: Mapping[str, Any] = field(default_factory=dict)
+    max_time: float = defaults.MAX_TIME
+    seed: int = 0
+    source: str = "<scenario>"
+
+
+class _Reader:
+    """Typed access to one TOML table, with errors that name the file and the field."""
+
+    def __init__(self, source: str, table: Mapping[str, Any], where: str, allowed: set[str]):
+        self.source, self.table, self.where = source, table, where
+        if not isinstance(table, Mapping):
+            raise self.error(f"{where} must be a table, got {table!r}")
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise self.error(
+                f"unknown key{'s' if len(unknown) > 1 else ''} "
+                f"{', '.join(self._name(k) for k in unknown)}; "
+                f"allowed: {', '.join(sorted(allowed))}"
+            )
+
+    def _name(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def error(self, message: str) -> ScenarioError:
+        return ScenarioError(f"{self.source}: {message}")
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        low: float | None = None,
+        strict: bool = False,
+    ) -> float:
+        if key not in self.table:
+            if default is None:
+                raise self.error(f"missing {self._name(key)}")
+            return default
+        value = self.table[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(f"{self._name(key)} must be a number, got {value!r}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise self.error(f"{self._name(key)} must be finite, got {value!r}")
+        if low is not None and (v < low or (strict and v == low)):
+            raise self.error(
+                f"{self._name(key)} must be {'>' if strict else '>='} {low:g}, got {value!r}"
+            )
+        return v
+
+    def integer(self, key: str, default: int, *, low: int) -> int:
+        value = self.table.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(f"{self._name(key)} must be an integer, got {value!r}")
+        if value < low:
+            raise self.error(f"{self._name(key)} must be >= {low}, got {value!r}")
+        return value
+
+    def string(self, key: str, default: str | None) -> str | None:
+        value = self.table.get(key, default)
+        if value is not None and (not isinstance(value, str) or not value):
+            raise self.error(f"{self._name(key)} must be a non-empty string, got {value!r}")
+        return value
+
+    def vector(self, key: str, size: int, default: tuple[float, ...]) -> tuple[float, ...]:
+        value = self.table.get(key, list(default))
+        if not isinstance(value, list) or len(value) != size:
+            raise self.error(f"{self._name(key)} must be a list of {size} numbers, got {value!r}")
+        sub = _Reader(
+            self.source,
+            {str(i): v for i, v in enumerate(value)},
+            self._name(key),
+            {str(i) for i in range(size)},
+        )
+        return tuple(sub.number(str(i)) for i in range(size))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file (DESIGN.md section 6).
+
+    Raises
+    ------
+    ScenarioError
+        The file cannot be read or parsed, or a field is invalid; the message names it.
+    """
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{p}: cannot read scenario file: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
+    return parse_scenario(data, source=str(p), base_dir=p.parent)
+
+
+def parse_scenario(
+    data: Mapping[str, Any], *, source: str = "<scenario>", base_dir: Path | None = None
+) -> Scenario:
+    """Validate a scenario given as a parsed TOML mapping.
+
+    Parameters
+    ----------
+    data : mapping
+        The TOML document as a dict.
+    source : str
+        Name used in error messages (usually the file path).
+    base_dir : Path, optional
+        Directory that a relative ``arena.map`` is resolved against.
+    """
+    top = _Reader(
+        source,
+        data,
+        "",
+        {
+            "name",
+            "arena",
+            "robot",
+            "start",
+            "goal",
+            "obstacles",
+            "rectangles",
+            "surprises",
+            "mpc",
+            "sim",
+        },
+    )
+    name = top.string("name", Path(source).stem or "scenario") or "scenario"
+    arena = _Reader(
+        source, data.get("arena", {}), "arena", {"width", "height", "resolution", "map"}
+    )
+    width = arena.number("width", defaults.ARENA_WIDTH, low=0, strict=True)
+    height = arena.number("height", defaults.ARENA_HEIGHT, low=0, strict=True)
+    resolution = arena.number("resolution", defaults.GRID_RESOLUTION, low=0, strict=True)
+    map_file = arena.string("map", None)
+    if map_file is not None:
+        raise arena.error("arena.map (ROS maps) is not supported yet; use obstacles and rectangles")
+    robot = _Reader(source, data.get("robot", {}), "robot", {"radius", "v_max", "w_max", "mass"})
+    radius = robot.number("radius", defaults.ROBOT_RADIUS, low=0, strict=True)
+    v_max = robot.number("v_max", defaults.V_MAX, low=0, strict=True)
+    w_max = robot.number("w_max", defaults.W_MAX, low=0, strict=True)
+    mass = robot.number("mass", defaults.MASS, low=0, strict=True)
+    if "start" not in data:
+        raise top.error("missing [start] table")
+    if "goal" not in data:
+        raise top.error("missing [goal] table")
+    st = _Reader(source, data["start"], "start", {"x", "y", "theta"})
+    start = (st.number("x"), st.number("y"), st.number("theta", 0.0))
+    gl = _Reader(source, data["goal"], "goal", {"x", "y", "tolerance"})
+    goal = (gl.number("x"), gl.number("y"))
+    tol = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
+
+    obstacles = tuple(
+        Circle(r.number("x"), r.number("y"), r.number("radius", low=0, strict=True))
+        for r in _array(source, data, "obstacles", {"x", "y", "radius"})
+    )
+    rectangles = []
+    for r in _array(source, data, "rectangles", {"x0", "y0", "x1", "y1"}):
+        x0, y0, x1, y1 = (r.number(k) for k in ("x0", "y0", "x1", "y1"))
+        if x0 == x1 or y0 == y1:
+            raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
+        rectangles.append(Box(x0, y0, x1, y1))
+    surprises = tuple(
+        _surprise(r)
+        for r in _array(
+            source, data, "surprises", {"on_path", "x", "y", "radius", "appear_at", "velocity"}
+        )
+    )
+
+    mpc_t = _Reader(source, data.get("mpc", {}), "mpc", set(MPC_KEYS))
+    mpc = _mpc(mpc_t)
+    sim = _Reader(source, data.get("sim", {}), "sim", {"max_time", "seed"})
+    max_time = sim.number("max_time", defaults.MAX_TIME, low=0, strict=True)
+    seed = sim.integer("seed", 0, low=0)
+    scenario = Scenario(
+        name=name,
+        width=width,
+        height=height,
+        resolution=resolution,
+        map=map_file,
+        radius=radius,
+        v_max=v_max,
+        w_max=w_max,
+        mass=mass,
+        start=start,
+        goal=goal,
+        goal_tolerance=tol,
+        obstacles=obstacles,
+        rectangles=tuple(rectangles),
+        surprises=surprises,
+        mpc=mpc,
+        max_time=max_time,
+        seed=seed,
+        source=source,
+    )
+    _check_placement(scenario)
+    return scenario
+
+
+def _array(source: str, data: Mapping[str, Any], key: str, allowed: set[str]) -> list[_Reader]:
+    items = data.get(key, [])
+    if not isinstance(items, list):
+        raise ScenarioError(
+            f"{source}: {key} must be an array of tables ([[{key}]]), got {items!r}"
+        )
+    return [_Reader(source, item, f"{key}[{i}]", allowed) for i, item in enumerate(items)]
+
+
+def _surprise(r: _Reader) -> Surprise:
+    radius = r.number("radius", low=0, strict=True)
+    appear = r.number("appear_at", 0.0, low=0)
+    velocity = r.vector("velocity", 2, (0.0, 0.0))
+    if "on_path" in r.table:
+        if "x" in r.table or "y" in r.table:
+            raise r.error(f"{r.where}: give on_path or x and y, not both")
+        frac = r.number("on_path", low=0)
+        if frac > 1:
+            raise r.error(f"{r.where}.on_path must be in [0, 1], got {frac!r}")
+        return Surprise(radius, appear, (velocity[0], velocity[1]), on_path=frac)
+    if "x" not in r.table and "y" not in r.table:
+        raise r.error(f"{r.where}: give on_path, or x and y")
+    return Surprise(radius, appear, (velocity[0], velocity[1]), x=r.number("x"), y=r.number("y"))
+
+
+def _mpc(r: _Reader) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    sizes = {"state_weights": 3, "input_weights": 2, "rate_weights": 2}
+    for key, kind in MPC_KEYS.items():
+        if key not in r.table:
+            continue
+        if kind is int:
+            out[key] = r.integer(key, 0, low=1 if key == "horizon" else 0)
+        elif kind is str:
+            out[key] = r.string(key, None)
+        elif kind is list:
+            out[key] = r.vector(key, sizes[key], ())
+            if min(out[key]) < 0:
+                raise r.error(f"mpc.{key} must be >= 0, got {r.table[key]!r}")
+        else:
+            strict = key in ("dt", "reference_speed")
+            out[key] = r.number(key, low=0, strict=strict)
+    if "linearize" in out and out["linearize"] not in ("previous", "reference"):
+        raise r.error(f"mpc.linearize must be 'previous' or 'reference', got {out['linearize']!r}")
+    return out
+
+
+def _check_placement(sc: Scenario) -> None:
+    """Start and goal must lie in the arena, and the start disc must not touch a known obstacle."""
+    from linmpc.obstacles import Obstacle, ObstacleSet
+
+    shapes: list[Obstacle] = [*sc.obstacles, *sc.rectangles]
+    known = ObstacleSet(shapes)
+    for label, (x, y) in (("start", sc.start[:2]), ("goal", sc.goal)):
+        if not (sc.radius <= x <= sc.width - sc.radius and sc.radius <= y <= sc.height - sc.radius):
+            raise ScenarioError(
+                f"{sc.source}: {label} ({x:g}, {y:g}) is outside the "
+                f"{sc.width:g} x {sc.height:g} m arena "
+                f"(the robot's {sc.radius:g} m disc must fit inside)"
+            )
+        if len(known):
+            clear = known.clearance([[x, y]], [0.0])[0] - sc.radius
+            worst = int(clear.argmin())
+            if clear[worst] < 0:
+                what = (
+                    [f"obstacles[{i}]" for i in range(len(sc.obstacles))]
+                    + [f"rectangles[{i}]" for i in range(len(sc.rectangles))]
+                )[worst]
+                raise ScenarioError(
+                    f"{sc.source}: {label} ({x:g}, {y:g}) is inside {what} (the robot's "
+                    f"{sc.radius:g} m disc overlaps it by {-clear[worst]:.3g} m)"
+                )

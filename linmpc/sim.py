@@ -1,0 +1,148 @@
+"""Closed-loop simulation on the exact unicycle, with surprises and sub-sampled collision checks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc import defaults
+from linmpc.model import exact_step
+from linmpc.obstacles import Box, Circle, ObstacleSet
+from linmpc.pipeline import Plan
+
+Array = NDArray[np.float64]
+
+
+class Controller(Protocol):
+    """Anything with the tracker's step interface (the LTV tracker, the NMPC, your own)."""
+
+    def step(self, state: ArrayLike, t: float, obstacles: Any = ...) -> tuple[Array, Any]:
+        """Input (v, w) for ``state`` at time ``t``, and a record with ``status``, ``fallback``,
+        ``step_time_s`` and ``solve_time_s``."""
+        ...
+
+
+@dataclass
+class SimResult:
+    """A closed-loop run.
+
+    Attributes
+    ----------
+    plan : Plan
+    times : ndarray (K + 1,)
+        Control step times in seconds, the last one after the final step.
+    states : ndarray (K + 1, 3)
+        Plant states at those times.
+    controls : ndarray (K, 2)
+        Applied (v, w).
+    records : list
+        The controller's step records.
+    reached_goal : bool
+    time_to_goal_s : float or None
+    collisions : int
+        Sub-samples at which the robot disc overlapped an obstacle.
+    min_clearance_m : float
+        Smallest clearance over all sub-samples and obstacles.
+    samples : ndarray (S, 3)
+        The sub-sampled plant states used for the collision checks.
+    """
+
+    plan: Plan
+    times: Array
+    states: Array
+    controls: Array
+    records: list[Any] = field(repr=False)
+    reached_goal: bool
+    time_to_goal_s: float | None
+    collisions: int
+    min_clearance_m: float
+    samples: Array = field(repr=False)
+
+
+def visible_obstacles(plan: Plan, t: float) -> list[Circle | Box]:
+    """Obstacles the controller sees at time ``t``: the known ones and the surprises so far."""
+    return [*plan.known, *(s for s in plan.surprises if s.t0 <= t + 1e-9)]
+
+
+def simulate(
+    plan: Plan,
+    controller: Controller,
+    *,
+    substeps: int = defaults.COLLISION_SUBSTEPS,
+    max_time: float | None = None,
+) -> SimResult:
+    """Run ``controller`` in closed loop on the exact plant until the goal or ``max_time``.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    controller : Controller
+        Called once per control step with the measured state and the visible obstacles.
+    substeps : int
+        Plant samples per control step used for collision and clearance checks.
+    max_time : float, optional
+        Seconds; defaults to the scenario's ``sim.max_time``.
+    """
+    sc = plan.scenario
+    dt = plan.reference.dt
+    horizon_t = sc.max_time if max_time is None else float(max_time)
+    n_steps = int(np.ceil(horizon_t / dt - 1e-9))
+    everything = ObstacleSet([*plan.known, *plan.surprises])
+    appear = np.array([0.0] * len(plan.known) + [s.t0 for s in plan.surprises])
+    fractions = np.arange(1, substeps + 1) / substeps
+
+    state = np.array(sc.start, dtype=float)
+    times, states, controls, records, samples = [0.0], [state.copy()], [], [], [state.copy()]
+    cache: dict[tuple[bool, ...], ObstacleSet] = {}
+    reached, t_goal = False, None
+    goal = np.asarray(sc.goal)
+    for k in range(n_steps):
+        t = k * dt
+        key = tuple(s.t0 <= t + 1e-9 for s in plan.surprises)
+        if key not in cache:
+            cache[key] = ObstacleSet(visible_obstacles(plan, t))
+        u, rec = controller.step(state, t, cache[key])
+        u = np.asarray(u, dtype=float)
+        sub = exact_step(
+            np.broadcast_to(state, (substeps, 3)), np.broadcast_to(u, (substeps, 2)), fractions * dt
+        )
+        samples.extend(sub)
+        state = sub[-1].copy()
+        times.append(t + dt)
+        states.append(state.copy())
+        controls.append(u.copy())
+        records.append(rec)
+        if np.hypot(*(state[:2] - goal)) <= sc.goal_tolerance and abs(u[0]) <= defaults.REST_SPEED:
+            reached, t_goal = True, t + dt
+            break
+    sample_arr = np.asarray(samples)
+    sample_t = np.concatenate(
+        [[0.0], (np.arange(len(controls))[:, None] * dt + fractions[None, :] * dt).ravel()]
+    )
+    collisions, min_clear = _collisions(everything, appear, sample_arr, sample_t, sc.radius)
+    return SimResult(
+        plan,
+        np.asarray(times),
+        np.asarray(states),
+        np.asarray(controls).reshape(-1, 2),
+        records,
+        reached,
+        t_goal,
+        collisions,
+        min_clear,
+        sample_arr,
+    )
+
+
+def _collisions(
+    obs: ObstacleSet, appear: Array, pts: Array, t: Array, radius: float
+) -> tuple[int, float]:
+    if len(obs) == 0:
+        return 0, float("inf")
+    clear = obs.clearance(pts[:, :2], t) - radius
+    clear = np.where(t[:, None] + 1e-9 >= appear[None, :], clear, np.inf)
+    return int(np.count_nonzero((clear < 0).any(axis=1))), float(clear.min())

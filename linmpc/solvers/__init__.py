@@ -1,0 +1,191 @@
+"""QP solvers by name: the registry.
+
+Backends register themselves as their modules import, so a solver that is not installed simply
+does not appear. Names resolve in this order: a registered backend (native ones and
+``register()``-ed plugins), a plugin from the entry-point group ``linmpc.solvers``, then any
+solver qpsolvers knows. ``qpsolvers:NAME`` always takes the generic qpsolvers path.
+"""
+
+from __future__ import annotations
+
+import importlib
+import warnings
+from importlib import metadata
+from typing import Any
+
+from scipy import sparse
+
+from linmpc.errors import ConfigError, SolverNotFound
+from linmpc.solvers.base import STATUSES, BackendFactory, QPBackend, QPResult
+
+ENTRY_POINT_GROUP = "linmpc.solvers"
+GENERIC_PREFIX = "qpsolvers:"
+
+NATIVE_MODULES = {"osqp": "linmpc.solvers.osqp_"}
+"""Solvers with a native, persistent-workspace backend, and the module that holds each."""
+
+EXTRAS = {
+    "osqp": "linmpc",
+    "piqp": "linmpc[piqp]",
+    "proxqp": "linmpc[proxsuite]",
+    "proxsuite": "linmpc[proxsuite]",
+    "clarabel": "linmpc[clarabel]",
+    "daqp": "linmpc[daqp]",
+    "quadprog": "linmpc[quadprog]",
+    "highs": "linmpc[highs]",
+}
+"""What to ``pip install`` for each solver name."""
+
+QPSOLVERS_ALIASES = {"proxsuite": "proxqp"}
+"""Our names that qpsolvers spells differently."""
+
+_registry: dict[str, BackendFactory] = {}
+_entry_points_loaded = False
+
+
+def register(name: str, factory: BackendFactory, *, overwrite: bool = False) -> None:
+    """Make a backend available under ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The solver name users pass as ``solver=``; must not contain ``:``.
+    factory : callable
+        ``factory(P, A, **options) -> QPBackend``, see :class:`linmpc.solvers.base.QPBackend`.
+    overwrite : bool
+        Replace an existing registration of the same name.
+    """
+    if not isinstance(name, str) or not name or ":" in name:
+        raise ConfigError(f"solver name must be a non-empty string without ':', got {name!r}")
+    if not callable(factory):
+        raise ConfigError(f"factory for solver {name!r} must be callable, got {factory!r}")
+    if name in _registry and not overwrite:
+        raise ConfigError(f"solver {name!r} is already registered (pass overwrite=True)")
+    _registry[name] = factory
+
+
+def _load_natives() -> None:
+    for name, module in NATIVE_MODULES.items():
+        if name in _registry:
+            continue
+        try:
+            mod = importlib.import_module(module)
+        except ImportError:
+            continue  # not installed: the name is simply unavailable
+        _registry[name] = mod.factory
+
+
+def _load_entry_points() -> None:
+    global _entry_points_loaded
+    if _entry_points_loaded:
+        return
+    _entry_points_loaded = True
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in _registry:
+            continue
+        try:
+            _registry[ep.name] = ep.load()
+        except Exception as exc:  # a broken plugin must not break the library
+            warnings.warn(f"solver plugin {ep.name!r} failed to load: {exc}", stacklevel=2)
+
+
+def _generic_names() -> list[str]:
+    """qpsolvers' solvers under our names (``proxqp`` is listed as ``proxsuite``)."""
+    from linmpc.solvers.generic import qpsolvers_names
+
+    back = {v: k for k, v in QPSOLVERS_ALIASES.items()}
+    return [back.get(n, n) for n in qpsolvers_names()]
+
+
+def available_solvers() -> list[str]:
+    """Names usable now as ``solver=``: native backends first, then plugins and qpsolvers names.
+
+    Every name may also be given as ``qpsolvers:NAME`` when qpsolvers has it.
+    """
+    _load_natives()
+    _load_entry_points()
+    names = [n for n in NATIVE_MODULES if n in _registry]
+    names += sorted(n for n in _registry if n not in names)
+    names += [n for n in _generic_names() if n not in names]
+    return names
+
+
+def is_native(name: str) -> bool:
+    """Whether ``name`` resolves to a native persistent-workspace backend."""
+    return name in NATIVE_MODULES
+
+
+def install_hint(name: str) -> str:
+    """The ``pip install`` line that provides solver ``name``."""
+    base = name.removeprefix(GENERIC_PREFIX)
+    extra = EXTRAS.get(base)
+    return f"pip install '{extra}'" if extra else f"install a package that provides {base!r}"
+
+
+def resolve(name: str) -> tuple[BackendFactory, dict[str, Any]]:
+    """The factory for ``name`` and the keyword arguments it needs.
+
+    Raises
+    ------
+    SolverNotFound
+        The name is unknown or its solver is not installed.
+    """
+    if not isinstance(name, str) or not name:
+        raise SolverNotFound(f"solver name must be a non-empty string, got {name!r}")
+    from linmpc.solvers import generic
+
+    if name.startswith(GENERIC_PREFIX):
+        base = name[len(GENERIC_PREFIX) :]
+        qp_name = QPSOLVERS_ALIASES.get(base, base)
+        if qp_name in generic.qpsolvers_names():
+            return generic.factory, {"solver": qp_name}
+        raise _not_found(name)
+    _load_natives()
+    if name not in _registry:
+        _load_entry_points()
+    if name in _registry:
+        return _registry[name], {}
+    qp_name = QPSOLVERS_ALIASES.get(name, name)
+    if qp_name in generic.qpsolvers_names():
+        return generic.factory, {"solver": qp_name}
+    raise _not_found(name)
+
+
+def _not_found(name: str) -> SolverNotFound:
+    return SolverNotFound(
+        f"unknown or uninstalled solver {name!r}; available: {', '.join(available_solvers())}; "
+        f"to get it: {install_hint(name)}"
+    )
+
+
+def make_backend(
+    name: str, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any
+) -> QPBackend:
+    """Build the backend called ``name`` for the pattern of P and A.
+
+    Parameters
+    ----------
+    name : str
+        A name from :func:`available_solvers`, or ``qpsolvers:NAME``.
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    **options
+        Solver settings passed to the backend.
+    """
+    factory, extra = resolve(name)
+    return factory(P, A, **extra, **options)
+
+
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "STATUSES",
+    "BackendFactory",
+    "QPBackend",
+    "QPResult",
+    "available_solvers",
+    "install_hint",
+    "is_native",
+    "make_backend",
+    "register",
+    "resolve",
+]

@@ -1,0 +1,109 @@
+"""What every QP backend looks like.
+
+A backend solves ``min 1/2 z'Pz + q'z  s.t.  l <= A z <= u`` for a fixed sparsity pattern of P and
+A. It is built once from the pattern; each ``solve`` passes the new values of q, A, l and u (P is
+constant for the tracker) and, optionally, a warm start.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+
+Array = NDArray[np.float64]
+
+SOLVED = "solved"
+INACCURATE = "inaccurate"
+INFEASIBLE = "infeasible"
+FAILED = "failed"
+STATUSES = (SOLVED, INACCURATE, INFEASIBLE, FAILED)
+"""Every backend reports one of these."""
+
+
+@dataclass
+class QPResult:
+    """The outcome of one solve.
+
+    Attributes
+    ----------
+    x : ndarray or None
+        Primal solution (None when the solver returned nothing usable).
+    y : ndarray or None
+        Dual solution of the rows of A, if the solver gives it.
+    status : str
+        One of :data:`STATUSES`.
+    iterations : int or None
+        Iterations, if the solver reports them.
+    solve_time_s : float
+        The solver's own time in seconds (its update plus its solve when it reports them; the
+        wall time of the call otherwise).
+    wall_time_s : float
+        Wall time of the whole backend call in seconds, conversions included.
+    """
+
+    x: Array | None
+    y: Array | None
+    status: str
+    iterations: int | None
+    solve_time_s: float
+    wall_time_s: float
+
+
+class QPBackend(abc.ABC):
+    """A QP solver kept alive across steps.
+
+    Parameters
+    ----------
+    P : scipy.sparse.csc_matrix (n, n)
+        The symmetric cost Hessian (both triangles), constant.
+    A : scipy.sparse.csc_matrix (m, n)
+        The constraint matrix; its pattern is fixed, its values change through ``solve``.
+    **options
+        Solver settings (tolerances, iteration limits, ``time_limit`` in seconds).
+    """
+
+    name: str = "abstract"
+    native: bool = False
+
+    def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
+        self.P = P
+        self.A = A
+        self.options = options
+
+    @abc.abstractmethod
+    def solve(
+        self,
+        q: Array,
+        A_data: Array,
+        l: Array,  # noqa: E741
+        u: Array,
+        x0: Array | None = None,
+        y0: Array | None = None,
+    ) -> QPResult:
+        """Solve with new values.
+
+        Parameters
+        ----------
+        q : ndarray (n,)
+            Linear cost.
+        A_data : ndarray (nnz,)
+            Values of A in the CSC order of the pattern given at construction.
+        l, u : ndarray (m,)
+            Row bounds; +-inf for a free side.
+        x0, y0 : ndarray, optional
+            Warm start: primal (n,) and dual (m,) guesses.
+
+        Returns
+        -------
+        QPResult
+        """
+
+
+BackendFactory = Callable[..., QPBackend]
+"""Builds a backend from the fixed pattern: ``factory(P, A, **options) -> QPBackend``."""

@@ -1,0 +1,101 @@
+"""OSQP with one persistent workspace: set up once, then only value arrays are updated."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import osqp
+from scipy import sparse
+
+from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Array, QPBackend, QPResult
+
+DEFAULTS: dict[str, Any] = {
+    "eps_abs": 1e-5,
+    "eps_rel": 1e-5,
+    "max_iter": 4000,
+    "polishing": False,
+    "warm_starting": True,
+    "verbose": False,
+}
+
+_S = osqp.SolverStatus
+_STATUS = {
+    _S.OSQP_SOLVED: SOLVED,
+    _S.OSQP_SOLVED_INACCURATE: INACCURATE,
+    _S.OSQP_MAX_ITER_REACHED: INACCURATE,
+    _S.OSQP_TIME_LIMIT_REACHED: INACCURATE,
+    _S.OSQP_PRIMAL_INFEASIBLE: INFEASIBLE,
+    _S.OSQP_PRIMAL_INFEASIBLE_INACCURATE: INFEASIBLE,
+    _S.OSQP_DUAL_INFEASIBLE: INFEASIBLE,
+    _S.OSQP_DUAL_INFEASIBLE_INACCURATE: INFEASIBLE,
+}
+
+
+class OSQPBackend(QPBackend):
+    """Native OSQP backend.
+
+    The first solve calls ``setup``; later ones call ``update(q, l, u, Ax)`` and
+    ``warm_start(x, y)`` on the same workspace.
+
+    Parameters
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    **options
+        Any OSQP setting (``eps_abs``, ``eps_rel``, ``max_iter``, ``time_limit`` in seconds, ...);
+        see :data:`DEFAULTS`.
+    """
+
+    name = "osqp"
+    native = True
+
+    def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
+        super().__init__(P, A, **{**DEFAULTS, **options})
+        self._P_upper = sparse.triu(P, format="csc")
+        self._solver: Any = None
+
+    def solve(
+        self,
+        q: Array,
+        A_data: Array,
+        l: Array,  # noqa: E741
+        u: Array,
+        x0: Array | None = None,
+        y0: Array | None = None,
+    ) -> QPResult:
+        """Solve with new values; see :meth:`QPBackend.solve`."""
+        start = time.perf_counter()
+        try:
+            if self._solver is None:
+                self.A.data[:] = A_data
+                solver = osqp.OSQP()
+                solver.setup(self._P_upper, q, self.A, l, u, **self.options)
+                self._solver = solver
+            else:
+                self._solver.update(q=q, l=l, u=u, Ax=A_data)
+            if x0 is not None:
+                self._solver.warm_start(x=x0, y=y0)
+            res = self._solver.solve(raise_error=False)
+        except Exception:  # a solver fault must not escape the control loop
+            wall = time.perf_counter() - start
+            return QPResult(None, None, FAILED, None, wall, wall)
+        wall = time.perf_counter() - start
+        status = _STATUS.get(res.info.status_val, FAILED)
+        x = res.x if status in (SOLVED, INACCURATE) else None
+        y = res.y if x is not None else None
+        own = float(res.info.solve_time + res.info.update_time)
+        return QPResult(
+            None if x is None else np.asarray(x, dtype=float),
+            None if y is None else np.asarray(y, dtype=float),
+            status,
+            int(res.info.iter),
+            own,
+            wall,
+        )
+
+
+def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> OSQPBackend:
+    """Build an :class:`OSQPBackend`."""
+    return OSQPBackend(P, A, **options)

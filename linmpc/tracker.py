@@ -1,0 +1,515 @@
+"""The linear time-varying MPC tracker: one sparse QP per step, one persistent solver.
+
+At every step the unicycle is linearised around a nominal trajectory (the reference, or the
+previous plan shifted by one step), the obstacles become half-planes tangent to them, and only
+the value arrays of the fixed-pattern QP are refilled before the solver is called.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc import defaults
+from linmpc.errors import ConfigError
+from linmpc.model import wrap_angle
+from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.qp.layout import QPWeights, SparseLayout
+from linmpc.reference import Reference
+from linmpc.solvers import make_backend
+from linmpc.solvers.base import INACCURATE, SOLVED
+
+Array = NDArray[np.float64]
+
+LINEARIZE = ("previous", "reference")
+FALLBACK_SHIFTED = "shifted"
+FALLBACK_BRAKE = "brake"
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Settings of :class:`LTVTracker`. Units: metres, seconds, radians.
+
+    Parameters
+    ----------
+    horizon : int
+        N, prediction steps.
+    dt : float
+        Step in seconds; must equal the reference's.
+    v_max, w_max : float
+        Input limits |v| <= v_max (m/s), |w| <= w_max (rad/s).
+    robot_radius : float
+        Robot disc radius in metres.
+    arena : (xmin, ymin, xmax, ymax) or None
+        Box the robot's disc must stay in, metres; None for no box.
+    state_weights : (3,)
+        Q on (x, y, theta) errors.
+    terminal_factor : float
+        Terminal weight P = terminal_factor * Q.
+    input_weights : (2,)
+        R on (v - v_ref, w - w_ref).
+    rate_weights : (2,)
+        S on input changes between stages.
+    energy_weight : float
+        Weight on v^2, the paper's kinetic energy.
+    obstacle_slots : int
+        Obstacle rows per stage (the nearest obstacles fill them).
+    obstacle_margin : float
+        Extra clearance in metres in the cuts.
+    slack_l1, slack_l2 : float
+        Exact and quadratic penalty on the obstacle slacks.
+    linearize : {"previous", "reference"}
+        Nominal trajectory: the shifted previous plan (its last stage reseeded from the
+        reference), or the reference itself.
+    jacobian_min_speed : float
+        Floor on |v| in m/s inside the Jacobians, never above the reference's own speed.
+    max_fallbacks : int
+        Failed solves in a row served from the shifted previous plan before braking.
+    solver : str
+        QP solver name, see :func:`linmpc.available_solvers`.
+    solver_options : mapping
+        Settings passed to the solver backend.
+    """
+
+    horizon: int = defaults.HORIZON
+    dt: float = defaults.DT
+    v_max: float = defaults.V_MAX
+    w_max: float = defaults.W_MAX
+    robot_radius: float = defaults.ROBOT_RADIUS
+    arena: tuple[float, float, float, float] | None = None
+    state_weights: tuple[float, float, float] = defaults.STATE_WEIGHTS
+    terminal_factor: float = defaults.TERMINAL_FACTOR
+    input_weights: tuple[float, float] = defaults.INPUT_WEIGHTS
+    rate_weights: tuple[float, float] = defaults.RATE_WEIGHTS
+    energy_weight: float = defaults.ENERGY_WEIGHT
+    obstacle_slots: int = defaults.OBSTACLE_SLOTS
+    obstacle_margin: float = defaults.OBSTACLE_MARGIN
+    slack_l1: float = defaults.SLACK_L1
+    slack_l2: float = defaults.SLACK_L2
+    linearize: str = defaults.LINEARIZE
+    jacobian_min_speed: float = defaults.JACOBIAN_MIN_SPEED
+    max_fallbacks: int = defaults.MAX_FALLBACKS
+    solver: str = defaults.SOLVER
+    solver_options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("horizon", "obstacle_slots", "max_fallbacks"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer):
+                raise ConfigError(f"{name} must be an integer, got {v!r}")
+        if self.horizon < 1:
+            raise ConfigError(f"horizon must be >= 1, got {self.horizon}")
+        if self.obstacle_slots < 0 or self.max_fallbacks < 0:
+            raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
+        positive = ("dt", "v_max", "w_max")
+        nonneg = (
+            "robot_radius",
+            "terminal_factor",
+            "energy_weight",
+            "obstacle_margin",
+            "slack_l1",
+            "slack_l2",
+            "jacobian_min_speed",
+        )
+        for name in positive + nonneg:
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"{name} must be a finite number, got {v!r}")
+            if (name in positive and v <= 0) or v < 0:
+                raise ConfigError(
+                    f"{name} must be {'> 0' if name in positive else '>= 0'}, got {v!r}"
+                )
+        for name, size in (("state_weights", 3), ("input_weights", 2), ("rate_weights", 2)):
+            w = np.asarray(getattr(self, name), dtype=float)
+            if w.shape != (size,) or not np.isfinite(w).all() or (w < 0).any():
+                raise ConfigError(f"{name} must be {size} finite numbers >= 0, got {w!r}")
+        if min(self.input_weights) + min(self.rate_weights) <= 0 and self.energy_weight <= 0:
+            raise ConfigError("input_weights must be > 0 to keep the QP strictly convex")
+        if self.linearize not in LINEARIZE:
+            raise ConfigError(f"linearize must be one of {LINEARIZE}, got {self.linearize!r}")
+        if self.arena is not None:
+            a = np.asarray(self.arena, dtype=float)
+            if a.shape != (4,) or not np.isfinite(a).all() or a[2] <= a[0] or a[3] <= a[1]:
+                raise ConfigError(f"arena must be (xmin, ymin, xmax, ymax), got {self.arena!r}")
+
+    def weights(self) -> QPWeights:
+        """The QP cost weights these settings give."""
+        q = tuple(float(v) for v in self.state_weights)
+        return QPWeights(
+            state=(q[0], q[1], q[2]),
+            terminal=(
+                q[0] * self.terminal_factor,
+                q[1] * self.terminal_factor,
+                q[2] * self.terminal_factor,
+            ),
+            input=(float(self.input_weights[0]), float(self.input_weights[1])),
+            rate=(float(self.rate_weights[0]), float(self.rate_weights[1])),
+            energy=float(self.energy_weight),
+            slack_l1=float(self.slack_l1),
+            slack_l2=float(self.slack_l2),
+        )
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """What happened at one controller step.
+
+    Attributes
+    ----------
+    t : float
+        Time of the step in seconds.
+    status : str
+        The solver's status: "solved", "inaccurate", "infeasible" or "failed".
+    fallback : str or None
+        None when the new plan was used, "shifted" when the previous plan was, "brake" when the
+        controller stopped the robot.
+    control : ndarray (2,)
+        The input (v, w) returned, within the limits.
+    states : ndarray (N + 1, 3)
+        Predicted states of the plan in use.
+    inputs : ndarray (N, 2)
+        Predicted inputs of the plan in use.
+    fill_time_s : float
+        Seconds spent linearising and filling the QP values.
+    solve_time_s : float
+        The solver's own time in seconds.
+    step_time_s : float
+        Wall time of the whole step in seconds.
+    iterations : int or None
+        Solver iterations, if reported.
+    max_slack : float
+        Largest obstacle slack in the plan, metres (0 when every cut holds).
+    """
+
+    t: float
+    status: str
+    fallback: str | None
+    control: Array
+    states: Array
+    inputs: Array
+    fill_time_s: float
+    solve_time_s: float
+    step_time_s: float
+    iterations: int | None
+    max_slack: float
+
+
+class LTVTracker:
+    """Linear time-varying MPC that tracks a :class:`~linmpc.reference.Reference`.
+
+    Parameters
+    ----------
+    reference : Reference
+        What to track; its dt must equal the controller's.
+    config : MPCConfig, optional
+        Settings; defaults to ``MPCConfig()``.
+    **overrides
+        Fields of :class:`MPCConfig` to change, e.g. ``solver="piqp"`` or ``horizon=40``.
+
+    Examples
+    --------
+    >>> tracker = LTVTracker(reference, solver="osqp")          # doctest: +SKIP
+    >>> u, record = tracker.step(state, t, obstacles)            # doctest: +SKIP
+    """
+
+    def __init__(
+        self, reference: Reference, config: MPCConfig | None = None, **overrides: Any
+    ) -> None:
+        try:
+            cfg = replace(config or MPCConfig(), **overrides)
+        except TypeError as exc:
+            raise ConfigError(f"unknown tracker option: {exc}") from None
+        if not isinstance(reference, Reference):
+            raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
+        if abs(reference.dt - cfg.dt) > 1e-12:
+            raise ConfigError(f"reference dt {reference.dt} differs from the MPC's dt {cfg.dt}")
+        self.config = cfg
+        self.reference = reference
+        N, M = cfg.horizon, cfg.obstacle_slots
+        self.layout = lay = SparseLayout(N, M, cfg.weights(), cfg.dt)
+        self.backend = make_backend(cfg.solver, lay.P, lay.A.copy(), **dict(cfg.solver_options))
+        w = cfg.weights()
+        self._q_state = np.vstack([np.tile(w.state, (N, 1)), w.terminal])
+        self._r_input = np.asarray(w.input, dtype=float)
+        self._s_rate = np.asarray(w.rate, dtype=float)
+        self._q = np.zeros(lay.n)
+        self._q[lay.s_start :] = w.slack_l1
+        self._l = np.zeros(lay.m)
+        self._u = np.zeros(lay.m)
+        self._a_data = np.empty(lay.A.nnz)
+        lim = np.tile([cfg.v_max, cfg.w_max], N)
+        self._l[lay.r_ubox], self._u[lay.r_ubox] = -lim, lim
+        self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
+        self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
+        self._set_box()
+        self._reach = cfg.v_max * cfg.dt * N + cfg.obstacle_margin
+        self._empty = ObstacleSet()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous plan, the warm start and the failure count."""
+        self._plan: tuple[Array, Array] | None = None
+        self._z: Array | None = None
+        self._y: Array | None = None
+        self._t_prev: float | None = None
+        self._u_prev = np.zeros(2)
+        self._failures = 0
+
+    # ------------------------------------------------------------------------------------------
+    def step(
+        self,
+        state: ArrayLike,
+        t: float,
+        obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike = (),
+    ) -> tuple[Array, StepRecord]:
+        """Compute the input for the measured ``state`` at time ``t``.
+
+        Parameters
+        ----------
+        state : array (3,)
+            Measured (x, y, theta) in m, m, rad.
+        t : float
+            Time in seconds on the reference's clock.
+        obstacles : ObstacleSet, iterable of Circle/Box, or array (n, 3)
+            What the robot sees now; discs may move.
+
+        Returns
+        -------
+        control : ndarray (2,)
+            (v, w) in m/s and rad/s, always finite and within the limits.
+        record : StepRecord
+        """
+        start = time.perf_counter()
+        s = self._check_state(state)
+        t = float(t)
+        if not math.isfinite(t):
+            raise ConfigError(f"t must be finite, got {t!r}")
+        obs = (
+            obstacles
+            if isinstance(obstacles, ObstacleSet)
+            else (ObstacleSet(obstacles) if _nonempty(obstacles) else self._empty)
+        )
+        cfg, lay = self.config, self.layout
+        ref_s, ref_u = self.reference.window(t, cfg.horizon)
+        s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
+        bar_s, bar_u = self._nominal(s, t, ref_s, ref_u)
+        self._ref_p0 = ref_s[0, :2]
+        self._fill_dynamics(s, bar_s, bar_u, ref_u)
+        self._fill_obstacles(obs, bar_s, ref_s, t)
+        self._fill_cost(ref_s, ref_u)
+        lay.a_data(out=self._a_data)
+        x0, y0 = self._warm_start()
+        filled = time.perf_counter()
+        res = self.backend.solve(self._q, self._a_data, self._l, self._u, x0, y0)
+        usable = (
+            res.status in (SOLVED, INACCURATE)
+            and res.x is not None
+            and res.x.shape == (lay.n,)
+            and bool(np.isfinite(res.x).all())
+        )
+        fallback: str | None = None
+        if usable:
+            assert res.x is not None
+            z = res.x.copy()
+            states, inputs, slacks = lay.split(z)
+            self._plan = (states.copy(), inputs.copy())
+            self._z = z
+            y_ok = res.y is not None and res.y.shape == (lay.m,) and np.isfinite(res.y).all()
+            self._y = res.y.copy() if y_ok and res.y is not None else None
+            self._failures = 0
+            max_slack = float(slacks.max(initial=0.0))
+        else:
+            fallback = self._fall_back()
+            max_slack = 0.0
+        plan_s, plan_u = (
+            self._plan
+            if self._plan is not None
+            else (np.tile(s, (cfg.horizon + 1, 1)), np.zeros((cfg.horizon, 2)))
+        )
+        u = np.zeros(2) if fallback == FALLBACK_BRAKE else plan_u[0].copy()
+        u = self._clip(u)
+        self._u_prev = u
+        self._t_prev = t
+        end = time.perf_counter()
+        record = StepRecord(
+            t=t,
+            status=res.status,
+            fallback=fallback,
+            control=u.copy(),
+            states=plan_s.copy(),
+            inputs=plan_u.copy(),
+            fill_time_s=filled - start,
+            solve_time_s=res.solve_time_s,
+            step_time_s=end - start,
+            iterations=res.iterations,
+            max_slack=max_slack,
+        )
+        return u, record
+
+    # Steps of one control step ------------------------------------------------------------------
+    def _check_state(self, state: ArrayLike) -> Array:
+        try:
+            s = np.array(state, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ConfigError(f"state must be (x, y, theta) numbers, got {state!r}") from None
+        if s.shape != (3,) or not np.isfinite(s).all():
+            raise ConfigError(f"state must be 3 finite numbers (x, y, theta), got {state!r}")
+        return s
+
+    def _nominal(self, s: Array, t: float, ref_s: Array, ref_u: Array) -> tuple[Array, Array]:
+        """Linearisation trajectory: the shifted previous plan, or the reference."""
+        cfg = self.config
+        follows = (
+            self._plan is not None
+            and self._t_prev is not None
+            and abs(t - self._t_prev - cfg.dt) < 1e-6
+        )
+        if cfg.linearize == "reference" or not follows:
+            return ref_s, ref_u
+        assert self._plan is not None
+        prev_s, prev_u = self._plan
+        bar_s = np.vstack([prev_s[1:], ref_s[-1:]])
+        bar_u = np.vstack([prev_u[1:], ref_u[-1:]])
+        bar_s[0] = s
+        return bar_s, bar_u
+
+    def _fill_dynamics(self, s: Array, bar_s: Array, bar_u: Array, ref_u: Array) -> None:
+        cfg, lay = self.config, self.layout
+        dt = cfg.dt
+        th = bar_s[:-1, 2]
+        v = bar_u[:, 0]
+        # Around v = 0 the heading has no effect on position and the model loses steering. Floor
+        # |v| at the speed the reference, or the distance still to cover, asks for.
+        catch_up = float(np.hypot(*(s[:2] - self._ref_p0))) / (cfg.horizon * dt)
+        floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_u[:, 0]), catch_up))
+        vj = np.where(np.abs(v) < floor, np.where(v < 0, -floor, floor), v)
+        c, sn = np.cos(th), np.sin(th)
+        a02 = -dt * vj * sn
+        a12 = dt * vj * c
+        dyn = lay.dyn_values
+        dyn[:, 1] = -a02
+        dyn[:, 3] = -dt * c
+        dyn[:, 5] = -a12
+        dyn[:, 7] = -dt * sn
+        rhs = self._l[lay.r_dyn].reshape(-1, 3)
+        rhs[:, 0] = -a02 * th
+        rhs[:, 1] = -a12 * th
+        rhs[:, 2] = 0.0
+        self._u[lay.r_dyn] = self._l[lay.r_dyn]
+        self._l[lay.r_init] = s
+        self._u[lay.r_init] = s
+
+    def _fill_obstacles(self, obs: ObstacleSet, bar_s: Array, ref_s: Array, t: float) -> None:
+        cfg, lay = self.config, self.layout
+        N, M = cfg.horizon, cfg.obstacle_slots
+        vals = lay.obs_values
+        lo = self._l[lay.r_obs].reshape(N, M) if M else None
+        if M == 0:
+            return
+        assert lo is not None
+        vals[..., :2] = 0.0
+        lo[:] = -np.inf
+        if len(obs) == 0:
+            return
+        times = t + cfg.dt * np.arange(1, N + 1)
+        heading = ref_s[1:, 2]
+        left = np.column_stack([-np.sin(heading), np.cos(heading)])
+        surface, normal, clearance = obs.nearest(bar_s[1:, :2], times, left)
+        if clearance.shape[1] > M:
+            pick = np.argpartition(clearance, M - 1, axis=1)[:, :M]
+            surface = np.take_along_axis(surface, pick[..., None], axis=1)
+            normal = np.take_along_axis(normal, pick[..., None], axis=1)
+            clearance = np.take_along_axis(clearance, pick, axis=1)
+        k = clearance.shape[1]
+        active = clearance < self._reach
+        offset = np.einsum("nkd,nkd->nk", normal, surface) + cfg.robot_radius + cfg.obstacle_margin
+        vals[:, :k, :2] = np.where(active[..., None], normal, 0.0)
+        lo[:, :k] = np.where(active, offset, -np.inf)
+
+    def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
+        lay = self.layout
+        q = self._q
+        q[: lay.n_states] = (-2.0 * self._q_state * ref_s).ravel()
+        qu = -2.0 * self._r_input * ref_u
+        qu[0] -= 2.0 * self._s_rate * self._u_prev
+        q[lay.u_start : lay.s_start] = qu.ravel()
+
+    def _set_box(self) -> None:
+        """Arena rows, constant: the box is soft (an exact penalty) so the QP stays feasible
+        when linearisation error or a disturbance puts a predicted stage outside it."""
+        cfg, lay = self.config, self.layout
+        lo = np.full((cfg.horizon, 4), -np.inf)
+        hi = np.full((cfg.horizon, 4), np.inf)
+        if cfg.arena is not None:
+            r = cfg.robot_radius
+            xmin, ymin, xmax, ymax = (float(v) for v in cfg.arena)
+            lo[:, 0], hi[:, 1], lo[:, 2], hi[:, 3] = xmin + r, xmax - r, ymin + r, ymax - r
+        self._l[lay.r_pbox] = lo.ravel()
+        self._u[lay.r_pbox] = hi.ravel()
+
+    def _warm_start(self) -> tuple[Array | None, Array | None]:
+        """The previous solution shifted by one stage (the last stage repeated)."""
+        if self._z is None:
+            return None, None
+        lay = self.layout
+        x0 = np.empty_like(self._z)
+        _shift(self._z[: lay.n_states], x0[: lay.n_states], 3)
+        _shift(self._z[lay.u_start : lay.s_start], x0[lay.u_start : lay.s_start], 2)
+        _shift(self._z[lay.s_start :], x0[lay.s_start :], lay.M + 1)
+        if self._y is None:
+            return x0, None
+        y0 = np.empty_like(self._y)
+        y0[lay.r_init] = self._y[lay.r_init]
+        for rows, width in (
+            (lay.r_dyn, 3),
+            (lay.r_ubox, 2),
+            (lay.r_pbox, 4),
+            (lay.r_sbox, lay.M + 1),
+            (lay.r_obs, max(lay.M, 1)),
+        ):
+            _shift(self._y[rows], y0[rows], width)
+        return x0, y0
+
+    def _fall_back(self) -> str:
+        """Serve the previous plan shifted by one step, or brake after too many failures."""
+        self._failures += 1
+        self._z = None
+        self._y = None
+        if self._plan is None or self._failures > self.config.max_fallbacks:
+            return FALLBACK_BRAKE
+        prev_s, prev_u = self._plan
+        self._plan = (
+            np.vstack([prev_s[1:], prev_s[-1:]]),
+            np.vstack([prev_u[1:], np.zeros((1, 2))]),
+        )
+        return FALLBACK_SHIFTED
+
+    def _clip(self, u: Array) -> Array:
+        cfg = self.config
+        u = np.where(np.isfinite(u), u, 0.0)
+        return np.array(
+            [np.clip(u[0], -cfg.v_max, cfg.v_max), np.clip(u[1], -cfg.w_max, cfg.w_max)]
+        )
+
+
+def _shift(src: Array, dst: Array, width: int) -> None:
+    """Copy stage blocks of ``width`` one stage earlier, repeating the last block."""
+    if src.size == 0:
+        return
+    dst[:-width] = src[width:]
+    dst[-width:] = src[-width:]
+
+
+def _nonempty(obstacles: object) -> bool:
+    if isinstance(obstacles, np.ndarray):
+        return obstacles.size > 0
+    try:
+        return len(obstacles) > 0  # type: ignore[arg-type]
+    except TypeError:
+        return True

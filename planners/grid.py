@@ -1,0 +1,225 @@
+"""Occupancy grids: the map the planner searches.
+
+A grid is a boolean array (``True`` = blocked) with a resolution in metres per cell and the world
+position of the outer corner of cell (0, 0). Row index grows with y, column index with x, so the
+centre of cell ``(r, c)`` is ``origin + ((c + 0.5) * resolution, (r + 0.5) * resolution)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
+
+Circle = tuple[float, float, float]
+"""A disc as ``(x, y, radius)`` in metres."""
+Rectangle = tuple[float, float, float, float]
+"""An axis-aligned box as ``(x0, y0, x1, y1)`` in metres."""
+
+MAX_CELLS = 50_000_000
+"""Largest grid accepted, in cells; protects against a typo that asks for terabytes."""
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class OccupancyGrid:
+    """A 2-D occupancy grid.
+
+    Parameters
+    ----------
+    occupied : ndarray of bool, shape (rows, cols)
+        ``True`` where a cell is blocked. Row index grows with y.
+    resolution : float
+        Cell size in metres per cell.
+    origin : tuple of float
+        World (x, y) in metres of the outer corner of cell (0, 0).
+    """
+
+    occupied: NDArray[np.bool_]
+    resolution: float
+    origin: tuple[float, float] = field(default=(0.0, 0.0))
+
+    def __post_init__(self) -> None:
+        occ = np.asarray(self.occupied)
+        if occ.ndim != 2 or occ.shape[0] < 1 or occ.shape[1] < 1:
+            raise ValueError(f"occupied must be a non-empty 2-D array, got shape {occ.shape}")
+        if occ.size > MAX_CELLS:
+            raise ValueError(f"grid of {occ.shape} cells exceeds the cap of {MAX_CELLS} cells")
+        res = _finite("resolution", self.resolution)
+        if res <= 0:
+            raise ValueError(f"resolution must be > 0 m, got {self.resolution!r}")
+        ox = _finite("origin x", self.origin[0])
+        oy = _finite("origin y", self.origin[1])
+        occ = np.ascontiguousarray(occ, dtype=bool)
+        occ.setflags(write=False)
+        object.__setattr__(self, "occupied", occ)
+        object.__setattr__(self, "resolution", res)
+        object.__setattr__(self, "origin", (ox, oy))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the grid."""
+        rows, cols = self.occupied.shape
+        return int(rows), int(cols)
+
+    @classmethod
+    def from_shapes(
+        cls,
+        width: float,
+        height: float,
+        resolution: float,
+        circles: Iterable[Sequence[float]] = (),
+        rectangles: Iterable[Sequence[float]] = (),
+    ) -> OccupancyGrid:
+        """Rasterise discs and boxes onto a ``width`` x ``height`` metre arena at the origin.
+
+        A cell is blocked when its square overlaps a shape (a conservative rasterisation: a free
+        cell is free everywhere inside it).
+
+        Parameters
+        ----------
+        width, height : float
+            Size of the arena in metres; the grid covers ``[0, width] x [0, height]``.
+        resolution : float
+            Cell size in metres.
+        circles : iterable of (x, y, radius)
+            Discs in metres.
+        rectangles : iterable of (x0, y0, x1, y1)
+            Axis-aligned boxes in metres (corners in any order).
+
+        Returns
+        -------
+        OccupancyGrid
+        """
+        w = _finite("width", width)
+        h = _finite("height", height)
+        res = _finite("resolution", resolution)
+        if w <= 0 or h <= 0:
+            raise ValueError(f"width and height must be > 0 m, got {width!r} x {height!r}")
+        if res <= 0:
+            raise ValueError(f"resolution must be > 0 m, got {resolution!r}")
+        cols = max(1, math.ceil(w / res - 1e-9))
+        rows = max(1, math.ceil(h / res - 1e-9))
+        if rows * cols > MAX_CELLS:
+            raise ValueError(
+                f"a {w} x {h} m arena at resolution {res} m needs {rows * cols} cells, "
+                f"above the cap of {MAX_CELLS}"
+            )
+        occ = np.zeros((rows, cols), dtype=bool)
+        x_lo = np.arange(cols) * res
+        y_lo = np.arange(rows) * res
+        for i, circle in enumerate(circles):
+            cx, cy, r = (_finite(f"circles[{i}][{j}]", v) for j, v in enumerate(circle))
+            if r < 0:
+                raise ValueError(f"circles[{i}] radius must be >= 0 m, got {r}")
+            # Distance from the centre to the nearest point of each cell square.
+            dx = np.maximum(np.maximum(x_lo - cx, cx - (x_lo + res)), 0.0)
+            dy = np.maximum(np.maximum(y_lo - cy, cy - (y_lo + res)), 0.0)
+            occ |= (dy[:, None] ** 2 + dx[None, :] ** 2) < r * r
+        for i, rect in enumerate(rectangles):
+            x0, y0, x1, y1 = (_finite(f"rectangles[{i}][{j}]", v) for j, v in enumerate(rect))
+            x0, x1 = min(x0, x1), max(x0, x1)
+            y0, y1 = min(y0, y1), max(y0, y1)
+            cx_hit = (x_lo < x1) & (x_lo + res > x0)
+            cy_hit = (y_lo < y1) & (y_lo + res > y0)
+            occ |= cy_hit[:, None] & cx_hit[None, :]
+        return cls(occ, res, (0.0, 0.0))
+
+    def inflate(self, radius: float, *, border: bool = False) -> OccupancyGrid:
+        """Block every cell whose centre lies within ``radius`` metres of a blocked cell's centre.
+
+        Uses the exact Euclidean distance transform of :mod:`scipy.ndimage`.
+
+        Parameters
+        ----------
+        radius : float
+            Inflation radius in metres (typically the robot radius plus a margin).
+        border : bool
+            Also keep ``radius`` away from the grid's outer edge, as if it were a wall.
+
+        Returns
+        -------
+        OccupancyGrid
+            A new grid; this one is unchanged.
+        """
+        r = _finite("radius", radius)
+        if r < 0:
+            raise ValueError(f"inflation radius must be >= 0 m, got {radius!r}")
+        if r == 0 or not (border or self.occupied.any()):
+            return OccupancyGrid(self.occupied.copy(), self.resolution, self.origin)
+        free = np.pad(~self.occupied, 1, constant_values=False) if border else ~self.occupied
+        dist = ndimage.distance_transform_edt(free, sampling=self.resolution)
+        if border:
+            # The pad cell's centre is half a cell beyond the edge; measure from the edge itself.
+            dist = dist[1:-1, 1:-1]
+            rows, cols = self.shape
+            edge = (
+                np.minimum.outer(
+                    np.minimum(np.arange(rows), np.arange(rows)[::-1]),
+                    np.minimum(np.arange(cols), np.arange(cols)[::-1]),
+                )
+                + 0.5
+            )
+            dist = np.minimum(dist, edge * self.resolution)
+        return OccupancyGrid(np.asarray(dist <= r + 1e-12), self.resolution, self.origin)
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        """The (row, col) of the cell that contains world point (x, y), in metres.
+
+        The result may lie outside the grid; check it with :meth:`contains`.
+        """
+        col = math.floor((x - self.origin[0]) / self.resolution)
+        row = math.floor((y - self.origin[1]) / self.resolution)
+        return row, col
+
+    def contains(self, cell: Sequence[int]) -> bool:
+        """Whether ``cell`` = (row, col) lies inside the grid."""
+        rows, cols = self.shape
+        return 0 <= cell[0] < rows and 0 <= cell[1] < cols
+
+    def centers(self, cells: ArrayLike) -> NDArray[np.float64]:
+        """World (x, y) in metres of the centres of ``cells``, a (k, 2) array of (row, col)."""
+        rc = np.asarray(cells, dtype=float).reshape(-1, 2)
+        x = self.origin[0] + (rc[:, 1] + 0.5) * self.resolution
+        y = self.origin[1] + (rc[:, 0] + 0.5) * self.resolution
+        return np.column_stack([x, y])
+
+    def nearest_free(self, cell: Sequence[int], max_distance: float) -> tuple[int, int] | None:
+        """The free cell nearest to ``cell`` within ``max_distance`` metres, or None.
+
+        Parameters
+        ----------
+        cell : (row, col)
+            A cell inside the grid.
+        max_distance : float
+            Search radius in metres.
+        """
+        row, col = int(cell[0]), int(cell[1])
+        if not self.occupied[row, col]:
+            return row, col
+        reach = max(1, math.ceil(max_distance / self.resolution))
+        rows, cols = self.shape
+        r0, r1 = max(0, row - reach), min(rows, row + reach + 1)
+        c0, c1 = max(0, col - reach), min(cols, col + reach + 1)
+        window = self.occupied[r0:r1, c0:c1]
+        free_r, free_c = np.nonzero(~window)
+        if free_r.size == 0:
+            return None
+        d2 = (free_r + r0 - row) ** 2 + (free_c + c0 - col) ** 2
+        best = int(np.argmin(d2))
+        if math.sqrt(float(d2[best])) * self.resolution > max_distance:
+            return None
+        return int(free_r[best] + r0), int(free_c[best] + c0)

@@ -1,0 +1,169 @@
+"""A* against an independent reference: scipy's csgraph Dijkstra on the same move graph."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from planners import NoPathError, OccupancyGrid, astar, path_length
+
+SQRT2 = math.sqrt(2.0)
+
+
+def move_graph(occ: np.ndarray, diagonal: bool, corner_cutting: bool) -> csr_matrix:
+    """The grid's move graph, built cell by cell from the contract's rule (not from astar)."""
+    rows, cols = occ.shape
+    src, dst, w = [], [], []
+    for r in range(rows):
+        for c in range(cols):
+            if occ[r, c]:
+                continue
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    if (dr, dc) == (0, 0) or (not diagonal and dr and dc):
+                        continue
+                    rr, cc = r + dr, c + dc
+                    if not (0 <= rr < rows and 0 <= cc < cols) or occ[rr, cc]:
+                        continue
+                    if dr and dc and not corner_cutting and (occ[r + dr, c] or occ[r, c + dc]):
+                        continue
+                    src.append(r * cols + c)
+                    dst.append(rr * cols + cc)
+                    w.append(SQRT2 if dr and dc else 1.0)
+    return csr_matrix((w, (src, dst)), shape=(rows * cols, rows * cols))
+
+
+@st.composite
+def grids(draw: st.DrawFn) -> tuple[np.ndarray, tuple[int, int], tuple[int, int]]:
+    rows = draw(st.integers(2, 14))
+    cols = draw(st.integers(2, 14))
+    density = draw(st.floats(0.0, 0.45))
+    seed = draw(st.integers(0, 2**31 - 1))
+    occ = np.random.default_rng(seed).random((rows, cols)) < density
+    free = np.argwhere(~occ)
+    if len(free) == 0:
+        occ[0, 0] = False
+        free = np.argwhere(~occ)
+    i = draw(st.integers(0, len(free) - 1))
+    j = draw(st.integers(0, len(free) - 1))
+    return occ, tuple(free[i]), tuple(free[j])
+
+
+def check_path(occ: np.ndarray, cells: np.ndarray, corner_cutting: bool, diagonal: bool) -> None:
+    assert not occ[cells[:, 0], cells[:, 1]].any(), "a path cell is blocked"
+    steps = np.diff(cells, axis=0)
+    assert (np.abs(steps).max(axis=1) == 1).all(), "consecutive cells are not 8-adjacent"
+    if not diagonal:
+        assert (np.abs(steps).sum(axis=1) == 1).all(), "a diagonal step on a 4-connected grid"
+    if not corner_cutting:
+        for (r, c), (dr, dc) in zip(cells[:-1], steps, strict=True):
+            if dr and dc:
+                assert not occ[r + dr, c] and not occ[r, c + dc], "a step cuts a corner"
+
+
+@settings(max_examples=250)
+@given(grids(), st.sampled_from(["octile", "euclidean", "zero"]), st.booleans())
+def test_length_matches_dijkstra(case, heuristic, corner_cutting):
+    occ, start, goal = case
+    res = 0.5
+    grid = OccupancyGrid(occ, res)
+    graph = move_graph(occ, True, corner_cutting)
+    cols = occ.shape[1]
+    expected = dijkstra(graph, indices=start[0] * cols + start[1])[goal[0] * cols + goal[1]]
+    if not np.isfinite(expected):
+        with pytest.raises(NoPathError):
+            astar(grid, start, goal, heuristic=heuristic, corner_cutting=corner_cutting)
+        return
+    path = astar(grid, start, goal, heuristic=heuristic, corner_cutting=corner_cutting)
+    assert path.length == pytest.approx(expected * res, abs=1e-9)
+    assert tuple(path.cells[0]) == start and tuple(path.cells[-1]) == goal
+    assert path.length == pytest.approx(path_length(path.cells, res))
+    check_path(occ, path.cells, corner_cutting, True)
+    assert path.expanded >= 1
+
+
+@settings(max_examples=80)
+@given(grids())
+def test_manhattan_is_four_connected_and_optimal(case):
+    occ, start, goal = case
+    grid = OccupancyGrid(occ, 1.0)
+    cols = occ.shape[1]
+    expected = dijkstra(move_graph(occ, False, False), indices=start[0] * cols + start[1])[
+        goal[0] * cols + goal[1]
+    ]
+    if not np.isfinite(expected):
+        with pytest.raises(NoPathError):
+            astar(grid, start, goal, heuristic="manhattan")
+        return
+    path = astar(grid, start, goal, heuristic="manhattan")
+    assert path.length == pytest.approx(expected)
+    check_path(occ, path.cells, False, False)
+
+
+@settings(max_examples=80)
+@given(grids(), st.floats(1.0, 3.0))
+def test_weighted_astar_is_bounded(case, weight):
+    occ, start, goal = case
+    grid = OccupancyGrid(occ, 1.0)
+    try:
+        best = astar(grid, start, goal).length
+    except NoPathError:
+        return
+    path = astar(grid, start, goal, weight=weight)
+    assert best - 1e-9 <= path.length <= weight * best + 1e-9
+    check_path(occ, path.cells, False, True)
+
+
+def test_heuristics_expand_fewer_nodes_than_dijkstra_in_open_space():
+    grid = OccupancyGrid(np.zeros((60, 60), dtype=bool), 1.0)
+    dij = astar(grid, (0, 0), (59, 59), heuristic="zero")
+    octile = astar(grid, (0, 0), (59, 59), heuristic="octile")
+    assert octile.length == pytest.approx(dij.length) == pytest.approx(59 * SQRT2)
+    assert octile.expanded < dij.expanded / 10
+
+
+@pytest.mark.parametrize(
+    ("start", "goal", "match"),
+    [
+        ((5, 0), (0, 0), "start .* outside"),
+        ((0, 0), (0, 9), "goal .* outside"),
+        ((1, 1), (0, 0), "start .* blocked"),
+        ((0, 0), (-1, 0), "goal .* outside"),
+    ],
+)
+def test_bad_cells_raise_value_error(start, goal, match):
+    occ = np.zeros((3, 3), dtype=bool)
+    occ[1, 1] = True
+    with pytest.raises(ValueError, match=match):
+        astar(OccupancyGrid(occ, 1.0), start, goal)
+
+
+def test_bad_arguments():
+    grid = OccupancyGrid(np.zeros((3, 3), dtype=bool), 1.0)
+    with pytest.raises(ValueError, match="heuristic"):
+        astar(grid, (0, 0), (2, 2), heuristic="chebyshev")
+    with pytest.raises(ValueError, match="weight"):
+        astar(grid, (0, 0), (2, 2), weight=0.5)
+    with pytest.raises(ValueError, match="weight"):
+        astar(grid, (0, 0), (2, 2), weight=float("nan"))
+
+
+def test_wall_without_gap_raises_no_path():
+    occ = np.zeros((5, 5), dtype=bool)
+    occ[:, 2] = True
+    with pytest.raises(NoPathError):
+        astar(OccupancyGrid(occ, 1.0), (0, 0), (4, 4))
+
+
+def test_diagonal_gap_is_closed_without_corner_cutting():
+    occ = np.array([[0, 1], [1, 0]], dtype=bool)
+    grid = OccupancyGrid(occ, 1.0)
+    with pytest.raises(NoPathError):
+        astar(grid, (0, 0), (1, 1))
+    assert astar(grid, (0, 0), (1, 1), corner_cutting=True).length == pytest.approx(SQRT2)

@@ -1,0 +1,188 @@
+"""The command line and scenario files: the demo, determinism, the JSON contract, bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from linmpc.cli import main, paper_scenario_path
+from linmpc.metrics import RESULT_KEYS, TIMING_KEYS
+
+GOOD = """
+name = "tiny"
+[arena]
+width = 20.0
+height = 12.0
+[start]
+x = 2.0
+y = 2.0
+theta = 0.0
+[goal]
+x = 17.0
+y = 9.0
+[[obstacles]]
+x = 9.0
+y = 5.0
+radius = 1.5
+[[rectangles]]
+x0 = 12.0
+y0 = 0.0
+x1 = 13.0
+y1 = 6.0
+[[surprises]]
+on_path = 0.3
+radius = 0.6
+[sim]
+max_time = 60.0
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def run_cli(args, capsys):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_run_writes_complete_deterministic_json(tmp_path, capsys):
+    scen = write(tmp_path, GOOD)
+    results = []
+    for i in range(2):
+        out = tmp_path / f"r{i}.json"
+        code, stdout, err = run_cli(["run", scen, "--json", out, "--no-plots"], capsys)
+        assert code == 0, err
+        assert "tiny" in stdout
+        results.append(json.loads(out.read_text()))
+    a, b = results
+    assert list(a) == list(RESULT_KEYS)
+    for key in TIMING_KEYS:
+        assert set(a[key]) == {"median", "p95", "max"}
+        a.pop(key), b.pop(key)
+    assert a == b
+    assert a["reached_goal"] is True
+    assert a["collisions"] == 0
+    assert a["min_clearance_m"] >= 0.0
+    assert a["limit_violation"] == 0.0
+    assert a["max_abs_v"] <= 2.0 and a["max_abs_w"] <= 0.7853981633974483
+    assert a["controller"] == "ltv" and a["solver"] == "osqp" and a["horizon"] == 20
+    assert (
+        sum(
+            v
+            for k, v in a["status_counts"].items()
+            if k in ("solved", "inaccurate", "infeasible", "failed")
+        )
+        == a["steps"]
+    )
+
+
+def test_run_options(tmp_path, capsys):
+    scen = write(tmp_path, GOOD)
+    out = tmp_path / "r.json"
+    code, _, err = run_cli(
+        [
+            "run",
+            scen,
+            "--json",
+            out,
+            "--horizon",
+            "12",
+            "--solver",
+            "qpsolvers:osqp",
+            "--out",
+            tmp_path / "figs",
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    res = json.loads(out.read_text())
+    assert res["horizon"] == 12 and res["solver"] == "qpsolvers:osqp"
+    for name in (
+        "fig2_path.png",
+        "fig4_trajectory.png",
+        "fig7_8_velocities.png",
+        "fig9_energy.png",
+        "fig10_error.png",
+        "result.json",
+    ):
+        assert (tmp_path / "figs" / name).stat().st_size > 0
+
+
+def test_demo_reaches_the_goal(tmp_path, capsys):
+    code, out, err = run_cli(["demo", "--out", tmp_path, "--no-plots"], capsys)
+    assert code == 0, err
+    res = json.loads((tmp_path / "result.json").read_text())
+    assert res["scenario"] == "paper" and res["reached_goal"] and res["collisions"] == 0
+    assert "tracking RMSE" in out
+
+
+def test_solvers_lists_native_and_generic(capsys):
+    code, out, _ = run_cli(["solvers"], capsys)
+    assert code == 0
+    assert "osqp" in out and "native" in out and "qpsolvers:NAME" in out
+
+
+BAD = [
+    ("not toml [[[", "not valid TOML"),
+    (GOOD.replace("[start]\nx = 2.0\ny = 2.0\ntheta = 0.0\n", ""), r"missing \[start\]"),
+    (GOOD.replace("width = 20.0", 'width = "wide"'), "arena.width must be a number"),
+    (GOOD.replace("width = 20.0", "width = nan"), "arena.width must be finite"),
+    (GOOD.replace("radius = 1.5", "radius = -1.5"), r"obstacles\[0\].radius must be > 0"),
+    (GOOD + "[mpc]\nhorizon = 0\n", "mpc.horizon must be >= 1"),
+    (GOOD + '[mpc]\nsolver = "nosuch"\n', "unknown or uninstalled solver 'nosuch'"),
+    (
+        GOOD.replace("x = 2.0\ny = 2.0", "x = 9.0\ny = 5.0"),
+        r"start \(9, 5\) is inside obstacles\[0\]",
+    ),
+    (GOOD.replace("x = 17.0", "x = 25.0"), r"goal \(25, 9\) is outside"),
+    (GOOD.replace("x = 2.0\ny = 2.0", "x = -1.0\ny = 2.0"), r"start \(-1, 2\) is outside"),
+    (GOOD + "[[rectangles]]\nx0 = 14.0\ny0 = 0.0\nx1 = 15.0\ny1 = 12.0\n", "unreachable"),
+    (GOOD.replace("[goal]", "[goal]\ncolour = 1"), "unknown key goal.colour"),
+    (GOOD.replace("width = 20.0", "width = true"), "arena.width must be a number"),
+    (GOOD.replace("on_path = 0.3", "on_path = 1.5"), r"surprises\[0\].on_path must be in"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD)
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, text, message):
+    import re
+
+    scen = write(tmp_path, text)
+    code, _, err = run_cli(["run", scen, "--no-plots"], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert re.search(message, lines[0]), lines[0]
+    assert "Traceback" not in err
+
+
+def test_usage_errors_exit_2(tmp_path, capsys):
+    assert run_cli(["run"], capsys)[0] == 2
+    assert run_cli(["run", tmp_path / "missing.toml"], capsys)[0] == 2
+    assert run_cli(["run", write(tmp_path, GOOD), "--horizon", "0"], capsys)[0] == 2
+    assert run_cli(["frobnicate"], capsys)[0] == 2
+
+
+def test_console_script_and_paper_file():
+    assert paper_scenario_path().is_file()
+    proc = subprocess.run(
+        [sys.executable, "-m", "linmpc.cli", "solvers"], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0 and "osqp" in proc.stdout
+
+
+def test_import_stays_light():
+    code = (
+        "import sys, linmpc; heavy = [m for m in ('qpsolvers', 'matplotlib', 'casadi', "
+        "'planners', 'linmpc.sim', 'piqp', 'proxsuite') if m in sys.modules]; print(heavy)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "[]"

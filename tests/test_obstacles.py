@@ -1,0 +1,81 @@
+"""Obstacles: nearest points, normals and clearance against brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from linmpc import Box, Circle, ConfigError, ObstacleSet
+
+coord = st.floats(-10, 10)
+
+
+def _box_boundary(b: Box, n: int = 4000) -> np.ndarray:
+    t = np.linspace(0, 1, n)
+    return np.vstack(
+        [
+            np.column_stack([b.x0 + t * (b.x1 - b.x0), np.full(n, b.y0)]),
+            np.column_stack([b.x0 + t * (b.x1 - b.x0), np.full(n, b.y1)]),
+            np.column_stack([np.full(n, b.x0), b.y0 + t * (b.y1 - b.y0)]),
+            np.column_stack([np.full(n, b.x1), b.y0 + t * (b.y1 - b.y0)]),
+        ]
+    )
+
+
+@settings(max_examples=80)
+@given(
+    coord,
+    coord,
+    coord,
+    coord,
+    st.floats(0.1, 3),
+    st.floats(-1, 1),
+    st.floats(-1, 1),
+    st.floats(0, 5),
+)
+def test_circle_clearance_and_cut(px, py, cx, cy, r, vx, vy, t):
+    c = Circle(cx, cy, r, (vx, vy))
+    q, n, d = ObstacleSet([c]).nearest([[px, py]], [t])
+    centre = np.array(c.center_at(t))
+    dist = np.hypot(px - centre[0], py - centre[1])
+    assert d[0, 0] == pytest.approx(dist - r, abs=1e-9)
+    assert np.linalg.norm(n[0, 0]) == pytest.approx(1.0)
+    assert np.linalg.norm(q[0, 0] - centre) == pytest.approx(r)
+    # The tangent half-plane through q contains the whole disc on its other side.
+    ang = np.linspace(0, 2 * np.pi, 721)
+    disc = centre + r * np.column_stack([np.cos(ang), np.sin(ang)])
+    assert (disc @ n[0, 0] <= q[0, 0] @ n[0, 0] + 1e-9).all()
+
+
+@settings(max_examples=80)
+@given(coord, coord, coord, coord, coord, coord)
+def test_box_clearance_matches_boundary_sampling(px, py, x0, y0, x1, y1):
+    if abs(x1 - x0) < 0.05 or abs(y1 - y0) < 0.05:
+        return
+    b = Box(x0, y0, x1, y1)
+    q, n, d = ObstacleSet([b]).nearest([[px, py]], [0.0])
+    bd = np.linalg.norm(_box_boundary(b) - [px, py], axis=1).min()
+    inside = b.x0 < px < b.x1 and b.y0 < py < b.y1
+    assert d[0, 0] == pytest.approx(-bd if inside else bd, abs=5e-3)
+    # The cut keeps every corner of the box on the obstacle side.
+    corners = np.array([[b.x0, b.y0], [b.x1, b.y0], [b.x0, b.y1], [b.x1, b.y1]])
+    assert (corners @ n[0, 0] <= q[0, 0] @ n[0, 0] + 1e-9).all()
+
+
+def test_fallback_normal_at_centre():
+    _, n, d = ObstacleSet([Circle(1, 1, 0.5)]).nearest([[1, 1]], [0.0], [[0.0, 1.0]])
+    np.testing.assert_allclose(n[0, 0], [0, 1])
+    assert d[0, 0] == pytest.approx(-0.5)
+
+
+def test_array_input_and_errors():
+    obs = ObstacleSet(np.array([[0, 0, 1], [5, 5, 2]]))
+    assert len(obs) == 2
+    with pytest.raises(ConfigError, match="radius"):
+        Circle(0, 0, -1)
+    with pytest.raises(ConfigError, match="finite"):
+        Circle(0, float("nan"), 1)
+    with pytest.raises(ConfigError, match="obstacles"):
+        ObstacleSet(["nope"])

@@ -1,0 +1,34 @@
+"""The README's promises: the embedding example runs, the solver table is complete."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _python_blocks() -> list[str]:
+    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+
+
+def test_embedding_example_is_short_and_runs(capsys):
+    blocks = _python_blocks()
+    assert blocks, "README has no python example"
+    code = blocks[0]
+    assert len(code.strip().splitlines()) <= 15
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "solved" in out
+    final = [float(v) for v in re.findall(r"-?\d+\.\d+|-?\d+", out.split("]")[0])]
+    assert final[0] == pytest.approx(10.0, abs=0.3) and final[1] == pytest.approx(8.0, abs=0.3)
+
+
+def test_solver_table_names_every_native_backend():
+    from linmpc.solvers import NATIVE_MODULES
+
+    text = README.read_text()
+    for name in NATIVE_MODULES:
+        assert f"| `{name}` |" in text
