@@ -161,13 +161,150 @@ class ObstacleSet:
         clearance = np.concatenate([d for _, _, d in parts], axis=1)
         return surface, normal, clearance
 
+    def cuts(
+        self,
+        points: ArrayLike,
+        headings: ArrayLike,
+        times: ArrayLike,
+        position: ArrayLike,
+        inflation: float,
+        arena: tuple[float, float, float, float] | None = None,
+    ) -> tuple[Array, Array, Array]:
+        """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
+
+        Each cut is tangent to the obstacle grown by ``inflation``. For a box it is taken at the
+        point nearest to the nominal point. For a disc it is taken at the nominal point's radial
+        direction, unless the nominal point is inside the grown disc or that direction has not yet
+        turned round the disc, on the passing side, past the tangent through the robot's own
+        position; then that tangent is used. So a cut
+        never excludes both the robot (outside the grown disc) and its nominal point, and a robot
+        facing a disc slides past it along the tangent instead of stalling in front of it.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Nominal positions of the stages, metres.
+        headings : array (P,)
+            Nominal headings of the stages, rad (travel direction).
+        times : array (P,)
+            Times of the stages, seconds.
+        position : array (2,)
+            The robot's measured position, metres.
+        inflation : float
+            Robot radius plus safety margin, metres.
+        arena : (xmin, ymin, xmax, ymax), optional
+            Used to choose the side with more room when the nominal runs through a disc's centre.
+
+        Returns
+        -------
+        normal : ndarray (P, n, 2)
+            Unit normals pointing away from the obstacles.
+        offset : ndarray (P, n)
+            Right-hand sides b, metres.
+        clearance : ndarray (P, n)
+            Clearance of each nominal point from each obstacle, metres (negative inside).
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        h = np.asarray(headings, dtype=float).reshape(-1)
+        direction = np.column_stack([np.cos(h), np.sin(h)])
+        left = np.column_stack([-direction[:, 1], direction[:, 0]])
+        surface, normal, clearance = self.nearest(p, times, left)
+        nc = len(self.circles)
+        if nc:
+            normal[:, :nc] = self._turn_towards_side(
+                p,
+                direction,
+                np.asarray(times, dtype=float).reshape(-1),
+                np.asarray(position, dtype=float).reshape(2),
+                float(inflation),
+                normal[:, :nc],
+                clearance[:, :nc],
+                arena,
+            )
+        offset = np.einsum("pnd,pnd->pn", normal, surface) + inflation
+        if nc:
+            centre = self._centres(np.asarray(times, dtype=float).reshape(-1))
+            offset[:, :nc] = (
+                np.einsum("pnd,pnd->pn", normal[:, :nc], centre) + self._r[None, :] + inflation
+            )
+        return normal, offset, clearance
+
+    def _centres(self, t: Array) -> Array:
+        c = self._c
+        return np.asarray(c[None, :, 0:2] + c[None, :, 2:4] * (t[:, None, None] - c[None, :, 4:5]))
+
+    def _turn_towards_side(
+        self,
+        p: Array,
+        direction: Array,
+        t: Array,
+        position: Array,
+        inflation: float,
+        radial: Array,
+        clearance: Array,
+        arena: tuple[float, float, float, float] | None,
+    ) -> Array:
+        centre = self._centres(t)
+        grown = self._r[None, :] + inflation
+        side = self._passing_side(p, direction, centre, clearance, grown, arena)
+        rel0 = position[None, None, :] - centre
+        d0 = np.hypot(rel0[..., 0], rel0[..., 1])
+        phi0 = np.arctan2(rel0[..., 1], rel0[..., 0])
+        reach = np.arccos(np.clip(grown / np.maximum(d0, 1e-12), 0.0, 1.0))
+        phi = np.arctan2(radial[..., 1], radial[..., 0])
+        rel = side[None, :] * _wrap(phi - phi0)
+        # A nominal point inside the grown disc says little about where to pass: use the tangent.
+        turn = (rel < reach) | (clearance < inflation)
+        psi = np.where(turn, phi0 + side[None, :] * reach, phi)
+        return np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+
+    def _passing_side(
+        self,
+        p: Array,
+        direction: Array,
+        centre: Array,
+        clearance: Array,
+        grown: Array,
+        arena: tuple[float, float, float, float] | None,
+    ) -> Array:
+        """+1 to pass a disc turning counter-clockwise round it (on its right), -1 clockwise.
+
+        Read off the nominal trajectory where it comes closest; where it runs through the centre,
+        take the side with more room from the other obstacles and the arena walls.
+        """
+        nc = centre.shape[1]
+        k = np.argmin(clearance, axis=0)
+        cols = np.arange(nc)
+        d = direction[k]
+        rel = p[k] - centre[k, cols]
+        cross = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0]
+        side = -np.sign(cross)
+        tied = np.abs(cross) < 1e-3 * np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-9)
+        for j in np.flatnonzero(tied):
+            lft = np.array([-d[j, 1], d[j, 0]])
+            cand = centre[k[j], j] + np.outer([1.0, -1.0], lft) * (grown[0, j] + 0.5)
+            room = self.clearance(cand, np.full(2, 0.0))
+            room[:, j] = np.inf
+            free = room.min(axis=1, initial=np.inf)
+            if arena is not None:
+                walls = np.column_stack(
+                    [
+                        cand[:, 0] - arena[0],
+                        arena[2] - cand[:, 0],
+                        cand[:, 1] - arena[1],
+                        arena[3] - cand[:, 1],
+                    ]
+                )
+                free = np.minimum(free, walls.min(axis=1))
+            side[j] = -1.0 if free[0] >= free[1] else 1.0
+        return side
+
     def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
         """Clearance (P, n) in metres of each obstacle from each point; negative inside."""
         return self.nearest(points, times)[2]
 
     def _circle_part(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
-        c = self._c
-        centre = c[None, :, 0:2] + c[None, :, 2:4] * (t[:, None, None] - c[None, :, 4:5])
+        centre = self._centres(t)
         d = p[:, None, :] - centre
         dist = np.hypot(d[..., 0], d[..., 1])
         at_centre = dist < 1e-9
@@ -201,3 +338,7 @@ class ObstacleSet:
         q_in = p[:, None, :] + face_n * depth[..., None]
         surface = np.where(inside[..., None], q_in, q)
         return surface, n, np.where(inside, -depth, dist)
+
+
+def _wrap(a: Array) -> Array:
+    return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi)

@@ -301,7 +301,7 @@ class LTVTracker:
         bar_s, bar_u = self._nominal(s, t, ref_s, ref_u)
         self._ref_p0 = ref_s[0, :2]
         self._fill_dynamics(s, bar_s, bar_u, ref_u)
-        self._fill_obstacles(obs, bar_s, ref_s, t)
+        self._fill_obstacles(obs, s, bar_s, t)
         self._fill_cost(ref_s, ref_u)
         lay.a_data(out=self._a_data)
         x0, y0 = self._warm_start()
@@ -405,30 +405,33 @@ class LTVTracker:
         self._l[lay.r_init] = s
         self._u[lay.r_init] = s
 
-    def _fill_obstacles(self, obs: ObstacleSet, bar_s: Array, ref_s: Array, t: float) -> None:
+    def _fill_obstacles(self, obs: ObstacleSet, s: Array, bar_s: Array, t: float) -> None:
         cfg, lay = self.config, self.layout
         N, M = cfg.horizon, cfg.obstacle_slots
-        vals = lay.obs_values
-        lo = self._l[lay.r_obs].reshape(N, M) if M else None
         if M == 0:
             return
-        assert lo is not None
+        vals = lay.obs_values
+        lo = self._l[lay.r_obs].reshape(N, M)
         vals[..., :2] = 0.0
         lo[:] = -np.inf
         if len(obs) == 0:
             return
         times = t + cfg.dt * np.arange(1, N + 1)
-        heading = ref_s[1:, 2]
-        left = np.column_stack([-np.sin(heading), np.cos(heading)])
-        surface, normal, clearance = obs.nearest(bar_s[1:, :2], times, left)
+        normal, offset, clearance = obs.cuts(
+            bar_s[1:, :2],
+            bar_s[1:, 2],
+            times,
+            s[:2],
+            cfg.robot_radius + cfg.obstacle_margin,
+            cfg.arena,
+        )
         if clearance.shape[1] > M:
             pick = np.argpartition(clearance, M - 1, axis=1)[:, :M]
-            surface = np.take_along_axis(surface, pick[..., None], axis=1)
             normal = np.take_along_axis(normal, pick[..., None], axis=1)
+            offset = np.take_along_axis(offset, pick, axis=1)
             clearance = np.take_along_axis(clearance, pick, axis=1)
         k = clearance.shape[1]
         active = clearance < self._reach
-        offset = np.einsum("nkd,nkd->nk", normal, surface) + cfg.robot_radius + cfg.obstacle_margin
         vals[:, :k, :2] = np.where(active[..., None], normal, 0.0)
         lo[:, :k] = np.where(active, offset, -np.inf)
 

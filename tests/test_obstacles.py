@@ -79,3 +79,34 @@ def test_array_input_and_errors():
         Circle(0, float("nan"), 1)
     with pytest.raises(ConfigError, match="obstacles"):
         ObstacleSet(["nope"])
+
+
+@settings(max_examples=150)
+@given(
+    st.lists(st.tuples(coord, coord, st.floats(0.2, 3)), min_size=1, max_size=4),
+    st.lists(st.tuples(coord, coord, st.floats(-4, 4)), min_size=1, max_size=6),
+    st.tuples(coord, coord),
+    st.floats(0.0, 1.0),
+)
+def test_cuts_are_tangent_and_keep_the_robot_feasible(discs, stages, position, inflation):
+    obs = ObstacleSet([Circle(x, y, r) for x, y, r in discs])
+    pts = np.array([s[:2] for s in stages])
+    heads = np.array([s[2] for s in stages])
+    normal, offset, _ = obs.cuts(
+        pts, heads, np.zeros(len(pts)), position, inflation, (-12, -12, 12, 12)
+    )
+    ang = np.linspace(0, 2 * np.pi, 361)
+    ring = np.column_stack([np.cos(ang), np.sin(ang)])
+    for j, (x, y, r) in enumerate(discs):
+        grown = np.array([x, y]) + (r + inflation) * ring
+        for k in range(len(pts)):
+            n, b = normal[k, j], offset[k, j]
+            assert np.linalg.norm(n) == pytest.approx(1.0)
+            # Tangent: the grown disc touches the line and lies entirely on the far side.
+            assert (grown @ n).max() == pytest.approx(b, abs=1e-3 * (r + inflation) + 1e-9)
+            # Never excludes both the robot and its nominal point (when outside the grown disc).
+            if np.hypot(position[0] - x, position[1] - y) >= r + inflation:
+                nominal_ok = (
+                    np.hypot(*(pts[k] - [x, y])) >= r + inflation and pts[k] @ n >= b - 1e-9
+                )
+                assert np.dot(n, position) >= b - 1e-9 or nominal_ok

@@ -67,17 +67,22 @@ def test_inputs_always_within_limits(x, y, th, t):
 
 
 def test_native_and_generic_solvers_agree(ref):
+    """The same QP solved by independent solvers gives the same first input."""
     state = np.array([8.0, 2.6, 0.2])
     obstacles = [Circle(11.0, 2.2, 1.0)]
-    u_osqp, _ = LTVTracker(
-        ref, solver="osqp", solver_options={"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 100000}
-    ).step(state, 6.0, obstacles)
-    for other in ("qpsolvers:clarabel", "qpsolvers:osqp"):
-        if other.split(":")[1] not in linmpc.available_solvers():
+    tight = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 200000, "polishing": True}
+    u_ref, _ = LTVTracker(ref, solver="osqp", solver_options=tight).step(state, 6.0, obstacles)
+    u_default, _ = LTVTracker(ref, solver="osqp").step(state, 6.0, obstacles)
+    np.testing.assert_allclose(u_default, u_ref, atol=1e-3)
+    checked = 0
+    for other in ("clarabel", "proxsuite", "piqp", "daqp", "quadprog", "highs"):
+        if other not in linmpc.available_solvers():
             continue
-        u, rec = LTVTracker(ref, solver=other).step(state, 6.0, obstacles)
-        assert rec.status == "solved"
-        np.testing.assert_allclose(u, u_osqp, atol=2e-3)
+        u, rec = LTVTracker(ref, solver=f"qpsolvers:{other}").step(state, 6.0, obstacles)
+        assert rec.status == "solved", other
+        np.testing.assert_allclose(u, u_ref, atol=1e-4, err_msg=other)
+        checked += 1
+    assert checked >= 1
 
 
 class Flaky(QPBackend):

@@ -55,6 +55,8 @@ class QpsolversBackend(QPBackend):
         self._qpsolvers = qpsolvers
         self.solver = solver
         self.name = f"qpsolvers:{solver}"
+        # Dense-only solvers (quadprog, daqp) reject sparse matrices.
+        self._dense = solver not in getattr(qpsolvers, "sparse_solvers", [])
         counts = np.diff(A.tocsr().indptr)
         self._single = np.flatnonzero(counts == 1)
         self._multi = np.flatnonzero(counts != 1)
@@ -116,17 +118,22 @@ class QpsolversBackend(QPBackend):
         dn = ~eq & np.isfinite(lr)
         G = sparse.vstack([rest[up], -rest[dn]], format="csc")
         h = np.concatenate([ur[up], -lr[dn]])
-        finite_lb = np.isfinite(lb)
-        finite_ub = np.isfinite(ub)
+        P: Any = self.P
+        A_eq: Any = sparse.csc_matrix(rest[eq]) if eq.any() else None
+        G_in: Any = G if G.shape[0] else None
+        if self._dense:
+            P = P.toarray()
+            A_eq = None if A_eq is None else A_eq.toarray()
+            G_in = None if G_in is None else G_in.toarray()
         return self._qpsolvers.Problem(
-            self.P,
+            P,
             q,
-            G if G.shape[0] else None,
+            G_in,
             h if G.shape[0] else None,
-            sparse.csc_matrix(rest[eq]) if eq.any() else None,
+            A_eq,
             ur[eq] if eq.any() else None,
-            np.where(finite_lb, lb, -1e20) if finite_lb.any() else None,
-            np.where(finite_ub, ub, 1e20) if finite_ub.any() else None,
+            lb if np.isfinite(lb).any() else None,
+            ub if np.isfinite(ub).any() else None,
         )
 
 
