@@ -297,7 +297,7 @@ class ObstacleSet:
                 )
                 free = np.minimum(free, walls.min(axis=1))
             side[j] = -1.0 if free[0] >= free[1] else 1.0
-        return side
+        return np.asarray(side, dtype=np.float64)
 
     def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
         """Clearance (P, n) in metres of each obstacle from each point; negative inside."""
