@@ -125,6 +125,38 @@ class ObstacleSet:
     def __len__(self) -> int:
         return len(self.circles) + len(self.boxes)
 
+    def near(self, points: ArrayLike, times: ArrayLike, distance: float) -> ObstacleSet:
+        """The obstacles that may come within ``distance`` metres of ``points``.
+
+        A cheap, conservative test on bounding boxes (a moving disc is swept over the span of
+        ``times``); it lets the controller skip every obstacle out of reach of its horizon.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Positions in metres.
+        times : array (P,)
+            Their times in seconds.
+        distance : float
+            Metres.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        t = np.asarray(times, dtype=float).reshape(-1)
+        lo = p.min(axis=0) - distance
+        hi = p.max(axis=0) + distance
+        ends = self._centres(np.array([t.min(), t.max()]))
+        c_lo = ends.min(axis=0) - self._r[:, None]
+        c_hi = ends.max(axis=0) + self._r[:, None]
+        keep_c = np.flatnonzero(((c_hi >= lo) & (c_lo <= hi)).all(axis=1))
+        keep_b = np.flatnonzero(((self._b[:, 2:] >= lo) & (self._b[:, :2] <= hi)).all(axis=1))
+        if len(keep_c) == len(self.circles) and len(keep_b) == len(self.boxes):
+            return self
+        sub = ObstacleSet.__new__(ObstacleSet)
+        sub.circles = tuple(self.circles[i] for i in keep_c)
+        sub.boxes = tuple(self.boxes[i] for i in keep_b)
+        sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
+        return sub
+
     def nearest(
         self, points: ArrayLike, times: ArrayLike, fallback_normal: ArrayLike | None = None
     ) -> tuple[Array, Array, Array]:

@@ -20,14 +20,16 @@ from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.model import wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import QPWeights, SparseLayout
 from linmpc.reference import Reference
 from linmpc.solvers import make_backend
-from linmpc.solvers.base import INACCURATE, SOLVED
+from linmpc.solvers.base import INACCURATE, SOLVED, QPResult
 
 Array = NDArray[np.float64]
 
 LINEARIZE = ("previous", "reference")
+FORMULATIONS = ("sparse", "condensed")
 FALLBACK_SHIFTED = "shifted"
 FALLBACK_BRAKE = "brake"
 
@@ -71,6 +73,9 @@ class MPCConfig:
         Floor on |v| in m/s inside the Jacobians, never above the reference's own speed.
     max_fallbacks : int
         Failed solves in a row served from the shifted previous plan before braking.
+    formulation : {"sparse", "condensed"}
+        "sparse" keeps the states as variables (banded, for sparse solvers); "condensed"
+        eliminates them and gives a dense QP in the inputs (for dense active-set solvers).
     solver : str
         QP solver name, see :func:`linmpc.available_solvers`.
     solver_options : mapping
@@ -95,6 +100,7 @@ class MPCConfig:
     linearize: str = defaults.LINEARIZE
     jacobian_min_speed: float = defaults.JACOBIAN_MIN_SPEED
     max_fallbacks: int = defaults.MAX_FALLBACKS
+    formulation: str = "sparse"
     solver: str = defaults.SOLVER
     solver_options: Mapping[str, Any] = field(default_factory=dict)
 
@@ -131,6 +137,10 @@ class MPCConfig:
                 raise ConfigError(f"{name} must be {size} finite numbers >= 0, got {w!r}")
         if min(self.input_weights) + min(self.rate_weights) <= 0 and self.energy_weight <= 0:
             raise ConfigError("input_weights must be > 0 to keep the QP strictly convex")
+        if self.formulation not in FORMULATIONS:
+            raise ConfigError(
+                f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}"
+            )
         if self.linearize not in LINEARIZE:
             raise ConfigError(f"linearize must be one of {LINEARIZE}, got {self.linearize!r}")
         if self.arena is not None:
@@ -233,7 +243,9 @@ class LTVTracker:
         self.reference = reference
         N, M = cfg.horizon, cfg.obstacle_slots
         self.layout = lay = SparseLayout(N, M, cfg.weights(), cfg.dt)
-        self.backend = make_backend(cfg.solver, lay.P, lay.A.copy(), **dict(cfg.solver_options))
+        self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
+        P, A = (lay.P, lay.A) if self.condenser is None else (self.condenser.P, self.condenser.A)
+        self.backend = make_backend(cfg.solver, P, A.copy(), **dict(cfg.solver_options))
         w = cfg.weights()
         self._q_state = np.vstack([np.tile(w.state, (N, 1)), w.terminal])
         self._r_input = np.asarray(w.input, dtype=float)
@@ -305,18 +317,9 @@ class LTVTracker:
         self._fill_cost(ref_s, ref_u)
         lay.a_data(out=self._a_data)
         x0, y0 = self._warm_start()
-        filled = time.perf_counter()
-        res = self.backend.solve(self._q, self._a_data, self._l, self._u, x0, y0)
-        usable = (
-            res.status in (SOLVED, INACCURATE)
-            and res.x is not None
-            and res.x.shape == (lay.n,)
-            and bool(np.isfinite(res.x).all())
-        )
+        res, z, filled = self._solve(x0, y0)
         fallback: str | None = None
-        if usable:
-            assert res.x is not None
-            z = res.x.copy()
+        if z is not None:
             states, inputs, slacks = lay.split(z)
             self._plan = (states.copy(), inputs.copy())
             self._z = z
@@ -351,6 +354,38 @@ class LTVTracker:
             max_slack=max_slack,
         )
         return u, record
+
+    def _solve(self, x0: Array | None, y0: Array | None) -> tuple[QPResult, Array | None, float]:
+        """Call the backend on the filled QP.
+
+        Returns its result, the solution z if usable (else None), and the time the QP was ready.
+        """
+        lay, cond = self.layout, self.condenser
+        if cond is None:
+            ready = time.perf_counter()
+            res = self.backend.solve(self._q, self._a_data, self._l, self._u, x0, y0)
+            x = res.x
+        else:
+            P_c, q_c, A_c, l_c, u_c = cond.condense(self._q, self._a_data, self._l, self._u)
+            w0 = None if x0 is None else x0[lay.n_states :]
+            y_in = None if y0 is None else y0[cond.in_rows]
+            ready = time.perf_counter()
+            res = self.backend.solve(q_c, A_c, l_c, u_c, w0, y_in, P_data=P_c)
+            ok = res.x is not None and res.x.shape == (cond.nw,)
+            x = cond.expand(res.x) if ok and res.x is not None else None
+            if res.y is not None and res.y.shape == (cond.in_rows.size,):
+                y = np.zeros(lay.m)
+                y[cond.in_rows] = res.y
+                res.y = y
+            else:
+                res.y = None
+        usable = (
+            res.status in (SOLVED, INACCURATE)
+            and x is not None
+            and x.shape == (lay.n,)
+            and bool(np.isfinite(x).all())
+        )
+        return res, (np.array(x, dtype=float) if usable and x is not None else None), ready
 
     # Steps of one control step ------------------------------------------------------------------
     def _check_state(self, state: ArrayLike) -> Array:
@@ -414,9 +449,10 @@ class LTVTracker:
         lo = self._l[lay.r_obs].reshape(N, M)
         vals[..., :2] = 0.0
         lo[:] = -np.inf
+        times = t + cfg.dt * np.arange(1, N + 1)
+        obs = obs.near(bar_s[1:, :2], times, self._reach)
         if len(obs) == 0:
             return
-        times = t + cfg.dt * np.arange(1, N + 1)
         normal, offset, clearance = obs.cuts(
             bar_s[1:, :2],
             bar_s[1:, 2],

@@ -98,7 +98,7 @@ class Flaky(QPBackend):
         self.inner = OSQPBackend(P, A)
         self.calls = 0
 
-    def solve(self, q, A_data, l, u, x0=None, y0=None):  # noqa: E741
+    def solve(self, q, A_data, l, u, x0=None, y0=None):
         self.calls += 1
         if self.calls in self.bad:
             return QPResult(np.full(q.shape, np.nan), None, base.SOLVED, None, 0.0, 0.0)

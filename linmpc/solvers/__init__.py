@@ -21,7 +21,11 @@ from linmpc.solvers.base import STATUSES, BackendFactory, QPBackend, QPResult
 ENTRY_POINT_GROUP = "linmpc.solvers"
 GENERIC_PREFIX = "qpsolvers:"
 
-NATIVE_MODULES = {"osqp": "linmpc.solvers.osqp_"}
+NATIVE_MODULES = {
+    "osqp": "linmpc.solvers.osqp_",
+    "piqp": "linmpc.solvers.piqp_",
+    "proxsuite": "linmpc.solvers.proxsuite_",
+}
 """Solvers with a native, persistent-workspace backend, and the module that holds each."""
 
 EXTRAS = {

@@ -76,15 +76,22 @@ class QPBackend(abc.ABC):
         self.A = A
         self.options = options
 
+    def _P_with(self, P_data: Array | None) -> sparse.csc_matrix:
+        """P with new values (or P itself when ``P_data`` is None)."""
+        if P_data is None:
+            return self.P
+        return sparse.csc_matrix((P_data, self.P.indices, self.P.indptr), shape=self.P.shape)
+
     @abc.abstractmethod
     def solve(
         self,
         q: Array,
         A_data: Array,
-        l: Array,  # noqa: E741
+        l: Array,
         u: Array,
         x0: Array | None = None,
         y0: Array | None = None,
+        P_data: Array | None = None,
     ) -> QPResult:
         """Solve with new values.
 
@@ -98,6 +105,8 @@ class QPBackend(abc.ABC):
             Row bounds; +-inf for a free side.
         x0, y0 : ndarray, optional
             Warm start: primal (n,) and dual (m,) guesses.
+        P_data : ndarray, optional
+            New values of P in the CSC order of its pattern (both triangles); None keeps P.
 
         Returns
         -------
@@ -107,3 +116,14 @@ class QPBackend(abc.ABC):
 
 BackendFactory = Callable[..., QPBackend]
 """Builds a backend from the fixed pattern: ``factory(P, A, **options) -> QPBackend``."""
+
+
+def upper_map(P: sparse.csc_matrix) -> tuple[sparse.csc_matrix, NDArray[np.int64]]:
+    """The upper triangle of P's pattern and, per entry, its position in ``P.data``."""
+    ids = sparse.csc_matrix(
+        (np.arange(1, P.nnz + 1, dtype=float), P.indices, P.indptr), shape=P.shape
+    )
+    up = sparse.triu(ids, format="csc")
+    up.sort_indices()
+    pos = np.rint(up.data).astype(np.int64) - 1
+    return sparse.csc_matrix((P.data[pos], up.indices, up.indptr), shape=P.shape), pos

@@ -15,6 +15,7 @@ from scipy import sparse
 
 from linmpc.errors import MissingDependency
 from linmpc.solvers.base import FAILED, SOLVED, Array, QPBackend, QPResult
+from linmpc.solvers.split import RowSplit
 
 
 def qpsolvers_names() -> list[str]:
@@ -57,30 +58,22 @@ class QpsolversBackend(QPBackend):
         self.name = f"qpsolvers:{solver}"
         # Dense-only solvers (quadprog, daqp) reject sparse matrices.
         self._dense = solver not in getattr(qpsolvers, "sparse_solvers", [])
-        counts = np.diff(A.tocsr().indptr)
-        self._single = np.flatnonzero(counts == 1)
-        self._multi = np.flatnonzero(counts != 1)
-        # Column and CSC data position of the one entry of each single-entry row; a CSC
-        # matrix's COO form keeps the order of its data.
-        coo = A.tocoo()
-        where = np.full(A.shape[0], -1, dtype=np.int64)
-        where[coo.row] = np.arange(A.nnz)
-        self._single_pos = where[self._single]
-        self._single_col = coo.col[self._single_pos].astype(np.int64)
+        self._split: RowSplit | None = None
 
     def solve(
         self,
         q: Array,
         A_data: Array,
-        l: Array,  # noqa: E741
+        l: Array,
         u: Array,
         x0: Array | None = None,
         y0: Array | None = None,
+        P_data: Array | None = None,
     ) -> QPResult:
         """Solve with new values; see :meth:`QPBackend.solve`."""
         start = time.perf_counter()
         try:
-            problem = self._problem(q, A_data, l, u)
+            problem = self._problem(self._P_with(P_data), q, A_data, l, u)
             t0 = time.perf_counter()
             with warnings.catch_warnings():
                 # Solvers' own deprecation notices about their Python API, not about this QP.
@@ -98,40 +91,36 @@ class QpsolversBackend(QPBackend):
             return QPResult(None, None, FAILED, None, own, wall)
         return QPResult(np.asarray(x, dtype=float), None, SOLVED, None, own, wall)
 
-    def _problem(self, q: Array, A_data: Array, l: Array, u: Array) -> Any:  # noqa: E741
-        n = self.P.shape[0]
-        A = sparse.csc_matrix((A_data, self.A.indices, self.A.indptr), shape=self.A.shape)
-        lb = np.full(n, -np.inf)
-        ub = np.full(n, np.inf)
-        a = A_data[self._single_pos]
-        cols = self._single_col
-        ok = a != 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lo = np.where(a > 0, l[self._single] / a, u[self._single] / a)
-            hi = np.where(a > 0, u[self._single] / a, l[self._single] / a)
-        np.maximum.at(lb, cols[ok], lo[ok])
-        np.minimum.at(ub, cols[ok], hi[ok])
-        rest = A.tocsr()[self._multi]
-        lr, ur = l[self._multi], u[self._multi]
-        eq = np.isfinite(lr) & np.isfinite(ur) & (lr == ur)
-        up = ~eq & np.isfinite(ur)
-        dn = ~eq & np.isfinite(lr)
-        G = sparse.vstack([rest[up], -rest[dn]], format="csc")
-        h = np.concatenate([ur[up], -lr[dn]])
-        P: Any = self.P
-        A_eq: Any = sparse.csc_matrix(rest[eq]) if eq.any() else None
-        G_in: Any = G if G.shape[0] else None
+    def _problem(
+        self,
+        P_mat: sparse.csc_matrix,
+        q: Array,
+        A_data: Array,
+        l: Array,
+        u: Array,
+    ) -> Any:
+        if self._split is None:
+            self._split = RowSplit(self.A, l, u)
+        sp = self._split
+        lb, ub = sp.box(A_data, l, u)
+        A_eq = sp.A_eq.copy()
+        A_eq.data = sp.eq_data(A_data)
+        C = sp.G.copy()
+        C.data = sp.ineq_data(A_data)
+        lo, hi = l[sp.ineq], u[sp.ineq]
+        up, dn = np.isfinite(hi), np.isfinite(lo)
+        G: Any = sparse.vstack([C[up], -C[dn]], format="csc")
+        h = np.concatenate([hi[up], -lo[dn]])
+        P: Any = P_mat
         if self._dense:
-            P = P.toarray()
-            A_eq = None if A_eq is None else A_eq.toarray()
-            G_in = None if G_in is None else G_in.toarray()
+            P, A_eq, G = P.toarray(), A_eq.toarray(), G.toarray()
         return self._qpsolvers.Problem(
             P,
             q,
-            G_in,
-            h if G.shape[0] else None,
-            A_eq,
-            ur[eq] if eq.any() else None,
+            G if h.size else None,
+            h if h.size else None,
+            A_eq if sp.eq.size else None,
+            u[sp.eq] if sp.eq.size else None,
             lb if np.isfinite(lb).any() else None,
             ub if np.isfinite(ub).any() else None,
         )

@@ -9,7 +9,16 @@ import numpy as np
 import osqp
 from scipy import sparse
 
-from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Array, QPBackend, QPResult
+from linmpc.solvers.base import (
+    FAILED,
+    INACCURATE,
+    INFEASIBLE,
+    SOLVED,
+    Array,
+    QPBackend,
+    QPResult,
+    upper_map,
+)
 
 DEFAULTS: dict[str, Any] = {
     "eps_abs": 1e-5,
@@ -53,28 +62,33 @@ class OSQPBackend(QPBackend):
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         super().__init__(P, A, **{**DEFAULTS, **options})
-        self._P_upper = sparse.triu(P, format="csc")
+        self._P_upper, self._P_pos = upper_map(P)
         self._solver: Any = None
 
     def solve(
         self,
         q: Array,
         A_data: Array,
-        l: Array,  # noqa: E741
+        l: Array,
         u: Array,
         x0: Array | None = None,
         y0: Array | None = None,
+        P_data: Array | None = None,
     ) -> QPResult:
         """Solve with new values; see :meth:`QPBackend.solve`."""
         start = time.perf_counter()
         try:
             if self._solver is None:
                 self.A.data[:] = A_data
+                if P_data is not None:
+                    self._P_upper.data[:] = P_data[self._P_pos]
                 solver = osqp.OSQP()
                 solver.setup(self._P_upper, q, self.A, l, u, **self.options)
                 self._solver = solver
-            else:
+            elif P_data is None:
                 self._solver.update(q=q, l=l, u=u, Ax=A_data)
+            else:
+                self._solver.update(q=q, l=l, u=u, Ax=A_data, Px=P_data[self._P_pos])
             if x0 is not None:
                 self._solver.warm_start(x=x0, y=y0)
             res = self._solver.solve(raise_error=False)

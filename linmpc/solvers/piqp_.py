@@ -1,0 +1,142 @@
+"""PIQP with one persistent sparse workspace, updated in place with value arrays only.
+
+PIQP is an interior-point method: it has no warm-start interface, so ``x0``/``y0`` are ignored;
+what persists across steps is the workspace with its symbolic factorisation.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import piqp
+from scipy import sparse
+
+from linmpc.solvers.base import (
+    FAILED,
+    INACCURATE,
+    INFEASIBLE,
+    SOLVED,
+    Array,
+    QPBackend,
+    QPResult,
+    upper_map,
+)
+from linmpc.solvers.split import RowSplit
+
+DEFAULTS: dict[str, Any] = {
+    "eps_abs": 1e-6,
+    "eps_rel": 1e-6,
+    "max_iter": 100,
+    "verbose": False,
+    "compute_timings": True,
+}
+_FREE = 1e6  # stands in for +-inf on rows free on both sides, which PIQP warns about on stdout
+
+_STATUS = {
+    piqp.PIQP_SOLVED: SOLVED,
+    piqp.PIQP_MAX_ITER_REACHED: INACCURATE,
+    piqp.PIQP_PRIMAL_INFEASIBLE: INFEASIBLE,
+    piqp.PIQP_DUAL_INFEASIBLE: INFEASIBLE,
+}
+
+
+class PIQPBackend(QPBackend):
+    """Native PIQP backend (sparse).
+
+    Equality rows go to PIQP's ``A x = b``, single-entry rows to its variable bounds and the rest
+    to ``h_l <= G x <= h_u``. The first solve calls ``setup``, later ones ``update``.
+
+    Parameters
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    **options
+        PIQP settings (``eps_abs``, ``eps_rel``, ``max_iter``, ...); see :data:`DEFAULTS`.
+        ``time_limit`` (seconds) is not a PIQP setting and is not supported.
+    """
+
+    name = "piqp"
+    native = True
+
+    def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
+        super().__init__(P, A, **{**DEFAULTS, **options})
+        self._P_upper, self._P_pos = upper_map(P)
+        self._split: RowSplit | None = None
+        self._solver: Any = None
+
+    def solve(
+        self,
+        q: Array,
+        A_data: Array,
+        l: Array,
+        u: Array,
+        x0: Array | None = None,
+        y0: Array | None = None,
+        P_data: Array | None = None,
+    ) -> QPResult:
+        """Solve with new values; see :meth:`QPBackend.solve`."""
+        start = time.perf_counter()
+        try:
+            status = self._solve(q, A_data, l, u, P_data)
+        except Exception:  # a solver fault must not escape the control loop
+            wall = time.perf_counter() - start
+            return QPResult(None, None, FAILED, None, wall, wall)
+        wall = time.perf_counter() - start
+        res = self._solver.result
+        mapped = _STATUS.get(status, FAILED)
+        x = np.array(res.x, dtype=float) if mapped in (SOLVED, INACCURATE) else None
+        own = float(res.info.run_time) if self.options.get("compute_timings") else wall
+        return QPResult(x, None, mapped, int(res.info.iter), own, wall)
+
+    def _solve(
+        self,
+        q: Array,
+        A_data: Array,
+        l: Array,
+        u: Array,
+        P_data: Array | None,
+    ) -> Any:
+        if self._split is None:
+            self._split = RowSplit(self.A, l, u)
+        sp = self._split
+        A_eq = sp.A_eq.copy()
+        A_eq.data = sp.eq_data(A_data)
+        G = sp.G.copy()
+        G.data = sp.ineq_data(A_data)
+        x_l, x_u = sp.box(A_data, l, u)
+        P = self._P_upper
+        if P_data is not None:
+            P = P.copy()
+            P.data = P_data[self._P_pos]
+        b = u[sp.eq]
+        h_l, h_u = l[sp.ineq], u[sp.ineq]
+        free = np.isneginf(h_l) & np.isposinf(h_u)
+        if free.any():
+            h_l = np.where(free, -_FREE, h_l)
+            h_u = np.where(free, _FREE, h_u)
+        if self._solver is None:
+            solver = piqp.SparseSolver()
+            for key, value in self.options.items():
+                setattr(solver.settings, key, value)
+            solver.setup(P, q, A_eq, b, G, h_l, h_u, x_l, x_u)
+            self._solver = solver
+        else:
+            self._solver.update(
+                P=None if P_data is None else P,
+                c=q,
+                A=A_eq,
+                b=b,
+                G=G,
+                h_l=h_l,
+                h_u=h_u,
+                x_l=x_l,
+                x_u=x_u,
+            )
+        return self._solver.solve()
+
+
+def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> PIQPBackend:
+    """Build a :class:`PIQPBackend`."""
+    return PIQPBackend(P, A, **options)

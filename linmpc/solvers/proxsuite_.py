@@ -1,0 +1,126 @@
+"""ProxSuite's ProxQP with one persistent sparse workspace, warm-started from the last solution."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from proxsuite import proxqp
+from scipy import sparse
+
+from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Array, QPBackend, QPResult
+from linmpc.solvers.split import RowSplit
+
+DEFAULTS: dict[str, Any] = {
+    "eps_abs": 1e-6,
+    "eps_rel": 0.0,
+    "max_iter": 1000,
+    "verbose": False,
+    "compute_timings": True,
+}
+
+_OUT = proxqp.QPSolverOutput
+_STATUS = {
+    _OUT.PROXQP_SOLVED: SOLVED,
+    _OUT.PROXQP_MAX_ITER_REACHED: INACCURATE,
+    _OUT.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE: INACCURATE,
+    _OUT.PROXQP_PRIMAL_INFEASIBLE: INFEASIBLE,
+    _OUT.PROXQP_DUAL_INFEASIBLE: INFEASIBLE,
+}
+
+
+class ProxsuiteBackend(QPBackend):
+    """Native ProxQP backend (sparse).
+
+    Equality rows go to ProxQP's ``A x = b`` and all other rows to ``l <= C x <= u``. The first
+    solve calls ``init``; later ones ``update`` and ``solve(x, y, z)`` with the warm start mapped
+    onto ProxQP's equality and inequality duals.
+
+    Parameters
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    **options
+        ProxQP settings (``eps_abs``, ``eps_rel``, ``max_iter``, ...); see :data:`DEFAULTS`.
+    """
+
+    name = "proxsuite"
+    native = True
+
+    def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
+        super().__init__(P, A, **{**DEFAULTS, **options})
+        self._split: RowSplit | None = None
+        self._qp: Any = None
+
+    def solve(
+        self,
+        q: Array,
+        A_data: Array,
+        l: Array,
+        u: Array,
+        x0: Array | None = None,
+        y0: Array | None = None,
+        P_data: Array | None = None,
+    ) -> QPResult:
+        """Solve with new values; see :meth:`QPBackend.solve`."""
+        start = time.perf_counter()
+        try:
+            self._solve(q, A_data, l, u, x0, y0, P_data)
+        except Exception:  # a solver fault must not escape the control loop
+            wall = time.perf_counter() - start
+            return QPResult(None, None, FAILED, None, wall, wall)
+        wall = time.perf_counter() - start
+        res = self._qp.results
+        status = _STATUS.get(res.info.status, FAILED)
+        if status not in (SOLVED, INACCURATE):
+            return QPResult(None, None, status, int(res.info.iter), wall, wall)
+        sp = self._split
+        assert sp is not None
+        y = np.empty(self.A.shape[0])
+        y[sp.eq] = res.y
+        y[sp.ineq] = res.z
+        own = 1e-6 * float(res.info.solve_time + res.info.setup_time)
+        return QPResult(np.array(res.x, dtype=float), y, status, int(res.info.iter), own, wall)
+
+    def _solve(
+        self,
+        q: Array,
+        A_data: Array,
+        l: Array,
+        u: Array,
+        x0: Array | None,
+        y0: Array | None,
+        P_data: Array | None,
+    ) -> None:
+        if self._split is None:
+            self._split = RowSplit(self.A, l, u, bounds=False)
+        sp = self._split
+        A_eq = sp.A_eq.copy()
+        A_eq.data = sp.eq_data(A_data)
+        C = sp.G.copy()
+        C.data = sp.ineq_data(A_data)
+        b, lo, hi = u[sp.eq], l[sp.ineq], u[sp.ineq]
+        H = self._P_with(P_data)
+        if self._qp is None:
+            n = self.P.shape[0]
+            qp = proxqp.sparse.QP(n, sp.eq.size, sp.ineq.size)
+            for key, value in self.options.items():
+                setattr(qp.settings, key, value)
+            qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.init(H, q, A_eq, b, C, lo, hi)
+            self._qp = qp
+        else:
+            self._qp.update(H=None if P_data is None else H, g=q, A=A_eq, b=b, C=C, l=lo, u=hi)
+        if x0 is not None:
+            self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START
+            ye = None if y0 is None else y0[sp.eq]
+            zi = None if y0 is None else y0[sp.ineq]
+            self._qp.solve(x0, ye, zi)
+        else:
+            self._qp.solve()
+
+
+def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> ProxsuiteBackend:
+    """Build a :class:`ProxsuiteBackend`."""
+    return ProxsuiteBackend(P, A, **options)
