@@ -19,6 +19,8 @@ from linmpc.errors import ConfigError
 
 Array = NDArray[np.float64]
 
+TURN_FRACTION = 1.0
+
 
 def _num(name: str, value: object) -> float:
     try:
@@ -121,6 +123,15 @@ class ObstacleSet:
         self._c = self._c.reshape(-1, 5)
         self._r = np.array([c.radius for c in circles], dtype=float)
         self._b = np.array([[b.x0, b.y0, b.x1, b.y1] for b in boxes], dtype=float).reshape(-1, 4)
+        self._index()
+
+    def _index(self) -> None:
+        """Bounding boxes of the static obstacles, for the cheap test in :meth:`near`."""
+        c, r = self._c, self._r
+        self._moving = np.flatnonzero((c[:, 2] != 0.0) | (c[:, 3] != 0.0))
+        self._bbox = np.vstack(
+            [np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r]), self._b]
+        )
 
     def __len__(self) -> int:
         return len(self.circles) + len(self.boxes)
@@ -141,20 +152,32 @@ class ObstacleSet:
             Metres.
         """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
-        t = np.asarray(times, dtype=float).reshape(-1)
         lo = p.min(axis=0) - distance
         hi = p.max(axis=0) + distance
-        ends = self._centres(np.array([t.min(), t.max()]))
-        c_lo = ends.min(axis=0) - self._r[:, None]
-        c_hi = ends.max(axis=0) + self._r[:, None]
-        keep_c = np.flatnonzero(((c_hi >= lo) & (c_lo <= hi)).all(axis=1))
-        keep_b = np.flatnonzero(((self._b[:, 2:] >= lo) & (self._b[:, :2] <= hi)).all(axis=1))
-        if len(keep_c) == len(self.circles) and len(keep_b) == len(self.boxes):
+        box = self._bbox
+        if self._moving.size:
+            t = np.asarray(times, dtype=float).reshape(-1)
+            ends = self._centres(np.array([t.min(), t.max()]))[:, self._moving]
+            r = self._r[self._moving, None]
+            box = box.copy()
+            box[self._moving, :2] = ends.min(axis=0) - r
+            box[self._moving, 2:] = ends.max(axis=0) + r
+        keep = np.flatnonzero(
+            (box[:, 2] >= lo[0])
+            & (box[:, 0] <= hi[0])
+            & (box[:, 3] >= lo[1])
+            & (box[:, 1] <= hi[1])
+        )
+        nc = len(self.circles)
+        if keep.size == len(box):
             return self
+        keep_c, keep_b = keep[keep < nc], keep[keep >= nc] - nc
         sub = ObstacleSet.__new__(ObstacleSet)
         sub.circles = tuple(self.circles[i] for i in keep_c)
         sub.boxes = tuple(self.boxes[i] for i in keep_b)
         sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
+        sub._moving = np.flatnonzero((sub._c[:, 2] != 0.0) | (sub._c[:, 3] != 0.0))
+        sub._bbox = box[keep]
         return sub
 
     def nearest(
@@ -187,7 +210,13 @@ class ObstacleSet:
             if fallback_normal is None
             else np.asarray(fallback_normal, dtype=float).reshape(-1, 2)
         )
-        parts = [self._circle_part(p, t, fb), self._box_part(p)]
+        parts = []
+        if self.circles:
+            parts.append(self._circle_part(p, t, fb))
+        if self.boxes or not self.circles:
+            parts.append(self._box_part(p))
+        if len(parts) == 1:
+            return parts[0]
         surface = np.concatenate([q for q, _, _ in parts], axis=1)
         normal = np.concatenate([n for _, n, _ in parts], axis=1)
         clearance = np.concatenate([d for _, _, d in parts], axis=1)
@@ -287,7 +316,7 @@ class ObstacleSet:
         rel = side[None, :] * _wrap(phi - phi0)
         # A nominal point inside the grown disc says little about where to pass: use the tangent.
         turn = (rel < reach) | (clearance < inflation)
-        psi = np.where(turn, phi0 + side[None, :] * reach, phi)
+        psi = np.where(turn, phi0 + side[None, :] * TURN_FRACTION * reach, phi)
         return np.stack([np.cos(psi), np.sin(psi)], axis=-1)
 
     def _passing_side(

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import sparse
 
 from linmpc import defaults
 from linmpc.errors import ConfigError
@@ -255,6 +256,9 @@ class LTVTracker:
         self._l = np.zeros(lay.m)
         self._u = np.zeros(lay.m)
         self._a_data = np.empty(lay.A.nnz)
+        # A view of the current values as a matrix, for the deviation shift A @ zbar.
+        self._A_now = sparse.csc_matrix((self._a_data, lay.A.indices, lay.A.indptr), lay.A.shape)
+        self._zbar = np.zeros(lay.n)
         lim = np.tile([cfg.v_max, cfg.w_max], N)
         self._l[lay.r_ubox], self._u[lay.r_ubox] = -lim, lim
         self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
@@ -311,13 +315,15 @@ class LTVTracker:
         ref_s, ref_u = self.reference.window(t, cfg.horizon)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         bar_s, bar_u = self._nominal(s, t, ref_s, ref_u)
-        self._ref_p0 = ref_s[0, :2]
-        self._fill_dynamics(s, bar_s, bar_u, ref_u)
+        self._fill_dynamics(s, bar_s, bar_u, ref_s, ref_u)
         self._fill_obstacles(obs, s, bar_s, t)
         self._fill_cost(ref_s, ref_u)
         lay.a_data(out=self._a_data)
+        zbar = self._zbar
+        zbar[: lay.n_states] = bar_s.ravel()
+        zbar[lay.u_start : lay.s_start] = bar_u.ravel()
         x0, y0 = self._warm_start()
-        res, z, filled = self._solve(x0, y0)
+        res, z, filled = self._solve(zbar, x0, y0)
         fallback: str | None = None
         if z is not None:
             states, inputs, slacks = lay.split(z)
@@ -355,19 +361,29 @@ class LTVTracker:
         )
         return u, record
 
-    def _solve(self, x0: Array | None, y0: Array | None) -> tuple[QPResult, Array | None, float]:
-        """Call the backend on the filled QP.
+    def _solve(
+        self, zbar: Array, x0: Array | None, y0: Array | None
+    ) -> tuple[QPResult, Array | None, float]:
+        """Solve the filled QP for the deviation from the nominal ``zbar``.
+
+        The solver sees ``z = zbar + d`` with d as unknown: the values it works with are then
+        deviations (centimetres, not the tens of metres of a position), which keeps its
+        tolerances meaningful and first-order solvers well scaled.
 
         Returns its result, the solution z if usable (else None), and the time the QP was ready.
         """
         lay, cond = self.layout, self.condenser
+        q = self._q + lay.P @ zbar
+        shift = self._A_now @ zbar
+        l, u = self._l - shift, self._u - shift
+        d0 = None if x0 is None else x0 - zbar
         if cond is None:
             ready = time.perf_counter()
-            res = self.backend.solve(self._q, self._a_data, self._l, self._u, x0, y0)
+            res = self.backend.solve(q, self._a_data, l, u, d0, y0)
             x = res.x
         else:
-            P_c, q_c, A_c, l_c, u_c = cond.condense(self._q, self._a_data, self._l, self._u)
-            w0 = None if x0 is None else x0[lay.n_states :]
+            P_c, q_c, A_c, l_c, u_c = cond.condense(q, self._a_data, l, u)
+            w0 = None if d0 is None else d0[lay.n_states :]
             y_in = None if y0 is None else y0[cond.in_rows]
             ready = time.perf_counter()
             res = self.backend.solve(q_c, A_c, l_c, u_c, w0, y_in, P_data=P_c)
@@ -385,7 +401,7 @@ class LTVTracker:
             and x.shape == (lay.n,)
             and bool(np.isfinite(x).all())
         )
-        return res, (np.array(x, dtype=float) if usable and x is not None else None), ready
+        return res, (zbar + x if usable and x is not None else None), ready
 
     # Steps of one control step ------------------------------------------------------------------
     def _check_state(self, state: ArrayLike) -> Array:
@@ -414,14 +430,16 @@ class LTVTracker:
         bar_s[0] = s
         return bar_s, bar_u
 
-    def _fill_dynamics(self, s: Array, bar_s: Array, bar_u: Array, ref_u: Array) -> None:
+    def _fill_dynamics(
+        self, s: Array, bar_s: Array, bar_u: Array, ref_s: Array, ref_u: Array
+    ) -> None:
         cfg, lay = self.config, self.layout
         dt = cfg.dt
         th = bar_s[:-1, 2]
         v = bar_u[:, 0]
         # Around v = 0 the heading has no effect on position and the model loses steering. Floor
         # |v| at the speed the reference, or the distance still to cover, asks for.
-        catch_up = float(np.hypot(*(s[:2] - self._ref_p0))) / (cfg.horizon * dt)
+        catch_up = float(np.hypot(*(s[:2] - ref_s[0, :2]))) / (cfg.horizon * dt)
         floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_u[:, 0]), catch_up))
         vj = np.where(np.abs(v) < floor, np.where(v < 0, -floor, floor), v)
         c, sn = np.cos(th), np.sin(th)
@@ -531,10 +549,10 @@ class LTVTracker:
 
     def _clip(self, u: Array) -> Array:
         cfg = self.config
-        u = np.where(np.isfinite(u), u, 0.0)
-        return np.array(
-            [np.clip(u[0], -cfg.v_max, cfg.v_max), np.clip(u[1], -cfg.w_max, cfg.w_max)]
-        )
+        v, w = float(u[0]), float(u[1])
+        v = min(max(v, -cfg.v_max), cfg.v_max) if math.isfinite(v) else 0.0
+        w = min(max(w, -cfg.w_max), cfg.w_max) if math.isfinite(w) else 0.0
+        return np.array([v, w])
 
 
 def _shift(src: Array, dst: Array, width: int) -> None:

@@ -59,7 +59,7 @@ def test_hessian_and_linear_term_match_hand_cost(N):
     # Use the hand weights' terminal (not a multiple of Q) through a layout of our own.
     tr._q_state[-1] = W.terminal
     tr._u_prev = u_prev
-    tr._fill_cost(ref_s, ref_u)
+    tr._fill_cost(ref_s, ref_u)  # the absolute form, before the shift to deviations
     q = tr._q
     P = lay.P.toarray()
     assert np.allclose(P, P.T)

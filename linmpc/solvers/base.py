@@ -24,6 +24,8 @@ INFEASIBLE = "infeasible"
 FAILED = "failed"
 STATUSES = (SOLVED, INACCURATE, INFEASIBLE, FAILED)
 """Every backend reports one of these."""
+MAX_VIOLATION = 1e-2
+"""Largest row violation (in the rows' units) for which an inexact result is still used."""
 
 
 @dataclass
@@ -75,6 +77,17 @@ class QPBackend(abc.ABC):
         self.P = P
         self.A = A
         self.options = options
+
+    def _screen(self, status: str, x: Array | None, A_data: Array, l: Array, u: Array) -> str:
+        """Downgrade an "inaccurate" result whose rows are violated by more than
+        :data:`MAX_VIOLATION` to "failed": a solver out of iterations on an infeasible QP may
+        still hand back a point (and even report a zero residual)."""
+        if status != INACCURATE or x is None:
+            return status
+        A = sparse.csc_matrix((A_data, self.A.indices, self.A.indptr), shape=self.A.shape)
+        Ax = A @ x
+        worst = max(float(np.max(l - Ax, initial=0.0)), float(np.max(Ax - u, initial=0.0)))
+        return status if worst <= MAX_VIOLATION else FAILED
 
     def _P_with(self, P_data: Array | None) -> sparse.csc_matrix:
         """P with new values (or P itself when ``P_data`` is None)."""

@@ -76,8 +76,10 @@ class QpsolversBackend(QPBackend):
             problem = self._problem(self._P_with(P_data), q, A_data, l, u)
             t0 = time.perf_counter()
             with warnings.catch_warnings():
-                # Solvers' own deprecation notices about their Python API, not about this QP.
+                # Solvers' notices about their Python API, and qpsolvers' warnings about a
+                # non-solved status, which this backend reports as the status itself.
                 warnings.simplefilter("ignore", PendingDeprecationWarning)
+                warnings.simplefilter("ignore", UserWarning)
                 sol = self._qpsolvers.solve_problem(
                     problem, solver=self.solver, initvals=x0, **self.options
                 )
@@ -103,10 +105,7 @@ class QpsolversBackend(QPBackend):
             self._split = RowSplit(self.A, l, u)
         sp = self._split
         lb, ub = sp.box(A_data, l, u)
-        A_eq = sp.A_eq.copy()
-        A_eq.data = sp.eq_data(A_data)
-        C = sp.G.copy()
-        C.data = sp.ineq_data(A_data)
+        A_eq, C = (m.copy() for m in sp.fill(A_data))
         lo, hi = l[sp.ineq], u[sp.ineq]
         up, dn = np.isfinite(hi), np.isfinite(lo)
         G: Any = sparse.vstack([C[up], -C[dn]], format="csc")
@@ -129,7 +128,15 @@ class QpsolversBackend(QPBackend):
 def factory(
     P: sparse.csc_matrix, A: sparse.csc_matrix, *, solver: str, **options: Any
 ) -> QpsolversBackend:
-    """Build a :class:`QpsolversBackend` for the qpsolvers name ``solver``."""
+    """Build a :class:`QpsolversBackend` for the qpsolvers name ``solver``.
+
+    OSQP through qpsolvers gets the native backend's tolerances, so that ``qpsolvers:osqp``
+    and ``osqp`` solve to the same accuracy and compare like for like.
+    """
+    if solver == "osqp":
+        from linmpc.solvers.osqp_ import DEFAULTS
+
+        options = {**{k: v for k, v in DEFAULTS.items() if k != "warm_starting"}, **options}
     return QpsolversBackend(P, A, solver=solver, **options)
 
 

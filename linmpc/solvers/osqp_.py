@@ -23,11 +23,17 @@ from linmpc.solvers.base import (
 DEFAULTS: dict[str, Any] = {
     "eps_abs": 1e-5,
     "eps_rel": 1e-5,
+    # Polishing recovers the active set's exact solution: it is what brings the first input
+    # within 1e-3 of a high-accuracy solve on hard, cold-started instances (tests/test_solvers).
+    "polishing": True,
+    "check_termination": 5,
+    # Bounds a hard step (ADMM can crawl) to tens of milliseconds; the result is then reported
+    # "inaccurate" and used only if finite. Fewer iterations fail the accuracy test above.
     "max_iter": 4000,
-    "polishing": False,
     "warm_starting": True,
     "verbose": False,
 }
+"""OSQP settings used unless overridden through ``solver_options``."""
 
 _S = osqp.SolverStatus
 _STATUS = {
@@ -98,6 +104,8 @@ class OSQPBackend(QPBackend):
         wall = time.perf_counter() - start
         status = _STATUS.get(res.info.status_val, FAILED)
         x = res.x if status in (SOLVED, INACCURATE) else None
+        status = self._screen(status, x, A_data, l, u)
+        x = x if status in (SOLVED, INACCURATE) else None
         y = res.y if x is not None else None
         own = float(res.info.solve_time + res.info.update_time)
         return QPResult(

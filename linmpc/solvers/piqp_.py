@@ -87,6 +87,8 @@ class PIQPBackend(QPBackend):
         res = self._solver.result
         mapped = _STATUS.get(status, FAILED)
         x = np.array(res.x, dtype=float) if mapped in (SOLVED, INACCURATE) else None
+        mapped = self._screen(mapped, x, A_data, l, u)
+        x = x if mapped in (SOLVED, INACCURATE) else None
         own = float(res.info.run_time) if self.options.get("compute_timings") else wall
         return QPResult(x, None, mapped, int(res.info.iter), own, wall)
 
@@ -101,15 +103,11 @@ class PIQPBackend(QPBackend):
         if self._split is None:
             self._split = RowSplit(self.A, l, u)
         sp = self._split
-        A_eq = sp.A_eq.copy()
-        A_eq.data = sp.eq_data(A_data)
-        G = sp.G.copy()
-        G.data = sp.ineq_data(A_data)
+        A_eq, G = sp.fill(A_data)
         x_l, x_u = sp.box(A_data, l, u)
         P = self._P_upper
         if P_data is not None:
-            P = P.copy()
-            P.data = P_data[self._P_pos]
+            np.take(P_data, self._P_pos, out=P.data)
         b = u[sp.eq]
         h_l, h_u = l[sp.ineq], u[sp.ineq]
         free = np.isneginf(h_l) & np.isposinf(h_u)

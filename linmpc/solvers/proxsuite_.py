@@ -72,7 +72,7 @@ class ProxsuiteBackend(QPBackend):
             return QPResult(None, None, FAILED, None, wall, wall)
         wall = time.perf_counter() - start
         res = self._qp.results
-        status = _STATUS.get(res.info.status, FAILED)
+        status = self._screen(_STATUS.get(res.info.status, FAILED), res.x, A_data, l, u)
         if status not in (SOLVED, INACCURATE):
             return QPResult(None, None, status, int(res.info.iter), wall, wall)
         sp = self._split
@@ -96,10 +96,7 @@ class ProxsuiteBackend(QPBackend):
         if self._split is None:
             self._split = RowSplit(self.A, l, u, bounds=False)
         sp = self._split
-        A_eq = sp.A_eq.copy()
-        A_eq.data = sp.eq_data(A_data)
-        C = sp.G.copy()
-        C.data = sp.ineq_data(A_data)
+        A_eq, C = sp.fill(A_data)
         b, lo, hi = u[sp.eq], l[sp.ineq], u[sp.ineq]
         H = self._P_with(P_data)
         if self._qp is None:

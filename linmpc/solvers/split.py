@@ -49,13 +49,11 @@ class RowSplit:
         self._bound_pos = where[self.bound]
         self._bound_col = coo.col[self._bound_pos].astype(np.int64)
 
-    def eq_data(self, A_data: Array) -> Array:
-        """Values of :attr:`A_eq` in its CSC order."""
-        return A_data[self._eq_map]
-
-    def ineq_data(self, A_data: Array) -> Array:
-        """Values of :attr:`G` in its CSC order."""
-        return A_data[self._ineq_map]
+    def fill(self, A_data: Array) -> tuple[sparse.csc_matrix, sparse.csc_matrix]:
+        """:attr:`A_eq` and :attr:`G` with the values of ``A_data``, written in place."""
+        np.take(A_data, self._eq_map, out=self.A_eq.data)
+        np.take(A_data, self._ineq_map, out=self.G.data)
+        return self.A_eq, self.G
 
     def box(self, A_data: Array, l: Array, u: Array) -> tuple[Array, Array]:
         """Variable bounds (n,) from the single-entry rows; +-inf where none applies."""

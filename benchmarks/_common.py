@@ -1,0 +1,48 @@
+"""Helpers shared by the benchmark scripts: the machine note and markdown tables."""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from collections.abc import Sequence
+from datetime import date
+from importlib import metadata
+
+
+def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
+    """One markdown paragraph naming the machine, the Python and the packages measured."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    versions = []
+    for name in packages:
+        try:
+            versions.append(f"{name} {metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            continue
+    return (
+        f"Measured on {date.today().isoformat()}: {cpu}, {os.cpu_count()} cores, "
+        f"{platform.system()} {platform.release()}, Python {sys.version.split()[0]}; "
+        f"{', '.join(versions)}. The machine is shared, so compare ratios within this table, "
+        f"not absolute times across runs."
+    )
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    """A markdown table."""
+
+    def cell(v: object) -> str:
+        if isinstance(v, float):
+            return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)

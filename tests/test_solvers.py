@@ -1,0 +1,155 @@
+"""Tests generated for every available solver, and the registry's contract."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import sparse
+
+import linmpc
+from linmpc import Circle, LTVTracker, Reference
+from linmpc.solvers import base, make_backend
+from linmpc.solvers.base import QPBackend, QPResult
+
+TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 400000, "polishing": True}
+# Stated agreement of the first input with the high-accuracy solve, at default settings. ADMM on
+# the dense condensed QP is looser. (qpsolvers reports OSQP out of iterations as "not found",
+# so qpsolvers:osqp is checked by the closed-loop tests instead.)
+TOLERANCE = {("osqp", "sparse"): 1e-3, ("osqp", "condensed"): 1e-2}
+DEFAULT_TOL = 1e-4
+AVAILABLE = [n for n in linmpc.available_solvers() if n != "testplugin"]
+GENERIC = ["qpsolvers:" + n for n in ("piqp", "clarabel") if n in AVAILABLE]
+
+
+def instances(count: int = 50):
+    """Random states, references and obstacles (seeded, so every solver sees the same ones)."""
+    rng = np.random.default_rng(1234)
+    out = []
+    for _ in range(count):
+        pts = np.cumsum(rng.uniform(-6, 6, size=(rng.integers(2, 5), 2)), axis=0) + 20
+        ref = Reference.from_path(pts, 0.1, start_heading=float(rng.uniform(-3, 3)))
+        t = float(rng.uniform(0, ref.duration))
+        r = ref.state_at(t)
+        state = r + np.r_[rng.normal(0, 0.4, 2), rng.normal(0, 0.3)]
+        obstacles = []
+        for _ in range(rng.integers(0, 4)):
+            ahead = ref.state_at(t + float(rng.uniform(0.5, 2.5)))[:2]
+            obstacles.append(Circle(*(ahead + rng.normal(0, 0.8, 2)), float(rng.uniform(0.3, 1.2))))
+        horizon = int(rng.choice([5, 12, 20]))
+        out.append((ref, t, state, obstacles, horizon))
+    return out
+
+
+CASES = instances()
+
+
+@pytest.fixture(scope="module")
+def reference_inputs():
+    """First inputs of a high-accuracy OSQP solve of each instance."""
+    return [
+        LTVTracker(ref, solver="osqp", horizon=N, arena=(0, 0, 60, 60), solver_options=TIGHT).step(
+            state, t, obs
+        )[0]
+        for ref, t, state, obs, N in CASES
+    ]
+
+
+@pytest.mark.parametrize("formulation", ["sparse", "condensed"])
+@pytest.mark.parametrize("solver", AVAILABLE + GENERIC)
+def test_first_input_matches_high_accuracy_solve(solver, formulation, reference_inputs):
+    tol = TOLERANCE.get((solver, formulation), DEFAULT_TOL)
+    for (ref, t, state, obs, N), u_ref in zip(CASES, reference_inputs, strict=True):
+        tr = LTVTracker(
+            ref, solver=solver, horizon=N, arena=(0, 0, 60, 60), formulation=formulation
+        )
+        u, rec = tr.step(state, t, obs)
+        assert rec.status in ("solved", "inaccurate"), (solver, rec.status)
+        np.testing.assert_allclose(u, u_ref, atol=tol, err_msg=f"{solver} {formulation}")
+
+
+@pytest.mark.parametrize("solver", [n for n in AVAILABLE if linmpc.solvers.is_native(n)])
+def test_native_backend_keeps_one_workspace(solver, monkeypatch):
+    """No new set-up after the first step: the same workspace object serves every solve."""
+    ref, t, state, obs, N = CASES[0]
+    tr = LTVTracker(ref, solver=solver, horizon=N)
+    tr.step(state, t, obs)
+
+    def workspace():
+        return getattr(tr.backend, "_solver", None) or getattr(tr.backend, "_qp", None)
+
+    first = workspace()
+    assert first is not None
+    for k in range(1, 6):
+        tr.step(state, t + 0.1 * k, obs)
+        assert workspace() is first
+
+
+def infeasible_qp():
+    P = sparse.csc_matrix(np.eye(2))
+    A = sparse.csc_matrix(np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
+    l = np.array([1.0, -np.inf, -1.0])
+    u = np.array([np.inf, 0.0, 1.0])  # x0 >= 1 and x0 <= 0
+    return P, A, l, u
+
+
+@pytest.mark.parametrize("solver", [n for n in AVAILABLE if linmpc.solvers.is_native(n)])
+def test_infeasible_qp_maps_to_infeasible(solver):
+    P, A, l, u = infeasible_qp()
+    res = make_backend(solver, P, A).solve(np.zeros(2), A.data.copy(), l, u)
+    assert res.status in ("infeasible", "failed")
+    assert res.x is None
+
+
+@pytest.mark.parametrize("solver", AVAILABLE)
+def test_small_qp_solution(solver):
+    """A QP with a known optimum: min (x-2)^2 + (y+1)^2 s.t. x + y = 0.5, 0 <= x <= 1."""
+    P = sparse.csc_matrix(2.0 * np.eye(2))
+    A = sparse.csc_matrix(np.array([[1.0, 1.0], [1.0, 0.0]]))
+    res = make_backend(solver, P, A).solve(
+        np.array([-4.0, 2.0]), A.data.copy(), np.array([0.5, 0.0]), np.array([0.5, 1.0])
+    )
+    assert res.status == "solved"
+    np.testing.assert_allclose(res.x, [1.0, -0.5], atol=1e-4)
+
+
+class Infeasible(QPBackend):
+    def solve(self, q, A_data, l, u, x0=None, y0=None, P_data=None):
+        return QPResult(None, None, base.INFEASIBLE, 3, 0.0, 0.0)
+
+
+def test_infeasible_status_triggers_fallback():
+    linmpc.register("always-infeasible", Infeasible, overwrite=True)
+    ref, t, state, obs, N = CASES[1]
+    tr = LTVTracker(ref, solver="always-infeasible", horizon=N)
+    u, rec = tr.step(state, t, obs)
+    assert rec.status == "infeasible" and rec.fallback == "brake"
+    np.testing.assert_array_equal(u, [0.0, 0.0])
+
+
+def test_entry_point_plugin_is_found_by_name():
+    """The package under tests/plugin, installed by CI, registers 'testplugin'."""
+    assert "testplugin" in linmpc.available_solvers()
+    import linmpc_testplugin
+
+    ref, t, state, obs, N = CASES[2]
+    before = linmpc_testplugin.CountingBackend.calls
+    u, _ = LTVTracker(ref, solver="testplugin", horizon=N).step(state, t, obs)
+    assert linmpc_testplugin.CountingBackend.calls == before + 1
+    u_osqp, _ = LTVTracker(ref, solver="osqp", horizon=N, solver_options=TIGHT).step(state, t, obs)
+    np.testing.assert_allclose(u, u_osqp, atol=1e-4)
+
+
+def test_register_and_not_found():
+    with pytest.raises(linmpc.ConfigError):
+        linmpc.register("bad:name", Infeasible)
+    with pytest.raises(linmpc.ConfigError):
+        linmpc.register("osqp", Infeasible)
+    with pytest.raises(linmpc.SolverNotFound, match="available: osqp"):
+        linmpc.solvers.resolve("qpsolvers:nosuch")
+    with pytest.raises(linmpc.SolverNotFound, match="unknown or uninstalled solver 'nosuch'"):
+        linmpc.solvers.resolve("nosuch")
+
+
+def test_install_hint():
+    assert linmpc.solvers.install_hint("proxsuite") == "pip install 'linmpc[proxsuite]'"
+    assert linmpc.solvers.install_hint("qpsolvers:daqp") == "pip install 'linmpc[daqp]'"
