@@ -11,6 +11,13 @@ table to ``docs/benchmarks/solvers.md``.
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread: tiny dense products (the condensed QP) run far slower on two contending
+# threads here, and a control loop should not spawn them. Set before numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import argparse
 import sys
 from pathlib import Path

@@ -19,8 +19,6 @@ from linmpc.errors import ConfigError
 
 Array = NDArray[np.float64]
 
-TURN_FRACTION = 1.0
-
 
 def _num(name: str, value: object) -> float:
     try:
@@ -268,27 +266,34 @@ class ObstacleSet:
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         h = np.asarray(headings, dtype=float).reshape(-1)
         direction = np.column_stack([np.cos(h), np.sin(h)])
-        left = np.column_stack([-direction[:, 1], direction[:, 0]])
-        surface, normal, clearance = self.nearest(p, times, left)
-        nc = len(self.circles)
-        if nc:
-            normal[:, :nc] = self._turn_towards_side(
+        parts = []
+        if self.circles:
+            centre = self._centres(np.asarray(times, dtype=float).reshape(-1))
+            left = np.column_stack([-direction[:, 1], direction[:, 0]])
+            radial, dist = self._radial(p, centre, left)
+            clear = dist - self._r[None, :]
+            normal = self._turn_towards_side(
                 p,
                 direction,
-                np.asarray(times, dtype=float).reshape(-1),
+                centre,
                 np.asarray(position, dtype=float).reshape(2),
                 float(inflation),
-                normal[:, :nc],
-                clearance[:, :nc],
+                radial,
+                clear,
                 arena,
             )
-        offset = np.einsum("pnd,pnd->pn", normal, surface) + inflation
-        if nc:
-            centre = self._centres(np.asarray(times, dtype=float).reshape(-1))
-            offset[:, :nc] = (
-                np.einsum("pnd,pnd->pn", normal[:, :nc], centre) + self._r[None, :] + inflation
-            )
-        return normal, offset, clearance
+            offset = np.einsum("pnd,pnd->pn", normal, centre) + self._r[None, :] + inflation
+            parts.append((normal, offset, clear))
+        if self.boxes or not parts:
+            surface, normal, clear = self._box_part(p)
+            parts.append((normal, np.einsum("pnd,pnd->pn", normal, surface) + inflation, clear))
+        if len(parts) == 1:
+            return parts[0]
+        return (
+            np.concatenate([parts[0][0], parts[1][0]], axis=1),
+            np.concatenate([parts[0][1], parts[1][1]], axis=1),
+            np.concatenate([parts[0][2], parts[1][2]], axis=1),
+        )
 
     def _centres(self, t: Array) -> Array:
         c = self._c
@@ -298,25 +303,26 @@ class ObstacleSet:
         self,
         p: Array,
         direction: Array,
-        t: Array,
+        centre: Array,
         position: Array,
         inflation: float,
         radial: Array,
         clearance: Array,
         arena: tuple[float, float, float, float] | None,
     ) -> Array:
-        centre = self._centres(t)
         grown = self._r[None, :] + inflation
         side = self._passing_side(p, direction, centre, clearance, grown, arena)
         rel0 = position[None, None, :] - centre
         d0 = np.hypot(rel0[..., 0], rel0[..., 1])
         phi0 = np.arctan2(rel0[..., 1], rel0[..., 0])
-        reach = np.arccos(np.clip(grown / np.maximum(d0, 1e-12), 0.0, 1.0))
+        reach = np.arccos(np.minimum(grown / np.maximum(d0, 1e-12), 1.0))
         phi = np.arctan2(radial[..., 1], radial[..., 0])
         rel = side[None, :] * _wrap(phi - phi0)
         # A nominal point inside the grown disc says little about where to pass: use the tangent.
         turn = (rel < reach) | (clearance < inflation)
-        psi = np.where(turn, phi0 + side[None, :] * TURN_FRACTION * reach, phi)
+        if not turn.any():
+            return radial
+        psi = np.where(turn, phi0 + side[None, :] * reach, phi)
         return np.stack([np.cos(psi), np.sin(psi)], axis=-1)
 
     def _passing_side(
@@ -366,13 +372,20 @@ class ObstacleSet:
 
     def _circle_part(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
         centre = self._centres(t)
+        n, dist = self._radial(p, centre, fb)
+        surface = centre + n * self._r[None, :, None]
+        return surface, n, dist - self._r[None, :]
+
+    @staticmethod
+    def _radial(p: Array, centre: Array, fb: Array) -> tuple[Array, Array]:
+        """Unit normals from each centre to each point (``fb`` at a centre), and distances."""
         d = p[:, None, :] - centre
         dist = np.hypot(d[..., 0], d[..., 1])
         at_centre = dist < 1e-9
-        safe = np.where(at_centre, 1.0, dist)
-        n = np.where(at_centre[..., None], fb[:, None, :], d / safe[..., None])
-        surface = centre + n * self._r[None, :, None]
-        return surface, n, dist - self._r[None, :]
+        if at_centre.any():
+            safe = np.where(at_centre, 1.0, dist)
+            return np.where(at_centre[..., None], fb[:, None, :], d / safe[..., None]), dist
+        return d / dist[..., None], dist
 
     def _box_part(self, p: Array) -> tuple[Array, Array, Array]:
         b = self._b
