@@ -18,8 +18,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 
 from linmpc import defaults
+from linmpc.controller import RecedingHorizon, StepRecord
 from linmpc.errors import ConfigError
-from linmpc.model import wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import QPWeights, SparseLayout
@@ -31,8 +31,6 @@ Array = NDArray[np.float64]
 
 LINEARIZE = ("previous", "reference")
 FORMULATIONS = ("sparse", "condensed")
-FALLBACK_SHIFTED = "shifted"
-FALLBACK_BRAKE = "brake"
 
 
 @dataclass(frozen=True)
@@ -167,51 +165,7 @@ class MPCConfig:
         )
 
 
-@dataclass(frozen=True)
-class StepRecord:
-    """What happened at one controller step.
-
-    Attributes
-    ----------
-    t : float
-        Time of the step in seconds.
-    status : str
-        The solver's status: "solved", "inaccurate", "infeasible" or "failed".
-    fallback : str or None
-        None when the new plan was used, "shifted" when the previous plan was, "brake" when the
-        controller stopped the robot.
-    control : ndarray (2,)
-        The input (v, w) returned, within the limits.
-    states : ndarray (N + 1, 3)
-        Predicted states of the plan in use.
-    inputs : ndarray (N, 2)
-        Predicted inputs of the plan in use.
-    fill_time_s : float
-        Seconds spent linearising and filling the QP values.
-    solve_time_s : float
-        The solver's own time in seconds.
-    step_time_s : float
-        Wall time of the whole step in seconds.
-    iterations : int or None
-        Solver iterations, if reported.
-    max_slack : float
-        Largest obstacle slack in the plan, metres (0 when every cut holds).
-    """
-
-    t: float
-    status: str
-    fallback: str | None
-    control: Array
-    states: Array
-    inputs: Array
-    fill_time_s: float
-    solve_time_s: float
-    step_time_s: float
-    iterations: int | None
-    max_slack: float
-
-
-class LTVTracker:
+class LTVTracker(RecedingHorizon):
     """Linear time-varying MPC that tracks a :class:`~linmpc.reference.Reference`.
 
     Parameters
@@ -236,12 +190,15 @@ class LTVTracker:
             cfg = replace(config or MPCConfig(), **overrides)
         except TypeError as exc:
             raise ConfigError(f"unknown tracker option: {exc}") from None
-        if not isinstance(reference, Reference):
-            raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
-        if abs(reference.dt - cfg.dt) > 1e-12:
-            raise ConfigError(f"reference dt {reference.dt} differs from the MPC's dt {cfg.dt}")
+        super().__init__(
+            reference,
+            horizon=cfg.horizon,
+            dt=cfg.dt,
+            v_max=cfg.v_max,
+            w_max=cfg.w_max,
+            max_fallbacks=cfg.max_fallbacks,
+        )
         self.config = cfg
-        self.reference = reference
         N, M = cfg.horizon, cfg.obstacle_slots
         self.layout = lay = SparseLayout(N, M, cfg.weights(), cfg.dt)
         self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
@@ -265,17 +222,17 @@ class LTVTracker:
         self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
         self._set_box()
         self._reach = cfg.v_max * cfg.dt * N + cfg.obstacle_margin
-        self._empty = ObstacleSet()
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous plan, the warm start and the failure count."""
-        self._plan: tuple[Array, Array] | None = None
+        super().reset()
         self._z: Array | None = None
         self._y: Array | None = None
-        self._t_prev: float | None = None
-        self._u_prev = np.zeros(2)
-        self._failures = 0
+
+    def _on_failure(self) -> None:
+        self._z = None
+        self._y = None
 
     # ------------------------------------------------------------------------------------------
     def step(
@@ -301,19 +258,8 @@ class LTVTracker:
             (v, w) in m/s and rad/s, always finite and within the limits.
         record : StepRecord
         """
-        start = time.perf_counter()
-        s = self._check_state(state)
-        t = float(t)
-        if not math.isfinite(t):
-            raise ConfigError(f"t must be finite, got {t!r}")
-        obs = (
-            obstacles
-            if isinstance(obstacles, ObstacleSet)
-            else (ObstacleSet(obstacles) if _nonempty(obstacles) else self._empty)
-        )
-        cfg, lay = self.config, self.layout
-        ref_s, ref_u = self.reference.window(t, cfg.horizon)
-        s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
+        start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
+        lay = self.layout
         bar_s, bar_u = self._nominal(s, t, ref_s, ref_u)
         self._fill_dynamics(s, bar_s, bar_u, ref_s, ref_u)
         self._fill_obstacles(obs, s, bar_s, t)
@@ -323,43 +269,26 @@ class LTVTracker:
         zbar[: lay.n_states] = bar_s.ravel()
         zbar[lay.u_start : lay.s_start] = bar_u.ravel()
         x0, y0 = self._warm_start()
-        res, z, filled = self._solve(zbar, x0, y0)
-        fallback: str | None = None
+        res, z, ready = self._solve(zbar, x0, y0)
+        plan, max_slack = None, 0.0
         if z is not None:
             states, inputs, slacks = lay.split(z)
-            self._plan = (states.copy(), inputs.copy())
+            plan = (states.copy(), inputs.copy())
             self._z = z
             y_ok = res.y is not None and res.y.shape == (lay.m,) and np.isfinite(res.y).all()
             self._y = res.y.copy() if y_ok and res.y is not None else None
-            self._failures = 0
             max_slack = float(slacks.max(initial=0.0))
-        else:
-            fallback = self._fall_back()
-            max_slack = 0.0
-        plan_s, plan_u = (
-            self._plan
-            if self._plan is not None
-            else (np.tile(s, (cfg.horizon + 1, 1)), np.zeros((cfg.horizon, 2)))
-        )
-        u = np.zeros(2) if fallback == FALLBACK_BRAKE else plan_u[0].copy()
-        u = self._clip(u)
-        self._u_prev = u
-        self._t_prev = t
-        end = time.perf_counter()
-        record = StepRecord(
+        return self._conclude(
+            start=start,
             t=t,
+            s=s,
             status=res.status,
-            fallback=fallback,
-            control=u.copy(),
-            states=plan_s.copy(),
-            inputs=plan_u.copy(),
-            fill_time_s=filled - start,
+            plan=plan,
+            ready=ready,
             solve_time_s=res.solve_time_s,
-            step_time_s=end - start,
             iterations=res.iterations,
             max_slack=max_slack,
         )
-        return u, record
 
     def _solve(
         self, zbar: Array, x0: Array | None, y0: Array | None
@@ -404,24 +333,9 @@ class LTVTracker:
         return res, (zbar + x if usable and x is not None else None), ready
 
     # Steps of one control step ------------------------------------------------------------------
-    def _check_state(self, state: ArrayLike) -> Array:
-        try:
-            s = np.array(state, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ConfigError(f"state must be (x, y, theta) numbers, got {state!r}") from None
-        if s.shape != (3,) or not np.isfinite(s).all():
-            raise ConfigError(f"state must be 3 finite numbers (x, y, theta), got {state!r}")
-        return s
-
     def _nominal(self, s: Array, t: float, ref_s: Array, ref_u: Array) -> tuple[Array, Array]:
         """Linearisation trajectory: the shifted previous plan, or the reference."""
-        cfg = self.config
-        follows = (
-            self._plan is not None
-            and self._t_prev is not None
-            and abs(t - self._t_prev - cfg.dt) < 1e-6
-        )
-        if cfg.linearize == "reference" or not follows:
+        if self.config.linearize == "reference" or not self._follows(t):
             return ref_s, ref_u
         assert self._plan is not None
         prev_s, prev_u = self._plan
@@ -533,27 +447,6 @@ class LTVTracker:
             _shift(self._y[rows], y0[rows], width)
         return x0, y0
 
-    def _fall_back(self) -> str:
-        """Serve the previous plan shifted by one step, or brake after too many failures."""
-        self._failures += 1
-        self._z = None
-        self._y = None
-        if self._plan is None or self._failures > self.config.max_fallbacks:
-            return FALLBACK_BRAKE
-        prev_s, prev_u = self._plan
-        self._plan = (
-            np.vstack([prev_s[1:], prev_s[-1:]]),
-            np.vstack([prev_u[1:], np.zeros((1, 2))]),
-        )
-        return FALLBACK_SHIFTED
-
-    def _clip(self, u: Array) -> Array:
-        cfg = self.config
-        v, w = float(u[0]), float(u[1])
-        v = min(max(v, -cfg.v_max), cfg.v_max) if math.isfinite(v) else 0.0
-        w = min(max(w, -cfg.w_max), cfg.w_max) if math.isfinite(w) else 0.0
-        return np.array([v, w])
-
 
 def _shift(src: Array, dst: Array, width: int) -> None:
     """Copy stage blocks of ``width`` one stage earlier, repeating the last block."""
@@ -561,12 +454,3 @@ def _shift(src: Array, dst: Array, width: int) -> None:
         return
     dst[:-width] = src[width:]
     dst[-width:] = src[-width:]
-
-
-def _nonempty(obstacles: object) -> bool:
-    if isinstance(obstacles, np.ndarray):
-        return obstacles.size > 0
-    try:
-        return len(obstacles) > 0  # type: ignore[arg-type]
-    except TypeError:
-        return True

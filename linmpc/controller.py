@@ -1,0 +1,222 @@
+"""What every receding-horizon controller here shares: the step record, the plan it keeps, the
+fallback when a solve fails, and the guarantees on the input it returns."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc.errors import ConfigError
+from linmpc.model import wrap_angle
+from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.reference import Reference
+
+Array = NDArray[np.float64]
+
+FALLBACK_SHIFTED = "shifted"
+FALLBACK_BRAKE = "brake"
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """What happened at one controller step.
+
+    Attributes
+    ----------
+    t : float
+        Time of the step in seconds.
+    status : str
+        The solver's status: "solved", "inaccurate", "infeasible" or "failed".
+    fallback : str or None
+        None when the new plan was used, "shifted" when the previous plan was, "brake" when the
+        controller stopped the robot.
+    control : ndarray (2,)
+        The input (v, w) returned, within the limits.
+    states : ndarray (N + 1, 3)
+        Predicted states of the plan in use.
+    inputs : ndarray (N, 2)
+        Predicted inputs of the plan in use.
+    fill_time_s : float
+        Seconds spent preparing the problem (linearising, filling values).
+    solve_time_s : float
+        The solver's own time in seconds.
+    step_time_s : float
+        Wall time of the whole step in seconds.
+    iterations : int or None
+        Solver iterations, if reported.
+    max_slack : float
+        Largest obstacle slack in the plan, metres (0 when every cut holds).
+    """
+
+    t: float
+    status: str
+    fallback: str | None
+    control: Array
+    states: Array
+    inputs: Array
+    fill_time_s: float
+    solve_time_s: float
+    step_time_s: float
+    iterations: int | None
+    max_slack: float
+
+
+class RecedingHorizon:
+    """Base of the controllers: checks inputs, keeps the plan, falls back, clips the output.
+
+    Parameters
+    ----------
+    reference : Reference
+        What to track; its dt must equal ``dt``.
+    horizon : int
+        N, steps.
+    dt : float
+        Step in seconds.
+    v_max, w_max : float
+        Input limits in m/s and rad/s.
+    max_fallbacks : int
+        Failed solves in a row served from the shifted previous plan before braking.
+    """
+
+    def __init__(
+        self,
+        reference: Reference,
+        *,
+        horizon: int,
+        dt: float,
+        v_max: float,
+        w_max: float,
+        max_fallbacks: int,
+    ) -> None:
+        if not isinstance(reference, Reference):
+            raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
+        if abs(reference.dt - dt) > 1e-12:
+            raise ConfigError(f"reference dt {reference.dt} differs from the controller's dt {dt}")
+        self.reference = reference
+        self._N, self._dt = horizon, dt
+        self._v_max, self._w_max = v_max, w_max
+        self._max_fallbacks = max_fallbacks
+        self._empty = ObstacleSet()
+        RecedingHorizon.reset(self)
+
+    def reset(self) -> None:
+        """Forget the previous plan, the warm start and the failure count."""
+        self._plan: tuple[Array, Array] | None = None
+        self._t_prev: float | None = None
+        self._u_prev = np.zeros(2)
+        self._failures = 0
+
+    def _begin(
+        self, state: ArrayLike, t: float, obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike
+    ) -> tuple[float, Array, float, ObstacleSet, Array, Array]:
+        """Validate the step's inputs; the state's heading moved onto the reference's branch."""
+        start = time.perf_counter()
+        try:
+            s = np.array(state, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ConfigError(f"state must be (x, y, theta) numbers, got {state!r}") from None
+        if s.shape != (3,) or not np.isfinite(s).all():
+            raise ConfigError(f"state must be 3 finite numbers (x, y, theta), got {state!r}")
+        t = float(t)
+        if not math.isfinite(t):
+            raise ConfigError(f"t must be finite, got {t!r}")
+        if isinstance(obstacles, ObstacleSet):
+            obs = obstacles
+        else:
+            obs = ObstacleSet(obstacles) if _nonempty(obstacles) else self._empty
+        ref_s, ref_u = self.reference.window(t, self._N)
+        s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
+        return start, s, t, obs, ref_s, ref_u
+
+    def _follows(self, t: float) -> bool:
+        """Whether a plan from the step just before ``t`` is there to build on."""
+        return (
+            self._plan is not None
+            and self._t_prev is not None
+            and abs(t - self._t_prev - self._dt) < 1e-6
+        )
+
+    def _conclude(
+        self,
+        *,
+        start: float,
+        t: float,
+        s: Array,
+        status: str,
+        plan: tuple[Array, Array] | None,
+        ready: float,
+        solve_time_s: float,
+        iterations: int | None,
+        max_slack: float = 0.0,
+    ) -> tuple[Array, StepRecord]:
+        """Adopt ``plan`` (or fall back when it is None) and return the input and the record."""
+        fallback: str | None = None
+        if plan is not None:
+            self._plan = plan
+            self._failures = 0
+        else:
+            fallback = self._fall_back()
+            max_slack = 0.0
+        if self._plan is None:
+            self._plan = (np.tile(s, (self._N + 1, 1)), np.zeros((self._N, 2)))
+            fallback = FALLBACK_BRAKE
+        plan_s, plan_u = self._plan
+        u = np.zeros(2) if fallback == FALLBACK_BRAKE else self._clip(plan_u[0])
+        self._u_prev = u
+        self._t_prev = t
+        record = StepRecord(
+            t=t,
+            status=status,
+            fallback=fallback,
+            control=u.copy(),
+            states=plan_s.copy(),
+            inputs=plan_u.copy(),
+            fill_time_s=ready - start,
+            solve_time_s=solve_time_s,
+            step_time_s=time.perf_counter() - start,
+            iterations=iterations,
+            max_slack=max_slack,
+        )
+        return u, record
+
+    def _on_failure(self) -> None:
+        """Hook: drop whatever warm start a failed solve leaves unusable."""
+
+    def _fall_back(self) -> str:
+        """Serve the previous plan shifted by one step, or brake after too many failures."""
+        self._failures += 1
+        self._on_failure()
+        if self._plan is None or self._failures > self._max_fallbacks:
+            return FALLBACK_BRAKE
+        prev_s, prev_u = self._plan
+        self._plan = (
+            np.vstack([prev_s[1:], prev_s[-1:]]),
+            np.vstack([prev_u[1:], np.zeros((1, 2))]),
+        )
+        return FALLBACK_SHIFTED
+
+    def _clip(self, u: Array) -> Array:
+        """``u`` within the limits; a non-finite component becomes 0."""
+        v, w = float(u[0]), float(u[1])
+        v = min(max(v, -self._v_max), self._v_max) if math.isfinite(v) else 0.0
+        w = min(max(w, -self._w_max), self._w_max) if math.isfinite(w) else 0.0
+        return np.array([v, w])
+
+    def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, StepRecord]:
+        """Compute the input for the measured ``state`` at time ``t``; see subclasses."""
+        raise NotImplementedError
+
+
+def _nonempty(obstacles: object) -> bool:
+    if isinstance(obstacles, np.ndarray):
+        return obstacles.size > 0
+    try:
+        return len(obstacles) > 0  # type: ignore[arg-type]
+    except TypeError:
+        return True
