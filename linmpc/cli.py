@@ -51,13 +51,34 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", default=None, help="write the result JSON here")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
 
+    bench = sub.add_parser("bench", help="every controller on every scenario")
+    bench.add_argument("scenarios", nargs="+", help="scenario TOML files")
+    bench.add_argument(
+        "--controllers",
+        default=None,
+        help="comma-separated KIND:SOLVER list (default: ltv:osqp,nmpc:ipopt)",
+    )
+    bench.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N")
+    bench.add_argument("--json", default=None, help="write the results (a JSON list) here")
+    bench.add_argument("--out", default=None, help="directory for the comparison plots")
+    bench.add_argument("--no-plots", action="store_true", help="skip the plots")
+
     sub.add_parser("solvers", help="list the QP solvers available here")
     return p
 
 
+def scenario_dir() -> Path:
+    """The benchmark scenarios: inside the installed package, or ``examples/scenarios`` in a
+    source checkout."""
+    shipped = Path(str(resources.files("linmpc") / "scenarios"))
+    if shipped.is_dir():
+        return shipped
+    return Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+
+
 def paper_scenario_path() -> Path:
-    """Path of the paper's scenario file shipped with the package."""
-    return Path(str(resources.files("linmpc") / "scenarios" / "paper.toml"))
+    """Path of the paper's scenario file."""
+    return scenario_dir() / "paper.toml"
 
 
 def run_scenario(
@@ -68,21 +89,49 @@ def run_scenario(
     horizon: int | None = None,
 ) -> tuple[Any, dict[str, Any]]:
     """Load, plan and simulate one scenario; return the simulation and its result JSON."""
-    from linmpc.metrics import result
-    from linmpc.pipeline import make_tracker, plan
+    from linmpc.bench import ControllerSpec, parse_controllers, run_one
+    from linmpc.pipeline import plan
     from linmpc.scenario import load_scenario
-    from linmpc.sim import simulate
 
     scenario = load_scenario(path)
-    if controller != "ltv":
-        raise LinmpcError(f"controller {controller!r} is not available yet; use --controller ltv")
-    p = plan(scenario)
-    tracker = make_tracker(p, solver=solver, horizon=horizon)
-    sim = simulate(p, tracker)
-    res = result(
-        sim, controller=controller, solver=tracker.config.solver, horizon=tracker.config.horizon
+    if controller == "nmpc":
+        spec = parse_controllers(f"nmpc:{solver or 'ipopt'}")[0]
+    else:
+        spec = ControllerSpec("ltv", solver or str(scenario.mpc.get("solver", "osqp")))
+    return run_one(plan(scenario), spec, horizon)
+
+
+def _bench(args: argparse.Namespace) -> None:
+    from linmpc.bench import (
+        DEFAULT_CONTROLLERS,
+        check_unique,
+        markdown_table,
+        parse_controllers,
+        run_bench,
     )
-    return sim, res
+    from linmpc.metrics import write_json
+
+    specs = parse_controllers(args.controllers or DEFAULT_CONTROLLERS)
+    check_unique(specs)
+    done: list[dict[str, Any]] = []
+
+    def keep(res: dict[str, Any]) -> None:
+        done.append(res)
+        if args.json:  # every finished run is on disk, even if the bench is interrupted
+            write_json(args.json, done)
+
+    results, sims = run_bench(
+        args.scenarios, specs, horizon=args.horizon, progress=sys.stderr.isatty(), on_result=keep
+    )
+    print(markdown_table(results))
+    if args.out and not args.no_plots:
+        try:
+            from linmpc.plots import save_comparison
+
+            for name, by_label in sims.items():
+                save_comparison(by_label, args.out, name)
+        except ImportError as exc:
+            print(f"(no plots: {exc})", file=sys.stderr)
 
 
 def format_summary(res: dict[str, Any]) -> str:
@@ -158,6 +207,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "demo":
             sim, res = run_scenario(paper_scenario_path(), solver=args.solver)
             _finish(sim, res, args.out, None, not args.no_plots)
+        elif args.command == "bench":
+            _bench(args)
         elif args.command == "run":
             sim, res = run_scenario(
                 args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon

@@ -118,3 +118,57 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     ax.legend()
     save(fig, "fig10_error.png")
     return written
+
+
+def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) -> list[Path]:
+    """Controllers side by side on one scenario: trajectories on the map; v, w and kinetic energy
+    over time; a histogram of step times. Returns the PNG paths written into ``out_dir``."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    first = next(iter(sims.values()))
+    written = []
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    draw_map(ax, first.plan)
+    ax.plot(*first.plan.path.T, "k--", lw=1, label="planned path")
+    for label, sim in sims.items():
+        ax.plot(sim.states[:, 0], sim.states[:, 1], lw=1.6, label=label)
+    ax.set_title(f"{name}: trajectories")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    written.append(out / f"{name}_trajectories.png")
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for label, sim in sims.items():
+        t = sim.times[:-1]
+        axes[0].plot(t, sim.controls[:, 0], lw=1, label=label)
+        axes[1].plot(t, sim.controls[:, 1], lw=1)
+        axes[2].plot(t, 0.5 * sim.plan.scenario.mass * sim.controls[:, 0] ** 2, lw=1)
+    axes[0].set_ylabel("v [m/s]")
+    axes[1].set_ylabel("w [rad/s]")
+    axes[2].set_ylabel("kinetic energy [J]")
+    axes[2].set_xlabel("t [s]")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(f"{name}: inputs and kinetic energy")
+    fig.tight_layout()
+    written.append(out / f"{name}_inputs.png")
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for label, sim in sims.items():
+        ms = 1e3 * np.array([r.step_time_s for r in sim.records])
+        ax.hist(ms, bins=np.logspace(-2, 3, 60), alpha=0.5, label=label)
+    ax.set_xscale("log")
+    ax.set_xlabel("step time [ms]")
+    ax.set_ylabel("steps")
+    ax.set_title(f"{name}: step times")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    written.append(out / f"{name}_step_times.png")
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+    return written

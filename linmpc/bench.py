@@ -1,0 +1,188 @@
+"""Controllers x scenarios: the ``linmpc bench`` runner and its table.
+
+A controller is ``KIND:SOLVER`` split at the first colon: ``ltv:osqp``, ``ltv:qpsolvers:osqp``
+(the LTV tracker on the generic qpsolvers path), ``nmpc:ipopt``. Options in a scenario's ``[mpc]``
+table apply to every controller, so the comparison is like for like.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from linmpc.errors import ConfigError, LinmpcError
+from linmpc.metrics import result
+from linmpc.pipeline import Plan, mpc_config, plan
+from linmpc.scenario import load_scenario
+from linmpc.sim import SimResult, simulate
+
+DEFAULT_CONTROLLERS = "ltv:osqp,nmpc:ipopt"
+KINDS = ("ltv", "nmpc")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller of a bench: its kind ("ltv" or "nmpc") and its solver name."""
+
+    kind: str
+    solver: str
+
+    @property
+    def label(self) -> str:
+        """``KIND:SOLVER``."""
+        return f"{self.kind}:{self.solver}"
+
+
+def parse_controllers(text: str) -> list[ControllerSpec]:
+    """Parse ``"ltv:osqp,nmpc:ipopt"``; each item is split at its first colon.
+
+    Raises
+    ------
+    ConfigError
+        An item without a colon, or of an unknown kind.
+    """
+    specs = []
+    for item in (part.strip() for part in text.split(",")):
+        if not item:
+            continue
+        kind, sep, solver = item.partition(":")
+        if not sep or not solver:
+            raise ConfigError(f"controller {item!r} must be KIND:SOLVER, e.g. ltv:osqp")
+        if kind not in KINDS:
+            raise ConfigError(f"controller kind {kind!r} in {item!r} must be one of {KINDS}")
+        if kind == "nmpc" and solver != "ipopt":
+            raise ConfigError(f"the NMPC solves with Ipopt only: use nmpc:ipopt, not {item!r}")
+        specs.append(ControllerSpec(kind, solver))
+    if not specs:
+        raise ConfigError(f"no controllers in {text!r}")
+    return specs
+
+
+def make_controller(p: Plan, spec: ControllerSpec, horizon: int | None = None) -> Any:
+    """Build the controller ``spec`` for a planned scenario (its [mpc] options applied)."""
+    if spec.kind == "nmpc":
+        from linmpc.nonlinear import NMPC
+
+        cfg = mpc_config(p.scenario, horizon=horizon)
+        return NMPC(p.reference, cfg)
+    from linmpc.tracker import LTVTracker
+
+    return LTVTracker(p.reference, mpc_config(p.scenario, solver=spec.solver, horizon=horizon))
+
+
+def run_one(
+    p: Plan, spec: ControllerSpec, horizon: int | None = None
+) -> tuple[SimResult, dict[str, Any]]:
+    """Simulate one controller on one planned scenario; return the run and its result JSON."""
+    controller = make_controller(p, spec, horizon)
+    sim = simulate(p, controller)
+    res = result(sim, controller=spec.kind, solver=spec.solver, horizon=controller.config.horizon)
+    return sim, res
+
+
+def run_bench(
+    scenarios: Sequence[str | Path],
+    controllers: Sequence[ControllerSpec],
+    *,
+    horizon: int | None = None,
+    progress: bool = True,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> tuple[list[dict[str, Any]], dict[str, dict[str, SimResult]]]:
+    """Every controller on every scenario.
+
+    Parameters
+    ----------
+    scenarios : sequence of paths
+        Scenario files.
+    controllers : sequence of ControllerSpec
+    horizon : int, optional
+        Overrides each scenario's horizon.
+    progress : bool
+        Show a tqdm progress bar when tqdm is installed.
+    on_result : callable, optional
+        Called with each result as soon as it is finished (to save progress).
+
+    Returns
+    -------
+    results : list of dict
+        One result JSON per run, scenario by scenario.
+    sims : dict
+        ``sims[scenario_name][controller_label]``, for the plots.
+    """
+    planned = [plan(load_scenario(path)) for path in scenarios]
+    jobs = [(p, spec) for p in planned for spec in controllers]
+    results: list[dict[str, Any]] = []
+    sims: dict[str, dict[str, SimResult]] = {}
+    for p, spec in _progress(jobs, progress):
+        sim, res = run_one(p, spec, horizon)
+        results.append(res)
+        sims.setdefault(p.scenario.name, {})[spec.label] = sim
+        if on_result is not None:
+            on_result(res)
+    return results, sims
+
+
+def _progress(items: list[Any], enabled: bool) -> Iterable[Any]:
+    if not enabled:
+        return items
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return items
+    return tqdm(items, desc="bench", unit="run", leave=False)
+
+
+def markdown_table(results: Sequence[dict[str, Any]]) -> str:
+    """The bench table: outcome, safety, tracking, energy, step time, speed-up over the NMPC."""
+    nmpc_step = {
+        r["scenario"]: r["step_time_ms"]["median"] for r in results if r["controller"] == "nmpc"
+    }
+    header = [
+        "scenario",
+        "controller",
+        "reached",
+        "collisions",
+        "min clearance m",
+        "RMSE m",
+        "energy",
+        "step median ms",
+        "step p95 ms",
+        "step max ms",
+        "speed-up vs NMPC",
+    ]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in results:
+        ref = nmpc_step.get(r["scenario"])
+        med = r["step_time_ms"]["median"]
+        speed = f"{ref / med:.1f}x" if ref and med > 0 else "-"
+        clear = r["min_clearance_m"]
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    r["scenario"],
+                    f"{r['controller']}:{r['solver']}",
+                    "yes" if r["reached_goal"] else "no",
+                    str(r["collisions"]),
+                    "-" if clear is None else f"{clear:.3f}",
+                    f"{r['tracking_rmse_m']:.3f}",
+                    f"{r['energy']:.1f}",
+                    f"{med:.3f}",
+                    f"{r['step_time_ms']['p95']:.3f}",
+                    f"{r['step_time_ms']['max']:.2f}",
+                    speed,
+                ]
+            )
+            + " |"
+        )
+    return "\n".join(lines)
+
+
+def check_unique(specs: Sequence[ControllerSpec]) -> None:
+    """Refuse a bench that names the same controller twice."""
+    labels = [s.label for s in specs]
+    dup = {x for x in labels if labels.count(x) > 1}
+    if dup:
+        raise LinmpcError(f"controllers listed twice: {', '.join(sorted(dup))}")

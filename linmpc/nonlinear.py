@@ -1,0 +1,292 @@
+"""The paper's method: a nonlinear MPC solved by CasADi's ``nlpsol`` with Ipopt (extra
+``nonlinear``). Kept as the reference the LTV tracker is measured against.
+
+Multiple shooting on the paper's Euler model, the same cost as the LTV tracker (Q, R, the energy
+term, the input-rate term and the terminal cost), the same input and arena bounds, and the paper's
+obstacle constraint ``sqrt((x - xo)^2 + (y - yo)^2) >= r + r0`` (plus the tracker's margin), for
+the nearest ``obstacle_slots`` discs at every stage. Boxes are kept off with the same constraint
+on the disc that circumscribes them. Everything symbolic is built once, at construction; a step
+only passes parameters and a warm start.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc.controller import RecedingHorizon, StepRecord
+from linmpc.errors import ConfigError, MissingDependency
+from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.reference import Reference
+from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED
+from linmpc.tracker import MPCConfig
+
+Array = NDArray[np.float64]
+
+IPOPT_OPTIONS: dict[str, Any] = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "ipopt.max_iter": 200,
+    "ipopt.tol": 1e-6,
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_strategy": "adaptive",
+}
+"""Ipopt settings used unless overridden through ``solver_options``."""
+
+_FAR = 1e6  # m: where empty obstacle slots are parked
+
+_STATUS = {
+    "Solve_Succeeded": SOLVED,
+    "Solved_To_Acceptable_Level": INACCURATE,
+    "Maximum_Iterations_Exceeded": INACCURATE,
+    "Infeasible_Problem_Detected": INFEASIBLE,
+}
+
+
+def _casadi() -> Any:
+    try:
+        import casadi
+    except ImportError as exc:
+        raise MissingDependency(
+            "the nonlinear MPC needs CasADi: pip install 'linmpc[nonlinear]'"
+        ) from exc
+    return casadi
+
+
+class NMPC(RecedingHorizon):
+    """Nonlinear MPC with CasADi/Ipopt, with the step interface of :class:`LTVTracker`.
+
+    Parameters
+    ----------
+    reference : Reference
+        What to track; its dt must equal the controller's.
+    config : MPCConfig, optional
+        The same settings as the LTV tracker's (``linearize``, ``formulation`` and ``solver`` do
+        not apply; ``solver_options`` are Ipopt/nlpsol options).
+    **overrides
+        Fields of :class:`MPCConfig` to change.
+    """
+
+    def __init__(
+        self, reference: Reference, config: MPCConfig | None = None, **overrides: Any
+    ) -> None:
+        ca = _casadi()
+        try:
+            cfg = replace(config or MPCConfig(), **overrides)
+        except TypeError as exc:
+            raise ConfigError(f"unknown NMPC option: {exc}") from None
+        super().__init__(
+            reference,
+            horizon=cfg.horizon,
+            dt=cfg.dt,
+            v_max=cfg.v_max,
+            w_max=cfg.w_max,
+            max_fallbacks=cfg.max_fallbacks,
+        )
+        self.config = cfg
+        N, M, dt = cfg.horizon, cfg.obstacle_slots, cfg.dt
+        w = cfg.weights()
+        X = ca.SX.sym("X", 3, N + 1)
+        U = ca.SX.sym("U", 2, N)
+        R_s = ca.SX.sym("ref_s", 3, N + 1)
+        R_u = ca.SX.sym("ref_u", 2, N)
+        s0 = ca.SX.sym("s0", 3)
+        u_prev = ca.SX.sym("u_prev", 2)
+        O = ca.SX.sym("obs", 3, N * M)  # per stage and slot: centre x, y and the clearance r+r0
+        Q, Pt = ca.diag(ca.DM(w.state)), ca.diag(ca.DM(w.terminal))
+        R, S = ca.diag(ca.DM(w.input)), ca.diag(ca.DM(w.rate))
+        J = 0
+        g = [X[:, 0] - s0]
+        for k in range(N):
+            e = X[:, k] - R_s[:, k]
+            du = U[:, k] - R_u[:, k]
+            dr = U[:, k] - (u_prev if k == 0 else U[:, k - 1])
+            J += e.T @ Q @ e + du.T @ R @ du + w.energy * U[0, k] ** 2 + dr.T @ S @ dr
+            th, v = X[2, k], U[0, k]
+            nxt = X[:, k] + dt * ca.vertcat(v * ca.cos(th), v * ca.sin(th), U[1, k])
+            g.append(X[:, k + 1] - nxt)
+        e = X[:, N] - R_s[:, N]
+        J += e.T @ Pt @ e
+        for k in range(1, N + 1):
+            for j in range(M):
+                o = O[:, (k - 1) * M + j]
+                g.append(ca.sqrt((X[0, k] - o[0]) ** 2 + (X[1, k] - o[1]) ** 2) - o[2])
+        z = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
+        p = ca.vertcat(
+            ca.reshape(R_s, -1, 1), ca.reshape(R_u, -1, 1), s0, u_prev, ca.reshape(O, -1, 1)
+        )
+        options = {**IPOPT_OPTIONS, **dict(cfg.solver_options)}
+        self._solver = ca.nlpsol(
+            "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
+        )
+        n_eq = 3 * (N + 1)
+        self._lbg = np.r_[np.zeros(n_eq), np.zeros(N * M)]
+        self._ubg = np.r_[np.zeros(n_eq), np.full(N * M, np.inf)]
+        lbx = np.full((N + 1) * 3 + 2 * N, -np.inf)
+        ubx = np.full_like(lbx, np.inf)
+        if cfg.arena is not None:
+            r = cfg.robot_radius
+            xmin, ymin, xmax, ymax = (float(a) for a in cfg.arena)
+            # Column-major reshape: X is stored stage by stage as (x, y, theta).
+            lbx[3 : 3 * (N + 1) : 3], ubx[3 : 3 * (N + 1) : 3] = xmin + r, xmax - r
+            lbx[4 : 3 * (N + 1) : 3], ubx[4 : 3 * (N + 1) : 3] = ymin + r, ymax - r
+        nu0 = 3 * (N + 1)
+        lbx[nu0::2], ubx[nu0::2] = -cfg.v_max, cfg.v_max
+        lbx[nu0 + 1 :: 2], ubx[nu0 + 1 :: 2] = -cfg.w_max, cfg.w_max
+        self._lbx, self._ubx = lbx, ubx
+        self._n_states = nu0
+        self._reach = cfg.v_max * dt * N + cfg.obstacle_margin
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous plan, the warm start and the failure count."""
+        super().reset()
+        self._warm: dict[str, Array] | None = None
+
+    def _on_failure(self) -> None:
+        self._warm = None
+
+    def step(
+        self,
+        state: ArrayLike,
+        t: float,
+        obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike = (),
+    ) -> tuple[Array, StepRecord]:
+        """Compute the input for the measured ``state`` at time ``t``.
+
+        Parameters
+        ----------
+        state : array (3,)
+            Measured (x, y, theta) in m, m, rad.
+        t : float
+            Time in seconds on the reference's clock.
+        obstacles : ObstacleSet, iterable of Circle/Box, or array (n, 3)
+            What the robot sees now; discs may move.
+
+        Returns
+        -------
+        control : ndarray (2,)
+            (v, w) in m/s and rad/s, always finite and within the limits.
+        record : StepRecord
+        """
+        start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
+        cfg = self.config
+        N = cfg.horizon
+        # A plant in a start outside the box must not make the NLP infeasible from the outset.
+        lbx, ubx = self._lbx.copy(), self._ubx.copy()
+        lbx[:3], ubx[:3] = s, s
+        params = np.concatenate(
+            [
+                ref_s.T.ravel(order="F"),
+                ref_u.T.ravel(order="F"),
+                s,
+                self._u_prev,
+                self._obstacle_params(obs, s, ref_s, t).ravel(order="F"),
+            ]
+        )
+        x0, lam_x, lam_g = self._initial_guess(s, ref_s, ref_u, t)
+        ready = time.perf_counter()
+        try:
+            sol = self._solver(
+                x0=x0,
+                p=params,
+                lbx=lbx,
+                ubx=ubx,
+                lbg=self._lbg,
+                ubg=self._ubg,
+                lam_x0=lam_x,
+                lam_g0=lam_g,
+            )
+            stats = self._solver.stats()
+            status = _STATUS.get(stats["return_status"], FAILED)
+            iterations = int(stats.get("iter_count", 0))
+        except Exception:  # an Ipopt fault must not escape the control loop
+            sol, status, iterations = None, FAILED, None
+        solve_time = time.perf_counter() - ready
+        plan = None
+        if sol is not None and status in (SOLVED, INACCURATE):
+            z = np.asarray(sol["x"]).ravel()
+            if np.isfinite(z).all():
+                states = z[: self._n_states].reshape(N + 1, 3)
+                inputs = z[self._n_states :].reshape(N, 2)
+                plan = (states.copy(), inputs.copy())
+                self._warm = {
+                    "x": z,
+                    "lam_x": np.asarray(sol["lam_x"]).ravel(),
+                    "lam_g": np.asarray(sol["lam_g"]).ravel(),
+                }
+        return self._conclude(
+            start=start,
+            t=t,
+            s=s,
+            status=status,
+            plan=plan,
+            ready=ready,
+            solve_time_s=solve_time,
+            iterations=iterations,
+        )
+
+    def _obstacle_params(self, obs: ObstacleSet, s: Array, ref_s: Array, t: float) -> Array:
+        """(3, N*M): the nearest discs per stage as centre and clearance, far away when empty."""
+        cfg = self.config
+        N, M = cfg.horizon, cfg.obstacle_slots
+        out = np.zeros((3, N, M))
+        out[0], out[1], out[2] = _FAR, _FAR, 0.0
+        nominal = (
+            self._plan[0][1:, :2]
+            if self._follows(t) and self._plan is not None
+            else (ref_s[1:, :2])
+        )
+        times = t + cfg.dt * np.arange(1, N + 1)
+        near = obs.near(nominal, times, self._reach)
+        if len(near) == 0 or M == 0:
+            return out.reshape(3, N * M)
+        centre, radius = _discs(near, times)
+        clear = np.hypot(*(nominal[:, None, :] - centre).transpose(2, 0, 1)) - radius[None, :]
+        order = np.argsort(clear, axis=1)[:, :M]
+        k = min(M, order.shape[1])
+        pick_c = np.take_along_axis(centre, order[:, :k, None], axis=1)
+        pick_r = radius[order[:, :k]]
+        out[0, :, :k] = pick_c[..., 0]
+        out[1, :, :k] = pick_c[..., 1]
+        out[2, :, :k] = pick_r + cfg.robot_radius + cfg.obstacle_margin
+        return out.reshape(3, N * M)
+
+    def _initial_guess(
+        self, s: Array, ref_s: Array, ref_u: Array, t: float
+    ) -> tuple[Array, Array | float, Array | float]:
+        """The previous solution shifted by one stage, or the reference for a cold start."""
+        N = self.config.horizon
+        if self._warm is not None and self._follows(t):
+            z = self._warm["x"]
+            states = z[: self._n_states].reshape(N + 1, 3)
+            inputs = z[self._n_states :].reshape(N, 2)
+            states = np.vstack([s, states[2:], states[-1:]])
+            inputs = np.vstack([inputs[1:], inputs[-1:]])
+            lam_x = self._warm["lam_x"]
+            lam_g = self._warm["lam_g"]
+        else:
+            states, inputs = ref_s.copy(), ref_u.copy()
+            states[0] = s
+            lam_x, lam_g = 0.0, 0.0
+        return np.concatenate([states.ravel(), inputs.ravel()]), lam_x, lam_g
+
+
+def _discs(obs: ObstacleSet, times: Array) -> tuple[Array, Array]:
+    """Centres (P, n, 2) and radii (n,) of the discs that bound every obstacle."""
+    parts_c, parts_r = [], []
+    if obs.circles:
+        parts_c.append(obs._centres(times))
+        parts_r.append(obs._r)
+    if obs.boxes:
+        b = obs._b
+        centre = 0.5 * (b[:, :2] + b[:, 2:])
+        parts_c.append(np.broadcast_to(centre, (len(times), *centre.shape)))
+        parts_r.append(0.5 * np.hypot(b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]))
+    return np.concatenate(parts_c, axis=1), np.concatenate(parts_r)
