@@ -131,7 +131,8 @@ def _progress(items: list[Any], enabled: bool) -> Iterable[Any]:
         from tqdm import tqdm
     except ImportError:
         return items
-    return tqdm(items, desc="bench", unit="run", leave=False)
+    bar: Iterable[Any] = tqdm(items, desc="bench", unit="run", leave=False)
+    return bar
 
 
 def markdown_table(results: Sequence[dict[str, Any]]) -> str:

@@ -243,7 +243,7 @@ class NMPC(RecedingHorizon):
             if self._follows(t) and self._plan is not None
             else (ref_s[1:, :2])
         )
-        times = t + cfg.dt * np.arange(1, N + 1)
+        times = np.asarray(t + cfg.dt * np.arange(1, N + 1), dtype=np.float64)
         near = obs.near(nominal, times, self._reach)
         if len(near) == 0 or M == 0:
             return out.reshape(3, N * M)
@@ -269,8 +269,8 @@ class NMPC(RecedingHorizon):
             inputs = z[self._n_states :].reshape(N, 2)
             states = np.vstack([s, states[2:], states[-1:]])
             inputs = np.vstack([inputs[1:], inputs[-1:]])
-            lam_x = self._warm["lam_x"]
-            lam_g = self._warm["lam_g"]
+            lam_x: Array | float = self._warm["lam_x"]
+            lam_g: Array | float = self._warm["lam_g"]
         else:
             states, inputs = ref_s.copy(), ref_u.copy()
             states[0] = s
