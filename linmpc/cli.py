@@ -217,6 +217,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LinmpcError as exc:
         print(f"linmpc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # the reader went away (``linmpc ... | head``): not an error
+        sys.stderr.close()
+        return EXIT_OK
     except KeyboardInterrupt:
         print("linmpc: interrupted", file=sys.stderr)
         return 130

@@ -22,7 +22,7 @@ from linmpc.controller import RecedingHorizon, StepRecord
 from linmpc.errors import ConfigError
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.qp.condensed import Condenser
-from linmpc.qp.layout import QPWeights, SparseLayout
+from linmpc.qp.layout import QPWeights, SparseLayout, stage_scale
 from linmpc.reference import Reference
 from linmpc.solvers import make_backend
 from linmpc.solvers.base import INACCURATE, SOLVED, QPResult
@@ -209,7 +209,7 @@ class LTVTracker(RecedingHorizon):
         self._r_input = np.asarray(w.input, dtype=float)
         self._s_rate = np.asarray(w.rate, dtype=float)
         self._q = np.zeros(lay.n)
-        self._q[lay.s_start :] = w.slack_l1
+        self._q[lay.s_start :] = w.slack_l1 * np.repeat(stage_scale(N), M + 1)
         self._l = np.zeros(lay.m)
         self._u = np.zeros(lay.m)
         self._a_data = np.empty(lay.A.nnz)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from linmpc import LTVTracker, Reference, jacobians
-from linmpc.qp.layout import QPWeights, SparseLayout
+from linmpc.qp.layout import QPWeights, SparseLayout, stage_scale
 
 W = QPWeights(
     state=(3.0, 2.0, 0.5),
@@ -31,7 +31,8 @@ def hand_cost(z, lay, ref_s, ref_u, u_prev):
         J += (u[k] - prev) @ np.diag(W.rate) @ (u[k] - prev)
     e = s[lay.N] - ref_s[lay.N]
     J += e @ np.diag(W.terminal) @ e
-    J += W.slack_l1 * sig.sum() + W.slack_l2 * (sig**2).sum()
+    scale = stage_scale(lay.N)[:, None]
+    J += W.slack_l1 * (scale * sig).sum() + W.slack_l2 * (scale * sig**2).sum()
     return J
 
 

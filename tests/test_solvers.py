@@ -43,13 +43,25 @@ def instances(count: int = 50):
 CASES = instances()
 
 
+# The high-accuracy reference: an interior-point solve to 1e-10 (Clarabel, else PIQP). ADMM
+# (OSQP) even at 1e-10 was seen 1e-4 off on two of these instances.
+if "clarabel" in AVAILABLE:
+    REFERENCE = (
+        "qpsolvers:clarabel",
+        {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    )
+else:
+    REFERENCE = ("piqp", {"eps_abs": 1e-10, "eps_rel": 1e-10})
+
+
 @pytest.fixture(scope="module")
 def reference_inputs():
-    """First inputs of a high-accuracy OSQP solve of each instance."""
+    """First inputs of a high-accuracy solve of each instance."""
+    solver, options = REFERENCE
     return [
-        LTVTracker(ref, solver="osqp", horizon=N, arena=(0, 0, 60, 60), solver_options=TIGHT).step(
-            state, t, obs
-        )[0]
+        LTVTracker(
+            ref, solver=solver, horizon=N, arena=(0, 0, 60, 60), solver_options=options
+        ).step(state, t, obs)[0]
         for ref, t, state, obs, N in CASES
     ]
 

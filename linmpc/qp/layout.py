@@ -45,7 +45,8 @@ class QPWeights:
     input : (2,)  R on (v - v_ref, w - w_ref).
     rate : (2,)  S on the change of (v, w) from one stage to the next.
     energy : float  weight on v^2 (the paper's kinetic energy, m = 2 kg).
-    slack_l1, slack_l2 : float  exact (L1) and quadratic penalty on each obstacle slack.
+    slack_l1, slack_l2 : float  exact (L1) and quadratic penalty on each obstacle slack; both are
+        scaled per stage by :func:`stage_scale`, heavier for the first stages.
     """
 
     state: tuple[float, float, float]
@@ -55,6 +56,16 @@ class QPWeights:
     energy: float
     slack_l1: float
     slack_l2: float
+
+
+def stage_scale(horizon: int, first: float = 10.0) -> Array:
+    """Per-stage factor (N,) on the slack penalties: ``first`` at stage 1, halving towards 1.
+
+    The near stages decide the input applied now, so their cuts are kept nearly hard, while a
+    far stage may give way where the cuts of several obstacles cannot all hold.
+    """
+    k = np.arange(horizon, dtype=float)
+    return np.asarray(np.maximum(1.0, first * 0.5**k))
 
 
 class SparseLayout:
@@ -129,7 +140,7 @@ class SparseLayout:
         rate_diag = np.tile(rate, N) * np.r_[np.full(2 * (N - 1), 2.0), 1.0, 1.0]
         rate_diag[:2] = rate * (2.0 if N > 1 else 1.0)
         diag[self.u_start : self.s_start] = np.tile(r, N) + rate_diag
-        diag[self.s_start :] = w.slack_l2
+        diag[self.s_start :] = w.slack_l2 * np.repeat(stage_scale(N), self.M + 1)
         cols = self.input(np.arange(1, N)[:, None], np.arange(2)[None, :]).ravel()
         off = -np.tile(rate, N - 1)
         H = sparse.diags(diag, format="coo")

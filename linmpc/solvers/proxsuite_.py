@@ -15,7 +15,9 @@ from linmpc.solvers.split import RowSplit
 DEFAULTS: dict[str, Any] = {
     "eps_abs": 1e-6,
     "eps_rel": 0.0,
-    "max_iter": 1000,
+    # ProxQP's warm-started solves usually take tens of iterations; a cap keeps a hard step from
+    # running for hundreds of milliseconds (seen at 1000).
+    "max_iter": 100,
     "verbose": False,
     "compute_timings": True,
 }
