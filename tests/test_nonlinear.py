@@ -57,7 +57,7 @@ def test_warm_start_is_the_shifted_solution(ref):
     np.testing.assert_allclose(states[0], s)
     np.testing.assert_allclose(states[1:-1], first.states[2:])
     np.testing.assert_allclose(x0[3 * 21 :].reshape(20, 2)[:-1], first.inputs[1:])
-    assert np.shape(lam_g) != ()  # the duals are passed on too
+    assert np.shape(lam_x) != () and np.shape(lam_g) != ()  # the duals are passed on too
     # A cold start (no previous step at t - dt) uses the reference instead.
     cold = ctl._initial_guess(s, *ref.window(9.0, 20), 9.0)[0]
     np.testing.assert_allclose(cold[3:6], ref.window(9.0, 20)[0][1])
