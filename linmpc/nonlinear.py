@@ -4,9 +4,10 @@
 Multiple shooting on the paper's Euler model, the same cost as the LTV tracker (Q, R, the energy
 term, the input-rate term and the terminal cost), the same input and arena bounds, and the paper's
 obstacle constraint ``sqrt((x - xo)^2 + (y - yo)^2) >= r + r0`` (plus the tracker's margin), for
-the nearest ``obstacle_slots`` discs at every stage. Boxes are kept off with the same constraint
-on the disc that circumscribes them. Everything symbolic is built once, at construction; a step
-only passes parameters and a warm start.
+the nearest ``obstacle_slots`` discs at every stage. Boxes (walls), which the paper does not have,
+get the distance to the box with a smooth maximum, ``|| softplus(|p - c| - h) || >= r``, for the
+nearest ``obstacle_slots`` boxes. Everything symbolic is built once, at construction; a step only
+passes parameters and a warm start.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ IPOPT_OPTIONS: dict[str, Any] = {
 """Ipopt settings used unless overridden through ``solver_options``."""
 
 _FAR = 1e6  # m: where empty obstacle slots are parked
+_SHARPNESS = 50.0  # 1/m: softplus sharpness; overstates the distance to a box by <= 1.4 cm
 
 _STATUS = {
     "Solve_Succeeded": SOLVED,
@@ -99,6 +101,7 @@ class NMPC(RecedingHorizon):
         s0 = ca.SX.sym("s0", 3)
         u_prev = ca.SX.sym("u_prev", 2)
         O = ca.SX.sym("obs", 3, N * M)  # per stage and slot: centre x, y and the clearance r+r0
+        B = ca.SX.sym("box", 5, N * M)  # per stage and slot: centre, half sizes, clearance r
         Q, Pt = ca.diag(ca.DM(w.state)), ca.diag(ca.DM(w.terminal))
         R, S = ca.diag(ca.DM(w.input)), ca.diag(ca.DM(w.rate))
         J = 0
@@ -117,17 +120,32 @@ class NMPC(RecedingHorizon):
             for j in range(M):
                 o = O[:, (k - 1) * M + j]
                 g.append(ca.sqrt((X[0, k] - o[0]) ** 2 + (X[1, k] - o[1]) ** 2) - o[2])
+
+        def softplus(v: Any) -> Any:  # log(1 + e^(kv)) / k, written so it cannot overflow
+            return ca.fmax(v, 0) + ca.log1p(ca.exp(-_SHARPNESS * ca.fabs(v))) / _SHARPNESS
+
+        for k in range(1, N + 1):
+            for j in range(M):
+                b = B[:, (k - 1) * M + j]
+                ax = ca.sqrt((X[0, k] - b[0]) ** 2 + 1e-9) - b[2]
+                ay = ca.sqrt((X[1, k] - b[1]) ** 2 + 1e-9) - b[3]
+                g.append(ca.sqrt(softplus(ax) ** 2 + softplus(ay) ** 2 + 1e-12) - b[4])
         z = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
         p = ca.vertcat(
-            ca.reshape(R_s, -1, 1), ca.reshape(R_u, -1, 1), s0, u_prev, ca.reshape(O, -1, 1)
+            ca.reshape(R_s, -1, 1),
+            ca.reshape(R_u, -1, 1),
+            s0,
+            u_prev,
+            ca.reshape(O, -1, 1),
+            ca.reshape(B, -1, 1),
         )
         options = {**IPOPT_OPTIONS, **dict(cfg.solver_options)}
         self._solver = ca.nlpsol(
             "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
         )
         n_eq = 3 * (N + 1)
-        self._lbg = np.r_[np.zeros(n_eq), np.zeros(N * M)]
-        self._ubg = np.r_[np.zeros(n_eq), np.full(N * M, np.inf)]
+        self._lbg = np.r_[np.zeros(n_eq), np.zeros(2 * N * M)]
+        self._ubg = np.r_[np.zeros(n_eq), np.full(2 * N * M, np.inf)]
         lbx = np.full((N + 1) * 3 + 2 * N, -np.inf)
         ubx = np.full_like(lbx, np.inf)
         if cfg.arena is not None:
@@ -181,13 +199,15 @@ class NMPC(RecedingHorizon):
         # A plant in a start outside the box must not make the NLP infeasible from the outset.
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[:3], ubx[:3] = s, s
+        discs, boxes = self._obstacle_params(obs, ref_s, t)
         params = np.concatenate(
             [
                 ref_s.T.ravel(order="F"),
                 ref_u.T.ravel(order="F"),
                 s,
                 self._u_prev,
-                self._obstacle_params(obs, s, ref_s, t).ravel(order="F"),
+                discs.ravel(order="F"),
+                boxes.ravel(order="F"),
             ]
         )
         x0, lam_x, lam_g = self._initial_guess(s, ref_s, ref_u, t)
@@ -232,31 +252,41 @@ class NMPC(RecedingHorizon):
             iterations=iterations,
         )
 
-    def _obstacle_params(self, obs: ObstacleSet, s: Array, ref_s: Array, t: float) -> Array:
-        """(3, N*M): the nearest discs per stage as centre and clearance, far away when empty."""
+    def _obstacle_params(self, obs: ObstacleSet, ref_s: Array, t: float) -> tuple[Array, Array]:
+        """The nearest discs (3, N*M) and boxes (5, N*M) per stage; empty slots parked far."""
         cfg = self.config
         N, M = cfg.horizon, cfg.obstacle_slots
-        out = np.zeros((3, N, M))
-        out[0], out[1], out[2] = _FAR, _FAR, 0.0
-        nominal = (
-            self._plan[0][1:, :2]
-            if self._follows(t) and self._plan is not None
-            else (ref_s[1:, :2])
-        )
+        inflation = cfg.robot_radius + cfg.obstacle_margin
+        discs = np.zeros((3, N, M))
+        discs[0], discs[1] = _FAR, _FAR
+        boxes = np.zeros((5, N, M))
+        boxes[0], boxes[1], boxes[2], boxes[3] = _FAR, _FAR, 1.0, 1.0
+        nominal = ref_s[1:, :2]
+        if self._follows(t) and self._plan is not None:
+            nominal = np.vstack([self._plan[0][2:, :2], self._plan[0][-1:, :2]])
         times = np.asarray(t + cfg.dt * np.arange(1, N + 1), dtype=np.float64)
         near = obs.near(nominal, times, self._reach)
         if len(near) == 0 or M == 0:
-            return out.reshape(3, N * M)
-        centre, radius = _discs(near, times)
-        clear = np.hypot(*(nominal[:, None, :] - centre).transpose(2, 0, 1)) - radius[None, :]
-        order = np.argsort(clear, axis=1)[:, :M]
-        k = min(M, order.shape[1])
-        pick_c = np.take_along_axis(centre, order[:, :k, None], axis=1)
-        pick_r = radius[order[:, :k]]
-        out[0, :, :k] = pick_c[..., 0]
-        out[1, :, :k] = pick_c[..., 1]
-        out[2, :, :k] = pick_r + cfg.robot_radius + cfg.obstacle_margin
-        return out.reshape(3, N * M)
+            return discs.reshape(3, N * M), boxes.reshape(5, N * M)
+        clear = near.clearance(nominal, times)
+        nc = len(near.circles)
+        if nc:
+            centre = near._centres(times)
+            order = np.argsort(clear[:, :nc], axis=1)[:, :M]
+            k = order.shape[1]
+            pick = np.take_along_axis(centre, order[..., None], axis=1)
+            discs[0, :, :k], discs[1, :, :k] = pick[..., 0], pick[..., 1]
+            discs[2, :, :k] = near._r[order] + inflation
+        if near.boxes:
+            order = np.argsort(clear[:, nc:], axis=1)[:, :M]
+            k = order.shape[1]
+            b = near._b[order]  # (N, k, 4)
+            boxes[0, :, :k] = 0.5 * (b[..., 0] + b[..., 2])
+            boxes[1, :, :k] = 0.5 * (b[..., 1] + b[..., 3])
+            boxes[2, :, :k] = 0.5 * (b[..., 2] - b[..., 0])
+            boxes[3, :, :k] = 0.5 * (b[..., 3] - b[..., 1])
+            boxes[4, :, :k] = inflation
+        return discs.reshape(3, N * M), boxes.reshape(5, N * M)
 
     def _initial_guess(
         self, s: Array, ref_s: Array, ref_u: Array, t: float
@@ -276,17 +306,3 @@ class NMPC(RecedingHorizon):
             states[0] = s
             lam_x, lam_g = 0.0, 0.0
         return np.concatenate([states.ravel(), inputs.ravel()]), lam_x, lam_g
-
-
-def _discs(obs: ObstacleSet, times: Array) -> tuple[Array, Array]:
-    """Centres (P, n, 2) and radii (n,) of the discs that bound every obstacle."""
-    parts_c, parts_r = [], []
-    if obs.circles:
-        parts_c.append(obs._centres(times))
-        parts_r.append(obs._r)
-    if obs.boxes:
-        b = obs._b
-        centre = 0.5 * (b[:, :2] + b[:, 2:])
-        parts_c.append(np.broadcast_to(centre, (len(times), *centre.shape)))
-        parts_r.append(0.5 * np.hypot(b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]))
-    return np.concatenate(parts_c, axis=1), np.concatenate(parts_r)
