@@ -186,3 +186,30 @@ def test_import_stays_light():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
+
+
+def test_run_nmpc_controller(tmp_path, capsys):
+    pytest.importorskip("casadi")
+    from linmpc.cli import scenario_dir
+
+    out = tmp_path / "n.json"
+    code, stdout, err = run_cli(
+        ["run", scenario_dir() / "uturn.toml", "--controller", "nmpc", "--json", out, "--no-plots"],
+        capsys,
+    )
+    assert code == 0, err
+    res = json.loads(out.read_text())
+    assert res["controller"] == "nmpc" and res["solver"] == "ipopt" and res["reached_goal"]
+    assert "nmpc:ipopt" in stdout
+
+
+def test_every_suite_scenario_loads_and_plans():
+    from linmpc.cli import scenario_dir
+    from linmpc.pipeline import plan
+    from linmpc.scenario import load_scenario
+
+    files = sorted(scenario_dir().glob("*.toml"))
+    assert len(files) >= 8
+    for f in files:
+        p = plan(load_scenario(f))
+        assert p.reference.duration > 0 and p.path_length > 0

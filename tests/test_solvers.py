@@ -9,7 +9,7 @@ from scipy import sparse
 import linmpc
 from linmpc import Circle, LTVTracker, Reference
 from linmpc.solvers import base, make_backend
-from linmpc.solvers.base import QPBackend, QPResult
+from linmpc.solvers.base import Outcome, QPBackend
 
 TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 400000, "polishing": True}
 # Stated agreement of the first input with the high-accuracy solve, at default settings. ADMM on
@@ -125,8 +125,8 @@ def test_small_qp_solution(solver):
 
 
 class Infeasible(QPBackend):
-    def solve(self, q, A_data, l, u, x0=None, y0=None, P_data=None):
-        return QPResult(None, None, base.INFEASIBLE, 3, 0.0, 0.0)
+    def _solve(self, q, A_data, l, u, x0, y0, P_data):
+        return Outcome(base.INFEASIBLE, iterations=3)
 
 
 def test_infeasible_status_triggers_fallback():
@@ -165,3 +165,20 @@ def test_register_and_not_found():
 def test_install_hint():
     assert linmpc.solvers.install_hint("proxsuite") == "pip install 'linmpc[proxsuite]'"
     assert linmpc.solvers.install_hint("qpsolvers:daqp") == "pip install 'linmpc[daqp]'"
+
+
+@pytest.mark.parametrize("solver", [n for n in ("daqp", "quadprog", "piqp") if n in AVAILABLE])
+def test_condensed_matches_sparse(solver):
+    """Eliminating the states changes the QP's form, not its solution (to 1e-5)."""
+    for ref, t, state, obs, N in CASES[:20]:
+        u_sparse, _ = LTVTracker(
+            ref, solver=f"qpsolvers:{solver}", horizon=N, arena=(0, 0, 60, 60)
+        ).step(state, t, obs)
+        u_cond, _ = LTVTracker(
+            ref,
+            solver=f"qpsolvers:{solver}",
+            horizon=N,
+            arena=(0, 0, 60, 60),
+            formulation="condensed",
+        ).step(state, t, obs)
+        np.testing.assert_allclose(u_cond, u_sparse, atol=1e-5)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import linmpc
 from linmpc import Circle, ConfigError, LTVTracker, Reference, exact_step
 from linmpc.solvers import base
-from linmpc.solvers.base import QPBackend, QPResult
+from linmpc.solvers.base import Outcome, QPBackend
 
 
 @pytest.fixture(scope="module")
@@ -98,11 +98,11 @@ class Flaky(QPBackend):
         self.inner = OSQPBackend(P, A)
         self.calls = 0
 
-    def solve(self, q, A_data, l, u, x0=None, y0=None):
+    def _solve(self, q, A_data, l, u, x0, y0, P_data):
         self.calls += 1
         if self.calls in self.bad:
-            return QPResult(np.full(q.shape, np.nan), None, base.SOLVED, None, 0.0, 0.0)
-        return self.inner.solve(q, A_data, l, u, x0, y0)
+            return Outcome(base.SOLVED, np.full(q.shape, np.nan))
+        return self.inner._solve(q, A_data, l, u, x0, y0, P_data)
 
 
 def test_fallback_shifts_then_brakes_then_recovers(ref):

@@ -8,6 +8,7 @@ constant for the tracker) and, optionally, a warm start.
 from __future__ import annotations
 
 import abc
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -57,8 +58,35 @@ class QPResult:
     wall_time_s: float
 
 
+@dataclass
+class Outcome:
+    """What a backend's :meth:`QPBackend._solve` reports; :meth:`QPBackend.solve` does the rest.
+
+    Attributes
+    ----------
+    status : str
+        One of :data:`STATUSES`.
+    x, y : ndarray or None
+        Primal solution, and the duals of the rows of A if the solver gives them.
+    iterations : int or None
+        Iterations, if the solver reports them.
+    solve_time_s : float or None
+        The solver's own time in seconds; None to use the wall time of the call.
+    """
+
+    status: str
+    x: Any = None
+    y: Any = None
+    iterations: int | None = None
+    solve_time_s: float | None = None
+
+
 class QPBackend(abc.ABC):
     """A QP solver kept alive across steps.
+
+    A backend implements :meth:`_solve`; :meth:`solve` wraps it with what every backend owes the
+    controller: timing, a solver exception turned into the "failed" status, a non-finite point
+    refused, and an "inaccurate" point that violates its rows refused.
 
     Parameters
     ----------
@@ -95,7 +123,6 @@ class QPBackend(abc.ABC):
             return self.P
         return sparse.csc_matrix((P_data, self.P.indices, self.P.indptr), shape=self.P.shape)
 
-    @abc.abstractmethod
     def solve(
         self,
         q: Array,
@@ -125,6 +152,38 @@ class QPBackend(abc.ABC):
         -------
         QPResult
         """
+        start = time.perf_counter()
+        try:
+            out = self._solve(q, A_data, l, u, x0, y0, P_data)
+        except Exception:  # a solver fault must not escape the control loop
+            wall = time.perf_counter() - start
+            return QPResult(None, None, FAILED, None, wall, wall)
+        wall = time.perf_counter() - start
+        status, x = out.status, out.x
+        if status in (SOLVED, INACCURATE) and x is not None:
+            x = np.asarray(x, dtype=float)
+            if x.shape != (self.P.shape[0],) or not np.isfinite(x).all():
+                status, x = FAILED, None
+            else:
+                status = self._screen(status, x, A_data, l, u)
+        if status not in (SOLVED, INACCURATE):
+            x = None
+        y = None if x is None or out.y is None else np.asarray(out.y, dtype=float)
+        own = wall if out.solve_time_s is None else float(out.solve_time_s)
+        return QPResult(x, y, status, out.iterations, own, wall)
+
+    @abc.abstractmethod
+    def _solve(
+        self,
+        q: Array,
+        A_data: Array,
+        l: Array,
+        u: Array,
+        x0: Array | None,
+        y0: Array | None,
+        P_data: Array | None,
+    ) -> Outcome:
+        """Run the solver on new values (the arguments of :meth:`solve`); may raise."""
 
 
 BackendFactory = Callable[..., QPBackend]

@@ -14,7 +14,7 @@ import numpy as np
 from scipy import sparse
 
 from linmpc.errors import MissingDependency
-from linmpc.solvers.base import FAILED, SOLVED, Array, QPBackend, QPResult
+from linmpc.solvers.base import FAILED, SOLVED, Array, Outcome, QPBackend
 from linmpc.solvers.split import RowSplit
 
 
@@ -60,38 +60,30 @@ class QpsolversBackend(QPBackend):
         self._dense = solver not in getattr(qpsolvers, "sparse_solvers", [])
         self._split: RowSplit | None = None
 
-    def solve(
+    def _solve(
         self,
         q: Array,
         A_data: Array,
         l: Array,
         u: Array,
-        x0: Array | None = None,
-        y0: Array | None = None,
-        P_data: Array | None = None,
-    ) -> QPResult:
-        """Solve with new values; see :meth:`QPBackend.solve`."""
+        x0: Array | None,
+        y0: Array | None,
+        P_data: Array | None,
+    ) -> Outcome:
+        problem = self._problem(self._P_with(P_data), q, A_data, l, u)
         start = time.perf_counter()
-        try:
-            problem = self._problem(self._P_with(P_data), q, A_data, l, u)
-            t0 = time.perf_counter()
-            with warnings.catch_warnings():
-                # Solvers' notices about their Python API, and qpsolvers' warnings about a
-                # non-solved status, which this backend reports as the status itself.
-                warnings.simplefilter("ignore", PendingDeprecationWarning)
-                warnings.simplefilter("ignore", UserWarning)
-                sol = self._qpsolvers.solve_problem(
-                    problem, solver=self.solver, initvals=x0, **self.options
-                )
-            own = time.perf_counter() - t0
-        except Exception:  # any solver fault becomes a status
-            wall = time.perf_counter() - start
-            return QPResult(None, None, FAILED, None, wall, wall)
-        wall = time.perf_counter() - start
-        x = sol.x if sol.found else None
-        if x is None or not np.all(np.isfinite(x)):
-            return QPResult(None, None, FAILED, None, own, wall)
-        return QPResult(np.asarray(x, dtype=float), None, SOLVED, None, own, wall)
+        with warnings.catch_warnings():
+            # Solvers' notices about their Python API, and qpsolvers' warnings about a
+            # non-solved status, which this backend reports as the status itself.
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            warnings.simplefilter("ignore", UserWarning)
+            sol = self._qpsolvers.solve_problem(
+                problem, solver=self.solver, initvals=x0, **self.options
+            )
+        own = time.perf_counter() - start
+        if not sol.found or sol.x is None:
+            return Outcome(FAILED, solve_time_s=own)
+        return Outcome(SOLVED, sol.x, solve_time_s=own)
 
     def _problem(
         self,

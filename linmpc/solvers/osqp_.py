@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
-import numpy as np
 import osqp
 from scipy import sparse
 
@@ -15,8 +13,8 @@ from linmpc.solvers.base import (
     INFEASIBLE,
     SOLVED,
     Array,
+    Outcome,
     QPBackend,
-    QPResult,
     upper_map,
 )
 
@@ -71,50 +69,37 @@ class OSQPBackend(QPBackend):
         self._P_upper, self._P_pos = upper_map(P)
         self._solver: Any = None
 
-    def solve(
+    def _solve(
         self,
         q: Array,
         A_data: Array,
         l: Array,
         u: Array,
-        x0: Array | None = None,
-        y0: Array | None = None,
-        P_data: Array | None = None,
-    ) -> QPResult:
-        """Solve with new values; see :meth:`QPBackend.solve`."""
-        start = time.perf_counter()
-        try:
-            if self._solver is None:
-                self.A.data[:] = A_data
-                if P_data is not None:
-                    self._P_upper.data[:] = P_data[self._P_pos]
-                solver = osqp.OSQP()
-                solver.setup(self._P_upper, q, self.A, l, u, **self.options)
-                self._solver = solver
-            elif P_data is None:
-                self._solver.update(q=q, l=l, u=u, Ax=A_data)
-            else:
-                self._solver.update(q=q, l=l, u=u, Ax=A_data, Px=P_data[self._P_pos])
-            if x0 is not None:
-                self._solver.warm_start(x=x0, y=y0)
-            res = self._solver.solve(raise_error=False)
-        except Exception:  # a solver fault must not escape the control loop
-            wall = time.perf_counter() - start
-            return QPResult(None, None, FAILED, None, wall, wall)
-        wall = time.perf_counter() - start
-        status = _STATUS.get(res.info.status_val, FAILED)
-        x = res.x if status in (SOLVED, INACCURATE) else None
-        status = self._screen(status, x, A_data, l, u)
-        x = x if status in (SOLVED, INACCURATE) else None
-        y = res.y if x is not None else None
-        own = float(res.info.solve_time + res.info.update_time)
-        return QPResult(
-            None if x is None else np.asarray(x, dtype=float),
-            None if y is None else np.asarray(y, dtype=float),
-            status,
-            int(res.info.iter),
-            own,
-            wall,
+        x0: Array | None,
+        y0: Array | None,
+        P_data: Array | None,
+    ) -> Outcome:
+        if self._solver is None:
+            self.A.data[:] = A_data
+            if P_data is not None:
+                self._P_upper.data[:] = P_data[self._P_pos]
+            solver = osqp.OSQP()
+            solver.setup(self._P_upper, q, self.A, l, u, **self.options)
+            self._solver = solver
+        elif P_data is None:
+            self._solver.update(q=q, l=l, u=u, Ax=A_data)
+        else:
+            self._solver.update(q=q, l=l, u=u, Ax=A_data, Px=P_data[self._P_pos])
+        if x0 is not None:
+            self._solver.warm_start(x=x0, y=y0)
+        res = self._solver.solve(raise_error=False)
+        info = res.info
+        return Outcome(
+            _STATUS.get(info.status_val, FAILED),
+            res.x,
+            res.y,
+            int(info.iter),
+            float(info.solve_time + info.update_time),
         )
 
 

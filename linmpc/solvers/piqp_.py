@@ -6,7 +6,6 @@ what persists across steps is the workspace with its symbolic factorisation.
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numpy as np
@@ -19,8 +18,8 @@ from linmpc.solvers.base import (
     INFEASIBLE,
     SOLVED,
     Array,
+    Outcome,
     QPBackend,
-    QPResult,
     upper_map,
 )
 from linmpc.solvers.split import RowSplit
@@ -66,40 +65,16 @@ class PIQPBackend(QPBackend):
         self._split: RowSplit | None = None
         self._solver: Any = None
 
-    def solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None = None,
-        y0: Array | None = None,
-        P_data: Array | None = None,
-    ) -> QPResult:
-        """Solve with new values; see :meth:`QPBackend.solve`."""
-        start = time.perf_counter()
-        try:
-            status = self._solve(q, A_data, l, u, P_data)
-        except Exception:  # a solver fault must not escape the control loop
-            wall = time.perf_counter() - start
-            return QPResult(None, None, FAILED, None, wall, wall)
-        wall = time.perf_counter() - start
-        res = self._solver.result
-        mapped = _STATUS.get(status, FAILED)
-        x = np.array(res.x, dtype=float) if mapped in (SOLVED, INACCURATE) else None
-        mapped = self._screen(mapped, x, A_data, l, u)
-        x = x if mapped in (SOLVED, INACCURATE) else None
-        own = float(res.info.run_time) if self.options.get("compute_timings") else wall
-        return QPResult(x, None, mapped, int(res.info.iter), own, wall)
-
     def _solve(
         self,
         q: Array,
         A_data: Array,
         l: Array,
         u: Array,
+        x0: Array | None,
+        y0: Array | None,
         P_data: Array | None,
-    ) -> Any:
+    ) -> Outcome:
         if self._split is None:
             self._split = RowSplit(self.A, l, u)
         sp = self._split
@@ -132,7 +107,10 @@ class PIQPBackend(QPBackend):
                 x_l=x_l,
                 x_u=x_u,
             )
-        return self._solver.solve()
+        status = self._solver.solve()
+        res = self._solver.result
+        own = float(res.info.run_time) if self.options.get("compute_timings") else None
+        return Outcome(_STATUS.get(status, FAILED), res.x, None, int(res.info.iter), own)
 
 
 def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> PIQPBackend:

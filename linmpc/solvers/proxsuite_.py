@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numpy as np
 from proxsuite import proxqp
 from scipy import sparse
 
-from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Array, QPBackend, QPResult
+from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Array, Outcome, QPBackend
 from linmpc.solvers.split import RowSplit
 
 DEFAULTS: dict[str, Any] = {
@@ -55,36 +54,6 @@ class ProxsuiteBackend(QPBackend):
         self._split: RowSplit | None = None
         self._qp: Any = None
 
-    def solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None = None,
-        y0: Array | None = None,
-        P_data: Array | None = None,
-    ) -> QPResult:
-        """Solve with new values; see :meth:`QPBackend.solve`."""
-        start = time.perf_counter()
-        try:
-            self._solve(q, A_data, l, u, x0, y0, P_data)
-        except Exception:  # a solver fault must not escape the control loop
-            wall = time.perf_counter() - start
-            return QPResult(None, None, FAILED, None, wall, wall)
-        wall = time.perf_counter() - start
-        res = self._qp.results
-        status = self._screen(_STATUS.get(res.info.status, FAILED), res.x, A_data, l, u)
-        if status not in (SOLVED, INACCURATE):
-            return QPResult(None, None, status, int(res.info.iter), wall, wall)
-        sp = self._split
-        assert sp is not None
-        y = np.empty(self.A.shape[0])
-        y[sp.eq] = res.y
-        y[sp.ineq] = res.z
-        own = 1e-6 * float(res.info.solve_time + res.info.setup_time)
-        return QPResult(np.array(res.x, dtype=float), y, status, int(res.info.iter), own, wall)
-
     def _solve(
         self,
         q: Array,
@@ -94,7 +63,7 @@ class ProxsuiteBackend(QPBackend):
         x0: Array | None,
         y0: Array | None,
         P_data: Array | None,
-    ) -> None:
+    ) -> Outcome:
         if self._split is None:
             self._split = RowSplit(self.A, l, u, bounds=False)
         sp = self._split
@@ -118,6 +87,12 @@ class ProxsuiteBackend(QPBackend):
             self._qp.solve(x0, ye, zi)
         else:
             self._qp.solve()
+        res = self._qp.results
+        y = np.empty(self.A.shape[0])
+        y[sp.eq] = res.y
+        y[sp.ineq] = res.z
+        own = 1e-6 * float(res.info.solve_time + res.info.setup_time)
+        return Outcome(_STATUS.get(res.info.status, FAILED), res.x, y, int(res.info.iter), own)
 
 
 def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> ProxsuiteBackend:

@@ -10,7 +10,7 @@ from typing import Any
 
 from scipy import sparse
 
-from linmpc.solvers.base import Array, QPBackend, QPResult
+from linmpc.solvers.base import Array, Outcome, QPBackend
 from linmpc.solvers.generic import QpsolversBackend
 
 
@@ -24,19 +24,19 @@ class CountingBackend(QPBackend):
         super().__init__(P, A, **options)
         self._inner = QpsolversBackend(P, A, solver="clarabel")
 
-    def solve(
+    def _solve(
         self,
         q: Array,
         A_data: Array,
         l: Array,
         u: Array,
-        x0: Array | None = None,
-        y0: Array | None = None,
-        P_data: Array | None = None,
-    ) -> QPResult:
+        x0: Array | None,
+        y0: Array | None,
+        P_data: Array | None,
+    ) -> Outcome:
         """Solve through Clarabel."""
         CountingBackend.calls += 1
-        return self._inner.solve(q, A_data, l, u, x0, y0, P_data)
+        return self._inner._solve(q, A_data, l, u, x0, y0, P_data)
 
 
 def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> CountingBackend:
