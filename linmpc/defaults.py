@@ -29,6 +29,7 @@ OBSTACLE_SLOTS = 4  # obstacle rows per stage (the nearest obstacles fill them)
 OBSTACLE_MARGIN = 0.03  # m, added to r_robot + r_obstacle in the cuts
 SLACK_L1 = 1e4  # exact-penalty weight on each obstacle slack
 SLACK_L2 = 1e2  # small quadratic weight on each obstacle slack
+FIRST_STAGE_WEIGHT = 10.0  # factor on the slack penalties at stage 1, halving down to 1
 LINEARIZE = "previous"  # "previous" (shifted previous plan) or "reference"
 JACOBIAN_MIN_SPEED = 0.5  # m/s, floor on |v| inside the Jacobians when moving
 MAX_FALLBACKS = 5  # failed solves in a row before braking to a stop

@@ -228,6 +228,8 @@ class ObstacleSet:
         position: ArrayLike,
         inflation: float,
         arena: tuple[float, float, float, float] | None = None,
+        *,
+        turn: bool = True,
     ) -> tuple[Array, Array, Array]:
         """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
 
@@ -253,6 +255,8 @@ class ObstacleSet:
             Robot radius plus safety margin, metres.
         arena : (xmin, ymin, xmax, ymax), optional
             Used to choose the side with more room when the nominal runs through a disc's centre.
+        turn : bool
+            Turn disc cuts towards the passing side as described; False keeps the radial cuts.
 
         Returns
         -------
@@ -272,16 +276,18 @@ class ObstacleSet:
             left = np.column_stack([-direction[:, 1], direction[:, 0]])
             radial, dist = self._radial(p, centre, left)
             clear = dist - self._r[None, :]
-            normal = self._turn_towards_side(
-                p,
-                direction,
-                centre,
-                np.asarray(position, dtype=float).reshape(2),
-                float(inflation),
-                radial,
-                clear,
-                arena,
-            )
+            normal = radial
+            if turn:
+                normal = self._turn_towards_side(
+                    p,
+                    direction,
+                    centre,
+                    np.asarray(position, dtype=float).reshape(2),
+                    float(inflation),
+                    radial,
+                    clear,
+                    arena,
+                )
             offset = np.einsum("pnd,pnd->pn", normal, centre) + self._r[None, :] + inflation
             parts.append((normal, offset, clear))
         if self.boxes or not parts:

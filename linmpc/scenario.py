@@ -37,6 +37,8 @@ MPC_KEYS = {
     "slack_l1": float,
     "slack_l2": float,
     "reference_speed": float,
+    "first_stage_weight": float,
+    "turn_cuts": bool,
 }
 """Keys of ``[mpc]`` and their types. Those other than ``reference_speed`` are MPCConfig fields."""
 
@@ -323,7 +325,11 @@ def _mpc(r: _Reader) -> dict[str, Any]:
     for key, kind in MPC_KEYS.items():
         if key not in r.table:
             continue
-        if kind is int:
+        if kind is bool:
+            if not isinstance(r.table[key], bool):
+                raise r.error(f"mpc.{key} must be true or false, got {r.table[key]!r}")
+            out[key] = r.table[key]
+        elif kind is int:
             out[key] = r.integer(key, 0, low=1 if key == "horizon" else 0)
         elif kind is str:
             out[key] = r.string(key, None)

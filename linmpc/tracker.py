@@ -65,6 +65,12 @@ class MPCConfig:
         Extra clearance in metres in the cuts.
     slack_l1, slack_l2 : float
         Exact and quadratic penalty on the obstacle slacks.
+    first_stage_weight : float
+        Factor on the slack penalties at stage 1, halving at each later stage down to 1: the
+        near stages decide the input applied now, so their cuts are kept nearly hard.
+    turn_cuts : bool
+        Turn the cut of a disc ahead round it towards a passing side (see
+        :meth:`ObstacleSet.cuts`); False gives the plain radial cut, a wall across the path.
     linearize : {"previous", "reference"}
         Nominal trajectory: the shifted previous plan (its last stage reseeded from the
         reference), or the reference itself.
@@ -96,6 +102,8 @@ class MPCConfig:
     obstacle_margin: float = defaults.OBSTACLE_MARGIN
     slack_l1: float = defaults.SLACK_L1
     slack_l2: float = defaults.SLACK_L2
+    first_stage_weight: float = defaults.FIRST_STAGE_WEIGHT
+    turn_cuts: bool = True
     linearize: str = defaults.LINEARIZE
     jacobian_min_speed: float = defaults.JACOBIAN_MIN_SPEED
     max_fallbacks: int = defaults.MAX_FALLBACKS
@@ -120,6 +128,7 @@ class MPCConfig:
             "obstacle_margin",
             "slack_l1",
             "slack_l2",
+            "first_stage_weight",
             "jacobian_min_speed",
         )
         for name in positive + nonneg:
@@ -162,6 +171,7 @@ class MPCConfig:
             energy=float(self.energy_weight),
             slack_l1=float(self.slack_l1),
             slack_l2=float(self.slack_l2),
+            first_stage=max(1.0, float(self.first_stage_weight)),
         )
 
 
@@ -209,7 +219,7 @@ class LTVTracker(RecedingHorizon):
         self._r_input = np.asarray(w.input, dtype=float)
         self._s_rate = np.asarray(w.rate, dtype=float)
         self._q = np.zeros(lay.n)
-        self._q[lay.s_start :] = w.slack_l1 * np.repeat(stage_scale(N), M + 1)
+        self._q[lay.s_start :] = w.slack_l1 * np.repeat(stage_scale(N, w.first_stage), M + 1)
         self._l = np.zeros(lay.m)
         self._u = np.zeros(lay.m)
         self._a_data = np.empty(lay.A.nnz)
@@ -392,6 +402,7 @@ class LTVTracker(RecedingHorizon):
             s[:2],
             cfg.robot_radius + cfg.obstacle_margin,
             cfg.arena,
+            turn=cfg.turn_cuts,
         )
         if clearance.shape[1] > M:
             pick = np.argpartition(clearance, M - 1, axis=1)[:, :M]

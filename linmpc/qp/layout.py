@@ -47,6 +47,7 @@ class QPWeights:
     energy : float  weight on v^2 (the paper's kinetic energy, m = 2 kg).
     slack_l1, slack_l2 : float  exact (L1) and quadratic penalty on each obstacle slack; both are
         scaled per stage by :func:`stage_scale`, heavier for the first stages.
+    first_stage : float  the factor :func:`stage_scale` starts from at stage 1 (1: no scaling).
     """
 
     state: tuple[float, float, float]
@@ -56,6 +57,7 @@ class QPWeights:
     energy: float
     slack_l1: float
     slack_l2: float
+    first_stage: float = 10.0
 
 
 def stage_scale(horizon: int, first: float = 10.0) -> Array:
@@ -140,7 +142,7 @@ class SparseLayout:
         rate_diag = np.tile(rate, N) * np.r_[np.full(2 * (N - 1), 2.0), 1.0, 1.0]
         rate_diag[:2] = rate * (2.0 if N > 1 else 1.0)
         diag[self.u_start : self.s_start] = np.tile(r, N) + rate_diag
-        diag[self.s_start :] = w.slack_l2 * np.repeat(stage_scale(N), self.M + 1)
+        diag[self.s_start :] = w.slack_l2 * np.repeat(stage_scale(N, w.first_stage), self.M + 1)
         cols = self.input(np.arange(1, N)[:, None], np.arange(2)[None, :]).ravel()
         off = -np.tile(rate, N - 1)
         H = sparse.diags(diag, format="coo")
