@@ -145,6 +145,8 @@ class MPCConfig:
                 raise ConfigError(f"{name} must be {size} finite numbers >= 0, got {w!r}")
         if min(self.input_weights) + min(self.rate_weights) <= 0 and self.energy_weight <= 0:
             raise ConfigError("input_weights must be > 0 to keep the QP strictly convex")
+        if not isinstance(self.turn_cuts, bool):
+            raise ConfigError(f"turn_cuts must be True or False, got {self.turn_cuts!r}")
         if self.formulation not in FORMULATIONS:
             raise ConfigError(
                 f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}"

@@ -148,6 +148,10 @@ BAD = [
     (GOOD.replace("[goal]", "[goal]\ncolour = 1"), "unknown key goal.colour"),
     (GOOD.replace("width = 20.0", "width = true"), "arena.width must be a number"),
     (GOOD.replace("on_path = 0.3", "on_path = 1.5"), r"surprises\[0\].on_path must be in"),
+    (GOOD + "[mpc]\nturn_cuts = 1\n", "mpc.turn_cuts must be true or false"),
+    (GOOD + '[mpc]\nlinearize = "sideways"\n', "mpc.linearize must be"),
+    (GOOD + "[mpc]\nstate_weights = [1.0, 2.0]\n", "mpc.state_weights must be a list of 3"),
+    (GOOD + "[mpc]\ndt = 0.0\n", "mpc.dt must be > 0"),
 ]
 
 
