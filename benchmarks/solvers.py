@@ -59,10 +59,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="N in {10, 20} and 30 s of run")
     parser.add_argument("--repeats", type=int, default=3, help="runs per configuration")
+    parser.add_argument(
+        "--max-time",
+        type=float,
+        default=None,
+        help="simulated seconds per run (default 70, or 30 with --quick)",
+    )
     parser.add_argument("--out", default="docs/benchmarks/solvers.md")
     args = parser.parse_args()
     horizons = [10, 20] if args.quick else [10, 20, 40, 80]
-    max_time = 30.0 if args.quick else 70.0
+    max_time = args.max_time or (30.0 if args.quick else 70.0)
     p = plan(load_scenario(paper_scenario_path()))
     names = [n for n in linmpc.available_solvers() if n != "testplugin"]
     rows, results = [], {}
