@@ -31,7 +31,10 @@ DEFAULTS: dict[str, Any] = {
     "verbose": False,
     "compute_timings": True,
 }
-_FREE = 1e6  # stands in for +-inf on rows free on both sides, which PIQP warns about on stdout
+# Stands in for +-inf on rows free on both sides (empty obstacle slots), which PIQP would zero
+# but announces on stdout at every update. The QP is in deviations from the nominal, so a row's
+# value never comes near 1e3; a far bound (1e6) costs PIQP about 40 % more iterations.
+_FREE = 1e3
 
 _STATUS = {
     piqp.PIQP_SOLVED: SOLVED,
