@@ -20,6 +20,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,10 +38,38 @@ from linmpc.solvers import is_native
 DENSE_ONLY = {"daqp", "quadprog"}
 
 
-def run(p, solver: str, formulation: str, horizon: int, max_time: float) -> dict[str, float]:
-    tracker = make_tracker(p, solver=solver, formulation=formulation, horizon=horizon)
-    sim = simulate(p, tracker, max_time=max_time)
-    rec = sim.records[1:]  # the first step includes the solver's set-up
+class OutOfTime(Exception):
+    """A run went over its wall-clock budget."""
+
+
+class Budgeted:
+    """Wraps a controller, keeps its records, and stops the run past a wall-clock budget."""
+
+    def __init__(self, inner: object, budget_s: float) -> None:
+        self.inner, self.records = inner, []
+        self.deadline = time.perf_counter() + budget_s
+        self.config = inner.config  # type: ignore[attr-defined]
+
+    def step(self, state, t, obstacles=()):  # type: ignore[no-untyped-def]
+        if time.perf_counter() > self.deadline:
+            raise OutOfTime
+        u, rec = self.inner.step(state, t, obstacles)  # type: ignore[attr-defined]
+        self.records.append(rec)
+        return u, rec
+
+
+def run(
+    p, solver: str, formulation: str, horizon: int, max_time: float, budget_s: float
+) -> dict[str, float]:
+    tracker = Budgeted(
+        make_tracker(p, solver=solver, formulation=formulation, horizon=horizon), budget_s
+    )
+    try:
+        sim = simulate(p, tracker, max_time=max_time)
+        reached, collisions, complete = float(sim.reached_goal), float(sim.collisions), 1.0
+    except OutOfTime:
+        reached, collisions, complete = 0.0, float("nan"), 0.0
+    rec = tracker.records[1:]  # the first step includes the solver's set-up
     step = np.array([r.step_time_s for r in rec]) * 1e3
     solve = np.array([r.solve_time_s for r in rec]) * 1e3
     fill = np.array([r.fill_time_s for r in rec]) * 1e3
@@ -50,8 +79,10 @@ def run(p, solver: str, formulation: str, horizon: int, max_time: float) -> dict
         "step_max": float(step.max()),
         "fill_med": float(np.median(fill)),
         "solve_med": float(np.median(solve)),
-        "reached": float(sim.reached_goal),
-        "collisions": float(sim.collisions),
+        "reached": reached,
+        "collisions": collisions,
+        "complete": complete,
+        "steps": float(len(tracker.records)),
     }
 
 
@@ -64,6 +95,12 @@ def main() -> None:
         type=float,
         default=None,
         help="simulated seconds per run (default 70, or 30 with --quick)",
+    )
+    parser.add_argument(
+        "--budget",
+        type=float,
+        default=60.0,
+        help="wall-clock seconds per run; a slower run is stopped and marked",
     )
     parser.add_argument("--out", default="docs/benchmarks/solvers.md")
     args = parser.parse_args()
@@ -81,7 +118,7 @@ def main() -> None:
                 runs: dict[str, list[dict[str, float]]] = {k: [] for k in pair}
                 for _ in range(args.repeats):  # alternate native and generic
                     for k in pair:
-                        runs[k].append(run(p, k, formulation, N, max_time))
+                        runs[k].append(run(p, k, formulation, N, max_time, args.budget))
                 for k in pair:
                     med = {f: float(np.median([r[f] for r in runs[k]])) for f in runs[k][0]}
                     results[(formulation, N, k)] = med
@@ -102,8 +139,12 @@ def main() -> None:
                             med["fill_med"],
                             med["solve_med"],
                             speedup,
-                            "yes" if med["reached"] else "no",
-                            int(med["collisions"]),
+                            (
+                                f"{int(med['steps'])}"
+                                if med["complete"] >= 1
+                                else f"stopped at {int(med['steps'])}"
+                            ),
+                            "-" if med["complete"] < 1 else int(med["collisions"]),
                         ]
                     )
                     print(rows[-1], flush=True)
@@ -129,7 +170,9 @@ def main() -> None:
                 "first step (solver set-up) is left out. Times in ms. *fill* is linearising and "
                 "filling the QP values (and condensing); *solve* is the solver's own reported "
                 "time. *vs generic* is the median step time of `qpsolvers:<same solver>`, run "
-                "alternately in the same process, divided by the native backend's.",
+                "alternately in the same process, divided by the native backend's. A run that "
+                f"takes more than {args.budget:g} s of wall time is stopped (*stopped at*): "
+                "its times are those of the steps it ran.",
                 machine_note(
                     (
                         "numpy",
@@ -155,7 +198,7 @@ def main() -> None:
                         "fill median",
                         "solve median",
                         "vs generic",
-                        "reached",
+                        "steps",
                         "collisions",
                     ],
                     rows,
