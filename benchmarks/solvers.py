@@ -102,6 +102,9 @@ def main() -> None:
         default=60.0,
         help="wall-clock seconds per run; a slower run is stopped and marked",
     )
+    parser.add_argument(
+        "--skip", default="", help="comma-separated SOLVER@N to leave out, e.g. proxsuite@40"
+    )
     parser.add_argument("--out", default="docs/benchmarks/solvers.md")
     args = parser.parse_args()
     horizons = [10, 20] if args.quick else [10, 20, 40, 80]
@@ -109,10 +112,15 @@ def main() -> None:
     p = plan(load_scenario(paper_scenario_path()))
     names = [n for n in linmpc.available_solvers() if n != "testplugin"]
     rows, results = [], {}
+    skip = {item.strip() for item in args.skip.split(",") if item.strip()}
+    skipped: list[str] = []
     for formulation in ("sparse", "condensed"):
         for N in horizons:
             for name in names:
                 if formulation == "sparse" and name in DENSE_ONLY:
+                    continue
+                if f"{name}@{N}" in skip:
+                    skipped.append(f"{formulation} N={N} {name}")
                     continue
                 pair = [name] + ([f"qpsolvers:{name}"] if is_native(name) else [])
                 runs: dict[str, list[dict[str, float]]] = {k: [] for k in pair}
@@ -207,6 +215,13 @@ def main() -> None:
                 "(least squares), in µs per stage, and the intercept in ms.",
                 markdown_table(["formulation", "solver", "µs per stage", "intercept ms"], slopes),
                 f"Largest single step over the whole suite: {worst:.1f} ms.",
+                (
+                    "Left out (a single step ran for minutes, beyond any budget): "
+                    + "; ".join(skipped)
+                    + "."
+                )
+                if skipped
+                else "",
             ]
         )
         + "\n"
