@@ -102,8 +102,12 @@ def main() -> None:
         default=60.0,
         help="wall-clock seconds per run; a slower run is stopped and marked",
     )
+    # ProxQP 0.8 (sparse) was seen to spend minutes on a single step at N >= 40 near the
+    # obstacles, beyond any iteration cap; it is left out by default so the table completes.
     parser.add_argument(
-        "--skip", default="", help="comma-separated SOLVER@N to leave out, e.g. proxsuite@40"
+        "--skip",
+        default="proxsuite@40,proxsuite@80",
+        help="comma-separated SOLVER@N to leave out ('' for none)",
     )
     parser.add_argument("--out", default="docs/benchmarks/solvers.md")
     args = parser.parse_args()
