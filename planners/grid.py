@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -137,6 +138,31 @@ class OccupancyGrid:
             cy_hit = (y_lo < y1) & (y_lo + res > y0)
             occ |= cy_hit[:, None] & cx_hit[None, :]
         return cls(occ, res, (0.0, 0.0))
+
+    @classmethod
+    def from_movingai(cls, path: str | Path) -> OccupancyGrid:
+        """A MovingAI ``.map`` grid: resolution 1, origin (0, 0), row r the r-th map line.
+
+        '.', 'G' and 'S' are passable, every other character blocked; a ``.scen`` (x, y) is
+        cell (row=y, col=x). Raises :class:`planners.maps.MapError` for a malformed file.
+        """
+        from planners.maps import read_movingai
+
+        return cls(read_movingai(path), 1.0, (0.0, 0.0))
+
+    @classmethod
+    def from_ros_yaml(cls, path: str | Path, *, unknown_blocked: bool = True) -> OccupancyGrid:
+        """A ROS map_server map (YAML and image; needs PyYAML and Pillow).
+
+        The image path is relative to the YAML; origin is the lower-left pixel; ``negate``,
+        ``occupied_thresh``, ``free_thresh`` and the trinary, scale and raw modes follow
+        map_server. Unknown cells are blocked unless ``unknown_blocked=False``. Raises
+        :class:`planners.maps.MapError` for a malformed file.
+        """
+        from planners.maps import read_ros_yaml
+
+        occ, res, origin = read_ros_yaml(path, unknown_blocked=unknown_blocked)
+        return cls(occ, res, origin)
 
     def inflate(self, radius: float, *, border: bool = False) -> OccupancyGrid:
         """Block every cell whose centre lies within ``radius`` metres of a blocked cell's centre.

@@ -1,0 +1,226 @@
+"""Map files: ROS map_server (YAML + image) and MovingAI grid maps (.map) and scenarios (.scen)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planners.grid import MAX_CELLS
+
+Array = NDArray[np.float64]
+
+MOVINGAI_PASSABLE = frozenset(".GS")
+
+
+class MapError(ValueError):
+    """A map file is unreadable or malformed; the message names the file, line and field."""
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MapError(f"{path}: cannot read map file: {exc}") from None
+
+
+def read_movingai(path: str | Path) -> NDArray[np.bool_]:
+    """The blocked cells of a MovingAI ``.map`` file (row r = the r-th map line).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.map`` file; LF or CRLF line endings.
+
+    Returns
+    -------
+    ndarray of bool (height, width)
+        True where blocked; '.', 'G' and 'S' are passable, every other character blocked.
+    """
+    p = Path(path)
+    lines = _read_text(p).replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    header: dict[str, str] = {}
+    i = 0
+    while i < len(lines) and lines[i].strip().lower() != "map":
+        text = lines[i].strip()
+        if text:
+            key, _, value = text.partition(" ")
+            header[key.lower()] = value.strip()
+        i += 1
+    if i == len(lines):
+        raise MapError(f"{p}: no 'map' line after the header")
+    dims = {}
+    for key in ("height", "width"):
+        try:
+            dims[key] = int(header[key])
+        except KeyError:
+            raise MapError(f"{p}: header has no '{key}' line") from None
+        except ValueError:
+            raise MapError(f"{p}: header {key} {header[key]!r} is not an integer") from None
+        if dims[key] < 1:
+            raise MapError(f"{p}: header {key} must be >= 1, got {dims[key]}")
+    h, w = dims["height"], dims["width"]
+    if h * w > MAX_CELLS:
+        raise MapError(f"{p}: {h} x {w} cells exceed the cap of {MAX_CELLS}")
+    body = lines[i + 1 :]
+    while body and not body[-1].strip():
+        body.pop()
+    rows = body[:h]
+    if len(rows) < h:
+        raise MapError(f"{p}: header says height {h} but the map has {len(rows)} lines")
+    occ = np.empty((h, w), dtype=bool)
+    for r, row in enumerate(rows):
+        if len(row) != w:
+            raise MapError(f"{p}: line {i + 2 + r}: {len(row)} characters, header width is {w}")
+        occ[r] = [ch not in MOVINGAI_PASSABLE for ch in row]
+    return occ
+
+
+@dataclass(frozen=True)
+class ScenEntry:
+    """One query of a MovingAI ``.scen`` file: (x, y) are (col, row) cells."""
+
+    bucket: int
+    map: str
+    width: int
+    height: int
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    optimal_length: float
+
+    @property
+    def start_cell(self) -> tuple[int, int]:
+        """The start as (row, col)."""
+        return self.start[1], self.start[0]
+
+    @property
+    def goal_cell(self) -> tuple[int, int]:
+        """The goal as (row, col)."""
+        return self.goal[1], self.goal[0]
+
+
+def read_scen(path: str | Path) -> list[ScenEntry]:
+    """The queries of a MovingAI ``.scen`` file (a ``version`` line, then tab-separated rows).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.scen`` file.
+    """
+    p = Path(path)
+    out = []
+    for n, raw in enumerate(_read_text(p).replace("\r\n", "\n").split("\n"), start=1):
+        line = raw.strip()
+        if not line or line.lower().startswith("version"):
+            continue
+        parts = line.split()
+        if len(parts) != 9:
+            raise MapError(f"{p}: line {n}: expected 9 fields, got {len(parts)}")
+        try:
+            b, w, h, sx, sy, gx, gy = (int(parts[k]) for k in (0, 2, 3, 4, 5, 6, 7))
+            length = float(parts[8])
+        except ValueError:
+            raise MapError(f"{p}: line {n}: a field is not a number: {line!r}") from None
+        out.append(ScenEntry(b, parts[1], w, h, (sx, sy), (gx, gy), length))
+    return out
+
+
+def read_ros_yaml(
+    path: str | Path, *, unknown_blocked: bool = True
+) -> tuple[NDArray[np.bool_], float, tuple[float, float]]:
+    """Read a ROS map_server map: the YAML and the image it names.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file (loaded with ``yaml.safe_load``); ``image`` is relative to it.
+    unknown_blocked : bool
+        Whether cells between the free and occupied thresholds count as blocked.
+
+    Returns
+    -------
+    occupied : ndarray of bool (rows, cols)
+        Row 0 is the image's bottom row, so row index grows with y.
+    resolution : float
+        Metres per cell.
+    origin : (x, y)
+        World position of the lower-left pixel's outer corner, metres.
+    """
+    p = Path(path)
+    try:
+        import yaml
+        from PIL import Image
+    except ImportError as exc:
+        raise MapError(f"{p}: reading ROS maps needs PyYAML and Pillow ({exc})") from None
+    try:
+        meta = yaml.safe_load(_read_text(p))
+    except yaml.YAMLError as exc:
+        raise MapError(f"{p}: not valid YAML: {exc}") from None
+    if not isinstance(meta, dict):
+        raise MapError(f"{p}: expected a mapping of map_server keys, got {type(meta).__name__}")
+    res = _field(p, meta, "resolution", positive=True)
+    origin = meta.get("origin")
+    if not isinstance(origin, list | tuple) or len(origin) not in (2, 3):
+        raise MapError(f"{p}: origin must be [x, y, yaw], got {origin!r}")
+    ox, oy = (_number(p, "origin", v) for v in origin[:2])
+    if len(origin) == 3 and abs(_number(p, "origin", origin[2])) > 1e-9:
+        raise MapError(f"{p}: origin yaw {origin[2]!r} is not supported (only 0)")
+    occ_t = _field(p, meta, "occupied_thresh", default=0.65)
+    free_t = _field(p, meta, "free_thresh", default=0.196)
+    negate = meta.get("negate", 0)
+    if negate not in (0, 1, True, False):
+        raise MapError(f"{p}: negate must be 0 or 1, got {negate!r}")
+    mode = meta.get("mode", "trinary")
+    if mode not in ("trinary", "scale", "raw"):
+        raise MapError(f"{p}: mode must be trinary, scale or raw, got {mode!r}")
+    image = meta.get("image")
+    if not isinstance(image, str) or not image:
+        raise MapError(f"{p}: image must name the map's image file, got {image!r}")
+    img_path = (p.parent / image) if not Path(image).is_absolute() else Path(image)
+    try:
+        with Image.open(img_path) as im:
+            if im.width * im.height > MAX_CELLS:
+                raise MapError(f"{img_path}: {im.width} x {im.height} pixels exceed the cap")
+            pixels = np.asarray(im.convert("L"), dtype=float)
+    except MapError:
+        raise
+    except Exception as exc:  # Pillow raises many types for a bad image
+        raise MapError(f"{img_path}: cannot read the map image: {exc}") from None
+    pixels = pixels[::-1]  # image row 0 is the top; grid row 0 is the bottom
+    if mode == "raw":
+        occupied = (pixels > occ_t * 100.0) & (pixels <= 100.0)
+        unknown = pixels > 100.0
+    else:
+        occ = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
+        occupied = occ > occ_t
+        unknown = ~occupied & ~(occ < free_t)
+    blocked = occupied | (unknown if unknown_blocked else False)
+    return np.ascontiguousarray(blocked), res, (ox, oy)
+
+
+def _number(path: Path, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise MapError(f"{path}: {key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _field(
+    path: Path,
+    meta: dict[str, Any],
+    key: str,
+    *,
+    default: float | None = None,
+    positive: bool = False,
+) -> float:
+    if key not in meta:
+        if default is None:
+            raise MapError(f"{path}: missing {key}")
+        return default
+    v = _number(path, key, meta[key])
+    if positive and v <= 0:
+        raise MapError(f"{path}: {key} must be > 0, got {v!r}")
+    return v

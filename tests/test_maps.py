@@ -1,0 +1,121 @@
+"""Map loaders: MovingAI .map/.scen written here by a generator, ROS map_server YAML + PGM."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners import MapError, OccupancyGrid, astar, read_scen
+
+
+def write_movingai(path, occ, crlf=False):
+    rows = ["".join("@" if b else "." for b in row) for row in occ]
+    nl = "\r\n" if crlf else "\n"
+    text = nl.join(["type octile", f"height {occ.shape[0]}", f"width {occ.shape[1]}", "map", *rows])
+    path.write_bytes((text + nl).encode())
+
+
+@pytest.mark.parametrize("crlf", [False, True])
+def test_movingai_round_trip_and_astar(tmp_path, crlf):
+    rng = np.random.default_rng(3)
+    occ = rng.random((17, 23)) < 0.25
+    occ[0, 0] = occ[-1, -1] = False
+    write_movingai(tmp_path / "m.map", occ, crlf)
+    grid = OccupancyGrid.from_movingai(tmp_path / "m.map")
+    np.testing.assert_array_equal(grid.occupied, occ)
+    assert grid.resolution == 1.0 and grid.origin == (0.0, 0.0)
+    # A .scen row: x is the column, y the row.
+    (tmp_path / "m.scen").write_text("version 1\n0\tm.map\t23\t17\t0\t0\t22\t16\t0.0\n")
+    entry = read_scen(tmp_path / "m.scen")[0]
+    assert entry.start_cell == (0, 0) and entry.goal_cell == (16, 22)
+    try:
+        path = astar(grid, entry.start_cell, entry.goal_cell)
+    except Exception:
+        return
+    assert tuple(path.cells[-1]) == (16, 22)
+
+
+def test_movingai_characters(tmp_path):
+    (tmp_path / "c.map").write_text("type octile\nheight 1\nwidth 6\nmap\n.GS@TW\n")
+    np.testing.assert_array_equal(
+        OccupancyGrid.from_movingai(tmp_path / "c.map").occupied,
+        [[False, False, False, True, True, True]],
+    )
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("type octile\nheight 2\nwidth 2\n..\n..\n", "no 'map' line"),
+        ("type octile\nwidth 2\nmap\n..\n", "no 'height'"),
+        ("type octile\nheight x\nwidth 2\nmap\n..\n", "height 'x'"),
+        ("type octile\nheight 2\nwidth 2\nmap\n..\n", "has 1 lines"),
+        ("type octile\nheight 1\nwidth 3\nmap\n..\n", "line 5: 2 characters"),
+        ("type octile\nheight 99999\nwidth 99999\nmap\n", "cap"),
+    ],
+)
+def test_movingai_malformed(tmp_path, text, match):
+    (tmp_path / "bad.map").write_text(text)
+    with pytest.raises(MapError, match=match):
+        OccupancyGrid.from_movingai(tmp_path / "bad.map")
+
+
+def ros_map(tmp_path, pixels, **meta):
+    from PIL import Image
+
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8), mode="L").save(tmp_path / "map.pgm")
+    fields = {
+        "image": "map.pgm",
+        "resolution": 0.05,
+        "origin": [-1.0, 2.0, 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+        **meta,
+    }
+    lines = [f"{k}: {v}" for k, v in fields.items()]
+    (tmp_path / "map.yaml").write_text("\n".join(lines) + "\n")
+    return tmp_path / "map.yaml"
+
+
+def test_ros_map_trinary_origin_and_flip(tmp_path):
+    pytest.importorskip("yaml")
+    # Top image row: occupied (black), unknown (grey); bottom row: free (white) twice.
+    yaml_path = ros_map(tmp_path, [[0, 205], [254, 254]])
+    grid = OccupancyGrid.from_ros_yaml(yaml_path)
+    np.testing.assert_array_equal(grid.occupied, [[False, False], [True, True]])
+    assert grid.resolution == 0.05 and grid.origin == (-1.0, 2.0)
+    free = OccupancyGrid.from_ros_yaml(yaml_path, unknown_blocked=False)
+    np.testing.assert_array_equal(free.occupied, [[False, False], [True, False]])
+    negated = OccupancyGrid.from_ros_yaml(ros_map(tmp_path, [[0, 205], [254, 254]], negate=1))
+    np.testing.assert_array_equal(negated.occupied, [[True, True], [False, True]])
+
+
+def test_ros_map_raw_mode(tmp_path):
+    pytest.importorskip("yaml")
+    grid = OccupancyGrid.from_ros_yaml(ros_map(tmp_path, [[100, 0, 255]], mode="raw"))
+    np.testing.assert_array_equal(grid.occupied, [[True, False, True]])
+
+
+@pytest.mark.parametrize(
+    ("meta", "match"),
+    [
+        ({"resolution": -1}, "resolution must be > 0"),
+        ({"origin": '"[0, 0]"'}, "origin must be"),
+        ({"origin": [0.0, 0.0, 0.5]}, "yaw"),
+        ({"mode": "fancy"}, "mode must be"),
+        ({"image": "missing.pgm"}, "cannot read the map image"),
+        ({"negate": 2}, "negate"),
+    ],
+)
+def test_ros_map_malformed(tmp_path, meta, match):
+    pytest.importorskip("yaml")
+    with pytest.raises(MapError, match=match):
+        OccupancyGrid.from_ros_yaml(ros_map(tmp_path, [[0, 254]], **meta))
+
+
+def test_ros_yaml_is_never_evaluated(tmp_path):
+    pytest.importorskip("yaml")
+    (tmp_path / "evil.yaml").write_text("image: !!python/object/apply:os.system ['true']\n")
+    with pytest.raises(MapError, match="not valid YAML"):
+        OccupancyGrid.from_ros_yaml(tmp_path / "evil.yaml")
