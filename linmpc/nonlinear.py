@@ -140,6 +140,8 @@ class NMPC(RecedingHorizon):
             ca.reshape(B, -1, 1),
         )
         options = {**IPOPT_OPTIONS, **dict(cfg.solver_options)}
+        if cfg.time_limit is not None:
+            options.setdefault("ipopt.max_cpu_time", cfg.time_limit)
         self._solver = ca.nlpsol(
             "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
         )
@@ -229,6 +231,8 @@ class NMPC(RecedingHorizon):
         except Exception:  # an Ipopt fault must not escape the control loop
             sol, status, iterations = None, FAILED, None
         solve_time = time.perf_counter() - ready
+        if cfg.time_limit is not None and solve_time > cfg.time_limit:
+            status = FAILED  # too late to act on, however good
         plan = None
         if sol is not None and status in (SOLVED, INACCURATE):
             z = np.asarray(sol["x"]).ravel()

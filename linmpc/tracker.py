@@ -25,7 +25,7 @@ from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import QPWeights, SparseLayout, stage_scale
 from linmpc.reference import Reference
 from linmpc.solvers import make_backend
-from linmpc.solvers.base import INACCURATE, SOLVED, QPResult
+from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, QPResult
 
 Array = NDArray[np.float64]
 
@@ -78,6 +78,9 @@ class MPCConfig:
         Floor on |v| in m/s inside the Jacobians, never above the reference's own speed.
     max_fallbacks : int
         Failed solves in a row served from the shifted previous plan before braking.
+    time_limit : float or None
+        Per-step budget for the solver in seconds. A solve that runs past it counts as failed
+        (the fallback serves the step); OSQP is also told to stop at it.
     formulation : {"sparse", "condensed"}
         "sparse" keeps the states as variables (banded, for sparse solvers); "condensed"
         eliminates them and gives a dense QP in the inputs (for dense active-set solvers).
@@ -107,6 +110,7 @@ class MPCConfig:
     linearize: str = defaults.LINEARIZE
     jacobian_min_speed: float = defaults.JACOBIAN_MIN_SPEED
     max_fallbacks: int = defaults.MAX_FALLBACKS
+    time_limit: float | None = None
     formulation: str = "sparse"
     solver: str = defaults.SOLVER
     solver_options: Mapping[str, Any] = field(default_factory=dict)
@@ -145,6 +149,13 @@ class MPCConfig:
                 raise ConfigError(f"{name} must be {size} finite numbers >= 0, got {w!r}")
         if min(self.input_weights) + min(self.rate_weights) <= 0 and self.energy_weight <= 0:
             raise ConfigError("input_weights must be > 0 to keep the QP strictly convex")
+        if self.time_limit is not None and (
+            isinstance(self.time_limit, bool)
+            or not isinstance(self.time_limit, int | float)
+            or not math.isfinite(self.time_limit)
+            or self.time_limit <= 0
+        ):
+            raise ConfigError(f"time_limit must be None or seconds > 0, got {self.time_limit!r}")
         if not isinstance(self.turn_cuts, bool):
             raise ConfigError(f"turn_cuts must be True or False, got {self.turn_cuts!r}")
         if self.formulation not in FORMULATIONS:
@@ -215,7 +226,10 @@ class LTVTracker(RecedingHorizon):
         self.layout = lay = SparseLayout(N, M, cfg.weights(), cfg.dt)
         self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
         P, A = (lay.P, lay.A) if self.condenser is None else (self.condenser.P, self.condenser.A)
-        self.backend = make_backend(cfg.solver, P, A.copy(), **dict(cfg.solver_options))
+        options = dict(cfg.solver_options)
+        if cfg.time_limit is not None and cfg.solver == "osqp":
+            options.setdefault("time_limit", cfg.time_limit)
+        self.backend = make_backend(cfg.solver, P, A.copy(), **options)
         w = cfg.weights()
         self._q_state = np.vstack([np.tile(w.state, (N, 1)), w.terminal])
         self._r_input = np.asarray(w.input, dtype=float)
@@ -336,6 +350,9 @@ class LTVTracker(RecedingHorizon):
                 res.y = y
             else:
                 res.y = None
+        limit = self.config.time_limit
+        if limit is not None and res.wall_time_s > limit:
+            res.status = FAILED  # too late to act on, however good
         usable = (
             res.status in (SOLVED, INACCURATE)
             and x is not None

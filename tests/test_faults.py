@@ -93,3 +93,40 @@ def test_fault_counts_reach_the_result_json():
     res = result(sim, controller="ltv", solver="faulty-test", horizon=20)
     assert res["status_counts"]["failed"] == 2 and res["status_counts"]["shifted"] == 2
     assert res["reached_goal"] and res["limit_violation"] == 0.0
+
+
+class Slow(QPBackend):
+    """Solves with OSQP, but sleeps first on the calls in ``slow``."""
+
+    slow: ClassVar[set[int]] = set()
+
+    def __init__(self, P, A, **options):
+        super().__init__(P, A)
+        self.inner = OSQPBackend(P, A)
+        self.calls = 0
+
+    def _solve(self, q, A_data, l, u, x0, y0, P_data):
+        import time
+
+        self.calls += 1
+        if self.calls in self.slow:
+            time.sleep(0.03)
+        return self.inner._solve(q, A_data, l, u, x0, y0, P_data)
+
+
+def test_time_limit_turns_a_late_solve_into_a_fallback():
+    Slow.slow = {4, 5}
+    linmpc.register("slow-test", Slow, overwrite=True)
+    ref = Reference.from_path([[0, 0], [12, 0]], 0.1, start_heading=0.0)
+    tracker = LTVTracker(ref, solver="slow-test", time_limit=0.02)
+    s, t, log = ref.states[0].copy(), 0.0, []
+    for _ in range(8):
+        u, rec = tracker.step(s, t)
+        log.append(rec)
+        s = exact_step(s, u, 0.1)
+        t += 0.1
+    assert [r.status for r in log[3:5]] == ["failed", "failed"]
+    assert [r.fallback for r in log[3:5]] == ["shifted", "shifted"]
+    assert log[5].status == "solved" and log[5].fallback is None
+    with pytest.raises(linmpc.ConfigError, match="time_limit"):
+        LTVTracker(ref, time_limit=0.0)
