@@ -161,7 +161,6 @@ class NMPC(RecedingHorizon):
         lbx[nu0 + 1 :: 2], ubx[nu0 + 1 :: 2] = -cfg.w_max, cfg.w_max
         self._lbx, self._ubx = lbx, ubx
         self._n_states = nu0
-        self._reach = cfg.v_max * dt * N + cfg.obstacle_margin
         self.reset()
 
     def reset(self) -> None:
@@ -269,7 +268,7 @@ class NMPC(RecedingHorizon):
         if self._follows(t) and self._plan is not None:
             nominal = np.vstack([self._plan[0][2:, :2], self._plan[0][-1:, :2]])
         times = np.asarray(t + cfg.dt * np.arange(1, N + 1), dtype=np.float64)
-        near = obs.near(nominal, times, self._reach)
+        near = obs.near(nominal, times, cfg.reach)
         if len(near) == 0 or M == 0:
             return discs.reshape(3, N * M), boxes.reshape(5, N * M)
         clear = near.clearance(nominal, times)

@@ -77,7 +77,6 @@ class Scenario:
     width: float
     height: float
     resolution: float
-    map: str | None
     radius: float
     v_max: float
     w_max: float
@@ -188,12 +187,10 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
-    return parse_scenario(data, source=str(p), base_dir=p.parent)
+    return parse_scenario(data, source=str(p))
 
 
-def parse_scenario(
-    data: Mapping[str, Any], *, source: str = "<scenario>", base_dir: Path | None = None
-) -> Scenario:
+def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Scenario:
     """Validate a scenario given as a parsed TOML mapping.
 
     Parameters
@@ -202,8 +199,6 @@ def parse_scenario(
         The TOML document as a dict.
     source : str
         Name used in error messages (usually the file path).
-    base_dir : Path, optional
-        Directory that a relative ``arena.map`` is resolved against.
     """
     top = _Reader(
         source,
@@ -229,8 +224,7 @@ def parse_scenario(
     width = arena.number("width", defaults.ARENA_WIDTH, low=0, strict=True)
     height = arena.number("height", defaults.ARENA_HEIGHT, low=0, strict=True)
     resolution = arena.number("resolution", defaults.GRID_RESOLUTION, low=0, strict=True)
-    map_file = arena.string("map", None)
-    if map_file is not None:
+    if arena.string("map", None) is not None:
         raise arena.error("arena.map (ROS maps) is not supported yet; use obstacles and rectangles")
     robot = _Reader(source, data.get("robot", {}), "robot", {"radius", "v_max", "w_max", "mass"})
     radius = robot.number("radius", defaults.ROBOT_RADIUS, low=0, strict=True)
@@ -274,7 +268,6 @@ def parse_scenario(
         width=width,
         height=height,
         resolution=resolution,
-        map=map_file,
         radius=radius,
         v_max=v_max,
         w_max=w_max,

@@ -169,6 +169,12 @@ class MPCConfig:
             if a.shape != (4,) or not np.isfinite(a).all() or a[2] <= a[0] or a[3] <= a[1]:
                 raise ConfigError(f"arena must be (xmin, ymin, xmax, ymax), got {self.arena!r}")
 
+    @property
+    def reach(self) -> float:
+        """Metres: how far the robot can go over the horizon (plus the margin). Obstacles
+        farther than this from every nominal stage get no cut."""
+        return self.v_max * self.dt * self.horizon + self.obstacle_margin
+
     def weights(self) -> QPWeights:
         """The QP cost weights these settings give."""
         q = tuple(float(v) for v in self.state_weights)
@@ -247,7 +253,6 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
         self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
         self._set_box()
-        self._reach = cfg.v_max * cfg.dt * N + cfg.obstacle_margin
         self.reset()
 
     def reset(self) -> None:
@@ -411,7 +416,7 @@ class LTVTracker(RecedingHorizon):
         vals[..., :2] = 0.0
         lo[:] = -np.inf
         times = t + cfg.dt * np.arange(1, N + 1)
-        obs = obs.near(bar_s[1:, :2], times, self._reach)
+        obs = obs.near(bar_s[1:, :2], times, cfg.reach)
         if len(obs) == 0:
             return
         normal, offset, clearance = obs.cuts(
@@ -429,7 +434,7 @@ class LTVTracker(RecedingHorizon):
             offset = np.take_along_axis(offset, pick, axis=1)
             clearance = np.take_along_axis(clearance, pick, axis=1)
         k = clearance.shape[1]
-        active = clearance < self._reach
+        active = clearance < cfg.reach
         vals[:, :k, :2] = np.where(active[..., None], normal, 0.0)
         lo[:, :k] = np.where(active, offset, -np.inf)
 

@@ -99,7 +99,6 @@ class QPBackend(abc.ABC):
     """
 
     name: str = "abstract"
-    native: bool = False
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         self.P = P

@@ -43,8 +43,6 @@ class QpsolversBackend(QPBackend):
         Passed to the solver through qpsolvers.
     """
 
-    native = False
-
     def __init__(
         self, P: sparse.csc_matrix, A: sparse.csc_matrix, *, solver: str, **options: Any
     ) -> None:

@@ -62,7 +62,6 @@ class OSQPBackend(QPBackend):
     """
 
     name = "osqp"
-    native = True
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         super().__init__(P, A, **{**DEFAULTS, **options})

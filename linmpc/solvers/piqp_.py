@@ -60,7 +60,6 @@ class PIQPBackend(QPBackend):
     """
 
     name = "piqp"
-    native = True
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         super().__init__(P, A, **{**DEFAULTS, **options})

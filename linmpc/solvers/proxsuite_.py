@@ -47,7 +47,6 @@ class ProxsuiteBackend(QPBackend):
     """
 
     name = "proxsuite"
-    native = True
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         super().__init__(P, A, **{**DEFAULTS, **options})
