@@ -1,14 +1,16 @@
-"""Grid path planning: occupancy grids, A* and path shortcutting.
+"""Grid path planning: occupancy grids, map files, A*, any-angle paths and costmaps.
 
 This package knows grids, not controllers: it imports only numpy and scipy.
 """
 
-from planners.anyangle import line_of_sight, shortcut
-from planners.astar import HEURISTICS, GridPath, NoPathError, astar, path_length
+from planners.anyangle import line_of_sight, shortcut, theta_star
+from planners.astar import ENGINES, HEURISTICS, GridPath, NoPathError, astar, path_length
+from planners.costmap import inflation_costs
 from planners.grid import OccupancyGrid
 from planners.maps import MapError, ScenEntry, read_scen
 
 __all__ = [
+    "ENGINES",
     "HEURISTICS",
     "GridPath",
     "MapError",
@@ -16,8 +18,10 @@ __all__ = [
     "OccupancyGrid",
     "ScenEntry",
     "astar",
+    "inflation_costs",
     "line_of_sight",
     "path_length",
     "read_scen",
     "shortcut",
+    "theta_star",
 ]

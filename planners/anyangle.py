@@ -1,12 +1,15 @@
-"""Line of sight on a grid, and shortcutting a cell path into a shorter polyline."""
+"""Any-angle paths: line of sight on a grid, shortcutting a cell path, and Lazy Theta*."""
 
 from __future__ import annotations
 
+import heapq
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planners.astar import SQRT2, GridPath, NoPathError, _check_cell
 from planners.grid import OccupancyGrid
 
 
@@ -85,3 +88,111 @@ def shortcut(grid: OccupancyGrid, cells: ArrayLike) -> NDArray[np.int64]:
             kept.append(anchor)
     kept.append(len(path) - 1)
     return path[kept]
+
+
+def theta_star(
+    grid: OccupancyGrid,
+    start: Sequence[int],
+    goal: Sequence[int],
+) -> GridPath:
+    """Any-angle shortest path by Lazy Theta* (Nash, Koenig and Tovey, 2010).
+
+    Like A* on the 8-connected grid, but a node may take its parent's parent as its own parent
+    when the two see each other, so paths turn at any angle, only at obstacle corners. Line of
+    sight is checked lazily, once per expansion. The path is not guaranteed to be the true
+    Euclidean shortest path, but is never longer than the 8-connected optimum in practice and is
+    usually within a fraction of a percent of the true one.
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The map (usually inflated): blocked cells are never entered or seen through.
+    start, goal : (row, col)
+        Cells to join; each must be inside the grid and free.
+
+    Returns
+    -------
+    GridPath
+        ``cells`` are the turning points only (start and goal included), so consecutive cells
+        are not adjacent; ``length`` is the polyline's length in metres and ``cost`` the same in
+        cells.
+
+    Raises
+    ------
+    ValueError
+        A start or goal outside the grid or blocked.
+    NoPathError
+        The goal cannot be reached from the start.
+    """
+    s = _check_cell(grid, "start", start)
+    g = _check_cell(grid, "goal", goal)
+    occ = grid.occupied
+    rows, cols = occ.shape
+    blocked = occ.ravel().tolist()
+
+    def dist(a: int, b: int) -> float:
+        return math.hypot(a // cols - b // cols, a % cols - b % cols)
+
+    def sees(a: int, b: int) -> bool:
+        return line_of_sight(grid, divmod(a, cols), divmod(b, cols))
+
+    start_i, goal_i = s[0] * cols + s[1], g[0] * cols + g[1]
+    cost: dict[int, float] = {start_i: 0.0}
+    parent: dict[int, int] = {start_i: start_i}
+    closed: set[int] = set()
+    heap: list[tuple[float, int]] = [(dist(start_i, goal_i), start_i)]
+    expanded = 0
+    while heap:
+        _, cur = heapq.heappop(heap)
+        if cur in closed:
+            continue
+        r, c = divmod(cur, cols)
+        moves = _moves(blocked, rows, cols, r, c)
+        # Lazy Theta*: the parent was assumed visible when cur was pushed; repair it if not.
+        if not sees(parent[cur], cur):
+            options = [(cost[n] + step, n) for n, step in moves if n in closed]
+            cost[cur], parent[cur] = min(options)
+        closed.add(cur)
+        expanded += 1
+        if cur == goal_i:
+            break
+        top = parent[cur]
+        for n, _ in moves:
+            if n in closed:
+                continue
+            new = cost[top] + dist(top, n)
+            if new < cost.get(n, math.inf):
+                cost[n], parent[n] = new, top
+                heapq.heappush(heap, (new + dist(n, goal_i), n))
+    else:
+        raise NoPathError(f"no path from start {s} to goal {g}")
+    chain = [goal_i]
+    while chain[-1] != start_i:
+        chain.append(parent[chain[-1]])
+    idx = np.asarray(chain[::-1], dtype=np.int64)
+    cells = np.column_stack([idx // cols, idx % cols])
+    return GridPath(
+        cells=cells,
+        length=cost[goal_i] * grid.resolution,
+        expanded=expanded,
+        cost=cost[goal_i],
+    )
+
+
+def _moves(blocked: list[bool], rows: int, cols: int, r: int, c: int) -> list[tuple[int, float]]:
+    """The allowed 8-connected moves from (r, c) as (flat index, length in cells)."""
+    out = []
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            rr, cc = r + dr, c + dc
+            if (dr == 0 and dc == 0) or not (0 <= rr < rows and 0 <= cc < cols):
+                continue
+            if blocked[rr * cols + cc]:
+                continue
+            if dr and dc:
+                if blocked[(r + dr) * cols + c] or blocked[r * cols + c + dc]:
+                    continue
+                out.append((rr * cols + cc, SQRT2))
+            else:
+                out.append((rr * cols + cc, 1.0))
+    return out

@@ -1,24 +1,42 @@
-"""A* search on an occupancy grid.
+"""A* search on an occupancy grid, vectorised over whole frontiers.
 
 Moves go to the 8 neighbours (4 with ``diagonal=False``), costing 1 cell straight and sqrt(2)
-cells diagonally. Without corner cutting a diagonal step needs both cells it passes beside to be
-free, so the path never squeezes between two blocked cells that touch at a corner.
+cells diagonally, optionally scaled by per-cell costs. Without corner cutting a diagonal step
+needs both cells it passes beside to be free, so the path never squeezes between two blocked
+cells that touch at a corner.
+
+The search is A* with buckets (a Delta-stepping variant). Instead of popping one node at a time
+from a heap, each round takes every open node whose f = g + w h lies within ``BUCKET`` of the
+smallest f and expands them together with numpy; nodes improved into the same bucket are expanded
+again until the bucket is stable (label correcting). The search stops once the goal's g is no
+larger than every open f. With a consistent heuristic (w = 1) that is exactly A*'s optimality
+argument, so the length is optimal; with w > 1 nodes may be reopened, which keeps the classic
+bound g <= w x optimum. A Python loop pays per round, not per node, which is what makes this
+faster than a compiled one-node-at-a-time search on large maps.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
-from collections.abc import Callable, Sequence
+import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import csgraph, csr_matrix
 
 from planners.grid import OccupancyGrid
 
 SQRT2 = math.sqrt(2.0)
 HEURISTICS = ("octile", "euclidean", "manhattan", "zero")
+BUCKET = 2.0
+"""Width of an f bucket, in cells of path cost: wider means fewer rounds but more re-expansions."""
+PROBE_ROUNDS = 160
+"""Rounds after which ``engine="auto"`` judges whether the frontier is broad or thin."""
+THIN_FRONTIER = 10.0
+"""Mean expansions per round below which the map is corridor-like and the compiled search wins."""
+ENGINES = ("auto", "frontier", "compiled")
 
 
 class NoPathError(Exception):
@@ -36,24 +54,16 @@ class GridPath:
     length : float
         Length in metres: steps of 1 and sqrt(2) cells times the resolution.
     expanded : int
-        Number of nodes the search expanded.
+        Number of node expansions the search made.
+    cost : float
+        The cost the search minimised, in cells: the length in cells when no cell costs are
+        given, otherwise each step's length times the mean cost of the two cells it joins.
     """
 
     cells: NDArray[np.int64]
     length: float
     expanded: int
-
-
-def _heuristic(name: str, diagonal: bool) -> Callable[[int, int], float]:
-    if name == "octile":
-        if not diagonal:
-            return lambda dr, dc: float(dr + dc)
-        return lambda dr, dc: dr + dc + (SQRT2 - 2.0) * min(dr, dc)
-    if name == "euclidean":
-        return lambda dr, dc: math.hypot(dr, dc)
-    if name == "manhattan":
-        return lambda dr, dc: float(dr + dc)
-    return lambda dr, dc: 0.0
+    cost: float = math.nan
 
 
 def _check_cell(grid: OccupancyGrid, name: str, cell: Sequence[int]) -> tuple[int, int]:
@@ -68,6 +78,40 @@ def _check_cell(grid: OccupancyGrid, name: str, cell: Sequence[int]) -> tuple[in
     return row, col
 
 
+def _check_costs(grid: OccupancyGrid, costs: ArrayLike | None) -> NDArray[np.float64] | None:
+    if costs is None:
+        return None
+    arr = np.asarray(costs, dtype=float)
+    if arr.shape != grid.shape:
+        raise ValueError(f"costs must have the grid's shape {grid.shape}, got {arr.shape}")
+    free = ~grid.occupied
+    bad = free & ~(arr >= 1.0)
+    if bad.any():
+        r, c = (int(v) for v in np.argwhere(bad)[0])
+        raise ValueError(
+            f"costs must be >= 1 (and not NaN) on free cells; cell {(r, c)} has {arr[r, c]!r}"
+        )
+    return arr
+
+
+def _estimate(name: str, dr: NDArray[np.int64], dc: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Heuristic remaining cost in cells for row and column offsets to the goal."""
+    if name == "octile":
+        return dr + dc + (SQRT2 - 2.0) * np.minimum(dr, dc)
+    if name == "euclidean":
+        return np.hypot(dr, dc)
+    if name == "manhattan":
+        return (dr + dc).astype(float)
+    return np.zeros(dr.shape)
+
+
+def _first_of_each(idx: NDArray[np.int64], stamp: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Mask keeping one occurrence of every value of ``idx``, in linear time (no sort)."""
+    pos = np.arange(idx.size)
+    stamp[idx] = pos
+    return np.asarray(stamp[idx] == pos)
+
+
 def astar(
     grid: OccupancyGrid,
     start: Sequence[int],
@@ -77,6 +121,8 @@ def astar(
     diagonal: bool = True,
     corner_cutting: bool = False,
     weight: float = 1.0,
+    costs: ArrayLike | None = None,
+    engine: str = "auto",
 ) -> GridPath:
     """Shortest path between two cells by A*.
 
@@ -94,7 +140,18 @@ def astar(
     corner_cutting : bool
         Allow a diagonal move when a cell it passes beside is blocked.
     weight : float
-        Heuristic inflation (>= 1). With weight w the path is at most w times the optimum.
+        Heuristic inflation (>= 1). With weight w the path costs at most w times the optimum.
+    costs : array of float, shape (rows, cols), optional
+        Per-cell cost factors (>= 1 on free cells), e.g. from :func:`planners.inflation_costs`.
+        A step then costs its length times the mean factor of the two cells it joins, so the
+        path trades length for distance from walls. The heuristics stay admissible.
+    engine : {"auto", "frontier", "compiled"}
+        "frontier" is the bucketed A* vectorised over frontiers. "compiled" is
+        scipy.sparse.csgraph's Dijkstra on the grid's move graph, which is built once per grid
+        and cached; it is exact too, and wins in mazes and corridors, where the frontier is a
+        few cells wide and a round costs more than it expands. "auto" starts with the frontier
+        search and hands over when the frontier turns out thin. ``weight > 1`` always uses the
+        frontier search.
 
     Returns
     -------
@@ -109,75 +166,247 @@ def astar(
     """
     if heuristic not in HEURISTICS:
         raise ValueError(f"heuristic must be one of {HEURISTICS}, got {heuristic!r}")
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
     w = float(weight)
     if not math.isfinite(w) or w < 1.0:
         raise ValueError(f"weight must be a finite number >= 1, got {weight!r}")
+    if w > 1.0 and engine == "compiled":
+        raise ValueError("engine='compiled' is an exact Dijkstra; it cannot take weight > 1")
     if heuristic == "manhattan":
         diagonal = False
     s = _check_cell(grid, "start", start)
     g = _check_cell(grid, "goal", goal)
-    cols = grid.shape[1]
-    h_of = _heuristic(heuristic, diagonal)
+    cell_cost = _check_costs(grid, costs)
+    rule = Rule(diagonal, corner_cutting)
+    found = None
+    if engine != "compiled":
+        found = _frontier_search(
+            grid, s, g, rule, heuristic, w, cell_cost, probe=engine == "auto" and w == 1.0
+        )
+    if found is None:
+        found = _compiled_search(grid, s, g, rule, cell_cost)
+    cells, cost, expanded = found
+    return GridPath(
+        cells=cells, length=path_length(cells, grid.resolution), expanded=expanded, cost=cost
+    )
 
-    # Pad with a ring of blocked cells so neighbour look-ups need no bounds checks.
-    W = cols + 2
-    blocked = np.pad(grid.occupied, 1, constant_values=True).ravel().tolist()
+
+@dataclass(frozen=True)
+class Rule:
+    """Which moves are allowed: diagonals, and diagonals past a blocked cell."""
+
+    diagonal: bool
+    corner_cutting: bool
+
+
+_Found = tuple[NDArray[np.int64], float, int]
+"""Cells, cost and expansions of a search."""
+
+
+def _frontier_search(
+    grid: OccupancyGrid,
+    s: tuple[int, int],
+    g: tuple[int, int],
+    rule: Rule,
+    heuristic: str,
+    w: float,
+    cell_cost: NDArray[np.float64] | None,
+    *,
+    probe: bool,
+) -> _Found | None:
+    """The bucketed A*; with ``probe``, None once the frontier proves thin (see ``engine``)."""
+    # Cells are indexed on the grid padded by a ring of blocked cells (see _move_bits).
+    W = grid.shape[1] + 2
+    bits = _move_bits(grid, rule)
+    n = bits.size
+    offsets, steps, masks = _move_table(W, rule.diagonal)
+    half_cost = (
+        None if cell_cost is None else 0.5 * np.pad(cell_cost, 1, constant_values=1.0).ravel()
+    )
     start_i = (s[0] + 1) * W + s[1] + 1
     goal_i = (g[0] + 1) * W + g[1] + 1
-    gr, gc = g[0] + 1, g[1] + 1
+    # Offsets to the goal by padded row and column, so a node's estimate is two look-ups.
+    off_r = np.abs(np.arange(grid.shape[0] + 2) - (g[0] + 1))
+    off_c = np.abs(np.arange(W) - (g[1] + 1))
 
-    straight = [(-W, 1.0), (W, 1.0), (-1, 1.0), (1, 1.0)]
-    # Each diagonal move with the two straight neighbours it passes beside.
-    diagonals = [(-W - 1, -W, -1), (-W + 1, -W, 1), (W - 1, W, -1), (W + 1, W, 1)]
+    # Only g needs initialising: f and parent are read only where g has been set.
+    g_cost = np.full(n, np.inf)
+    f_cost = np.empty(n)
+    parent = np.empty(n, dtype=np.int64)
+    is_open = np.zeros(n, dtype=bool)
+    stamp = np.empty(n, dtype=np.int64)
+    g_cost[start_i] = 0.0
+    f_cost[start_i] = w * float(
+        _estimate(heuristic, np.array(abs(s[0] - g[0])), np.array(abs(s[1] - g[1])))
+    )
+    is_open[start_i] = True
+    frontier = np.array([start_i], dtype=np.int64)
+    expanded = rounds = 0
 
-    inf = math.inf
-    cost = [inf] * len(blocked)
-    parent = [-1] * len(blocked)
-    closed = bytearray(len(blocked))
-    cost[start_i] = 0.0
-    heap: list[tuple[float, float, int]] = [
-        (w * h_of(abs(s[0] - g[0]), abs(s[1] - g[1])), 0.0, start_i)
-    ]
-    expanded = 0
-    push, pop = heapq.heappush, heapq.heappop
-
-    def relax(n: int, g_new: float) -> None:
-        if g_new < cost[n]:
-            cost[n] = g_new
-            parent[n] = cur
-            r, c = divmod(n, W)
-            push(heap, (g_new + w * h_of(abs(r - gr), abs(c - gc)), g_new, n))
-
-    while heap:
-        _, g_cur, cur = pop(heap)
-        if closed[cur]:
-            continue
-        closed[cur] = 1
-        expanded += 1
-        if cur == goal_i:
+    while frontier.size:
+        f_open = f_cost[frontier]
+        f_min = float(f_open.min())
+        # The goal is done once expanded and no open node could still lead to a cheaper way in.
+        if not is_open[goal_i] and g_cost[goal_i] <= f_min:
             break
-        for off, step in straight:
-            n = cur + off
-            if not blocked[n] and not closed[n]:
-                relax(n, g_cur + step)
-        if diagonal:
-            for off, side_a, side_b in diagonals:
-                n = cur + off
-                if blocked[n] or closed[n]:
-                    continue
-                if not corner_cutting and (blocked[cur + side_a] or blocked[cur + side_b]):
-                    continue
-                relax(n, g_cur + SQRT2)
-    else:
-        raise NoPathError(f"no path from start {s} to goal {g}")
+        if probe and rounds >= PROBE_ROUNDS:
+            if expanded < THIN_FRONTIER * rounds:
+                return None
+            probe = False
+        f_top = f_min + BUCKET
+        in_bucket = f_open < f_top
+        active = frontier[in_bucket]
+        waiting = [frontier[~in_bucket]]
+        while active.size:
+            rounds += 1
+            is_open[active] = False
+            expanded += active.size
+            rows, moves = np.nonzero(bits[active][:, None] & masks)
+            src = active[rows]
+            dst = src + offsets[moves]
+            step = steps[moves]
+            if half_cost is not None:
+                step = step * (half_cost[src] + half_cost[dst])
+            cand = g_cost[src] + step
+            before = g_cost[dst]
+            np.minimum.at(g_cost, dst, cand)
+            won = (cand < before) & (g_cost[dst] == cand)
+            src, dst = src[won], dst[won]
+            # Two sources may tie for a cell; keep one, so no cell is expanded twice in a round.
+            keep = _first_of_each(dst, stamp)
+            src, dst = src[keep], dst[keep]
+            parent[dst] = src
+            r, c = np.divmod(dst, W)
+            f_new = g_cost[dst] + w * _estimate(heuristic, off_r[r], off_c[c])
+            f_cost[dst] = f_new
+            soon = f_new < f_top
+            waiting.append(dst[~soon & ~is_open[dst]])
+            is_open[dst] = True
+            active = dst[soon]
+        frontier = np.concatenate(waiting)
+        frontier = frontier[is_open[frontier]]
+        frontier = frontier[_first_of_each(frontier, stamp)]
 
+    if not math.isfinite(g_cost[goal_i]):
+        raise NoPathError(f"no path from start {s} to goal {g}")
     chain = [goal_i]
     while chain[-1] != start_i:
-        chain.append(parent[chain[-1]])
-    chain.reverse()
-    idx = np.asarray(chain, dtype=np.int64)
-    cells = np.column_stack([idx // W - 1, idx % W - 1])
-    return GridPath(cells=cells, length=path_length(cells, grid.resolution), expanded=expanded)
+        chain.append(int(parent[chain[-1]]))
+    idx = np.asarray(chain[::-1], dtype=np.int64)
+    return np.column_stack([idx // W - 1, idx % W - 1]), float(g_cost[goal_i]), expanded
+
+
+_BITS: weakref.WeakKeyDictionary[OccupancyGrid, dict[Rule, NDArray[np.uint8]]] = (
+    weakref.WeakKeyDictionary()
+)
+_STRAIGHT = ((-1, 0), (1, 0), (0, -1), (0, 1))
+_DIAGONAL = ((-1, -1), (-1, 1), (1, -1), (1, 1))
+
+
+def _move_table(
+    W: int, diagonal: bool
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.uint8]]:
+    """Flat offsets, lengths and bit masks of the moves, on a padded grid ``W`` cells wide."""
+    moves = _STRAIGHT + _DIAGONAL if diagonal else _STRAIGHT
+    offsets = np.array([dr * W + dc for dr, dc in moves], dtype=np.int64)
+    steps = np.array([SQRT2 if dr and dc else 1.0 for dr, dc in moves])
+    masks = (np.uint8(1) << np.arange(len(moves), dtype=np.uint8)).astype(np.uint8)
+    return offsets, steps, masks
+
+
+def _move_bits(grid: OccupancyGrid, rule: Rule) -> NDArray[np.uint8]:
+    """Per padded cell, bit k set when move k is allowed; built once per grid and rule.
+
+    The grid is padded by a ring of blocked cells, so no move leaves it and neighbour look-ups
+    need no bounds checks.
+    """
+    cached = _BITS.setdefault(grid, {})
+    if rule not in cached:
+        free = np.pad(~grid.occupied, 1, constant_values=False)
+        out = np.zeros(free.shape, dtype=np.uint8)
+        inner = free[1:-1, 1:-1]
+        rows, cols = grid.shape
+
+        def beside(dr: int, dc: int) -> NDArray[np.bool_]:
+            return free[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+
+        moves = _STRAIGHT + _DIAGONAL if rule.diagonal else _STRAIGHT
+        for k, (dr, dc) in enumerate(moves):
+            ok = inner & beside(dr, dc)
+            if dr and dc and not rule.corner_cutting:
+                ok &= beside(dr, 0) & beside(0, dc)
+            out[1:-1, 1:-1] |= ok.astype(np.uint8) << k
+        cached[rule] = out.ravel()
+    return cached[rule]
+
+
+_GRAPHS: weakref.WeakKeyDictionary[OccupancyGrid, dict[Rule, csr_matrix]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def move_graph(
+    grid: OccupancyGrid, rule: Rule, cell_cost: NDArray[np.float64] | None = None
+) -> csr_matrix:
+    """The grid's moves as a sparse matrix of step costs over flat cell indices (row-major)."""
+    if cell_cost is None:
+        cached = _GRAPHS.setdefault(grid, {})
+        if rule not in cached:
+            cached[rule] = _build_graph(grid.occupied, rule, None)
+        return cached[rule]
+    return _build_graph(grid.occupied, rule, cell_cost)
+
+
+def _build_graph(
+    occ: NDArray[np.bool_], rule: Rule, cell_cost: NDArray[np.float64] | None
+) -> csr_matrix:
+    rows, cols = occ.shape
+    free = ~occ
+    idx = np.arange(occ.size, dtype=np.int32).reshape(occ.shape)
+    moves = ((0, 1), (1, 0), (1, 1), (1, -1)) if rule.diagonal else ((0, 1), (1, 0))
+    src, dst, wts = [], [], []
+    for dr, dc in moves:
+        r0, r1 = 0, rows - dr
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        here = (slice(r0, r1), slice(c0, c1))
+        there = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
+        ok = free[here] & free[there]
+        if dr and dc and not rule.corner_cutting:
+            ok &= free[r0 + dr : r1 + dr, c0:c1] & free[r0:r1, c0 + dc : c1 + dc]
+        step = SQRT2 if dr and dc else 1.0
+        src.append(idx[here][ok])
+        dst.append(idx[there][ok])
+        if cell_cost is None:
+            wts.append(np.full(src[-1].size, step))
+        else:
+            wts.append(step * 0.5 * (cell_cost[here][ok] + cell_cost[there][ok]))
+    a, b, c = np.concatenate(src), np.concatenate(dst), np.concatenate(wts)
+    return csr_matrix((np.r_[c, c], (np.r_[a, b], np.r_[b, a])), shape=(occ.size, occ.size))
+
+
+def _compiled_search(
+    grid: OccupancyGrid,
+    s: tuple[int, int],
+    g: tuple[int, int],
+    rule: Rule,
+    cell_cost: NDArray[np.float64] | None,
+) -> _Found:
+    """scipy's compiled Dijkstra from the start over the cached move graph."""
+    cols = grid.shape[1]
+    start_i, goal_i = s[0] * cols + s[1], g[0] * cols + g[1]
+    dist, pred = csgraph.dijkstra(
+        move_graph(grid, rule, cell_cost), indices=start_i, return_predecessors=True
+    )
+    cost = float(dist[goal_i])
+    if not math.isfinite(cost):
+        raise NoPathError(f"no path from start {s} to goal {g}")
+    chain = [goal_i]
+    while chain[-1] != start_i:
+        chain.append(int(pred[chain[-1]]))
+    idx = np.asarray(chain[::-1], dtype=np.int64)
+    expanded = int(np.count_nonzero(dist <= cost))
+    return np.column_stack([idx // cols, idx % cols]), cost, expanded
 
 
 def path_length(cells: NDArray[np.int64], resolution: float) -> float:

@@ -84,8 +84,10 @@ class OccupancyGrid:
         resolution: float,
         circles: Iterable[Sequence[float]] = (),
         rectangles: Iterable[Sequence[float]] = (),
+        *,
+        origin: Sequence[float] = (0.0, 0.0),
     ) -> OccupancyGrid:
-        """Rasterise discs and boxes onto a ``width`` x ``height`` metre arena at the origin.
+        """Rasterise discs and boxes onto a ``width`` x ``height`` metre arena.
 
         A cell is blocked when its square overlaps a shape (a conservative rasterisation: a free
         cell is free everywhere inside it).
@@ -93,13 +95,16 @@ class OccupancyGrid:
         Parameters
         ----------
         width, height : float
-            Size of the arena in metres; the grid covers ``[0, width] x [0, height]``.
+            Size of the arena in metres.
         resolution : float
             Cell size in metres.
         circles : iterable of (x, y, radius)
             Discs in metres.
         rectangles : iterable of (x0, y0, x1, y1)
             Axis-aligned boxes in metres (corners in any order).
+        origin : (x, y)
+            World position in metres of the arena's lower-left corner; the grid covers
+            ``[x, x + width] x [y, y + height]``.
 
         Returns
         -------
@@ -108,6 +113,7 @@ class OccupancyGrid:
         w = _finite("width", width)
         h = _finite("height", height)
         res = _finite("resolution", resolution)
+        ox, oy = _finite("origin x", origin[0]), _finite("origin y", origin[1])
         if w <= 0 or h <= 0:
             raise ValueError(f"width and height must be > 0 m, got {width!r} x {height!r}")
         if res <= 0:
@@ -120,8 +126,8 @@ class OccupancyGrid:
                 f"above the cap of {MAX_CELLS}"
             )
         occ = np.zeros((rows, cols), dtype=bool)
-        x_lo = np.arange(cols) * res
-        y_lo = np.arange(rows) * res
+        x_lo = ox + np.arange(cols) * res
+        y_lo = oy + np.arange(rows) * res
         for i, circle in enumerate(circles):
             cx, cy, r = (_finite(f"circles[{i}][{j}]", v) for j, v in enumerate(circle))
             if r < 0:
@@ -137,7 +143,7 @@ class OccupancyGrid:
             cx_hit = (x_lo < x1) & (x_lo + res > x0)
             cy_hit = (y_lo < y1) & (y_lo + res > y0)
             occ |= cy_hit[:, None] & cx_hit[None, :]
-        return cls(occ, res, (0.0, 0.0))
+        return cls(occ, res, (ox, oy))
 
     @classmethod
     def from_movingai(cls, path: str | Path) -> OccupancyGrid:
@@ -201,6 +207,39 @@ class OccupancyGrid:
             )
             dist = np.minimum(dist, edge * self.resolution)
         return OccupancyGrid(np.asarray(dist <= r + 1e-12), self.resolution, self.origin)
+
+    def boxes(self) -> NDArray[np.float64]:
+        """The blocked cells merged into axis-aligned boxes, as rows of (x0, y0, x1, y1) in metres.
+
+        Runs of blocked cells along each row are joined, then identical runs on consecutive rows,
+        so a wall of any length becomes one box and the box count stays near the wall count.
+        """
+        occ = self.occupied
+        edges = np.diff(np.pad(occ, ((0, 0), (1, 1))).astype(np.int8), axis=1)
+        open_runs: dict[tuple[int, int], int] = {}
+        out: list[tuple[int, int, int, int]] = []
+        for row in range(occ.shape[0] + 1):
+            if row < occ.shape[0]:
+                starts = np.flatnonzero(edges[row] == 1)
+                ends = np.flatnonzero(edges[row] == -1)
+                runs = set(zip(starts.tolist(), ends.tolist(), strict=True))
+            else:
+                runs = set()
+            for run in list(open_runs):
+                if run not in runs:
+                    out.append((run[0], open_runs.pop(run), run[1], row))
+            for run in runs:
+                open_runs.setdefault(run, row)
+        res, (ox, oy) = self.resolution, self.origin
+        cells = np.array(sorted(out), dtype=float).reshape(-1, 4)
+        return np.column_stack(
+            [
+                ox + cells[:, 0] * res,
+                oy + cells[:, 1] * res,
+                ox + cells[:, 2] * res,
+                oy + cells[:, 3] * res,
+            ]
+        )
 
     def cell_of(self, x: float, y: float) -> tuple[int, int]:
         """The (row, col) of the cell that contains world point (x, y), in metres.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 
 import numpy as np
@@ -12,12 +13,18 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from planners import NoPathError, OccupancyGrid, astar, path_length
+from planners.astar import ENGINES
 
 SQRT2 = math.sqrt(2.0)
 
 
-def move_graph(occ: np.ndarray, diagonal: bool, corner_cutting: bool) -> csr_matrix:
-    """The grid's move graph, built cell by cell from the contract's rule (not from astar)."""
+def move_graph(
+    occ: np.ndarray, diagonal: bool, corner_cutting: bool, costs: np.ndarray | None = None
+) -> csr_matrix:
+    """The grid's move graph, built cell by cell from the contract's rule (not from astar).
+
+    With ``costs`` a step costs its length times the mean cost of its two cells.
+    """
     rows, cols = occ.shape
     src, dst, w = [], [], []
     for r in range(rows):
@@ -35,7 +42,10 @@ def move_graph(occ: np.ndarray, diagonal: bool, corner_cutting: bool) -> csr_mat
                         continue
                     src.append(r * cols + c)
                     dst.append(rr * cols + cc)
-                    w.append(SQRT2 if dr and dc else 1.0)
+                    step = SQRT2 if dr and dc else 1.0
+                    if costs is not None:
+                        step *= 0.5 * (costs[r, c] + costs[rr, cc])
+                    w.append(step)
     return csr_matrix((w, (src, dst)), shape=(rows * cols, rows * cols))
 
 
@@ -68,8 +78,13 @@ def check_path(occ: np.ndarray, cells: np.ndarray, corner_cutting: bool, diagona
 
 
 @settings(max_examples=250)
-@given(grids(), st.sampled_from(["octile", "euclidean", "zero"]), st.booleans())
-def test_length_matches_dijkstra(case, heuristic, corner_cutting):
+@given(
+    grids(),
+    st.sampled_from(["octile", "euclidean", "zero"]),
+    st.booleans(),
+    st.sampled_from(ENGINES),
+)
+def test_length_matches_dijkstra(case, heuristic, corner_cutting, engine):
     occ, start, goal = case
     res = 0.5
     grid = OccupancyGrid(occ, res)
@@ -78,9 +93,13 @@ def test_length_matches_dijkstra(case, heuristic, corner_cutting):
     expected = dijkstra(graph, indices=start[0] * cols + start[1])[goal[0] * cols + goal[1]]
     if not np.isfinite(expected):
         with pytest.raises(NoPathError):
-            astar(grid, start, goal, heuristic=heuristic, corner_cutting=corner_cutting)
+            astar(
+                grid, start, goal, heuristic=heuristic, corner_cutting=corner_cutting, engine=engine
+            )
         return
-    path = astar(grid, start, goal, heuristic=heuristic, corner_cutting=corner_cutting)
+    path = astar(
+        grid, start, goal, heuristic=heuristic, corner_cutting=corner_cutting, engine=engine
+    )
     assert path.length == pytest.approx(expected * res, abs=1e-9)
     assert tuple(path.cells[0]) == start and tuple(path.cells[-1]) == goal
     assert path.length == pytest.approx(path_length(path.cells, res))
@@ -89,8 +108,8 @@ def test_length_matches_dijkstra(case, heuristic, corner_cutting):
 
 
 @settings(max_examples=80)
-@given(grids())
-def test_manhattan_is_four_connected_and_optimal(case):
+@given(grids(), st.sampled_from(ENGINES))
+def test_manhattan_is_four_connected_and_optimal(case, engine):
     occ, start, goal = case
     grid = OccupancyGrid(occ, 1.0)
     cols = occ.shape[1]
@@ -99,9 +118,9 @@ def test_manhattan_is_four_connected_and_optimal(case):
     ]
     if not np.isfinite(expected):
         with pytest.raises(NoPathError):
-            astar(grid, start, goal, heuristic="manhattan")
+            astar(grid, start, goal, heuristic="manhattan", engine=engine)
         return
-    path = astar(grid, start, goal, heuristic="manhattan")
+    path = astar(grid, start, goal, heuristic="manhattan", engine=engine)
     assert path.length == pytest.approx(expected)
     check_path(occ, path.cells, False, False)
 
@@ -122,10 +141,10 @@ def test_weighted_astar_is_bounded(case, weight):
 
 def test_heuristics_expand_fewer_nodes_than_dijkstra_in_open_space():
     grid = OccupancyGrid(np.zeros((60, 60), dtype=bool), 1.0)
-    dij = astar(grid, (0, 0), (59, 59), heuristic="zero")
-    octile = astar(grid, (0, 0), (59, 59), heuristic="octile")
+    dij = astar(grid, (0, 0), (59, 59), heuristic="zero", engine="frontier")
+    octile = astar(grid, (0, 0), (59, 59), heuristic="octile", engine="frontier")
     assert octile.length == pytest.approx(dij.length) == pytest.approx(59 * SQRT2)
-    assert octile.expanded < dij.expanded / 10
+    assert octile.expanded < dij.expanded / 5
 
 
 @pytest.mark.parametrize(
@@ -167,3 +186,72 @@ def test_diagonal_gap_is_closed_without_corner_cutting():
     with pytest.raises(NoPathError):
         astar(grid, (0, 0), (1, 1))
     assert astar(grid, (0, 0), (1, 1), corner_cutting=True).length == pytest.approx(SQRT2)
+
+
+@settings(max_examples=60)
+@given(grids(), st.floats(1.0, 9.0), st.sampled_from(ENGINES))
+def test_cell_costs_match_weighted_dijkstra(case, top, engine):
+    occ, start, goal = case
+    seed = int(occ.sum() * 7919 + occ.shape[0])
+    costs = 1.0 + (top - 1.0) * np.random.default_rng(seed).random(occ.shape)
+    cols = occ.shape[1]
+    expected = dijkstra(move_graph(occ, True, False, costs), indices=start[0] * cols + start[1])[
+        goal[0] * cols + goal[1]
+    ]
+    grid = OccupancyGrid(occ, 1.0)
+    if not np.isfinite(expected):
+        with pytest.raises(NoPathError):
+            astar(grid, start, goal, costs=costs, engine=engine)
+        return
+    path = astar(grid, start, goal, costs=costs, engine=engine)
+    assert path.cost == pytest.approx(expected, abs=1e-9)
+    check_path(occ, path.cells, False, True)
+    # The path itself costs what the search says it does.
+    steps = np.diff(path.cells, axis=0)
+    lengths = np.where(np.abs(steps).sum(axis=1) == 2, SQRT2, 1.0)
+    c = costs[path.cells[:, 0], path.cells[:, 1]]
+    assert float(np.sum(lengths * 0.5 * (c[:-1] + c[1:]))) == pytest.approx(path.cost)
+
+
+def test_bad_costs_are_refused():
+    grid = OccupancyGrid(np.zeros((3, 3), dtype=bool), 1.0)
+    with pytest.raises(ValueError, match="shape"):
+        astar(grid, (0, 0), (2, 2), costs=np.ones((2, 3)))
+    low = np.ones((3, 3))
+    low[1, 1] = 0.5
+    with pytest.raises(ValueError, match=r"cell \(1, 1\)"):
+        astar(grid, (0, 0), (2, 2), costs=low)
+    with pytest.raises(ValueError, match="engine"):
+        astar(grid, (0, 0), (2, 2), engine="gpu")
+    with pytest.raises(ValueError, match="weight"):
+        astar(grid, (0, 0), (2, 2), engine="compiled", weight=2.0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_auto_hands_over_in_a_maze_and_stays_optimal(seed, monkeypatch):
+    """A maze makes the frontier thin, so "auto" hands over to the compiled search mid-way."""
+    module = importlib.import_module("planners.astar")  # the package re-exports astar()
+    from planners.generate import connected_queries, maze
+
+    handed_over = []
+    compiled = module._compiled_search
+
+    def spy(*args, **kwargs):
+        handed_over.append(True)
+        return compiled(*args, **kwargs)
+
+    monkeypatch.setattr(module, "_compiled_search", spy)
+
+    rng = np.random.default_rng(seed)
+    occ = maze((121, 121), 2, rng)
+    grid = OccupancyGrid(occ, 1.0)
+    graph = move_graph(occ, True, False)
+    cols = occ.shape[1]
+    for start, goal in connected_queries(occ, 4, rng, min_separation=60):
+        expected = dijkstra(graph, indices=start[0] * cols + start[1])[goal[0] * cols + goal[1]]
+        for engine in ENGINES:
+            path = astar(grid, start, goal, engine=engine)
+            assert path.length == pytest.approx(expected, abs=1e-9), engine
+            check_path(occ, path.cells, False, True)
+    # Once per query for "compiled", and at least once more from "auto".
+    assert len(handed_over) > 4

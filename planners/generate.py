@@ -1,0 +1,137 @@
+"""Generated test and benchmark maps: random cells, mazes and disc arenas, and MovingAI writers.
+
+Every generator takes a :class:`numpy.random.Generator`, so the same seed gives the same map.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from planners.astar import astar
+
+
+def random_cells(
+    shape: tuple[int, int], density: float, rng: np.random.Generator
+) -> NDArray[np.bool_]:
+    """Block each cell independently with probability ``density``."""
+    return np.asarray(rng.random(shape) < density)
+
+
+def maze(shape: tuple[int, int], corridor: int, rng: np.random.Generator) -> NDArray[np.bool_]:
+    """A perfect maze (one route between any two places) with corridors ``corridor`` cells wide.
+
+    Walls are one cell thick; the maze is carved by a randomised depth-first search over a lattice
+    of rooms, so it has long dead ends, as MovingAI's mazes do.
+    """
+    pitch = corridor + 1
+    rooms_r, rooms_c = max(1, (shape[0] - 1) // pitch), max(1, (shape[1] - 1) // pitch)
+    occ = np.ones(shape, dtype=bool)
+    seen = np.zeros((rooms_r, rooms_c), dtype=bool)
+
+    def carve(r: int, c: int) -> None:
+        y, x = 1 + r * pitch, 1 + c * pitch
+        occ[y : y + corridor, x : x + corridor] = False
+
+    stack = [(0, 0)]
+    seen[0, 0] = True
+    carve(0, 0)
+    while stack:
+        r, c = stack[-1]
+        options = [
+            (r + dr, c + dc)
+            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))
+            if 0 <= r + dr < rooms_r and 0 <= c + dc < rooms_c and not seen[r + dr, c + dc]
+        ]
+        if not options:
+            stack.pop()
+            continue
+        nr, nc = options[int(rng.integers(len(options)))]
+        seen[nr, nc] = True
+        carve(nr, nc)
+        # Open the wall between the two rooms.
+        y0, x0 = 1 + min(r, nr) * pitch, 1 + min(c, nc) * pitch
+        if nr != r:
+            occ[y0 + corridor, x0 : x0 + corridor] = False
+        else:
+            occ[y0 : y0 + corridor, x0 + corridor] = False
+        stack.append((nr, nc))
+    return occ
+
+
+def disc_arena(
+    shape: tuple[int, int],
+    count: int,
+    radius: tuple[float, float],
+    rng: np.random.Generator,
+) -> NDArray[np.bool_]:
+    """``count`` discs with radii drawn uniformly from ``radius`` (in cells) at random centres."""
+    rows, cols = np.ogrid[: shape[0], : shape[1]]
+    occ = np.zeros(shape, dtype=bool)
+    for _ in range(count):
+        cy, cx = rng.uniform(0, shape[0]), rng.uniform(0, shape[1])
+        r = rng.uniform(*radius)
+        y0, y1 = max(0, int(cy - r) - 1), min(shape[0], int(cy + r) + 2)
+        x0, x1 = max(0, int(cx - r) - 1), min(shape[1], int(cx + r) + 2)
+        occ[y0:y1, x0:x1] |= (rows[y0:y1] + 0.5 - cy) ** 2 + (
+            cols[:, x0:x1] + 0.5 - cx
+        ) ** 2 <= r * r
+    return occ
+
+
+def connected_queries(
+    occ: NDArray[np.bool_], count: int, rng: np.random.Generator, min_separation: float = 0.0
+) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """``count`` (start, goal) cell pairs inside the largest 8-connected free region.
+
+    Pairs closer than ``min_separation`` cells (straight line) are redrawn.
+    """
+    labels, found = ndimage.label(~occ, structure=np.ones((3, 3)))
+    if found == 0:
+        raise ValueError("the map has no free cell")
+    sizes = np.bincount(labels.ravel())[1:]
+    cells = np.argwhere(labels == 1 + int(np.argmax(sizes)))
+    out: list[tuple[tuple[int, int], tuple[int, int]]] = []
+    for _ in range(100 * count):
+        if len(out) == count:
+            break
+        a, b = cells[rng.integers(len(cells), size=2)]
+        if np.hypot(*(a - b)) >= min_separation:
+            out.append(((int(a[0]), int(a[1])), (int(b[0]), int(b[1]))))
+    return out
+
+
+def write_movingai(path: str | Path, occ: NDArray[np.bool_], *, crlf: bool = False) -> None:
+    """Write a MovingAI ``.map`` file: '@' for blocked cells, '.' for free ones."""
+    rows = ["".join("@" if b else "." for b in row) for row in np.asarray(occ, dtype=bool)]
+    nl = "\r\n" if crlf else "\n"
+    head = ["type octile", f"height {len(rows)}", f"width {len(rows[0])}", "map"]
+    Path(path).write_bytes((nl.join(head + rows) + nl).encode())
+
+
+def write_scen(
+    path: str | Path,
+    map_name: str,
+    occ: NDArray[np.bool_],
+    queries: Sequence[tuple[tuple[int, int], tuple[int, int]]],
+) -> None:
+    """Write a MovingAI ``.scen`` file for ``queries`` of (row, col) cells on ``occ``.
+
+    Each line holds the bucket, map, width, height, start x y, goal x y and the optimal length,
+    which is computed here with :func:`planners.astar` (x is the column, y the row).
+    """
+    from planners.grid import OccupancyGrid
+
+    grid = OccupancyGrid(occ, 1.0)
+    lines = ["version 1"]
+    for start, goal in queries:
+        best = astar(grid, start, goal).length
+        lines.append(
+            f"{int(best // 4)}\t{map_name}\t{occ.shape[1]}\t{occ.shape[0]}\t"
+            f"{start[1]}\t{start[0]}\t{goal[1]}\t{goal[0]}\t{best:.8f}"
+        )
+    Path(path).write_text("\n".join(lines) + "\n")
