@@ -19,7 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+# This folder goes last on the path: benchmarks/planners.py would shadow the planners package.
+HERE = Path(__file__).resolve().parent
+sys.path = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE)]
 from _common import machine_note, markdown_table
 
 from linmpc.cli import scenario_dir

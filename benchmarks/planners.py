@@ -26,15 +26,14 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csgraph, csr_matrix
 
-# This script's folder holds _common.py, but its own name would shadow the planners package, so
-# the folder goes last on the path.
-HERE = str(Path(__file__).resolve().parent)
-sys.path = [p for p in sys.path if str(Path(p or ".").resolve()) != HERE] + [HERE]
-from _common import machine_note, markdown_table  # noqa: E402
+# This folder goes last on the path: this script's own name would shadow the planners package.
+HERE = Path(__file__).resolve().parent
+sys.path = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE)]
+from _common import machine_note, markdown_table
 
-from planners import OccupancyGrid, astar, path_length, shortcut, theta_star  # noqa: E402
-from planners.astar import Rule, move_graph  # noqa: E402
-from planners.generate import connected_queries, disc_arena, maze, random_cells  # noqa: E402
+from planners import OccupancyGrid, astar, path_length, shortcut, theta_star
+from planners.astar import Rule, move_graph
+from planners.generate import connected_queries, disc_arena, maze, random_cells
 
 Cell = tuple[int, int]
 Cells = NDArray[np.int64]

@@ -45,3 +45,6 @@ MAX_CORNER_DEVIATION = 0.2  # m between a rounded corner and its vertex
 MAX_TIME = 120.0  # s
 COLLISION_SUBSTEPS = 10  # plant samples per control step for collision checks
 REST_SPEED = 0.05  # m/s; below this, at the goal, the robot counts as at rest
+
+COSTMAP_DECAY = 2.0
+"""Decay rate of the planner's inflation costmap, 1/m (a factor e per half metre)."""

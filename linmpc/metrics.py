@@ -83,11 +83,12 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
     err = tracking_errors(sim)
     r = sc.radius
     pos = sim.samples[:, :2]
+    x0, y0, x1, y1 = sc.bounds
     arena_excess = max(
-        float(np.max(r - pos[:, 0])),
-        float(np.max(pos[:, 0] - (sc.width - r))),
-        float(np.max(r - pos[:, 1])),
-        float(np.max(pos[:, 1] - (sc.height - r))),
+        float(np.max(x0 + r - pos[:, 0])),
+        float(np.max(pos[:, 0] - (x1 - r))),
+        float(np.max(y0 + r - pos[:, 1])),
+        float(np.max(pos[:, 1] - (y1 - r))),
     )
     max_v = float(np.abs(u[:, 0]).max(initial=0.0))
     max_w = float(np.abs(u[:, 1]).max(initial=0.0))

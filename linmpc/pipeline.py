@@ -32,7 +32,7 @@ class Plan:
     inflated : planners.OccupancyGrid
         ``grid`` inflated by the robot radius and the rasterisation error, walls included.
     grid_path : planners.GridPath
-        A*'s cell path on ``inflated``.
+        The search's path on ``inflated``: A*'s cells, or Theta*'s turning points.
     path : ndarray (k, 2)
         The planned polyline in metres after shortcutting, exact start and goal at its ends.
     reference : Reference
@@ -68,7 +68,9 @@ def inflation_radius(scenario: Scenario) -> float:
 
 
 def plan(scenario: Scenario) -> Plan:
-    """Plan the scenario: rasterise, inflate, A* (the paper's Euclidean heuristic), shortcut.
+    """Plan the scenario: rasterise, inflate, search, smooth (the scenario's ``[planner]``).
+
+    By default: A* with the paper's Euclidean heuristic, then line-of-sight shortcutting.
 
     Raises
     ------
@@ -81,7 +83,13 @@ def plan(scenario: Scenario) -> Plan:
         scenario.resolution,
         circles=[(c.x, c.y, c.radius) for c in scenario.obstacles],
         rectangles=[(b.x0, b.y0, b.x1, b.y1) for b in scenario.rectangles],
+        origin=scenario.origin,
     )
+    if scenario.map_grid is not None:
+        # Same size, resolution and origin by construction (the map sets the arena).
+        grid = planners.OccupancyGrid(
+            grid.occupied | scenario.map_grid.occupied, grid.resolution, grid.origin
+        )
     inflated = grid.inflate(inflation_radius(scenario), border=True)
     reach = 2.0 * inflation_radius(scenario)
     ends = []
@@ -98,14 +106,21 @@ def plan(scenario: Scenario) -> Plan:
                 f"{reach:.2f} m (it is boxed in by obstacles)"
             )
         ends.append(free)
+    costs = None
+    if scenario.planner.costmap_weight > 0:
+        costs = planners.inflation_costs(
+            inflated, weight=scenario.planner.costmap_weight, decay=scenario.planner.costmap_decay
+        )
     try:
-        grid_path = planners.astar(inflated, ends[0], ends[1], heuristic="euclidean")
+        grid_path = _search(scenario, inflated, ends[0], ends[1], costs)
     except planners.NoPathError:
         raise PlanningError(
             f"{scenario.source}: goal ({scenario.goal[0]:g}, {scenario.goal[1]:g}) is unreachable "
             f"from start ({scenario.start[0]:g}, {scenario.start[1]:g})"
         ) from None
-    cells = planners.shortcut(inflated, grid_path.cells)
+    cells = grid_path.cells
+    if scenario.planner.path == "shortcut":
+        cells = planners.shortcut(inflated, cells, costs)
     pts = inflated.centers(cells)
     path = np.vstack([scenario.start[:2], pts, scenario.goal])
     keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9]
@@ -128,9 +143,22 @@ def plan(scenario: Scenario) -> Plan:
         grid_path,
         path,
         reference,
-        (*scenario.obstacles, *scenario.rectangles),
+        (*scenario.obstacles, *scenario.rectangles, *scenario.map_boxes),
         surprises,
     )
+
+
+def _search(
+    scenario: Scenario,
+    inflated: planners.OccupancyGrid,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    costs: NDArray[np.float64] | None,
+) -> planners.GridPath:
+    """The scenario's grid search: Theta*, or A* (the paper's Euclidean heuristic) with costs."""
+    if scenario.planner.path == "theta":
+        return planners.theta_star(inflated, start, goal)
+    return planners.astar(inflated, start, goal, heuristic="euclidean", costs=costs)
 
 
 def _place(scenario: Scenario, path: Array, i: int) -> Circle:
@@ -160,7 +188,7 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
             v_max=scenario.v_max,
             w_max=scenario.w_max,
             robot_radius=scenario.radius,
-            arena=(0.0, 0.0, scenario.width, scenario.height),
+            arena=scenario.bounds,
             **options,
         )
     except (TypeError, ValueError) as exc:

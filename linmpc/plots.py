@@ -29,12 +29,24 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
     """Draw the arena, the known obstacles and (optionally) the surprises on ``ax``."""
     plt = _pyplot()
     sc = plan.scenario
-    ax.set_xlim(0, sc.width)
-    ax.set_ylim(0, sc.height)
+    x0, y0, x1, y1 = sc.bounds
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    for ob in plan.known:
+    if sc.map_grid is not None:
+        # One image for the map's cells rather than a patch per merged box.
+        ax.imshow(
+            sc.map_grid.occupied,
+            cmap="Greys",
+            vmin=0,
+            vmax=1.6,
+            origin="lower",
+            extent=(x0, x1, y0, y1),
+            interpolation="nearest",
+        )
+    for ob in plan.known[: len(plan.known) - len(sc.map_boxes)]:
         if isinstance(ob, Circle):
             ax.add_patch(plt.Circle((ob.x, ob.y), ob.radius, color="0.35"))
         elif isinstance(ob, Box):

@@ -16,6 +16,7 @@ from typing import Any
 from linmpc import defaults
 from linmpc.errors import ScenarioError
 from linmpc.obstacles import Box, Circle
+from planners import OccupancyGrid
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -69,6 +70,30 @@ class Surprise:
     y: float | None = None
 
 
+PATH_METHODS = ("shortcut", "theta", "grid")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """The ``[planner]`` table: how the reference path is made.
+
+    Attributes
+    ----------
+    path : {"shortcut", "theta", "grid"}
+        "shortcut" (default): 8-connected A* then line-of-sight string pulling; "theta": Lazy
+        Theta*, any-angle; "grid": the raw 8-connected A* path.
+    costmap_weight : float
+        Extra A* cost factor next to obstacles (0 = none); see :func:`planners.inflation_costs`.
+        Ignored by "theta".
+    costmap_decay : float
+        Its decay rate with distance, 1/m.
+    """
+
+    path: str = "shortcut"
+    costmap_weight: float = 0.0
+    costmap_decay: float = defaults.COSTMAP_DECAY
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario. Units: metres, seconds, radians."""
@@ -91,6 +116,16 @@ class Scenario:
     max_time: float = defaults.MAX_TIME
     seed: int = 0
     source: str = "<scenario>"
+    origin: tuple[float, float] = (0.0, 0.0)
+    planner: PlannerSettings = field(default_factory=lambda: PlannerSettings())
+    map_grid: OccupancyGrid | None = None
+    map_boxes: tuple[Box, ...] = ()
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """The arena as (xmin, ymin, xmax, ymax) in metres."""
+        x0, y0 = self.origin
+        return x0, y0, x0 + self.width, y0 + self.height
 
 
 class _Reader:
@@ -215,6 +250,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
             "surprises",
             "mpc",
             "sim",
+            "planner",
         },
     )
     name = top.string("name", Path(source).stem or "scenario") or "scenario"
@@ -224,8 +260,13 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     width = arena.number("width", defaults.ARENA_WIDTH, low=0, strict=True)
     height = arena.number("height", defaults.ARENA_HEIGHT, low=0, strict=True)
     resolution = arena.number("resolution", defaults.GRID_RESOLUTION, low=0, strict=True)
-    if arena.string("map", None) is not None:
-        raise arena.error("arena.map (ROS maps) is not supported yet; use obstacles and rectangles")
+    origin = (0.0, 0.0)
+    map_grid = _map(arena, source)
+    if map_grid is not None:
+        rows, cols = map_grid.shape
+        resolution = map_grid.resolution
+        width, height = cols * resolution, rows * resolution
+        origin = map_grid.origin
     robot = _Reader(source, data.get("robot", {}), "robot", {"radius", "v_max", "w_max", "mass"})
     radius = robot.number("radius", defaults.ROBOT_RADIUS, low=0, strict=True)
     v_max = robot.number("v_max", defaults.V_MAX, low=0, strict=True)
@@ -260,6 +301,11 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
 
     mpc_t = _Reader(source, data.get("mpc", {}), "mpc", set(MPC_KEYS))
     mpc = _mpc(mpc_t)
+    planner = _planner(
+        _Reader(
+            source, data.get("planner", {}), "planner", {"path", "costmap_weight", "costmap_decay"}
+        )
+    )
     sim = _Reader(source, data.get("sim", {}), "sim", {"max_time", "seed"})
     max_time = sim.number("max_time", defaults.MAX_TIME, low=0, strict=True)
     seed = sim.integer("seed", 0, low=0)
@@ -282,9 +328,47 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         max_time=max_time,
         seed=seed,
         source=source,
+        origin=origin,
+        planner=planner,
+        map_grid=map_grid,
+        map_boxes=()
+        if map_grid is None
+        else tuple(Box(*(float(v) for v in row)) for row in map_grid.boxes()),
     )
     _check_placement(scenario)
     return scenario
+
+
+def _planner(r: _Reader) -> PlannerSettings:
+    path = r.string("path", "shortcut")
+    if path not in PATH_METHODS:
+        raise r.error(f"planner.path must be one of {', '.join(PATH_METHODS)}, got {path!r}")
+    return PlannerSettings(
+        path=str(path),
+        costmap_weight=r.number("costmap_weight", 0.0, low=0),
+        costmap_decay=r.number("costmap_decay", defaults.COSTMAP_DECAY, low=0, strict=True),
+    )
+
+
+def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
+    """The ROS map that ``arena.map`` names, relative to the scenario file; it sets the arena."""
+    name = arena.string("map", None)
+    if name is None:
+        return None
+    clash = sorted({"width", "height", "resolution"} & set(arena.table))
+    if clash:
+        raise arena.error(
+            f"arena.{clash[0]} cannot be given with arena.map: the map sets the arena's size, "
+            f"origin and resolution"
+        )
+    path = Path(name)
+    if not path.is_absolute() and source != "<scenario>":
+        path = Path(source).parent / path
+    try:
+        return OccupancyGrid.from_ros_yaml(path)
+    except ValueError as exc:  # MapError, or a grid above the size cap
+        hint = " (pip install 'linmpc[maps]')" if "PyYAML" in str(exc) else ""
+        raise arena.error(f"arena.map {name!r}: {exc}{hint}") from None
 
 
 def _array(source: str, data: Mapping[str, Any], key: str, allowed: set[str]) -> list[_Reader]:
@@ -342,14 +426,16 @@ def _check_placement(sc: Scenario) -> None:
     """Start and goal must lie in the arena, and the start disc must not touch a known obstacle."""
     from linmpc.obstacles import Obstacle, ObstacleSet
 
-    shapes: list[Obstacle] = [*sc.obstacles, *sc.rectangles]
+    shapes: list[Obstacle] = [*sc.obstacles, *sc.rectangles, *sc.map_boxes]
     known = ObstacleSet(shapes)
+    x0, y0, x1, y1 = sc.bounds
+    r = sc.radius
     for label, (x, y) in (("start", sc.start[:2]), ("goal", sc.goal)):
-        if not (sc.radius <= x <= sc.width - sc.radius and sc.radius <= y <= sc.height - sc.radius):
+        if not (x0 + r <= x <= x1 - r and y0 + r <= y <= y1 - r):
             raise ScenarioError(
-                f"{sc.source}: {label} ({x:g}, {y:g}) is outside the "
-                f"{sc.width:g} x {sc.height:g} m arena "
-                f"(the robot's {sc.radius:g} m disc must fit inside)"
+                f"{sc.source}: {label} ({x:g}, {y:g}) is outside the arena "
+                f"[{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] m "
+                f"(the robot's {r:g} m disc must fit inside)"
             )
         if len(known):
             clear = known.clearance([[x, y]], [0.0])[0] - sc.radius
@@ -358,6 +444,7 @@ def _check_placement(sc: Scenario) -> None:
                 what = (
                     [f"obstacles[{i}]" for i in range(len(sc.obstacles))]
                     + [f"rectangles[{i}]" for i in range(len(sc.rectangles))]
+                    + ["a blocked cell of arena.map"] * len(sc.map_boxes)
                 )[worst]
                 raise ScenarioError(
                     f"{sc.source}: {label} ({x:g}, {y:g}) is inside {what} (the robot's "

@@ -7,7 +7,16 @@ from planners.anyangle import line_of_sight, shortcut, theta_star
 from planners.astar import ENGINES, HEURISTICS, GridPath, NoPathError, astar, path_length
 from planners.costmap import inflation_costs
 from planners.grid import OccupancyGrid
-from planners.maps import MapError, ScenEntry, read_scen
+from planners.maps import (
+    MapError,
+    ScenEntry,
+    read_movingai,
+    read_ros_yaml,
+    read_scen,
+    write_movingai,
+    write_ros_map,
+    write_scen,
+)
 
 __all__ = [
     "ENGINES",
@@ -21,7 +30,12 @@ __all__ = [
     "inflation_costs",
     "line_of_sight",
     "path_length",
+    "read_movingai",
+    "read_ros_yaml",
     "read_scen",
     "shortcut",
     "theta_star",
+    "write_movingai",
+    "write_ros_map",
+    "write_scen",
 ]

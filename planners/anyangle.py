@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -60,10 +60,15 @@ def line_of_sight(grid: OccupancyGrid, a: ArrayLike, b: ArrayLike) -> bool:
             t_c += t_dc
 
 
-def shortcut(grid: OccupancyGrid, cells: ArrayLike) -> NDArray[np.int64]:
+def shortcut(
+    grid: OccupancyGrid, cells: ArrayLike, costs: ArrayLike | None = None
+) -> NDArray[np.int64]:
     """Drop the waypoints of a cell path that line of sight makes unnecessary.
 
     Greedy string pulling: from each kept waypoint, go as far along the path as stays visible.
+    With ``costs`` a straight segment must also cost no more than the stretch of path it
+    replaces (each measured as length times the cells' mean cost factor), so the result keeps
+    what a costmap search gained, such as room from the walls.
 
     Parameters
     ----------
@@ -71,6 +76,8 @@ def shortcut(grid: OccupancyGrid, cells: ArrayLike) -> NDArray[np.int64]:
         The map to check visibility on (usually the inflated one).
     cells : array of int, shape (k, 2)
         The path, e.g. :attr:`GridPath.cells`.
+    costs : array of float, shape (rows, cols), optional
+        The cell cost factors the path was searched with.
 
     Returns
     -------
@@ -80,14 +87,38 @@ def shortcut(grid: OccupancyGrid, cells: ArrayLike) -> NDArray[np.int64]:
     path: NDArray[np.int64] = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
     if len(path) <= 2:
         return np.array(path, dtype=np.int64)
+    accept = _visible_and_cheaper(grid, path, costs)
     kept = [0]
     anchor = 0
     for i in range(2, len(path)):
-        if not line_of_sight(grid, path[anchor], path[i]):
+        if not accept(anchor, i):
             anchor = i - 1
             kept.append(anchor)
     kept.append(len(path) - 1)
     return path[kept]
+
+
+def _visible_and_cheaper(
+    grid: OccupancyGrid, path: NDArray[np.int64], costs: ArrayLike | None
+) -> Callable[[int, int], bool]:
+    """A test of whether the segment from waypoint i to j may replace the path between them."""
+    if costs is None:
+        return lambda i, j: line_of_sight(grid, path[i], path[j])
+    factor = np.asarray(costs, dtype=float)
+    c = factor[path[:, 0], path[:, 1]]
+    step = np.linalg.norm(np.diff(path, axis=0), axis=1) * 0.5 * (c[:-1] + c[1:])
+    along = np.concatenate([[0.0], np.cumsum(step)])
+
+    def segment_cost(a: NDArray[np.int64], b: NDArray[np.int64]) -> float:
+        length = float(np.hypot(*(b - a)))
+        t = np.linspace(0.0, 1.0, max(2, int(2 * length) + 1))
+        rc = np.rint(a + t[:, None] * (b - a)).astype(np.int64)
+        return length * float(factor[rc[:, 0], rc[:, 1]].mean())
+
+    return lambda i, j: (
+        segment_cost(path[i], path[j]) <= along[j] - along[i] + 1e-9
+        and line_of_sight(grid, path[i], path[j])
+    )
 
 
 def theta_star(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -202,6 +203,46 @@ def read_ros_yaml(
     return np.ascontiguousarray(blocked), res, (ox, oy)
 
 
+def write_ros_map(
+    path: str | Path,
+    occupied: NDArray[np.bool_],
+    resolution: float,
+    origin: tuple[float, float] = (0.0, 0.0),
+) -> Path:
+    """Write a grid as a ROS map_server map: ``path`` (YAML) and a PGM image beside it.
+
+    Blocked cells are black (0) and free ones white (254), in trinary mode, so
+    :func:`read_ros_yaml` reads back the same grid.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file to write; the image gets the same name with ``.pgm``.
+    occupied : ndarray of bool (rows, cols)
+        True where blocked; row 0 is the bottom (lowest y) row.
+    resolution : float
+        Metres per cell.
+    origin : (x, y)
+        World position in metres of the lower-left cell's outer corner.
+
+    Returns
+    -------
+    Path
+        The YAML file.
+    """
+    from PIL import Image
+
+    p = Path(path)
+    pixels = np.where(np.asarray(occupied, dtype=bool)[::-1], 0, 254).astype(np.uint8)
+    Image.fromarray(pixels, mode="L").save(p.with_suffix(".pgm"))
+    p.write_text(
+        f"image: {p.with_suffix('.pgm').name}\nresolution: {float(resolution)!r}\n"
+        f"origin: [{float(origin[0])!r}, {float(origin[1])!r}, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n"
+    )
+    return p
+
+
 def _number(path: Path, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise MapError(f"{path}: {key} must be a finite number, got {value!r}")
@@ -224,3 +265,36 @@ def _field(
     if positive and v <= 0:
         raise MapError(f"{path}: {key} must be > 0, got {v!r}")
     return v
+
+
+def write_movingai(path: str | Path, occ: NDArray[np.bool_], *, crlf: bool = False) -> None:
+    """Write a MovingAI ``.map`` file: '@' for blocked cells, '.' for free ones."""
+    rows = ["".join("@" if b else "." for b in row) for row in np.asarray(occ, dtype=bool)]
+    nl = "\r\n" if crlf else "\n"
+    head = ["type octile", f"height {len(rows)}", f"width {len(rows[0])}", "map"]
+    Path(path).write_bytes((nl.join(head + rows) + nl).encode())
+
+
+def write_scen(
+    path: str | Path,
+    map_name: str,
+    occ: NDArray[np.bool_],
+    queries: Sequence[tuple[tuple[int, int], tuple[int, int]]],
+) -> None:
+    """Write a MovingAI ``.scen`` file for ``queries`` of (row, col) cells on ``occ``.
+
+    Each line holds the bucket, map, width, height, start x y, goal x y and the optimal length,
+    which is computed here with :func:`planners.astar` (x is the column, y the row).
+    """
+    from planners.astar import astar
+    from planners.grid import OccupancyGrid
+
+    grid = OccupancyGrid(occ, 1.0)
+    lines = ["version 1"]
+    for start, goal in queries:
+        best = astar(grid, start, goal).length
+        lines.append(
+            f"{int(best // 4)}\t{map_name}\t{occ.shape[1]}\t{occ.shape[0]}\t"
+            f"{start[1]}\t{start[0]}\t{goal[1]}\t{goal[0]}\t{best:.8f}"
+        )
+    Path(path).write_text("\n".join(lines) + "\n")

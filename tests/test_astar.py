@@ -255,3 +255,33 @@ def test_auto_hands_over_in_a_maze_and_stays_optimal(seed, monkeypatch):
             check_path(occ, path.cells, False, True)
     # Once per query for "compiled", and at least once more from "auto".
     assert len(handed_over) > 4
+
+
+@pytest.mark.parametrize("kind", ["random", "maze", "discs"])
+@pytest.mark.parametrize("crlf", [False, True])
+def test_movingai_benchmark_files_against_dijkstra(tmp_path, kind, crlf):
+    """Maps and .scen files written by the generator, read back, every query checked."""
+    from planners import read_scen, write_movingai, write_scen
+    from planners.generate import connected_queries, disc_arena, maze, random_cells
+
+    rng = np.random.default_rng(7)
+    occ = {
+        "random": lambda: random_cells((48, 64), 0.3, rng),
+        "maze": lambda: maze((49, 65), 3, rng),
+        "discs": lambda: disc_arena((48, 64), 12, (2.0, 6.0), rng),
+    }[kind]()
+    write_movingai(tmp_path / "g.map", occ, crlf=crlf)
+    write_scen(tmp_path / "g.scen", "g.map", occ, connected_queries(occ, 12, rng))
+    grid = OccupancyGrid.from_movingai(tmp_path / "g.map")
+    np.testing.assert_array_equal(grid.occupied, occ)
+    graph = move_graph(occ, True, False)
+    cols = occ.shape[1]
+    entries = read_scen(tmp_path / "g.scen")
+    assert len(entries) == 12
+    for entry in entries:
+        (sr, sc), (gr, gc) = entry.start_cell, entry.goal_cell
+        expected = dijkstra(graph, indices=sr * cols + sc)[gr * cols + gc]
+        path = astar(grid, entry.start_cell, entry.goal_cell)
+        assert path.length == pytest.approx(expected, abs=1e-9)
+        assert entry.optimal_length == pytest.approx(expected, abs=1e-6)
+        check_path(occ, path.cells, False, True)

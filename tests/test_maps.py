@@ -5,14 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planners import MapError, OccupancyGrid, astar, read_scen
-
-
-def write_movingai(path, occ, crlf=False):
-    rows = ["".join("@" if b else "." for b in row) for row in occ]
-    nl = "\r\n" if crlf else "\n"
-    text = nl.join(["type octile", f"height {occ.shape[0]}", f"width {occ.shape[1]}", "map", *rows])
-    path.write_bytes((text + nl).encode())
+from planners import MapError, OccupancyGrid, astar, read_scen, write_movingai
 
 
 @pytest.mark.parametrize("crlf", [False, True])
@@ -20,7 +13,7 @@ def test_movingai_round_trip_and_astar(tmp_path, crlf):
     rng = np.random.default_rng(3)
     occ = rng.random((17, 23)) < 0.25
     occ[0, 0] = occ[-1, -1] = False
-    write_movingai(tmp_path / "m.map", occ, crlf)
+    write_movingai(tmp_path / "m.map", occ, crlf=crlf)
     grid = OccupancyGrid.from_movingai(tmp_path / "m.map")
     np.testing.assert_array_equal(grid.occupied, occ)
     assert grid.resolution == 1.0 and grid.origin == (0.0, 0.0)

@@ -1,0 +1,74 @@
+"""Lazy Theta* and shortcutting: visibility, length against the 8-connected optimum."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners import NoPathError, OccupancyGrid, astar, line_of_sight, shortcut, theta_star
+
+
+@st.composite
+def cases(draw: st.DrawFn):
+    rows, cols = draw(st.integers(2, 24)), draw(st.integers(2, 24))
+    occ = np.random.default_rng(draw(st.integers(0, 2**31 - 1))).random((rows, cols)) < draw(
+        st.floats(0.0, 0.4)
+    )
+    free = np.argwhere(~occ)
+    if len(free) == 0:
+        occ[0, 0] = False
+        free = np.argwhere(~occ)
+    a = tuple(free[draw(st.integers(0, len(free) - 1))])
+    b = tuple(free[draw(st.integers(0, len(free) - 1))])
+    return occ, a, b
+
+
+def polyline(cells: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(cells, axis=0), axis=1).sum())
+
+
+@settings(max_examples=200, deadline=None)
+@given(cases())
+def test_theta_star_is_visible_and_no_longer_than_a_star(case):
+    occ, start, goal = case
+    grid = OccupancyGrid(occ, 0.5)
+    try:
+        ref = astar(grid, start, goal)
+    except NoPathError:
+        with pytest.raises(NoPathError):
+            theta_star(grid, start, goal)
+        return
+    path = theta_star(grid, start, goal)
+    assert tuple(path.cells[0]) == start and tuple(path.cells[-1]) == goal
+    for a, b in itertools.pairwise(path.cells):
+        assert line_of_sight(grid, a, b)
+    assert path.length == pytest.approx(polyline(path.cells) * 0.5)
+    assert path.length <= ref.length + 1e-9
+    assert path.length >= 0.5 * math.dist(start, goal) - 1e-9
+    short = shortcut(grid, ref.cells)
+    for a, b in itertools.pairwise(short):
+        assert line_of_sight(grid, a, b)
+
+
+def test_theta_star_goes_straight_in_open_space():
+    grid = OccupancyGrid(np.zeros((30, 40), dtype=bool), 1.0)
+    path = theta_star(grid, (0, 0), (29, 13))
+    assert len(path.cells) == 2
+    assert path.length == pytest.approx(math.hypot(29, 13))
+    # 8-connected A* pays for the kink: 13 diagonal plus 16 straight steps.
+    assert astar(grid, (0, 0), (29, 13)).length == pytest.approx(13 * math.sqrt(2) + 16)
+
+
+def test_theta_star_turns_at_the_corner_of_a_wall():
+    occ = np.zeros((21, 21), dtype=bool)
+    occ[:15, 10] = True
+    path = theta_star(OccupancyGrid(occ, 1.0), (0, 0), (0, 20))
+    # Up to the wall's end, over it, down again: one or two turning points near (15, 9..11).
+    assert 3 <= len(path.cells) <= 4
+    assert (path.cells[1:-1, 0] == 15).all()
+    assert path.length < astar(OccupancyGrid(occ, 1.0), (0, 0), (0, 20)).length
