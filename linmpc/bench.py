@@ -24,7 +24,15 @@ KINDS = ("ltv", "nmpc")
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """One controller of a bench: its kind ("ltv" or "nmpc") and its solver name."""
+    """One controller of a bench: its kind ("ltv" or "nmpc") and its solver name.
+
+    Attributes
+    ----------
+    kind : {"ltv", "nmpc"}
+        The controller family.
+    solver : str
+        QP solver name for "ltv"; "ipopt" for "nmpc".
+    """
 
     kind: str
     solver: str
@@ -37,6 +45,11 @@ class ControllerSpec:
 
 def parse_controllers(text: str) -> list[ControllerSpec]:
     """Parse ``"ltv:osqp,nmpc:ipopt"``; each item is split at its first colon.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated ``kind:solver`` items, e.g. ``"ltv:osqp,nmpc:ipopt"``.
 
     Raises
     ------
@@ -61,7 +74,17 @@ def parse_controllers(text: str) -> list[ControllerSpec]:
 
 
 def make_controller(p: Plan, spec: ControllerSpec, horizon: int | None = None) -> Any:
-    """Build the controller ``spec`` for a planned scenario (its [mpc] options applied)."""
+    """Build the controller ``spec`` for a planned scenario (its [mpc] options applied).
+
+    Parameters
+    ----------
+    p : Plan
+        The planned scenario.
+    spec : ControllerSpec
+        Which controller and solver.
+    horizon : int or None
+        MPC horizon N; None keeps the scenario's.
+    """
     if spec.kind == "nmpc":
         from linmpc.nonlinear import NMPC
 
@@ -75,7 +98,17 @@ def make_controller(p: Plan, spec: ControllerSpec, horizon: int | None = None) -
 def run_one(
     p: Plan, spec: ControllerSpec, horizon: int | None = None
 ) -> tuple[SimResult, dict[str, Any]]:
-    """Simulate one controller on one planned scenario; return the run and its result JSON."""
+    """Simulate one controller on one planned scenario; return the run and its result JSON.
+
+    Parameters
+    ----------
+    p : Plan
+        The planned scenario.
+    spec : ControllerSpec
+        Which controller and solver.
+    horizon : int or None
+        MPC horizon N; None keeps the scenario's.
+    """
     controller = make_controller(p, spec, horizon)
     sim = simulate(p, controller)
     res = result(sim, controller=spec.kind, solver=spec.solver, horizon=controller.config.horizon)
@@ -136,7 +169,13 @@ def _progress(items: list[Any], enabled: bool) -> Iterable[Any]:
 
 
 def markdown_table(results: Sequence[dict[str, Any]]) -> str:
-    """The bench table: outcome, safety, tracking, energy, step time, speed-up over the NMPC."""
+    """The bench table: outcome, safety, tracking, energy, step time, speed-up over the NMPC.
+
+    Parameters
+    ----------
+    results : sequence of dict
+        Result records (DESIGN.md section 8), in run order.
+    """
     nmpc_step = {
         r["scenario"]: r["step_time_ms"]["median"] for r in results if r["controller"] == "nmpc"
     }
@@ -182,7 +221,13 @@ def markdown_table(results: Sequence[dict[str, Any]]) -> str:
 
 
 def check_unique(specs: Sequence[ControllerSpec]) -> None:
-    """Refuse a bench that names the same controller twice."""
+    """Refuse a bench that names the same controller twice.
+
+    Parameters
+    ----------
+    specs : sequence of ControllerSpec
+        The parsed ``--controllers`` list.
+    """
     labels = [s.label for s in specs]
     dup = {x for x in labels if labels.count(x) > 1}
     if dup:

@@ -209,7 +209,17 @@ class RecedingHorizon:
         return np.array([v, w])
 
     def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, StepRecord]:
-        """Compute the input for the measured ``state`` at time ``t``; see subclasses."""
+        """Compute the input for the measured ``state`` at time ``t``; see subclasses.
+
+        Parameters
+        ----------
+        state : array (3,)
+            Measured (x, y, theta) in metres and radians.
+        t : float
+            Time in seconds, on the reference's clock.
+        obstacles : iterable of Circle and Box, or ObstacleSet
+            What the robot sees now (known obstacles and surprises).
+        """
         raise NotImplementedError
 
 

@@ -58,7 +58,13 @@ def _finite_or_none(x: float) -> float | None:
 
 
 def tracking_errors(sim: SimResult) -> np.ndarray:
-    """Position error in metres against the reference at the same time, per control step."""
+    """Position error in metres against the reference at the same time, per control step.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    """
     ref = np.array([sim.plan.reference.state_at(t)[:2] for t in sim.times])
     return np.asarray(np.linalg.norm(sim.states[:, :2] - ref, axis=1))
 
@@ -122,7 +128,15 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
 
 
 def write_json(path: str | Path, data: Any) -> None:
-    """Write ``data`` as JSON to ``path`` atomically: a temporary file, then a rename."""
+    """Write ``data`` as JSON to ``path`` atomically: a temporary file, then a rename.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file; written to a temporary name beside it, then renamed.
+    data : object
+        Anything :func:`json.dumps` accepts.
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)

@@ -96,6 +96,12 @@ def jacobians(state: ArrayLike, control: ArrayLike, dt: float) -> tuple[Array, A
 
 
 def wrap_angle(angle: ArrayLike) -> Array:
-    """Wrap angles in radians to [-pi, pi)."""
+    """Wrap angles in radians to [-pi, pi).
+
+    Parameters
+    ----------
+    angle : float or array
+        Angles in radians.
+    """
     a = np.asarray(angle, dtype=float)
     return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi)

@@ -1,8 +1,8 @@
 """Obstacles seen by the controller, and the half-plane cuts tangent to them.
 
 A disc may move at constant velocity. A box is axis-aligned. For a point p, each obstacle gives
-its nearest surface point q, the unit normal n from q towards p and the clearance |p - q| (negative
-inside). The MPC keeps the robot on the far side of the tangent line through q:
+its nearest surface point q, the unit normal n from q towards p and the clearance ``|p - q|``
+(negative inside). The MPC keeps the robot on the far side of the tangent line through q:
 ``n' p >= n' q + r_robot + margin``.
 """
 
@@ -63,14 +63,28 @@ class Circle:
         object.__setattr__(self, "velocity", (_num("vx", vel[0]), _num("vy", vel[1])))
 
     def center_at(self, t: float) -> tuple[float, float]:
-        """Centre (x, y) in metres at time ``t`` in seconds."""
+        """Centre (x, y) in metres at time ``t`` in seconds.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
         dt = t - self.t0
         return self.x + self.velocity[0] * dt, self.y + self.velocity[1] * dt
 
 
 @dataclass(frozen=True)
 class Box:
-    """An axis-aligned box [x0, x1] x [y0, y1] in metres."""
+    """An axis-aligned box [x0, x1] x [y0, y1] in metres.
+
+    Attributes
+    ----------
+    x0, y0 : float
+        Lower-left corner in metres.
+    x1, y1 : float
+        Upper-right corner in metres.
+    """
 
     x0: float
     y0: float
@@ -373,7 +387,15 @@ class ObstacleSet:
         return np.asarray(side, dtype=np.float64)
 
     def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
-        """Clearance (P, n) in metres of each obstacle from each point; negative inside."""
+        """Clearance (P, n) in metres of each obstacle from each point; negative inside.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Positions in metres.
+        times : array (P,)
+            Their times in seconds (for moving discs).
+        """
         return self.nearest(points, times)[2]
 
     def _circle_part(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:

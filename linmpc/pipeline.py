@@ -63,6 +63,11 @@ def inflation_radius(scenario: Scenario) -> float:
 
     A free cell's centre is then at least about the robot radius from the obstacle itself; the
     MPC's obstacle rows, not the grid, keep the robot off the obstacles.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (robot radius and grid resolution).
     """
     return scenario.radius + 0.5 * math.sqrt(2.0) * scenario.resolution
 
@@ -71,6 +76,11 @@ def plan(scenario: Scenario) -> Plan:
     """Plan the scenario: rasterise, inflate, search, smooth (the scenario's ``[planner]``).
 
     By default: A* with the paper's Euclidean heuristic, then line-of-sight shortcutting.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A validated scenario.
 
     Raises
     ------
@@ -172,7 +182,15 @@ def _place(scenario: Scenario, path: Array, i: int) -> Circle:
 
 
 def point_along(path: Array, fraction: float) -> tuple[float, float]:
-    """The point at ``fraction`` (0..1) of a polyline's length, in metres."""
+    """The point at ``fraction`` (0..1) of a polyline's length, in metres.
+
+    Parameters
+    ----------
+    path : array (k, 2)
+        Polyline in metres.
+    fraction : float
+        Position along it, 0 (start) to 1 (end), by arc length.
+    """
     seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     target = fraction * cum[-1]
@@ -180,7 +198,15 @@ def point_along(path: Array, fraction: float) -> tuple[float, float]:
 
 
 def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
-    """The tracker settings a scenario gives: its robot, arena and [mpc] table, then overrides."""
+    """The tracker settings a scenario gives: its robot, arena and [mpc] table, then overrides.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its robot limits, arena and ``[mpc]`` table are the defaults.
+    **overrides
+        MPCConfig fields that replace them (None values are ignored).
+    """
     options = {k: v for k, v in scenario.mpc.items() if k != "reference_speed"}
     options.update({k: v for k, v in overrides.items() if v is not None})
     try:
@@ -196,5 +222,13 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
 
 
 def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
-    """The LTV tracker for a planned scenario; ``overrides`` are MPCConfig fields."""
+    """The LTV tracker for a planned scenario; ``overrides`` are MPCConfig fields.
+
+    Parameters
+    ----------
+    p : Plan
+        The planned scenario.
+    **overrides
+        MPCConfig fields that replace the scenario's (None values are ignored).
+    """
     return LTVTracker(p.reference, mpc_config(p.scenario, **overrides))

@@ -26,7 +26,17 @@ def _pyplot() -> Any:
 
 
 def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
-    """Draw the arena, the known obstacles and (optionally) the surprises on ``ax``."""
+    """Draw the arena, the known obstacles and (optionally) the surprises on ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Where to draw.
+    plan : Plan
+        The planned scenario.
+    surprises : bool
+        Also draw the surprises where they appear.
+    """
     plt = _pyplot()
     sc = plan.scenario
     x0, y0, x1, y1 = sc.bounds
@@ -63,6 +73,13 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
 
     Fig. 2 the planned path; Figs. 4-6 the trajectory with the obstacles and the surprise;
     Figs. 7-8 linear and angular velocity; Fig. 9 kinetic energy; Fig. 10 x and y error.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    out_dir : str or Path
+        Directory for the PNG files (created if needed).
     """
     plt = _pyplot()
     out = Path(out_dir)
@@ -134,7 +151,17 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
 
 def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) -> list[Path]:
     """Controllers side by side on one scenario: trajectories on the map; v, w and kinetic energy
-    over time; a histogram of step times. Returns the PNG paths written into ``out_dir``."""
+    over time; a histogram of step times. Returns the PNG paths written into ``out_dir``.
+
+    Parameters
+    ----------
+    sims : mapping of str to SimResult
+        Runs of the same scenario, by controller label.
+    out_dir : str or Path
+        Directory for the PNG files (created if needed).
+    name : str
+        File name prefix, usually the scenario's name.
+    """
     plt = _pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,7 @@
 
 The polyline's corners are rounded with circular arcs whose distance from the corner is bounded,
 so the reference heading is continuous; a corner too tight for an arc becomes a stop and a turn
-on the spot. The speed profile keeps v <= speed, |w| <= turn_rate, accelerates and brakes at
+on the spot. The speed profile keeps v <= speed, ``|w| <= turn_rate``, accelerates and brakes at
 ``accel`` and ends at rest on the last point.
 """
 
@@ -166,7 +166,13 @@ class Reference:
         return states, inputs
 
     def state_at(self, t: float) -> Array:
-        """The reference state (x, y, theta) at time ``t`` in seconds."""
+        """The reference state (x, y, theta) at time ``t`` in seconds.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds; clamped to [0, duration].
+        """
         return np.asarray(self.window(t, 0)[0][0], dtype=np.float64)
 
 

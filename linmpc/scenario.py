@@ -96,7 +96,53 @@ class PlannerSettings:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario. Units: metres, seconds, radians."""
+    """A validated scenario. Units: metres, seconds, radians.
+
+    Attributes
+    ----------
+    name : str
+        Scenario name.
+    width, height : float
+        Arena size in metres.
+    resolution : float
+        Planner grid cell size in metres.
+    radius : float
+        Robot radius in metres.
+    v_max : float
+        Speed limit in m/s.
+    w_max : float
+        Turn-rate limit in rad/s.
+    mass : float
+        Robot mass in kg (scales the energy).
+    start : (x, y, theta)
+        Start pose in metres and radians.
+    goal : (x, y)
+        Goal position in metres.
+    goal_tolerance : float
+        Distance in metres at which the goal counts as reached.
+    obstacles : tuple of Circle
+        Known discs.
+    rectangles : tuple of Box
+        Known boxes.
+    surprises : tuple of Surprise
+        Obstacles unknown to the planner.
+    mpc : mapping
+        The ``[mpc]`` table, validated.
+    max_time : float
+        Simulation limit in seconds.
+    seed : int
+        Random seed for anything stochastic.
+    source : str
+        Where the scenario came from (for error messages).
+    origin : (x, y)
+        World position of the arena's lower-left corner in metres.
+    planner : PlannerSettings
+        The ``[planner]`` table.
+    map_grid : OccupancyGrid or None
+        The ROS map of ``arena.map``, if any.
+    map_boxes : tuple of Box
+        The map's blocked cells merged into boxes.
+    """
 
     name: str
     width: float

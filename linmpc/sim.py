@@ -21,7 +21,17 @@ class Controller(Protocol):
 
     def step(self, state: ArrayLike, t: float, obstacles: Any = ...) -> tuple[Array, Any]:
         """Input (v, w) for ``state`` at time ``t``, and a record with ``status``, ``fallback``,
-        ``step_time_s`` and ``solve_time_s``."""
+        ``step_time_s`` and ``solve_time_s``.
+
+        Parameters
+        ----------
+        state : array (3,)
+            Measured (x, y, theta) in metres and radians.
+        t : float
+            Time in seconds.
+        obstacles : object
+            The visible obstacles.
+        """
         ...
 
 
@@ -63,7 +73,15 @@ class SimResult:
 
 
 def visible_obstacles(plan: Plan, t: float) -> list[Circle | Box]:
-    """Obstacles the controller sees at time ``t``: the known ones and the surprises so far."""
+    """Obstacles the controller sees at time ``t``: the known ones and the surprises so far.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    t : float
+        Time in seconds.
+    """
     return [*plan.known, *(s for s in plan.surprises if s.t0 <= t + 1e-9)]
 
 

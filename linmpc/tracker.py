@@ -44,7 +44,7 @@ class MPCConfig:
     dt : float
         Step in seconds; must equal the reference's.
     v_max, w_max : float
-        Input limits |v| <= v_max (m/s), |w| <= w_max (rad/s).
+        Input limits ``|v| <= v_max`` (m/s), ``|w| <= w_max`` (rad/s).
     robot_radius : float
         Robot disc radius in metres.
     arena : (xmin, ymin, xmax, ymax) or None
@@ -75,7 +75,7 @@ class MPCConfig:
         Nominal trajectory: the shifted previous plan (its last stage reseeded from the
         reference), or the reference itself.
     jacobian_min_speed : float
-        Floor on |v| in m/s inside the Jacobians, never above the reference's own speed.
+        Floor on ``|v|`` in m/s inside the Jacobians, never above the reference's own speed.
     max_fallbacks : int
         Failed solves in a row served from the shifted previous plan before braking.
     time_limit : float or None

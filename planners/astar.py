@@ -194,7 +194,15 @@ def astar(
 
 @dataclass(frozen=True)
 class Rule:
-    """Which moves are allowed: diagonals, and diagonals past a blocked cell."""
+    """Which moves are allowed: diagonals, and diagonals past a blocked cell.
+
+    Attributes
+    ----------
+    diagonal : bool
+        Allow the four diagonal moves.
+    corner_cutting : bool
+        Allow a diagonal move past a blocked cell.
+    """
 
     diagonal: bool
     corner_cutting: bool
@@ -349,7 +357,18 @@ _GRAPHS: weakref.WeakKeyDictionary[OccupancyGrid, dict[Rule, csr_matrix]] = (
 def move_graph(
     grid: OccupancyGrid, rule: Rule, cell_cost: NDArray[np.float64] | None = None
 ) -> csr_matrix:
-    """The grid's moves as a sparse matrix of step costs over flat cell indices (row-major)."""
+    """The grid's moves as a sparse matrix of step costs over flat cell indices (row-major).
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        The map.
+    rule : Rule
+        Which moves are allowed.
+    cell_cost : array (rows, cols), optional
+        Cell cost factors; a step then costs its length times the mean of its two cells'.
+        Graphs with costs are not cached.
+    """
     if cell_cost is None:
         cached = _GRAPHS.setdefault(grid, {})
         if rule not in cached:

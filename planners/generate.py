@@ -13,7 +13,17 @@ from scipy import ndimage
 def random_cells(
     shape: tuple[int, int], density: float, rng: np.random.Generator
 ) -> NDArray[np.bool_]:
-    """Block each cell independently with probability ``density``."""
+    """Block each cell independently with probability ``density``.
+
+    Parameters
+    ----------
+    shape : (rows, cols)
+        Grid size in cells.
+    density : float
+        Probability that a cell is blocked, 0 to 1.
+    rng : numpy.random.Generator
+        Source of randomness.
+    """
     return np.asarray(rng.random(shape) < density)
 
 
@@ -22,6 +32,15 @@ def maze(shape: tuple[int, int], corridor: int, rng: np.random.Generator) -> NDA
 
     Walls are one cell thick; the maze is carved by a randomised depth-first search over a lattice
     of rooms, so it has long dead ends, as MovingAI's mazes do.
+
+    Parameters
+    ----------
+    shape : (rows, cols)
+        Grid size in cells.
+    corridor : int
+        Corridor width in cells.
+    rng : numpy.random.Generator
+        Source of randomness.
     """
     pitch = corridor + 1
     rooms_r, rooms_c = max(1, (shape[0] - 1) // pitch), max(1, (shape[1] - 1) // pitch)
@@ -64,7 +83,19 @@ def disc_arena(
     radius: tuple[float, float],
     rng: np.random.Generator,
 ) -> NDArray[np.bool_]:
-    """``count`` discs with radii drawn uniformly from ``radius`` (in cells) at random centres."""
+    """``count`` discs with radii drawn uniformly from ``radius`` (in cells) at random centres.
+
+    Parameters
+    ----------
+    shape : (rows, cols)
+        Grid size in cells.
+    count : int
+        Number of discs.
+    radius : (low, high)
+        Range of radii in cells.
+    rng : numpy.random.Generator
+        Source of randomness.
+    """
     rows, cols = np.ogrid[: shape[0], : shape[1]]
     occ = np.zeros(shape, dtype=bool)
     for _ in range(count):
@@ -84,6 +115,17 @@ def connected_queries(
     """``count`` (start, goal) cell pairs inside the largest 8-connected free region.
 
     Pairs closer than ``min_separation`` cells (straight line) are redrawn.
+
+    Parameters
+    ----------
+    occ : array of bool (rows, cols)
+        The map, True where blocked.
+    count : int
+        Number of pairs.
+    rng : numpy.random.Generator
+        Source of randomness.
+    min_separation : float
+        Smallest straight-line distance between start and goal, in cells.
     """
     labels, found = ndimage.label(~occ, structure=np.ones((3, 3)))
     if found == 0:

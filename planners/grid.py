@@ -245,18 +245,35 @@ class OccupancyGrid:
         """The (row, col) of the cell that contains world point (x, y), in metres.
 
         The result may lie outside the grid; check it with :meth:`contains`.
+
+        Parameters
+        ----------
+        x, y : float
+            World position in metres.
         """
         col = math.floor((x - self.origin[0]) / self.resolution)
         row = math.floor((y - self.origin[1]) / self.resolution)
         return row, col
 
     def contains(self, cell: Sequence[int]) -> bool:
-        """Whether ``cell`` = (row, col) lies inside the grid."""
+        """Whether ``cell`` = (row, col) lies inside the grid.
+
+        Parameters
+        ----------
+        cell : (row, col)
+            A cell index.
+        """
         rows, cols = self.shape
         return 0 <= cell[0] < rows and 0 <= cell[1] < cols
 
     def centers(self, cells: ArrayLike) -> NDArray[np.float64]:
-        """World (x, y) in metres of the centres of ``cells``, a (k, 2) array of (row, col)."""
+        """World (x, y) in metres of the centres of ``cells``, a (k, 2) array of (row, col).
+
+        Parameters
+        ----------
+        cells : array of int (k, 2)
+            (row, col) of each cell.
+        """
         rc = np.asarray(cells, dtype=float).reshape(-1, 2)
         x = self.origin[0] + (rc[:, 1] + 0.5) * self.resolution
         y = self.origin[1] + (rc[:, 0] + 0.5) * self.resolution

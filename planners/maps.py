@@ -83,7 +83,21 @@ def read_movingai(path: str | Path) -> NDArray[np.bool_]:
 
 @dataclass(frozen=True)
 class ScenEntry:
-    """One query of a MovingAI ``.scen`` file: (x, y) are (col, row) cells."""
+    """One query of a MovingAI ``.scen`` file: (x, y) are (col, row) cells.
+
+    Attributes
+    ----------
+    bucket : int
+        The file's difficulty bucket.
+    map : str
+        The map file the query is for.
+    width, height : int
+        The map's size in cells.
+    start, goal : (x, y)
+        Cells as (column, row).
+    optimal_length : float
+        The optimal length the file states, in cells.
+    """
 
     bucket: int
     map: str
@@ -268,7 +282,17 @@ def _field(
 
 
 def write_movingai(path: str | Path, occ: NDArray[np.bool_], *, crlf: bool = False) -> None:
-    """Write a MovingAI ``.map`` file: '@' for blocked cells, '.' for free ones."""
+    """Write a MovingAI ``.map`` file: '@' for blocked cells, '.' for free ones.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.map`` file to write.
+    occ : array of bool (rows, cols)
+        True where blocked; row r becomes the r-th map line.
+    crlf : bool
+        Write CRLF line endings instead of LF.
+    """
     rows = ["".join("@" if b else "." for b in row) for row in np.asarray(occ, dtype=bool)]
     nl = "\r\n" if crlf else "\n"
     head = ["type octile", f"height {len(rows)}", f"width {len(rows[0])}", "map"]
@@ -285,6 +309,17 @@ def write_scen(
 
     Each line holds the bucket, map, width, height, start x y, goal x y and the optimal length,
     which is computed here with :func:`planners.astar` (x is the column, y the row).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.scen`` file to write.
+    map_name : str
+        The map file name to put on each line.
+    occ : array of bool (rows, cols)
+        The map, True where blocked.
+    queries : sequence of ((row, col), (row, col))
+        Start and goal cells.
     """
     from planners.astar import astar
     from planners.grid import OccupancyGrid

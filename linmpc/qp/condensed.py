@@ -103,6 +103,15 @@ class Condenser:
     ) -> tuple[Array, Array, Array, Array, Array]:
         """The condensed QP's values from the sparse QP's (whose layout views hold A's values).
 
+        Parameters
+        ----------
+        q : array (n,)
+            Linear cost of the sparse QP.
+        A_data : array (nnz,)
+            Values of the sparse QP's A, in its CSC order.
+        l, u : array (m,)
+            Row bounds of the sparse QP.
+
         Returns
         -------
         P_data, q_c, A_data_c, l_c, u_c : ndarray
@@ -133,7 +142,13 @@ class Condenser:
         )
 
     def expand(self, w: Array) -> Array:
-        """The sparse decision vector z for a condensed solution w."""
+        """The sparse decision vector z for a condensed solution w.
+
+        Parameters
+        ----------
+        w : array
+            A solution of the condensed QP (inputs and slacks).
+        """
         z = np.empty(self.layout.n)
         z[: self.ns] = self.T.reshape(self.ns, self.nu) @ w[: self.nu] + self.f
         z[self.ns :] = w

@@ -65,6 +65,13 @@ def stage_scale(horizon: int, first: float = 10.0) -> Array:
 
     The near stages decide the input applied now, so their cuts are kept nearly hard, while a
     far stage may give way where the cuts of several obstacles cannot all hold.
+
+    Parameters
+    ----------
+    horizon : int
+        N, the number of stages.
+    first : float
+        Factor at stage 1 (>= 1).
     """
     k = np.arange(horizon, dtype=float)
     return np.asarray(np.maximum(1.0, first * 0.5**k))
@@ -109,21 +116,51 @@ class SparseLayout:
 
     # Index maps ------------------------------------------------------------------------------
     def state(self, k: int | IntArray, i: int | IntArray) -> IntArray:
-        """Column of state component ``i`` (0 x, 1 y, 2 theta) at stage ``k`` (0..N)."""
+        """Column of state component ``i`` (0 x, 1 y, 2 theta) at stage ``k`` (0..N).
+
+        Parameters
+        ----------
+        k : int
+            Stage, 0..N.
+        i : int
+            Component: 0 x, 1 y, 2 theta.
+        """
         return np.asarray(3 * np.asarray(k) + np.asarray(i), dtype=np.int64)
 
     def input(self, k: int | IntArray, j: int | IntArray) -> IntArray:
-        """Column of input component ``j`` (0 v, 1 w) at stage ``k`` (0..N-1)."""
+        """Column of input component ``j`` (0 v, 1 w) at stage ``k`` (0..N-1).
+
+        Parameters
+        ----------
+        k : int
+            Stage, 0..N-1.
+        j : int
+            Component: 0 for v, 1 for w.
+        """
         return np.asarray(self.u_start + 2 * np.asarray(k) + np.asarray(j), dtype=np.int64)
 
     def slack(self, k: int | IntArray, slot: int | IntArray) -> IntArray:
-        """Column of the slack of obstacle ``slot`` (``M``: the arena box) at stage ``k`` (1..N)."""
+        """Column of the slack of obstacle ``slot`` (``M``: the arena box) at stage ``k`` (1..N).
+
+        Parameters
+        ----------
+        k : int
+            Stage, 1..N.
+        slot : int
+            Obstacle slot 0..M-1, or M for the arena box.
+        """
         return np.asarray(
             self.s_start + (np.asarray(k) - 1) * (self.M + 1) + np.asarray(slot), dtype=np.int64
         )
 
     def split(self, z: Array) -> tuple[Array, Array, Array]:
-        """Views of ``z`` as states (N+1, 3), inputs (N, 2) and slacks (N, M + 1)."""
+        """Views of ``z`` as states (N+1, 3), inputs (N, 2) and slacks (N, M + 1).
+
+        Parameters
+        ----------
+        z : array (n,)
+            A decision vector.
+        """
         return (
             z[: self.n_states].reshape(self.N + 1, 3),
             z[self.u_start : self.s_start].reshape(self.N, 2),
@@ -237,5 +274,11 @@ class SparseLayout:
         return A, perm, values
 
     def a_data(self, out: Array | None = None) -> Array:
-        """The values of A in CSC order (gathered from :attr:`values`)."""
+        """The values of A in CSC order (gathered from :attr:`values`).
+
+        Parameters
+        ----------
+        out : array (nnz,)
+            Filled in place with the values in CSC order.
+        """
         return np.take(self.values, self.perm, out=out)

@@ -17,6 +17,7 @@ from scipy import sparse
 
 from linmpc.errors import ConfigError, SolverNotFound
 from linmpc.solvers.base import STATUSES, BackendFactory, QPBackend, QPResult
+from linmpc.solvers.function import from_function
 
 ENTRY_POINT_GROUP = "linmpc.solvers"
 GENERIC_PREFIX = "qpsolvers:"
@@ -115,12 +116,24 @@ def available_solvers() -> list[str]:
 
 
 def is_native(name: str) -> bool:
-    """Whether ``name`` resolves to a native persistent-workspace backend."""
+    """Whether ``name`` resolves to a native persistent-workspace backend.
+
+    Parameters
+    ----------
+    name : str
+        A solver name.
+    """
     return name in NATIVE_MODULES
 
 
 def install_hint(name: str) -> str:
-    """The ``pip install`` line that provides solver ``name``."""
+    """The ``pip install`` line that provides solver ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A solver name, or ``qpsolvers:NAME``.
+    """
     base = name.removeprefix(GENERIC_PREFIX)
     extra = EXTRAS.get(base)
     return f"pip install '{extra}'" if extra else f"install a package that provides {base!r}"
@@ -128,6 +141,11 @@ def install_hint(name: str) -> str:
 
 def resolve(name: str) -> tuple[BackendFactory, dict[str, Any]]:
     """The factory for ``name`` and the keyword arguments it needs.
+
+    Parameters
+    ----------
+    name : str
+        A solver name, or ``qpsolvers:NAME``.
 
     Raises
     ------
@@ -187,6 +205,7 @@ __all__ = [
     "QPBackend",
     "QPResult",
     "available_solvers",
+    "from_function",
     "install_hint",
     "is_native",
     "make_backend",

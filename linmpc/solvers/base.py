@@ -190,7 +190,13 @@ BackendFactory = Callable[..., QPBackend]
 
 
 def upper_map(P: sparse.csc_matrix) -> tuple[sparse.csc_matrix, NDArray[np.int64]]:
-    """The upper triangle of P's pattern and, per entry, its position in ``P.data``."""
+    """The upper triangle of P's pattern and, per entry, its position in ``P.data``.
+
+    Parameters
+    ----------
+    P : scipy.sparse.csc_matrix
+        A symmetric matrix stored with both triangles.
+    """
     ids = sparse.csc_matrix(
         (np.arange(1, P.nnz + 1, dtype=float), P.indices, P.indptr), shape=P.shape
     )

@@ -122,6 +122,15 @@ def factory(
 
     OSQP through qpsolvers gets the native backend's tolerances, so that ``qpsolvers:osqp``
     and ``osqp`` solve to the same accuracy and compare like for like.
+
+    Parameters
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    solver : str
+        The qpsolvers solver name.
+    **options
+        Solver settings passed on to qpsolvers.
     """
     if solver == "osqp":
         from linmpc.solvers.osqp_ import DEFAULTS

@@ -103,5 +103,13 @@ class OSQPBackend(QPBackend):
 
 
 def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> OSQPBackend:
-    """Build an :class:`OSQPBackend`."""
+    """Build an :class:`OSQPBackend`.
+
+    Parameters
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    **options
+        OSQP settings, and ``time_limit`` in seconds.
+    """
     return OSQPBackend(P, A, **options)

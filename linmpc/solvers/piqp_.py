@@ -116,5 +116,13 @@ class PIQPBackend(QPBackend):
 
 
 def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> PIQPBackend:
-    """Build a :class:`PIQPBackend`."""
+    """Build a :class:`PIQPBackend`.
+
+    Parameters
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    **options
+        PIQP settings, and ``time_limit`` in seconds.
+    """
     return PIQPBackend(P, A, **options)

@@ -95,5 +95,13 @@ class ProxsuiteBackend(QPBackend):
 
 
 def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> ProxsuiteBackend:
-    """Build a :class:`ProxsuiteBackend`."""
+    """Build a :class:`ProxsuiteBackend`.
+
+    Parameters
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint pattern.
+    **options
+        ProxQP settings, and ``time_limit`` in seconds.
+    """
     return ProxsuiteBackend(P, A, **options)

@@ -50,13 +50,27 @@ class RowSplit:
         self._bound_col = coo.col[self._bound_pos].astype(np.int64)
 
     def fill(self, A_data: Array) -> tuple[sparse.csc_matrix, sparse.csc_matrix]:
-        """:attr:`A_eq` and :attr:`G` with the values of ``A_data``, written in place."""
+        """:attr:`A_eq` and :attr:`G` with the values of ``A_data``, written in place.
+
+        Parameters
+        ----------
+        A_data : array (nnz,)
+            Values of A in its CSC order.
+        """
         np.take(A_data, self._eq_map, out=self.A_eq.data)
         np.take(A_data, self._ineq_map, out=self.G.data)
         return self.A_eq, self.G
 
     def box(self, A_data: Array, l: Array, u: Array) -> tuple[Array, Array]:
-        """Variable bounds (n,) from the single-entry rows; +-inf where none applies."""
+        """Variable bounds (n,) from the single-entry rows; +-inf where none applies.
+
+        Parameters
+        ----------
+        A_data : array (nnz,)
+            Values of A in its CSC order.
+        l, u : array (m,)
+            Row bounds.
+        """
         lb = np.full(self.n, -np.inf)
         ub = np.full(self.n, np.inf)
         a = A_data[self._bound_pos]
