@@ -7,6 +7,7 @@ table apply to every controller, so the comparison is like for like.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -122,8 +123,9 @@ def run_bench(
     horizon: int | None = None,
     progress: bool = True,
     on_result: Callable[[dict[str, Any]], None] | None = None,
+    done: Sequence[dict[str, Any]] = (),
 ) -> tuple[list[dict[str, Any]], dict[str, dict[str, SimResult]]]:
-    """Every controller on every scenario.
+    """Every controller on every scenario, skipping the runs already in ``done``.
 
     Parameters
     ----------
@@ -136,25 +138,73 @@ def run_bench(
         Show a tqdm progress bar when tqdm is installed.
     on_result : callable, optional
         Called with each result as soon as it is finished (to save progress).
+    done : sequence of dict
+        Results of an earlier, interrupted bench: a run whose scenario, controller, solver and
+        horizon match one of them is not run again, and that result is returned in its place.
 
     Returns
     -------
     results : list of dict
         One result JSON per run, scenario by scenario.
     sims : dict
-        ``sims[scenario_name][controller_label]``, for the plots.
+        ``sims[scenario_name][controller_label]`` for the runs made now, for the plots.
     """
     planned = [plan(load_scenario(path)) for path in scenarios]
     jobs = [(p, spec) for p in planned for spec in controllers]
+    finished = {run_key(r): r for r in done}
     results: list[dict[str, Any]] = []
     sims: dict[str, dict[str, SimResult]] = {}
     for p, spec in _progress(jobs, progress):
+        n = mpc_config(p.scenario, horizon=horizon).horizon
+        earlier = finished.get((p.scenario.name, spec.kind, spec.solver, n))
+        if earlier is not None:
+            results.append(earlier)
+            continue
         sim, res = run_one(p, spec, horizon)
         results.append(res)
         sims.setdefault(p.scenario.name, {})[spec.label] = sim
         if on_result is not None:
             on_result(res)
     return results, sims
+
+
+def run_key(res: dict[str, Any]) -> tuple[Any, Any, Any, Any]:
+    """What identifies a run in a bench: scenario name, controller, solver and horizon.
+
+    Parameters
+    ----------
+    res : dict
+        A result record (DESIGN.md section 8).
+    """
+    return res.get("scenario"), res.get("controller"), res.get("solver"), res.get("horizon")
+
+
+def load_results(path: str | Path) -> list[dict[str, Any]]:
+    """The result list an earlier bench wrote with ``--json``, for ``--resume``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The JSON file; a missing file is an empty list.
+
+    Raises
+    ------
+    ConfigError
+        The file is not a JSON list of result objects.
+    """
+    p = Path(path)
+    if not p.exists():
+        return []
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot resume from it: {exc}") from None
+    if not isinstance(data, list) or not all(
+        isinstance(r, dict) and {"scenario", "controller", "solver", "horizon"} <= set(r)
+        for r in data
+    ):
+        raise ConfigError(f"{p}: cannot resume from it: not a JSON list of bench results")
+    return data
 
 
 def _progress(items: list[Any], enabled: bool) -> Iterable[Any]:

@@ -62,6 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", default=None, help="write the results (a JSON list) here")
     bench.add_argument("--out", default=None, help="directory for the comparison plots")
     bench.add_argument("--no-plots", action="store_true", help="skip the plots")
+    bench.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the finished runs already in --json and run only the others",
+    )
 
     sub.add_parser("solvers", help="list the QP solvers available here")
     return p
@@ -105,15 +110,20 @@ def _bench(args: argparse.Namespace) -> None:
     from linmpc.bench import (
         DEFAULT_CONTROLLERS,
         check_unique,
+        load_results,
         markdown_table,
         parse_controllers,
         run_bench,
     )
+    from linmpc.errors import ConfigError
     from linmpc.metrics import write_json
 
     specs = parse_controllers(args.controllers or DEFAULT_CONTROLLERS)
     check_unique(specs)
-    done: list[dict[str, Any]] = []
+    if args.resume and not args.json:
+        raise ConfigError("--resume needs --json FILE: the results to resume from")
+    earlier = load_results(args.json) if args.resume else []
+    done: list[dict[str, Any]] = list(earlier)
 
     def keep(res: dict[str, Any]) -> None:
         done.append(res)
@@ -121,8 +131,14 @@ def _bench(args: argparse.Namespace) -> None:
             write_json(args.json, done)
 
     results, sims = run_bench(
-        args.scenarios, specs, horizon=args.horizon, progress=sys.stderr.isatty(), on_result=keep
+        args.scenarios,
+        specs,
+        horizon=args.horizon,
+        progress=sys.stderr.isatty(),
+        on_result=keep,
+        done=earlier,
     )
+
     print(markdown_table(results))
     if args.out and not args.no_plots:
         try:

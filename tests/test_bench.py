@@ -104,3 +104,68 @@ def test_table_speedup_column():
     ]
     table = markdown_table(rows)
     assert "| 4.0x |" in table and "| 1.0x |" in table
+
+
+def test_interrupted_bench_keeps_its_runs_and_resumes(tmp_path, monkeypatch, capsys):
+    import importlib
+
+    bench = importlib.import_module("linmpc.bench")
+    real = bench.run_one
+    calls = []
+
+    def flaky(p, spec, horizon=None):
+        calls.append((p.scenario.name, spec.label))
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # the user presses Ctrl-C during the third run
+        return real(p, spec, horizon)
+
+    monkeypatch.setattr(bench, "run_one", flaky)
+    scen = [str(scenario_dir() / "uturn.toml"), str(scenario_dir() / "edge.toml")]
+    out = tmp_path / "bench.json"
+    args = ["bench", *scen, "--controllers", "ltv:osqp,ltv:piqp", "--json", str(out)]
+    args += ["--horizon", "8"]
+    assert main(args) == 130  # interrupted
+    assert "interrupted" in capsys.readouterr().err
+    kept = json.loads(out.read_text())
+    assert [(r["scenario"], r["solver"]) for r in kept] == [("uturn", "osqp"), ("uturn", "piqp")]
+
+    counted = []
+
+    def counting(p, spec, horizon=None):
+        counted.append((p.scenario.name, spec.label))
+        return real(p, spec, horizon)
+
+    monkeypatch.setattr(bench, "run_one", counting)
+    assert main([*args, "--resume"]) == 0
+    assert counted == [("edge", "ltv:osqp"), ("edge", "ltv:piqp")]
+    final = json.loads(out.read_text())
+    assert sorted((r["scenario"], r["solver"]) for r in final) == [
+        ("edge", "osqp"),
+        ("edge", "piqp"),
+        ("uturn", "osqp"),
+        ("uturn", "piqp"),
+    ]
+    # The first two runs were kept byte for byte, not re-run.
+    assert final[:2] == kept
+    assert "| uturn |" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("{not json", "cannot resume"),
+        ('{"a": 1}', "not a JSON list"),
+        ("[1, 2]", "not a JSON list"),
+    ],
+)
+def test_resume_from_a_bad_file_exits_2(tmp_path, capsys, text, match):
+    bad = tmp_path / "bad.json"
+    bad.write_text(text)
+    code = main(["bench", str(scenario_dir() / "uturn.toml"), "--json", str(bad), "--resume"])
+    assert code == 2
+    assert match in capsys.readouterr().err
+
+
+def test_resume_needs_json(capsys):
+    assert main(["bench", str(scenario_dir() / "uturn.toml"), "--resume"]) == 2
+    assert "--resume needs --json" in capsys.readouterr().err
