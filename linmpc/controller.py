@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.model import wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
@@ -82,6 +83,13 @@ class RecedingHorizon:
         Input limits in m/s and rad/s.
     max_fallbacks : int
         Failed solves in a row served from the shifted previous plan before braking.
+    goal_reapproach : float
+        Once the reference has been at rest at its last point for ``SETTLE_TIME`` seconds, a
+        robot still farther than this (metres) from that point gets a fresh reference from where
+        it stands: turn towards the point, drive, stop. A unicycle cannot be steered sideways by
+        a controller linearised around standing still (Brockett's condition), so without this a
+        robot pushed off its path near the end, by a surprise say, may stop short for good.
+        ``inf`` turns it off.
     """
 
     def __init__(
@@ -93,6 +101,7 @@ class RecedingHorizon:
         v_max: float,
         w_max: float,
         max_fallbacks: int,
+        goal_reapproach: float = defaults.GOAL_REAPPROACH,
     ) -> None:
         if not isinstance(reference, Reference):
             raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
@@ -102,6 +111,7 @@ class RecedingHorizon:
         self._N, self._dt = horizon, dt
         self._v_max, self._w_max = v_max, w_max
         self._max_fallbacks = max_fallbacks
+        self._reapproach = float(goal_reapproach)
         self._empty = ObstacleSet()
         RecedingHorizon.reset(self)
 
@@ -111,6 +121,7 @@ class RecedingHorizon:
         self._t_prev: float | None = None
         self._u_prev = np.zeros(2)
         self._failures = 0
+        self._approach: tuple[Reference, float] | None = None
 
     def _begin(
         self, state: ArrayLike, t: float, obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike
@@ -130,9 +141,31 @@ class RecedingHorizon:
             obs = obstacles
         else:
             obs = ObstacleSet(obstacles) if _nonempty(obstacles) else self._empty
-        ref_s, ref_u = self.reference.window(t, self._N)
+        ref, t0 = self._reference_at(s, t)
+        ref_s, ref_u = ref.window(t - t0, self._N)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u
+
+    def _reference_at(self, s: Array, t: float) -> tuple[Reference, float]:
+        """The reference to track at ``t`` and its start time (see ``goal_reapproach``)."""
+        if self._approach is not None and t < self._approach[1]:
+            self._approach = None  # the clock went back: start over on the user's reference
+        ref, t0 = self._approach or (self.reference, 0.0)
+        if t - t0 < ref.duration + defaults.SETTLE_TIME:
+            return ref, t0
+        goal = self.reference.states[-1, :2]
+        if float(np.hypot(*(s[:2] - goal))) <= self._reapproach:
+            return ref, t0
+        approach = Reference.from_path(
+            np.array([s[:2], goal]),
+            self._dt,
+            speed=0.5 * self._v_max,
+            turn_rate=0.5 * self._w_max,
+            start_heading=float(s[2]),
+        )
+        self._approach = (approach, t)
+        self._plan = None  # the old plan was made for the old reference
+        return approach, t
 
     def _follows(self, t: float) -> bool:
         """Whether a plan from the step just before ``t`` is there to build on."""

@@ -48,3 +48,8 @@ REST_SPEED = 0.05  # m/s; below this, at the goal, the robot counts as at rest
 
 COSTMAP_DECAY = 2.0
 """Decay rate of the planner's inflation costmap, 1/m (a factor e per half metre)."""
+
+GOAL_REAPPROACH = 0.1
+"""Distance in metres from the reference's end beyond which a settled robot re-approaches it."""
+SETTLE_TIME = 2.0
+"""Seconds the reference rests at its end before the controller judges whether to re-approach."""

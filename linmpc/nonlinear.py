@@ -90,6 +90,7 @@ class NMPC(RecedingHorizon):
             v_max=cfg.v_max,
             w_max=cfg.w_max,
             max_fallbacks=cfg.max_fallbacks,
+            goal_reapproach=cfg.goal_reapproach,
         )
         self.config = cfg
         N, M, dt = cfg.horizon, cfg.obstacle_slots, cfg.dt

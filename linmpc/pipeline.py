@@ -132,6 +132,13 @@ def plan(scenario: Scenario) -> Plan:
     if scenario.planner.path == "shortcut":
         cells = planners.shortcut(inflated, cells, costs)
     pts = inflated.centers(cells)
+    # The exact start and goal replace the centres of the cells that hold them: a stub from a
+    # cell centre to a point inside the same cell has an arbitrary direction, and the reference
+    # would turn on the spot to it (at the goal, to a final heading the robot then chases).
+    exact = np.array([scenario.start[:2], scenario.goal])
+    for i, (end, cell) in enumerate(zip((0, -1), ends, strict=True)):
+        if tuple(inflated.cell_of(*exact[i])) == tuple(cell) and len(pts) > 1:
+            pts[end] = exact[i]
     path = np.vstack([scenario.start[:2], pts, scenario.goal])
     keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9]
     path = path[keep]

@@ -17,6 +17,7 @@ from linmpc import defaults
 from linmpc.errors import ScenarioError
 from linmpc.obstacles import Box, Circle
 from planners import OccupancyGrid
+from planners.grid import MAX_CELLS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -40,6 +41,7 @@ MPC_KEYS = {
     "reference_speed": float,
     "first_stage_weight": float,
     "turn_cuts": bool,
+    "goal_reapproach": float,
 }
 """Keys of ``[mpc]`` and their types. Those other than ``reference_speed`` are MPCConfig fields."""
 
@@ -306,6 +308,12 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     width = arena.number("width", defaults.ARENA_WIDTH, low=0, strict=True)
     height = arena.number("height", defaults.ARENA_HEIGHT, low=0, strict=True)
     resolution = arena.number("resolution", defaults.GRID_RESOLUTION, low=0, strict=True)
+    cells = math.ceil(width / resolution) * math.ceil(height / resolution)
+    if cells > MAX_CELLS:
+        raise arena.error(
+            f"arena.width {width:g} x arena.height {height:g} m at arena.resolution "
+            f"{resolution:g} m needs {cells} planner cells, above the cap of {MAX_CELLS}"
+        )
     origin = (0.0, 0.0)
     map_grid = _map(arena, source)
     if map_grid is not None:

@@ -78,6 +78,10 @@ class MPCConfig:
         Floor on ``|v|`` in m/s inside the Jacobians, never above the reference's own speed.
     max_fallbacks : int
         Failed solves in a row served from the shifted previous plan before braking.
+    goal_reapproach : float
+        Metres. A robot that has settled farther than this from the reference's end gets a
+        fresh approach reference from where it stands (``inf`` turns this off); see
+        :class:`linmpc.controller.RecedingHorizon`.
     time_limit : float or None
         Per-step budget for the solver in seconds. A solve that runs past it counts as failed
         (the fallback serves the step); OSQP is also told to stop at it.
@@ -110,6 +114,7 @@ class MPCConfig:
     linearize: str = defaults.LINEARIZE
     jacobian_min_speed: float = defaults.JACOBIAN_MIN_SPEED
     max_fallbacks: int = defaults.MAX_FALLBACKS
+    goal_reapproach: float = defaults.GOAL_REAPPROACH
     time_limit: float | None = None
     formulation: str = "sparse"
     solver: str = defaults.SOLVER
@@ -149,6 +154,9 @@ class MPCConfig:
                 raise ConfigError(f"{name} must be {size} finite numbers >= 0, got {w!r}")
         if min(self.input_weights) + min(self.rate_weights) <= 0 and self.energy_weight <= 0:
             raise ConfigError("input_weights must be > 0 to keep the QP strictly convex")
+        g = self.goal_reapproach
+        if isinstance(g, bool) or not isinstance(g, int | float) or not g >= 0:
+            raise ConfigError(f"goal_reapproach must be metres >= 0 (inf: off), got {g!r}")
         if self.time_limit is not None and (
             isinstance(self.time_limit, bool)
             or not isinstance(self.time_limit, int | float)
@@ -226,6 +234,7 @@ class LTVTracker(RecedingHorizon):
             v_max=cfg.v_max,
             w_max=cfg.w_max,
             max_fallbacks=cfg.max_fallbacks,
+            goal_reapproach=cfg.goal_reapproach,
         )
         self.config = cfg
         N, M = cfg.horizon, cfg.obstacle_slots

@@ -21,8 +21,9 @@ Circle = tuple[float, float, float]
 Rectangle = tuple[float, float, float, float]
 """An axis-aligned box as ``(x0, y0, x1, y1)`` in metres."""
 
-MAX_CELLS = 50_000_000
-"""Largest grid accepted, in cells; protects against a typo that asks for terabytes."""
+MAX_CELLS = 4096 * 4096
+"""Largest grid accepted, in cells (a 200 m square at 5 cm). It bounds what a file or a typo can
+make the planner allocate: A* keeps about 30 bytes per cell, the distance transform 8."""
 
 
 def _finite(name: str, value: float) -> float:
