@@ -286,10 +286,12 @@ def _frontier_search(
             src, dst = src[keep], dst[keep]
             parent[dst] = src
             r, c = np.divmod(dst, W)
-            f_new = g_cost[dst] + w * _estimate(heuristic, off_r[r], off_c[c])
+            h = _estimate(heuristic, off_r[r], off_c[c])
+            f_new = g_cost[dst] + (h if w == 1.0 else w * h)
             f_cost[dst] = f_new
             soon = f_new < f_top
-            waiting.append(dst[~soon & ~is_open[dst]])
+            # Cells already waiting may be listed again: the frontier is deduplicated below.
+            waiting.append(dst[~soon])
             is_open[dst] = True
             active = dst[soon]
         frontier = np.concatenate(waiting)

@@ -24,7 +24,7 @@ def test_parse_controllers():
             parse_controllers(bad)
 
 
-def test_suite_has_eight_scenarios():
+def test_suite_has_nine_scenarios():
     names = {p.stem for p in scenario_dir().glob("*.toml")}
     assert {
         "paper",
@@ -35,6 +35,7 @@ def test_suite_has_eight_scenarios():
         "uturn",
         "edge",
         "diagonal",
+        "warehouse",
     } <= names
 
 
