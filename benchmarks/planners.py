@@ -193,24 +193,24 @@ def speed_table(queries_per_map: int, seed: int) -> str:
         best = reference_lengths(occ, queries)
         times: dict[str, list[float]] = {}
         scores: dict[str, list[tuple[bool, float]]] = {}
+        prepared = []
         for make in PLANNERS:
             planner = make()
             t0 = time.perf_counter()
             planner.prepare(occ)
-            setup = time.perf_counter() - t0
+            print(f"{map_name}: {planner.name} set-up {time.perf_counter() - t0:.2f} s")
+            prepared.append(planner)
             times[planner.name], scores[planner.name] = [], []
-            for (start, goal), ref in zip(queries, best, strict=True):
+        # Round robin: every planner answers a query before the next query, so that the load
+        # on this shared machine drifts alike for all of them.
+        for (start, goal), ref in zip(queries, best, strict=True):
+            for planner in prepared:
                 t0 = time.perf_counter()
                 cells = planner.query(start, goal)
                 times[planner.name].append(time.perf_counter() - t0)
                 ok = valid_path(occ, cells)
                 length = path_length(cells, 1.0)
                 scores[planner.name].append((ok and abs(length - ref) < 1e-6, length / ref - 1.0))
-            print(
-                f"{map_name}: {planner.name} set-up {setup:.2f} s, "
-                f"median {statistics.median(times[planner.name]) * 1e3:.1f} ms",
-                flush=True,
-            )
         ours = statistics.median(times[Ours.name])
         for name, ts in times.items():
             med = statistics.median(ts)
@@ -281,7 +281,7 @@ def polyline_length(cells: Cells) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--queries", type=int, default=5)
+    parser.add_argument("--queries", type=int, default=15)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="docs/benchmarks/planners.md")
     args = parser.parse_args()
