@@ -12,6 +12,7 @@ import inspect
 import pkgutil
 import re
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -132,3 +133,12 @@ def test_the_parser_catches_an_undocumented_parameter():
         """
 
     assert documented(inspect.getdoc(f) or "") == {"a"}
+
+
+def test_every_module_is_in_the_api_reference():
+    api = Path(__file__).resolve().parent.parent / "docs" / "api"
+    text = "".join(p.read_text() for p in api.glob("*.rst"))
+    documented_modules = set(re.findall(r"automodule:: (\S+)", text))
+    packages_only = {"linmpc", "planners", "linmpc.qp"}  # re-exports, documented where defined
+    missing = sorted(set(modules()) - documented_modules - packages_only - SKIP_MODULES)
+    assert not missing, f"modules missing from docs/api: {missing}"
