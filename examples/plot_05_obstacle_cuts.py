@@ -63,7 +63,7 @@ for j in range(cfg.horizon):
         n, b = normal[j, i], offset[j, i]
         foot = p - (n @ p - b) * n  # the point of the boundary nearest the stage
         along = np.array([-n[1], n[0]])
-        seg = foot + np.outer([-1.2, 1.2], along)
+        seg = foot + np.outer([-0.6, 0.6], along)
         ax.plot(*seg.T, color=colors[j], lw=1)
     ax.plot(*p, "o", color=colors[j], ms=3)
 ax.plot(*state[:2], "ks", label="robot now")

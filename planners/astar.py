@@ -36,6 +36,9 @@ PROBE_ROUNDS = 160
 """Rounds after which ``engine="auto"`` judges whether the frontier is broad or thin."""
 THIN_FRONTIER = 10.0
 """Mean expansions per round below which the map is corridor-like and the compiled search wins."""
+COMPILED_MAX_CELLS = 1 << 21
+"""Largest grid (cells) on which ``engine="auto"`` hands over: the move graph it builds and caches
+keeps about 100 bytes per cell, and needs about 360 per cell while it is built."""
 ENGINES = ("auto", "frontier", "compiled")
 
 
@@ -150,8 +153,8 @@ def astar(
         scipy.sparse.csgraph's Dijkstra on the grid's move graph, which is built once per grid
         and cached; it is exact too, and wins in mazes and corridors, where the frontier is a
         few cells wide and a round costs more than it expands. "auto" starts with the frontier
-        search and hands over when the frontier turns out thin. ``weight > 1`` always uses the
-        frontier search.
+        search and hands over when the frontier turns out thin, on grids of up to
+        ``COMPILED_MAX_CELLS`` cells. ``weight > 1`` always uses the frontier search.
 
     Returns
     -------
@@ -182,7 +185,14 @@ def astar(
     found = None
     if engine != "compiled":
         found = _frontier_search(
-            grid, s, g, rule, heuristic, w, cell_cost, probe=engine == "auto" and w == 1.0
+            grid,
+            s,
+            g,
+            rule,
+            heuristic,
+            w,
+            cell_cost,
+            probe=engine == "auto" and w == 1.0 and grid.occupied.size <= COMPILED_MAX_CELLS,
         )
     if found is None:
         found = _compiled_search(grid, s, g, rule, cell_cost)

@@ -285,3 +285,22 @@ def test_movingai_benchmark_files_against_dijkstra(tmp_path, kind, crlf):
         assert path.length == pytest.approx(expected, abs=1e-9)
         assert entry.optimal_length == pytest.approx(expected, abs=1e-6)
         check_path(occ, path.cells, False, True)
+
+
+def test_auto_stays_on_the_frontier_search_above_the_graph_size_cap(monkeypatch):
+    module = importlib.import_module("planners.astar")
+    from planners.generate import maze
+
+    occ = maze((121, 121), 2, np.random.default_rng(0))
+    grid = OccupancyGrid(occ, 1.0)
+    monkeypatch.setattr(module, "COMPILED_MAX_CELLS", occ.size - 1)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the compiled search ran above the cap")
+
+    monkeypatch.setattr(module, "_compiled_search", refuse)
+    free = np.argwhere(~occ)
+    path = astar(grid, tuple(free[0]), tuple(free[-1]))
+    cols = occ.shape[1]
+    expected = dijkstra(move_graph(occ, True, False), indices=free[0][0] * cols + free[0][1])
+    assert path.length == pytest.approx(expected[free[-1][0] * cols + free[-1][1]])
