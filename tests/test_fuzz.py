@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from linmpc.errors import LinmpcError
 from linmpc.generate import random_scenario, to_toml
+from linmpc.scenario import MPC_KEYS
 from planners import MapError, OccupancyGrid
 
 OWN = (LinmpcError, MapError)
@@ -55,19 +56,7 @@ SCENARIO_KEYS = {
     "robot": ["radius", "v_max", "w_max", "mass"],
     "start": ["x", "y", "theta"],
     "goal": ["x", "y", "tolerance"],
-    "mpc": [
-        "horizon",
-        "dt",
-        "solver",
-        "linearize",
-        "energy_weight",
-        "state_weights",
-        "obstacle_slots",
-        "slack_l1",
-        "turn_cuts",
-        "reference_speed",
-        "goal_reapproach",
-    ],
+    "mpc": sorted(MPC_KEYS),
     "sim": ["max_time", "seed"],
     "planner": ["path", "costmap_weight", "costmap_decay"],
 }
