@@ -34,7 +34,7 @@ from linmpc.metrics import result
 from linmpc.obstacles import ObstacleSet
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import PlannerSettings, load_scenario
-from linmpc.sim import SimResult, simulate
+from linmpc.sim import simulate
 
 VARIANTS = {
     "8-connected A*": PlannerSettings(path="grid"),
@@ -56,17 +56,6 @@ def polyline_clearance(path: np.ndarray, known: tuple[Any, ...], step: float = 0
     return float(ObstacleSet(known).clearance(dense, np.zeros(len(dense))).min())
 
 
-def known_clearance(sim: SimResult) -> float:
-    """The run's smallest clearance in metres to the known obstacles (robot radius off)."""
-    plan = sim.plan
-    if not plan.known:
-        return float("inf")
-    pts = sim.samples[:, :2]
-    return float(ObstacleSet(plan.known).clearance(pts, np.zeros(len(pts))).min()) - (
-        plan.scenario.radius
-    )
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--solver", default="piqp")
@@ -83,7 +72,7 @@ def main() -> None:
             sim = simulate(p, make_tracker(p, solver=args.solver, horizon=args.horizon))
             r = result(sim, controller="ltv", solver=args.solver, horizon=args.horizon)
             clear = r["min_clearance_m"]
-            known = known_clearance(sim) if r["reached_goal"] else np.nan
+            known = sim.min_known_clearance_m if r["reached_goal"] else np.nan
             totals[name].append(known)
             rows.append(
                 [

@@ -46,16 +46,6 @@ def limits_broken(sim, v_max: float, w_max: float) -> bool:
     )
 
 
-def known_collision(sim) -> bool:
-    from linmpc.obstacles import ObstacleSet
-
-    if not sim.plan.known:
-        return False
-    pts = sim.samples[:, :2]
-    clear = ObstacleSet(sim.plan.known).clearance(pts, np.zeros(len(pts))).min()
-    return bool(clear < sim.plan.scenario.radius - 1e-9)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=500)
@@ -97,7 +87,7 @@ def main() -> None:
         if sim.collisions:
             counts["runs with a collision (surprises included)"] += 1
             bad.append("collision")
-        if known_collision(sim):
+        if sim.min_known_clearance_m < 0:
             counts["runs with a collision with a known obstacle"] += 1
             bad.append("known collision")
         if limits_broken(sim, sc.v_max, sc.w_max):

@@ -56,6 +56,8 @@ class SimResult:
         Sub-samples at which the robot disc overlapped an obstacle.
     min_clearance_m : float
         Smallest clearance over all sub-samples and obstacles.
+    min_known_clearance_m : float
+        The same over the known obstacles only (those the planner had), without the surprises.
     samples : ndarray (S, 3)
         The sub-sampled plant states used for the collision checks.
     """
@@ -70,6 +72,7 @@ class SimResult:
     collisions: int
     min_clearance_m: float
     samples: Array = field(repr=False)
+    min_known_clearance_m: float = float("inf")
 
 
 def visible_obstacles(plan: Plan, t: float) -> list[Circle | Box]:
@@ -110,7 +113,12 @@ def simulate(
     horizon_t = sc.max_time if max_time is None else float(max_time)
     n_steps = int(np.ceil(horizon_t / dt - 1e-9))
     everything = ObstacleSet([*plan.known, *plan.surprises])
-    appear = np.array([0.0] * len(plan.known) + [s.t0 for s in plan.surprises])
+    # The set keeps its discs before its boxes, so its columns are not in the order given:
+    # look up each column's obstacle for when it appears and whether the planner knew it.
+    appears_at = {id(ob): ob.t0 for ob in plan.surprises}
+    columns = [*everything.circles, *everything.boxes]
+    appear = np.array([appears_at.get(id(ob), 0.0) for ob in columns])
+    known = np.array([id(ob) not in appears_at for ob in columns], dtype=bool)
     fractions = np.arange(1, substeps + 1) / substeps
 
     state = np.array(sc.start, dtype=float)
@@ -141,7 +149,9 @@ def simulate(
     sample_t = np.concatenate(
         [[0.0], (np.arange(len(controls))[:, None] * dt + fractions[None, :] * dt).ravel()]
     )
-    collisions, min_clear = _collisions(everything, appear, sample_arr, sample_t, sc.radius)
+    collisions, min_clear, min_known = _collisions(
+        everything, appear, sample_arr, sample_t, sc.radius, known
+    )
     return SimResult(
         plan,
         np.asarray(times),
@@ -153,14 +163,18 @@ def simulate(
         collisions,
         min_clear,
         sample_arr,
+        min_known,
     )
 
 
 def _collisions(
-    obs: ObstacleSet, appear: Array, pts: Array, t: Array, radius: float
-) -> tuple[int, float]:
+    obs: ObstacleSet, appear: Array, pts: Array, t: Array, radius: float, known: NDArray[np.bool_]
+) -> tuple[int, float, float]:
+    """Colliding sub-samples, and the smallest clearance to everything and to the obstacles
+    that ``known`` marks (one flag and one ``appear`` time per column of ``obs``)."""
     if len(obs) == 0:
-        return 0, float("inf")
+        return 0, float("inf"), float("inf")
     clear = obs.clearance(pts[:, :2], t) - radius
     clear = np.where(t[:, None] + 1e-9 >= appear[None, :], clear, np.inf)
-    return int(np.count_nonzero((clear < 0).any(axis=1))), float(clear.min())
+    hits = int(np.count_nonzero((clear < 0).any(axis=1)))
+    return hits, float(clear.min()), float(clear[:, known].min(initial=np.inf))

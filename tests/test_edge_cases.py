@@ -138,3 +138,30 @@ def test_obstacles_appearing_and_vanishing_between_steps():
     s, log = drive(tracker_for(ref), ref, (0.0, 0.0, 0.0), int(ref.duration / 0.1) + 40, flicker)
     assert all(rec.status in ("solved", "inaccurate") for _, _, rec in log)
     assert s[0] > 9.0
+
+
+def test_collision_check_counts_each_obstacle_from_when_it_appears():
+    """The collision check's columns follow the obstacle set's order (discs, then boxes).
+
+    The robot drives through the spot of a surprise that appears only after it has passed, and
+    past a box wall: no collision may be counted, and the known clearance is the wall's.
+    """
+    data = {
+        "arena": {"width": 12.0, "height": 4.0, "resolution": 0.1},
+        "robot": {"radius": 0.3, "v_max": V_MAX, "w_max": W_MAX},
+        "start": {"x": 1.0, "y": 1.0, "theta": 0.0},
+        "goal": {"x": 11.0, "y": 1.0, "tolerance": 0.3},
+        "rectangles": [{"x0": 0.0, "y0": 1.8, "x1": 12.0, "y1": 2.2}],
+        "surprises": [{"x": 5.0, "y": 1.0, "radius": 0.3, "appear_at": 100.0}],
+        "mpc": {"horizon": 12, "reference_speed": 0.8},
+        "sim": {"max_time": 40.0},
+    }
+    p = plan(parse_scenario(data))
+    run = simulate(p, make_tracker(p))
+    assert run.reached_goal
+    assert run.collisions == 0
+    # The wall is 0.8 m above the path: about 0.5 m of clearance, counted as known.
+    pts = run.samples[:, :2]
+    wall = ObstacleSet(p.known).clearance(pts, np.zeros(len(pts))).min() - 0.3
+    assert run.min_known_clearance_m == pytest.approx(wall)
+    assert 0.3 < run.min_known_clearance_m < 0.6

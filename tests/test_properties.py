@@ -7,6 +7,7 @@ generator and reports the counts.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -43,6 +44,7 @@ def test_generated_scenarios_are_safe_and_reach_the_goal(seed, surprise):
         pts = sim.samples[:, :2]
         clear = ObstacleSet(p.known).clearance(pts, np.zeros(len(pts))).min() - sc.radius
         assert clear >= -1e-9, f"collision with a known obstacle, clearance {clear}\n{report}"
+        assert sim.min_known_clearance_m == pytest.approx(clear), report
     assert sim.reached_goal, report
 
 
