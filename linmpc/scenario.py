@@ -6,6 +6,7 @@ error, so a typo never silently falls back to a default. See DESIGN.md section 6
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 from collections.abc import Mapping
@@ -44,6 +45,24 @@ MPC_KEYS = {
     "goal_reapproach": float,
 }
 """Keys of ``[mpc]`` and their types. Those other than ``reference_speed`` are MPCConfig fields."""
+
+KEYS: dict[str, frozenset[str]] = {
+    "": frozenset(
+        {"name", "arena", "robot", "start", "goal", "obstacles", "rectangles", "surprises"}
+        | {"mpc", "sim", "planner"}
+    ),
+    "arena": frozenset({"width", "height", "resolution", "map"}),
+    "robot": frozenset({"radius", "v_max", "w_max", "mass"}),
+    "start": frozenset({"x", "y", "theta"}),
+    "goal": frozenset({"x", "y", "tolerance"}),
+    "obstacles": frozenset({"x", "y", "radius"}),
+    "rectangles": frozenset({"x0", "y0", "x1", "y1"}),
+    "surprises": frozenset({"on_path", "x", "y", "radius", "appear_at", "velocity"}),
+    "mpc": frozenset(MPC_KEYS),
+    "planner": frozenset({"path", "costmap_weight", "costmap_decay"}),
+    "sim": frozenset({"max_time", "seed"}),
+}
+"""The keys each table may hold ("" is the top level); any other key is an error."""
 
 
 @dataclass(frozen=True)
@@ -179,7 +198,9 @@ class Scenario:
 class _Reader:
     """Typed access to one TOML table, with errors that name the file and the field."""
 
-    def __init__(self, source: str, table: Mapping[str, Any], where: str, allowed: set[str]):
+    def __init__(
+        self, source: str, table: Mapping[str, Any], where: str, allowed: frozenset[str] | set[str]
+    ):
         self.source, self.table, self.where = source, table, where
         if not isinstance(table, Mapping):
             raise self.error(f"{where} must be a table, got {table!r}")
@@ -283,28 +304,13 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     source : str
         Name used in error messages (usually the file path).
     """
-    top = _Reader(
-        source,
-        data,
-        "",
-        {
-            "name",
-            "arena",
-            "robot",
-            "start",
-            "goal",
-            "obstacles",
-            "rectangles",
-            "surprises",
-            "mpc",
-            "sim",
-            "planner",
-        },
-    )
+    top = _Reader(source, data, "", KEYS[""])
+
+    def table(key: str) -> _Reader:
+        return _Reader(source, data.get(key, {}), key, KEYS[key])
+
     name = top.string("name", Path(source).stem or "scenario") or "scenario"
-    arena = _Reader(
-        source, data.get("arena", {}), "arena", {"width", "height", "resolution", "map"}
-    )
+    arena = table("arena")
     width = arena.number("width", defaults.ARENA_WIDTH, low=0, strict=True)
     height = arena.number("height", defaults.ARENA_HEIGHT, low=0, strict=True)
     resolution = arena.number("resolution", defaults.GRID_RESOLUTION, low=0, strict=True)
@@ -321,7 +327,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         resolution = map_grid.resolution
         width, height = cols * resolution, rows * resolution
         origin = map_grid.origin
-    robot = _Reader(source, data.get("robot", {}), "robot", {"radius", "v_max", "w_max", "mass"})
+    robot = table("robot")
     radius = robot.number("radius", defaults.ROBOT_RADIUS, low=0, strict=True)
     v_max = robot.number("v_max", defaults.V_MAX, low=0, strict=True)
     w_max = robot.number("w_max", defaults.W_MAX, low=0, strict=True)
@@ -330,37 +336,27 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         raise top.error("missing [start] table")
     if "goal" not in data:
         raise top.error("missing [goal] table")
-    st = _Reader(source, data["start"], "start", {"x", "y", "theta"})
+    st = table("start")
     start = (st.number("x"), st.number("y"), st.number("theta", 0.0))
-    gl = _Reader(source, data["goal"], "goal", {"x", "y", "tolerance"})
+    gl = table("goal")
     goal = (gl.number("x"), gl.number("y"))
     tol = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
 
     obstacles = tuple(
         Circle(r.number("x"), r.number("y"), r.number("radius", low=0, strict=True))
-        for r in _array(source, data, "obstacles", {"x", "y", "radius"})
+        for r in _array(source, data, "obstacles")
     )
     rectangles = []
-    for r in _array(source, data, "rectangles", {"x0", "y0", "x1", "y1"}):
+    for r in _array(source, data, "rectangles"):
         x0, y0, x1, y1 = (r.number(k) for k in ("x0", "y0", "x1", "y1"))
         if x0 == x1 or y0 == y1:
             raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
         rectangles.append(Box(x0, y0, x1, y1))
-    surprises = tuple(
-        _surprise(r)
-        for r in _array(
-            source, data, "surprises", {"on_path", "x", "y", "radius", "appear_at", "velocity"}
-        )
-    )
+    surprises = tuple(_surprise(r) for r in _array(source, data, "surprises"))
 
-    mpc_t = _Reader(source, data.get("mpc", {}), "mpc", set(MPC_KEYS))
-    mpc = _mpc(mpc_t)
-    planner = _planner(
-        _Reader(
-            source, data.get("planner", {}), "planner", {"path", "costmap_weight", "costmap_decay"}
-        )
-    )
-    sim = _Reader(source, data.get("sim", {}), "sim", {"max_time", "seed"})
+    mpc = _mpc(table("mpc"))
+    planner = _planner(table("planner"))
+    sim = table("sim")
     max_time = sim.number("max_time", defaults.MAX_TIME, low=0, strict=True)
     seed = sim.integer("seed", 0, low=0)
     scenario = Scenario(
@@ -418,20 +414,25 @@ def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
     path = Path(name)
     if not path.is_absolute() and source != "<scenario>":
         path = Path(source).parent / path
+    missing = [m for m in ("yaml", "PIL") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise arena.error(
+            f"arena.map needs PyYAML and Pillow ({', '.join(missing)} missing): "
+            "pip install 'linmpc[maps]'"
+        )
     try:
         return OccupancyGrid.from_ros_yaml(path)
     except ValueError as exc:  # MapError, or a grid above the size cap
-        hint = " (pip install 'linmpc[maps]')" if "PyYAML" in str(exc) else ""
-        raise arena.error(f"arena.map {name!r}: {exc}{hint}") from None
+        raise arena.error(f"arena.map {name!r}: {exc}") from None
 
 
-def _array(source: str, data: Mapping[str, Any], key: str, allowed: set[str]) -> list[_Reader]:
+def _array(source: str, data: Mapping[str, Any], key: str) -> list[_Reader]:
     items = data.get(key, [])
     if not isinstance(items, list):
         raise ScenarioError(
             f"{source}: {key} must be an array of tables ([[{key}]]), got {items!r}"
         )
-    return [_Reader(source, item, f"{key}[{i}]", allowed) for i, item in enumerate(items)]
+    return [_Reader(source, item, f"{key}[{i}]", KEYS[key]) for i, item in enumerate(items)]
 
 
 def _surprise(r: _Reader) -> Surprise:

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from linmpc.errors import LinmpcError
 from linmpc.generate import random_scenario, to_toml
-from linmpc.scenario import MPC_KEYS
+from linmpc.scenario import KEYS
 from planners import MapError, OccupancyGrid
 
 OWN = (LinmpcError, MapError)
@@ -38,28 +38,7 @@ values = st.recursive(
     ),
     max_leaves=8,
 )
-SCENARIO_KEYS = {
-    "": [
-        "name",
-        "arena",
-        "robot",
-        "start",
-        "goal",
-        "obstacles",
-        "rectangles",
-        "surprises",
-        "mpc",
-        "sim",
-        "planner",
-    ],
-    "arena": ["width", "height", "resolution", "map"],
-    "robot": ["radius", "v_max", "w_max", "mass"],
-    "start": ["x", "y", "theta"],
-    "goal": ["x", "y", "tolerance"],
-    "mpc": sorted(MPC_KEYS),
-    "sim": ["max_time", "seed"],
-    "planner": ["path", "costmap_weight", "costmap_decay"],
-}
+SCENARIO_KEYS = {table: sorted(keys) for table, keys in KEYS.items()}
 
 
 @st.composite
@@ -70,6 +49,9 @@ def scenario_texts(draw: st.DrawFn) -> str:
         table = draw(st.sampled_from(sorted(SCENARIO_KEYS)))
         key = draw(st.sampled_from(SCENARIO_KEYS[table]))
         target = data if table == "" else data.setdefault(table, {})
+        if isinstance(target, list):  # [[obstacles]] and the like: mutate their first entry
+            target = target[0] if target else {}
+            data[table] = [target, *data[table][1:]]
         if not isinstance(target, dict):
             continue
         if draw(st.booleans()):
