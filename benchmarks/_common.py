@@ -1,4 +1,9 @@
-"""Helpers shared by the benchmark scripts: the machine note and markdown tables."""
+"""Helpers shared by the benchmark scripts: the machine note and markdown tables.
+
+Importing this module also moves the benchmarks folder to the end of ``sys.path``. Python puts
+a script's own folder first, and ``benchmarks/planners.py`` would then shadow the ``planners``
+package for every script here; so each script imports this module before linmpc and planners.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,10 @@ import sys
 from collections.abc import Sequence
 from datetime import date
 from importlib import metadata
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
 
 
 def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:

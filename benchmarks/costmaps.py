@@ -18,16 +18,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse
 import dataclasses
 import itertools
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-# This folder goes last on the path: benchmarks/planners.py would shadow the planners package.
-HERE = Path(__file__).resolve().parent
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE)]
-from _common import machine_note, markdown_table
+from _common import machine_note, markdown_table  # first: see _common
 
 from linmpc.cli import scenario_dir
 from linmpc.metrics import result

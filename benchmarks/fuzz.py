@@ -11,20 +11,16 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import sys
 import time
 import traceback
 from collections import Counter
 from pathlib import Path
 
+from _common import machine_note, markdown_table  # first: see _common
 from hypothesis import HealthCheck, given, settings
 
-# This folder goes last on the path: benchmarks/planners.py would shadow the planners package.
-HERE = Path(__file__).resolve().parent
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE)]
-from _common import machine_note, markdown_table
-
-spec = importlib.util.spec_from_file_location("fuzzing", HERE.parent / "tests" / "test_fuzz.py")
+TESTS = Path(__file__).resolve().parent.parent / "tests"
+spec = importlib.util.spec_from_file_location("fuzzing", TESTS / "test_fuzz.py")
 assert spec is not None and spec.loader is not None
 fuzzing = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(fuzzing)

@@ -16,20 +16,15 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _common import machine_note, markdown_table  # first: see _common
 from numpy.typing import NDArray
 from scipy.sparse import csgraph, csr_matrix
-
-# This folder goes last on the path: this script's own name would shadow the planners package.
-HERE = Path(__file__).resolve().parent
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE)]
-from _common import machine_note, markdown_table
 
 from planners import OccupancyGrid, astar, path_length, shortcut, theta_star
 from planners.astar import Rule, move_graph
@@ -43,7 +38,11 @@ SQRT2 = math.sqrt(2.0)
 def move_edges(
     occ: NDArray[np.bool_],
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
-    """Every allowed move of the grid as (from, to, length) over flat cell indices."""
+    """Every allowed move of the grid as (from, to, length) over flat cell indices.
+
+    Written here from the rule, not taken from ``planners.astar``, so that the optimality check
+    does not grade our planner with its own move graph.
+    """
     rows, cols = occ.shape
     free = ~occ
     idx = np.arange(occ.size).reshape(occ.shape)

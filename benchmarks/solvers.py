@@ -19,16 +19,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-
-# This folder goes last on the path: benchmarks/planners.py would shadow the planners package.
-HERE = Path(__file__).resolve().parent
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE)]
-from _common import machine_note, markdown_table
+from _common import machine_note, markdown_table  # first: see _common
 
 import linmpc
 from linmpc.cli import paper_scenario_path

@@ -16,13 +16,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # see benchmarks/solvers.py
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-import sys
 from pathlib import Path
 
-# This folder goes last on the path: benchmarks/planners.py would shadow the planners package.
-HERE = Path(__file__).resolve().parent
-sys.path = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE)]
-from _common import machine_note, markdown_table
+from _common import machine_note, markdown_table  # first: see _common
 
 from linmpc.bench import markdown_table as bench_table
 from linmpc.bench import parse_controllers, run_bench

@@ -113,14 +113,15 @@ def test_interrupted_bench_keeps_its_runs_and_resumes(tmp_path, monkeypatch, cap
     bench = importlib.import_module("linmpc.bench")
     real = bench.run_one
     calls = []
+    interrupt_at = [3]  # the user presses Ctrl-C during the third run
 
-    def flaky(p, spec, horizon=None):
+    def counting(p, spec, horizon=None):
         calls.append((p.scenario.name, spec.label))
-        if len(calls) == 3:
-            raise KeyboardInterrupt  # the user presses Ctrl-C during the third run
+        if len(calls) in interrupt_at:
+            raise KeyboardInterrupt
         return real(p, spec, horizon)
 
-    monkeypatch.setattr(bench, "run_one", flaky)
+    monkeypatch.setattr(bench, "run_one", counting)
     scen = [str(scenario_dir() / "uturn.toml"), str(scenario_dir() / "edge.toml")]
     out = tmp_path / "bench.json"
     args = ["bench", *scen, "--controllers", "ltv:osqp,ltv:piqp", "--json", str(out)]
@@ -130,15 +131,10 @@ def test_interrupted_bench_keeps_its_runs_and_resumes(tmp_path, monkeypatch, cap
     kept = json.loads(out.read_text())
     assert [(r["scenario"], r["solver"]) for r in kept] == [("uturn", "osqp"), ("uturn", "piqp")]
 
-    counted = []
-
-    def counting(p, spec, horizon=None):
-        counted.append((p.scenario.name, spec.label))
-        return real(p, spec, horizon)
-
-    monkeypatch.setattr(bench, "run_one", counting)
+    calls.clear()
+    interrupt_at.clear()
     assert main([*args, "--resume"]) == 0
-    assert counted == [("edge", "ltv:osqp"), ("edge", "ltv:piqp")]
+    assert calls == [("edge", "ltv:osqp"), ("edge", "ltv:piqp")]
     final = json.loads(out.read_text())
     assert sorted((r["scenario"], r["solver"]) for r in final) == [
         ("edge", "osqp"),

@@ -36,7 +36,7 @@ def test_heading_across_plus_minus_pi(side):
     # Westward, heading pi; the robot reports the same heading as -pi (plus a little noise on
     # the other side of the cut). It must not spin round to "fix" a 2 pi error.
     ref = Reference.from_path([[10.0, 0.0], [0.0, 0.0]], 0.1, speed=0.8, start_heading=math.pi)
-    start = (10.0, 0.0, side * (math.pi - 1e-3) if side > 0 else -math.pi + 1e-3)
+    start = (10.0, 0.0, side * (math.pi - 1e-3))
     s, log = drive(tracker_for(ref), ref, start, int(ref.duration / 0.1) + 30)
     assert np.hypot(*(s[:2] - [0.0, 0.0])) < 0.15
     turned = sum(abs(u[1]) for _, u, _ in log) * 0.1
