@@ -117,7 +117,7 @@ def plan(scenario: Scenario) -> Plan:
             )
         ends.append(free)
     costs = None
-    if scenario.planner.costmap_weight > 0:
+    if scenario.planner.costmap_weight > 0 and scenario.planner.path != "theta":  # Theta*: none
         costs = planners.inflation_costs(
             inflated, weight=scenario.planner.costmap_weight, decay=scenario.planner.costmap_decay
         )
