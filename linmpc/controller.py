@@ -3,6 +3,7 @@ fallback when a solve fails, and the guarantees on the input it returns."""
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Iterable
@@ -19,6 +20,8 @@ from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.reference import Reference
 
 Array = NDArray[np.float64]
+
+log = logging.getLogger("linmpc")
 
 FALLBACK_SHIFTED = "shifted"
 FALLBACK_BRAKE = "brake"
@@ -53,6 +56,10 @@ class StepRecord:
         Solver iterations, if reported.
     max_slack : float
         Largest obstacle slack in the plan, metres (0 when every cut holds).
+    error : str or None
+        Why the solver failed, when it raised or returned something unusable (the exception's
+        type and message); None otherwise. A "failed" status with no error is the solver's
+        own verdict (out of iterations, out of time).
     """
 
     t: float
@@ -66,6 +73,7 @@ class StepRecord:
     step_time_s: float
     iterations: int | None
     max_slack: float
+    error: str | None = None
 
 
 class RecedingHorizon:
@@ -113,6 +121,7 @@ class RecedingHorizon:
         self._max_fallbacks = max_fallbacks
         self._reapproach = float(goal_reapproach)
         self._empty = ObstacleSet()
+        self._logged: set[str] = set()
         RecedingHorizon.reset(self)
 
     def reset(self) -> None:
@@ -187,8 +196,15 @@ class RecedingHorizon:
         solve_time_s: float,
         iterations: int | None,
         max_slack: float = 0.0,
+        error: str | None = None,
     ) -> tuple[Array, StepRecord]:
-        """Adopt ``plan`` (or fall back when it is None) and return the input and the record."""
+        """Adopt ``plan`` (or fall back when it is None) and return the input and the record.
+
+        A solver error is logged once per distinct message, on the ``linmpc`` logger.
+        """
+        if error is not None and error not in self._logged:
+            self._logged.add(error)
+            log.warning("%s: solver failed at t = %.3f s: %s", type(self).__name__, t, error)
         fallback: str | None = None
         if plan is not None:
             self._plan = plan
@@ -215,6 +231,7 @@ class RecedingHorizon:
             step_time_s=time.perf_counter() - start,
             iterations=iterations,
             max_slack=max_slack,
+            error=error,
         )
         return u, record
 

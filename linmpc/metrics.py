@@ -7,6 +7,7 @@ import math
 import os
 import tempfile
 from collections import Counter
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -35,11 +36,42 @@ RESULT_KEYS = (
     "step_time_ms",
     "solve_time_ms",
     "status_counts",
+    "termination",
+    "replans",
+    "final_state",
+    "errors",
+    "plan_time_s",
+    "versions",
 )
-TIMING_KEYS = ("step_time_ms", "solve_time_ms")
+TIMING_KEYS = ("step_time_ms", "solve_time_ms", "plan_time_s")
 """Keys that change from run to run; everything else is deterministic."""
 
 _TOLERANCE = 1e-6  # m or m/s: solver tolerance, not a violation
+VERSIONED = ("linmpc", "numpy", "scipy", "osqp", "qpsolvers", "piqp", "proxsuite", "casadi")
+"""Packages whose versions a result records (those installed)."""
+
+
+def versions() -> dict[str, str]:
+    """Versions of the packages in :data:`VERSIONED` that are installed here."""
+    found = {}
+    for name in VERSIONED:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return found
+
+
+def error_counts(records: list[Any]) -> dict[str, int]:
+    """How often each distinct solver error occurred, over a run's step records.
+
+    Parameters
+    ----------
+    records : list
+        Step records with an ``error`` attribute (None when the step had none).
+    """
+    counts = Counter(rec.error for rec in records if getattr(rec, "error", None))
+    return dict(sorted(counts.items()))
 
 
 def _stats_ms(seconds: list[float]) -> dict[str, float]:
@@ -124,6 +156,12 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
         "step_time_ms": _stats_ms([rec.step_time_s for rec in sim.records]),
         "solve_time_ms": _stats_ms([rec.solve_time_s for rec in sim.records]),
         "status_counts": dict(sorted(counts.items())),
+        "termination": "reached" if sim.reached_goal else "timeout",
+        "replans": 0,
+        "final_state": [float(v) for v in sim.states[-1]],
+        "errors": error_counts(sim.records),
+        "plan_time_s": float(sim.plan.plan_time_s),
+        "versions": versions(),
     }
 
 

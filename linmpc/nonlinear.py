@@ -24,7 +24,7 @@ from linmpc.controller import RecedingHorizon, StepRecord
 from linmpc.errors import ConfigError, MissingDependency
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.reference import Reference
-from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED
+from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
 from linmpc.tracker import MPCConfig
 
 Array = NDArray[np.float64]
@@ -214,6 +214,7 @@ class NMPC(RecedingHorizon):
         )
         x0, lam_x, lam_g = self._initial_guess(s, ref_s, ref_u, t)
         ready = time.perf_counter()
+        error: str | None = None
         try:
             sol = self._solver(
                 x0=x0,
@@ -228,8 +229,8 @@ class NMPC(RecedingHorizon):
             stats = self._solver.stats()
             status = _STATUS.get(stats["return_status"], FAILED)
             iterations = int(stats.get("iter_count", 0))
-        except Exception:  # an Ipopt fault must not escape the control loop
-            sol, status, iterations = None, FAILED, None
+        except Exception as exc:  # an Ipopt fault must not escape the control loop
+            sol, status, iterations, error = None, FAILED, None, describe(exc)
         solve_time = time.perf_counter() - ready
         if cfg.time_limit is not None and solve_time > cfg.time_limit:
             status = FAILED  # too late to act on, however good
@@ -254,6 +255,7 @@ class NMPC(RecedingHorizon):
             ready=ready,
             solve_time_s=solve_time,
             iterations=iterations,
+            error=error,
         )
 
     def _obstacle_params(self, obs: ObstacleSet, ref_s: Array, t: float) -> tuple[Array, Array]:

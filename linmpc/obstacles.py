@@ -19,6 +19,8 @@ from linmpc.errors import ConfigError
 
 Array = NDArray[np.float64]
 
+_SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
+
 
 def _num(name: str, value: object) -> float:
     try:
@@ -144,6 +146,8 @@ class ObstacleSet:
         self._bbox = np.vstack(
             [np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r]), self._b]
         )
+        self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
+        self._subsets: dict[bytes, ObstacleSet] = {}
 
     def __len__(self) -> int:
         return len(self.circles) + len(self.boxes)
@@ -152,7 +156,9 @@ class ObstacleSet:
         """The obstacles that may come within ``distance`` metres of ``points``.
 
         A cheap, conservative test on bounding boxes (a moving disc is swept over the span of
-        ``times``); it lets the controller skip every obstacle out of reach of its horizon.
+        ``times``); it lets the controller skip every obstacle out of reach of its horizon. The
+        static boxes are computed once, when the set is built, and each distinct subset is kept,
+        so a controller that passes the same set at every step rebuilds nothing.
 
         Parameters
         ----------
@@ -174,22 +180,31 @@ class ObstacleSet:
             box = box.copy()
             box[self._moving, :2] = ends.min(axis=0) - r
             box[self._moving, 2:] = ends.max(axis=0) + r
-        keep = np.flatnonzero(
+        keep = (
             (box[:, 2] >= lo[0])
             & (box[:, 0] <= hi[0])
             & (box[:, 3] >= lo[1])
             & (box[:, 1] <= hi[1])
         )
-        nc = len(self.circles)
-        if keep.size == len(box):
+        key = np.packbits(keep).tobytes()
+        sub = self._subsets.get(key)
+        if sub is None:
+            if len(self._subsets) >= _SUBSET_CACHE:
+                self._subsets.clear()
+            sub = self._subset(np.flatnonzero(keep))
+            self._subsets[key] = sub
+        return sub
+
+    def _subset(self, keep: NDArray[np.int64]) -> ObstacleSet:
+        if keep.size == len(self):
             return self
+        nc = len(self.circles)
         keep_c, keep_b = keep[keep < nc], keep[keep >= nc] - nc
         sub = ObstacleSet.__new__(ObstacleSet)
         sub.circles = tuple(self.circles[i] for i in keep_c)
         sub.boxes = tuple(self.boxes[i] for i in keep_b)
         sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
-        sub._moving = np.flatnonzero((sub._c[:, 2] != 0.0) | (sub._c[:, 3] != 0.0))
-        sub._bbox = box[keep]
+        sub._index()
         return sub
 
     def nearest(
@@ -283,72 +298,90 @@ class ObstacleSet:
         """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         h = np.asarray(headings, dtype=float).reshape(-1)
-        direction = np.column_stack([np.cos(h), np.sin(h)])
-        parts = []
-        if self.circles:
-            centre = self._centres(np.asarray(times, dtype=float).reshape(-1))
-            left = np.column_stack([-direction[:, 1], direction[:, 0]])
-            radial, dist = self._radial(p, centre, left)
-            clear = dist - self._r[None, :]
-            normal = radial
-            if turn:
-                normal = self._turn_towards_side(
-                    p,
-                    direction,
-                    centre,
-                    np.asarray(position, dtype=float).reshape(2),
-                    float(inflation),
-                    radial,
-                    clear,
-                    arena,
-                )
-            offset = np.einsum("pnd,pnd->pn", normal, centre) + self._r[None, :] + inflation
-            parts.append((normal, offset, clear))
-        if self.boxes or not parts:
-            surface, normal, clear = self._box_part(p)
-            parts.append((normal, np.einsum("pnd,pnd->pn", normal, surface) + inflation, clear))
-        if len(parts) == 1:
-            return parts[0]
-        return (
-            np.concatenate([parts[0][0], parts[1][0]], axis=1),
-            np.concatenate([parts[0][1], parts[1][1]], axis=1),
-            np.concatenate([parts[0][2], parts[1][2]], axis=1),
-        )
+        nc = len(self.circles)
+        n = len(self)
+        normal = np.empty((len(p), n, 2))
+        offset = np.empty((len(p), n))
+        clearance = np.empty((len(p), n))
+        if nc:
+            psi, clearance[:, :nc], centre = self._disc_normal_angles(
+                p,
+                h,
+                np.asarray(times, dtype=float).reshape(-1),
+                np.asarray(position, dtype=float).reshape(2),
+                float(inflation),
+                arena,
+                turn,
+            )
+            nx, ny = np.cos(psi), np.sin(psi)
+            normal[:, :nc, 0], normal[:, :nc, 1] = nx, ny
+            offset[:, :nc] = nx * centre[..., 0] + ny * centre[..., 1] + self._r + inflation
+        if self.boxes:
+            self._box_cuts(p, float(inflation), normal[:, nc:], offset[:, nc:], clearance[:, nc:])
+        return normal, offset, clearance
+
+    def _box_cuts(
+        self, p: Array, inflation: float, normal: Array, offset: Array, clearance: Array
+    ) -> None:
+        """Fill the boxes' cuts (views of the outputs of :meth:`cuts`), tangent at the nearest
+        surface point: ``n' p >= n' q + inflation`` with ``n' q = n' p - clearance``."""
+        b = self._b
+        px, py = p[:, 0:1], p[:, 1:2]
+        dx = px - np.minimum(np.maximum(px, b[:, 0]), b[:, 2])
+        dy = py - np.minimum(np.maximum(py, b[:, 1]), b[:, 3])
+        dist = np.hypot(dx, dy)
+        if (dist < 1e-12).any():  # a point inside a box: leave through its nearest face
+            surface, n, clearance[:] = self._box_part(p)
+            normal[:] = n
+            offset[:] = np.einsum("pnd,pnd->pn", n, surface) + inflation
+            return
+        nx, ny = dx / dist, dy / dist
+        normal[..., 0], normal[..., 1] = nx, ny
+        offset[:] = nx * px + ny * py - dist + inflation
+        clearance[:] = dist
 
     def _centres(self, t: Array) -> Array:
         c = self._c
         return np.asarray(c[None, :, 0:2] + c[None, :, 2:4] * (t[:, None, None] - c[None, :, 4:5]))
 
-    def _turn_towards_side(
+    def _disc_normal_angles(
         self,
         p: Array,
-        direction: Array,
-        centre: Array,
+        h: Array,
+        t: Array,
         position: Array,
         inflation: float,
-        radial: Array,
-        clearance: Array,
         arena: tuple[float, float, float, float] | None,
-    ) -> Array:
-        grown = self._r[None, :] + inflation
-        side = self._passing_side(p, direction, centre, clearance, grown, arena)
-        rel0 = position[None, None, :] - centre
-        d0 = np.hypot(rel0[..., 0], rel0[..., 1])
-        phi0 = np.arctan2(rel0[..., 1], rel0[..., 0])
-        reach = np.arccos(np.minimum(grown / np.maximum(d0, 1e-12), 1.0))
-        phi = np.arctan2(radial[..., 1], radial[..., 0])
-        rel = side[None, :] * _wrap(phi - phi0)
+        turn: bool,
+    ) -> tuple[Array, Array, Array]:
+        """Angles (P, nc) of the disc cuts' normals, the clearances (P, nc) of the nominal
+        points, and the centres (P or 1, nc, 2) the cuts were taken at (see :meth:`cuts`)."""
+        centre = self._static_centres if self._static_centres is not None else self._centres(t)
+        rx = p[:, 0:1] - centre[..., 0]
+        ry = p[:, 1:2] - centre[..., 1]
+        dist = np.hypot(rx, ry)
+        clear = dist - self._r
+        phi = np.arctan2(ry, rx)
+        at_centre = dist < 1e-9
+        if at_centre.any():  # no radial direction: the normal to the nominal heading, leftwards
+            phi = np.where(at_centre, h[:, None] + 0.5 * np.pi, phi)
+        if not turn:
+            return phi, clear, centre
+        grown = self._r + inflation
+        side = self._passing_side(p, h, centre, clear, grown, arena)
+        ex = position[0] - centre[..., 0]
+        ey = position[1] - centre[..., 1]
+        phi0 = np.arctan2(ey, ex)
+        reach = np.arccos(np.minimum(grown / np.maximum(np.hypot(ex, ey), 1e-12), 1.0))
+        rel = side * _wrap(phi - phi0)
         # A nominal point inside the grown disc says little about where to pass: use the tangent.
-        turn = (rel < reach) | (clearance < inflation)
-        if not turn.any():
-            return radial
-        psi = np.where(turn, phi0 + side[None, :] * reach, phi)
-        return np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+        turned = (rel < reach) | (clear < inflation)
+        return np.where(turned, phi0 + side * reach, phi), clear, centre
 
     def _passing_side(
         self,
         p: Array,
-        direction: Array,
+        h: Array,
         centre: Array,
         clearance: Array,
         grown: Array,
@@ -359,17 +392,18 @@ class ObstacleSet:
         Read off the nominal trajectory where it comes closest; where it runs through the centre,
         take the side with more room from the other obstacles and the arena walls.
         """
-        nc = centre.shape[1]
+        nc = clearance.shape[1]
         k = np.argmin(clearance, axis=0)
         cols = np.arange(nc)
-        d = direction[k]
-        rel = p[k] - centre[k, cols]
-        cross = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0]
+        c = centre[0] if centre.shape[0] == 1 else centre[k, cols]
+        dx, dy = np.cos(h[k]), np.sin(h[k])
+        rx, ry = p[k, 0] - c[:, 0], p[k, 1] - c[:, 1]
+        cross = dx * ry - dy * rx
         side = -np.sign(cross)
-        tied = np.abs(cross) < 1e-3 * np.maximum(np.hypot(rel[:, 0], rel[:, 1]), 1e-9)
+        tied = np.abs(cross) < 1e-3 * np.maximum(np.hypot(rx, ry), 1e-9)
         for j in np.flatnonzero(tied):
-            lft = np.array([-d[j, 1], d[j, 0]])
-            cand = centre[k[j], j] + np.outer([1.0, -1.0], lft) * (grown[0, j] + 0.5)
+            lft = np.array([-dy[j], dx[j]])
+            cand = c[j] + np.outer([1.0, -1.0], lft) * (grown[j] + 0.5)
             room = self.clearance(cand, np.full(2, 0.0))
             room[:, j] = np.inf
             free = room.min(axis=1, initial=np.inf)
@@ -384,6 +418,8 @@ class ObstacleSet:
                 )
                 free = np.minimum(free, walls.min(axis=1))
             side[j] = -1.0 if free[0] >= free[1] else 1.0
+        if nc > 1:
+            _share_sides(side, c, grown, clearance[k, cols])
         return np.asarray(side, dtype=np.float64)
 
     def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
@@ -440,6 +476,37 @@ class ObstacleSet:
         q_in = p[:, None, :] + face_n * depth[..., None]
         surface = np.where(inside[..., None], q_in, q)
         return surface, n, np.where(inside, -depth, dist)
+
+
+def _share_sides(side: Array, centre: Array, grown: Array, clearance: Array) -> None:
+    """One passing side for discs the robot cannot pass between, in place.
+
+    Two discs whose grown radii overlap leave no gap for the robot: passing one on the left and
+    the other on the right would mean cuts that no position satisfies, and a robot that pushes
+    into both. Each such cluster takes the side of its member the nominal comes closest to.
+
+    Parameters
+    ----------
+    side : array (nc,)
+        Passing sides (+1, -1), changed in place.
+    centre : array (nc, 2)
+        Disc centres where the nominal passes closest.
+    grown : array (nc,)
+        Radii grown by the robot radius and margin, metres.
+    clearance : array (nc,)
+        The nominal's smallest clearance from each disc, metres.
+    """
+    gap = np.hypot(*(centre[:, None, :] - centre[None, :, :]).transpose(2, 0, 1))
+    touching = gap < grown[:, None] + grown[None, :]
+    if np.count_nonzero(touching) == len(side):  # only the diagonal: no cluster
+        return
+    from scipy.sparse.csgraph import connected_components
+
+    _, label = connected_components(touching, directed=False)
+    for cluster in np.unique(label):
+        members = np.flatnonzero(label == cluster)
+        if members.size > 1:
+            side[members] = side[members[np.argmin(clearance[members])]]
 
 
 def _wrap(a: Array) -> Array:

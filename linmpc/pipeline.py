@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,6 +42,8 @@ class Plan:
         Obstacles known to the planner (and to the controller).
     surprises : tuple of Circle
         Obstacles unknown to the planner, placed; each visible from its ``t0`` on.
+    plan_time_s : float
+        Wall time of :func:`plan` in seconds (rasterise, inflate, search, smooth).
     """
 
     scenario: Scenario
@@ -51,6 +54,7 @@ class Plan:
     reference: Reference
     known: tuple[Circle | Box, ...]
     surprises: tuple[Circle, ...]
+    plan_time_s: float = 0.0
 
     @property
     def path_length(self) -> float:
@@ -87,6 +91,7 @@ def plan(scenario: Scenario) -> Plan:
     PlanningError
         No path joins the start and the goal.
     """
+    started = time.perf_counter()
     grid = planners.OccupancyGrid.from_shapes(
         scenario.width,
         scenario.height,
@@ -162,6 +167,7 @@ def plan(scenario: Scenario) -> Plan:
         reference,
         (*scenario.obstacles, *scenario.rectangles, *scenario.map_boxes),
         surprises,
+        time.perf_counter() - started,
     )
 
 

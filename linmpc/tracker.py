@@ -241,10 +241,7 @@ class LTVTracker(RecedingHorizon):
         self.layout = lay = SparseLayout(N, M, cfg.weights(), cfg.dt)
         self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
         P, A = (lay.P, lay.A) if self.condenser is None else (self.condenser.P, self.condenser.A)
-        options = dict(cfg.solver_options)
-        if cfg.time_limit is not None and cfg.solver == "osqp":
-            options.setdefault("time_limit", cfg.time_limit)
-        self.backend = make_backend(cfg.solver, P, A.copy(), **options)
+        self.backend = make_backend(cfg.solver, P, A.copy(), **_backend_options(cfg))
         w = cfg.weights()
         self._q_state = np.vstack([np.tile(w.state, (N, 1)), w.terminal])
         self._r_input = np.asarray(w.input, dtype=float)
@@ -256,7 +253,15 @@ class LTVTracker(RecedingHorizon):
         self._a_data = np.empty(lay.A.nnz)
         # A view of the current values as a matrix, for the deviation shift A @ zbar.
         self._A_now = sparse.csc_matrix((self._a_data, lay.A.indices, lay.A.indptr), lay.A.shape)
+        # The nominal trajectory lives in zbar; bar_s and bar_u are views of it.
         self._zbar = np.zeros(lay.n)
+        self._bar_s = self._zbar[: lay.n_states].reshape(N + 1, 3)
+        self._bar_u = self._zbar[lay.u_start : lay.s_start].reshape(N, 2)
+        # The QP in deviations d = z - zbar: its linear cost and row bounds.
+        self._q_dev = np.empty(lay.n)
+        self._l_dev = np.empty(lay.m)
+        self._u_dev = np.empty(lay.m)
+        self._times = cfg.dt * np.arange(1, N + 1)
         lim = np.tile([cfg.v_max, cfg.w_max], N)
         self._l[lay.r_ubox], self._u[lay.r_ubox] = -lim, lim
         self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
@@ -267,11 +272,11 @@ class LTVTracker(RecedingHorizon):
     def reset(self) -> None:
         """Forget the previous plan, the warm start and the failure count."""
         super().reset()
-        self._z: Array | None = None
+        self._d: Array | None = None
         self._y: Array | None = None
 
     def _on_failure(self) -> None:
-        self._z = None
+        self._d = None
         self._y = None
 
     # ------------------------------------------------------------------------------------------
@@ -300,21 +305,19 @@ class LTVTracker(RecedingHorizon):
         """
         start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
         lay = self.layout
-        bar_s, bar_u = self._nominal(s, t, ref_s, ref_u)
-        self._fill_dynamics(s, bar_s, bar_u, ref_s, ref_u)
-        self._fill_obstacles(obs, s, bar_s, t)
+        follows = self._follows(t)
+        self._nominal(s, ref_s, ref_u, follows)
+        self._fill_dynamics(s, ref_s, ref_u)
+        self._fill_obstacles(obs, s, t)
         self._fill_cost(ref_s, ref_u)
         lay.a_data(out=self._a_data)
-        zbar = self._zbar
-        zbar[: lay.n_states] = bar_s.ravel()
-        zbar[lay.u_start : lay.s_start] = bar_u.ravel()
-        x0, y0 = self._warm_start()
-        res, z, ready = self._solve(zbar, x0, y0)
+        res, d, ready = self._solve(follows)
         plan, max_slack = None, 0.0
-        if z is not None:
+        if d is not None:
+            z = self._zbar + d
             states, inputs, slacks = lay.split(z)
             plan = (states.copy(), inputs.copy())
-            self._z = z
+            self._d = d
             y_ok = res.y is not None and res.y.shape == (lay.m,) and np.isfinite(res.y).all()
             self._y = res.y.copy() if y_ok and res.y is not None else None
             max_slack = float(slacks.max(initial=0.0))
@@ -328,24 +331,35 @@ class LTVTracker(RecedingHorizon):
             solve_time_s=res.solve_time_s,
             iterations=res.iterations,
             max_slack=max_slack,
+            error=res.error,
         )
 
-    def _solve(
-        self, zbar: Array, x0: Array | None, y0: Array | None
-    ) -> tuple[QPResult, Array | None, float]:
-        """Solve the filled QP for the deviation from the nominal ``zbar``.
+    def _solve(self, follows: bool) -> tuple[QPResult, Array | None, float]:
+        """Solve the filled QP for the deviation ``d`` from the nominal ``zbar``.
 
         The solver sees ``z = zbar + d`` with d as unknown: the values it works with are then
         deviations (centimetres, not the tens of metres of a position), which keeps its
         tolerances meaningful and first-order solvers well scaled.
 
-        Returns its result, the solution z if usable (else None), and the time the QP was ready.
+        The warm start is the previous step's deviation and duals, as they were, not shifted by
+        a stage. The nominal already is the previous plan shifted by one stage, so the shift is
+        taken care of; what is left to guess is the correction the new QP makes to its nominal,
+        and that correction (the plant against the Euler model, the Jacobians' speed floor, the
+        cuts that push the plan off its nominal) changes little from one step to the next. A
+        primal-dual pair taken from one QP also stays consistent with itself, which shifted
+        duals against a shifted primal are not. On the suite this takes OSQP from hundreds of
+        iterations a step to a handful (see :doc:`/benchmarks/realtime`).
+
+        Returns its result, the deviation d if usable (else None), and the time the QP was ready.
         """
         lay, cond = self.layout, self.condenser
-        q = self._q + lay.P @ zbar
+        zbar = self._zbar
+        np.add(self._q, lay.P @ zbar, out=self._q_dev)
         shift = self._A_now @ zbar
-        l, u = self._l - shift, self._u - shift
-        d0 = None if x0 is None else x0 - zbar
+        np.subtract(self._l, shift, out=self._l_dev)
+        np.subtract(self._u, shift, out=self._u_dev)
+        q, l, u = self._q_dev, self._l_dev, self._u_dev
+        d0, y0 = (self._d, self._y) if follows else (None, None)
         if cond is None:
             ready = time.perf_counter()
             res = self.backend.solve(q, self._a_data, l, u, d0, y0)
@@ -373,32 +387,34 @@ class LTVTracker(RecedingHorizon):
             and x.shape == (lay.n,)
             and bool(np.isfinite(x).all())
         )
-        return res, (zbar + x if usable and x is not None else None), ready
+        return res, (x.copy() if usable and x is not None else None), ready
 
     # Steps of one control step ------------------------------------------------------------------
-    def _nominal(self, s: Array, t: float, ref_s: Array, ref_u: Array) -> tuple[Array, Array]:
-        """Linearisation trajectory: the shifted previous plan, or the reference."""
-        if self.config.linearize == "reference" or not self._follows(t):
-            return ref_s, ref_u
+    def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
+        """Fill the linearisation trajectory: the shifted previous plan, or the reference."""
+        bar_s, bar_u = self._bar_s, self._bar_u
+        if self.config.linearize == "reference" or not follows:
+            bar_s[:] = ref_s
+            bar_u[:] = ref_u
+            return
         assert self._plan is not None
         prev_s, prev_u = self._plan
-        bar_s = np.vstack([prev_s[1:], ref_s[-1:]])
-        bar_u = np.vstack([prev_u[1:], ref_u[-1:]])
+        bar_s[:-1] = prev_s[1:]
+        bar_s[-1] = ref_s[-1]
         bar_s[0] = s
-        return bar_s, bar_u
+        bar_u[:-1] = prev_u[1:]
+        bar_u[-1] = ref_u[-1]
 
-    def _fill_dynamics(
-        self, s: Array, bar_s: Array, bar_u: Array, ref_s: Array, ref_u: Array
-    ) -> None:
+    def _fill_dynamics(self, s: Array, ref_s: Array, ref_u: Array) -> None:
         cfg, lay = self.config, self.layout
         dt = cfg.dt
-        th = bar_s[:-1, 2]
-        v = bar_u[:, 0]
+        th = self._bar_s[:-1, 2]
+        v = self._bar_u[:, 0]
         # Around v = 0 the heading has no effect on position and the model loses steering. Floor
         # |v| at the speed the reference, or the distance still to cover, asks for.
-        catch_up = float(np.hypot(*(s[:2] - ref_s[0, :2]))) / (cfg.horizon * dt)
+        catch_up = math.hypot(s[0] - ref_s[0, 0], s[1] - ref_s[0, 1]) / (cfg.horizon * dt)
         floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_u[:, 0]), catch_up))
-        vj = np.where(np.abs(v) < floor, np.where(v < 0, -floor, floor), v)
+        vj = np.where(np.abs(v) < floor, np.copysign(floor, v), v)
         c, sn = np.cos(th), np.sin(th)
         a02 = -dt * vj * sn
         a12 = dt * vj * c
@@ -415,7 +431,7 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_init] = s
         self._u[lay.r_init] = s
 
-    def _fill_obstacles(self, obs: ObstacleSet, s: Array, bar_s: Array, t: float) -> None:
+    def _fill_obstacles(self, obs: ObstacleSet, s: Array, t: float) -> None:
         cfg, lay = self.config, self.layout
         N, M = cfg.horizon, cfg.obstacle_slots
         if M == 0:
@@ -424,13 +440,14 @@ class LTVTracker(RecedingHorizon):
         lo = self._l[lay.r_obs].reshape(N, M)
         vals[..., :2] = 0.0
         lo[:] = -np.inf
-        times = t + cfg.dt * np.arange(1, N + 1)
-        obs = obs.near(bar_s[1:, :2], times, cfg.reach)
+        points = self._bar_s[1:, :2]
+        times = t + self._times
+        obs = obs.near(points, times, cfg.reach)
         if len(obs) == 0:
             return
         normal, offset, clearance = obs.cuts(
-            bar_s[1:, :2],
-            bar_s[1:, 2],
+            points,
+            self._bar_s[1:, 2],
             times,
             s[:2],
             cfg.robot_radius + cfg.obstacle_margin,
@@ -468,33 +485,10 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_pbox] = lo.ravel()
         self._u[lay.r_pbox] = hi.ravel()
 
-    def _warm_start(self) -> tuple[Array | None, Array | None]:
-        """The previous solution shifted by one stage (the last stage repeated)."""
-        if self._z is None:
-            return None, None
-        lay = self.layout
-        x0 = np.empty_like(self._z)
-        _shift(self._z[: lay.n_states], x0[: lay.n_states], 3)
-        _shift(self._z[lay.u_start : lay.s_start], x0[lay.u_start : lay.s_start], 2)
-        _shift(self._z[lay.s_start :], x0[lay.s_start :], lay.M + 1)
-        if self._y is None:
-            return x0, None
-        y0 = np.empty_like(self._y)
-        y0[lay.r_init] = self._y[lay.r_init]
-        for rows, width in (
-            (lay.r_dyn, 3),
-            (lay.r_ubox, 2),
-            (lay.r_pbox, 4),
-            (lay.r_sbox, lay.M + 1),
-            (lay.r_obs, max(lay.M, 1)),
-        ):
-            _shift(self._y[rows], y0[rows], width)
-        return x0, y0
 
-
-def _shift(src: Array, dst: Array, width: int) -> None:
-    """Copy stage blocks of ``width`` one stage earlier, repeating the last block."""
-    if src.size == 0:
-        return
-    dst[:-width] = src[width:]
-    dst[-width:] = src[-width:]
+def _backend_options(cfg: MPCConfig) -> dict[str, Any]:
+    """The solver settings of ``cfg``, with its time limit for a solver that can keep one."""
+    options = dict(cfg.solver_options)
+    if cfg.time_limit is not None:
+        options.setdefault("time_limit", cfg.time_limit)
+    return options

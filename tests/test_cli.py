@@ -65,8 +65,11 @@ def test_run_writes_complete_deterministic_json(tmp_path, capsys):
     a, b = results
     assert list(a) == list(RESULT_KEYS)
     for key in TIMING_KEYS:
-        assert set(a[key]) == {"median", "p95", "max"}
+        if key.endswith("_ms"):
+            assert set(a[key]) == {"median", "p95", "max"}
         a.pop(key), b.pop(key)
+    assert a["termination"] == "reached" and a["replans"] == 0 and a["errors"] == {}
+    assert len(a["final_state"]) == 3 and "numpy" in a["versions"]
     assert a == b
     assert a["reached_goal"] is True
     assert a["collisions"] == 0

@@ -13,10 +13,11 @@ import warnings
 from importlib import metadata
 from typing import Any
 
+import numpy as np
 from scipy import sparse
 
 from linmpc.errors import ConfigError, SolverNotFound
-from linmpc.solvers.base import STATUSES, BackendFactory, QPBackend, QPResult
+from linmpc.solvers.base import STATUSES, BackendFactory, QPBackend, QPResult, describe
 from linmpc.solvers.function import from_function
 
 ENTRY_POINT_GROUP = "linmpc.solvers"
@@ -193,9 +194,34 @@ def make_backend(
         Cost Hessian (both triangles) and constraint pattern.
     **options
         Solver settings passed to the backend.
+
+    Raises
+    ------
+    SolverNotFound
+        The name is unknown or its solver is not installed.
+    ConfigError
+        The solver rejects one of ``options`` (an unknown setting or a bad value), or was
+        given a ``time_limit`` it cannot keep.
     """
     factory, extra = resolve(name)
-    return factory(P, A, **extra, **options)
+    backend = factory(P, A, **extra, **options)
+    if options:
+        _check_options(name, factory(_ONE, _ONE.copy(), **extra, **options), options)
+    return backend
+
+
+_ONE = sparse.csc_matrix(np.ones((1, 1)))
+
+
+def _check_options(name: str, probe: QPBackend, options: dict[str, Any]) -> None:
+    """Solve a one-variable QP with ``probe``: a setting the solver rejects (an unknown name, a
+    bad value) then fails when the tracker is built, not at every step of the run."""
+    try:
+        probe._solve(np.zeros(1), np.ones(1), -np.ones(1), np.ones(1), None, None, None)
+    except Exception as exc:
+        raise ConfigError(
+            f"solver {name!r} rejects solver_options {options!r}: {describe(exc)}"
+        ) from None
 
 
 __all__ = [

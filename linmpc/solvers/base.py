@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
+from linmpc.errors import ConfigError
+
 Array = NDArray[np.float64]
 
 SOLVED = "solved"
@@ -48,6 +50,9 @@ class QPResult:
         wall time of the call otherwise).
     wall_time_s : float
         Wall time of the whole backend call in seconds, conversions included.
+    error : str or None
+        Why the solve failed when the backend raised or returned something unusable (the
+        exception's type and message); None otherwise.
     """
 
     x: Array | None
@@ -56,6 +61,7 @@ class QPResult:
     iterations: int | None
     solve_time_s: float
     wall_time_s: float
+    error: str | None = None
 
 
 @dataclass
@@ -88,6 +94,9 @@ class QPBackend(abc.ABC):
     controller: timing, a solver exception turned into the "failed" status, a non-finite point
     refused, and an "inaccurate" point that violates its rows refused.
 
+    A backend states what it can do as class attributes, which the tracker reads instead of
+    testing solver names: :attr:`warm_start`, :attr:`time_limit` and :attr:`dense`.
+
     Parameters
     ----------
     P : scipy.sparse.csc_matrix (n, n)
@@ -95,14 +104,33 @@ class QPBackend(abc.ABC):
     A : scipy.sparse.csc_matrix (m, n)
         The constraint matrix; its pattern is fixed, its values change through ``solve``.
     **options
-        Solver settings (tolerances, iteration limits, ``time_limit`` in seconds).
+        Solver settings (tolerances, iteration limits, ``time_limit`` in seconds where
+        :attr:`time_limit` is true).
+
+    Raises
+    ------
+    ConfigError
+        ``time_limit`` was given to a backend that cannot keep one.
     """
 
     name: str = "abstract"
+    warm_start: bool = False
+    """Whether ``solve`` uses the primal and dual guesses ``x0``, ``y0``."""
+    time_limit: bool = False
+    """Whether the solver stops itself at a ``time_limit`` option (seconds)."""
+    time_limit_reason: str = "it has no setting that stops it at a deadline"
+    """Why :attr:`time_limit` is false, for the error message."""
+    dense: bool = False
+    """Whether the solver works on dense matrices (then prefer ``formulation="condensed"``)."""
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         self.P = P
         self.A = A
+        if "time_limit" in options and not self.time_limit:
+            raise ConfigError(
+                f"solver {self.name!r} cannot keep time_limit={options['time_limit']!r}: "
+                f"{self.time_limit_reason}"
+            )
         self.options = options
 
     def _screen(self, status: str, x: Array | None, A_data: Array, l: Array, u: Array) -> str:
@@ -154,22 +182,25 @@ class QPBackend(abc.ABC):
         start = time.perf_counter()
         try:
             out = self._solve(q, A_data, l, u, x0, y0, P_data)
-        except Exception:  # a solver fault must not escape the control loop
+        except Exception as exc:  # a solver fault must not escape the control loop
             wall = time.perf_counter() - start
-            return QPResult(None, None, FAILED, None, wall, wall)
+            return QPResult(None, None, FAILED, None, wall, wall, describe(exc))
         wall = time.perf_counter() - start
-        status, x = out.status, out.x
+        status, x, error = out.status, out.x, None
         if status in (SOLVED, INACCURATE) and x is not None:
             x = np.asarray(x, dtype=float)
-            if x.shape != (self.P.shape[0],) or not np.isfinite(x).all():
+            if x.shape != (self.P.shape[0],):
                 status, x = FAILED, None
+                error = f"returned a solution of shape {np.shape(out.x)}, not ({self.P.shape[0]},)"
+            elif not np.isfinite(x).all():
+                status, x, error = FAILED, None, "returned a non-finite solution"
             else:
                 status = self._screen(status, x, A_data, l, u)
         if status not in (SOLVED, INACCURATE):
             x = None
         y = None if x is None or out.y is None else np.asarray(out.y, dtype=float)
         own = wall if out.solve_time_s is None else float(out.solve_time_s)
-        return QPResult(x, y, status, out.iterations, own, wall)
+        return QPResult(x, y, status, out.iterations, own, wall, error)
 
     @abc.abstractmethod
     def _solve(
@@ -183,6 +214,18 @@ class QPBackend(abc.ABC):
         P_data: Array | None,
     ) -> Outcome:
         """Run the solver on new values (the arguments of :meth:`solve`); may raise."""
+
+
+def describe(exc: BaseException) -> str:
+    """One line naming an exception: its type and its message.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception.
+    """
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 BackendFactory = Callable[..., QPBackend]

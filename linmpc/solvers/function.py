@@ -36,9 +36,9 @@ class FunctionBackend(QPBackend):
     def __init__(
         self, P: sparse.csc_matrix, A: sparse.csc_matrix, *, function: QPFunction, **options: Any
     ) -> None:
-        super().__init__(P, A, **options)
         self.function = function
         self.name = getattr(function, "__name__", "function")
+        super().__init__(P, A, **options)
 
     def _solve(
         self,

@@ -33,6 +33,9 @@ class QpsolversBackend(QPBackend):
     Rows of A with one non-zero become variable bounds, rows with l == u equalities and the rest
     one-sided inequalities, which is the form qpsolvers takes.
 
+    ``time_limit`` is refused: qpsolvers has no common deadline setting (pass a solver's own,
+    such as Clarabel's ``time_limit``, in ``solver_options``).
+
     Parameters
     ----------
     P, A : scipy.sparse.csc_matrix
@@ -43,19 +46,24 @@ class QpsolversBackend(QPBackend):
         Passed to the solver through qpsolvers.
     """
 
+    time_limit_reason = (
+        "qpsolvers has no common deadline setting; pass the solver's own, where it has one, "
+        "in solver_options"
+    )
+
     def __init__(
         self, P: sparse.csc_matrix, A: sparse.csc_matrix, *, solver: str, **options: Any
     ) -> None:
+        self.solver = solver
+        self.name = f"qpsolvers:{solver}"
         super().__init__(P, A, **options)
         try:
             import qpsolvers
         except ImportError as exc:  # pragma: no cover - core dependency
             raise MissingDependency("the generic backend needs qpsolvers") from exc
         self._qpsolvers = qpsolvers
-        self.solver = solver
-        self.name = f"qpsolvers:{solver}"
         # Dense-only solvers (quadprog, daqp) reject sparse matrices.
-        self._dense = solver not in getattr(qpsolvers, "sparse_solvers", [])
+        self.dense = solver not in getattr(qpsolvers, "sparse_solvers", [])
         self._split: RowSplit | None = None
 
     def _solve(
@@ -101,7 +109,7 @@ class QpsolversBackend(QPBackend):
         G: Any = sparse.vstack([C[up], -C[dn]], format="csc")
         h = np.concatenate([hi[up], -lo[dn]])
         P: Any = P_mat
-        if self._dense:
+        if self.dense:
             P, A_eq, G = P.toarray(), A_eq.toarray(), G.toarray()
         return self._qpsolvers.Problem(
             P,

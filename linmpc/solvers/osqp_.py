@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import osqp
 from scipy import sparse
 
@@ -19,15 +20,27 @@ from linmpc.solvers.base import (
 )
 
 DEFAULTS: dict[str, Any] = {
-    "eps_abs": 1e-5,
-    "eps_rel": 1e-5,
-    # Polishing recovers the active set's exact solution: it is what brings the first input
-    # within 1e-3 of a high-accuracy solve on hard, cold-started instances (tests/test_solvers).
-    "polishing": True,
+    # The tracker's QP is written in deviations from its nominal, in metres, radians and m/s,
+    # so it is scaled well as it stands. Ruiz equilibration would also be recomputed at every
+    # update of A's values (OSQP unscales and rescales the whole problem there), about half of
+    # OSQP's time on a warm-started step; without it an update touches only the KKT values.
+    "scaling": 0,
+    # Deviations of a few centimetres: 1e-4 is a tenth of a millimetre (and of a mm/s). Tighter
+    # tolerances change no closed-loop result on the suite and double the tail of the step time
+    # (docs/benchmarks/realtime.md).
+    "eps_abs": 1e-4,
+    "eps_rel": 1e-4,
+    # Polishing cost about a third of a warm-started step, failed on one step in ten near
+    # obstacles, and changed no closed-loop result.
+    "polishing": False,
     "check_termination": 5,
-    # Bounds a hard step (ADMM can crawl) to tens of milliseconds; the result is then reported
-    # "inaccurate" and used only if finite. Fewer iterations fail the accuracy test above.
-    "max_iter": 4000,
+    # Rho adapts on a fixed count of iterations, never on elapsed time, so that the same inputs
+    # give the same iterates however loaded the machine is.
+    "adaptive_rho": 1,
+    "adaptive_rho_interval": 50,
+    # A warm-started step takes tens of iterations; a step that needs more than this is a QP
+    # whose active set changed wholesale, and the fallback serves it better than a late answer.
+    "max_iter": 2000,
     "warm_starting": True,
     "verbose": False,
 }
@@ -44,13 +57,14 @@ _STATUS = {
     _S.OSQP_DUAL_INFEASIBLE: INFEASIBLE,
     _S.OSQP_DUAL_INFEASIBLE_INACCURATE: INFEASIBLE,
 }
+_INFTY = 1e30  # OSQP's own infinity; row bounds beyond it are clipped to it
 
 
 class OSQPBackend(QPBackend):
     """Native OSQP backend.
 
-    The first solve calls ``setup``; later ones call ``update(q, l, u, Ax)`` and
-    ``warm_start(x, y)`` on the same workspace.
+    The first solve calls ``setup``; later ones update the values of q, l, u and A in the same
+    workspace and warm-start it from ``x0``, ``y0``, or cold-start it when there are none.
 
     Parameters
     ----------
@@ -62,11 +76,17 @@ class OSQPBackend(QPBackend):
     """
 
     name = "osqp"
+    warm_start = True
+    time_limit = True
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         super().__init__(P, A, **{**DEFAULTS, **options})
         self._P_upper, self._P_pos = upper_map(P)
         self._solver: Any = None
+        self._l = np.empty(A.shape[0])
+        self._u = np.empty(A.shape[0])
+        self._zero_x = np.zeros(A.shape[1])
+        self._zero_y = np.zeros(A.shape[0])
 
     def _solve(
         self,
@@ -78,25 +98,33 @@ class OSQPBackend(QPBackend):
         y0: Array | None,
         P_data: Array | None,
     ) -> Outcome:
+        lo = np.maximum(l, -_INFTY, out=self._l)
+        hi = np.minimum(u, _INFTY, out=self._u)
         if self._solver is None:
             self.A.data[:] = A_data
             if P_data is not None:
                 self._P_upper.data[:] = P_data[self._P_pos]
             solver = osqp.OSQP()
-            solver.setup(self._P_upper, q, self.A, l, u, **self.options)
-            self._solver = solver
-        elif P_data is None:
-            self._solver.update(q=q, l=l, u=u, Ax=A_data)
+            solver.setup(self._P_upper, q, self.A, lo, hi, **self.options)
+            # The compiled workspace, called directly: the wrapper's update and solve copy the
+            # bounds and build a namespace of every info field on each call.
+            self._solver = solver._solver
         else:
-            self._solver.update(q=q, l=l, u=u, Ax=A_data, Px=P_data[self._P_pos])
+            self._solver.update_data_vec(q=q, l=lo, u=hi)
+            self._solver.update_data_mat(
+                P_x=None if P_data is None else P_data[self._P_pos], P_i=None, A_x=A_data, A_i=None
+            )
         if x0 is not None:
-            self._solver.warm_start(x=x0, y=y0)
-        res = self._solver.solve(raise_error=False)
-        info = res.info
+            self._solver.warm_start(x0, self._zero_y if y0 is None else y0)
+        else:
+            self._solver.warm_start(self._zero_x, self._zero_y)
+        self._solver.solve()
+        info = self._solver.info
+        sol = self._solver.solution
         return Outcome(
             _STATUS.get(info.status_val, FAILED),
-            res.x,
-            res.y,
+            sol.x.copy(),
+            sol.y.copy(),
             int(info.iter),
             float(info.solve_time + info.update_time),
         )

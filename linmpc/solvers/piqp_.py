@@ -56,10 +56,14 @@ class PIQPBackend(QPBackend):
         Cost Hessian (both triangles) and constraint pattern.
     **options
         PIQP settings (``eps_abs``, ``eps_rel``, ``max_iter``, ...); see :data:`DEFAULTS`.
-        ``time_limit`` (seconds) is not a PIQP setting and is not supported.
+        ``time_limit`` is refused: PIQP cannot be stopped at a deadline.
     """
 
     name = "piqp"
+    time_limit_reason = (
+        "PIQP has no setting that stops it at a deadline; its steps are bounded by max_iter "
+        "(an interior-point solve of the tracker's QP takes 10 to 25 iterations)"
+    )
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         super().__init__(P, A, **{**DEFAULTS, **options})
@@ -123,6 +127,6 @@ def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> PIQPB
     P, A : scipy.sparse.csc_matrix
         Cost Hessian (both triangles) and constraint pattern.
     **options
-        PIQP settings, and ``time_limit`` in seconds.
+        PIQP settings.
     """
     return PIQPBackend(P, A, **options)

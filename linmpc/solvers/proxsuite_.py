@@ -47,6 +47,10 @@ class ProxsuiteBackend(QPBackend):
     """
 
     name = "proxsuite"
+    warm_start = True
+    time_limit_reason = (
+        "ProxQP has no setting that stops it at a deadline; its steps are bounded by max_iter"
+    )
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         super().__init__(P, A, **{**DEFAULTS, **options})
@@ -102,6 +106,6 @@ def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> Proxs
     P, A : scipy.sparse.csc_matrix
         Cost Hessian (both triangles) and constraint pattern.
     **options
-        ProxQP settings, and ``time_limit`` in seconds.
+        ProxQP settings.
     """
     return ProxsuiteBackend(P, A, **options)
