@@ -20,6 +20,12 @@ from linmpc.errors import ConfigError
 Array = NDArray[np.float64]
 
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
+SIDE_HYSTERESIS = 0.5
+CROSSING_FRACTION = 0.3
+"""A moving disc whose velocity has more than this fraction across the nominal heading crosses
+the path, and is passed behind (see :meth:`ObstacleSet._passing_side`)."""
+"""Radians: how much longer the way round a disc on its remembered passing side may be than the
+other way before the side changes (see :meth:`ObstacleSet.cuts`)."""
 
 
 def _num(name: str, value: object) -> float:
@@ -148,6 +154,7 @@ class ObstacleSet:
         )
         self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
         self._subsets: dict[bytes, ObstacleSet] = {}
+        self._cluster_cache: dict[float, list[NDArray[np.intp]]] = {}
 
     def __len__(self) -> int:
         return len(self.circles) + len(self.boxes)
@@ -259,6 +266,7 @@ class ObstacleSet:
         arena: tuple[float, float, float, float] | None = None,
         *,
         turn: bool = True,
+        sides: Array | None = None,
     ) -> tuple[Array, Array, Array]:
         """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
 
@@ -286,6 +294,11 @@ class ObstacleSet:
             Used to choose the side with more room when the nominal runs through a disc's centre.
         turn : bool
             Turn disc cuts towards the passing side as described; False keeps the radial cuts.
+        sides : ndarray (number of discs,), optional
+            The passing side of each disc at the last step (+1, -1; 0 for none), updated in place
+            with the sides used now. A remembered side is kept until going round the disc that
+            way is clearly longer than the other way (by more than :data:`SIDE_HYSTERESIS`), so
+            the side of a disc the nominal runs close to does not flip from step to step.
 
         Returns
         -------
@@ -312,6 +325,7 @@ class ObstacleSet:
                 float(inflation),
                 arena,
                 turn,
+                sides,
             )
             nx, ny = np.cos(psi), np.sin(psi)
             normal[:, :nc, 0], normal[:, :nc, 1] = nx, ny
@@ -353,6 +367,7 @@ class ObstacleSet:
         inflation: float,
         arena: tuple[float, float, float, float] | None,
         turn: bool,
+        sides: Array | None,
     ) -> tuple[Array, Array, Array]:
         """Angles (P, nc) of the disc cuts' normals, the clearances (P, nc) of the nominal
         points, and the centres (P or 1, nc, 2) the cuts were taken at (see :meth:`cuts`)."""
@@ -368,10 +383,19 @@ class ObstacleSet:
         if not turn:
             return phi, clear, centre
         grown = self._r + inflation
-        side = self._passing_side(p, h, centre, clear, grown, arena)
+        side, k = self._passing_side(p, h, centre, clear, grown, arena)
         ex = position[0] - centre[..., 0]
         ey = position[1] - centre[..., 1]
         phi0 = np.arctan2(ey, ex)
+        if sides is not None and self._moving.size:
+            previous = np.zeros_like(sides)
+            previous[self._moving] = sides[self._moving]
+            _keep_sides(side, previous, phi0[0], phi[-1])
+        if len(side) > 1:
+            for members in self._clusters(centre, k, grown):
+                side[members] = side[members[np.argmin(clear[k[members], members])]]
+        if sides is not None:
+            sides[:] = side
         reach = np.arccos(np.minimum(grown / np.maximum(np.hypot(ex, ey), 1e-12), 1.0))
         rel = side * _wrap(phi - phi0)
         # A nominal point inside the grown disc says little about where to pass: use the tangent.
@@ -386,11 +410,13 @@ class ObstacleSet:
         clearance: Array,
         grown: Array,
         arena: tuple[float, float, float, float] | None,
-    ) -> Array:
-        """+1 to pass a disc turning counter-clockwise round it (on its right), -1 clockwise.
+    ) -> tuple[Array, NDArray[np.intp]]:
+        """+1 to pass a disc turning counter-clockwise round it (on its right), -1 clockwise,
+        and the stage at which the nominal comes closest to each disc.
 
         Read off the nominal trajectory where it comes closest; where it runs through the centre,
-        take the side with more room from the other obstacles and the arena walls.
+        take the side with more room from the other obstacles and the arena walls. A moving disc
+        that crosses the path is passed behind it.
         """
         nc = clearance.shape[1]
         k = np.argmin(clearance, axis=0)
@@ -418,9 +444,42 @@ class ObstacleSet:
                 )
                 free = np.minimum(free, walls.min(axis=1))
             side[j] = -1.0 if free[0] >= free[1] else 1.0
-        if nc > 1:
-            _share_sides(side, c, grown, clearance[k, cols])
-        return np.asarray(side, dtype=np.float64)
+        if self._moving.size:
+            # A disc that crosses the path is passed behind it: on the side it moves away from.
+            # Passing in front means racing it, and going round the side it moves to, chasing it.
+            vel = self._c[self._moving, 2:4]
+            mdx, mdy = dx[self._moving], dy[self._moving]
+            across = mdx * vel[:, 1] - mdy * vel[:, 0]
+            crossing = np.abs(across) > CROSSING_FRACTION * np.hypot(vel[:, 0], vel[:, 1])
+            side[self._moving[crossing]] = np.sign(across[crossing])
+        return np.asarray(side, dtype=np.float64), k
+
+    def _clusters(self, centre: Array, k: NDArray[np.intp], grown: Array) -> list[NDArray[np.intp]]:
+        """Groups of two or more discs the robot cannot pass between, which share one passing
+        side: their radii grown by ``grown - radius`` overlap (chains of them count as one group).
+
+        Passing one on the left and the other on the right would mean cuts no position meets,
+        and a robot that pushes into both. A set of static discs works them out once per
+        inflation; moving discs, from their centres at the stages ``k``.
+        """
+        key = float(grown[0] - self._r[0])
+        static = self._static_centres is not None
+        if static and key in self._cluster_cache:
+            return self._cluster_cache[key]
+        c = centre[0] if centre.shape[0] == 1 else centre[k, np.arange(len(k))]
+        gap = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
+        touching = gap < grown[:, None] + grown[None, :]
+        groups: list[NDArray[np.intp]] = []
+        if np.count_nonzero(touching) > len(k):  # more than the diagonal
+            from scipy.sparse.csgraph import connected_components
+
+            _, label = connected_components(touching, directed=False)
+            groups = [
+                g for g in (np.flatnonzero(label == i) for i in np.unique(label)) if g.size > 1
+            ]
+        if static:
+            self._cluster_cache[key] = groups
+        return groups
 
     def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
         """Clearance (P, n) in metres of each obstacle from each point; negative inside.
@@ -478,35 +537,25 @@ class ObstacleSet:
         return surface, n, np.where(inside, -depth, dist)
 
 
-def _share_sides(side: Array, centre: Array, grown: Array, clearance: Array) -> None:
-    """One passing side for discs the robot cannot pass between, in place.
-
-    Two discs whose grown radii overlap leave no gap for the robot: passing one on the left and
-    the other on the right would mean cuts that no position satisfies, and a robot that pushes
-    into both. Each such cluster takes the side of its member the nominal comes closest to.
+def _keep_sides(side: Array, previous: Array, robot: Array, end: Array) -> None:
+    """Keep each remembered passing side unless it is clearly the longer way round, in place.
 
     Parameters
     ----------
     side : array (nc,)
-        Passing sides (+1, -1), changed in place.
-    centre : array (nc, 2)
-        Disc centres where the nominal passes closest.
-    grown : array (nc,)
-        Radii grown by the robot radius and margin, metres.
-    clearance : array (nc,)
-        The nominal's smallest clearance from each disc, metres.
+        Sides read off the nominal now; changed in place.
+    previous : array (nc,)
+        Sides used at the last step (0: none).
+    robot : array (nc,)
+        Angle of the robot seen from each disc's centre, rad.
+    end : array (nc,)
+        Angle of the nominal's last stage seen from each centre, rad.
     """
-    gap = np.hypot(*(centre[:, None, :] - centre[None, :, :]).transpose(2, 0, 1))
-    touching = gap < grown[:, None] + grown[None, :]
-    if np.count_nonzero(touching) == len(side):  # only the diagonal: no cluster
-        return
-    from scipy.sparse.csgraph import connected_components
-
-    _, label = connected_components(touching, directed=False)
-    for cluster in np.unique(label):
-        members = np.flatnonzero(label == cluster)
-        if members.size > 1:
-            side[members] = side[members[np.argmin(clearance[members])]]
+    # The way round on the remembered side, from the robot to where the nominal ends: turning by
+    # ``previous`` (counter-clockwise for +1), in [0, 2 pi). The other way is 2 pi minus it.
+    travel = np.mod(previous * (end - robot), 2.0 * np.pi)
+    keep = (previous != 0) & (travel < np.pi + SIDE_HYSTERESIS)
+    side[keep] = previous[keep]
 
 
 def _wrap(a: Array) -> Array:

@@ -71,9 +71,27 @@ def test_tracker_stays_safe_and_recovers(kind):
     assert all(np.array_equal(r.control, [0.0, 0.0]) for r in log[9:15])
     assert statuses[15] == "solved" and fallbacks[15] is None
     assert log[-1].control[0] > 0.1  # moving again
+    errors = {r.error for r in log[5:15]}
+    assert all(r.error is None for r in log[:5] + log[15:])
+    assert errors == {EXPECTED_ERROR[kind]}
 
 
-def test_fault_counts_reach_the_result_json():
+EXPECTED_ERROR = {
+    "raise": "RuntimeError: solver crashed",
+    "nan": "returned a non-finite solution",
+    "shape": None,  # set below, once the size is known
+    "infeasible": None,  # the solver's own verdict: a status, not an error
+}
+
+
+@pytest.fixture(autouse=True)
+def _shape_message():
+    ref = Reference.from_path([[0, 0], [12, 0], [12, 6]], 0.1, start_heading=0.0)
+    n = LTVTracker(ref, max_fallbacks=4, v_max=1.5, w_max=0.6).layout.n
+    EXPECTED_ERROR["shape"] = f"returned a solution of shape ({n + 3},), not ({n},)"
+
+
+def test_fault_counts_reach_the_result_json(caplog):
     from linmpc.metrics import result
     from linmpc.pipeline import mpc_config, plan
     from linmpc.scenario import parse_scenario
@@ -89,10 +107,15 @@ def test_fault_counts_reach_the_result_json():
         }
     )
     p = plan(sc)
-    sim = simulate(p, LTVTracker(p.reference, mpc_config(sc, solver="faulty-test")))
+    with caplog.at_level("WARNING", logger="linmpc"):
+        sim = simulate(p, LTVTracker(p.reference, mpc_config(sc, solver="faulty-test")))
     res = result(sim, controller="ltv", solver="faulty-test", horizon=20)
     assert res["status_counts"]["failed"] == 2 and res["status_counts"]["shifted"] == 2
     assert res["reached_goal"] and res["limit_violation"] == 0.0
+    # Counted in the result, and logged once for the two failures with the same message.
+    assert res["errors"] == {"RuntimeError: solver crashed": 2}
+    logged = [r for r in caplog.records if r.name == "linmpc"]
+    assert len(logged) == 1 and "RuntimeError: solver crashed" in logged[0].getMessage()
 
 
 class Slow(QPBackend):

@@ -12,11 +12,13 @@ from linmpc.solvers import base, make_backend
 from linmpc.solvers.base import Outcome, QPBackend
 
 TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 400000, "polishing": True}
-# Stated agreement of the first input with the high-accuracy solve, at default settings, from a
-# cold start. OSQP's defaults (eps 1e-4, no polishing) are set for warm-started steps, where they
-# change no closed-loop result; cold, they leave the first input within 1e-2. (qpsolvers reports
+# Stated agreement of the first input with the high-accuracy solve, from a cold start. OSQP's
+# defaults (eps 1e-3, 400 iterations, no polishing) are chosen for warm-started steps, where they
+# change no closed-loop result (docs/benchmarks/realtime.md); a cold start with deeply violated
+# cuts needs a tighter relative tolerance and more iterations, given here. (qpsolvers reports
 # OSQP out of iterations as "not found", so qpsolvers:osqp is checked by the closed-loop tests.)
 TOLERANCE = {("osqp", "sparse"): 1e-2, ("osqp", "condensed"): 1e-2}
+COLD_OPTIONS = {"osqp": {"eps_rel": 1e-4, "max_iter": 10000}}
 DEFAULT_TOL = 1e-4
 AVAILABLE = [n for n in linmpc.available_solvers() if n != "testplugin"]
 GENERIC = ["qpsolvers:" + n for n in ("piqp", "clarabel") if n in AVAILABLE]
@@ -73,7 +75,12 @@ def test_first_input_matches_high_accuracy_solve(solver, formulation, reference_
     tol = TOLERANCE.get((solver, formulation), DEFAULT_TOL)
     for (ref, t, state, obs, N), u_ref in zip(CASES, reference_inputs, strict=True):
         tr = LTVTracker(
-            ref, solver=solver, horizon=N, arena=(0, 0, 60, 60), formulation=formulation
+            ref,
+            solver=solver,
+            horizon=N,
+            arena=(0, 0, 60, 60),
+            formulation=formulation,
+            solver_options=COLD_OPTIONS.get(solver, {}),
         )
         u, rec = tr.step(state, t, obs)
         assert rec.status in ("solved", "inaccurate"), (solver, rec.status)
@@ -122,7 +129,8 @@ def test_small_qp_solution(solver):
         np.array([-4.0, 2.0]), A.data.copy(), np.array([0.5, 0.0]), np.array([0.5, 1.0])
     )
     assert res.status == "solved"
-    np.testing.assert_allclose(res.x, [1.0, -0.5], atol=1e-4)
+    # OSQP stops at its default tolerance, 1e-3 (osqp_.DEFAULTS); the others solve to 1e-6.
+    np.testing.assert_allclose(res.x, [1.0, -0.5], atol=2e-3 if solver == "osqp" else 1e-4)
 
 
 class Infeasible(QPBackend):

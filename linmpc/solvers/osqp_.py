@@ -25,11 +25,11 @@ DEFAULTS: dict[str, Any] = {
     # update of A's values (OSQP unscales and rescales the whole problem there), about half of
     # OSQP's time on a warm-started step; without it an update touches only the KKT values.
     "scaling": 0,
-    # Deviations of a few centimetres: 1e-4 is a tenth of a millimetre (and of a mm/s). Tighter
-    # tolerances change no closed-loop result on the suite and double the tail of the step time
-    # (docs/benchmarks/realtime.md).
-    "eps_abs": 1e-4,
-    "eps_rel": 1e-4,
+    # The unknowns are deviations of centimetres from the nominal, so 1e-3 is a millimetre (and
+    # a mm/s). On the suite, 1e-4 changed no closed-loop result and tripled the steps that need
+    # more than 200 iterations (docs/benchmarks/realtime.md).
+    "eps_abs": 1e-3,
+    "eps_rel": 1e-3,
     # Polishing cost about a third of a warm-started step, failed on one step in ten near
     # obstacles, and changed no closed-loop result.
     "polishing": False,
@@ -38,9 +38,11 @@ DEFAULTS: dict[str, Any] = {
     # give the same iterates however loaded the machine is.
     "adaptive_rho": 1,
     "adaptive_rho_interval": 50,
-    # A warm-started step takes tens of iterations; a step that needs more than this is a QP
-    # whose active set changed wholesale, and the fallback serves it better than a late answer.
-    "max_iter": 2000,
+    # A warm-started step takes 10 to 20 iterations; one in two hundred on the suite needs more
+    # than this (a new obstacle, a changed active set), and then its last iterate, used when it
+    # meets its rows within 1e-2, or the fallback serves better than a late answer. Each 100
+    # iterations cost about 0.6 ms at N = 20.
+    "max_iter": 400,
     "warm_starting": True,
     "verbose": False,
 }

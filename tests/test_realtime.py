@@ -1,0 +1,146 @@
+"""The real-time tracker: its warm start, determinism under load, deadlines and option checks.
+
+The speed itself is measured by ``benchmarks/realtime.py``, not here: these tests check the
+mechanisms (what is passed to the solver, what is bit-identical, what is refused).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import linmpc
+from linmpc import Circle, ConfigError, LTVTracker, Reference, exact_step
+from linmpc.cli import scenario_dir
+from linmpc.pipeline import make_tracker, plan
+from linmpc.scenario import load_scenario
+from linmpc.sim import simulate
+
+NATIVE = [n for n in ("osqp", "piqp", "proxsuite") if n in linmpc.available_solvers()]
+
+
+def _scenario(name: str):
+    return plan(load_scenario(scenario_dir() / f"{name}.toml"))
+
+
+def test_warm_start_is_the_previous_deviation_and_duals_unshifted(monkeypatch):
+    ref = Reference.from_path([[0, 0], [8, 0], [8, 6]], 0.1, start_heading=0.0)
+    tracker = LTVTracker(ref, solver="osqp")
+    seen = []
+    solve = tracker.backend.solve
+
+    def spy(q, A_data, l, u, x0=None, y0=None, P_data=None):
+        res = solve(q, A_data, l, u, x0, y0, P_data)
+        seen.append((None if x0 is None else x0.copy(), None if y0 is None else y0.copy(), res))
+        return res
+
+    monkeypatch.setattr(tracker.backend, "solve", spy)
+    s, t = ref.states[0].copy(), 0.0
+    for _ in range(6):
+        u, _rec = tracker.step(s, t, [Circle(4.0, 0.4, 0.5)])
+        s, t = exact_step(s, u, 0.1), t + 0.1
+    assert seen[0][0] is None and seen[0][1] is None  # nothing to start from: cold
+    for (x0, y0, _), (_, _, prev) in zip(seen[1:], seen[:-1], strict=True):
+        np.testing.assert_array_equal(x0, prev.x)  # the deviation as it was, not shifted
+        np.testing.assert_array_equal(y0, prev.y)
+
+
+def test_warm_start_takes_far_fewer_iterations_than_a_cold_start():
+    p = _scenario("paper")
+
+    def iterations(warm: bool) -> np.ndarray:
+        tracker = make_tracker(p)
+        if not warm:
+            step = tracker.step
+
+            def cold(*args, **kwargs):
+                tracker._d, tracker._y = None, None
+                return step(*args, **kwargs)
+
+            tracker.step = cold  # type: ignore[method-assign]
+        run = simulate(p, tracker, max_time=40.0)
+        return np.array([r.iterations for r in run.records])
+
+    warm, cold = iterations(True), iterations(False)
+    assert np.median(warm) * 1.5 <= np.median(cold) and warm.mean() < cold.mean()
+
+
+def _burn(seconds: float) -> list[subprocess.Popen[bytes]]:
+    """One busy process per core, each ending by itself after ``seconds``."""
+    code = f"import time\nend = time.time() + {seconds}\nwhile time.time() < end: pass\n"
+    return [subprocess.Popen([sys.executable, "-c", code]) for _ in range(2)]
+
+
+def test_same_scenario_gives_bit_identical_runs_under_load():
+    p = _scenario("corridor_surprise")
+
+    def run():
+        sim = simulate(p, make_tracker(p), max_time=25.0)
+        records = [(r.status, r.iterations, r.fallback) for r in sim.records]
+        return sim.states, sim.controls, records
+
+    quiet = run()
+    burners = _burn(60.0)
+    try:
+        loaded = run()
+    finally:
+        for b in burners:
+            b.kill()
+            b.wait()
+    assert np.array_equal(quiet[0], loaded[0])
+    assert np.array_equal(quiet[1], loaded[1])
+    assert quiet[2] == loaded[2]
+
+
+def test_osqp_time_limit_bounds_a_hard_step_on_a_busy_machine():
+    ref = Reference.from_path([[0, 0], [10, 0], [10, 10]], 0.1, start_heading=0.0)
+    discs = [Circle(2.0 + 0.9 * i, 0.3 * (-1) ** i, 0.5) for i in range(8)]
+    # Tolerances no ADMM reaches: without the limit this step runs to max_iter (seconds).
+    hard = {"eps_abs": 1e-14, "eps_rel": 1e-14, "max_iter": 10**7}
+    limit = 0.005
+    tracker = LTVTracker(ref, horizon=40, time_limit=limit, solver_options=hard)
+    burners = _burn(20.0)
+    try:
+        _u, rec = tracker.step(ref.states[0] + [0.0, 0.2, 0.3], 0.0, discs)
+    finally:
+        for b in burners:
+            b.kill()
+            b.wait()
+    assert rec.status == "failed" and rec.fallback == "brake"
+    # The solver stopped itself near the limit: the step took milliseconds, not seconds.
+    assert rec.step_time_s < limit + 0.1
+
+
+@pytest.mark.parametrize(
+    "solver", [n for n in ("piqp", "proxsuite", "qpsolvers:osqp") if n.split(":")[-1] in NATIVE]
+)
+def test_time_limit_is_refused_where_it_cannot_be_kept(solver):
+    ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
+    with pytest.raises(ConfigError, match=r"cannot keep time_limit=0\.01: .*deadline"):
+        LTVTracker(ref, solver=solver, time_limit=0.01)
+
+
+GENERIC = ["qpsolvers:" + n for n in ("osqp", "clarabel") if n in linmpc.available_solvers()]
+
+
+@pytest.mark.parametrize("solver", NATIVE + GENERIC)
+def test_unknown_solver_option_is_refused_when_the_tracker_is_built(solver):
+    ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
+    with pytest.raises(ConfigError, match=rf"solver '{solver}' rejects solver_options .*bogus"):
+        LTVTracker(ref, solver=solver, solver_options={"bogus": 1})
+
+
+@pytest.mark.parametrize("solver", NATIVE)
+def test_bad_solver_option_value_is_refused(solver):
+    ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
+    with pytest.raises(ConfigError, match=f"solver '{solver}' rejects solver_options"):
+        LTVTracker(ref, solver=solver, solver_options={"max_iter": "many"})
+
+
+def test_valid_solver_options_are_accepted_and_used():
+    ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
+    tracker = LTVTracker(ref, solver="osqp", solver_options={"max_iter": 7})
+    assert tracker.backend.options["max_iter"] == 7
