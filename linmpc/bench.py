@@ -15,6 +15,7 @@ from typing import Any
 
 from linmpc.errors import ConfigError, LinmpcError
 from linmpc.metrics import result
+from linmpc.obstacles import Box
 from linmpc.pipeline import Plan, mpc_config, plan
 from linmpc.scenario import load_scenario
 from linmpc.sim import SimResult, simulate
@@ -90,7 +91,7 @@ def make_controller(p: Plan, spec: ControllerSpec, horizon: int | None = None) -
         from linmpc.nonlinear import NMPC
 
         cfg = mpc_config(p.scenario, horizon=horizon)
-        return NMPC(p.reference, cfg)
+        return NMPC(p.reference, cfg, boxes=any(isinstance(ob, Box) for ob in p.known))
     from linmpc.tracker import LTVTracker
 
     return LTVTracker(p.reference, mpc_config(p.scenario, solver=spec.solver, horizon=horizon))

@@ -36,7 +36,15 @@ IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.max_iter": 200,
     "ipopt.tol": 1e-6,
     "ipopt.warm_start_init_point": "yes",
-    "ipopt.mu_strategy": "adaptive",
+    # Started from the previous solution, the barrier need not start far from the boundary:
+    # a small fixed barrier and tight bound pushes keep the warm start where it is. Measured on
+    # the suite: 3 iterations a step instead of 6, the same closed-loop results
+    # (docs/benchmarks/realtime.md).
+    "ipopt.mu_strategy": "monotone",
+    "ipopt.mu_init": 1e-3,
+    "ipopt.warm_start_bound_push": 1e-6,
+    "ipopt.warm_start_mult_bound_push": 1e-6,
+    "ipopt.warm_start_slack_bound_push": 1e-6,
 }
 """Ipopt settings used unless overridden through ``solver_options``."""
 
@@ -71,12 +79,21 @@ class NMPC(RecedingHorizon):
     config : MPCConfig, optional
         The same settings as the LTV tracker's (``linearize``, ``formulation`` and ``solver`` do
         not apply; ``solver_options`` are Ipopt/nlpsol options).
+    boxes : bool
+        Build the NLP with box constraints from the start, for obstacles known to include
+        boxes (walls, map cells). Without them it starts with discs only and adds the box
+        constraints, once, at the first step that has a box in reach.
     **overrides
         Fields of :class:`MPCConfig` to change.
     """
 
     def __init__(
-        self, reference: Reference, config: MPCConfig | None = None, **overrides: Any
+        self,
+        reference: Reference,
+        config: MPCConfig | None = None,
+        *,
+        boxes: bool = False,
+        **overrides: Any,
     ) -> None:
         ca = _casadi()
         try:
@@ -93,7 +110,18 @@ class NMPC(RecedingHorizon):
             goal_reapproach=cfg.goal_reapproach,
         )
         self.config = cfg
+        self._ca = ca
+        self._box_slots = -1
+        self._build(cfg.obstacle_slots if boxes else 0)
+        self.reset()
+
+    def _build(self, box_slots: int) -> None:
+        """Build the NLP with ``box_slots`` box constraints per stage (the disc slots are
+        ``obstacle_slots``). Without boxes it is the paper's problem; their smooth distances
+        cost about half as much again per step (docs/benchmarks/realtime.md)."""
+        ca, cfg = self._ca, self.config
         N, M, dt = cfg.horizon, cfg.obstacle_slots, cfg.dt
+        MB = box_slots
         w = cfg.weights()
         X = ca.SX.sym("X", 3, N + 1)
         U = ca.SX.sym("U", 2, N)
@@ -102,7 +130,7 @@ class NMPC(RecedingHorizon):
         s0 = ca.SX.sym("s0", 3)
         u_prev = ca.SX.sym("u_prev", 2)
         O = ca.SX.sym("obs", 3, N * M)  # per stage and slot: centre x, y and the clearance r+r0
-        B = ca.SX.sym("box", 5, N * M)  # per stage and slot: centre, half sizes, clearance r
+        B = ca.SX.sym("box", 5, N * MB)  # per stage and slot: centre, half sizes, clearance r
         Q, Pt = ca.diag(ca.DM(w.state)), ca.diag(ca.DM(w.terminal))
         R, S = ca.diag(ca.DM(w.input)), ca.diag(ca.DM(w.rate))
         J = 0
@@ -126,8 +154,8 @@ class NMPC(RecedingHorizon):
             return ca.fmax(v, 0) + ca.log1p(ca.exp(-_SHARPNESS * ca.fabs(v))) / _SHARPNESS
 
         for k in range(1, N + 1):
-            for j in range(M):
-                b = B[:, (k - 1) * M + j]
+            for j in range(MB):
+                b = B[:, (k - 1) * MB + j]
                 ax = ca.sqrt((X[0, k] - b[0]) ** 2 + 1e-9) - b[2]
                 ay = ca.sqrt((X[1, k] - b[1]) ** 2 + 1e-9) - b[3]
                 g.append(ca.sqrt(softplus(ax) ** 2 + softplus(ay) ** 2 + 1e-12) - b[4])
@@ -147,8 +175,8 @@ class NMPC(RecedingHorizon):
             "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
         )
         n_eq = 3 * (N + 1)
-        self._lbg = np.r_[np.zeros(n_eq), np.zeros(2 * N * M)]
-        self._ubg = np.r_[np.zeros(n_eq), np.full(2 * N * M, np.inf)]
+        self._lbg = np.r_[np.zeros(n_eq), np.zeros(N * (M + MB))]
+        self._ubg = np.r_[np.zeros(n_eq), np.full(N * (M + MB), np.inf)]
         lbx = np.full((N + 1) * 3 + 2 * N, -np.inf)
         ubx = np.full_like(lbx, np.inf)
         if cfg.arena is not None:
@@ -162,12 +190,13 @@ class NMPC(RecedingHorizon):
         lbx[nu0 + 1 :: 2], ubx[nu0 + 1 :: 2] = -cfg.w_max, cfg.w_max
         self._lbx, self._ubx = lbx, ubx
         self._n_states = nu0
-        self.reset()
+        self._box_slots = MB
+        self._warm: dict[str, Array] | None = None
 
     def reset(self) -> None:
         """Forget the previous plan, the warm start and the failure count."""
         super().reset()
-        self._warm: dict[str, Array] | None = None
+        self._warm = None
 
     def _on_failure(self) -> None:
         self._warm = None
@@ -198,10 +227,10 @@ class NMPC(RecedingHorizon):
         start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
         cfg = self.config
         N = cfg.horizon
+        discs, boxes = self._obstacle_params(obs, ref_s, t)
         # A plant in a start outside the box must not make the NLP infeasible from the outset.
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[:3], ubx[:3] = s, s
-        discs, boxes = self._obstacle_params(obs, ref_s, t)
         params = np.concatenate(
             [
                 ref_s.T.ravel(order="F"),
@@ -263,17 +292,20 @@ class NMPC(RecedingHorizon):
         cfg = self.config
         N, M = cfg.horizon, cfg.obstacle_slots
         inflation = cfg.robot_radius + cfg.obstacle_margin
-        discs = np.zeros((3, N, M))
-        discs[0], discs[1] = _FAR, _FAR
-        boxes = np.zeros((5, N, M))
-        boxes[0], boxes[1], boxes[2], boxes[3] = _FAR, _FAR, 1.0, 1.0
         nominal = ref_s[1:, :2]
         if self._follows(t) and self._plan is not None:
             nominal = np.vstack([self._plan[0][2:, :2], self._plan[0][-1:, :2]])
         times = np.asarray(t + cfg.dt * np.arange(1, N + 1), dtype=np.float64)
         near = obs.near(nominal, times, cfg.reach)
+        if near.boxes and self._box_slots < M:
+            self._build(M)  # the first box in reach: from now on the NLP has box slots
+        MB = self._box_slots
+        discs = np.zeros((3, N, M))
+        discs[0], discs[1] = _FAR, _FAR
+        boxes = np.zeros((5, N, MB))
+        boxes[0], boxes[1], boxes[2], boxes[3] = _FAR, _FAR, 1.0, 1.0
         if len(near) == 0 or M == 0:
-            return discs.reshape(3, N * M), boxes.reshape(5, N * M)
+            return discs.reshape(3, N * M), boxes.reshape(5, N * MB)
         clear = near.clearance(nominal, times)
         nc = len(near.circles)
         if nc:
@@ -292,7 +324,7 @@ class NMPC(RecedingHorizon):
             boxes[2, :, :k] = 0.5 * (b[..., 2] - b[..., 0])
             boxes[3, :, :k] = 0.5 * (b[..., 3] - b[..., 1])
             boxes[4, :, :k] = inflation
-        return discs.reshape(3, N * M), boxes.reshape(5, N * M)
+        return discs.reshape(3, N * M), boxes.reshape(5, N * MB)
 
     def _initial_guess(
         self, s: Array, ref_s: Array, ref_u: Array, t: float
