@@ -10,10 +10,12 @@ from __future__ import annotations
 import os
 import platform
 import sys
+import time
 from collections.abc import Sequence
 from datetime import date
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
@@ -55,3 +57,23 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> s
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+class OutOfTime(Exception):
+    """A run went over its wall-clock budget."""
+
+
+class Budgeted:
+    """Wraps a controller, keeps its records, and stops the run past a wall-clock budget."""
+
+    def __init__(self, inner: Any, budget_s: float) -> None:
+        self.inner, self.records = inner, []
+        self.deadline = time.perf_counter() + budget_s
+        self.config = inner.config
+
+    def step(self, state, t, obstacles=()):  # type: ignore[no-untyped-def]
+        if time.perf_counter() > self.deadline:
+            raise OutOfTime
+        u, rec = self.inner.step(state, t, obstacles)
+        self.records.append(rec)
+        return u, rec

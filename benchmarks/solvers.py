@@ -19,11 +19,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
-from _common import machine_note, markdown_table  # first: see _common
+from _common import Budgeted, OutOfTime, machine_note, markdown_table  # first: see _common
 
 import linmpc
 from linmpc.cli import paper_scenario_path
@@ -33,26 +32,6 @@ from linmpc.sim import simulate
 from linmpc.solvers import is_native
 
 DENSE_ONLY = {"daqp", "quadprog"}
-
-
-class OutOfTime(Exception):
-    """A run went over its wall-clock budget."""
-
-
-class Budgeted:
-    """Wraps a controller, keeps its records, and stops the run past a wall-clock budget."""
-
-    def __init__(self, inner: object, budget_s: float) -> None:
-        self.inner, self.records = inner, []
-        self.deadline = time.perf_counter() + budget_s
-        self.config = inner.config  # type: ignore[attr-defined]
-
-    def step(self, state, t, obstacles=()):  # type: ignore[no-untyped-def]
-        if time.perf_counter() > self.deadline:
-            raise OutOfTime
-        u, rec = self.inner.step(state, t, obstacles)  # type: ignore[attr-defined]
-        self.records.append(rec)
-        return u, rec
 
 
 def run(

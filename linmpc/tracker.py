@@ -202,6 +202,46 @@ class MPCConfig:
         )
 
 
+@dataclass(frozen=True)
+class QPSnapshot:
+    """The QP of one tracker step, as handed to the solver (see :meth:`LTVTracker.last_qp`).
+
+    In the deviations ``d = z - zbar`` from the nominal: ``min 1/2 d'Pd + q'd`` subject to
+    ``l <= A d <= u``, with the layout of :class:`~linmpc.qp.layout.SparseLayout`.
+
+    Attributes
+    ----------
+    P, A : scipy.sparse.csc_matrix
+        Cost Hessian (both triangles) and constraint matrix with this step's values.
+    q, l, u : ndarray
+        Linear cost and row bounds.
+    zbar : ndarray
+        The nominal decision vector the deviations are taken from.
+    u_start : int
+        Column of the first input, ``v_0``.
+    """
+
+    P: sparse.csc_matrix
+    q: Array
+    A: sparse.csc_matrix
+    l: Array
+    u: Array
+    zbar: Array
+    u_start: int
+
+    def first_input(self, d: Array) -> Array:
+        """The input ``(v_0, w_0)`` of a solution ``d`` of this QP, in m/s and rad/s.
+
+        Parameters
+        ----------
+        d : array (n,)
+            A solution in deviations.
+        """
+        return np.asarray(
+            self.zbar[self.u_start : self.u_start + 2] + d[self.u_start : self.u_start + 2]
+        )
+
+
 class LTVTracker(RecedingHorizon):
     """Linear time-varying MPC that tracks a :class:`~linmpc.reference.Reference`.
 
@@ -268,6 +308,21 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
         self._set_box()
         self.reset()
+
+    def last_qp(self) -> QPSnapshot:
+        """A copy of the QP the last :meth:`step` handed to the solver (sparse form, whatever
+        the formulation), to inspect it or solve it again with another solver."""
+        lay = self.layout
+        A = sparse.csc_matrix((self._a_data.copy(), lay.A.indices, lay.A.indptr), lay.A.shape)
+        return QPSnapshot(
+            lay.P.copy(),
+            self._q_dev.copy(),
+            A,
+            self._l_dev.copy(),
+            self._u_dev.copy(),
+            self._zbar.copy(),
+            lay.u_start,
+        )
 
     def reset(self) -> None:
         """Forget the previous plan, the warm start and the failure count."""

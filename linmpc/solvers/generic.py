@@ -128,8 +128,10 @@ def factory(
 ) -> QpsolversBackend:
     """Build a :class:`QpsolversBackend` for the qpsolvers name ``solver``.
 
-    OSQP through qpsolvers gets the native backend's tolerances, so that ``qpsolvers:osqp``
-    and ``osqp`` solve to the same accuracy and compare like for like.
+    OSQP through qpsolvers gets the native backend's settings, so that ``qpsolvers:osqp`` and
+    ``osqp`` solve to the same accuracy and compare like for like, but for the iteration cap:
+    qpsolvers passes on a primal guess only, so each solve starts without the duals that make
+    the native backend's warm start cheap, and needs up to ten times the iterations.
 
     Parameters
     ----------
@@ -143,7 +145,8 @@ def factory(
     if solver == "osqp":
         from linmpc.solvers.osqp_ import DEFAULTS
 
-        options = {**{k: v for k, v in DEFAULTS.items() if k != "warm_starting"}, **options}
+        generic = {k: v for k, v in DEFAULTS.items() if k != "warm_starting"}
+        options = {**generic, "max_iter": 10 * DEFAULTS["max_iter"], **options}
     return QpsolversBackend(P, A, solver=solver, **options)
 
 

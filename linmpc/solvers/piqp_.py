@@ -27,6 +27,10 @@ from linmpc.solvers.split import RowSplit
 DEFAULTS: dict[str, Any] = {
     "eps_abs": 1e-6,
     "eps_rel": 1e-6,
+    # The tracker's QP is in deviations from its nominal and scaled well as it stands; PIQP's
+    # Ruiz preconditioner, redone at every update, cost it 25 iterations a step instead of 16
+    # on the suite (docs/benchmarks/realtime.md).
+    "preconditioner_iter": 0,
     "max_iter": 100,
     "verbose": False,
     "compute_timings": True,

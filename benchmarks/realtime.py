@@ -1,0 +1,328 @@
+"""Real-time behaviour of the LTV tracker on the whole suite: step-time tails, deadlines, quality.
+
+Every scenario of ``examples/scenarios`` runs in closed loop at each horizon N with each native
+solver and ``qpsolvers:<same solver>``, and with the CasADi/Ipopt NMPC (tuned, and with Ipopt's
+default barrier settings for comparison), one after another in the same process, so that the
+ratios compare runs made under the same conditions. The first step of a run (the solver's
+set-up) is left out of the timings. Writes ``docs/benchmarks/realtime.md``.
+
+    python benchmarks/realtime.py                      # N in {10, 20, 40, 80}
+    python benchmarks/realtime.py --horizons 20 --quick
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # see benchmarks/solvers.py
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from _common import Budgeted, OutOfTime, machine_note, markdown_table  # first: see _common
+
+import linmpc
+from linmpc.cli import scenario_dir
+from linmpc.metrics import tracking_errors
+from linmpc.nonlinear import NMPC
+from linmpc.obstacles import Box
+from linmpc.pipeline import Plan, make_tracker, mpc_config, plan
+from linmpc.scenario import load_scenario
+from linmpc.sim import simulate
+
+IPOPT_DEFAULTS = {
+    "ipopt.mu_strategy": "adaptive",
+    "ipopt.mu_init": 0.1,
+    "ipopt.warm_start_bound_push": 1e-3,
+    "ipopt.warm_start_mult_bound_push": 1e-3,
+    "ipopt.warm_start_slack_bound_push": 1e-3,
+}
+"""Ipopt's own values of the settings the NMPC tunes: the "before" of the NMPC's speed-up."""
+NMPC_TUNED, NMPC_DEFAULTS = "nmpc:ipopt", "nmpc:ipopt (Ipopt defaults)"
+
+
+def controller(p: Plan, label: str, N: int) -> Any:
+    """The controller called ``label`` for a planned scenario at horizon N."""
+    boxes = any(isinstance(ob, Box) for ob in p.known)
+    if label == NMPC_TUNED:
+        return NMPC(p.reference, mpc_config(p.scenario, horizon=N), boxes=boxes)
+    if label == NMPC_DEFAULTS:
+        cfg = mpc_config(p.scenario, horizon=N, solver_options=IPOPT_DEFAULTS)
+        return NMPC(p.reference, cfg, boxes=boxes)
+    return make_tracker(p, solver=label.removeprefix("ltv:"), horizon=N)
+
+
+def run(p: Plan, label: str, N: int, budget_s: float) -> dict[str, Any]:
+    """One closed-loop run: per-step arrays (first step left out) and the run's quality."""
+    ctrl = Budgeted(controller(p, label, N), budget_s)
+    complete = True
+    try:
+        sim = simulate(p, ctrl)
+        quality = {
+            "reached": bool(sim.reached_goal),
+            "collisions": int(sim.collisions),
+            "clearance": float(sim.min_clearance_m),
+            "rmse": float(np.sqrt(np.mean(tracking_errors(sim) ** 2))),
+            "energy": float(np.sum(sim.controls[:, 0] ** 2) * p.reference.dt),
+        }
+    except OutOfTime:
+        complete = False
+        quality = {"reached": False, "collisions": -1, "clearance": np.nan, "rmse": np.nan}
+        quality["energy"] = np.nan
+    rec = ctrl.records[1:]
+    ms = 1e3
+    return {
+        "complete": complete,
+        **quality,
+        "step": np.array([r.step_time_s for r in rec]) * ms,
+        "fill": np.array([r.fill_time_s for r in rec]) * ms,
+        "solve": np.array([r.solve_time_s for r in rec]) * ms,
+        "iterations": np.array([r.iterations or 0 for r in rec], dtype=float),
+        "status": [r.status for r in rec],
+        "errors": sum(r.error is not None for r in rec),
+        "dt_ms": p.reference.dt * ms,
+    }
+
+
+def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The suite's steps of one controller and horizon, pooled, with their summary numbers."""
+    step = np.concatenate([r["step"] for r in runs])
+    status = [s for r in runs for s in r["status"]]
+    n = max(len(status), 1)
+    return {
+        "median": float(np.median(step)),
+        "p95": float(np.percentile(step, 95)),
+        "p99": float(np.percentile(step, 99)),
+        "max": float(step.max()),
+        "fill": float(np.median(np.concatenate([r["fill"] for r in runs]))),
+        "solve": float(np.median(np.concatenate([r["solve"] for r in runs]))),
+        "iterations": float(np.median(np.concatenate([r["iterations"] for r in runs]))),
+        "inaccurate": 100.0 * status.count("inaccurate") / n,
+        "failed": 100.0 * sum(s in ("failed", "infeasible") for s in status) / n,
+        "misses": int(sum(int((r["step"] > r["dt_ms"]).sum()) for r in runs)),
+        "reached": sum(r["reached"] for r in runs),
+        "collisions": sum(max(r["collisions"], 0) for r in runs),
+        "complete": all(r["complete"] for r in runs),
+        "steps": len(status),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--horizons", default="10,20,40,80")
+    parser.add_argument("--solvers", default="osqp,piqp,proxsuite")
+    parser.add_argument("--budget", type=float, default=120.0, help="wall seconds per run")
+    parser.add_argument("--quick", action="store_true", help="no qpsolvers paths, no NMPC defaults")
+    parser.add_argument("--scenarios", default="", help="comma-separated names (default: all)")
+    parser.add_argument("--out", default="docs/benchmarks/realtime.md")
+    args = parser.parse_args()
+    horizons = [int(h) for h in args.horizons.split(",")]
+    natives = [s for s in args.solvers.split(",") if s in linmpc.available_solvers()]
+    labels = [f"ltv:{s}" for s in natives]
+    if not args.quick:
+        labels += [f"ltv:qpsolvers:{s}" for s in natives]
+    labels += [NMPC_TUNED] + ([] if args.quick else [NMPC_DEFAULTS])
+    scenarios = sorted(scenario_dir().glob("*.toml"))
+    if args.scenarios:
+        scenarios = [f for f in scenarios if f.stem in args.scenarios.split(",")]
+    plans = {f.stem: plan(load_scenario(f)) for f in scenarios}
+    runs: dict[tuple[str, int], dict[str, dict[str, Any]]] = defaultdict(dict)
+    for N in horizons:
+        for name, p in plans.items():
+            for label in labels:  # one after another: the ratios compare like conditions
+                r = run(p, label, N, args.budget)
+                runs[(label, N)][name] = r
+                print(
+                    f"N={N} {name} {label}: median {np.median(r['step']):.3f} ms, "
+                    f"max {r['step'].max():.2f} ms, reached {r['reached']}",
+                    flush=True,
+                )
+    text = report(runs, labels, horizons, list(plans), natives, args)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    print(f"wrote {out}")
+
+
+def report(
+    runs: dict[tuple[str, int], dict[str, dict[str, Any]]],
+    labels: list[str],
+    horizons: list[int],
+    names: list[str],
+    natives: list[str],
+    args: argparse.Namespace,
+) -> str:
+    """The markdown page."""
+    summary = {key: pooled(list(by.values())) for key, by in runs.items()}
+    nmpc = {N: runs[(NMPC_TUNED, N)] for N in horizons}
+
+    def speedups(label: str, N: int) -> list[float]:
+        return [
+            float(np.median(nmpc[N][n]["step"]) / np.median(runs[(label, N)][n]["step"]))
+            for n in names
+        ]
+
+    rows = []
+    for N in horizons:
+        for label in labels:
+            s = summary[(label, N)]
+            sp = speedups(label, N) if label.startswith("ltv") else []
+            rows.append(
+                [
+                    N,
+                    label,
+                    s["median"],
+                    s["p95"],
+                    s["p99"],
+                    s["max"],
+                    s["fill"],
+                    s["solve"],
+                    s["iterations"],
+                    f"{s['inaccurate']:.2f}",
+                    f"{s['failed']:.2f}",
+                    s["misses"],
+                    f"{min(sp):.1f}x / {np.median(sp):.1f}x" if sp else "",
+                    f"{s['reached']}/{len(names)}",
+                    s["collisions"],
+                ]
+            )
+    quality = []
+    for n in names:
+        for label in labels:
+            if (label, 20) not in runs:
+                continue
+            r = runs[(label, 20)][n]
+            quality.append(
+                [
+                    n,
+                    label,
+                    "yes" if r["reached"] else "no",
+                    r["collisions"],
+                    f"{r['clearance']:.3f}",
+                    f"{r['rmse']:.3f}",
+                    f"{r['energy']:.1f}",
+                    sum(s in ("failed", "infeasible") for s in r["status"]),
+                ]
+            )
+    targets = target_rows(summary, runs, speedups, horizons, natives, names)
+    return (
+        "\n\n".join(
+            [
+                "# Real-time behaviour of the LTV tracker",
+                "Generated by `python benchmarks/realtime.py`. Every scenario of "
+                "`examples/scenarios` in closed loop, each controller after the other in one "
+                "process; the first step of a run (the solver's set-up) is left out. Step "
+                "times in ms, pooled over the suite's steps. *fill* is the controller's work "
+                "before the solver is called (linearise, cut, fill the values); *solve* is the "
+                "solver's own reported time; *iters* the median iterations; *inacc.* and "
+                "*failed* are % of steps; *misses* are steps longer than dt (100 ms); "
+                "*vs NMPC* is the tuned NMPC's median step over the controller's, per scenario "
+                "at the same N: the smallest and the median over the suite.",
+                machine_note(
+                    ("numpy", "scipy", "osqp", "piqp", "proxsuite", "qpsolvers", "casadi")
+                ),
+                "## Targets",
+                markdown_table(["target", "measured", "met"], targets),
+                "## Every controller and horizon",
+                markdown_table(
+                    [
+                        "N",
+                        "controller",
+                        "median",
+                        "p95",
+                        "p99",
+                        "max",
+                        "fill",
+                        "solve",
+                        "iters",
+                        "inacc. %",
+                        "failed %",
+                        "misses",
+                        "vs NMPC (min / median)",
+                        "reached",
+                        "collisions",
+                    ],
+                    rows,
+                ),
+                "## Closed-loop quality at N = 20",
+                "Collisions are plant samples overlapping an obstacle; *failed* counts failed "
+                "or infeasible steps (each served by the fallback).",
+                markdown_table(
+                    [
+                        "scenario",
+                        "controller",
+                        "reached",
+                        "collisions",
+                        "min clearance m",
+                        "RMSE m",
+                        "energy",
+                        "failed steps",
+                    ],
+                    quality,
+                ),
+                f"Budget: a run taking more than {args.budget:g} s of wall time is stopped; "
+                + (
+                    "none was."
+                    if all(s["complete"] for s in summary.values())
+                    else "those stopped: "
+                    + ", ".join(
+                        f"{lab} at N = {N}" for (lab, N), s in summary.items() if not s["complete"]
+                    )
+                    + "."
+                ),
+            ]
+        )
+        + "\n"
+    )
+
+
+def target_rows(
+    summary: dict[tuple[str, int], dict[str, Any]],
+    runs: dict[tuple[str, int], dict[str, dict[str, Any]]],
+    speedups: Any,
+    horizons: list[int],
+    natives: list[str],
+    names: list[str],
+) -> list[list[object]]:
+    """The issue's targets, each with the value measured in this run."""
+    rows: list[list[object]] = []
+
+    def add(target: str, measured: str, met: bool) -> None:
+        rows.append([target, measured, "yes" if met else "**no**"])
+
+    if 20 in horizons and "osqp" in natives:
+        s = summary[("ltv:osqp", 20)]
+        add("osqp N = 20: median <= 0.25 ms", f"{s['median']:.3f} ms", s["median"] <= 0.25)
+        add("osqp N = 20: p99 <= 1.5 ms", f"{s['p99']:.2f} ms", s["p99"] <= 1.5)
+        add("osqp N = 20: max <= 10 ms", f"{s['max']:.2f} ms", s["max"] <= 10.0)
+        add("osqp N = 20: inaccurate <= 1 %", f"{s['inaccurate']:.2f} %", s["inaccurate"] <= 1)
+        ratio = s["median"] / s["solve"]
+        add("osqp N = 20: step / solver time <= 2", f"{ratio:.2f}", ratio <= 2.0)
+        sp = speedups("ltv:osqp", 20)
+        add("osqp vs NMPC, every scenario >= 15x", f"smallest {min(sp):.1f}x", min(sp) >= 15)
+        if ("ltv:qpsolvers:osqp", 20) in summary:
+            g = summary[("ltv:qpsolvers:osqp", 20)]["median"] / s["median"]
+            add("native osqp vs qpsolvers:osqp >= 5x", f"{g:.1f}x", g >= 5)
+        if (NMPC_DEFAULTS, 20) in summary:
+            t, d = summary[(NMPC_TUNED, 20)]["median"], summary[(NMPC_DEFAULTS, 20)]["median"]
+            add("NMPC N = 20 at about 2 ms", f"{t:.2f} ms (Ipopt defaults: {d:.2f} ms)", t <= 2.2)
+    if 20 in horizons and "piqp" in natives:
+        s = summary[("ltv:piqp", 20)]
+        add("piqp N = 20: median <= 0.5 ms", f"{s['median']:.3f} ms", s["median"] <= 0.5)
+    if 80 in horizons and 20 in horizons:
+        best = min(natives, key=lambda n: summary[(f"ltv:{n}", 80)]["median"])
+        m80, m20 = summary[(f"ltv:{best}", 80)]["median"], summary[(f"ltv:{best}", 20)]["median"]
+        add(
+            "best native at N = 80: median <= 1.5 ms, about linear in N",
+            f"{best}: {m80:.3f} ms, {m80 / m20:.1f}x its N = 20 median (linear: 4x)",
+            m80 <= 1.5 and m80 / m20 <= 5.0,
+        )
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""Every solver gives the same answer: on the QPs the suite records, and in closed loop.
+
+The QP of a step must be well defined, not merely solvable: solved tightly by an ADMM method
+(OSQP) and two interior-point methods (PIQP, Clarabel), its first input must agree within
+0.01 m/s and 0.01 rad/s. In closed loop every native backend and its ``qpsolvers:`` twin must
+reach every goal of the suite safely, with no failed step, and track as well as each other.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import linmpc
+from linmpc.cli import scenario_dir
+from linmpc.metrics import tracking_errors
+from linmpc.pipeline import make_tracker, plan
+from linmpc.scenario import load_scenario
+from linmpc.sim import simulate
+from linmpc.solvers import make_backend
+
+SUITE = sorted(p.stem for p in scenario_dir().glob("*.toml"))
+AVAILABLE = linmpc.available_solvers()
+EVERY = 25  # record one step in this many
+TIGHT = {
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 10**6, "polishing": True},
+    "piqp": {"eps_abs": 1e-9, "eps_rel": 1e-9},
+    "qpsolvers:clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
+}
+NATIVE = [n for n in ("osqp", "piqp", "proxsuite") if n in AVAILABLE]
+
+
+class Recorder:
+    """Runs the default tracker and keeps a copy of every ``EVERY``-th step's QP."""
+
+    def __init__(self, tracker: linmpc.LTVTracker) -> None:
+        self.tracker, self.config, self.qps = tracker, tracker.config, []
+
+    def step(self, state, t, obstacles=()):  # type: ignore[no-untyped-def]
+        u, rec = self.tracker.step(state, t, obstacles)
+        if len(self.qps) * EVERY <= round(t / self.config.dt):
+            self.qps.append(self.tracker.last_qp())
+        return u, rec
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    qps = []
+    for name in SUITE:
+        p = plan(load_scenario(scenario_dir() / f"{name}.toml"))
+        rec = Recorder(make_tracker(p))
+        simulate(p, rec)
+        qps += [(name, q) for q in rec.qps]
+    return qps
+
+
+@pytest.mark.skipif(
+    not {"piqp", "clarabel"} <= set(AVAILABLE), reason="needs piqp and clarabel installed"
+)
+def test_recorded_qps_have_one_first_input_whatever_the_solver(recorded):
+    assert len(recorded) > 100
+    worst = 0.0
+    for name, qp in recorded:
+        inputs = {}
+        for solver, options in TIGHT.items():
+            res = make_backend(solver, qp.P, qp.A, **options).solve(qp.q, qp.A.data, qp.l, qp.u)
+            assert res.status == "solved", (name, solver, res.status)
+            inputs[solver] = qp.first_input(res.x)
+        for a, b in itertools.combinations(inputs, 2):
+            gap = float(np.abs(inputs[a] - inputs[b]).max())
+            worst = max(worst, gap)
+            assert gap <= 0.01, (name, a, b, inputs)
+    print(f"largest first-input gap over {len(recorded)} QPs: {worst:.2e}")
+
+
+@pytest.fixture(scope="module")
+def closed_loop():
+    out: dict[tuple[str, str], dict[str, float]] = {}
+    for name in SUITE:
+        p = plan(load_scenario(scenario_dir() / f"{name}.toml"))
+        for solver in [*NATIVE, *(f"qpsolvers:{n}" for n in NATIVE)]:
+            sim = simulate(p, make_tracker(p, solver=solver))
+            out[(name, solver)] = {
+                "reached": float(sim.reached_goal),
+                "collisions": float(sim.collisions),
+                "clearance": float(sim.min_clearance_m),
+                "failed": float(sum(r.status in ("failed", "infeasible") for r in sim.records)),
+                "rmse": float(np.sqrt(np.mean(tracking_errors(sim) ** 2))),
+            }
+    return out
+
+
+@pytest.mark.parametrize("name", SUITE)
+def test_every_solver_reaches_safely_and_tracks_alike(closed_loop, name):
+    runs = {s: r for (n, s), r in closed_loop.items() if n == name}
+    for solver, r in runs.items():
+        assert r["reached"] == 1.0, (name, solver)
+        assert r["collisions"] == 0.0 and r["clearance"] >= 0.0, (name, solver, r)
+        assert r["failed"] == 0.0, (name, solver, r)
+    rmse = {s: r["rmse"] for s, r in runs.items()}
+    # Within 10 % of each other (a floor of 1 mm for the scenarios tracked to the millimetre).
+    low, high = min(rmse.values()), max(rmse.values())
+    assert high <= 1.1 * max(low, 1e-3), (name, rmse)
