@@ -27,6 +27,7 @@ from _common import Budgeted, OutOfTime, machine_note, markdown_table  # first: 
 
 import linmpc
 from linmpc.cli import scenario_dir
+from linmpc.errors import ConfigError
 from linmpc.metrics import tracking_errors
 from linmpc.nonlinear import NMPC
 from linmpc.obstacles import Box
@@ -43,6 +44,8 @@ IPOPT_DEFAULTS = {
 }
 """Ipopt's own values of the settings the NMPC tunes: the "before" of the NMPC's speed-up."""
 NMPC_TUNED, NMPC_DEFAULTS = "nmpc:ipopt", "nmpc:ipopt (Ipopt defaults)"
+REFUSED: dict[tuple[str, int], str] = {}
+"""Controllers that refused a horizon, and why."""
 
 
 def controller(p: Plan, label: str, N: int) -> Any:
@@ -56,9 +59,15 @@ def controller(p: Plan, label: str, N: int) -> Any:
     return make_tracker(p, solver=label.removeprefix("ltv:"), horizon=N)
 
 
-def run(p: Plan, label: str, N: int, budget_s: float) -> dict[str, Any]:
-    """One closed-loop run: per-step arrays (first step left out) and the run's quality."""
-    ctrl = Budgeted(controller(p, label, N), budget_s)
+def run(p: Plan, label: str, N: int, budget_s: float) -> dict[str, Any] | None:
+    """One closed-loop run: per-step arrays (first step left out) and the run's quality; None
+    when the controller refuses the horizon."""
+    try:
+        inner = controller(p, label, N)
+    except ConfigError as exc:
+        REFUSED[(label, N)] = str(exc)
+        return None
+    ctrl = Budgeted(inner, budget_s)
     complete = True
     try:
         sim = simulate(p, ctrl)
@@ -135,6 +144,9 @@ def main() -> None:
         for name, p in plans.items():
             for label in labels:  # one after another: the ratios compare like conditions
                 r = run(p, label, N, args.budget)
+                if r is None:
+                    print(f"N={N} {label}: refused", flush=True)
+                    continue
                 runs[(label, N)][name] = r
                 print(
                     f"N={N} {name} {label}: median {np.median(r['step']):.3f} ms, "
@@ -169,6 +181,8 @@ def report(
     rows = []
     for N in horizons:
         for label in labels:
+            if (label, N) not in summary:
+                continue
             s = summary[(label, N)]
             sp = speedups(label, N) if label.startswith("ltv") else []
             rows.append(
@@ -193,7 +207,7 @@ def report(
     quality = []
     for n in names:
         for label in labels:
-            if (label, 20) not in runs:
+            if n not in runs.get((label, 20), {}):
                 continue
             r = runs[(label, 20)][n]
             quality.append(
@@ -264,6 +278,12 @@ def report(
                     ],
                     quality,
                 ),
+                "Refused: "
+                + (
+                    "; ".join(f"{lab} at N = {N} ({why})" for (lab, N), why in REFUSED.items())
+                    if REFUSED
+                    else "none."
+                ),
                 f"Budget: a run taking more than {args.budget:g} s of wall time is stopped; "
                 + (
                     "none was."
@@ -314,7 +334,8 @@ def target_rows(
         s = summary[("ltv:piqp", 20)]
         add("piqp N = 20: median <= 0.5 ms", f"{s['median']:.3f} ms", s["median"] <= 0.5)
     if 80 in horizons and 20 in horizons:
-        best = min(natives, key=lambda n: summary[(f"ltv:{n}", 80)]["median"])
+        long = [n for n in natives if (f"ltv:{n}", 80) in summary]
+        best = min(long, key=lambda n: summary[(f"ltv:{n}", 80)]["median"])
         m80, m20 = summary[(f"ltv:{best}", 80)]["median"], summary[(f"ltv:{best}", 20)]["median"]
         add(
             "best native at N = 80: median <= 1.5 ms, about linear in N",

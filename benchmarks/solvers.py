@@ -26,6 +26,7 @@ from _common import Budgeted, OutOfTime, machine_note, markdown_table  # first: 
 
 import linmpc
 from linmpc.cli import paper_scenario_path
+from linmpc.errors import ConfigError
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate
@@ -78,12 +79,8 @@ def main() -> None:
         default=60.0,
         help="wall-clock seconds per run; a slower run is stopped and marked",
     )
-    # ProxQP 0.8 (sparse) was seen to spend minutes on a single step at N >= 40 near the
-    # obstacles, beyond any iteration cap; it is left out by default so the table completes.
     parser.add_argument(
-        "--skip",
-        default="proxsuite@40,proxsuite@80",
-        help="comma-separated SOLVER@N to leave out ('' for none)",
+        "--skip", default="", help="comma-separated SOLVER@N to leave out ('' for none)"
     )
     parser.add_argument("--out", default="docs/benchmarks/solvers.md")
     args = parser.parse_args()
@@ -101,6 +98,11 @@ def main() -> None:
                     continue
                 if f"{name}@{N}" in skip:
                     skipped.append(f"{formulation} N={N} {name}")
+                    continue
+                try:  # a backend may refuse a horizon it is known not to handle
+                    make_tracker(p, solver=name, formulation=formulation, horizon=N)
+                except ConfigError as exc:
+                    skipped.append(f"{formulation} N={N} {name} (refused: {exc})")
                     continue
                 pair = [name] + ([f"qpsolvers:{name}"] if is_native(name) else [])
                 runs: dict[str, list[dict[str, float]]] = {k: [] for k in pair}
@@ -195,13 +197,7 @@ def main() -> None:
                 "(least squares), in µs per stage, and the intercept in ms.",
                 markdown_table(["formulation", "solver", "µs per stage", "intercept ms"], slopes),
                 f"Largest single step over the whole suite: {worst:.1f} ms.",
-                (
-                    "Left out (a single step ran for minutes, beyond any budget): "
-                    + "; ".join(skipped)
-                    + "."
-                )
-                if skipped
-                else "",
+                ("Left out: " + "; ".join(skipped) + ".") if skipped else "",
             ]
         )
         + "\n"

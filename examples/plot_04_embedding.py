@@ -60,6 +60,7 @@ while t < ref.duration + 5.0:
     t += dt
 log = np.array(log)
 print("final position", np.round(robot.x[:2], 2), "goal", ref.states[-1, :2])
+print(f"slowest step {1e3 * log[:, -1].max():.2f} ms of the {1e3 * dt:.0f} ms budget")
 
 # %%
 # What happened

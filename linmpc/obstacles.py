@@ -159,6 +159,11 @@ class ObstacleSet:
     def __len__(self) -> int:
         return len(self.circles) + len(self.boxes)
 
+    @property
+    def moving(self) -> bool:
+        """Whether any disc of the set moves."""
+        return bool(self._moving.size)
+
     def near(self, points: ArrayLike, times: ArrayLike, distance: float) -> ObstacleSet:
         """The obstacles that may come within ``distance`` metres of ``points``.
 

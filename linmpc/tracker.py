@@ -282,6 +282,12 @@ class LTVTracker(RecedingHorizon):
         self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
         P, A = (lay.P, lay.A) if self.condenser is None else (self.condenser.P, self.condenser.A)
         self.backend = make_backend(cfg.solver, P, A.copy(), **_backend_options(cfg))
+        limit = self.backend.max_horizon
+        if limit is not None and limit < N:
+            raise ConfigError(
+                f"solver {cfg.solver!r} is refused at horizon {N} (it is used up to N = {limit}): "
+                f"{self.backend.max_horizon_reason}"
+            )
         w = cfg.weights()
         self._q_state = np.vstack([np.tile(w.state, (N, 1)), w.terminal])
         self._r_input = np.asarray(w.input, dtype=float)
@@ -502,8 +508,8 @@ class LTVTracker(RecedingHorizon):
         if len(obs) == 0:
             self._sides = {}
             return
-        # Each disc's passing side is remembered from step to step (see ObstacleSet.cuts).
-        sides = np.array([self._sides.get(c, 0.0) for c in obs.circles])
+        # A moving disc's passing side is remembered from step to step (see ObstacleSet.cuts).
+        sides = np.array([self._sides.get(c, 0.0) for c in obs.circles]) if obs.moving else None
         normal, offset, clearance = obs.cuts(
             points,
             self._bar_s[1:, 2],
@@ -514,7 +520,8 @@ class LTVTracker(RecedingHorizon):
             turn=cfg.turn_cuts,
             sides=sides,
         )
-        self._sides = dict(zip(obs.circles, sides.tolist(), strict=True))
+        if sides is not None:
+            self._sides = dict(zip(obs.circles, sides.tolist(), strict=True))
         if clearance.shape[1] > M:
             pick = np.argpartition(clearance, M - 1, axis=1)[:, :M]
             normal = np.take_along_axis(normal, pick[..., None], axis=1)

@@ -144,3 +144,11 @@ def test_valid_solver_options_are_accepted_and_used():
     ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
     tracker = LTVTracker(ref, solver="osqp", solver_options={"max_iter": 7})
     assert tracker.backend.options["max_iter"] == 7
+
+
+@pytest.mark.skipif("proxsuite" not in NATIVE, reason="proxsuite is not installed")
+def test_proxqp_is_refused_beyond_the_horizons_it_handles():
+    ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
+    LTVTracker(ref, solver="proxsuite", horizon=20)
+    with pytest.raises(ConfigError, match=r"'proxsuite' is refused at horizon 40 .*piqp or osqp"):
+        LTVTracker(ref, solver="proxsuite", horizon=40)

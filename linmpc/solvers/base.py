@@ -122,6 +122,10 @@ class QPBackend(abc.ABC):
     """Why :attr:`time_limit` is false, for the error message."""
     dense: bool = False
     """Whether the solver works on dense matrices (then prefer ``formulation="condensed"``)."""
+    max_horizon: int | None = None
+    """The longest tracker horizon N the backend is known to handle (None: no limit); a longer
+    one is refused when the tracker is built, with :attr:`max_horizon_reason`."""
+    max_horizon_reason: str = ""
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         self.P = P

@@ -48,6 +48,12 @@ class ProxsuiteBackend(QPBackend):
 
     name = "proxsuite"
     warm_start = True
+    max_horizon = 20
+    max_horizon_reason = (
+        "at N >= 30 ProxQP 0.8 (sparse) was measured on the benchmark suite to run to "
+        "thousands of inner iterations on one step (up to 27 s), to fail one step in twenty and "
+        "to let the robot touch obstacles; use piqp or osqp for long horizons"
+    )
     time_limit_reason = (
         "ProxQP has no setting that stops it at a deadline; its steps are bounded by max_iter"
     )
