@@ -30,7 +30,11 @@ VARIANTS: dict[str, dict[str, object]] = {
     "linearise around the reference": {"linearize": "reference"},
     "radial cuts (no turn towards a side)": {"turn_cuts": False},
     "no heavier first stages": {"first_stage_weight": 1.0},
-    "slack L1 weight 1e3": {"slack_l1": 1e3},
+    "exact L1 slack penalty 1e4 + 1e2 quadratic (the old default)": {
+        "slack_l1": 1e4,
+        "slack_l2": 1e2,
+    },
+    "softer quadratic slack penalty 1e3": {"slack_l2": 1e3},
     "no obstacle margin": {"obstacle_margin": 0.0},
     "no Jacobian speed floor": {"jacobian_min_speed": 0.0},
 }
@@ -45,14 +49,12 @@ def main() -> None:
     plans = [plan(load_scenario(f)) for f in sorted(scenario_dir().glob("*.toml"))]
     rows = []
     for name, change in VARIANTS.items():
-        res = []
+        res, steps = [], []
         for p in plans:
             tracker = make_tracker(p, solver=args.solver, horizon=args.horizon, **change)
-            res.append(
-                result(
-                    simulate(p, tracker), controller="ltv", solver=args.solver, horizon=args.horizon
-                )
-            )
+            sim = simulate(p, tracker)
+            steps.append(1e3 * np.array([r.step_time_s for r in sim.records[1:]]))
+            res.append(result(sim, controller="ltv", solver=args.solver, horizon=args.horizon))
         clear = [r["min_clearance_m"] for r in res if r["min_clearance_m"] is not None]
         rows.append(
             [
@@ -64,6 +66,7 @@ def main() -> None:
                 f"{max(r['tracking_rmse_m'] for r in res):.3f}",
                 f"{sum(r['energy'] for r in res):.1f}",
                 f"{np.median([r['step_time_ms']['median'] for r in res]):.3f}",
+                f"{np.percentile(np.concatenate(steps), 99):.2f}",
             ]
         )
         print(rows[-1], flush=True)
@@ -85,6 +88,7 @@ def main() -> None:
                         "worst RMSE m",
                         "total energy",
                         "median step ms",
+                        "p99 step ms",
                     ],
                     rows,
                 ),

@@ -124,7 +124,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--horizons", default="10,20,40,80")
     parser.add_argument("--solvers", default="osqp,piqp,proxsuite")
-    parser.add_argument("--budget", type=float, default=120.0, help="wall seconds per run")
+    parser.add_argument("--budget", type=float, default=60.0, help="wall seconds per run")
     parser.add_argument("--quick", action="store_true", help="no qpsolvers paths, no NMPC defaults")
     parser.add_argument("--scenarios", default="", help="comma-separated names (default: all)")
     parser.add_argument("--out", default="docs/benchmarks/realtime.md")
@@ -143,6 +143,8 @@ def main() -> None:
     for N in horizons:
         for name, p in plans.items():
             for label in labels:  # one after another: the ratios compare like conditions
+                if label == NMPC_DEFAULTS and N != 20:
+                    continue  # the NMPC's before-and-after is measured at the default horizon
                 r = run(p, label, N, args.budget)
                 if r is None:
                     print(f"N={N} {label}: refused", flush=True)
@@ -235,7 +237,8 @@ def report(
                 "solver's own reported time; *iters* the median iterations; *inacc.* and "
                 "*failed* are % of steps; *misses* are steps longer than dt (100 ms); "
                 "*vs NMPC* is the tuned NMPC's median step over the controller's, per scenario "
-                "at the same N: the smallest and the median over the suite.",
+                "at the same N: the smallest and the median over the suite. The NMPC with "
+                "Ipopt's default barrier settings runs at N = 20 only.",
                 machine_note(
                     ("numpy", "scipy", "osqp", "piqp", "proxsuite", "qpsolvers", "casadi")
                 ),

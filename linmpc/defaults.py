@@ -28,7 +28,7 @@ TERMINAL_FACTOR = 5.0  # P = TERMINAL_FACTOR * Q
 OBSTACLE_SLOTS = 4  # obstacle rows per stage (the nearest obstacles fill them)
 OBSTACLE_MARGIN = 0.03  # m, added to r_robot + r_obstacle in the cuts
 SLACK_L1 = 0.0  # exact (L1) penalty weight on each obstacle slack; 0: quadratic penalty only
-SLACK_L2 = 1e4  # quadratic penalty weight on each obstacle slack, per m^2
+SLACK_L2 = 3e4  # quadratic penalty weight on each obstacle slack, per m^2
 FIRST_STAGE_WEIGHT = 10.0  # factor on the slack penalties at stage 1, halving down to 1
 LINEARIZE = "previous"  # "previous" (shifted previous plan) or "reference"
 JACOBIAN_MIN_SPEED = 0.5  # m/s, floor on |v| inside the Jacobians when moving

@@ -136,6 +136,7 @@ class QPBackend(abc.ABC):
                 f"{self.time_limit_reason}"
             )
         self.options = options
+        self._A_view: sparse.csc_matrix | None = None
 
     def _screen(self, status: str, x: Array | None, A_data: Array, l: Array, u: Array) -> str:
         """Downgrade an "inaccurate" result whose rows are violated by more than
@@ -143,8 +144,13 @@ class QPBackend(abc.ABC):
         still hand back a point (and even report a zero residual)."""
         if status != INACCURATE or x is None:
             return status
-        A = sparse.csc_matrix((A_data, self.A.indices, self.A.indptr), shape=self.A.shape)
-        Ax = A @ x
+        view = getattr(self, "_A_view", None)
+        if view is None:  # one matrix over the pattern; each call only points it at the values
+            view = self._A_view = sparse.csc_matrix(
+                (A_data, self.A.indices, self.A.indptr), shape=self.A.shape
+            )
+        view.data = A_data
+        Ax = view @ x
         worst = max(float(np.max(l - Ax, initial=0.0)), float(np.max(Ax - u, initial=0.0)))
         return status if worst <= MAX_VIOLATION else FAILED
 
