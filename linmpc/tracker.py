@@ -64,7 +64,9 @@ class MPCConfig:
     obstacle_margin : float
         Extra clearance in metres in the cuts.
     slack_l1, slack_l2 : float
-        Exact and quadratic penalty on the obstacle slacks.
+        Exact (L1, per m) and quadratic (per m^2) penalty on the obstacle and arena slacks. The
+        default is quadratic only: an L1 term makes the QP ill-conditioned for OSQP (see
+        :doc:`/concepts/qp`).
     first_stage_weight : float
         Factor on the slack penalties at stage 1, halving at each later stage down to 1: the
         near stages decide the input applied now, so their cuts are kept nearly hard.
@@ -84,7 +86,8 @@ class MPCConfig:
         :class:`linmpc.controller.RecedingHorizon`.
     time_limit : float or None
         Per-step budget for the solver in seconds. A solve that runs past it counts as failed
-        (the fallback serves the step); OSQP is also told to stop at it.
+        (the fallback serves the step). It is passed to a solver that can stop itself at it
+        (OSQP) and refused, with a :class:`~linmpc.errors.ConfigError`, for one that cannot.
     formulation : {"sparse", "condensed"}
         "sparse" keeps the states as variables (banded, for sparse solvers); "condensed"
         eliminates them and gives a dense QP in the inputs (for dense active-set solvers).
