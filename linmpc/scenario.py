@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from linmpc import defaults
-from linmpc.errors import ScenarioError
+from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.obstacles import Box, Circle
 from planners import OccupancyGrid
 from planners.grid import MAX_CELLS
@@ -43,6 +43,11 @@ MPC_KEYS = {
     "first_stage_weight": float,
     "turn_cuts": bool,
     "goal_reapproach": float,
+    "jacobian_min_speed": float,
+    "max_fallbacks": int,
+    "formulation": str,
+    "time_limit": float,
+    "solver_options": dict,
 }
 """Keys of ``[mpc]`` and their types. Those other than ``reference_speed`` are MPCConfig fields."""
 
@@ -469,11 +474,21 @@ def _mpc(r: _Reader) -> dict[str, Any]:
             out[key] = r.vector(key, sizes[key], ())
             if min(out[key]) < 0:
                 raise r.error(f"mpc.{key} must be >= 0, got {r.table[key]!r}")
+        elif kind is dict:
+            if not isinstance(r.table[key], Mapping):
+                raise r.error(f"mpc.{key} must be a table of solver settings, got {r.table[key]!r}")
+            out[key] = dict(r.table[key])
         else:
-            strict = key in ("dt", "reference_speed")
+            strict = key in ("dt", "reference_speed", "time_limit")
             out[key] = r.number(key, low=0, strict=strict)
-    if "linearize" in out and out["linearize"] not in ("previous", "reference"):
-        raise r.error(f"mpc.linearize must be 'previous' or 'reference', got {out['linearize']!r}")
+    # The tracker's own checks, in one place: a value MPCConfig refuses is refused here, naming
+    # the file. (Solver settings are checked by the solver itself, when the tracker is built.)
+    from linmpc.tracker import MPCConfig
+
+    try:
+        MPCConfig(**{k: v for k, v in out.items() if k != "reference_speed"})
+    except LinmpcError as exc:
+        raise r.error(f"mpc.{exc}") from None  # its messages start with the field's name
     return out
 
 

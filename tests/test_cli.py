@@ -87,6 +87,19 @@ def test_run_writes_complete_deterministic_json(tmp_path, capsys):
     )
 
 
+def test_mpc_table_sets_formulation_deadline_and_solver_options(tmp_path, capsys):
+    scen = write(
+        tmp_path,
+        GOOD
+        + '[mpc]\nformulation = "condensed"\ntime_limit = 0.5\nsolver_options = {max_iter = 300}\n',
+    )
+    out = tmp_path / "r.json"
+    code, _, err = run_cli(["run", scen, "--json", out, "--no-plots"], capsys)
+    assert code == 0, err
+    res = json.loads(out.read_text())
+    assert res["reached_goal"] and res["errors"] == {}
+
+
 def test_run_options(tmp_path, capsys):
     scen = write(tmp_path, GOOD)
     out = tmp_path / "r.json"
@@ -155,6 +168,11 @@ BAD = [
     (GOOD + '[mpc]\nlinearize = "sideways"\n', "mpc.linearize must be"),
     (GOOD + "[mpc]\nstate_weights = [1.0, 2.0]\n", "mpc.state_weights must be a list of 3"),
     (GOOD + "[mpc]\ndt = 0.0\n", "mpc.dt must be > 0"),
+    (GOOD + '[mpc]\nformulation = "dense"\n', "mpc.formulation must be one of"),
+    (GOOD + "[mpc]\ntime_limit = 0.0\n", "mpc.time_limit must be > 0"),
+    (GOOD + "[mpc]\nsolver_options = 3\n", "mpc.solver_options must be a table"),
+    (GOOD + "[mpc]\nsolver_options = {bogus = 1}\n", r"rejects solver_options .*bogus"),
+    (GOOD + '[mpc]\nsolver = "piqp"\ntime_limit = 0.05\n', "cannot keep time_limit"),
 ]
 
 
