@@ -35,6 +35,9 @@ def _positive_int(text: str) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``linmpc`` command."""
     p = _Parser(prog="linmpc", description="A* + linear time-varying MPC path tracking.")
+    from linmpc import __version__
+
+    p.add_argument("--version", action="version", version=f"linmpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="the paper's scenario, end to end")

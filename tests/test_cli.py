@@ -238,3 +238,10 @@ def test_every_suite_scenario_loads_and_plans():
     for f in files:
         p = plan(load_scenario(f))
         assert p.reference.duration > 0 and p.path_length > 0
+
+
+def test_version(capsys):
+    import linmpc
+
+    code, out, _ = run_cli(["--version"], capsys)
+    assert code == 0 and out.strip() == f"linmpc {linmpc.__version__}"
