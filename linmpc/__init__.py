@@ -8,6 +8,7 @@ them, and any QP solver can be chosen by name.
 scenario files, the plots and the nonlinear reference live in modules imported on demand.
 """
 
+from linmpc.config import MPCConfig
 from linmpc.controller import StepRecord
 from linmpc.errors import (
     ConfigError,
@@ -21,7 +22,7 @@ from linmpc.model import euler_step, exact_step, jacobians, wrap_angle
 from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.reference import Reference
 from linmpc.solvers import available_solvers, register
-from linmpc.tracker import LTVTracker, MPCConfig
+from linmpc.tracker import LTVTracker
 
 __version__ = "0.1.0"
 

@@ -20,12 +20,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from linmpc.config import MPCConfig
 from linmpc.controller import RecedingHorizon, StepRecord
 from linmpc.errors import ConfigError, MissingDependency
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.reference import Reference
 from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
-from linmpc.tracker import MPCConfig
 
 Array = NDArray[np.float64]
 

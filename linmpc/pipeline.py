@@ -12,11 +12,12 @@ from numpy.typing import NDArray
 
 import planners
 from linmpc import defaults
+from linmpc.config import MPCConfig
 from linmpc.errors import PlanningError, ScenarioError
 from linmpc.obstacles import Box, Circle
 from linmpc.reference import Reference
 from linmpc.scenario import Scenario
-from linmpc.tracker import LTVTracker, MPCConfig
+from linmpc.tracker import LTVTracker
 
 Array = NDArray[np.float64]
 

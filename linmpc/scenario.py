@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from linmpc import defaults
+from linmpc.config import MPCConfig, mpc_table_kinds
 from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.obstacles import Box, Circle
 from planners import OccupancyGrid
@@ -25,31 +26,11 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-MPC_KEYS = {
-    "horizon": int,
-    "dt": float,
-    "solver": str,
-    "linearize": str,
-    "energy_weight": float,
-    "state_weights": list,
-    "input_weights": list,
-    "rate_weights": list,
-    "terminal_factor": float,
-    "obstacle_slots": int,
-    "obstacle_margin": float,
-    "slack_l1": float,
-    "slack_l2": float,
-    "reference_speed": float,
-    "first_stage_weight": float,
-    "turn_cuts": bool,
-    "goal_reapproach": float,
-    "jacobian_min_speed": float,
-    "max_fallbacks": int,
-    "formulation": str,
-    "time_limit": float,
-    "solver_options": dict,
-}
-"""Keys of ``[mpc]`` and their types. Those other than ``reference_speed`` are MPCConfig fields."""
+_MPC_FIELDS = mpc_table_kinds()
+MPC_KEYS: dict[str, type] = {k: kind for k, (kind, _) in _MPC_FIELDS.items()}
+MPC_KEYS["reference_speed"] = float
+"""Keys of ``[mpc]`` and their TOML types: every MPCConfig field but those ``[robot]`` and
+``[arena]`` set (see :func:`linmpc.config.mpc_table_kinds`), and ``reference_speed``."""
 
 KEYS: dict[str, frozenset[str]] = {
     "": frozenset(
@@ -458,7 +439,6 @@ def _surprise(r: _Reader) -> Surprise:
 
 def _mpc(r: _Reader) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    sizes = {"state_weights": 3, "input_weights": 2, "rate_weights": 2}
     for key, kind in MPC_KEYS.items():
         if key not in r.table:
             continue
@@ -471,7 +451,7 @@ def _mpc(r: _Reader) -> dict[str, Any]:
         elif kind is str:
             out[key] = r.string(key, None)
         elif kind is list:
-            out[key] = r.vector(key, sizes[key], ())
+            out[key] = r.vector(key, _MPC_FIELDS[key][1], ())
             if min(out[key]) < 0:
                 raise r.error(f"mpc.{key} must be >= 0, got {r.table[key]!r}")
         elif kind is dict:
@@ -483,8 +463,6 @@ def _mpc(r: _Reader) -> dict[str, Any]:
             out[key] = r.number(key, low=0, strict=strict)
     # The tracker's own checks, in one place: a value MPCConfig refuses is refused here, naming
     # the file. (Solver settings are checked by the solver itself, when the tracker is built.)
-    from linmpc.tracker import MPCConfig
-
     try:
         MPCConfig(**{k: v for k, v in out.items() if k != "reference_speed"})
     except LinmpcError as exc:

@@ -9,200 +9,25 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field, replace
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 
-from linmpc import defaults
+from linmpc.config import MPCConfig
 from linmpc.controller import RecedingHorizon, StepRecord
 from linmpc.errors import ConfigError
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.qp.condensed import Condenser
-from linmpc.qp.layout import QPWeights, SparseLayout, stage_scale
+from linmpc.qp.layout import SparseLayout, stage_scale
 from linmpc.reference import Reference
 from linmpc.solvers import make_backend
 from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, QPResult
 
 Array = NDArray[np.float64]
-
-LINEARIZE = ("previous", "reference")
-FORMULATIONS = ("sparse", "condensed")
-
-
-@dataclass(frozen=True)
-class MPCConfig:
-    """Settings of :class:`LTVTracker`. Units: metres, seconds, radians.
-
-    Parameters
-    ----------
-    horizon : int
-        N, prediction steps.
-    dt : float
-        Step in seconds; must equal the reference's.
-    v_max, w_max : float
-        Input limits ``|v| <= v_max`` (m/s), ``|w| <= w_max`` (rad/s).
-    robot_radius : float
-        Robot disc radius in metres.
-    arena : (xmin, ymin, xmax, ymax) or None
-        Box the robot's disc must stay in, metres; None for no box.
-    state_weights : (3,)
-        Q on (x, y, theta) errors.
-    terminal_factor : float
-        Terminal weight P = terminal_factor * Q.
-    input_weights : (2,)
-        R on (v - v_ref, w - w_ref).
-    rate_weights : (2,)
-        S on input changes between stages.
-    energy_weight : float
-        Weight on v^2, the paper's kinetic energy.
-    obstacle_slots : int
-        Obstacle rows per stage (the nearest obstacles fill them).
-    obstacle_margin : float
-        Extra clearance in metres in the cuts.
-    slack_l1, slack_l2 : float
-        Exact (L1, per m) and quadratic (per m^2) penalty on the obstacle and arena slacks. The
-        default is quadratic only: an L1 term makes the QP ill-conditioned for OSQP (see
-        :doc:`/concepts/qp`).
-    first_stage_weight : float
-        Factor on the slack penalties at stage 1, halving at each later stage down to 1: the
-        near stages decide the input applied now, so their cuts are kept nearly hard.
-    turn_cuts : bool
-        Turn the cut of a disc ahead round it towards a passing side (see
-        :meth:`ObstacleSet.cuts`); False gives the plain radial cut, a wall across the path.
-    linearize : {"previous", "reference"}
-        Nominal trajectory: the shifted previous plan (its last stage reseeded from the
-        reference), or the reference itself.
-    jacobian_min_speed : float
-        Floor on ``|v|`` in m/s inside the Jacobians, never above the reference's own speed.
-    max_fallbacks : int
-        Failed solves in a row served from the shifted previous plan before braking.
-    goal_reapproach : float
-        Metres. A robot that has settled farther than this from the reference's end gets a
-        fresh approach reference from where it stands (``inf`` turns this off); see
-        :class:`linmpc.controller.RecedingHorizon`.
-    time_limit : float or None
-        Per-step budget for the solver in seconds. A solve that runs past it counts as failed
-        (the fallback serves the step). It is passed to a solver that can stop itself at it
-        (OSQP) and refused, with a :class:`~linmpc.errors.ConfigError`, for one that cannot.
-    formulation : {"sparse", "condensed"}
-        "sparse" keeps the states as variables (banded, for sparse solvers); "condensed"
-        eliminates them and gives a dense QP in the inputs (for dense active-set solvers).
-    solver : str
-        QP solver name, see :func:`linmpc.available_solvers`.
-    solver_options : mapping
-        Settings passed to the solver backend.
-    """
-
-    horizon: int = defaults.HORIZON
-    dt: float = defaults.DT
-    v_max: float = defaults.V_MAX
-    w_max: float = defaults.W_MAX
-    robot_radius: float = defaults.ROBOT_RADIUS
-    arena: tuple[float, float, float, float] | None = None
-    state_weights: tuple[float, float, float] = defaults.STATE_WEIGHTS
-    terminal_factor: float = defaults.TERMINAL_FACTOR
-    input_weights: tuple[float, float] = defaults.INPUT_WEIGHTS
-    rate_weights: tuple[float, float] = defaults.RATE_WEIGHTS
-    energy_weight: float = defaults.ENERGY_WEIGHT
-    obstacle_slots: int = defaults.OBSTACLE_SLOTS
-    obstacle_margin: float = defaults.OBSTACLE_MARGIN
-    slack_l1: float = defaults.SLACK_L1
-    slack_l2: float = defaults.SLACK_L2
-    first_stage_weight: float = defaults.FIRST_STAGE_WEIGHT
-    turn_cuts: bool = True
-    linearize: str = defaults.LINEARIZE
-    jacobian_min_speed: float = defaults.JACOBIAN_MIN_SPEED
-    max_fallbacks: int = defaults.MAX_FALLBACKS
-    goal_reapproach: float = defaults.GOAL_REAPPROACH
-    time_limit: float | None = None
-    formulation: str = "sparse"
-    solver: str = defaults.SOLVER
-    solver_options: Mapping[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        for name in ("horizon", "obstacle_slots", "max_fallbacks"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | np.integer):
-                raise ConfigError(f"{name} must be an integer, got {v!r}")
-        if self.horizon < 1:
-            raise ConfigError(f"horizon must be >= 1, got {self.horizon}")
-        if self.obstacle_slots < 0 or self.max_fallbacks < 0:
-            raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
-        positive = ("dt", "v_max", "w_max")
-        nonneg = (
-            "robot_radius",
-            "terminal_factor",
-            "energy_weight",
-            "obstacle_margin",
-            "slack_l1",
-            "slack_l2",
-            "first_stage_weight",
-            "jacobian_min_speed",
-        )
-        for name in positive + nonneg:
-            v = getattr(self, name)
-            if not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"{name} must be a finite number, got {v!r}")
-            if (name in positive and v <= 0) or v < 0:
-                raise ConfigError(
-                    f"{name} must be {'> 0' if name in positive else '>= 0'}, got {v!r}"
-                )
-        for name, size in (("state_weights", 3), ("input_weights", 2), ("rate_weights", 2)):
-            w = np.asarray(getattr(self, name), dtype=float)
-            if w.shape != (size,) or not np.isfinite(w).all() or (w < 0).any():
-                raise ConfigError(f"{name} must be {size} finite numbers >= 0, got {w!r}")
-        if min(self.input_weights) + min(self.rate_weights) <= 0 and self.energy_weight <= 0:
-            raise ConfigError("input_weights must be > 0 to keep the QP strictly convex")
-        g = self.goal_reapproach
-        if isinstance(g, bool) or not isinstance(g, int | float) or not g >= 0:
-            raise ConfigError(f"goal_reapproach must be metres >= 0 (inf: off), got {g!r}")
-        if self.time_limit is not None and (
-            isinstance(self.time_limit, bool)
-            or not isinstance(self.time_limit, int | float)
-            or not math.isfinite(self.time_limit)
-            or self.time_limit <= 0
-        ):
-            raise ConfigError(f"time_limit must be None or seconds > 0, got {self.time_limit!r}")
-        if not isinstance(self.turn_cuts, bool):
-            raise ConfigError(f"turn_cuts must be True or False, got {self.turn_cuts!r}")
-        if self.formulation not in FORMULATIONS:
-            raise ConfigError(
-                f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}"
-            )
-        if self.linearize not in LINEARIZE:
-            raise ConfigError(f"linearize must be one of {LINEARIZE}, got {self.linearize!r}")
-        if self.arena is not None:
-            a = np.asarray(self.arena, dtype=float)
-            if a.shape != (4,) or not np.isfinite(a).all() or a[2] <= a[0] or a[3] <= a[1]:
-                raise ConfigError(f"arena must be (xmin, ymin, xmax, ymax), got {self.arena!r}")
-
-    @property
-    def reach(self) -> float:
-        """Metres: how far the robot can go over the horizon (plus the margin). Obstacles
-        farther than this from every nominal stage get no cut."""
-        return self.v_max * self.dt * self.horizon + self.obstacle_margin
-
-    def weights(self) -> QPWeights:
-        """The QP cost weights these settings give."""
-        q = tuple(float(v) for v in self.state_weights)
-        return QPWeights(
-            state=(q[0], q[1], q[2]),
-            terminal=(
-                q[0] * self.terminal_factor,
-                q[1] * self.terminal_factor,
-                q[2] * self.terminal_factor,
-            ),
-            input=(float(self.input_weights[0]), float(self.input_weights[1])),
-            rate=(float(self.rate_weights[0]), float(self.rate_weights[1])),
-            energy=float(self.energy_weight),
-            slack_l1=float(self.slack_l1),
-            slack_l2=float(self.slack_l2),
-            first_stage=max(1.0, float(self.first_stage_weight)),
-        )
 
 
 @dataclass(frozen=True)
