@@ -175,7 +175,7 @@ def run_key(res: dict[str, Any]) -> tuple[Any, Any, Any, Any]:
     Parameters
     ----------
     res : dict
-        A result record (DESIGN.md section 8).
+        A result record (see :doc:`/result-json`).
     """
     return res.get("scenario"), res.get("controller"), res.get("solver"), res.get("horizon")
 
@@ -225,7 +225,7 @@ def markdown_table(results: Sequence[dict[str, Any]]) -> str:
     Parameters
     ----------
     results : sequence of dict
-        Result records (DESIGN.md section 8), in run order.
+        Result records (see :doc:`/result-json`), in run order.
     """
     nmpc_step = {
         r["scenario"]: r["step_time_ms"]["median"] for r in results if r["controller"] == "nmpc"

@@ -1,4 +1,4 @@
-"""The ``linmpc`` command: demo, run, solvers (DESIGN.md section 7).
+"""The ``linmpc`` command: demo, run, solvers (see :doc:`/cli`).
 
 Exit codes: 0 the run completed (goal reached or not), 2 bad input or usage, 1 internal error.
 """

@@ -1,8 +1,8 @@
 """Random scenarios, for property tests and the soak benchmark.
 
-A generated scenario is a plain mapping in the scenario file's layout (DESIGN.md section 6), so
-it goes through :func:`linmpc.scenario.parse_scenario` like a file would, and can be written out
-as TOML to reproduce a failure.
+A generated scenario is a plain mapping in the scenario file's layout (see
+:doc:`/scenario-format`), so it goes through :func:`linmpc.scenario.parse_scenario` like a file
+would, and can be written out as TOML to reproduce a failure.
 """
 
 from __future__ import annotations

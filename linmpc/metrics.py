@@ -1,4 +1,4 @@
-"""The result JSON of a run (DESIGN.md section 8), and writing it atomically."""
+"""The result JSON of a run (see :doc:`/result-json`), and writing it atomically."""
 
 from __future__ import annotations
 
@@ -102,7 +102,7 @@ def tracking_errors(sim: SimResult) -> np.ndarray:
 
 
 def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dict[str, Any]:
-    """The result object of one run, every key of DESIGN.md section 8 present.
+    """The result object of one run, every key of :doc:`/result-json` present.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Scenario files (TOML): the arena, the robot, start and goal, obstacles, surprises, MPC and sim.
 
 Every key but ``[start]`` and ``[goal]`` has a default, the paper's value. Unknown keys are an
-error, so a typo never silently falls back to a default. See DESIGN.md section 6.
+error, so a typo never silently falls back to a default. See :doc:`/scenario-format`.
 """
 
 from __future__ import annotations
@@ -261,7 +261,7 @@ def load_scenario(path: str | Path) -> Scenario:
     Parameters
     ----------
     path : str or Path
-        A TOML file (DESIGN.md section 6).
+        A TOML file (see :doc:`/scenario-format`).
 
     Raises
     ------

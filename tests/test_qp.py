@@ -1,4 +1,4 @@
-"""The sparse QP against the formulation written out by hand (DESIGN.md section 3)."""
+"""The sparse QP against the formulation written out by hand (docs/concepts/qp.md)."""
 
 from __future__ import annotations
 
