@@ -16,14 +16,13 @@ planning, which only the controller sees.
 # exact unicycle.
 import matplotlib.pyplot as plt
 
-from linmpc.cli import paper_scenario_path
 from linmpc.metrics import result
 from linmpc.pipeline import make_tracker, plan
 from linmpc.plots import draw_map
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate
 
-scenario = load_scenario(paper_scenario_path())
+scenario = load_scenario("paper")
 planned = plan(scenario)
 run = simulate(planned, make_tracker(planned))
 summary = result(run, controller="ltv", solver="osqp", horizon=20)

@@ -20,7 +20,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from linmpc import available_solvers
-from linmpc.cli import scenario_dir
 from linmpc.metrics import result
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
@@ -33,7 +32,7 @@ print(available_solvers())
 # -----------------------------
 # Only the name changes. ``qpsolvers:osqp`` is the same OSQP reached through the generic
 # qpsolvers path (new matrices every step), the baseline the native backend is measured against.
-planned = plan(load_scenario(scenario_dir() / "corridor_surprise.toml"))
+planned = plan(load_scenario("corridor_surprise"))
 wanted = ["osqp", "piqp", "proxsuite", "clarabel", "qpsolvers:osqp"]
 names = [n for n in wanted if n.removeprefix("qpsolvers:") in available_solvers()]
 runs = {}

@@ -20,7 +20,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 import osqp
 
-from linmpc.cli import scenario_dir
 from linmpc.metrics import result
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
@@ -44,7 +43,7 @@ register("osqp-from-scratch", from_function(osqp_from_scratch), overwrite=True)
 # ----------------------
 # Whatever the function returns is screened like any backend's result: an exception, a NaN or a
 # wrong shape becomes the "failed" status and the tracker falls back to its previous plan.
-planned = plan(load_scenario(scenario_dir() / "uturn.toml"))
+planned = plan(load_scenario("uturn"))
 times = {}
 for name in ("osqp-from-scratch", "osqp"):
     sim = simulate(planned, make_tracker(planned, solver=name, horizon=20))

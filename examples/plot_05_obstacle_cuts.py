@@ -15,13 +15,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from linmpc import ObstacleSet
-from linmpc.cli import scenario_dir
 from linmpc.pipeline import make_tracker, plan
 from linmpc.plots import draw_map
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate, visible_obstacles
 
-planned = plan(load_scenario(scenario_dir() / "corridor_surprise.toml"))
+planned = plan(load_scenario("corridor_surprise"))
 tracker = make_tracker(planned, horizon=20)
 run = simulate(planned, tracker)
 surprise = planned.surprises[0]

@@ -15,13 +15,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import matplotlib.pyplot as plt
 
-from linmpc.cli import scenario_dir
 from linmpc.metrics import result
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate
 
-planned = plan(load_scenario(scenario_dir() / "uturn.toml"))
+planned = plan(load_scenario("uturn"))
 
 
 def evaluate(**weights: object) -> dict:

@@ -15,7 +15,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from linmpc.cli import scenario_dir
 from linmpc.metrics import result
 from linmpc.nonlinear import NMPC
 from linmpc.pipeline import make_tracker, mpc_config, plan
@@ -23,7 +22,7 @@ from linmpc.plots import draw_map
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate
 
-planned = plan(load_scenario(scenario_dir() / "uturn.toml"))
+planned = plan(load_scenario("uturn"))
 N = 15
 controllers = {
     "LTV (osqp)": make_tracker(planned, horizon=N),

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import planners
-from linmpc.cli import scenario_dir
+from linmpc.scenario import scenario_dir
 
 yaml_path = scenario_dir() / "maps" / "warehouse.yaml"
 print(yaml_path.read_text())
@@ -80,6 +80,6 @@ plt.show()
 from linmpc.pipeline import plan  # noqa: E402
 from linmpc.scenario import load_scenario  # noqa: E402
 
-scenario = load_scenario(scenario_dir() / "warehouse.toml")
+scenario = load_scenario("warehouse")
 planned = plan(scenario)
 print(f"{len(scenario.map_boxes)} boxes stand for {int(grid.occupied.sum())} blocked cells")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from linmpc import defaults
 from linmpc.errors import ConfigError, LinmpcError
 from linmpc.metrics import result
 from linmpc.obstacles import Box
@@ -20,7 +21,7 @@ from linmpc.pipeline import Plan, mpc_config, plan
 from linmpc.scenario import load_scenario
 from linmpc.sim import SimResult, simulate
 
-DEFAULT_CONTROLLERS = "ltv:osqp,nmpc:ipopt"
+DEFAULT_CONTROLLERS = f"ltv:{defaults.SOLVER},nmpc:ipopt"
 KINDS = ("ltv", "nmpc")
 
 

@@ -8,11 +8,13 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from linmpc import defaults
+from linmpc.bench import DEFAULT_CONTROLLERS
 from linmpc.errors import LinmpcError
+from linmpc.scenario import scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
 
@@ -59,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--controllers",
         default=None,
-        help="comma-separated KIND:SOLVER list (default: ltv:osqp,nmpc:ipopt)",
+        help=f"comma-separated KIND:SOLVER list (default: {DEFAULT_CONTROLLERS})",
     )
     bench.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N")
     bench.add_argument("--json", default=None, help="write the results (a JSON list) here")
@@ -73,15 +75,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("solvers", help="list the QP solvers available here")
     return p
-
-
-def scenario_dir() -> Path:
-    """The benchmark scenarios: inside the installed package, or ``examples/scenarios`` in a
-    source checkout."""
-    shipped = Path(str(resources.files("linmpc") / "scenarios"))
-    if shipped.is_dir():
-        return shipped
-    return Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
 
 def paper_scenario_path() -> Path:
@@ -105,7 +98,7 @@ def run_scenario(
     if controller == "nmpc":
         spec = parse_controllers(f"nmpc:{solver or 'ipopt'}")[0]
     else:
-        spec = ControllerSpec("ltv", solver or str(scenario.mpc.get("solver", "osqp")))
+        spec = ControllerSpec("ltv", solver or str(scenario.mpc.get("solver", defaults.SOLVER)))
     return run_one(plan(scenario), spec, horizon)
 
 

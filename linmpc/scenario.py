@@ -11,6 +11,7 @@ import math
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -255,13 +256,28 @@ class _Reader:
         return tuple(sub.number(str(i)) for i in range(size))
 
 
+def scenario_dir() -> Path:
+    """The shipped scenarios (the benchmark suite): inside the installed package, or
+    ``examples/scenarios`` in a source checkout."""
+    shipped = Path(str(resources.files("linmpc") / "scenarios"))
+    if shipped.is_dir():
+        return shipped
+    return Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the shipped scenarios, each loadable as ``load_scenario(name)``."""
+    return sorted(p.stem for p in scenario_dir().glob("*.toml"))
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file.
+    """Read and validate a scenario file, or a shipped scenario by name.
 
     Parameters
     ----------
     path : str or Path
-        A TOML file (see :doc:`/scenario-format`).
+        A TOML file (see :doc:`/scenario-format`), or the name of a shipped scenario such as
+        ``"paper"`` (see :func:`shipped_scenarios`) when no file of that name exists.
 
     Raises
     ------
@@ -269,6 +285,14 @@ def load_scenario(path: str | Path) -> Scenario:
         The file cannot be read or parsed, or a field is invalid; the message names it.
     """
     p = Path(path)
+    if not p.exists() and p.suffix == "" and len(p.parts) == 1:
+        named = scenario_dir() / f"{p.name}.toml"
+        if not named.is_file():
+            raise ScenarioError(
+                f"{path}: no such file, and no shipped scenario of that name "
+                f"(shipped: {', '.join(shipped_scenarios())})"
+            )
+        p = named
     try:
         text = p.read_bytes().decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:

@@ -245,3 +245,17 @@ def test_version(capsys):
 
     code, out, _ = run_cli(["--version"], capsys)
     assert code == 0 and out.strip() == f"linmpc {linmpc.__version__}"
+
+
+def test_shipped_scenarios_load_by_name():
+    from linmpc.errors import ScenarioError
+    from linmpc.scenario import load_scenario, scenario_dir, shipped_scenarios
+
+    names = shipped_scenarios()
+    assert "paper" in names and names == sorted(p.stem for p in scenario_dir().glob("*.toml"))
+    sc = load_scenario("paper")
+    assert sc.name == "paper" and sc.source.endswith("paper.toml")
+    with pytest.raises(ScenarioError, match=r"nosuch: no such file, .*shipped: .*paper"):
+        load_scenario("nosuch")
+    with pytest.raises(ScenarioError, match="cannot read scenario file"):
+        load_scenario("nosuch.toml")  # a path, not a name: the file's error
