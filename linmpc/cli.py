@@ -6,6 +6,7 @@ Exit codes: 0 the run completed (goal reached or not), 2 bad input or usage, 1 i
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -13,7 +14,7 @@ from typing import Any
 
 from linmpc import defaults
 from linmpc.bench import DEFAULT_CONTROLLERS
-from linmpc.errors import LinmpcError
+from linmpc.errors import ConfigError, LinmpcError
 from linmpc.scenario import scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
@@ -104,14 +105,12 @@ def run_scenario(
 
 def _bench(args: argparse.Namespace) -> None:
     from linmpc.bench import (
-        DEFAULT_CONTROLLERS,
         check_unique,
         load_results,
         markdown_table,
         parse_controllers,
         run_bench,
     )
-    from linmpc.errors import ConfigError
     from linmpc.metrics import write_json
 
     specs = parse_controllers(args.controllers or DEFAULT_CONTROLLERS)
@@ -207,6 +206,23 @@ def _solvers() -> None:
     print("any name also works as qpsolvers:NAME (the generic qpsolvers path)")
 
 
+def _check_writable(path: str | None, flag: str, *, directory: bool) -> None:
+    """Refuse, before any work, an output path the run could not write at its end: a folder
+    (``directory``) or a file whose folder is made now if it is missing."""
+    if path is None:
+        return
+    target = Path(path)
+    folder = target if directory else target.parent
+    try:
+        if not directory and target.is_dir():
+            raise OSError(f"{target} is a directory")
+        folder.mkdir(parents=True, exist_ok=True)
+        if not os.access(folder, os.W_OK):
+            raise OSError(f"{folder} is not writable")
+    except OSError as exc:
+        raise ConfigError(f"{flag} {path}: cannot write there ({exc})") from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``linmpc`` command; returns the exit code."""
     try:
@@ -214,6 +230,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, or a usage error already printed by argparse
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
+        _check_writable(getattr(args, "out", None), "--out", directory=True)
+        _check_writable(getattr(args, "json", None), "--json", directory=False)
         if args.command == "solvers":
             _solvers()
         elif args.command == "demo":

@@ -259,3 +259,30 @@ def test_shipped_scenarios_load_by_name():
         load_scenario("nosuch")
     with pytest.raises(ScenarioError, match="cannot read scenario file"):
         load_scenario("nosuch.toml")  # a path, not a name: the file's error
+
+
+@pytest.mark.parametrize("flag", ["--json", "--out"])
+def test_unwritable_output_is_refused_before_the_run(tmp_path, capsys, flag):
+    scen = write(tmp_path, GOOD)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    code, out, err = run_cli(
+        ["run", scen, flag, blocker / "inside" / "r.json", "--no-plots"], capsys
+    )
+    assert code == 2 and out == ""  # nothing ran
+    assert err.startswith(f"linmpc: error: {flag} ") and "cannot write there" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_result_file_takes_the_users_umask(tmp_path, capsys):
+    import os
+    import stat
+
+    scen = write(tmp_path, GOOD)
+    old = os.umask(0o022)
+    try:
+        code, _, err = run_cli(["run", scen, "--json", tmp_path / "r.json", "--no-plots"], capsys)
+    finally:
+        os.umask(old)
+    assert code == 0, err
+    assert stat.S_IMODE((tmp_path / "r.json").stat().st_mode) == 0o644
