@@ -21,11 +21,11 @@ Array = NDArray[np.float64]
 
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
 SIDE_HYSTERESIS = 0.5
+"""Radians: how much longer the way round a moving disc on its remembered passing side may be
+than the other way before the side changes (see :meth:`ObstacleSet.cuts`)."""
 CROSSING_FRACTION = 0.3
 """A moving disc whose velocity has more than this fraction across the nominal heading crosses
 the path, and is passed behind (see :meth:`ObstacleSet._passing_side`)."""
-"""Radians: how much longer the way round a disc on its remembered passing side may be than the
-other way before the side changes (see :meth:`ObstacleSet.cuts`)."""
 
 
 def _num(name: str, value: object) -> float:
@@ -301,9 +301,9 @@ class ObstacleSet:
             Turn disc cuts towards the passing side as described; False keeps the radial cuts.
         sides : ndarray (number of discs,), optional
             The passing side of each disc at the last step (+1, -1; 0 for none), updated in place
-            with the sides used now. A remembered side is kept until going round the disc that
-            way is clearly longer than the other way (by more than :data:`SIDE_HYSTERESIS`), so
-            the side of a disc the nominal runs close to does not flip from step to step.
+            with the sides used now. A moving disc keeps its remembered side until going round it
+            that way is clearly longer than the other way (by more than :data:`SIDE_HYSTERESIS`),
+            so its side does not flip from step to step; a static disc's side is read afresh.
 
         Returns
         -------

@@ -206,10 +206,10 @@ class LTVTracker(RecedingHorizon):
         if d is not None:
             z = self._zbar + d
             states, inputs, slacks = lay.split(z)
-            plan = (states.copy(), inputs.copy())
+            plan = (states, inputs)  # views of z, which is new at every step
             self._d = d
             y_ok = res.y is not None and res.y.shape == (lay.m,) and np.isfinite(res.y).all()
-            self._y = res.y.copy() if y_ok and res.y is not None else None
+            self._y = res.y if y_ok else None
             max_slack = float(slacks.max(initial=0.0))
         return self._conclude(
             start=start,
@@ -237,8 +237,8 @@ class LTVTracker(RecedingHorizon):
         and that correction (the plant against the Euler model, the Jacobians' speed floor, the
         cuts that push the plan off its nominal) changes little from one step to the next. A
         primal-dual pair taken from one QP also stays consistent with itself, which shifted
-        duals against a shifted primal are not. On the suite this takes OSQP from hundreds of
-        iterations a step to a handful (see :doc:`/benchmarks/realtime`).
+        duals against a shifted primal are not. Against the shifted warm start this took OSQP
+        from hundreds of iterations a step to a handful (see :doc:`/concepts/qp`).
 
         Returns its result, the deviation d if usable (else None), and the time the QP was ready.
         """
@@ -277,7 +277,7 @@ class LTVTracker(RecedingHorizon):
             and x.shape == (lay.n,)
             and bool(np.isfinite(x).all())
         )
-        return res, (x.copy() if usable and x is not None else None), ready
+        return res, (x if usable else None), ready
 
     # Steps of one control step ------------------------------------------------------------------
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:

@@ -110,3 +110,41 @@ def test_cuts_are_tangent_and_keep_the_robot_feasible(discs, stages, position, i
                     np.hypot(*(pts[k] - [x, y])) >= r + inflation and pts[k] @ n >= b - 1e-9
                 )
                 assert np.dot(n, position) >= b - 1e-9 or nominal_ok
+
+
+def _side_of(normal, offset, point):
+    """Whether ``point`` satisfies the cut n' p >= b."""
+    return bool(float(np.dot(normal, point)) >= offset - 1e-9)
+
+
+def test_discs_too_close_to_pass_between_share_one_side():
+    # Two discs either side of a straight nominal along y = 0, their gap (0.2 m) narrower than the
+    # robot (0.53 m grown radius): passing between them is impossible.
+    obs = ObstacleSet([Circle(5.0, 0.7, 0.6), Circle(5.0, -0.7, 0.6)])
+    pts = np.column_stack([np.linspace(1, 9, 17), np.zeros(17)])
+    normal, offset, _ = obs.cuts(pts, np.zeros(17), np.zeros(17), [0.5, 0.0], 0.53)
+    k = 8  # the stage between the discs
+    # Every point on one side, beyond both discs, meets both cuts; so does no point between them.
+    above, below = np.array([5.0, 2.5]), np.array([5.0, -2.5])
+    ok_above = all(_side_of(normal[k, j], offset[k, j], above) for j in range(2))
+    ok_below = all(_side_of(normal[k, j], offset[k, j], below) for j in range(2))
+    assert ok_above != ok_below
+    # The plain rule, one disc at a time, would pass each on its own side: no point meets both.
+    for j in range(2):
+        alone = ObstacleSet([obs.circles[j]])
+        n1, b1, _ = alone.cuts(pts, np.zeros(17), np.zeros(17), [0.5, 0.0], 0.53)
+        assert not _side_of(n1[k, 0], b1[k, 0], above if j == 0 else below)
+
+
+def test_a_disc_crossing_the_path_is_passed_behind():
+    # Moving up (+y) across a nominal heading +x: behind it is below, where it comes from.
+    disc = Circle(5.0, -1.0, 0.5, velocity=(0.0, 0.8))
+    pts = np.column_stack([np.linspace(1, 9, 17), np.zeros(17)])
+    times = np.linspace(0.0, 1.6, 17)
+    normal, offset, _ = ObstacleSet([disc]).cuts(pts, np.zeros(17), times, [0.5, 0.0], 0.53)
+    k = 8
+    centre = np.array(disc.center_at(times[k]))
+    assert _side_of(normal[k, 0], offset[k, 0], centre + np.array([0.0, -2.0]))  # below: allowed
+    assert not _side_of(
+        normal[k, 0], offset[k, 0], centre + np.array([0.0, 2.0])
+    )  # in front: cut off

@@ -48,7 +48,7 @@ def test_warm_start_is_the_previous_deviation_and_duals_unshifted(monkeypatch):
         np.testing.assert_array_equal(y0, prev.y)
 
 
-def test_warm_start_takes_far_fewer_iterations_than_a_cold_start():
+def test_warm_start_takes_fewer_iterations_than_a_cold_start():
     p = _scenario("paper")
 
     def iterations(warm: bool) -> np.ndarray:
@@ -140,10 +140,14 @@ def test_bad_solver_option_value_is_refused(solver):
         LTVTracker(ref, solver=solver, solver_options={"max_iter": "many"})
 
 
-def test_valid_solver_options_are_accepted_and_used():
-    ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
-    tracker = LTVTracker(ref, solver="osqp", solver_options={"max_iter": 7})
-    assert tracker.backend.options["max_iter"] == 7
+def test_valid_solver_options_reach_the_solver():
+    ref = Reference.from_path([[0, 0], [10, 0], [10, 10]], 0.1, start_heading=0.0)
+    discs = [Circle(2.0 + 0.9 * i, 0.3 * (-1) ** i, 0.5) for i in range(8)]
+    state = ref.states[0] + [0.0, 0.2, 0.3]
+    _u, free = LTVTracker(ref, horizon=40).step(state, 0.0, discs)
+    _u, capped = LTVTracker(ref, horizon=40, solver_options={"max_iter": 5}).step(state, 0.0, discs)
+    assert free.iterations > 5  # this cold step needs more than five iterations ...
+    assert capped.iterations == 5 and capped.status != "solved"  # ... and was stopped at five
 
 
 @pytest.mark.skipif("proxsuite" not in NATIVE, reason="proxsuite is not installed")

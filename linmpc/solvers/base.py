@@ -38,7 +38,8 @@ class QPResult:
     Attributes
     ----------
     x : ndarray or None
-        Primal solution (None when the solver returned nothing usable).
+        Primal solution (None when the solver returned nothing usable). ``x`` and ``y`` are the
+        result's own arrays, never views of a solver's workspace that its next solve overwrites.
     y : ndarray or None
         Dual solution of the rows of A, if the solver gives it.
     status : str
@@ -198,7 +199,7 @@ class QPBackend(abc.ABC):
         wall = time.perf_counter() - start
         status, x, error = out.status, out.x, None
         if status in (SOLVED, INACCURATE) and x is not None:
-            x = np.asarray(x, dtype=float)
+            x = np.array(x, dtype=float)  # the result's own copy: solvers reuse their memory
             if x.shape != (self.P.shape[0],):
                 status, x = FAILED, None
                 error = f"returned a solution of shape {np.shape(out.x)}, not ({self.P.shape[0]},)"
@@ -208,7 +209,7 @@ class QPBackend(abc.ABC):
                 status = self._screen(status, x, A_data, l, u)
         if status not in (SOLVED, INACCURATE):
             x = None
-        y = None if x is None or out.y is None else np.asarray(out.y, dtype=float)
+        y = None if x is None or out.y is None else np.array(out.y, dtype=float)
         own = wall if out.solve_time_s is None else float(out.solve_time_s)
         return QPResult(x, y, status, out.iterations, own, wall, error)
 

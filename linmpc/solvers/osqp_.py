@@ -125,8 +125,8 @@ class OSQPBackend(QPBackend):
         sol = self._solver.solution
         return Outcome(
             _STATUS.get(info.status_val, FAILED),
-            sol.x.copy(),
-            sol.y.copy(),
+            sol.x,
+            sol.y,
             int(info.iter),
             float(info.solve_time + info.update_time),
         )
