@@ -12,7 +12,8 @@ import numpy as np
 
 from linmpc import defaults
 from linmpc.errors import ConfigError
-from linmpc.qp.layout import QPWeights
+from linmpc.models import Model, Unicycle
+from linmpc.qp.weights import QPWeights
 
 LINEARIZE = ("previous", "reference")
 FORMULATIONS = ("sparse", "condensed")
@@ -80,6 +81,8 @@ class MPCConfig:
         QP solver name, see :func:`linmpc.available_solvers`.
     solver_options : mapping
         Settings passed to the solver backend.
+    model : Model
+        The robot model (see :doc:`/concepts/models`); the paper's unicycle by default.
     """
 
     horizon: int = defaults.HORIZON
@@ -107,6 +110,7 @@ class MPCConfig:
     formulation: str = "sparse"
     solver: str = defaults.SOLVER
     solver_options: Mapping[str, Any] = field(default_factory=dict)
+    model: Model = field(default_factory=Unicycle)
 
     def __post_init__(self) -> None:
         for name in ("horizon", "obstacle_slots", "max_fallbacks"):
@@ -160,6 +164,8 @@ class MPCConfig:
             )
         if self.linearize not in LINEARIZE:
             raise ConfigError(f"linearize must be one of {LINEARIZE}, got {self.linearize!r}")
+        if not isinstance(self.model, Model):
+            raise ConfigError(f"model must be a linmpc.models.Model, got {self.model!r}")
         if self.arena is not None:
             a = np.asarray(self.arena, dtype=float)
             if a.shape != (4,) or not np.isfinite(a).all() or a[2] <= a[0] or a[3] <= a[1]:
@@ -172,25 +178,11 @@ class MPCConfig:
         return self.v_max * self.dt * self.horizon + self.obstacle_margin
 
     def weights(self) -> QPWeights:
-        """The QP cost weights these settings give."""
-        q = tuple(float(v) for v in self.state_weights)
-        return QPWeights(
-            state=(q[0], q[1], q[2]),
-            terminal=(
-                q[0] * self.terminal_factor,
-                q[1] * self.terminal_factor,
-                q[2] * self.terminal_factor,
-            ),
-            input=(float(self.input_weights[0]), float(self.input_weights[1])),
-            rate=(float(self.rate_weights[0]), float(self.rate_weights[1])),
-            energy=float(self.energy_weight),
-            slack_l1=float(self.slack_l1),
-            slack_l2=float(self.slack_l2),
-            first_stage=max(1.0, float(self.first_stage_weight)),
-        )
+        """The QP cost weights these settings give, per component of the model."""
+        return self.model.weights(self)
 
 
-FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena")
+FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena", "model")
 """MPCConfig fields a scenario sets from ``[robot]`` and ``[arena]``, not from ``[mpc]``."""
 
 

@@ -14,8 +14,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
+from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError
-from linmpc.model import wrap_angle
+from linmpc.models import wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.reference import Reference
 
@@ -40,11 +41,11 @@ class StepRecord:
     fallback : str or None
         None when the new plan was used, "shifted" when the previous plan was, "brake" when the
         controller stopped the robot.
-    control : ndarray (2,)
-        The input (v, w) returned, within the limits.
-    states : ndarray (N + 1, 3)
+    control : ndarray (nu,)
+        The input returned, within the limits ((v, w) for the unicycle).
+    states : ndarray (N + 1, nx)
         Predicted states of the plan in use.
-    inputs : ndarray (N, 2)
+    inputs : ndarray (N, nu)
         Predicted inputs of the plan in use.
     fill_time_s : float
         Seconds spent preparing the problem (linearising, filling values).
@@ -82,44 +83,33 @@ class RecedingHorizon:
     Parameters
     ----------
     reference : Reference
-        What to track; its dt must equal ``dt``.
-    horizon : int
-        N, steps.
-    dt : float
-        Step in seconds.
-    v_max, w_max : float
-        Input limits in m/s and rad/s.
-    max_fallbacks : int
-        Failed solves in a row served from the shifted previous plan before braking.
-    goal_reapproach : float
-        Once the reference has been at rest at its last point for ``SETTLE_TIME`` seconds, a
-        robot still farther than this (metres) from that point gets a fresh reference from where
-        it stands: turn towards the point, drive, stop. A unicycle cannot be steered sideways by
-        a controller linearised around standing still (Brockett's condition), so without this a
-        robot pushed off its path near the end, by a surprise say, may stop short for good.
-        ``inf`` turns it off.
+        What to track; its dt must equal the configuration's.
+    config : MPCConfig
+        The settings. Those the base uses: ``model`` (the state the controller measures and the
+        input it returns, and their limits with ``v_max`` and ``w_max``), ``horizon``, ``dt``,
+        ``max_fallbacks`` (failed solves in a row served from the shifted previous plan before
+        braking) and ``goal_reapproach``: once the reference has been at rest at its last
+        point for ``SETTLE_TIME`` seconds, a robot still farther than this (metres) from that
+        point gets a fresh reference from where it stands: turn towards the point, drive,
+        stop. A unicycle cannot be steered sideways by a controller linearised around
+        standing still (Brockett's condition), so without this a robot pushed off its path near
+        the end, by a surprise say, may stop short for good. ``inf`` turns it off.
     """
 
-    def __init__(
-        self,
-        reference: Reference,
-        *,
-        horizon: int,
-        dt: float,
-        v_max: float,
-        w_max: float,
-        max_fallbacks: int,
-        goal_reapproach: float = defaults.GOAL_REAPPROACH,
-    ) -> None:
+    def __init__(self, reference: Reference, config: MPCConfig) -> None:
         if not isinstance(reference, Reference):
             raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
-        if abs(reference.dt - dt) > 1e-12:
-            raise ConfigError(f"reference dt {reference.dt} differs from the controller's dt {dt}")
+        if abs(reference.dt - config.dt) > 1e-12:
+            raise ConfigError(
+                f"reference dt {reference.dt} differs from the controller's dt {config.dt}"
+            )
         self.reference = reference
-        self._N, self._dt = horizon, dt
-        self._v_max, self._w_max = v_max, w_max
-        self._max_fallbacks = max_fallbacks
-        self._reapproach = float(goal_reapproach)
+        self.config = config
+        self.model = config.model
+        self._N, self._dt = config.horizon, config.dt
+        self._v_max, self._w_max = config.v_max, config.w_max
+        self._max_fallbacks = config.max_fallbacks
+        self._reapproach = float(config.goal_reapproach)
         self._empty = ObstacleSet()
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
@@ -128,7 +118,7 @@ class RecedingHorizon:
         """Forget the previous plan, the warm start and the failure count."""
         self._plan: tuple[Array, Array] | None = None
         self._t_prev: float | None = None
-        self._u_prev = np.zeros(2)
+        self._u_prev = np.zeros(self.model.nu)
         self._failures = 0
         self._approach: tuple[Reference, float] | None = None
 
@@ -137,12 +127,17 @@ class RecedingHorizon:
     ) -> tuple[float, Array, float, ObstacleSet, Array, Array]:
         """Validate the step's inputs; the state's heading moved onto the reference's branch."""
         start = time.perf_counter()
+        model = self.model
+        names = ", ".join(model.state_names)
         try:
             s = np.array(state, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            raise ConfigError(f"state must be (x, y, theta) numbers, got {state!r}") from None
-        if s.shape != (3,) or not np.isfinite(s).all():
-            raise ConfigError(f"state must be 3 finite numbers (x, y, theta), got {state!r}")
+            raise ConfigError(f"state must be ({names}) numbers, got {state!r}") from None
+        if s.shape != (model.nx,) or not np.isfinite(s).all():
+            raise ConfigError(
+                f"state must be {model.nx} finite numbers ({names}) for the {model.name} "
+                f"model, got {state!r}"
+            )
         t = float(t)
         if not math.isfinite(t):
             raise ConfigError(f"t must be finite, got {t!r}")
@@ -151,7 +146,7 @@ class RecedingHorizon:
         else:
             obs = ObstacleSet(obstacles) if _nonempty(obstacles) else self._empty
         ref, t0 = self._reference_at(s, t)
-        ref_s, ref_u = ref.window(t - t0, self._N)
+        ref_s, ref_u = model.lift(*ref.window(t - t0, self._N), self._dt)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u
 
@@ -213,10 +208,11 @@ class RecedingHorizon:
             fallback = self._fall_back()
             max_slack = 0.0
         if self._plan is None:
-            self._plan = (np.tile(s, (self._N + 1, 1)), np.zeros((self._N, 2)))
+            self._plan = (np.tile(s, (self._N + 1, 1)), np.zeros((self._N, self.model.nu)))
             fallback = FALLBACK_BRAKE
         plan_s, plan_u = self._plan
-        u = np.zeros(2) if fallback == FALLBACK_BRAKE else self._clip(plan_u[0])
+        chosen = self.model.brake(s, self._dt) if fallback == FALLBACK_BRAKE else plan_u[0]
+        u = self.model.clip(s, chosen, self._u_prev, self._dt, self._v_max, self._w_max)
         self._u_prev = u
         self._t_prev = t
         record = StepRecord(
@@ -247,24 +243,18 @@ class RecedingHorizon:
         prev_s, prev_u = self._plan
         self._plan = (
             np.vstack([prev_s[1:], prev_s[-1:]]),
-            np.vstack([prev_u[1:], np.zeros((1, 2))]),
+            np.vstack([prev_u[1:], np.zeros((1, self.model.nu))]),
         )
         return FALLBACK_SHIFTED
-
-    def _clip(self, u: Array) -> Array:
-        """``u`` within the limits; a non-finite component becomes 0."""
-        v, w = float(u[0]), float(u[1])
-        v = min(max(v, -self._v_max), self._v_max) if math.isfinite(v) else 0.0
-        w = min(max(w, -self._w_max), self._w_max) if math.isfinite(w) else 0.0
-        return np.array([v, w])
 
     def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, StepRecord]:
         """Compute the input for the measured ``state`` at time ``t``; see subclasses.
 
         Parameters
         ----------
-        state : array (3,)
-            Measured (x, y, theta) in metres and radians.
+        state : array (nx,)
+            The measured state of the model ((x, y, theta) in metres and radians for the
+            unicycle).
         t : float
             Time in seconds, on the reference's clock.
         obstacles : iterable of Circle and Box, or ObstacleSet

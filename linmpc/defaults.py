@@ -14,6 +14,11 @@ ROBOT_RADIUS = 0.5  # m
 MASS = 2.0  # kg
 ARENA_WIDTH = 50.0  # m
 ARENA_HEIGHT = 50.0  # m
+# The acceleration-limited differential drive (model "diffdrive").
+WHEEL_BASE = 0.8  # m between the wheels
+WHEEL_SPEED_MAX = 2.0  # m/s at either wheel's rim
+ACCEL_MAX = 1.0  # m/s^2
+ANGULAR_ACCEL_MAX = 2.0  # rad/s^2
 GRID_RESOLUTION = 0.25  # m per planner cell
 GOAL_TOLERANCE = 0.5  # m
 
@@ -34,6 +39,7 @@ LINEARIZE = "previous"  # "previous" (shifted previous plan) or "reference"
 JACOBIAN_MIN_SPEED = 0.5  # m/s, floor on |v| inside the Jacobians when moving
 MAX_FALLBACKS = 5  # failed solves in a row before braking to a stop
 SOLVER = "osqp"
+MODEL = "unicycle"
 
 # Reference.
 REFERENCE_SPEED = 1.0  # m/s cruise speed

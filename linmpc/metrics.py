@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from linmpc import defaults
 from linmpc.sim import SimResult
 
 RESULT_KEYS = (
@@ -89,6 +90,34 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def kinetic_energy(v: Any, mass: float = defaults.MASS) -> Any:
+    """The paper's kinetic energy ``kE = m v^2 / 2`` in joules; ``v^2`` for its 2 kg robot.
+
+    Parameters
+    ----------
+    v : float or array
+        Forward speed in m/s.
+    mass : float
+        Robot mass in kg; the paper's 2 kg by default.
+    """
+    return 0.5 * mass * np.square(v)
+
+
+def energy(v: Any, dt: float) -> float:
+    """The ``energy`` of a run: the paper's kinetic energy for its 2 kg robot, ``v^2``,
+    integrated over the run, ``sum(v_k^2) dt`` (J s). This is what the MPC's energy weight
+    penalises, so runs compare whatever robot mass a scenario gives.
+
+    Parameters
+    ----------
+    v : array (K,)
+        Forward speed over each control step, m/s.
+    dt : float
+        Control step in seconds.
+    """
+    return float(np.sum(kinetic_energy(np.asarray(v, dtype=float))) * dt)
+
+
 def tracking_errors(sim: SimResult) -> np.ndarray:
     """Position error in metres against the reference at the same time, per control step.
 
@@ -117,7 +146,7 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
     """
     sc = sim.plan.scenario
     dt = sim.plan.reference.dt
-    u = sim.controls
+    vel = sim.velocities
     err = tracking_errors(sim)
     r = sc.radius
     pos = sim.samples[:, :2]
@@ -128,9 +157,11 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
         float(np.max(y0 + r - pos[:, 1])),
         float(np.max(pos[:, 1] - (y1 - r))),
     )
-    max_v = float(np.abs(u[:, 0]).max(initial=0.0))
-    max_w = float(np.abs(u[:, 1]).max(initial=0.0))
-    violation = max(0.0, max_v - sc.v_max, max_w - sc.w_max, arena_excess)
+    max_v = float(np.abs(vel[:, 0]).max(initial=0.0))
+    max_w = float(np.abs(vel[:, 1]).max(initial=0.0))
+    model = sim.model or sc.model
+    own = model.violation(sim.states, sim.controls, dt, sc.v_max, sc.w_max)
+    violation = max(0.0, max_v - sc.v_max, max_w - sc.w_max, arena_excess, own)
     counts = Counter(rec.status for rec in sim.records)
     for rec in sim.records:
         if rec.fallback is not None:
@@ -148,7 +179,7 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
         "min_clearance_m": _finite_or_none(sim.min_clearance_m),
         "tracking_rmse_m": float(np.sqrt(np.mean(err**2))),
         "max_tracking_error_m": float(err.max()),
-        "energy": float(np.sum(u[:, 0] ** 2) * dt),
+        "energy": energy(vel[:, 0], dt),
         "path_length_m": sim.plan.path_length,
         "max_abs_v": max_v,
         "max_abs_w": max_w,
@@ -158,7 +189,7 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
         "status_counts": dict(sorted(counts.items())),
         "termination": "reached" if sim.reached_goal else "timeout",
         "replans": 0,
-        "final_state": [float(v) for v in sim.states[-1]],
+        "final_state": [float(v) for v in sim.states[-1, :3]],
         "errors": error_counts(sim.records),
         "plan_time_s": float(sim.plan.plan_time_s),
         "versions": versions(),

@@ -1,8 +1,9 @@
 """The paper's method: a nonlinear MPC solved by CasADi's ``nlpsol`` with Ipopt (extra
 ``nonlinear``). Kept as the reference the LTV tracker is measured against.
 
-Multiple shooting on the paper's Euler model, the same cost as the LTV tracker (Q, R, the energy
-term, the input-rate term and the terminal cost), the same input and arena bounds, and the paper's
+Multiple shooting on the robot model's Euler step (the paper's unicycle by default), the same cost
+as the LTV tracker (Q, R, the energy term, the input-rate term and the terminal cost), the same
+input, state-row, input-rate and arena bounds, and the paper's
 obstacle constraint ``sqrt((x - xo)^2 + (y - yo)^2) >= r + r0`` (plus the tracker's margin), for
 the nearest ``obstacle_slots`` discs at every stage. Boxes (walls), which the paper does not have,
 get the distance to the box with a smooth maximum, ``|| softplus(|p - c| - h) || >= r``, for the
@@ -100,16 +101,7 @@ class NMPC(RecedingHorizon):
             cfg = replace(config or MPCConfig(), **overrides)
         except TypeError as exc:
             raise ConfigError(f"unknown NMPC option: {exc}") from None
-        super().__init__(
-            reference,
-            horizon=cfg.horizon,
-            dt=cfg.dt,
-            v_max=cfg.v_max,
-            w_max=cfg.w_max,
-            max_fallbacks=cfg.max_fallbacks,
-            goal_reapproach=cfg.goal_reapproach,
-        )
-        self.config = cfg
+        super().__init__(reference, cfg)
         self._ca = ca
         self._box_slots = -1
         self._build(cfg.obstacle_slots if boxes else 0)
@@ -119,32 +111,41 @@ class NMPC(RecedingHorizon):
         """Build the NLP with ``box_slots`` box constraints per stage (the disc slots are
         ``obstacle_slots``). Without boxes it is the paper's problem; their smooth distances
         cost about half as much again per step (docs/benchmarks/realtime.md)."""
-        ca, cfg = self._ca, self.config
+        ca, cfg, model = self._ca, self.config, self.model
         N, M, dt = cfg.horizon, cfg.obstacle_slots, cfg.dt
+        nx, nu = model.nx, model.nu
         MB = box_slots
         w = cfg.weights()
-        X = ca.SX.sym("X", 3, N + 1)
-        U = ca.SX.sym("U", 2, N)
-        R_s = ca.SX.sym("ref_s", 3, N + 1)
-        R_u = ca.SX.sym("ref_u", 2, N)
-        s0 = ca.SX.sym("s0", 3)
-        u_prev = ca.SX.sym("u_prev", 2)
+        X = ca.SX.sym("X", nx, N + 1)
+        U = ca.SX.sym("U", nu, N)
+        R_s = ca.SX.sym("ref_s", nx, N + 1)
+        R_u = ca.SX.sym("ref_u", nu, N)
+        s0 = ca.SX.sym("s0", nx)
+        u_prev = ca.SX.sym("u_prev", nu)
         O = ca.SX.sym("obs", 3, N * M)  # per stage and slot: centre x, y and the clearance r+r0
         B = ca.SX.sym("box", 5, N * MB)  # per stage and slot: centre, half sizes, clearance r
         Q, Pt = ca.diag(ca.DM(w.state)), ca.diag(ca.DM(w.terminal))
         R, S = ca.diag(ca.DM(w.input)), ca.diag(ca.DM(w.rate))
+        Ex, Eu = ca.DM(w.energy_state), ca.DM(w.energy_input)
+        C, h = model.state_rows(cfg.v_max, cfg.w_max)
+        rate = model.rate_bounds(dt)
         J = 0
         g = [X[:, 0] - s0]
         for k in range(N):
             e = X[:, k] - R_s[:, k]
             du = U[:, k] - R_u[:, k]
             dr = U[:, k] - (u_prev if k == 0 else U[:, k - 1])
-            J += e.T @ Q @ e + du.T @ R @ du + w.energy * U[0, k] ** 2 + dr.T @ S @ dr
-            th, v = X[2, k], U[0, k]
-            nxt = X[:, k] + dt * ca.vertcat(v * ca.cos(th), v * ca.sin(th), U[1, k])
-            g.append(X[:, k + 1] - nxt)
+            energy = ca.dot(Ex, X[:, k] ** 2) + ca.dot(Eu, U[:, k] ** 2)
+            J += e.T @ Q @ e + du.T @ R @ du + energy + dr.T @ S @ dr
+            g.append(X[:, k + 1] - model.casadi_step(ca, X[:, k], U[:, k], dt))
         e = X[:, N] - R_s[:, N]
         J += e.T @ Pt @ e
+        limits = []  # the model's state rows and input-rate limits: |expr| <= bound
+        for k in range(1, N + 1):
+            limits += [(ca.mtimes(ca.DM(C), X[:, k]), h)] if len(h) else []
+        if rate is not None:
+            for k in range(N):
+                limits.append((U[:, k] - (u_prev if k == 0 else U[:, k - 1]), rate))
         for k in range(1, N + 1):
             for j in range(M):
                 o = O[:, (k - 1) * M + j]
@@ -159,6 +160,8 @@ class NMPC(RecedingHorizon):
                 ax = ca.sqrt((X[0, k] - b[0]) ** 2 + 1e-9) - b[2]
                 ay = ca.sqrt((X[1, k] - b[1]) ** 2 + 1e-9) - b[3]
                 g.append(ca.sqrt(softplus(ax) ** 2 + softplus(ay) ** 2 + 1e-12) - b[4])
+        g += [expr for expr, _ in limits]
+        bound = np.concatenate([np.asarray(b, dtype=float) for _, b in limits] or [np.zeros(0)])
         z = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
         p = ca.vertcat(
             ca.reshape(R_s, -1, 1),
@@ -174,20 +177,21 @@ class NMPC(RecedingHorizon):
         self._solver = ca.nlpsol(
             "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
         )
-        n_eq = 3 * (N + 1)
-        self._lbg = np.r_[np.zeros(n_eq), np.zeros(N * (M + MB))]
-        self._ubg = np.r_[np.zeros(n_eq), np.full(N * (M + MB), np.inf)]
-        lbx = np.full((N + 1) * 3 + 2 * N, -np.inf)
+        n_eq = nx * (N + 1)
+        n_obs = N * (M + MB)
+        self._lbg = np.r_[np.zeros(n_eq), np.zeros(n_obs), -bound]
+        self._ubg = np.r_[np.zeros(n_eq), np.full(n_obs, np.inf), bound]
+        lbx = np.full((N + 1) * nx + nu * N, -np.inf)
         ubx = np.full_like(lbx, np.inf)
         if cfg.arena is not None:
             r = cfg.robot_radius
             xmin, ymin, xmax, ymax = (float(a) for a in cfg.arena)
-            # Column-major reshape: X is stored stage by stage as (x, y, theta).
-            lbx[3 : 3 * (N + 1) : 3], ubx[3 : 3 * (N + 1) : 3] = xmin + r, xmax - r
-            lbx[4 : 3 * (N + 1) : 3], ubx[4 : 3 * (N + 1) : 3] = ymin + r, ymax - r
-        nu0 = 3 * (N + 1)
-        lbx[nu0::2], ubx[nu0::2] = -cfg.v_max, cfg.v_max
-        lbx[nu0 + 1 :: 2], ubx[nu0 + 1 :: 2] = -cfg.w_max, cfg.w_max
+            # Column-major reshape: X is stored stage by stage, the pose first.
+            lbx[nx : nx * (N + 1) : nx], ubx[nx : nx * (N + 1) : nx] = xmin + r, xmax - r
+            lbx[nx + 1 : nx * (N + 1) : nx], ubx[nx + 1 : nx * (N + 1) : nx] = ymin + r, ymax - r
+        nu0 = nx * (N + 1)
+        hi = model.input_bounds(cfg.v_max, cfg.w_max)
+        lbx[nu0:], ubx[nu0:] = np.tile(-hi, N), np.tile(hi, N)
         self._lbx, self._ubx = lbx, ubx
         self._n_states = nu0
         self._box_slots = MB
@@ -211,8 +215,8 @@ class NMPC(RecedingHorizon):
 
         Parameters
         ----------
-        state : array (3,)
-            Measured (x, y, theta) in m, m, rad.
+        state : array (nx,)
+            The measured state of the model, (x, y, theta) in m, m, rad for the unicycle.
         t : float
             Time in seconds on the reference's clock.
         obstacles : ObstacleSet, iterable of Circle/Box, or array (n, 3)
@@ -220,17 +224,18 @@ class NMPC(RecedingHorizon):
 
         Returns
         -------
-        control : ndarray (2,)
-            (v, w) in m/s and rad/s, always finite and within the limits.
+        control : ndarray (nu,)
+            The input, (v, w) in m/s and rad/s for the unicycle; always finite and within the
+            limits.
         record : StepRecord
         """
         start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
         cfg = self.config
-        N = cfg.horizon
+        N, nx, nu = cfg.horizon, self.model.nx, self.model.nu
         discs, boxes = self._obstacle_params(obs, ref_s, t)
         # A plant in a start outside the box must not make the NLP infeasible from the outset.
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
-        lbx[:3], ubx[:3] = s, s
+        lbx[:nx], ubx[:nx] = s, s
         params = np.concatenate(
             [
                 ref_s.T.ravel(order="F"),
@@ -267,8 +272,8 @@ class NMPC(RecedingHorizon):
         if sol is not None and status in (SOLVED, INACCURATE):
             z = np.asarray(sol["x"]).ravel()
             if np.isfinite(z).all():
-                states = z[: self._n_states].reshape(N + 1, 3)
-                inputs = z[self._n_states :].reshape(N, 2)
+                states = z[: self._n_states].reshape(N + 1, nx)
+                inputs = z[self._n_states :].reshape(N, nu)
                 plan = (states.copy(), inputs.copy())
                 self._warm = {
                     "x": z,
@@ -330,11 +335,11 @@ class NMPC(RecedingHorizon):
         self, s: Array, ref_s: Array, ref_u: Array, t: float
     ) -> tuple[Array, Array | float, Array | float]:
         """The previous solution shifted by one stage, or the reference for a cold start."""
-        N = self.config.horizon
+        N, nx, nu = self.config.horizon, self.model.nx, self.model.nu
         if self._warm is not None and self._follows(t):
             z = self._warm["x"]
-            states = z[: self._n_states].reshape(N + 1, 3)
-            inputs = z[self._n_states :].reshape(N, 2)
+            states = z[: self._n_states].reshape(N + 1, nx)
+            inputs = z[self._n_states :].reshape(N, nu)
             states = np.vstack([s, states[2:], states[-1:]])
             inputs = np.vstack([inputs[1:], inputs[-1:]])
             lam_x: Array | float = self._warm["lam_x"]

@@ -229,6 +229,7 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
             w_max=scenario.w_max,
             robot_radius=scenario.radius,
             arena=scenario.bounds,
+            model=scenario.model,
             **options,
         )
     except (TypeError, ValueError) as exc:

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
 from linmpc.errors import ConfigError
-from linmpc.model import wrap_angle
+from linmpc.models.base import wrap_angle
 
 Array = NDArray[np.float64]
 

@@ -18,6 +18,7 @@ from typing import Any
 from linmpc import defaults
 from linmpc.config import MPCConfig, mpc_table_kinds
 from linmpc.errors import LinmpcError, ScenarioError
+from linmpc.models import MODELS, Model, Unicycle, make_model
 from linmpc.obstacles import Box, Circle
 from planners import OccupancyGrid
 from planners.grid import MAX_CELLS
@@ -39,7 +40,10 @@ KEYS: dict[str, frozenset[str]] = {
         | {"mpc", "sim", "planner"}
     ),
     "arena": frozenset({"width", "height", "resolution", "map"}),
-    "robot": frozenset({"radius", "v_max", "w_max", "mass"}),
+    "robot": frozenset(
+        {"radius", "v_max", "w_max", "mass", "model"}
+        | {name for cls in MODELS.values() for name in cls.parameters()}
+    ),
     "start": frozenset({"x", "y", "theta"}),
     "goal": frozenset({"x", "y", "tolerance"}),
     "obstacles": frozenset({"x", "y", "radius"}),
@@ -150,6 +154,8 @@ class Scenario:
         The ROS map of ``arena.map``, if any.
     map_boxes : tuple of Box
         The map's blocked cells merged into boxes.
+    model : Model
+        The robot model of ``[robot] model`` with its parameters; the unicycle by default.
     """
 
     name: str
@@ -174,6 +180,7 @@ class Scenario:
     planner: PlannerSettings = field(default_factory=lambda: PlannerSettings())
     map_grid: OccupancyGrid | None = None
     map_boxes: tuple[Box, ...] = ()
+    model: Model = field(default_factory=Unicycle)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -342,6 +349,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     v_max = robot.number("v_max", defaults.V_MAX, low=0, strict=True)
     w_max = robot.number("w_max", defaults.W_MAX, low=0, strict=True)
     mass = robot.number("mass", defaults.MASS, low=0, strict=True)
+    model = _model(robot)
     if "start" not in data:
         raise top.error("missing [start] table")
     if "goal" not in data:
@@ -394,6 +402,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         map_boxes=()
         if map_grid is None
         else tuple(Box(*(float(v) for v in row)) for row in map_grid.boxes()),
+        model=model,
     )
     _check_placement(scenario)
     return scenario
@@ -459,6 +468,29 @@ def _surprise(r: _Reader) -> Surprise:
     if "x" not in r.table and "y" not in r.table:
         raise r.error(f"{r.where}: give on_path, or x and y")
     return Surprise(radius, appear, (velocity[0], velocity[1]), x=r.number("x"), y=r.number("y"))
+
+
+def _model(robot: _Reader) -> Model:
+    """The ``[robot] model`` with the parameters of it that the table sets."""
+    name = robot.string("model", defaults.MODEL)
+    assert name is not None
+    if name not in MODELS:
+        raise robot.error(f"robot.model {name!r} is unknown; allowed: {', '.join(sorted(MODELS))}")
+    own = MODELS[name].parameters()
+    others = sorted(
+        k for k in robot.table if k in KEYS["robot"] - {"radius", "v_max", "w_max", "mass", "model"}
+        and k not in own
+    )
+    if others:
+        raise robot.error(
+            f"robot.{others[0]} is not a parameter of model {name!r}; "
+            f"allowed: {', '.join(own) or 'none'}"
+        )
+    params = {k: robot.number(k, low=0, strict=True) for k in own if k in robot.table}
+    try:
+        return make_model(name, **params)
+    except LinmpcError as exc:
+        raise robot.error(str(exc)) from None
 
 
 def _mpc(r: _Reader) -> dict[str, Any]:

@@ -1,4 +1,5 @@
-"""Closed-loop simulation on the exact unicycle, with surprises and sub-sampled collision checks."""
+"""Closed-loop simulation on the robot model's plant (the exact unicycle by default), with
+surprises and sub-sampled collision checks."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
-from linmpc.model import exact_step
+from linmpc.models import Model
 from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.pipeline import Plan
 
@@ -20,13 +21,14 @@ class Controller(Protocol):
     """Anything with the tracker's step interface (the LTV tracker, the NMPC, your own)."""
 
     def step(self, state: ArrayLike, t: float, obstacles: Any = ...) -> tuple[Array, Any]:
-        """Input (v, w) for ``state`` at time ``t``, and a record with ``status``, ``fallback``,
+        """The input for ``state`` at time ``t``, and a record with ``status``, ``fallback``,
         ``step_time_s`` and ``solve_time_s``.
 
         Parameters
         ----------
-        state : array (3,)
-            Measured (x, y, theta) in metres and radians.
+        state : array (nx,)
+            The measured state of the robot model ((x, y, theta) in metres and radians for
+            the unicycle).
         t : float
             Time in seconds.
         obstacles : object
@@ -44,10 +46,10 @@ class SimResult:
     plan : Plan
     times : ndarray (K + 1,)
         Control step times in seconds, the last one after the final step.
-    states : ndarray (K + 1, 3)
+    states : ndarray (K + 1, nx)
         Plant states at those times.
-    controls : ndarray (K, 2)
-        Applied (v, w).
+    controls : ndarray (K, nu)
+        Applied inputs ((v, w) for the unicycle).
     records : list
         The controller's step records.
     reached_goal : bool
@@ -73,6 +75,8 @@ class SimResult:
     min_clearance_m: float
     samples: Array = field(repr=False)
     min_known_clearance_m: float = float("inf")
+    model: Model | None = None
+    velocities: Array = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
 
 
 def visible_obstacles(plan: Plan, t: float) -> list[Circle | Box]:
@@ -94,8 +98,9 @@ def simulate(
     *,
     substeps: int = defaults.COLLISION_SUBSTEPS,
     max_time: float | None = None,
+    model: Model | None = None,
 ) -> SimResult:
-    """Run ``controller`` in closed loop on the exact plant until the goal or ``max_time``.
+    """Run ``controller`` in closed loop on the model's plant until the goal or ``max_time``.
 
     Parameters
     ----------
@@ -107,7 +112,11 @@ def simulate(
         Plant samples per control step used for collision and clearance checks.
     max_time : float, optional
         Seconds; defaults to the scenario's ``sim.max_time``.
+    model : Model, optional
+        The plant; by default the controller's ``model`` (the scenario's if it has none).
     """
+    if model is None:
+        model = getattr(controller, "model", None) or plan.scenario.model
     sc = plan.scenario
     dt = plan.reference.dt
     horizon_t = sc.max_time if max_time is None else float(max_time)
@@ -121,7 +130,8 @@ def simulate(
     known = np.array([id(ob) not in appears_at for ob in columns], dtype=bool)
     fractions = np.arange(1, substeps + 1) / substeps
 
-    state = np.array(sc.start, dtype=float)
+    state = model.initial_state(sc.start)
+    nx, nu = model.nx, model.nu
     times, states, controls, records, samples = [0.0], [state.copy()], [], [], [state.copy()]
     cache: dict[tuple[bool, ...], ObstacleSet] = {}
     reached, t_goal = False, None
@@ -133,8 +143,8 @@ def simulate(
             cache[key] = ObstacleSet(visible_obstacles(plan, t))
         u, rec = controller.step(state, t, cache[key])
         u = np.asarray(u, dtype=float)
-        sub = exact_step(
-            np.broadcast_to(state, (substeps, 3)), np.broadcast_to(u, (substeps, 2)), fractions * dt
+        sub = model.plant_step(
+            np.broadcast_to(state, (substeps, nx)), np.broadcast_to(u, (substeps, nu)), fractions * dt
         )
         samples.extend(sub)
         state = sub[-1].copy()
@@ -142,7 +152,8 @@ def simulate(
         states.append(state.copy())
         controls.append(u.copy())
         records.append(rec)
-        if np.hypot(*(state[:2] - goal)) <= sc.goal_tolerance and abs(u[0]) <= defaults.REST_SPEED:
+        speed = model.velocities(state, u)[0]
+        if np.hypot(*(state[:2] - goal)) <= sc.goal_tolerance and abs(speed) <= defaults.REST_SPEED:
             reached, t_goal = True, t + dt
             break
     sample_arr = np.asarray(samples)
@@ -152,11 +163,13 @@ def simulate(
     collisions, min_clear, min_known = _collisions(
         everything, appear, sample_arr, sample_t, sc.radius, known
     )
+    state_arr = np.asarray(states)
+    control_arr = np.asarray(controls).reshape(-1, nu)
     return SimResult(
         plan,
         np.asarray(times),
-        np.asarray(states),
-        np.asarray(controls).reshape(-1, 2),
+        state_arr,
+        control_arr,
         records,
         reached,
         t_goal,
@@ -164,6 +177,8 @@ def simulate(
         min_clear,
         sample_arr,
         min_known,
+        model,
+        np.asarray(model.velocities(state_arr[1:], control_arr), dtype=float).reshape(-1, 2),
     )
 
 

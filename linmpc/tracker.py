@@ -1,6 +1,6 @@
 """The linear time-varying MPC tracker: one sparse QP per step, one persistent solver.
 
-At every step the unicycle is linearised around a nominal trajectory (the reference, or the
+At every step the robot model is linearised around a nominal trajectory (the reference, or the
 previous plan shifted by one step), the obstacles become half-planes tangent to them, and only
 the value arrays of the fixed-pattern QP are refilled before the solver is called.
 """
@@ -46,7 +46,9 @@ class QPSnapshot:
     zbar : ndarray
         The nominal decision vector the deviations are taken from.
     u_start : int
-        Column of the first input, ``v_0``.
+        Column of the first input.
+    nu : int
+        Inputs per stage.
     """
 
     P: sparse.csc_matrix
@@ -57,17 +59,19 @@ class QPSnapshot:
     zbar: Array
     u_start: int
 
+    nu: int = 2
+
     def first_input(self, d: Array) -> Array:
-        """The input ``(v_0, w_0)`` of a solution ``d`` of this QP, in m/s and rad/s.
+        """The first input ``u_0`` of a solution ``d`` of this QP (for the unicycle (v, w) in
+        m/s and rad/s).
 
         Parameters
         ----------
         d : array (n,)
             A solution in deviations.
         """
-        return np.asarray(
-            self.zbar[self.u_start : self.u_start + 2] + d[self.u_start : self.u_start + 2]
-        )
+        first = slice(self.u_start, self.u_start + self.nu)
+        return np.asarray(self.zbar[first] + d[first])
 
 
 class LTVTracker(RecedingHorizon):
@@ -95,18 +99,12 @@ class LTVTracker(RecedingHorizon):
             cfg = replace(config or MPCConfig(), **overrides)
         except TypeError as exc:
             raise ConfigError(f"unknown tracker option: {exc}") from None
-        super().__init__(
-            reference,
-            horizon=cfg.horizon,
-            dt=cfg.dt,
-            v_max=cfg.v_max,
-            w_max=cfg.w_max,
-            max_fallbacks=cfg.max_fallbacks,
-            goal_reapproach=cfg.goal_reapproach,
-        )
-        self.config = cfg
+        super().__init__(reference, cfg)
         N, M = cfg.horizon, cfg.obstacle_slots
-        self.layout = lay = SparseLayout(N, M, cfg.weights(), cfg.dt)
+        model = self.model
+        self.layout = lay = SparseLayout(
+            N, M, cfg.weights(), cfg.dt, model, v_max=cfg.v_max, w_max=cfg.w_max
+        )
         self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
         P, A = (lay.P, lay.A) if self.condenser is None else (self.condenser.P, self.condenser.A)
         self.backend = make_backend(cfg.solver, P, A.copy(), **_backend_options(cfg))
@@ -118,8 +116,8 @@ class LTVTracker(RecedingHorizon):
             )
         w = cfg.weights()
         self._q_state = np.vstack([np.tile(w.state, (N, 1)), w.terminal])
-        self._r_input = np.asarray(w.input, dtype=float)
-        self._s_rate = np.asarray(w.rate, dtype=float)
+        self._r_input = w.input
+        self._s_rate = w.rate
         self._q = np.zeros(lay.n)
         self._q[lay.s_start :] = w.slack_l1 * np.repeat(stage_scale(N, w.first_stage), M + 1)
         self._l = np.zeros(lay.m)
@@ -129,15 +127,20 @@ class LTVTracker(RecedingHorizon):
         self._A_now = sparse.csc_matrix((self._a_data, lay.A.indices, lay.A.indptr), lay.A.shape)
         # The nominal trajectory lives in zbar; bar_s and bar_u are views of it.
         self._zbar = np.zeros(lay.n)
-        self._bar_s = self._zbar[: lay.n_states].reshape(N + 1, 3)
-        self._bar_u = self._zbar[lay.u_start : lay.s_start].reshape(N, 2)
+        self._bar_s, self._bar_u, _ = lay.split(self._zbar)
         # The QP in deviations d = z - zbar: its linear cost and row bounds.
         self._q_dev = np.empty(lay.n)
         self._l_dev = np.empty(lay.m)
         self._u_dev = np.empty(lay.m)
         self._times = cfg.dt * np.arange(1, N + 1)
-        lim = np.tile([cfg.v_max, cfg.w_max], N)
+        lim = np.tile(model.input_bounds(cfg.v_max, cfg.w_max), N)
         self._l[lay.r_ubox], self._u[lay.r_ubox] = -lim, lim
+        rows = np.tile(lay.row_bounds, N)
+        self._l[lay.r_srow], self._u[lay.r_srow] = -rows, rows
+        self._rate = model.rate_bounds(cfg.dt)
+        if self._rate is not None:
+            rate = np.tile(self._rate, N)
+            self._l[lay.r_rate], self._u[lay.r_rate] = -rate, rate
         self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
         self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
         self._set_box()
@@ -156,6 +159,7 @@ class LTVTracker(RecedingHorizon):
             self._u_dev.copy(),
             self._zbar.copy(),
             lay.u_start,
+            lay.nu,
         )
 
     def reset(self) -> None:
@@ -180,8 +184,8 @@ class LTVTracker(RecedingHorizon):
 
         Parameters
         ----------
-        state : array (3,)
-            Measured (x, y, theta) in m, m, rad.
+        state : array (nx,)
+            The measured state of the model, (x, y, theta) in m, m, rad for the unicycle.
         t : float
             Time in seconds on the reference's clock.
         obstacles : ObstacleSet, iterable of Circle/Box, or array (n, 3)
@@ -189,8 +193,9 @@ class LTVTracker(RecedingHorizon):
 
         Returns
         -------
-        control : ndarray (2,)
-            (v, w) in m/s and rad/s, always finite and within the limits.
+        control : ndarray (nu,)
+            The input, (v, w) in m/s and rad/s for the unicycle; always finite and within the
+            limits.
         record : StepRecord
         """
         start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
@@ -298,25 +303,16 @@ class LTVTracker(RecedingHorizon):
     def _fill_dynamics(self, s: Array, ref_s: Array, ref_u: Array) -> None:
         cfg, lay = self.config, self.layout
         dt = cfg.dt
-        th = self._bar_s[:-1, 2]
-        v = self._bar_u[:, 0]
         # Around v = 0 the heading has no effect on position and the model loses steering. Floor
         # |v| at the speed the reference, or the distance still to cover, asks for.
         catch_up = math.hypot(s[0] - ref_s[0, 0], s[1] - ref_s[0, 1]) / (cfg.horizon * dt)
-        floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_u[:, 0]), catch_up))
-        vj = np.where(np.abs(v) < floor, np.copysign(floor, v), v)
-        c, sn = np.cos(th), np.sin(th)
-        a02 = -dt * vj * sn
-        a12 = dt * vj * c
-        dyn = lay.dyn_values
-        dyn[:, 1] = -a02
-        dyn[:, 3] = -dt * c
-        dyn[:, 5] = -a12
-        dyn[:, 7] = -dt * sn
-        rhs = self._l[lay.r_dyn].reshape(-1, 3)
-        rhs[:, 0] = -a02 * th
-        rhs[:, 1] = -a12 * th
-        rhs[:, 2] = 0.0
+        ref_v = self.model.velocities(ref_s[:-1], ref_u)[:, 0]
+        floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_v), catch_up))
+        rhs = self._l[lay.r_dyn].reshape(-1, lay.nx)
+        self.model.linearise(
+            self._bar_s[:-1], self._bar_u, dt, floor, lay.jac_A, lay.jac_B, rhs
+        )
+        lay.store_jacobians()
         self._u[lay.r_dyn] = self._l[lay.r_dyn]
         self._l[lay.r_init] = s
         self._u[lay.r_init] = s
@@ -330,7 +326,7 @@ class LTVTracker(RecedingHorizon):
         lo = self._l[lay.r_obs].reshape(N, M)
         vals[..., :2] = 0.0
         lo[:] = -np.inf
-        points = self._bar_s[1:, :2]
+        points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
         if len(obs) == 0:
@@ -367,6 +363,10 @@ class LTVTracker(RecedingHorizon):
         qu = -2.0 * self._r_input * ref_u
         qu[0] -= 2.0 * self._s_rate * self._u_prev
         q[lay.u_start : lay.s_start] = qu.ravel()
+        if self._rate is not None:  # u_0 within the rate limit of the input applied last
+            first = slice(lay.r_rate.start, lay.r_rate.start + lay.nu)
+            self._l[first] = self._u_prev - self._rate
+            self._u[first] = self._u_prev + self._rate
 
     def _set_box(self) -> None:
         """Arena rows, constant: the box is soft (an exact penalty) so the QP stays feasible

@@ -5,18 +5,29 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from linmpc import LTVTracker, Reference, jacobians
-from linmpc.qp.layout import QPWeights, SparseLayout, stage_scale
+from linmpc import LTVTracker, Reference
+from linmpc.qp.layout import SparseLayout, stage_scale
+from linmpc.qp.weights import QPWeights
 
+ENERGY = 0.3
 W = QPWeights(
-    state=(3.0, 2.0, 0.5),
-    terminal=(7.0, 6.0, 1.5),
-    input=(1.2, 0.7),
-    rate=(0.4, 0.9),
-    energy=0.3,
+    state=np.array([3.0, 2.0, 0.5]),
+    terminal=np.array([7.0, 6.0, 1.5]),
+    input=np.array([1.2, 0.7]),
+    rate=np.array([0.4, 0.9]),
+    energy_state=np.zeros(3),
+    energy_input=np.array([ENERGY, 0.0]),
     slack_l1=50.0,
     slack_l2=4.0,
 )
+
+
+def euler_jacobians(s, u, dt):
+    """The unicycle's Euler Jacobians, written out by hand."""
+    th, v = s[2], u[0]
+    A = np.array([[1.0, 0.0, -dt * v * np.sin(th)], [0.0, 1.0, dt * v * np.cos(th)], [0, 0, 1]])
+    B = np.array([[dt * np.cos(th), 0.0], [dt * np.sin(th), 0.0], [0.0, dt]])
+    return A, B
 
 
 def hand_cost(z, lay, ref_s, ref_u, u_prev):
@@ -26,7 +37,7 @@ def hand_cost(z, lay, ref_s, ref_u, u_prev):
         e = s[k] - ref_s[k]
         J += e @ np.diag(W.state) @ e
         du = u[k] - ref_u[k]
-        J += du @ np.diag(W.input) @ du + W.energy * u[k, 0] ** 2
+        J += du @ np.diag(W.input) @ du + ENERGY * u[k, 0] ** 2
         prev = u_prev if k == 0 else u[k - 1]
         J += (u[k] - prev) @ np.diag(W.rate) @ (u[k] - prev)
     e = s[lay.N] - ref_s[lay.N]
@@ -49,11 +60,11 @@ def test_hessian_and_linear_term_match_hand_cost(N):
         ref,
         horizon=N,
         obstacle_slots=2,
-        state_weights=W.state,
+        state_weights=tuple(W.state),
         terminal_factor=1.0,
-        input_weights=W.input,
-        rate_weights=W.rate,
-        energy_weight=W.energy,
+        input_weights=tuple(W.input),
+        rate_weights=tuple(W.rate),
+        energy_weight=ENERGY,
         slack_l1=W.slack_l1,
         slack_l2=W.slack_l2,
     )
@@ -80,7 +91,7 @@ def test_plan_obeys_the_linearised_dynamics():
     u, rec = tr.step(ref.state_at(t) + np.array([0.2, -0.1, 0.05]), t)
     ref_s, ref_u = ref.window(t, 15)
     for k in range(15):
-        A, B = jacobians(ref_s[k], ref_u[k], 0.1)
+        A, B = euler_jacobians(ref_s[k], ref_u[k], 0.1)
         c = ref_s[k] + 0.1 * np.array(
             [ref_u[k, 0] * np.cos(ref_s[k, 2]), ref_u[k, 0] * np.sin(ref_s[k, 2]), ref_u[k, 1]]
         )

@@ -1,5 +1,2 @@
-"""The tracker's QP: index maps and the fixed sparsity pattern."""
-
-from linmpc.qp.layout import QPWeights, SparseLayout
-
-__all__ = ["QPWeights", "SparseLayout"]
+"""The tracker's QP: its weights (:mod:`~linmpc.qp.weights`), index maps and fixed sparsity
+pattern (:mod:`~linmpc.qp.layout`) and the condensed form (:mod:`~linmpc.qp.condensed`)."""

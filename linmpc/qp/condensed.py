@@ -1,9 +1,9 @@
 """The condensed formulation: eliminate the states, keep a dense QP in the inputs and slacks.
 
 The sparse QP's equality rows (the initial state and the linearised dynamics) give the states as
-an affine map of the inputs, ``s = T u + f``. For the unicycle the map has a closed form: every
-A_k is the identity plus a heading column, so products of A_k are sums of those columns and
-``T`` comes from cumulative sums, with no matrix inversion and no large products. Substituting it
+an affine map of the inputs, ``s = T u + f``, by the forward recursion ``T_{k+1} = A_k T_k +
+[.. B_k ..]``, ``f_{k+1} = A_k f_k + c_k`` on the model's Jacobians: N small products, no matrix
+inversion. Substituting it
 leaves a dense QP in ``w = (u, sigma)`` with the sparse QP's inequality rows, which dense
 active-set solvers (daqp, quadprog, ProxQP dense) handle well for short horizons. It is built
 from the sparse QP's values at every step, so both formulations describe the same problem.
@@ -69,34 +69,29 @@ class Condenser:
         self._p_s = np.diag(P)[: self.ns].copy()  # the state block of P is diagonal
         self._H = P[self.ns :, self.ns :].copy()
         self._H_uu0 = self._H[: self.nu, : self.nu].copy()
-        self._mask = (np.arange(N)[None, :] < np.arange(N + 1)[:, None]).astype(float)
-        self.T = np.zeros((N + 1, 3, N, 2))
+        model = lay.model
+        self._a_rows, self._a_cols = np.array(model.a_pattern, dtype=np.int64).T
+        self._b_rows, self._b_cols = np.array(model.b_pattern, dtype=np.int64).T
+        self._Ak = np.zeros((N, lay.nx, lay.nx))
+        self._Bk = np.zeros((N, lay.nx, lay.nu))
+        self.T = np.zeros((N + 1, lay.nx, N, lay.nu))
         self.f = np.zeros(self.ns)
         self._A_c = np.zeros((self.in_rows.size, self.nw))
 
     def _state_map(self, l: Array) -> None:
-        """T and f of ``s = T u + f`` from the dynamics values and the equality rows' rhs."""
+        """T and f of ``s = T u + f`` from the Jacobians and the equality rows' rhs."""
         lay = self.layout
-        N, dt = lay.N, lay.dt
-        dyn = lay.dyn_values
-        a = -dyn[:, [1, 5]]  # d(x, y)_{k+1} / d theta_k - 1 (the heading column of A_k)
-        b = -dyn[:, [3, 7]]  # d(x, y)_{k+1} / d v_k
-        s0 = l[lay.r_init]
-        d = l[lay.r_dyn].reshape(N, 3)
-        S = np.vstack([np.zeros((1, 2)), np.cumsum(a, axis=0)])
-        mask = self._mask
+        N, nx = lay.N, lay.nx
+        self._Ak[:, self._a_rows, self._a_cols] = lay.jac_A
+        self._Bk[:, self._b_rows, self._b_cols] = lay.jac_B
+        c = l[lay.r_dyn].reshape(N, nx)
         T = self.T
-        T[:, 0:2, :, 0] = (mask[..., None] * b[None, :, :]).transpose(0, 2, 1)
-        T[:, 0:2, :, 1] = (dt * mask[..., None] * (S[:, None, :] - S[None, 1:, :])).transpose(
-            0, 2, 1
-        )
-        T[:, 2, :, 1] = dt * mask
-        theta = s0[2] + np.concatenate([[0.0], np.cumsum(d[:, 2])])
-        step = a * theta[:N, None] + d[:, :2]
-        pos = s0[:2] + np.vstack([np.zeros((1, 2)), np.cumsum(step, axis=0)])
-        f = self.f.reshape(N + 1, 3)
-        f[:, :2] = pos
-        f[:, 2] = theta
+        f = self.f.reshape(N + 1, nx)
+        f[0] = l[lay.r_init]
+        for k in range(N):
+            T[k + 1, :, :k] = np.einsum("ij,jkl->ikl", self._Ak[k], T[k, :, :k])
+            T[k + 1, :, k] = self._Bk[k]
+            f[k + 1] = self._Ak[k] @ f[k] + c[k]
 
     def condense(
         self, q: Array, A_data: Array, l: Array, u: Array

@@ -1,14 +1,16 @@
 """Index maps and the fixed sparsity pattern of the sparse (multiple-shooting) QP.
 
-Decision vector ``z = (s_0 .. s_N, u_0 .. u_{N-1}, sigma)`` with ``s_k = (x, y, theta)``,
-``u_k = (v, w)`` and, for each stage 1..N, ``M + 1`` slacks: one per obstacle slot, then one for
-the arena box.
+Decision vector ``z = (s_0 .. s_N, u_0 .. u_{N-1}, sigma)`` with the model's states ``s_k``
+(``nx`` each, the pose (x, y, theta) first), its inputs ``u_k`` (``nu`` each) and, for each stage
+1..N, ``M + 1`` slacks: one per obstacle slot, then one for the arena box.
 
 Rows of ``l <= A z <= u``, in order:
 
-* ``init``  (3): ``s_0 = measured state``
-* ``dyn``   (3N): ``s_{k+1} - A_k s_k - B_k u_k = c_k``
-* ``ubox``  (2N): ``|v_k| <= v_max``, ``|w_k| <= w_max``
+* ``init``  (nx): ``s_0 = measured state``
+* ``dyn``   (nx N): ``s_{k+1} - A_k s_k - B_k u_k = c_k``
+* ``ubox``  (nu N): the model's input bounds
+* ``srow``  (nc N): the model's linear state rows ``|C s_k| <= h``, k = 1..N (none for the unicycle)
+* ``rate``  (nu N, if the model limits input rates): ``u_k - u_{k-1}``, ``u_0`` for k = 0
 * ``pbox``  (4N): ``x_k + sigma_k >= xmin``, ``x_k - sigma_k <= xmax``, the same for y
 * ``sbox``  (N(M+1)): ``sigma >= 0``
 * ``obs``   (NM): ``n' p_k + sigma_kj >= b_kj``
@@ -21,43 +23,15 @@ next only in the value arrays. The values are written in a natural order (``valu
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
-
 import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
+from linmpc.models import Model, Unicycle
+from linmpc.qp.weights import QPWeights
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-
-DYN_ENTRIES = 11
-"""Non-zeros of the three dynamics rows of one stage (see :meth:`SparseLayout._dyn_pattern`)."""
-
-
-@dataclass(frozen=True)
-class QPWeights:
-    """Cost weights of the tracking QP (all >= 0, diagonal).
-
-    Attributes
-    ----------
-    state : (3,)  Q on (x, y, theta) errors, per m^2 and rad^2.
-    terminal : (3,)  P on the last stage's error.
-    input : (2,)  R on (v - v_ref, w - w_ref).
-    rate : (2,)  S on the change of (v, w) from one stage to the next.
-    energy : float  weight on v^2 (the paper's kinetic energy, m = 2 kg).
-    slack_l1, slack_l2 : float  exact (L1) and quadratic penalty on each obstacle slack; both are
-        scaled per stage by :func:`stage_scale`, heavier for the first stages.
-    first_stage : float  the factor :func:`stage_scale` starts from at stage 1 (1: no scaling).
-    """
-
-    state: tuple[float, float, float]
-    terminal: tuple[float, float, float]
-    input: tuple[float, float]
-    rate: tuple[float, float]
-    energy: float
-    slack_l1: float
-    slack_l2: float
-    first_stage: float = 10.0
 
 
 def stage_scale(horizon: int, first: float = 10.0) -> Array:
@@ -89,55 +63,86 @@ class SparseLayout:
     weights : QPWeights
         Cost weights; they fix the Hessian.
     dt : float
-        Step in seconds (the constant entries of B).
+        Step in seconds (the constant entries of the model's Jacobians).
+    model : Model
+        The robot model; the unicycle by default.
+    v_max, w_max : float
+        The robot's speed and turn-rate limits (for the model's state rows, if it has any).
     """
 
-    def __init__(self, horizon: int, slots: int, weights: QPWeights, dt: float) -> None:
+    def __init__(
+        self,
+        horizon: int,
+        slots: int,
+        weights: QPWeights,
+        dt: float,
+        model: Model | None = None,
+        v_max: float = 0.0,
+        w_max: float = 0.0,
+    ) -> None:
         N, M = horizon, slots
+        self.model = model = Unicycle() if model is None else model
+        nx, nu = self.nx, self.nu = model.nx, model.nu
         self.N, self.M, self.dt = N, M, dt
-        self.n_states = 3 * (N + 1)
-        self.n_inputs = 2 * N
+        self.row_matrix, self.row_bounds = model.state_rows(v_max, w_max)
+        self.has_rate = model.rate_bounds(dt) is not None
+        self.n_states = nx * (N + 1)
+        self.n_inputs = nu * N
         self.n_slacks = N * (M + 1)
         self.n = self.n_states + self.n_inputs + self.n_slacks
         self.u_start = self.n_states
         self.s_start = self.n_states + self.n_inputs
-        rows = [3, 3 * N, 2 * N, 4 * N, N * (M + 1), N * M]
+        nc = len(self.row_bounds)
+        rows = [nx, nx * N, nu * N, nc * N, nu * N if self.has_rate else 0]
+        rows += [4 * N, N * (M + 1), N * M]
         offsets = np.concatenate([[0], np.cumsum(rows)])
-        (self.r_init, self.r_dyn, self.r_ubox, self.r_pbox, self.r_sbox, self.r_obs) = (
-            slice(int(a), int(b)) for a, b in itertools.pairwise(offsets)
-        )
+        (
+            self.r_init,
+            self.r_dyn,
+            self.r_ubox,
+            self.r_srow,
+            self.r_rate,
+            self.r_pbox,
+            self.r_sbox,
+            self.r_obs,
+        ) = (slice(int(a), int(b)) for a, b in itertools.pairwise(offsets))
         self.m = int(offsets[-1])
         self.P = self._hessian(weights)
         self.A, self.perm, self.values = self._constraints()
-        n_dyn = DYN_ENTRIES * N
-        base = 3
-        self.dyn_values = self.values[base : base + n_dyn].reshape(N, DYN_ENTRIES)
+        n_a, n_b = len(model.a_pattern), len(model.b_pattern)
+        per_stage = n_a + nx + n_b
+        self.dyn_values = self.values[nx : nx + per_stage * N].reshape(N, per_stage)
+        # The Jacobians' values as the model fills them; -A_k and -B_k go into the rows.
+        a0, b0 = model.jacobian_constants(dt)
+        self.jac_A = np.tile(a0, (N, 1))
+        self.jac_B = np.tile(b0, (N, 1))
         self.obs_values = self.values[self.values.size - 3 * N * M :].reshape(N, M, 3)
 
     # Index maps ------------------------------------------------------------------------------
     def state(self, k: int | IntArray, i: int | IntArray) -> IntArray:
-        """Column of state component ``i`` (0 x, 1 y, 2 theta) at stage ``k`` (0..N).
+        """Column of state component ``i`` (0 x, 1 y, 2 theta, then the model's) at stage
+        ``k`` (0..N).
 
         Parameters
         ----------
         k : int
             Stage, 0..N.
         i : int
-            Component: 0 x, 1 y, 2 theta.
+            Component, 0..nx-1.
         """
-        return np.asarray(3 * np.asarray(k) + np.asarray(i), dtype=np.int64)
+        return np.asarray(self.nx * np.asarray(k) + np.asarray(i), dtype=np.int64)
 
     def input(self, k: int | IntArray, j: int | IntArray) -> IntArray:
-        """Column of input component ``j`` (0 v, 1 w) at stage ``k`` (0..N-1).
+        """Column of input component ``j`` (for the unicycle 0 v, 1 w) at stage ``k`` (0..N-1).
 
         Parameters
         ----------
         k : int
             Stage, 0..N-1.
         j : int
-            Component: 0 for v, 1 for w.
+            Component, 0..nu-1.
         """
-        return np.asarray(self.u_start + 2 * np.asarray(k) + np.asarray(j), dtype=np.int64)
+        return np.asarray(self.u_start + self.nu * np.asarray(k) + np.asarray(j), dtype=np.int64)
 
     def slack(self, k: int | IntArray, slot: int | IntArray) -> IntArray:
         """Column of the slack of obstacle ``slot`` (``M``: the arena box) at stage ``k`` (1..N).
@@ -154,7 +159,7 @@ class SparseLayout:
         )
 
     def split(self, z: Array) -> tuple[Array, Array, Array]:
-        """Views of ``z`` as states (N+1, 3), inputs (N, 2) and slacks (N, M + 1).
+        """Views of ``z`` as states (N+1, nx), inputs (N, nu) and slacks (N, M + 1).
 
         Parameters
         ----------
@@ -162,58 +167,50 @@ class SparseLayout:
             A decision vector.
         """
         return (
-            z[: self.n_states].reshape(self.N + 1, 3),
-            z[self.u_start : self.s_start].reshape(self.N, 2),
+            z[: self.n_states].reshape(self.N + 1, self.nx),
+            z[self.u_start : self.s_start].reshape(self.N, self.nu),
             z[self.s_start :].reshape(self.N, self.M + 1),
         )
 
     # Pattern ---------------------------------------------------------------------------------
     def _hessian(self, w: QPWeights) -> sparse.csc_matrix:
-        N = self.N
+        N, nu = self.N, self.nu
         diag = np.zeros(self.n)
-        diag[: 3 * N] = np.tile(w.state, N)
-        diag[3 * N : self.n_states] = w.terminal
-        r = np.array(w.input, dtype=float) + np.array([w.energy, 0.0])
-        rate = np.array(w.rate, dtype=float)
+        diag[: self.nx * N] = np.tile(w.state + w.energy_state, N)
+        diag[self.nx * N : self.n_states] = w.terminal
+        r = w.input + w.energy_input
+        rate = w.rate
         # Rate terms: (u_0 - u_prev) and (u_k - u_{k-1}) for k = 1..N-1.
-        rate_diag = np.tile(rate, N) * np.r_[np.full(2 * (N - 1), 2.0), 1.0, 1.0]
-        rate_diag[:2] = rate * (2.0 if N > 1 else 1.0)
+        rate_diag = np.tile(rate, N) * np.r_[np.full(nu * (N - 1), 2.0), np.ones(nu)]
+        rate_diag[:nu] = rate * (2.0 if N > 1 else 1.0)
         diag[self.u_start : self.s_start] = np.tile(r, N) + rate_diag
         diag[self.s_start :] = w.slack_l2 * np.repeat(stage_scale(N, w.first_stage), self.M + 1)
-        cols = self.input(np.arange(1, N)[:, None], np.arange(2)[None, :]).ravel()
+        cols = self.input(np.arange(1, N)[:, None], np.arange(nu)[None, :]).ravel()
         off = -np.tile(rate, N - 1)
         H = sparse.diags(diag, format="coo")
         if N > 1:
-            off_m = sparse.coo_matrix((off, (cols - 2, cols)), shape=(self.n, self.n))
+            off_m = sparse.coo_matrix((off, (cols - nu, cols)), shape=(self.n, self.n))
             H = H + off_m + off_m.T
         return sparse.csc_matrix(2.0 * H)
 
     def _dyn_pattern(self) -> tuple[IntArray, IntArray, Array]:
-        """Rows, columns and constant values of the dynamics block, DYN_ENTRIES per stage.
+        """Rows, columns and constant values of the dynamics block.
 
-        Per stage k, in order: x row [x_k, th_k, x_{k+1}, v_k]; y row [y_k, th_k, y_{k+1}, v_k];
-        theta row [th_k, th_{k+1}, w_k]. Entries 1, 3, 5, 7 change with the linearisation.
+        Per stage k, in order: the entries of ``-A_k`` (the model's ``a_pattern``), the
+        identity on ``s_{k+1}``, the entries of ``-B_k`` (``b_pattern``). The Jacobians'
+        varying entries are filled at every step (:attr:`jac_A`, :attr:`jac_B`).
         """
-        N = self.N
+        N, nx, model = self.N, self.nx, self.model
         k = np.arange(N)[:, None]
-        row0 = self.r_dyn.start + 3 * k
-        rows = np.hstack([row0.repeat(4, 1), (row0 + 1).repeat(4, 1), (row0 + 2).repeat(3, 1)])
+        a_rows, a_cols = np.array(model.a_pattern, dtype=np.int64).T
+        b_rows, b_cols = np.array(model.b_pattern, dtype=np.int64).T
+        row0 = self.r_dyn.start + nx * k
+        rows = np.hstack([row0 + a_rows, row0 + np.arange(nx), row0 + b_rows])
         cols = np.hstack(
-            [
-                self.state(k, 0),
-                self.state(k, 2),
-                self.state(k + 1, 0),
-                self.input(k, 0),
-                self.state(k, 1),
-                self.state(k, 2),
-                self.state(k + 1, 1),
-                self.input(k, 0),
-                self.state(k, 2),
-                self.state(k + 1, 2),
-                self.input(k, 1),
-            ]
+            [self.state(k, a_cols), self.state(k + 1, np.arange(nx)), self.input(k, b_cols)]
         )
-        const = np.array([-1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 1.0, 0.0, -1.0, 1.0, -self.dt])
+        a0, b0 = model.jacobian_constants(self.dt)
+        const = np.concatenate([-a0, np.ones(nx), -b0])
         return rows.ravel(), cols.ravel(), np.tile(const, N)
 
     def _constraints(self) -> tuple[sparse.csc_matrix, IntArray, Array]:
@@ -227,14 +224,22 @@ class SparseLayout:
             parts_c.append(np.asarray(c, dtype=np.int64).ravel())
             parts_v.append(np.asarray(v, dtype=float).ravel())
 
-        add(np.arange(3), np.arange(3), np.ones(3))
+        nx, nu = self.nx, self.nu
+        add(np.arange(nx), np.arange(nx), np.ones(nx))
         add(*self._dyn_pattern())
         add(
             np.arange(self.r_ubox.start, self.r_ubox.stop),
             np.arange(self.u_start, self.s_start),
-            np.ones(2 * N),
+            np.ones(nu * N),
         )
+        C = self.row_matrix
+        ci, cj = np.nonzero(C)
         kk = np.arange(1, N + 1)[:, None]
+        add(self.r_srow.start + len(C) * (kk - 1) + ci, self.state(kk, cj), np.tile(C[ci, cj], N))
+        if self.has_rate:
+            j = np.arange(self.r_rate.start, self.r_rate.stop)
+            add(j, np.arange(self.u_start, self.s_start), np.ones(nu * N))
+            add(j[nu:], np.arange(self.u_start, self.s_start - nu), -np.ones(nu * (N - 1)))
         box_rows = (self.r_pbox.start + 4 * (kk - 1) + np.arange(4)[None, :]).repeat(2, axis=1)
         xy = self.state(kk, np.array([0, 0, 1, 1])[None, :])
         sig = np.broadcast_to(self.slack(kk, M), (N, 4))
@@ -272,6 +277,12 @@ class SparseLayout:
         perm = (ids.data - 1).astype(np.int64)
         A = sparse.csc_matrix((values[perm], ids.indices.copy(), ids.indptr.copy()), ids.shape)
         return A, perm, values
+
+    def store_jacobians(self) -> None:
+        """Write :attr:`jac_A` and :attr:`jac_B`, negated, into the dynamics rows' values."""
+        n_a, nx = self.jac_A.shape[1], self.nx
+        np.negative(self.jac_A, out=self.dyn_values[:, :n_a])
+        np.negative(self.jac_B, out=self.dyn_values[:, n_a + nx :])
 
     def a_data(self, out: Array | None = None) -> Array:
         """The values of A in CSC order (gathered from :attr:`values`).

@@ -1,0 +1,268 @@
+"""The unicycle, the paper's model: state ``(x, y, theta)``, input ``(v, w)``.
+
+Speeds are inputs, so the robot can change them at once; optional limits on how fast they change
+(``accel_max``, ``angular_accel_max``) become hard rows of the QP, ``|v_k - v_{k-1}| <=
+accel_max dt``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc.models.base import Model
+
+from linmpc.qp.weights import QPWeights
+
+if TYPE_CHECKING:
+    from linmpc.config import MPCConfig
+
+Array = NDArray[np.float64]
+
+
+def euler_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
+    """One explicit Euler step of the unicycle, as in the paper.
+
+    Parameters
+    ----------
+    state : array (..., 3)
+        (x, y, theta) in m, m, rad.
+    control : array (..., 2)
+        (v, w) in m/s, rad/s.
+    dt : float or array (...)
+        Step in seconds.
+
+    Returns
+    -------
+    ndarray (..., 3)
+        The next state.
+    """
+    s = np.asarray(state, dtype=float)
+    u = np.asarray(control, dtype=float)
+    th = s[..., 2]
+    v, w = u[..., 0], u[..., 1]
+    step = np.asarray(dt, dtype=float)[..., None]
+    return np.asarray(s + step * np.stack([v * np.cos(th), v * np.sin(th), w], axis=-1))
+
+
+def exact_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
+    """The exact unicycle motion under constant (v, w) for ``dt`` seconds.
+
+    The robot moves on a circular arc of radius v / w (a straight line when w = 0).
+
+    Parameters
+    ----------
+    state : array (..., 3)
+        (x, y, theta) in m, m, rad.
+    control : array (..., 2)
+        (v, w) in m/s, rad/s.
+    dt : float or array (...)
+        Duration in seconds.
+
+    Returns
+    -------
+    ndarray (..., 3)
+        The state after ``dt``.
+    """
+    s = np.asarray(state, dtype=float)
+    u = np.asarray(control, dtype=float)
+    th = s[..., 2]
+    v, w = u[..., 0], u[..., 1]
+    dt = np.asarray(dt, dtype=float)
+    dth = w * dt
+    half = 0.5 * dth
+    # sin(half)/half -> 1 as w -> 0; np.sinc(x) = sin(pi x)/(pi x) keeps this exact near 0.
+    chord = v * dt * np.sinc(half / np.pi)
+    mid = th + half
+    return np.asarray(s + np.stack([chord * np.cos(mid), chord * np.sin(mid), dth], axis=-1))
+
+
+@dataclass(frozen=True)
+class Unicycle(Model):
+    """The paper's unicycle; the default model.
+
+    Parameters
+    ----------
+    accel_max : float or None
+        Largest change of v per second, m/s^2, a hard limit ``|v_k - v_{k-1}| <= accel_max dt``
+        on the inputs (None: no limit).
+    angular_accel_max : float or None
+        The same for w, rad/s^2.
+    """
+
+    accel_max: float | None = None
+    angular_accel_max: float | None = None
+
+    name = "unicycle"
+    state_names = ("x", "y", "theta")
+    input_names = ("v", "w")
+    # A = I plus the heading column; B has the heading's direction and dt.
+    a_pattern = ((0, 0), (0, 2), (1, 1), (1, 2), (2, 2))
+    b_pattern = ((0, 0), (1, 0), (2, 1))
+
+    def __post_init__(self) -> None:
+        self._check_positive("accel_max", "angular_accel_max", optional=True)
+
+    def step(self, state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
+        """Explicit Euler (:func:`euler_step`).
+
+        Parameters
+        ----------
+        state : array (..., 3)
+            (x, y, theta).
+        control : array (..., 2)
+            (v, w).
+        dt : float or array (...)
+            Step in seconds.
+        """
+        return euler_step(state, control, dt)
+
+    def plant_step(self, state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
+        """The exact arc (:func:`exact_step`).
+
+        Parameters
+        ----------
+        state : array (..., 3)
+            (x, y, theta).
+        control : array (..., 2)
+            (v, w).
+        dt : float or array (...)
+            Duration in seconds.
+        """
+        return exact_step(state, control, dt)
+
+    def casadi_step(self, ca: Any, x: Any, u: Any, dt: float) -> Any:
+        """Euler as a CasADi expression.
+
+        Parameters
+        ----------
+        ca : module
+            ``casadi``.
+        x, u : casadi.SX
+            State (3,) and input (2,).
+        dt : float
+            Step in seconds.
+        """
+        return x + dt * ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1])
+
+    def jacobian_constants(self, dt: float) -> tuple[Array, Array]:
+        """The ones of A's diagonal and B's dt (see :meth:`Model.jacobian_constants`).
+
+        Parameters
+        ----------
+        dt : float
+            Step in seconds.
+        """
+        return np.array([1.0, 0.0, 1.0, 0.0, 1.0]), np.array([0.0, 0.0, dt])
+
+    def linearise(
+        self,
+        states: Array,
+        inputs: Array,
+        dt: float,
+        min_speed: Array,
+        A: Array,
+        B: Array,
+        c: Array,
+    ) -> None:
+        """The heading column of A, B's direction and c (see :meth:`Model.linearise`).
+
+        Parameters
+        ----------
+        states : array (N, 3)
+            Linearisation states.
+        inputs : array (N, 2)
+            Linearisation inputs.
+        dt : float
+            Step in seconds.
+        min_speed : array (N,)
+            Floor on |v| in m/s.
+        A, B, c : array
+            Filled in place.
+        """
+        th = states[:, 2]
+        v = inputs[:, 0]
+        vj = np.where(np.abs(v) < min_speed, np.copysign(min_speed, v), v)
+        cos, sin = np.cos(th), np.sin(th)
+        a02 = -dt * vj * sin
+        a12 = dt * vj * cos
+        A[:, 1] = a02
+        A[:, 3] = a12
+        B[:, 0] = dt * cos
+        B[:, 1] = dt * sin
+        c[:, 0] = -a02 * th
+        c[:, 1] = -a12 * th
+        c[:, 2] = 0.0
+
+    def input_bounds(self, v_max: float, w_max: float) -> Array:
+        """``(v_max, w_max)``.
+
+        Parameters
+        ----------
+        v_max, w_max : float
+            Speed (m/s) and turn-rate (rad/s) limits.
+        """
+        return np.array([v_max, w_max])
+
+    def rate_bounds(self, dt: float) -> Array | None:
+        """``(accel_max dt, angular_accel_max dt)``, inf for a missing one; None if neither.
+
+        Parameters
+        ----------
+        dt : float
+            Step in seconds.
+        """
+        if self.accel_max is None and self.angular_accel_max is None:
+            return None
+        limits = [np.inf if a is None else a * dt for a in (self.accel_max, self.angular_accel_max)]
+        return np.array(limits)
+
+    def velocities(self, states: Array, inputs: Array) -> Array:
+        """The inputs themselves.
+
+        Parameters
+        ----------
+        states : array (..., 3)
+            Unused.
+        inputs : array (..., 2)
+            (v, w).
+        """
+        return np.asarray(inputs)
+
+    def lift(self, poses: Array, velocities: Array, dt: float) -> tuple[Array, Array]:
+        """The pose reference as it is.
+
+        Parameters
+        ----------
+        poses : array (N + 1, 3)
+            Reference poses.
+        velocities : array (N, 2)
+            Reference (v, w).
+        dt : float
+            Unused.
+        """
+        return poses, velocities
+
+    def weights(self, config: MPCConfig) -> QPWeights:
+        """Q on the pose, R on (v, w), S on their change, the energy weight on v^2.
+
+        Parameters
+        ----------
+        config : MPCConfig
+            The MPC settings.
+        """
+        q = np.asarray(config.state_weights, dtype=float)
+        return QPWeights(
+            state=q,
+            terminal=q * config.terminal_factor,
+            input=np.asarray(config.input_weights, dtype=float),
+            rate=np.asarray(config.rate_weights, dtype=float),
+            energy_state=np.zeros(3),
+            energy_input=np.array([config.energy_weight, 0.0]),
+            slack_l1=float(config.slack_l1),
+            slack_l2=float(config.slack_l2),
+            first_stage=max(1.0, float(config.first_stage_weight)),
+        )
