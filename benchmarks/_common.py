@@ -1,4 +1,5 @@
-"""Helpers shared by the benchmark scripts: the machine note and markdown tables.
+"""Helpers shared by the benchmark scripts: the machine note, markdown tables (from
+:mod:`linmpc.bench`) and a wall-clock budget.
 
 Importing this module also moves the benchmarks folder to the end of ``sys.path``. Python puts
 a script's own folder first, and ``benchmarks/planners.py`` would then shadow the ``planners``
@@ -19,6 +20,10 @@ from typing import Any
 
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
+
+from linmpc.bench import markdown_table  # noqa: E402  (after the path fix; re-exported)
+
+__all__ = ["Budgeted", "OutOfTime", "machine_note", "markdown_table"]
 
 
 def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
@@ -44,19 +49,6 @@ def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
         f"{', '.join(versions)}. The machine is shared, so compare ratios within this table, "
         f"not absolute times across runs."
     )
-
-
-def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    """A markdown table."""
-
-    def cell(v: object) -> str:
-        if isinstance(v, float):
-            return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
-        return str(v)
-
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
-    return "\n".join(lines)
 
 
 class OutOfTime(Exception):

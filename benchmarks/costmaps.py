@@ -65,7 +65,7 @@ def main() -> None:
             p = plan(dataclasses.replace(base, planner=settings))
             path_clear = polyline_clearance(p.path, p.known) - base.radius
             sim = simulate(p, make_tracker(p, solver=args.solver, horizon=args.horizon))
-            r = result(sim, controller="ltv", solver=args.solver, horizon=args.horizon)
+            r = result(sim)
             clear = r["min_clearance_m"]
             known = sim.min_known_clearance_m if r["reached_goal"] else np.nan
             totals[name].append(known)

@@ -54,7 +54,7 @@ def main() -> None:
             tracker = make_tracker(p, solver=args.solver, horizon=args.horizon, **change)
             sim = simulate(p, tracker)
             steps.append(1e3 * np.array([r.step_time_s for r in sim.records[1:]]))
-            res.append(result(sim, controller="ltv", solver=args.solver, horizon=args.horizon))
+            res.append(result(sim))
         clear = [r["min_clearance_m"] for r in res if r["min_clearance_m"] is not None]
         rows.append(
             [

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from _common import machine_note, markdown_table  # first: see _common
 
-from linmpc.bench import markdown_table as bench_table
+from linmpc.bench import results_table
 from linmpc.bench import parse_controllers, run_bench
 from linmpc.cli import scenario_dir
 from linmpc.metrics import write_json
@@ -85,7 +85,7 @@ def main() -> None:
                     rows,
                 ),
                 "## Every run",
-                bench_table(results),
+                results_table(results),
             ]
         )
         + "\n"

@@ -25,7 +25,7 @@ from linmpc.sim import simulate
 scenario = load_scenario("paper")
 planned = plan(scenario)
 run = simulate(planned, make_tracker(planned))
-summary = result(run, controller="ltv", solver="osqp", horizon=20)
+summary = result(run)
 print(f"reached: {summary['reached_goal']} in {summary['time_to_goal_s']:.1f} s")
 print(f"collisions: {summary['collisions']}, min clearance {summary['min_clearance_m']:.3f} m")
 print(f"energy {summary['energy']:.1f}, tracking RMSE {summary['tracking_rmse_m']:.3f} m")

@@ -38,7 +38,7 @@ names = [n for n in wanted if n.removeprefix("qpsolvers:") in available_solvers(
 runs = {}
 for name in names:
     sim = simulate(planned, make_tracker(planned, solver=name, horizon=20))
-    runs[name] = result(sim, controller="ltv", solver=name, horizon=20)
+    runs[name] = result(sim)
     r = runs[name]
     print(
         f"{name:16s} reached={r['reached_goal']!s:5s} energy={r['energy']:6.1f} "

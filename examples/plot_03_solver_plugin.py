@@ -47,7 +47,7 @@ planned = plan(load_scenario("uturn"))
 times = {}
 for name in ("osqp-from-scratch", "osqp"):
     sim = simulate(planned, make_tracker(planned, solver=name, horizon=20))
-    r = result(sim, controller="ltv", solver=name, horizon=20)
+    r = result(sim)
     times[name] = [rec.step_time_s * 1e3 for rec in sim.records]
     print(f"{name:18s} reached={r['reached_goal']} energy={r['energy']:.1f}")
 

@@ -25,7 +25,7 @@ planned = plan(load_scenario("uturn"))
 
 def evaluate(**weights: object) -> dict:
     sim = simulate(planned, make_tracker(planned, horizon=15, **weights))
-    return result(sim, controller="ltv", solver="osqp", horizon=15)
+    return result(sim)
 
 
 # %%

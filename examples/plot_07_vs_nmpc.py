@@ -30,7 +30,7 @@ controllers = {
 }
 runs = {name: simulate(planned, c) for name, c in controllers.items()}
 for name, sim in runs.items():
-    r = result(sim, controller=name.split()[0].lower(), solver="", horizon=N)
+    r = result(sim)
     print(
         f"{name:13s} reached={r['reached_goal']} time={r['time_to_goal_s']:.1f} s "
         f"energy={r['energy']:.1f} RMSE={r['tracking_rmse_m']:.3f} m "

@@ -114,7 +114,7 @@ def run_one(
     """
     controller = make_controller(p, spec, horizon)
     sim = simulate(p, controller)
-    res = result(sim, controller=spec.kind, solver=spec.solver, horizon=controller.config.horizon)
+    res = result(sim)
     return sim, res
 
 
@@ -220,7 +220,28 @@ def _progress(items: list[Any], enabled: bool) -> Iterable[Any]:
     return bar
 
 
-def markdown_table(results: Sequence[dict[str, Any]]) -> str:
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    """A markdown table; floats get three significant digits (whole numbers from 1000).
+
+    Parameters
+    ----------
+    header : sequence of str
+        Column titles.
+    rows : sequence of sequences
+        The cells, row by row; strings as they are.
+    """
+
+    def cell(v: object) -> str:
+        if isinstance(v, float):
+            return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def results_table(results: Sequence[dict[str, Any]]) -> str:
     """The bench table: outcome, safety, tracking, energy, step time, speed-up over the NMPC.
 
     Parameters
@@ -244,32 +265,27 @@ def markdown_table(results: Sequence[dict[str, Any]]) -> str:
         "step max ms",
         "speed-up vs NMPC",
     ]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows = []
     for r in results:
         ref = nmpc_step.get(r["scenario"])
         med = r["step_time_ms"]["median"]
-        speed = f"{ref / med:.1f}x" if ref and med > 0 else "-"
         clear = r["min_clearance_m"]
-        lines.append(
-            "| "
-            + " | ".join(
-                [
-                    r["scenario"],
-                    f"{r['controller']}:{r['solver']}",
-                    "yes" if r["reached_goal"] else "no",
-                    str(r["collisions"]),
-                    "-" if clear is None else f"{clear:.3f}",
-                    f"{r['tracking_rmse_m']:.3f}",
-                    f"{r['energy']:.1f}",
-                    f"{med:.3f}",
-                    f"{r['step_time_ms']['p95']:.3f}",
-                    f"{r['step_time_ms']['max']:.2f}",
-                    speed,
-                ]
-            )
-            + " |"
+        rows.append(
+            [
+                r["scenario"],
+                f"{r['controller']}:{r['solver']}",
+                "yes" if r["reached_goal"] else "no",
+                str(r["collisions"]),
+                "-" if clear is None else f"{clear:.3f}",
+                f"{r['tracking_rmse_m']:.3f}",
+                f"{r['energy']:.1f}",
+                f"{med:.3f}",
+                f"{r['step_time_ms']['p95']:.3f}",
+                f"{r['step_time_ms']['max']:.2f}",
+                f"{ref / med:.1f}x" if ref and med > 0 else "-",
+            ]
         )
-    return "\n".join(lines)
+    return markdown_table(header, rows)
 
 
 def check_unique(specs: Sequence[ControllerSpec]) -> None:

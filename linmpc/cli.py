@@ -107,7 +107,7 @@ def _bench(args: argparse.Namespace) -> None:
     from linmpc.bench import (
         check_unique,
         load_results,
-        markdown_table,
+        results_table,
         parse_controllers,
         run_bench,
     )
@@ -134,7 +134,7 @@ def _bench(args: argparse.Namespace) -> None:
         done=earlier,
     )
 
-    print(markdown_table(results))
+    print(results_table(results))
     if args.out and not args.no_plots:
         try:
             from linmpc.plots import save_comparison

@@ -130,19 +130,28 @@ def tracking_errors(sim: SimResult) -> np.ndarray:
     return np.asarray(np.linalg.norm(sim.states[:, :2] - ref, axis=1))
 
 
-def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dict[str, Any]:
+def result(
+    sim: SimResult,
+    *,
+    controller: str | None = None,
+    solver: str | None = None,
+    horizon: int | None = None,
+) -> dict[str, Any]:
     """The result object of one run, every key of :doc:`/result-json` present.
+
+    The controller, solver and horizon are the run's own (see :class:`~linmpc.sim.SimResult`);
+    give them only to report something else.
 
     Parameters
     ----------
     sim : SimResult
         The run.
-    controller : str
-        "ltv" or "nmpc".
-    solver : str
-        The solver as named, e.g. "osqp", "qpsolvers:osqp", "ipopt".
-    horizon : int
-        N.
+    controller : str, optional
+        "ltv" or "nmpc" (default: the run's).
+    solver : str, optional
+        The solver as named, e.g. "osqp", "qpsolvers:osqp", "ipopt" (default: the run's).
+    horizon : int, optional
+        N (default: the run's).
     """
     sc = sim.plan.scenario
     dt = sim.plan.reference.dt
@@ -168,9 +177,9 @@ def result(sim: SimResult, *, controller: str, solver: str, horizon: int) -> dic
             counts[rec.fallback] += 1
     return {
         "scenario": sc.name,
-        "controller": controller,
-        "solver": solver,
-        "horizon": int(horizon),
+        "controller": sim.controller if controller is None else controller,
+        "solver": sim.solver if solver is None else solver,
+        "horizon": int(sim.horizon if horizon is None else horizon),
         "dt": float(dt),
         "reached_goal": bool(sim.reached_goal),
         "time_to_goal_s": sim.time_to_goal_s,

@@ -88,6 +88,9 @@ class NMPC(RecedingHorizon):
         Fields of :class:`MPCConfig` to change.
     """
 
+    kind = "nmpc"
+    solver_name = "ipopt"
+
     def __init__(
         self,
         reference: Reference,

@@ -77,6 +77,9 @@ class SimResult:
     min_known_clearance_m: float = float("inf")
     model: Model | None = None
     velocities: Array = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    controller: str = ""
+    solver: str = ""
+    horizon: int = 0
 
 
 def visible_obstacles(plan: Plan, t: float) -> list[Circle | Box]:
@@ -179,7 +182,16 @@ def simulate(
         min_known,
         model,
         np.asarray(model.velocities(state_arr[1:], control_arr), dtype=float).reshape(-1, 2),
+        *_describe(controller),
     )
+
+
+def _describe(controller: Any) -> tuple[str, str, int]:
+    """The controller's kind, solver name and horizon, as far as it tells them."""
+    config = getattr(controller, "config", None)
+    kind = getattr(controller, "kind", None) or type(controller).__name__
+    solver = getattr(controller, "solver_name", None) or getattr(config, "solver", "")
+    return str(kind), str(solver), int(getattr(config, "horizon", 0))
 
 
 def _collisions(

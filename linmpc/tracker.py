@@ -92,6 +92,8 @@ class LTVTracker(RecedingHorizon):
     >>> u, record = tracker.step(state, t, obstacles)            # doctest: +SKIP
     """
 
+    kind = "ltv"
+
     def __init__(
         self, reference: Reference, config: MPCConfig | None = None, **overrides: Any
     ) -> None:

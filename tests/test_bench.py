@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from linmpc.bench import ControllerSpec, markdown_table, parse_controllers
+from linmpc.bench import ControllerSpec, results_table, parse_controllers
 from linmpc.cli import main, scenario_dir
 from linmpc.errors import ConfigError
 from linmpc.metrics import RESULT_KEYS
@@ -103,7 +103,7 @@ def test_table_speedup_column():
             step_time_ms={"median": 0.5, "p95": 1.0, "max": 2.0},
         ),
     ]
-    table = markdown_table(rows)
+    table = results_table(rows)
     assert "| 4.0x |" in table and "| 1.0x |" in table
 
 
