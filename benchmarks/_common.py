@@ -21,7 +21,7 @@ from typing import Any
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
 
-from linmpc.bench import markdown_table  # noqa: E402  (after the path fix; re-exported)
+from linmpc.bench import markdown_table
 
 __all__ = ["Budgeted", "OutOfTime", "machine_note", "markdown_table"]
 

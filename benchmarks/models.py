@@ -32,7 +32,9 @@ def main() -> None:
     parser.add_argument("--no-nmpc", action="store_true", help="the LTV tracker only")
     parser.add_argument("--out", default="docs/benchmarks/models.md")
     args = parser.parse_args()
-    specs = [ControllerSpec("ltv", "osqp")] + ([] if args.no_nmpc else [ControllerSpec("nmpc", "ipopt")])
+    specs = [ControllerSpec("ltv", "osqp")] + (
+        [] if args.no_nmpc else [ControllerSpec("nmpc", "ipopt")]
+    )
     rows, summary = [], {}
     for path in sorted(scenario_dir().glob("*.toml")):
         scenario = load_scenario(path)

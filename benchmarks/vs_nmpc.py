@@ -20,8 +20,7 @@ from pathlib import Path
 
 from _common import machine_note, markdown_table  # first: see _common
 
-from linmpc.bench import results_table
-from linmpc.bench import parse_controllers, run_bench
+from linmpc.bench import parse_controllers, results_table, run_bench
 from linmpc.cli import scenario_dir
 from linmpc.metrics import write_json
 

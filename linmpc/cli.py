@@ -107,8 +107,8 @@ def _bench(args: argparse.Namespace) -> None:
     from linmpc.bench import (
         check_unique,
         load_results,
-        results_table,
         parse_controllers,
+        results_table,
         run_bench,
     )
     from linmpc.metrics import write_json

@@ -478,8 +478,9 @@ def _model(robot: _Reader) -> Model:
         raise robot.error(f"robot.model {name!r} is unknown; allowed: {', '.join(sorted(MODELS))}")
     own = MODELS[name].parameters()
     others = sorted(
-        k for k in robot.table if k in KEYS["robot"] - {"radius", "v_max", "w_max", "mass", "model"}
-        and k not in own
+        k
+        for k in robot.table
+        if k in KEYS["robot"] - {"radius", "v_max", "w_max", "mass", "model"} and k not in own
     )
     if others:
         raise robot.error(

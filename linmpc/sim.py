@@ -60,8 +60,18 @@ class SimResult:
         Smallest clearance over all sub-samples and obstacles.
     min_known_clearance_m : float
         The same over the known obstacles only (those the planner had), without the surprises.
-    samples : ndarray (S, 3)
+    samples : ndarray (S, nx)
         The sub-sampled plant states used for the collision checks.
+    model : Model or None
+        The robot model the plant ran.
+    velocities : ndarray (K, 2)
+        Forward speed v (m/s) and turn rate w (rad/s) over each step (for a model with speed
+        states, those reached at its end).
+    controller, solver : str
+        The controller's kind ("ltv", "nmpc", or the class name of your own) and its solver as
+        named ("" when it does not say).
+    horizon : int
+        The controller's N (0 when it does not say).
     """
 
     plan: Plan
@@ -147,7 +157,9 @@ def simulate(
         u, rec = controller.step(state, t, cache[key])
         u = np.asarray(u, dtype=float)
         sub = model.plant_step(
-            np.broadcast_to(state, (substeps, nx)), np.broadcast_to(u, (substeps, nu)), fractions * dt
+            np.broadcast_to(state, (substeps, nx)),
+            np.broadcast_to(u, (substeps, nu)),
+            fractions * dt,
         )
         samples.extend(sub)
         state = sub[-1].copy()

@@ -311,9 +311,7 @@ class LTVTracker(RecedingHorizon):
         ref_v = self.model.velocities(ref_s[:-1], ref_u)[:, 0]
         floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_v), catch_up))
         rhs = self._l[lay.r_dyn].reshape(-1, lay.nx)
-        self.model.linearise(
-            self._bar_s[:-1], self._bar_u, dt, floor, lay.jac_A, lay.jac_B, rhs
-        )
+        self.model.linearise(self._bar_s[:-1], self._bar_u, dt, floor, lay.jac_A, lay.jac_B, rhs)
         lay.store_jacobians()
         self._u[lay.r_dyn] = self._l[lay.r_dyn]
         self._l[lay.r_init] = s

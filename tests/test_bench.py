@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from linmpc.bench import ControllerSpec, results_table, parse_controllers
+from linmpc.bench import ControllerSpec, parse_controllers, results_table
 from linmpc.cli import main, scenario_dir
 from linmpc.errors import ConfigError
 from linmpc.metrics import RESULT_KEYS

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-import pytest
 
 from linmpc import ConfigError, DiffDrive, Unicycle, euler_step, exact_step, make_model, wrap_angle
 from linmpc.models import MODELS
@@ -186,5 +185,5 @@ def test_the_registry_names_every_model_and_refuses_an_unknown_one():
         make_model("tank")
     with pytest.raises(ConfigError, match="wheel_base"):
         make_model("unicycle", wheel_base=0.5)
-    with pytest.raises(ConfigError, match="robot.accel_max"):
+    with pytest.raises(ConfigError, match=r"robot\.accel_max"):
         DiffDrive(accel_max=-1.0)

@@ -214,7 +214,9 @@ class Model(ABC):
         """
         return None
 
-    def clip(self, state: Array, u: Array, u_prev: Array, dt: float, v_max: float, w_max: float) -> Array:
+    def clip(
+        self, state: Array, u: Array, u_prev: Array, dt: float, v_max: float, w_max: float
+    ) -> Array:
         """The input to apply: ``u`` moved within every limit; a non-finite component is 0.
 
         Parameters
@@ -249,7 +251,9 @@ class Model(ABC):
         """
         return np.zeros(self.nu)
 
-    def violation(self, states: Array, inputs: Array, dt: float, v_max: float, w_max: float) -> float:
+    def violation(
+        self, states: Array, inputs: Array, dt: float, v_max: float, w_max: float
+    ) -> float:
         """By how much a run exceeds the model's own limits beyond v_max and w_max (0 if not).
 
         Parameters

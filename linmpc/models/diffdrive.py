@@ -4,8 +4,8 @@ The speeds are states, so the robot cannot change them at once: the inputs are t
 angular accelerations, bounded by ``accel_max`` and ``angular_accel_max``. The discrete step is
 exact for the speeds and the heading under constant accelerations, and moves the position at the
 step's mid-point speed and heading (second-order accurate): plain Euler would misplace the robot
-by ``a dt^2 / 2`` per step, enough to graze an obstacle the MPC thinks it clears. Each wheel's rim speed
-``v -+ w b / 2`` is bounded by ``wheel_speed_max``, on top of ``|v| <= v_max`` and
+by ``a dt^2 / 2`` per step, enough to graze an obstacle the MPC thinks it clears. Each wheel's
+rim speed ``v -+ w b / 2`` is bounded by ``wheel_speed_max``, on top of ``|v| <= v_max`` and
 ``|w| <= w_max``: at full speed the robot cannot turn as fast as at rest.
 """
 
@@ -19,7 +19,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
 from linmpc.models.base import Model
-
 from linmpc.qp.weights import QPWeights
 
 if TYPE_CHECKING:
@@ -44,9 +43,9 @@ class DiffDrive(Model):
     wheel_speed_max : float
         Largest rim speed of either wheel, m/s.
     accel_max : float
-        Largest |a|, m/s^2.
+        Largest ``|a|``, m/s^2.
     angular_accel_max : float
-        Largest |alpha|, rad/s^2.
+        Largest ``|alpha|``, rad/s^2.
     """
 
     wheel_base: float = defaults.WHEEL_BASE
@@ -189,7 +188,7 @@ class DiffDrive(Model):
         dt : float
             Step in seconds.
         min_speed : array (N,)
-            Floor on |v| in m/s (on the mid-point speed, in the heading terms).
+            Floor on ``|v|`` in m/s (on the mid-point speed, in the heading terms).
         A, B, c : array
             Filled in place.
         """

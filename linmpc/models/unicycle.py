@@ -14,7 +14,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc.models.base import Model
-
 from linmpc.qp.weights import QPWeights
 
 if TYPE_CHECKING:
@@ -179,7 +178,7 @@ class Unicycle(Model):
         dt : float
             Step in seconds.
         min_speed : array (N,)
-            Floor on |v| in m/s.
+            Floor on ``|v|`` in m/s.
         A, B, c : array
             Filled in place.
         """

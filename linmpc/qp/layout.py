@@ -23,6 +23,7 @@ next only in the value arrays. The values are written in a natural order (``valu
 from __future__ import annotations
 
 import itertools
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse

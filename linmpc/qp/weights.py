@@ -24,7 +24,8 @@ class QPWeights:
         errors): the paper's kinetic energy v^2 sits where the model keeps v.
     slack_l1, slack_l2 : float  exact (L1) and quadratic penalty on each obstacle slack; both are
         scaled per stage by :func:`~linmpc.qp.layout.stage_scale`, heavier for the first stages.
-    first_stage : float  the factor :func:`~linmpc.qp.layout.stage_scale` starts from at stage 1 (1: no scaling).
+    first_stage : float  the factor :func:`~linmpc.qp.layout.stage_scale` starts from at stage 1
+        (1: no scaling).
     """
 
     state: Array
