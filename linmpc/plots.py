@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from linmpc.errors import MissingDependency
-from linmpc.metrics import tracking_errors
+from linmpc.metrics import kinetic_energy, tracking_errors
 from linmpc.obstacles import Box, Circle
 from linmpc.pipeline import Plan
 from linmpc.sim import SimResult
@@ -112,7 +112,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
 
     t = sim.times[:-1]
     fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    axes[0].plot(t, sim.controls[:, 0], label="v")
+    axes[0].plot(t, sim.velocities[:, 0], label="v")
     axes[0].plot(
         plan.reference.dt * np.arange(len(plan.reference.inputs)),
         plan.reference.inputs[:, 0],
@@ -122,18 +122,18 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     )
     axes[0].set_ylabel("v [m/s]")
     axes[0].legend()
-    axes[1].plot(t, sim.controls[:, 1], color="tab:orange")
+    axes[1].plot(t, sim.velocities[:, 1], color="tab:orange")
     axes[1].set_ylabel("w [rad/s]")
     axes[1].set_xlabel("t [s]")
     axes[0].set_title("Linear and angular velocity")
     save(fig, "fig7_8_velocities.png")
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ke = 0.5 * plan.scenario.mass * sim.controls[:, 0] ** 2
-    ax.plot(t, ke)
+    mass = plan.scenario.mass
+    ax.plot(t, kinetic_energy(sim.velocities[:, 0], mass))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("kinetic energy [J]")
-    ax.set_title("Kinetic energy (m = 2 kg: kE = v^2)")
+    ax.set_title(f"Kinetic energy m v^2 / 2 (m = {mass:g} kg)")
     save(fig, "fig9_energy.png")
 
     ref = np.array([plan.reference.state_at(tt)[:2] for tt in sim.times])
@@ -183,15 +183,15 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
     for label, sim in sims.items():
         t = sim.times[:-1]
-        axes[0].plot(t, sim.controls[:, 0], lw=1, label=label)
-        axes[1].plot(t, sim.controls[:, 1], lw=1)
-        axes[2].plot(t, 0.5 * sim.plan.scenario.mass * sim.controls[:, 0] ** 2, lw=1)
+        axes[0].plot(t, sim.velocities[:, 0], lw=1, label=label)
+        axes[1].plot(t, sim.velocities[:, 1], lw=1)
+        axes[2].plot(t, kinetic_energy(sim.velocities[:, 0], sim.plan.scenario.mass), lw=1)
     axes[0].set_ylabel("v [m/s]")
     axes[1].set_ylabel("w [rad/s]")
     axes[2].set_ylabel("kinetic energy [J]")
     axes[2].set_xlabel("t [s]")
     axes[0].legend(fontsize=8)
-    axes[0].set_title(f"{name}: inputs and kinetic energy")
+    axes[0].set_title(f"{name}: speeds and kinetic energy")
     fig.tight_layout()
     written.append(out / f"{name}_inputs.png")
     fig.savefig(written[-1], dpi=110)
