@@ -21,7 +21,7 @@ from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.models import MODELS, Model, Unicycle, make_model
 from linmpc.obstacles import Box, Circle
 from planners import OccupancyGrid
-from planners.grid import MAX_CELLS
+from planners.maps import MAX_CELLS
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -6,6 +6,7 @@ This package knows grids, not controllers: it imports only numpy and scipy.
 from planners.anyangle import line_of_sight, shortcut, theta_star
 from planners.astar import ENGINES, HEURISTICS, GridPath, NoPathError, astar, path_length
 from planners.costmap import inflation_costs
+from planners.generate import write_scen
 from planners.grid import OccupancyGrid
 from planners.maps import (
     MapError,
@@ -15,7 +16,6 @@ from planners.maps import (
     read_scen,
     write_movingai,
     write_ros_map,
-    write_scen,
 )
 
 __all__ = [

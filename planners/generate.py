@@ -1,13 +1,20 @@
-"""Generated test and benchmark maps: random cells, mazes and disc arenas.
+"""Generated test and benchmark maps: random cells, mazes and disc arenas, and MovingAI scenario
+files with their optimal lengths.
 
 Every generator takes a :class:`numpy.random.Generator`, so the same seed gives the same map.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
+
+from planners.astar import astar
+from planners.grid import OccupancyGrid
 
 
 def random_cells(
@@ -140,3 +147,36 @@ def connected_queries(
         if np.hypot(*(a - b)) >= min_separation:
             out.append(((int(a[0]), int(a[1])), (int(b[0]), int(b[1]))))
     return out
+
+
+def write_scen(
+    path: str | Path,
+    map_name: str,
+    occ: NDArray[np.bool_],
+    queries: Sequence[tuple[tuple[int, int], tuple[int, int]]],
+) -> None:
+    """Write a MovingAI ``.scen`` file for ``queries`` of (row, col) cells on ``occ``.
+
+    Each line holds the bucket, map, width, height, start x y, goal x y and the optimal length,
+    which is computed here with :func:`planners.astar` (x is the column, y the row).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.scen`` file to write.
+    map_name : str
+        The map file name to put on each line.
+    occ : array of bool (rows, cols)
+        The map, True where blocked.
+    queries : sequence of ((row, col), (row, col))
+        Start and goal cells.
+    """
+    grid = OccupancyGrid(occ, 1.0)
+    lines = ["version 1"]
+    for start, goal in queries:
+        best = astar(grid, start, goal).length
+        lines.append(
+            f"{int(best // 4)}\t{map_name}\t{occ.shape[1]}\t{occ.shape[0]}\t"
+            f"{start[1]}\t{start[0]}\t{goal[1]}\t{goal[0]}\t{best:.8f}"
+        )
+    Path(path).write_text("\n".join(lines) + "\n")

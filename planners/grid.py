@@ -16,14 +16,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
+from planners.maps import MAX_CELLS, read_movingai, read_ros_yaml
+
 Circle = tuple[float, float, float]
 """A disc as ``(x, y, radius)`` in metres."""
 Rectangle = tuple[float, float, float, float]
 """An axis-aligned box as ``(x0, y0, x1, y1)`` in metres."""
-
-MAX_CELLS = 4096 * 4096
-"""Largest grid accepted, in cells (a 200 m square at 5 cm). It bounds what a file or a typo can
-make the planner allocate: A* keeps about 30 bytes per cell, the distance transform 8."""
 
 
 def _finite(name: str, value: float) -> float:
@@ -153,8 +151,6 @@ class OccupancyGrid:
         '.', 'G' and 'S' are passable, every other character blocked; a ``.scen`` (x, y) is
         cell (row=y, col=x). Raises :class:`planners.maps.MapError` for a malformed file.
         """
-        from planners.maps import read_movingai
-
         return cls(read_movingai(path), 1.0, (0.0, 0.0))
 
     @classmethod
@@ -166,8 +162,6 @@ class OccupancyGrid:
         map_server. Unknown cells are blocked unless ``unknown_blocked=False``. Raises
         :class:`planners.maps.MapError` for a malformed file.
         """
-        from planners.maps import read_ros_yaml
-
         occ, res, origin = read_ros_yaml(path, unknown_blocked=unknown_blocked)
         return cls(occ, res, origin)
 

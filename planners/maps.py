@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -11,7 +10,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from planners.grid import MAX_CELLS
+MAX_CELLS = 4096 * 4096
+"""Largest grid accepted, in cells (a 200 m square at 5 cm). It bounds what a file or a typo can
+make the planner allocate: A* keeps about 30 bytes per cell, the distance transform 8."""
 
 Array = NDArray[np.float64]
 
@@ -297,39 +298,3 @@ def write_movingai(path: str | Path, occ: NDArray[np.bool_], *, crlf: bool = Fal
     nl = "\r\n" if crlf else "\n"
     head = ["type octile", f"height {len(rows)}", f"width {len(rows[0])}", "map"]
     Path(path).write_bytes((nl.join(head + rows) + nl).encode())
-
-
-def write_scen(
-    path: str | Path,
-    map_name: str,
-    occ: NDArray[np.bool_],
-    queries: Sequence[tuple[tuple[int, int], tuple[int, int]]],
-) -> None:
-    """Write a MovingAI ``.scen`` file for ``queries`` of (row, col) cells on ``occ``.
-
-    Each line holds the bucket, map, width, height, start x y, goal x y and the optimal length,
-    which is computed here with :func:`planners.astar` (x is the column, y the row).
-
-    Parameters
-    ----------
-    path : str or Path
-        The ``.scen`` file to write.
-    map_name : str
-        The map file name to put on each line.
-    occ : array of bool (rows, cols)
-        The map, True where blocked.
-    queries : sequence of ((row, col), (row, col))
-        Start and goal cells.
-    """
-    from planners.astar import astar
-    from planners.grid import OccupancyGrid
-
-    grid = OccupancyGrid(occ, 1.0)
-    lines = ["version 1"]
-    for start, goal in queries:
-        best = astar(grid, start, goal).length
-        lines.append(
-            f"{int(best // 4)}\t{map_name}\t{occ.shape[1]}\t{occ.shape[0]}\t"
-            f"{start[1]}\t{start[0]}\t{goal[1]}\t{goal[0]}\t{best:.8f}"
-        )
-    Path(path).write_text("\n".join(lines) + "\n")
