@@ -5,10 +5,10 @@ Multiple shooting on the robot model's Euler step (the paper's unicycle by defau
 as the LTV tracker (Q, R, the energy term, the input-rate term and the terminal cost), the same
 input, state-row, input-rate and arena bounds, and the paper's
 obstacle constraint ``sqrt((x - xo)^2 + (y - yo)^2) >= r + r0`` (plus the tracker's margin), for
-the nearest ``obstacle_slots`` discs at every stage. Boxes (walls), which the paper does not have,
-get the distance to the box with a smooth maximum, ``|| softplus(|p - c| - h) || >= r``, for the
-nearest ``obstacle_slots`` boxes. Everything symbolic is built once, at construction; a step only
-passes parameters and a warm start.
+the nearest ``obstacle_slots`` discs at every stage. Boxes and polygons, which the paper does not
+have, get each kind's smooth distance (:meth:`linmpc.obstacles.Obstacle.casadi_distance`), for the
+nearest ``obstacle_slots`` of each kind. Everything symbolic is built once, at construction (and
+again when a kind first comes into reach); a step only passes parameters and a warm start.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from linmpc.config import MPCConfig
 from linmpc.controller import RecedingHorizon, StepRecord
 from linmpc.errors import ConfigError, MissingDependency
-from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Polygon
 from linmpc.reference import Reference
 from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
 
@@ -50,7 +50,11 @@ IPOPT_OPTIONS: dict[str, Any] = {
 """Ipopt settings used unless overridden through ``solver_options``."""
 
 _FAR = 1e6  # m: where empty obstacle slots are parked
-_SHARPNESS = 50.0  # 1/m: softplus sharpness; overstates the distance to a box by <= 1.4 cm
+_PARKED: dict[Any, tuple[float, ...]] = {
+    Circle: (_FAR, _FAR, 0.0),
+    Box: (_FAR, _FAR, 1.0, 1.0),
+    Polygon: (1.0, 0.0, -_FAR),  # repeated for every edge: the half-plane x >= -FAR
+}
 
 _STATUS = {
     "Solve_Succeeded": SOLVED,
@@ -58,6 +62,17 @@ _STATUS = {
     "Maximum_Iterations_Exceeded": INACCURATE,
     "Infeasible_Problem_Detected": INFEASIBLE,
 }
+
+
+def _kind_params(near: ObstacleSet, kind: Any, times: Array, size: int) -> Array:
+    """The NLP parameters of every obstacle of ``kind`` in ``near``: (N, count, size) for
+    discs, which may move, and (1, count, size) for the others."""
+    if kind is Circle:
+        centres = near.centres(times)
+        radii = np.broadcast_to(near.radii[None, :, None], (*centres.shape[:2], 1))
+        return np.concatenate([centres, radii], axis=2)
+    members = near.boxes if kind is Box else near.polygons
+    return np.array([np.resize(ob.nlp_params(), size) for ob in members])[None]
 
 
 def _casadi() -> Any:
@@ -82,8 +97,9 @@ class NMPC(RecedingHorizon):
         not apply; ``solver_options`` are Ipopt/nlpsol options).
     boxes : bool
         Build the NLP with box constraints from the start, for obstacles known to include
-        boxes (walls, map cells). Without them it starts with discs only and adds the box
-        constraints, once, at the first step that has a box in reach.
+        boxes (walls, map cells). Without them it starts with discs only and adds the
+        constraints of another kind (boxes, polygons), once, at the first step that has one in
+        reach.
     **overrides
         Fields of :class:`MPCConfig` to change.
     """
@@ -106,18 +122,19 @@ class NMPC(RecedingHorizon):
             raise ConfigError(f"unknown NMPC option: {exc}") from None
         super().__init__(reference, cfg)
         self._ca = ca
-        self._box_slots = -1
-        self._build(cfg.obstacle_slots if boxes else 0)
+        self._sizes: dict[Any, int] = {Circle: Circle.nlp_size}
+        if boxes:
+            self._sizes[Box] = Box.nlp_size
+        self._build(self._sizes)
         self.reset()
 
-    def _build(self, box_slots: int) -> None:
-        """Build the NLP with ``box_slots`` box constraints per stage (the disc slots are
-        ``obstacle_slots``). Without boxes it is the paper's problem; their smooth distances
-        cost about half as much again per step (docs/benchmarks/realtime.md)."""
+    def _build(self, sizes: dict[Any, int]) -> None:
+        """Build the NLP with ``obstacle_slots`` slots per stage for each obstacle kind in
+        ``sizes`` (kind -> parameters per slot). With discs only it is the paper's problem; box
+        distances cost about half as much again per step (docs/benchmarks/realtime.md)."""
         ca, cfg, model = self._ca, self.config, self.model
         N, M, dt = cfg.horizon, cfg.obstacle_slots, cfg.dt
         nx, nu = model.nx, model.nu
-        MB = box_slots
         w = cfg.weights()
         X = ca.SX.sym("X", nx, N + 1)
         U = ca.SX.sym("U", nu, N)
@@ -125,8 +142,8 @@ class NMPC(RecedingHorizon):
         R_u = ca.SX.sym("ref_u", nu, N)
         s0 = ca.SX.sym("s0", nx)
         u_prev = ca.SX.sym("u_prev", nu)
-        O = ca.SX.sym("obs", 3, N * M)  # per stage and slot: centre x, y and the clearance r+r0
-        B = ca.SX.sym("box", 5, N * MB)  # per stage and slot: centre, half sizes, clearance r
+        # Per kind, per stage and slot: the obstacle's parameters (Obstacle.nlp_params).
+        O = {kind: ca.SX.sym(kind.__name__, size, N * M) for kind, size in sizes.items()}
         Q, Pt = ca.diag(ca.DM(w.state)), ca.diag(ca.DM(w.terminal))
         R, S = ca.diag(ca.DM(w.input)), ca.diag(ca.DM(w.rate))
         Ex, Eu = ca.DM(w.energy_state), ca.DM(w.energy_input)
@@ -149,20 +166,12 @@ class NMPC(RecedingHorizon):
         if rate is not None:
             for k in range(N):
                 limits.append((U[:, k] - (u_prev if k == 0 else U[:, k - 1]), rate))
-        for k in range(1, N + 1):
-            for j in range(M):
-                o = O[:, (k - 1) * M + j]
-                g.append(ca.sqrt((X[0, k] - o[0]) ** 2 + (X[1, k] - o[1]) ** 2) - o[2])
-
-        def softplus(v: Any) -> Any:  # log(1 + e^(kv)) / k, written so it cannot overflow
-            return ca.fmax(v, 0) + ca.log1p(ca.exp(-_SHARPNESS * ca.fabs(v))) / _SHARPNESS
-
-        for k in range(1, N + 1):
-            for j in range(MB):
-                b = B[:, (k - 1) * MB + j]
-                ax = ca.sqrt((X[0, k] - b[0]) ** 2 + 1e-9) - b[2]
-                ay = ca.sqrt((X[1, k] - b[1]) ** 2 + 1e-9) - b[3]
-                g.append(ca.sqrt(softplus(ax) ** 2 + softplus(ay) ** 2 + 1e-12) - b[4])
+        inflation = cfg.robot_radius + cfg.obstacle_margin
+        for kind, params in O.items():
+            for k in range(1, N + 1):
+                for j in range(M):
+                    o = params[:, (k - 1) * M + j]
+                    g.append(kind.casadi_distance(ca, X[0, k], X[1, k], o, inflation))
         g += [expr for expr, _ in limits]
         bound = np.concatenate([np.asarray(b, dtype=float) for _, b in limits] or [np.zeros(0)])
         z = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
@@ -171,8 +180,7 @@ class NMPC(RecedingHorizon):
             ca.reshape(R_u, -1, 1),
             s0,
             u_prev,
-            ca.reshape(O, -1, 1),
-            ca.reshape(B, -1, 1),
+            *(ca.reshape(params, -1, 1) for params in O.values()),
         )
         options = {**IPOPT_OPTIONS, **dict(cfg.solver_options)}
         if cfg.time_limit is not None:
@@ -181,7 +189,7 @@ class NMPC(RecedingHorizon):
             "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
         )
         n_eq = nx * (N + 1)
-        n_obs = N * (M + MB)
+        n_obs = N * M * len(sizes)
         self._lbg = np.r_[np.zeros(n_eq), np.zeros(n_obs), -bound]
         self._ubg = np.r_[np.zeros(n_eq), np.full(n_obs, np.inf), bound]
         lbx = np.full((N + 1) * nx + nu * N, -np.inf)
@@ -197,7 +205,7 @@ class NMPC(RecedingHorizon):
         lbx[nu0:], ubx[nu0:] = np.tile(-hi, N), np.tile(hi, N)
         self._lbx, self._ubx = lbx, ubx
         self._n_states = nu0
-        self._box_slots = MB
+        self._sizes = dict(sizes)
         self._warm: dict[str, Array] | None = None
 
     def reset(self) -> None:
@@ -235,7 +243,7 @@ class NMPC(RecedingHorizon):
         start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
         cfg = self.config
         N, nx, nu = cfg.horizon, self.model.nx, self.model.nu
-        discs, boxes = self._obstacle_params(obs, ref_s, t)
+        obstacle_params = self._obstacle_params(obs, ref_s, t)
         # A plant in a start outside the box must not make the NLP infeasible from the outset.
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[:nx], ubx[:nx] = s, s
@@ -245,8 +253,7 @@ class NMPC(RecedingHorizon):
                 ref_u.T.ravel(order="F"),
                 s,
                 self._u_prev,
-                discs.ravel(order="F"),
-                boxes.ravel(order="F"),
+                *(params.ravel(order="F") for params in obstacle_params),
             ]
         )
         x0, lam_x, lam_g = self._initial_guess(s, ref_s, ref_u, t)
@@ -295,44 +302,40 @@ class NMPC(RecedingHorizon):
             error=error,
         )
 
-    def _obstacle_params(self, obs: ObstacleSet, ref_s: Array, t: float) -> tuple[Array, Array]:
-        """The nearest discs (3, N*M) and boxes (5, N*M) per stage; empty slots parked far."""
+    def _obstacle_params(self, obs: ObstacleSet, ref_s: Array, t: float) -> list[Array]:
+        """Per kind of the NLP, its parameters (size, N*M) for the nearest obstacles of that
+        kind at every stage; empty slots parked far away."""
         cfg = self.config
         N, M = cfg.horizon, cfg.obstacle_slots
-        inflation = cfg.robot_radius + cfg.obstacle_margin
         nominal = ref_s[1:, :2]
         if self._follows(t) and self._plan is not None:
             nominal = np.vstack([self._plan[0][2:, :2], self._plan[0][-1:, :2]])
         times = np.asarray(t + cfg.dt * np.arange(1, N + 1), dtype=np.float64)
         near = obs.near(nominal, times, cfg.reach)
-        if near.boxes and self._box_slots < M:
-            self._build(M)  # the first box in reach: from now on the NLP has box slots
-        MB = self._box_slots
-        discs = np.zeros((3, N, M))
-        discs[0], discs[1] = _FAR, _FAR
-        boxes = np.zeros((5, N, MB))
-        boxes[0], boxes[1], boxes[2], boxes[3] = _FAR, _FAR, 1.0, 1.0
-        if len(near) == 0 or M == 0:
-            return discs.reshape(3, N * M), boxes.reshape(5, N * MB)
-        clear = near.clearance(nominal, times)
-        nc = len(near.circles)
-        if nc:
-            centre = near._centres(times)
-            order = np.argsort(clear[:, :nc], axis=1)[:, :M]
-            k = order.shape[1]
-            pick = np.take_along_axis(centre, order[..., None], axis=1)
-            discs[0, :, :k], discs[1, :, :k] = pick[..., 0], pick[..., 1]
-            discs[2, :, :k] = near._r[order] + inflation
+        needed = dict(self._sizes)
         if near.boxes:
-            order = np.argsort(clear[:, nc:], axis=1)[:, :M]
-            k = order.shape[1]
-            b = near._b[order]  # (N, k, 4)
-            boxes[0, :, :k] = 0.5 * (b[..., 0] + b[..., 2])
-            boxes[1, :, :k] = 0.5 * (b[..., 1] + b[..., 3])
-            boxes[2, :, :k] = 0.5 * (b[..., 2] - b[..., 0])
-            boxes[3, :, :k] = 0.5 * (b[..., 3] - b[..., 1])
-            boxes[4, :, :k] = inflation
-        return discs.reshape(3, N * M), boxes.reshape(5, N * MB)
+            needed.setdefault(Box, Box.nlp_size)
+        if near.polygons:
+            edges = max(len(g.points) for g in near.polygons)
+            needed[Polygon] = max(needed.get(Polygon, 0), 3 * edges)
+        if needed != self._sizes:
+            self._build(needed)  # a kind, or a larger polygon, in reach for the first time
+        clear = near.clearance(nominal, times) if len(near) and M else None
+        out = []
+        for kind, size in self._sizes.items():
+            parked = np.resize(np.array(_PARKED[kind]), size)
+            slots = np.broadcast_to(parked[:, None, None], (size, N, M)).copy()
+            cols = {Circle: near.circle_columns, Box: near.box_columns}.get(
+                kind, near.polygon_columns
+            )
+            if clear is not None and cols.stop > cols.start:
+                order = np.argsort(clear[:, cols], axis=1)[:, :M]
+                params = _kind_params(near, kind, times, size)  # (N or 1, count, size)
+                k = order.shape[1]
+                rows = np.arange(N)[:, None] if params.shape[0] > 1 else np.zeros((N, 1), int)
+                slots[:, :, :k] = params[rows, order].transpose(2, 0, 1)
+            out.append(slots.reshape(size, N * M))
+        return out
 
     def _initial_guess(
         self, s: Array, ref_s: Array, ref_u: Array, t: float

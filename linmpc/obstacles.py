@@ -1,9 +1,15 @@
 """Obstacles seen by the controller, and the half-plane cuts tangent to them.
 
-A disc may move at constant velocity. A box is axis-aligned. For a point p, each obstacle gives
-its nearest surface point q, the unit normal n from q towards p and the clearance ``|p - q|``
+Three kinds: a disc (:class:`Circle`), which may move at constant velocity; an axis-aligned box
+(:class:`Box`); a convex polygon (:class:`Polygon`). For a point p, each obstacle gives its
+nearest surface point q, the unit normal n from q towards p and the clearance ``|p - q|``
 (negative inside). The MPC keeps the robot on the far side of the tangent line through q:
 ``n' p >= n' q + r_robot + margin``.
+
+Every kind follows the :class:`Obstacle` protocol (its bounding box, nearest point and clearance,
+tangent cut, the cells it blocks, and the parameters and CasADi expression of its distance for
+the NMPC). An :class:`ObstacleSet` packs each kind into arrays for vectorised work and exposes
+its obstacles in column order (:attr:`ObstacleSet.obstacles`).
 """
 
 from __future__ import annotations
@@ -11,11 +17,15 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc.errors import ConfigError
+
+if TYPE_CHECKING:
+    from planners import OccupancyGrid
 
 Array = NDArray[np.float64]
 
@@ -23,6 +33,8 @@ _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
 SIDE_HYSTERESIS = 0.5
 """Radians: how much longer the way round a moving disc on its remembered passing side may be
 than the other way before the side changes (see :meth:`ObstacleSet.cuts`)."""
+SHARPNESS = 50.0
+"""1/m: sharpness of the smooth maxima in the NMPC's box and polygon distances."""
 CROSSING_FRACTION = 0.3
 """A moving disc whose velocity has more than this fraction across the nominal heading crosses
 the path, and is passed behind (see :meth:`ObstacleSet._passing_side`)."""
@@ -38,8 +50,123 @@ def _num(name: str, value: object) -> float:
     return v
 
 
+class Obstacle(Protocol):
+    """What every obstacle kind gives (:class:`Circle`, :class:`Box`, :class:`Polygon`).
+
+    The per-obstacle methods are for inspection and for your own code; the tracker works on an
+    :class:`ObstacleSet`, which computes the same quantities for all obstacles of a kind at once.
+
+    Attributes
+    ----------
+    nlp_size : int
+        Length of :meth:`nlp_params` (for a polygon, per vertex count).
+    """
+
+    def bounds(self, t: float = 0.0) -> tuple[float, float, float, float]:
+        """Bounding box (xmin, ymin, xmax, ymax) in metres at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
+        ...
+
+    def nearest(self, points: ArrayLike, times: ArrayLike) -> tuple[Array, Array, Array]:
+        """Nearest surface point (P, 2), unit normal towards each point (P, 2) and clearance
+        (P,) in metres, negative inside.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Query points in metres.
+        times : array (P,)
+            Their times in seconds.
+        """
+        ...
+
+    def cut(self, points: ArrayLike, times: ArrayLike, inflation: float) -> tuple[Array, Array]:
+        """The tangent cut ``n' p >= b`` at the nearest point that keeps a disc of radius
+        ``inflation`` off the obstacle: normals (P, 2) and offsets b (P,).
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Points in metres.
+        times : array (P,)
+            Their times in seconds.
+        inflation : float
+            Robot radius plus margin, metres.
+        """
+        ...
+
+    def cells(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """The cells of ``grid`` whose squares it overlaps (at its position at t = 0).
+
+        Parameters
+        ----------
+        grid : planners.OccupancyGrid
+            The grid.
+        """
+        ...
+
+    def outline(self, t: float = 0.0) -> Array:
+        """Its boundary at time ``t`` as a closed polygon's vertices (k, 2), for drawing.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
+        ...
+
+    def nlp_params(self, t: float = 0.0) -> Array:
+        """Its parameters for :meth:`casadi_distance` at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
+        ...
+
+    @staticmethod
+    def casadi_distance(ca: Any, x: Any, y: Any, params: Any, inflation: Any) -> Any:
+        """A smooth CasADi expression that is >= 0 only when a disc of radius ``inflation``
+        at (x, y) keeps clear of the obstacle with these parameters (the NMPC's constraint).
+
+        Parameters
+        ----------
+        ca : module
+            ``casadi``.
+        x, y : casadi.SX
+            Position.
+        params : casadi.SX
+            The obstacle's :meth:`nlp_params`.
+        inflation : float or casadi.SX
+            Robot radius plus margin, metres.
+        """
+        ...
+
+
+class _Single:
+    """The protocol's per-obstacle methods, through a one-obstacle :class:`ObstacleSet` (so
+    each kind's geometry is written once, vectorised)."""
+
+    def nearest(self, points: ArrayLike, times: ArrayLike) -> tuple[Array, Array, Array]:
+        q, n, d = ObstacleSet([cast("Obstacle", self)]).nearest(points, times)
+        return q[:, 0], n[:, 0], d[:, 0]
+
+    def cut(self, points: ArrayLike, times: ArrayLike, inflation: float) -> tuple[Array, Array]:
+        q, n, _ = self.nearest(points, times)
+        return n, np.einsum("pd,pd->p", n, q) + inflation
+
+    nearest.__doc__ = Obstacle.nearest.__doc__
+    cut.__doc__ = Obstacle.cut.__doc__
+
+
 @dataclass(frozen=True)
-class Circle:
+class Circle(_Single):
     """A disc, optionally moving at constant velocity.
 
     Parameters
@@ -81,9 +208,71 @@ class Circle:
         dt = t - self.t0
         return self.x + self.velocity[0] * dt, self.y + self.velocity[1] * dt
 
+    nlp_size: ClassVar[int] = 3
+
+    def bounds(self, t: float = 0.0) -> tuple[float, float, float, float]:
+        """Bounding box (xmin, ymin, xmax, ymax) in metres at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
+        cx, cy = self.center_at(t)
+        return cx - self.radius, cy - self.radius, cx + self.radius, cy + self.radius
+
+    def outline(self, t: float = 0.0) -> Array:
+        """64 points on the circle at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
+        a = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+        cx, cy = self.center_at(t)
+        return np.column_stack([cx + self.radius * np.cos(a), cy + self.radius * np.sin(a)])
+
+    def cells(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """The cells of ``grid`` the disc overlaps (at its position at t = 0).
+
+        Parameters
+        ----------
+        grid : planners.OccupancyGrid
+            The grid.
+        """
+        return grid.disc_cells(*self.center_at(0.0), self.radius)
+
+    def nlp_params(self, t: float = 0.0) -> Array:
+        """Centre and radius (cx, cy, r) at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
+        return np.array([*self.center_at(t), self.radius])
+
+    @staticmethod
+    def casadi_distance(ca: Any, x: Any, y: Any, params: Any, inflation: Any) -> Any:
+        """The paper's constraint, ``|p - c| - (r + inflation)``.
+
+        Parameters
+        ----------
+        ca : module
+            ``casadi``.
+        x, y : casadi.SX
+            Position.
+        params : casadi.SX (3,)
+            (cx, cy, r).
+        inflation : float or casadi.SX
+            Robot radius plus margin.
+        """
+        return ca.sqrt((x - params[0]) ** 2 + (y - params[1]) ** 2) - (params[2] + inflation)
+
 
 @dataclass(frozen=True)
-class Box:
+class Box(_Single):
     """An axis-aligned box [x0, x1] x [y0, y1] in metres.
 
     Attributes
@@ -106,22 +295,242 @@ class Box:
         for name, v in zip(("x0", "y0", "x1", "y1"), (x0, y0, x1, y1), strict=True):
             object.__setattr__(self, name, v)
 
+    nlp_size: ClassVar[int] = 4
 
-Obstacle = Circle | Box
+    def bounds(self, t: float = 0.0) -> tuple[float, float, float, float]:
+        """(x0, y0, x1, y1).
+
+        Parameters
+        ----------
+        t : float
+            Unused: a box does not move.
+        """
+        return self.x0, self.y0, self.x1, self.y1
+
+    def outline(self, t: float = 0.0) -> Array:
+        """The four corners, counter-clockwise.
+
+        Parameters
+        ----------
+        t : float
+            Unused.
+        """
+        x0, y0, x1, y1 = self.x0, self.y0, self.x1, self.y1
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+    def cells(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """The cells of ``grid`` the box overlaps.
+
+        Parameters
+        ----------
+        grid : planners.OccupancyGrid
+            The grid.
+        """
+        return grid.box_cells(self.x0, self.y0, self.x1, self.y1)
+
+    def nlp_params(self, t: float = 0.0) -> Array:
+        """Centre and half sizes (cx, cy, hx, hy).
+
+        Parameters
+        ----------
+        t : float
+            Unused.
+        """
+        return np.array(
+            [
+                0.5 * (self.x0 + self.x1),
+                0.5 * (self.y0 + self.y1),
+                0.5 * (self.x1 - self.x0),
+                0.5 * (self.y1 - self.y0),
+            ]
+        )
+
+    @staticmethod
+    def casadi_distance(ca: Any, x: Any, y: Any, params: Any, inflation: Any) -> Any:
+        """``|| softplus(|p - c| - h) || - inflation``: the distance to the box with a smooth
+        maximum, which overstates it by at most 1.4 cm.
+
+        Parameters
+        ----------
+        ca : module
+            ``casadi``.
+        x, y : casadi.SX
+            Position.
+        params : casadi.SX (4,)
+            (cx, cy, hx, hy).
+        inflation : float or casadi.SX
+            Robot radius plus margin.
+        """
+        ax = ca.sqrt((x - params[0]) ** 2 + 1e-9) - params[2]
+        ay = ca.sqrt((y - params[1]) ** 2 + 1e-9) - params[3]
+        return ca.sqrt(_softplus(ca, ax) ** 2 + _softplus(ca, ay) ** 2 + 1e-12) - inflation
+
+
+def _softplus(ca: Any, v: Any) -> Any:
+    """``log(1 + e^(kv)) / k`` with k = :data:`SHARPNESS`, written so it cannot overflow."""
+    return ca.fmax(v, 0) + ca.log1p(ca.exp(-SHARPNESS * ca.fabs(v))) / SHARPNESS
+
+
+@dataclass(frozen=True)
+class Polygon(_Single):
+    """A convex polygon.
+
+    Parameters
+    ----------
+    points : sequence of (x, y)
+        Vertices in metres, counter-clockwise or clockwise (stored counter-clockwise). A vertex
+        on the straight line between its neighbours is dropped.
+
+    Raises
+    ------
+    ConfigError
+        Fewer than three vertices, a zero area, a repeated vertex, or a polygon that is not
+        convex (a reflex vertex or one that winds round more than once).
+    """
+
+    points: tuple[tuple[float, float], ...]
+
+    def __post_init__(self) -> None:
+        try:
+            pts = np.asarray(self.points, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"polygon points must be (x, y) numbers, got {self.points!r}"
+            ) from None
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3:
+            raise ConfigError(f"a polygon needs 3 or more (x, y) points, got {self.points!r}")
+        if not np.isfinite(pts).all():
+            raise ConfigError(f"polygon points must be finite, got {self.points!r}")
+        scale = max(1.0, float(np.abs(pts).max()))
+        if (np.hypot(*(np.roll(pts, -1, axis=0) - pts).T) <= 1e-9 * scale).any():
+            raise ConfigError(f"polygon has a repeated vertex: {self.points!r}")
+        area = 0.5 * float(
+            np.sum(pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1])
+        )
+        if abs(area) <= 1e-9 * scale**2:
+            raise ConfigError(f"polygon is degenerate (zero area): {self.points!r}")
+        if area < 0:
+            pts = pts[::-1]
+        edge = np.roll(pts, -1, axis=0) - pts
+        turn = edge[:, 0] * np.roll(edge[:, 1], -1) - edge[:, 1] * np.roll(edge[:, 0], -1)
+        tol = 1e-12 * scale**2
+        if (turn < -tol).any():
+            raise ConfigError(f"polygon is not convex: {self.points!r}")
+        pts = pts[np.roll(turn > tol, 1)]  # drop vertices on a straight line
+        heading = np.arctan2(*(np.roll(pts, -1, axis=0) - pts)[:, ::-1].T)
+        winding = float(np.sum(_wrap(np.roll(heading, -1) - heading)))
+        if abs(winding - 2.0 * np.pi) > 1e-6:
+            raise ConfigError(
+                f"polygon is not convex (it winds round more than once): {self.points!r}"
+            )
+        object.__setattr__(self, "points", tuple((float(x), float(y)) for x, y in pts))
+
+    @property
+    def vertices(self) -> Array:
+        """Vertices (k, 2) in metres, counter-clockwise."""
+        return np.array(self.points)
+
+    def halfplanes(self) -> Array:
+        """Edges as half-planes (k, 3): unit outward normal (nx, ny) and offset d, the polygon
+        being ``n' p <= d`` for every edge."""
+        v = self.vertices
+        e = np.roll(v, -1, axis=0) - v
+        n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+        return np.column_stack([n, np.einsum("kd,kd->k", n, v)])
+
+    @property
+    def nlp_size(self) -> int:
+        """3 per edge (its half-plane)."""
+        return 3 * len(self.points)
+
+    def bounds(self, t: float = 0.0) -> tuple[float, float, float, float]:
+        """Bounding box (xmin, ymin, xmax, ymax) in metres.
+
+        Parameters
+        ----------
+        t : float
+            Unused: a polygon does not move.
+        """
+        v = self.vertices
+        x0, y0 = v.min(axis=0)
+        x1, y1 = v.max(axis=0)
+        return float(x0), float(y0), float(x1), float(y1)
+
+    def outline(self, t: float = 0.0) -> Array:
+        """The vertices, counter-clockwise.
+
+        Parameters
+        ----------
+        t : float
+            Unused.
+        """
+        return self.vertices
+
+    def cells(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """The cells of ``grid`` the polygon overlaps.
+
+        Parameters
+        ----------
+        grid : planners.OccupancyGrid
+            The grid.
+        """
+        return grid.polygon_cells(self.vertices)
+
+    def nlp_params(self, t: float = 0.0) -> Array:
+        """The half-planes, flattened (3k,).
+
+        Parameters
+        ----------
+        t : float
+            Unused.
+        """
+        return self.halfplanes().ravel()
+
+    @staticmethod
+    def casadi_distance(ca: Any, x: Any, y: Any, params: Any, inflation: Any) -> Any:
+        """A smooth maximum (log-sum-exp) of the signed distances to the edges' lines, less
+        its largest overstatement, minus ``inflation``: outside the polygon the largest of those
+        distances never exceeds the true distance, so the constraint is conservative (it keeps
+        more room at the corners).
+
+        Parameters
+        ----------
+        ca : module
+            ``casadi``.
+        x, y : casadi.SX
+            Position.
+        params : casadi.SX (3k,)
+            The half-planes (nx, ny, d) of the k edges.
+        inflation : float or casadi.SX
+            Robot radius plus margin.
+        """
+        k = params.shape[0] // 3
+        signed = [params[3 * i] * x + params[3 * i + 1] * y - params[3 * i + 2] for i in range(k)]
+        top = ca.mmax(ca.vertcat(*signed))
+        total = sum(ca.exp(SHARPNESS * (d - top)) for d in signed)
+        return top + (ca.log(total) - math.log(k)) / SHARPNESS - inflation
+
+
+KINDS: tuple[type, ...] = (Circle, Box, Polygon)
+"""The obstacle kinds, in the order of an ObstacleSet's columns."""
 
 
 class ObstacleSet:
     """Obstacles packed into arrays for vectorised distance and cut computations.
 
+    The columns of every per-obstacle result (clearances, cuts) follow :attr:`obstacles`: the
+    discs, then the boxes, then the polygons, each kind in the order given.
+
     Parameters
     ----------
-    obstacles : iterable of Circle or Box, or array (n, 3) of discs (x, y, radius)
+    obstacles : iterable of Circle, Box or Polygon, or array (n, 3) of discs (x, y, radius)
         What the controller sees.
     """
 
     def __init__(self, obstacles: Iterable[Obstacle] | ArrayLike = ()) -> None:
         circles: list[Circle] = []
         boxes: list[Box] = []
+        polygons: list[Polygon] = []
         if isinstance(obstacles, np.ndarray):
             arr = np.asarray(obstacles, dtype=float).reshape(-1, 3)
             circles = [Circle(*row) for row in arr]
@@ -131,18 +540,22 @@ class ObstacleSet:
                     circles.append(ob)
                 elif isinstance(ob, Box):
                     boxes.append(ob)
+                elif isinstance(ob, Polygon):
+                    polygons.append(ob)
                 elif isinstance(ob, Sequence) and len(ob) == 3:
                     circles.append(Circle(*ob))
                 else:
                     raise ConfigError(
-                        f"obstacles[{i}] must be a Circle, a Box or (x, y, r): {ob!r}"
+                        f"obstacles[{i}] must be a Circle, a Box, a Polygon or (x, y, r): {ob!r}"
                     )
         self.circles = tuple(circles)
         self.boxes = tuple(boxes)
+        self.polygons = tuple(polygons)
         self._c = np.array([[c.x, c.y, c.velocity[0], c.velocity[1], c.t0] for c in circles])
         self._c = self._c.reshape(-1, 5)
         self._r = np.array([c.radius for c in circles], dtype=float)
         self._b = np.array([[b.x0, b.y0, b.x1, b.y1] for b in boxes], dtype=float).reshape(-1, 4)
+        self._gv, self._gh = _pack_polygons(polygons)
         self._index()
 
     def _index(self) -> None:
@@ -150,14 +563,60 @@ class ObstacleSet:
         c, r = self._c, self._r
         self._moving = np.flatnonzero((c[:, 2] != 0.0) | (c[:, 3] != 0.0))
         self._bbox = np.vstack(
-            [np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r]), self._b]
+            [
+                np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r]),
+                self._b,
+                np.hstack([self._gv.min(axis=1), self._gv.max(axis=1)]).reshape(-1, 4),
+            ]
         )
         self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
         self._subsets: dict[bytes, ObstacleSet] = {}
         self._cluster_cache: dict[float, list[NDArray[np.intp]]] = {}
 
     def __len__(self) -> int:
-        return len(self.circles) + len(self.boxes)
+        return len(self.circles) + len(self.boxes) + len(self.polygons)
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        """Every obstacle, in column order."""
+        return (*self.circles, *self.boxes, *self.polygons)
+
+    @property
+    def circle_columns(self) -> slice:
+        """The columns of the discs."""
+        return slice(0, len(self.circles))
+
+    @property
+    def box_columns(self) -> slice:
+        """The columns of the boxes."""
+        nc = len(self.circles)
+        return slice(nc, nc + len(self.boxes))
+
+    @property
+    def polygon_columns(self) -> slice:
+        """The columns of the polygons."""
+        start = len(self.circles) + len(self.boxes)
+        return slice(start, start + len(self.polygons))
+
+    @property
+    def radii(self) -> Array:
+        """The discs' radii (nc,), metres."""
+        return self._r
+
+    @property
+    def box_bounds(self) -> Array:
+        """The boxes as rows (x0, y0, x1, y1), (nb, 4), metres."""
+        return self._b
+
+    def centres(self, times: ArrayLike) -> Array:
+        """The discs' centres at each time, (T, nc, 2), metres.
+
+        Parameters
+        ----------
+        times : array (T,)
+            Times in seconds.
+        """
+        return self._centres(np.asarray(times, dtype=float).reshape(-1))
 
     @property
     def moving(self) -> bool:
@@ -210,12 +669,16 @@ class ObstacleSet:
     def _subset(self, keep: NDArray[np.int64]) -> ObstacleSet:
         if keep.size == len(self):
             return self
-        nc = len(self.circles)
-        keep_c, keep_b = keep[keep < nc], keep[keep >= nc] - nc
+        nc, nb = len(self.circles), len(self.boxes)
+        keep_c = keep[keep < nc]
+        keep_b = keep[(keep >= nc) & (keep < nc + nb)] - nc
+        keep_g = keep[keep >= nc + nb] - nc - nb
         sub = ObstacleSet.__new__(ObstacleSet)
         sub.circles = tuple(self.circles[i] for i in keep_c)
         sub.boxes = tuple(self.boxes[i] for i in keep_b)
+        sub.polygons = tuple(self.polygons[i] for i in keep_g)
         sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
+        sub._gv, sub._gh = self._gv[keep_g], self._gh[keep_g]
         sub._index()
         return sub
 
@@ -252,8 +715,10 @@ class ObstacleSet:
         parts = []
         if self.circles:
             parts.append(self._circle_part(p, t, fb))
-        if self.boxes or not self.circles:
+        if self.boxes or not len(self):
             parts.append(self._box_part(p))
+        if self.polygons:
+            parts.append(self._polygon_part(p))
         if len(parts) == 1:
             return parts[0]
         surface = np.concatenate([q for q, _, _ in parts], axis=1)
@@ -275,11 +740,11 @@ class ObstacleSet:
     ) -> tuple[Array, Array, Array]:
         """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
 
-        Each cut is tangent to the obstacle grown by ``inflation``. For a box it is taken at the
-        point nearest to the nominal point. For a disc it is taken at the nominal point's radial
-        direction, unless the nominal point is inside the grown disc or that direction has not yet
-        turned round the disc, on the passing side, past the tangent through the robot's own
-        position; then that tangent is used. So a cut
+        Each cut is tangent to the obstacle grown by ``inflation``. For a box or a polygon it is
+        taken at the point nearest to the nominal point. For a disc it is taken at the nominal
+        point's radial direction, unless the nominal point is inside the grown disc or that
+        direction has not yet turned round the disc, on the passing side, past the tangent
+        through the robot's own position; then that tangent is used. So a cut
         never excludes both the robot (outside the grown disc) and its nominal point, and a robot
         facing a disc slides past it along the tangent instead of stalling in front of it.
 
@@ -336,7 +801,14 @@ class ObstacleSet:
             normal[:, :nc, 0], normal[:, :nc, 1] = nx, ny
             offset[:, :nc] = nx * centre[..., 0] + ny * centre[..., 1] + self._r + inflation
         if self.boxes:
-            self._box_cuts(p, float(inflation), normal[:, nc:], offset[:, nc:], clearance[:, nc:])
+            cols = self.box_columns
+            self._box_cuts(
+                p, float(inflation), normal[:, cols], offset[:, cols], clearance[:, cols]
+            )
+        if self.polygons:
+            cols = self.polygon_columns
+            surface, normal[:, cols], clearance[:, cols] = self._polygon_part(p)
+            offset[:, cols] = np.einsum("pnd,pnd->pn", normal[:, cols], surface) + inflation
         return normal, offset, clearance
 
     def _box_cuts(
@@ -540,6 +1012,50 @@ class ObstacleSet:
         q_in = p[:, None, :] + face_n * depth[..., None]
         surface = np.where(inside[..., None], q_in, q)
         return surface, n, np.where(inside, -depth, dist)
+
+    def _polygon_part(self, p: Array) -> tuple[Array, Array, Array]:
+        """Nearest points, normals and clearances (P, G) of the polygons: outside, the nearest
+        point of the nearest edge; inside, leave through the edge with the least depth."""
+        v, hp = self._gv, self._gh  # (G, K, 2), (G, K, 3)
+        e = np.roll(v, -1, axis=1) - v
+        length2 = np.maximum(np.einsum("gkd,gkd->gk", e, e), 1e-300)  # padded edges are points
+        rel = p[:, None, None, :] - v[None]  # (P, G, K, 2)
+        f = np.clip(np.einsum("pgkd,gkd->pgk", rel, e) / length2, 0.0, 1.0)
+        q = v[None] + f[..., None] * e[None]
+        d = p[:, None, None, :] - q
+        dist2 = np.einsum("pgkd,pgkd->pgk", d, d)
+        k = np.argmin(dist2, axis=2)
+        q_out = np.take_along_axis(q, k[..., None, None], axis=2)[:, :, 0]
+        dist = np.sqrt(np.take_along_axis(dist2, k[..., None], axis=2)[..., 0])
+        signed = np.einsum("pd,gkd->pgk", p, hp[..., :2]) - hp[None, ..., 2]
+        depth = signed.max(axis=2)  # < 0 inside: minus the depth below the nearest edge
+        inside = depth < 0
+        face = np.argmax(signed, axis=2)
+        face_n = np.take_along_axis(
+            np.broadcast_to(hp[None, ..., :2], (*signed.shape, 2)), face[..., None, None], axis=2
+        )[:, :, 0]
+        safe = np.where(dist < 1e-12, 1.0, dist)
+        out_n = np.where(
+            (dist < 1e-12)[..., None], face_n, (p[:, None, :] - q_out) / safe[..., None]
+        )
+        normal = np.where(inside[..., None], face_n, out_n)
+        surface = np.where(inside[..., None], p[:, None, :] - depth[..., None] * face_n, q_out)
+        return surface, normal, np.where(inside, depth, dist)
+
+
+def _pack_polygons(polygons: Sequence[Polygon]) -> tuple[Array, Array]:
+    """Vertices (G, K, 2) and half-planes (G, K, 3) of polygons with up to K edges; a shorter
+    polygon repeats its last vertex (zero-length edges) and its first half-plane."""
+    if not polygons:
+        return np.zeros((0, 3, 2)), np.zeros((0, 3, 3))
+    K = max(len(g.points) for g in polygons)
+    verts = np.empty((len(polygons), K, 2))
+    planes = np.empty((len(polygons), K, 3))
+    for i, g in enumerate(polygons):
+        k = len(g.points)
+        verts[i, :k], verts[i, k:] = g.vertices, g.points[-1]
+        planes[i, :k], planes[i, k:] = g.halfplanes(), g.halfplanes()[0]
+    return verts, planes
 
 
 def _keep_sides(side: Array, previous: Array, robot: Array, end: Array) -> None:

@@ -14,7 +14,7 @@ import planners
 from linmpc import defaults
 from linmpc.config import MPCConfig
 from linmpc.errors import PlanningError, ScenarioError
-from linmpc.obstacles import Box, Circle
+from linmpc.obstacles import Circle, Obstacle
 from linmpc.reference import Reference
 from linmpc.scenario import Scenario
 from linmpc.tracker import LTVTracker
@@ -39,7 +39,7 @@ class Plan:
         The planned polyline in metres after shortcutting, exact start and goal at its ends.
     reference : Reference
         The time-parameterised path.
-    known : tuple of Circle and Box
+    known : tuple of Circle, Box and Polygon
         Obstacles known to the planner (and to the controller).
     surprises : tuple of Circle
         Obstacles unknown to the planner, placed; each visible from its ``t0`` on.
@@ -53,7 +53,7 @@ class Plan:
     grid_path: planners.GridPath
     path: Array
     reference: Reference
-    known: tuple[Circle | Box, ...]
+    known: tuple[Obstacle, ...]
     surprises: tuple[Circle, ...]
     plan_time_s: float = 0.0
 
@@ -93,19 +93,17 @@ def plan(scenario: Scenario) -> Plan:
         No path joins the start and the goal.
     """
     started = time.perf_counter()
-    grid = planners.OccupancyGrid.from_shapes(
-        scenario.width,
-        scenario.height,
-        scenario.resolution,
-        circles=[(c.x, c.y, c.radius) for c in scenario.obstacles],
-        rectangles=[(b.x0, b.y0, b.x1, b.y1) for b in scenario.rectangles],
-        origin=scenario.origin,
+    empty = planners.OccupancyGrid.from_shapes(
+        scenario.width, scenario.height, scenario.resolution, origin=scenario.origin
     )
+    # Same size, resolution and origin as the map's grid by construction (the map sets them).
+    occupied = np.zeros(empty.shape, dtype=bool)
     if scenario.map_grid is not None:
-        # Same size, resolution and origin by construction (the map sets the arena).
-        grid = planners.OccupancyGrid(
-            grid.occupied | scenario.map_grid.occupied, grid.resolution, grid.origin
-        )
+        occupied |= scenario.map_grid.occupied
+    shapes: tuple[Obstacle, ...] = (*scenario.obstacles, *scenario.rectangles, *scenario.polygons)
+    for ob in shapes:
+        occupied |= ob.cells(empty)
+    grid = planners.OccupancyGrid(occupied, empty.resolution, empty.origin)
     inflated = grid.inflate(inflation_radius(scenario), border=True)
     reach = 2.0 * inflation_radius(scenario)
     ends = []
@@ -166,7 +164,7 @@ def plan(scenario: Scenario) -> Plan:
         grid_path,
         path,
         reference,
-        (*scenario.obstacles, *scenario.rectangles, *scenario.map_boxes),
+        scenario.known_obstacles,
         surprises,
         time.perf_counter() - started,
     )

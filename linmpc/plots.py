@@ -9,7 +9,6 @@ import numpy as np
 
 from linmpc.errors import MissingDependency
 from linmpc.metrics import kinetic_energy, tracking_errors
-from linmpc.obstacles import Box, Circle
 from linmpc.pipeline import Plan
 from linmpc.sim import SimResult
 
@@ -56,14 +55,13 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
             extent=(x0, x1, y0, y1),
             interpolation="nearest",
         )
-    for ob in plan.known[: len(plan.known) - len(sc.map_boxes)]:
-        if isinstance(ob, Circle):
-            ax.add_patch(plt.Circle((ob.x, ob.y), ob.radius, color="0.35"))
-        elif isinstance(ob, Box):
-            ax.add_patch(plt.Rectangle((ob.x0, ob.y0), ob.x1 - ob.x0, ob.y1 - ob.y0, color="0.35"))
+    drawn = {id(b) for b in sc.map_boxes}  # the map's image shows those
+    for ob in plan.known:
+        if id(ob) not in drawn:
+            ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35"))
     if surprises:
         for s in plan.surprises:
-            ax.add_patch(plt.Circle((s.x, s.y), s.radius, color="tab:blue", alpha=0.7))
+            ax.add_patch(plt.Polygon(s.outline(s.t0), closed=True, color="tab:blue", alpha=0.7))
     ax.plot(*sc.start[:2], "go", label="start")
     ax.plot(*sc.goal, "r*", markersize=12, label="goal")
 

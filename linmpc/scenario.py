@@ -19,7 +19,7 @@ from linmpc import defaults
 from linmpc.config import MPCConfig, mpc_table_kinds
 from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.models import MODELS, Model, Unicycle, make_model
-from linmpc.obstacles import Box, Circle
+from linmpc.obstacles import Box, Circle, Obstacle, Polygon
 from planners import OccupancyGrid
 from planners.maps import MAX_CELLS
 
@@ -36,7 +36,8 @@ MPC_KEYS["reference_speed"] = float
 
 KEYS: dict[str, frozenset[str]] = {
     "": frozenset(
-        {"name", "arena", "robot", "start", "goal", "obstacles", "rectangles", "surprises"}
+        {"name", "arena", "robot", "start", "goal", "obstacles", "rectangles", "polygons"}
+        | {"surprises"}
         | {"mpc", "sim", "planner"}
     ),
     "arena": frozenset({"width", "height", "resolution", "map"}),
@@ -48,6 +49,7 @@ KEYS: dict[str, frozenset[str]] = {
     "goal": frozenset({"x", "y", "tolerance"}),
     "obstacles": frozenset({"x", "y", "radius"}),
     "rectangles": frozenset({"x0", "y0", "x1", "y1"}),
+    "polygons": frozenset({"points"}),
     "surprises": frozenset({"on_path", "x", "y", "radius", "appear_at", "velocity"}),
     "mpc": frozenset(MPC_KEYS),
     "planner": frozenset({"path", "costmap_weight", "costmap_decay"}),
@@ -156,6 +158,8 @@ class Scenario:
         The map's blocked cells merged into boxes.
     model : Model
         The robot model of ``[robot] model`` with its parameters; the unicycle by default.
+    polygons : tuple of Polygon
+        Known convex polygons.
     """
 
     name: str
@@ -181,6 +185,12 @@ class Scenario:
     map_grid: OccupancyGrid | None = None
     map_boxes: tuple[Box, ...] = ()
     model: Model = field(default_factory=Unicycle)
+    polygons: tuple[Polygon, ...] = ()
+
+    @property
+    def known_obstacles(self) -> tuple[Obstacle, ...]:
+        """Every obstacle the planner knows: discs, boxes, polygons, then the map's boxes."""
+        return (*self.obstacles, *self.rectangles, *self.polygons, *self.map_boxes)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -370,6 +380,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         if x0 == x1 or y0 == y1:
             raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
         rectangles.append(Box(x0, y0, x1, y1))
+    polygons = tuple(_polygon(r) for r in _array(source, data, "polygons"))
     surprises = tuple(_surprise(r) for r in _array(source, data, "surprises"))
 
     mpc = _mpc(table("mpc"))
@@ -403,6 +414,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         if map_grid is None
         else tuple(Box(*(float(v) for v in row)) for row in map_grid.boxes()),
         model=model,
+        polygons=polygons,
     )
     _check_placement(scenario)
     return scenario
@@ -452,6 +464,24 @@ def _array(source: str, data: Mapping[str, Any], key: str) -> list[_Reader]:
             f"{source}: {key} must be an array of tables ([[{key}]]), got {items!r}"
         )
     return [_Reader(source, item, f"{key}[{i}]", KEYS[key]) for i, item in enumerate(items)]
+
+
+def _polygon(r: _Reader) -> Polygon:
+    if "points" not in r.table:
+        raise r.error(f"{r.where}: missing points = [[x, y], ...]")
+    points = r.table["points"]
+    ok = isinstance(points, list) and all(
+        isinstance(pt, list)
+        and len(pt) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in pt)
+        for pt in points
+    )
+    if not ok:
+        raise r.error(f"{r.where}.points must be a list of [x, y] numbers, got {points!r}")
+    try:
+        return Polygon(tuple((float(x), float(y)) for x, y in points))
+    except LinmpcError as exc:
+        raise r.error(f"{r.where}.points: {exc}") from None
 
 
 def _surprise(r: _Reader) -> Surprise:
@@ -529,10 +559,9 @@ def _mpc(r: _Reader) -> dict[str, Any]:
 
 def _check_placement(sc: Scenario) -> None:
     """Start and goal must lie in the arena, and the start disc must not touch a known obstacle."""
-    from linmpc.obstacles import Obstacle, ObstacleSet
+    from linmpc.obstacles import ObstacleSet
 
-    shapes: list[Obstacle] = [*sc.obstacles, *sc.rectangles, *sc.map_boxes]
-    known = ObstacleSet(shapes)
+    known = ObstacleSet(sc.known_obstacles)
     x0, y0, x1, y1 = sc.bounds
     r = sc.radius
     for label, (x, y) in (("start", sc.start[:2]), ("goal", sc.goal)):

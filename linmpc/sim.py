@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
 from linmpc.models import Model
-from linmpc.obstacles import Box, Circle, ObstacleSet
+from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.pipeline import Plan
 
 Array = NDArray[np.float64]
@@ -92,7 +92,7 @@ class SimResult:
     horizon: int = 0
 
 
-def visible_obstacles(plan: Plan, t: float) -> list[Circle | Box]:
+def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
     """Obstacles the controller sees at time ``t``: the known ones and the surprises so far.
 
     Parameters
@@ -135,10 +135,9 @@ def simulate(
     horizon_t = sc.max_time if max_time is None else float(max_time)
     n_steps = int(np.ceil(horizon_t / dt - 1e-9))
     everything = ObstacleSet([*plan.known, *plan.surprises])
-    # The set keeps its discs before its boxes, so its columns are not in the order given:
-    # look up each column's obstacle for when it appears and whether the planner knew it.
+    # Each column's obstacle: when it appears and whether the planner knew it.
     appears_at = {id(ob): ob.t0 for ob in plan.surprises}
-    columns = [*everything.circles, *everything.boxes]
+    columns = everything.obstacles
     appear = np.array([appears_at.get(id(ob), 0.0) for ob in columns])
     known = np.array([id(ob) not in appears_at for ob in columns], dtype=bool)
     fractions = np.arange(1, substeps + 1) / substeps

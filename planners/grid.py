@@ -84,9 +84,10 @@ class OccupancyGrid:
         circles: Iterable[Sequence[float]] = (),
         rectangles: Iterable[Sequence[float]] = (),
         *,
+        polygons: Iterable[ArrayLike] = (),
         origin: Sequence[float] = (0.0, 0.0),
     ) -> OccupancyGrid:
-        """Rasterise discs and boxes onto a ``width`` x ``height`` metre arena.
+        """Rasterise discs, boxes and convex polygons onto a ``width`` x ``height`` metre arena.
 
         A cell is blocked when its square overlaps a shape (a conservative rasterisation: a free
         cell is free everywhere inside it).
@@ -101,6 +102,8 @@ class OccupancyGrid:
             Discs in metres.
         rectangles : iterable of (x0, y0, x1, y1)
             Axis-aligned boxes in metres (corners in any order).
+        polygons : iterable of arrays (k, 2)
+            Convex polygons' vertices in metres, in either order.
         origin : (x, y)
             World position in metres of the arena's lower-left corner; the grid covers
             ``[x, x + width] x [y, y + height]``.
@@ -124,25 +127,95 @@ class OccupancyGrid:
                 f"a {w} x {h} m arena at resolution {res} m needs {rows * cols} cells, "
                 f"above the cap of {MAX_CELLS}"
             )
+        grid = cls(np.zeros((rows, cols), dtype=bool), res, (ox, oy))
         occ = np.zeros((rows, cols), dtype=bool)
-        x_lo = ox + np.arange(cols) * res
-        y_lo = oy + np.arange(rows) * res
         for i, circle in enumerate(circles):
             cx, cy, r = (_finite(f"circles[{i}][{j}]", v) for j, v in enumerate(circle))
             if r < 0:
                 raise ValueError(f"circles[{i}] radius must be >= 0 m, got {r}")
-            # Distance from the centre to the nearest point of each cell square.
-            dx = np.maximum(np.maximum(x_lo - cx, cx - (x_lo + res)), 0.0)
-            dy = np.maximum(np.maximum(y_lo - cy, cy - (y_lo + res)), 0.0)
-            occ |= (dy[:, None] ** 2 + dx[None, :] ** 2) < r * r
+            occ |= grid.disc_cells(cx, cy, r)
         for i, rect in enumerate(rectangles):
             x0, y0, x1, y1 = (_finite(f"rectangles[{i}][{j}]", v) for j, v in enumerate(rect))
-            x0, x1 = min(x0, x1), max(x0, x1)
-            y0, y1 = min(y0, y1), max(y0, y1)
-            cx_hit = (x_lo < x1) & (x_lo + res > x0)
-            cy_hit = (y_lo < y1) & (y_lo + res > y0)
-            occ |= cy_hit[:, None] & cx_hit[None, :]
+            occ |= grid.box_cells(x0, y0, x1, y1)
+        for i, poly in enumerate(polygons):
+            pts = np.asarray(poly, dtype=float)
+            if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3 or not np.isfinite(pts).all():
+                raise ValueError(f"polygons[{i}] must be 3 or more finite (x, y) points")
+            occ |= grid.polygon_cells(pts)
         return cls(occ, res, (ox, oy))
+
+    def _cell_edges(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The lower x of each column and the lower y of each row, metres."""
+        rows, cols = self.shape
+        ox, oy = self.origin
+        x_lo = np.asarray(ox + np.arange(cols) * self.resolution, dtype=np.float64)
+        return x_lo, np.asarray(oy + np.arange(rows) * self.resolution, dtype=np.float64)
+
+    def disc_cells(self, cx: float, cy: float, r: float) -> NDArray[np.bool_]:
+        """The cells (rows, cols) whose squares overlap the disc of radius ``r`` at (cx, cy).
+
+        Parameters
+        ----------
+        cx, cy : float
+            Centre in metres.
+        r : float
+            Radius in metres.
+        """
+        x_lo, y_lo = self._cell_edges()
+        res = self.resolution
+        # Distance from the centre to the nearest point of each cell square.
+        dx = np.maximum(np.maximum(x_lo - cx, cx - (x_lo + res)), 0.0)
+        dy = np.maximum(np.maximum(y_lo - cy, cy - (y_lo + res)), 0.0)
+        hit: NDArray[np.bool_] = (dy[:, None] ** 2 + dx[None, :] ** 2) < r * r
+        return hit
+
+    def box_cells(self, x0: float, y0: float, x1: float, y1: float) -> NDArray[np.bool_]:
+        """The cells whose squares overlap the box with corners (x0, y0), (x1, y1).
+
+        Parameters
+        ----------
+        x0, y0, x1, y1 : float
+            Opposite corners in metres, in any order.
+        """
+        x_lo, y_lo = self._cell_edges()
+        res = self.resolution
+        x0, x1 = min(x0, x1), max(x0, x1)
+        y0, y1 = min(y0, y1), max(y0, y1)
+        cx_hit = (x_lo < x1) & (x_lo + res > x0)
+        cy_hit = (y_lo < y1) & (y_lo + res > y0)
+        hit: NDArray[np.bool_] = cy_hit[:, None] & cx_hit[None, :]
+        return hit
+
+    def polygon_cells(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """The cells whose squares overlap the convex polygon with these vertices.
+
+        Separating axes: a square and a convex polygon are apart exactly when the x axis, the
+        y axis or one of the polygon's edge normals separates their projections.
+
+        Parameters
+        ----------
+        points : array (k, 2)
+            Vertices in metres, in either order; the polygon must be convex.
+        """
+        pts = np.asarray(points, dtype=float)
+        x_lo, y_lo = self._cell_edges()
+        res = self.resolution
+        cx_hit = (x_lo < pts[:, 0].max()) & (x_lo + res > pts[:, 0].min())
+        cy_hit = (y_lo < pts[:, 1].max()) & (y_lo + res > pts[:, 1].min())
+        hit: NDArray[np.bool_] = cy_hit[:, None] & cx_hit[None, :]
+        rows, cols = np.nonzero(hit)
+        if rows.size == 0:
+            return hit
+        centre = np.column_stack([x_lo[cols] + 0.5 * res, y_lo[rows] + 0.5 * res])
+        edges = np.roll(pts, -1, axis=0) - pts
+        normals = np.column_stack([edges[:, 1], -edges[:, 0]])
+        proj = pts @ normals.T  # (k vertices, k normals)
+        lo, hi = proj.min(axis=0), proj.max(axis=0)
+        half = 0.5 * res * (np.abs(normals[:, 0]) + np.abs(normals[:, 1]))
+        c = centre @ normals.T
+        keep = ((c - half < hi) & (c + half > lo)).all(axis=1)
+        hit[rows[~keep], cols[~keep]] = False
+        return hit
 
     @classmethod
     def from_movingai(cls, path: str | Path) -> OccupancyGrid:
