@@ -97,16 +97,10 @@ class RecedingHorizon:
     """
 
     def __init__(self, reference: Reference, config: MPCConfig) -> None:
-        if not isinstance(reference, Reference):
-            raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
-        if abs(reference.dt - config.dt) > 1e-12:
-            raise ConfigError(
-                f"reference dt {reference.dt} differs from the controller's dt {config.dt}"
-            )
-        self.reference = reference
+        self._N, self._dt = config.horizon, config.dt
+        self.reference = self._checked(reference)
         self.config = config
         self.model = config.model
-        self._N, self._dt = config.horizon, config.dt
         self._v_max, self._w_max = config.v_max, config.w_max
         self._max_fallbacks = config.max_fallbacks
         self._reapproach = float(config.goal_reapproach)
@@ -149,6 +143,32 @@ class RecedingHorizon:
         ref_s, ref_u = model.lift(*ref.window(t - t0, self._N), self._dt)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u
+
+    def follow(self, reference: Reference) -> None:
+        """Track ``reference`` from now on (a new plan, say), on its own clock.
+
+        The plan made for the old reference is dropped, so the next step linearises around the
+        new one; the input applied last is kept for the rate cost and limits.
+
+        Parameters
+        ----------
+        reference : Reference
+            The new reference; its dt must equal the controller's.
+        """
+        self.reference = self._checked(reference)
+        self._plan = None
+        self._t_prev = None
+        self._approach = None
+        self._on_failure()  # the warm start belongs to the old plan
+
+    def _checked(self, reference: Reference) -> Reference:
+        if not isinstance(reference, Reference):
+            raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
+        if abs(reference.dt - self._dt) > 1e-12:
+            raise ConfigError(
+                f"reference dt {reference.dt} differs from the controller's dt {self._dt}"
+            )
+        return reference
 
     def _reference_at(self, s: Array, t: float) -> tuple[Reference, float]:
         """The reference to track at ``t`` and its start time (see ``goal_reapproach``)."""

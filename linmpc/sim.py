@@ -24,6 +24,10 @@ class Controller(Protocol):
         """The input for ``state`` at time ``t``, and a record with ``status``, ``fallback``,
         ``step_time_s`` and ``solve_time_s``.
 
+        A controller may also have ``termination`` (None while it goes on; a reason such as
+        "unreachable" or "stalled" ends the run) and ``replans`` (how often it planned again);
+        the simulation reports both.
+
         Parameters
         ----------
         state : array (nx,)
@@ -72,6 +76,11 @@ class SimResult:
         named ("" when it does not say).
     horizon : int
         The controller's N (0 when it does not say).
+    termination : str
+        "reached", "timeout", or the reason the controller gave to stop (see
+        :class:`Controller`).
+    replans : int
+        How often the controller planned again (its ``replans``; 0 when it has none).
     """
 
     plan: Plan
@@ -90,6 +99,8 @@ class SimResult:
     controller: str = ""
     solver: str = ""
     horizon: int = 0
+    termination: str = "timeout"
+    replans: int = 0
 
 
 def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
@@ -146,7 +157,7 @@ def simulate(
     nx, nu = model.nx, model.nu
     times, states, controls, records, samples = [0.0], [state.copy()], [], [], [state.copy()]
     cache: dict[tuple[bool, ...], ObstacleSet] = {}
-    reached, t_goal = False, None
+    reached, t_goal, termination = False, None, "timeout"
     goal = np.asarray(sc.goal)
     for k in range(n_steps):
         t = k * dt
@@ -168,7 +179,11 @@ def simulate(
         records.append(rec)
         speed = model.velocities(state, u)[0]
         if np.hypot(*(state[:2] - goal)) <= sc.goal_tolerance and abs(speed) <= defaults.REST_SPEED:
-            reached, t_goal = True, t + dt
+            reached, t_goal, termination = True, t + dt, "reached"
+            break
+        stop = getattr(controller, "termination", None)
+        if stop:
+            termination = str(stop)
             break
     sample_arr = np.asarray(samples)
     sample_t = np.concatenate(
@@ -194,6 +209,8 @@ def simulate(
         model,
         np.asarray(model.velocities(state_arr[1:], control_arr), dtype=float).reshape(-1, 2),
         *_describe(controller),
+        termination,
+        int(getattr(controller, "replans", 0)),
     )
 
 

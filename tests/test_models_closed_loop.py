@@ -140,3 +140,35 @@ def test_nmpc_tracks_with_the_diffdrive_model_within_its_limits():
     sim = simulate(p, NMPC(p.reference, mpc_config(p.scenario)))
     assert sim.reached_goal and sim.collisions == 0 and sim.controller == "nmpc"
     assert np.abs(model.wheel_speeds(sim.states)).max() <= 1.5 + 1e-6
+
+
+def test_follow_swaps_the_reference_and_the_sim_reports_a_controllers_stop():
+    p = plan(load_scenario("uturn"))
+    tr = make_tracker(p)
+    u, _ = tr.step(p.reference.states[0], 0.0)
+    back = Reference.from_path(p.path[::-1], p.reference.dt)
+    tr.follow(back)
+    assert tr.reference is back
+    with pytest.raises(ConfigError, match="differs from the controller's dt"):
+        tr.follow(Reference.from_path(p.path, 0.05))
+
+    class Quits:
+        """A controller that gives up after ten steps, and says it planned once."""
+
+        replans = 1
+
+        def __init__(self, inner):
+            self.inner, self.steps, self.termination = inner, 0, None
+
+        def step(self, state, t, obstacles=()):
+            self.steps += 1
+            if self.steps == 10:
+                self.termination = "stalled"
+            return self.inner.step(state, t, obstacles)
+
+    sim = simulate(p, Quits(make_tracker(p)))
+    assert sim.termination == "stalled" and len(sim.records) == 10 and sim.replans == 1
+    from linmpc.metrics import result
+
+    r = result(sim)
+    assert r["termination"] == "stalled" and r["replans"] == 1 and not r["reached_goal"]
