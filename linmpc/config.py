@@ -1,5 +1,6 @@
-"""The MPC configuration: one dataclass, the one source of the tracker's settings and of the
-``[mpc]`` table of a scenario file (see :doc:`/scenario-format`)."""
+"""The MPC configuration: the tracker's settings (:class:`MPCConfig`) and the reference's
+(:class:`ReferenceSettings`), the one source of the ``[mpc]`` table of a scenario file (see
+:doc:`/scenario-format`)."""
 
 from __future__ import annotations
 
@@ -19,6 +20,17 @@ LINEARIZE = ("previous", "reference")
 FORMULATIONS = ("sparse", "condensed")
 
 
+REFERENCE_PREFIX = "reference_"
+"""The prefix of the ReferenceSettings fields among the ``[mpc]`` keys."""
+
+
+def _positive_number(name: str, v: object) -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ConfigError(f"{name} must be a finite number, got {v!r}")
+    if v <= 0:
+        raise ConfigError(f"{name} must be > 0, got {v!r}")
+
+
 @dataclass(frozen=True)
 class MPCConfig:
     """Settings of :class:`LTVTracker`. Units: metres, seconds, radians.
@@ -27,8 +39,9 @@ class MPCConfig:
     ----------
     horizon : int
         N, prediction steps.
-    dt : float
-        Step in seconds; must equal the reference's.
+    dt : float or None
+        Step in seconds. None (the default) takes the reference's, which is where the step is
+        held; a value given must equal it.
     v_max, w_max : float
         Input limits ``|v| <= v_max`` (m/s), ``|w| <= w_max`` (rad/s).
     robot_radius : float
@@ -86,7 +99,7 @@ class MPCConfig:
     """
 
     horizon: int = defaults.HORIZON
-    dt: float = defaults.DT
+    dt: float | None = None
     v_max: float = defaults.V_MAX
     w_max: float = defaults.W_MAX
     robot_radius: float = defaults.ROBOT_RADIUS
@@ -121,7 +134,9 @@ class MPCConfig:
             raise ConfigError(f"horizon must be >= 1, got {self.horizon}")
         if self.obstacle_slots < 0 or self.max_fallbacks < 0:
             raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
-        positive = ("dt", "v_max", "w_max")
+        if self.dt is not None:
+            _positive_number("dt", self.dt)
+        positive = ("v_max", "w_max")
         nonneg = (
             "robot_radius",
             "terminal_factor",
@@ -172,14 +187,49 @@ class MPCConfig:
                 raise ConfigError(f"arena must be (xmin, ymin, xmax, ymax), got {self.arena!r}")
 
     @property
+    def step(self) -> float:
+        """The step in seconds: ``dt``, or the default step when the reference is not known yet.
+        A controller's ``config`` always has its reference's."""
+        return defaults.DT if self.dt is None else float(self.dt)
+
+    @property
     def reach(self) -> float:
         """Metres: how far the robot can go over the horizon (plus the margin). Obstacles
         farther than this from every nominal stage get no cut."""
-        return self.v_max * self.dt * self.horizon + self.obstacle_margin
+        return self.v_max * self.step * self.horizon + self.obstacle_margin
 
     def weights(self) -> QPWeights:
         """The QP cost weights these settings give, per component of the model."""
         return self.model.weights(self)
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """How a planned path becomes a reference (see :meth:`linmpc.Reference.from_path`).
+
+    In a scenario's ``[mpc]`` table each field is a key with the prefix ``reference_``, e.g.
+    ``reference_speed``. Units: metres, seconds, radians.
+
+    Parameters
+    ----------
+    speed : float
+        Cruise speed in m/s (capped at 0.9 v_max when a scenario is planned).
+    turn_rate : float
+        Largest turn rate of the reference, rad/s (capped at 0.8 w_max).
+    accel : float
+        Acceleration and braking, m/s^2.
+    max_corner_deviation : float
+        Largest distance between a rounded corner and the path's vertex, metres.
+    """
+
+    speed: float = defaults.REFERENCE_SPEED
+    turn_rate: float = defaults.REFERENCE_TURN_RATE
+    accel: float = defaults.REFERENCE_ACCEL
+    max_corner_deviation: float = defaults.MAX_CORNER_DEVIATION
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _positive_number(REFERENCE_PREFIX + f.name, getattr(self, f.name))
 
 
 FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena", "model")
@@ -187,18 +237,39 @@ FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena", "model")
 
 
 def mpc_table_kinds() -> dict[str, tuple[type, int]]:
-    """The ``[mpc]`` keys that are MPCConfig fields, each with its TOML kind and, for a list,
-    its length: read off the dataclass, so a new field is a new key with no second list."""
+    """The ``[mpc]`` keys, each with its TOML kind and, for a list, its length: the
+    MPCConfig fields and the ReferenceSettings fields (prefixed ``reference_``), read off the
+    dataclasses, so a new field is a new key with no second list."""
     kinds: dict[str, tuple[type, int]] = {}
-    for f in fields(MPCConfig):
-        if f.name in FROM_OTHER_TABLES:
-            continue
+    named = [(f.name, f) for f in fields(MPCConfig) if f.name not in FROM_OTHER_TABLES]
+    named += [(REFERENCE_PREFIX + f.name, f) for f in fields(ReferenceSettings)]
+    for name, f in named:
         t = str(f.type)
         if t.startswith("tuple["):
-            kinds[f.name] = (list, t.count(",") + 1)
+            kinds[name] = (list, t.count(",") + 1)
         elif t.startswith("Mapping"):
-            kinds[f.name] = (dict, 0)
+            kinds[name] = (dict, 0)
         else:
             base = t.split("|")[0].strip()
-            kinds[f.name] = ({"int": int, "float": float, "bool": bool, "str": str}[base], 0)
+            kinds[name] = ({"int": int, "float": float, "bool": bool, "str": str}[base], 0)
     return kinds
+
+
+def split_mpc_table(table: Mapping[str, Any]) -> tuple[dict[str, Any], ReferenceSettings]:
+    """The ``[mpc]`` values as MPCConfig fields, and the reference settings they give.
+
+    Parameters
+    ----------
+    table : mapping
+        ``[mpc]`` keys and values.
+
+    Raises
+    ------
+    ConfigError
+        A reference setting that is not a number > 0.
+    """
+    mpc = {k: v for k, v in table.items() if not k.startswith(REFERENCE_PREFIX)}
+    ref = {
+        k[len(REFERENCE_PREFIX) :]: v for k, v in table.items() if k.startswith(REFERENCE_PREFIX)
+    }
+    return mpc, ReferenceSettings(**ref)

@@ -7,7 +7,7 @@ import logging
 import math
 import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -83,7 +83,8 @@ class RecedingHorizon:
     Parameters
     ----------
     reference : Reference
-        What to track; its dt must equal the configuration's.
+        What to track; its dt is the controller's step (a ``dt`` the configuration gives must
+        equal it).
     config : MPCConfig
         The settings. Those the base uses: ``model`` (the state the controller measures and the
         input it returns, and their limits with ``v_max`` and ``w_max``), ``horizon``, ``dt``,
@@ -97,6 +98,11 @@ class RecedingHorizon:
     """
 
     def __init__(self, reference: Reference, config: MPCConfig) -> None:
+        if not isinstance(reference, Reference):
+            raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
+        if config.dt is None:  # the step is held by the reference
+            config = replace(config, dt=reference.dt)
+        assert config.dt is not None
         self._N, self._dt = config.horizon, config.dt
         self.reference = self._checked(reference)
         self.config = config

@@ -91,7 +91,7 @@ class NMPC(RecedingHorizon):
     Parameters
     ----------
     reference : Reference
-        What to track; its dt must equal the controller's.
+        What to track; its dt is the controller's (a ``dt`` given in the config must equal it).
     config : MPCConfig, optional
         The same settings as the LTV tracker's (``linearize``, ``formulation`` and ``solver`` do
         not apply; ``solver_options`` are Ipopt/nlpsol options).
@@ -133,7 +133,7 @@ class NMPC(RecedingHorizon):
         ``sizes`` (kind -> parameters per slot). With discs only it is the paper's problem; box
         distances cost about half as much again per step (docs/benchmarks/realtime.md)."""
         ca, cfg, model = self._ca, self.config, self.model
-        N, M, dt = cfg.horizon, cfg.obstacle_slots, cfg.dt
+        N, M, dt = cfg.horizon, cfg.obstacle_slots, cfg.step
         nx, nu = model.nx, model.nu
         w = cfg.weights()
         X = ca.SX.sym("X", nx, N + 1)
@@ -310,7 +310,7 @@ class NMPC(RecedingHorizon):
         nominal = ref_s[1:, :2]
         if self._follows(t) and self._plan is not None:
             nominal = np.vstack([self._plan[0][2:, :2], self._plan[0][-1:, :2]])
-        times = np.asarray(t + cfg.dt * np.arange(1, N + 1), dtype=np.float64)
+        times = np.asarray(t + cfg.step * np.arange(1, N + 1), dtype=np.float64)
         near = obs.near(nominal, times, cfg.reach)
         needed = dict(self._sizes)
         if near.boxes:

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 import planners
 from linmpc import defaults
-from linmpc.config import MPCConfig
+from linmpc.config import MPCConfig, split_mpc_table
 from linmpc.errors import PlanningError, ScenarioError
 from linmpc.obstacles import Circle, Obstacle
 from linmpc.reference import Reference
@@ -146,14 +146,14 @@ def plan(scenario: Scenario) -> Plan:
     path = np.vstack([scenario.start[:2], pts, scenario.goal])
     keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9]
     path = path[keep]
+    settings = split_mpc_table(scenario.mpc)[1]
     reference = Reference.from_path(
         path,
         float(scenario.mpc.get("dt", defaults.DT)),
-        speed=min(
-            float(scenario.mpc.get("reference_speed", defaults.REFERENCE_SPEED)),
-            0.9 * scenario.v_max,
-        ),
-        turn_rate=min(defaults.REFERENCE_TURN_RATE, 0.8 * scenario.w_max),
+        speed=min(settings.speed, 0.9 * scenario.v_max),
+        turn_rate=min(settings.turn_rate, 0.8 * scenario.w_max),
+        accel=settings.accel,
+        max_corner_deviation=settings.max_corner_deviation,
         start_heading=scenario.start[2],
     )
     surprises = tuple(_place(scenario, path, i) for i in range(len(scenario.surprises)))
@@ -219,7 +219,7 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
     **overrides
         MPCConfig fields that replace them (None values are ignored).
     """
-    options = {k: v for k, v in scenario.mpc.items() if k != "reference_speed"}
+    options = split_mpc_table(scenario.mpc)[0]
     options.update({k: v for k, v in overrides.items() if v is not None})
     try:
         return MPCConfig(

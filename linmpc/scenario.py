@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from linmpc import defaults
-from linmpc.config import MPCConfig, mpc_table_kinds
+from linmpc.config import REFERENCE_PREFIX, MPCConfig, mpc_table_kinds, split_mpc_table
 from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.models import MODELS, Model, Unicycle, make_model
 from linmpc.obstacles import Box, Circle, Obstacle, Polygon
@@ -30,9 +30,9 @@ else:  # pragma: no cover
 
 _MPC_FIELDS = mpc_table_kinds()
 MPC_KEYS: dict[str, type] = {k: kind for k, (kind, _) in _MPC_FIELDS.items()}
-MPC_KEYS["reference_speed"] = float
 """Keys of ``[mpc]`` and their TOML types: every MPCConfig field but those ``[robot]`` and
-``[arena]`` set (see :func:`linmpc.config.mpc_table_kinds`), and ``reference_speed``."""
+``[arena]`` set, and the ReferenceSettings fields as ``reference_*`` (see
+:func:`linmpc.config.mpc_table_kinds`)."""
 
 KEYS: dict[str, frozenset[str]] = {
     "": frozenset(
@@ -546,12 +546,13 @@ def _mpc(r: _Reader) -> dict[str, Any]:
                 raise r.error(f"mpc.{key} must be a table of solver settings, got {r.table[key]!r}")
             out[key] = dict(r.table[key])
         else:
-            strict = key in ("dt", "reference_speed", "time_limit")
+            strict = key in ("dt", "time_limit") or key.startswith(REFERENCE_PREFIX)
             out[key] = r.number(key, low=0, strict=strict)
     # The tracker's own checks, in one place: a value MPCConfig refuses is refused here, naming
     # the file. (Solver settings are checked by the solver itself, when the tracker is built.)
     try:
-        MPCConfig(**{k: v for k, v in out.items() if k != "reference_speed"})
+        options, _ = split_mpc_table(out)
+        MPCConfig(**options)
     except LinmpcError as exc:
         raise r.error(f"mpc.{exc}") from None  # its messages start with the field's name
     return out

@@ -80,7 +80,7 @@ class LTVTracker(RecedingHorizon):
     Parameters
     ----------
     reference : Reference
-        What to track; its dt must equal the controller's.
+        What to track; its dt is the controller's (a ``dt`` given in the config must equal it).
     config : MPCConfig, optional
         Settings; defaults to ``MPCConfig()``.
     **overrides
@@ -102,10 +102,11 @@ class LTVTracker(RecedingHorizon):
         except TypeError as exc:
             raise ConfigError(f"unknown tracker option: {exc}") from None
         super().__init__(reference, cfg)
+        cfg = self.config  # its dt is the reference's when it gave none
         N, M = cfg.horizon, cfg.obstacle_slots
         model = self.model
         self.layout = lay = SparseLayout(
-            N, M, cfg.weights(), cfg.dt, model, v_max=cfg.v_max, w_max=cfg.w_max
+            N, M, cfg.weights(), cfg.step, model, v_max=cfg.v_max, w_max=cfg.w_max
         )
         self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
         P, A = (lay.P, lay.A) if self.condenser is None else (self.condenser.P, self.condenser.A)
@@ -134,12 +135,12 @@ class LTVTracker(RecedingHorizon):
         self._q_dev = np.empty(lay.n)
         self._l_dev = np.empty(lay.m)
         self._u_dev = np.empty(lay.m)
-        self._times = cfg.dt * np.arange(1, N + 1)
+        self._times = cfg.step * np.arange(1, N + 1)
         lim = np.tile(model.input_bounds(cfg.v_max, cfg.w_max), N)
         self._l[lay.r_ubox], self._u[lay.r_ubox] = -lim, lim
         rows = np.tile(lay.row_bounds, N)
         self._l[lay.r_srow], self._u[lay.r_srow] = -rows, rows
-        self._rate = model.rate_bounds(cfg.dt)
+        self._rate = model.rate_bounds(cfg.step)
         if self._rate is not None:
             rate = np.tile(self._rate, N)
             self._l[lay.r_rate], self._u[lay.r_rate] = -rate, rate
@@ -304,7 +305,7 @@ class LTVTracker(RecedingHorizon):
 
     def _fill_dynamics(self, s: Array, ref_s: Array, ref_u: Array) -> None:
         cfg, lay = self.config, self.layout
-        dt = cfg.dt
+        dt = cfg.step
         # Around v = 0 the heading has no effect on position and the model loses steering. Floor
         # |v| at the speed the reference, or the distance still to cover, asks for.
         catch_up = math.hypot(s[0] - ref_s[0, 0], s[1] - ref_s[0, 1]) / (cfg.horizon * dt)

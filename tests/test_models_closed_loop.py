@@ -145,7 +145,7 @@ def test_nmpc_tracks_with_the_diffdrive_model_within_its_limits():
 def test_follow_swaps_the_reference_and_the_sim_reports_a_controllers_stop():
     p = plan(load_scenario("uturn"))
     tr = make_tracker(p)
-    u, _ = tr.step(p.reference.states[0], 0.0)
+    tr.step(p.reference.states[0], 0.0)
     back = Reference.from_path(p.path[::-1], p.reference.dt)
     tr.follow(back)
     assert tr.reference is back
@@ -172,3 +172,30 @@ def test_follow_swaps_the_reference_and_the_sim_reports_a_controllers_stop():
 
     r = result(sim)
     assert r["termination"] == "stalled" and r["replans"] == 1 and not r["reached_goal"]
+
+
+def test_reference_settings_come_from_the_mpc_table(tmp_path):
+    path = scenario_file(tmp_path, "")
+    text = path.read_text() + "[mpc]\nreference_accel = 0.2\nreference_speed = 0.7\n"
+    path.write_text(text)
+    p = plan(load_scenario(path))
+    v = p.reference.inputs[:, 0]
+    assert v.max() == pytest.approx(0.7, abs=1e-6)
+    path.write_text(text.replace("reference_accel = 0.2", "reference_accel = 2.0"))
+    brisk = plan(load_scenario(path)).reference
+    # Starting and stopping at 0.2 m/s^2 takes 2 x 0.7 / 0.2 s instead of 2 x 0.7 / 2 s, less
+    # the distance covered meanwhile at cruise speed: (7 - 0.7) / 2 s more in all.
+    assert p.reference.duration - brisk.duration == pytest.approx((7.0 - 0.7) / 2, abs=0.3)
+    path.write_text(text.replace("reference_accel = 0.2", "reference_accel = 0.0"))
+    with pytest.raises(ScenarioError, match=r"mpc\.reference_accel must be > 0"):
+        load_scenario(path)
+
+
+def test_dt_is_held_by_the_reference():
+    ref = Reference.from_path([[0, 0], [3, 0]], 0.05)
+    tr = LTVTracker(ref)  # no dt given: the reference's
+    assert tr.config.dt == 0.05 and tr.layout.dt == 0.05
+    with pytest.raises(ConfigError, match="differs from the controller's dt"):
+        LTVTracker(ref, dt=0.1)
+    with pytest.raises(ConfigError, match="dt must be > 0"):
+        LTVTracker(ref, dt=-0.1)

@@ -335,7 +335,7 @@ class DiffDrive(Model):
         config : MPCConfig
             The MPC settings.
         """
-        dt = config.dt
+        dt = config.step
         q = np.r_[np.asarray(config.state_weights, dtype=float), config.input_weights]
         rate = np.asarray(config.rate_weights, dtype=float)
         return QPWeights(
