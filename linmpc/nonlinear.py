@@ -53,7 +53,7 @@ _FAR = 1e6  # m: where empty obstacle slots are parked
 _PARKED: dict[Any, tuple[float, ...]] = {
     Circle: (_FAR, _FAR, 0.0),
     Box: (_FAR, _FAR, 1.0, 1.0),
-    Polygon: (1.0, 0.0, -_FAR),  # repeated for every edge: the half-plane x >= -FAR
+    Polygon: (1.0, 0.0, -_FAR, _FAR, _FAR, _FAR, _FAR),  # per edge: x >= -FAR, far off
 }
 
 _STATUS = {
@@ -316,8 +316,8 @@ class NMPC(RecedingHorizon):
         if near.boxes:
             needed.setdefault(Box, Box.nlp_size)
         if near.polygons:
-            edges = max(len(g.points) for g in near.polygons)
-            needed[Polygon] = max(needed.get(Polygon, 0), 3 * edges)
+            largest = max(g.nlp_size for g in near.polygons)
+            needed[Polygon] = max(needed.get(Polygon, 0), largest)
         if needed != self._sizes:
             self._build(needed)  # a kind, or a larger polygon, in reach for the first time
         clear = near.clearance(nominal, times) if len(near) and M else None

@@ -440,8 +440,8 @@ class Polygon(_Single):
 
     @property
     def nlp_size(self) -> int:
-        """3 per edge (its half-plane)."""
-        return 3 * len(self.points)
+        """7 per edge: its half-plane and its two ends."""
+        return 7 * len(self.points)
 
     def bounds(self, t: float = 0.0) -> tuple[float, float, float, float]:
         """Bounding box (xmin, ymin, xmax, ymax) in metres.
@@ -477,21 +477,25 @@ class Polygon(_Single):
         return grid.polygon_cells(self.vertices)
 
     def nlp_params(self, t: float = 0.0) -> Array:
-        """The half-planes, flattened (3k,).
+        """Per edge, its half-plane (nx, ny, d) and its ends (ax, ay, bx, by), flattened (7k,).
+        Each edge's block stands alone, so repeating blocks (to fill a slot sized for a polygon
+        with more edges) changes nothing.
 
         Parameters
         ----------
         t : float
             Unused.
         """
-        return self.halfplanes().ravel()
+        v = self.vertices
+        return np.hstack([self.halfplanes(), v, np.roll(v, -1, axis=0)]).ravel()
 
     @staticmethod
     def casadi_distance(ca: Any, x: Any, y: Any, params: Any, inflation: Any) -> Any:
-        """A smooth maximum (log-sum-exp) of the signed distances to the edges' lines, less
-        its largest overstatement, minus ``inflation``: outside the polygon the largest of those
-        distances never exceeds the true distance, so the constraint is conservative (it keeps
-        more room at the corners).
+        """Outside, a smooth minimum (soft-min) of the distances to the edges, which never
+        exceeds the true distance; inside, the largest signed distance to the edges' lines
+        (negative); minus ``inflation``. The two meet at 0 on the boundary, so the expression is
+        continuous, and the constraint is conservative by at most ``log(k) / SHARPNESS`` (about
+        1.4 cm at a corner).
 
         Parameters
         ----------
@@ -499,16 +503,24 @@ class Polygon(_Single):
             ``casadi``.
         x, y : casadi.SX
             Position.
-        params : casadi.SX (3k,)
-            The half-planes (nx, ny, d) of the k edges.
+        params : casadi.SX (7k,)
+            Per edge: (nx, ny, d, ax, ay, bx, by).
         inflation : float or casadi.SX
             Robot radius plus margin.
         """
-        k = params.shape[0] // 3
-        signed = [params[3 * i] * x + params[3 * i + 1] * y - params[3 * i + 2] for i in range(k)]
-        top = ca.mmax(ca.vertcat(*signed))
-        total = sum(ca.exp(SHARPNESS * (d - top)) for d in signed)
-        return top + (ca.log(total) - math.log(k)) / SHARPNESS - inflation
+        k = params.shape[0] // 7
+        signed, dist = [], []
+        for i in range(k):
+            nx, ny, d, ax, ay, bx, by = (params[7 * i + j] for j in range(7))
+            signed.append(nx * x + ny * y - d)
+            ex, ey = bx - ax, by - ay
+            f = ((x - ax) * ex + (y - ay) * ey) / (ex**2 + ey**2 + 1e-12)
+            f = ca.fmin(ca.fmax(f, 0), 1)
+            dist.append(ca.sqrt((x - ax - f * ex) ** 2 + (y - ay - f * ey) ** 2 + 1e-12))
+        nearest = ca.mmin(ca.vertcat(*dist))
+        soft = nearest - ca.log(sum(ca.exp(-SHARPNESS * (e - nearest)) for e in dist)) / SHARPNESS
+        depth = ca.mmax(ca.vertcat(*signed))
+        return ca.if_else(depth > 0, soft, depth) - inflation
 
 
 KINDS: tuple[type, ...] = (Circle, Box, Polygon)

@@ -208,9 +208,11 @@ def test_nmpc_polygon_distance_is_conservative(pts, inflation):
         return
     poly = Polygon(tuple(map(tuple, v)))
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
-    params = ca.DM(np.resize(poly.nlp_params(), poly.nlp_size + 6))  # padded, as in a slot
+    params = ca.DM(np.resize(poly.nlp_params(), poly.nlp_size + 14))  # padded, as in a slot
     f = ca.Function("d", [x, y], [Polygon.casadi_distance(ca, x, y, params, inflation)])
     q = np.random.default_rng(2).uniform(-8, 8, (200, 2))
     smooth = np.array([float(f(*pt)) for pt in q])
     true = poly.nearest(q, np.zeros(200))[2] - inflation
-    assert (smooth <= true + 1e-9).all()  # >= 0 only where the true clearance is
+    assert (smooth <= true + 1e-6).all()  # >= 0 only where the true clearance is
+    k = poly.nlp_size // 7 + 2
+    assert (smooth >= true - np.log(k) / 50.0 - 1e-6).all()  # and not much more cautious
