@@ -128,15 +128,14 @@ class RecedingHorizon:
         """Validate the step's inputs; the state's heading moved onto the reference's branch."""
         start = time.perf_counter()
         model = self.model
-        names = ", ".join(model.state_names)
         try:
             s = np.array(state, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            raise ConfigError(f"state must be ({names}) numbers, got {state!r}") from None
+            s = np.zeros(0)
         if s.shape != (model.nx,) or not np.isfinite(s).all():
             raise ConfigError(
-                f"state must be {model.nx} finite numbers ({names}) for the {model.name} "
-                f"model, got {state!r}"
+                f"state must be {model.nx} finite numbers ({', '.join(model.state_names)}) "
+                f"for the {model.name} model, got {state!r}"
             )
         t = float(t)
         if not math.isfinite(t):

@@ -7,6 +7,7 @@ accel_max dt``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -218,6 +219,33 @@ class Unicycle(Model):
             return None
         limits = [np.inf if a is None else a * dt for a in (self.accel_max, self.angular_accel_max)]
         return np.array(limits)
+
+    def clip(
+        self, state: Array, u: Array, u_prev: Array, dt: float, v_max: float, w_max: float
+    ) -> Array:
+        """``u`` within the speed and turn-rate limits (and the rate limits, if any); a
+        non-finite component is 0.
+
+        Parameters
+        ----------
+        state : array (3,)
+            Unused.
+        u : array (2,)
+            The (v, w) the controller chose.
+        u_prev : array (2,)
+            The input applied at the step before.
+        dt : float
+            Step in seconds.
+        v_max, w_max : float
+            Speed and turn-rate limits.
+        """
+        if self.accel_max is not None or self.angular_accel_max is not None:
+            return super().clip(state, u, u_prev, dt, v_max, w_max)
+        # Plain floats: this runs at every step of every run.
+        v, w = float(u[0]), float(u[1])
+        v = min(max(v, -v_max), v_max) if math.isfinite(v) else 0.0
+        w = min(max(w, -w_max), w_max) if math.isfinite(w) else 0.0
+        return np.array([v, w])
 
     def velocities(self, states: Array, inputs: Array) -> Array:
         """The inputs themselves.
