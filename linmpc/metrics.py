@@ -198,7 +198,7 @@ def result(
         "status_counts": dict(sorted(counts.items())),
         "termination": sim.termination,
         "replans": int(sim.replans),
-        "final_state": [float(v) for v in sim.states[-1, :3]],
+        "final_state": [float(v) for v in model.pose(sim.states[-1])],
         "errors": error_counts(sim.records),
         "plan_time_s": float(sim.plan.plan_time_s),
         "versions": versions(),

@@ -310,6 +310,18 @@ class Model(ABC):
         inputs : ndarray (N, nu)
         """
 
+    def pose(self, states: ArrayLike) -> Array:
+        """Position (x, y) in metres and heading in radians, (..., 3): the first three state
+        components, which every model keeps in that order (the QP's obstacle and arena rows,
+        the simulation's collision check and the result's ``final_state`` rely on it).
+
+        Parameters
+        ----------
+        states : array (..., nx)
+            States.
+        """
+        return np.asarray(np.asarray(states, dtype=float)[..., :3])
+
     def initial_state(self, pose: ArrayLike) -> Array:
         """The state of a robot at rest at ``pose`` (x, y, theta).
 
