@@ -150,8 +150,10 @@ def format_summary(res: dict[str, Any]) -> str:
     reached = (
         f"reached the goal in {res['time_to_goal_s']:.1f} s"
         if res["reached_goal"]
-        else "did NOT reach the goal"
+        else f"did NOT reach the goal ({res['termination']})"
     )
+    if res["replans"]:
+        reached += f", {res['replans']} replan{'s' if res['replans'] > 1 else ''}"
     clear = res["min_clearance_m"]
     clear_text = "n/a" if clear is None else f"{clear:.3f} m"
     lines = [

@@ -17,7 +17,44 @@ from linmpc.models import Model, Unicycle
 from linmpc.qp.weights import QPWeights
 
 LINEARIZE = ("previous", "reference")
+REPLAN = ("off", "blocked", "always")
 FORMULATIONS = ("sparse", "condensed")
+
+
+@dataclass(frozen=True)
+class NavigationSettings:
+    """How a :class:`~linmpc.navigator.Navigator` senses and replans (the ``[navigation]``
+    table, see :doc:`/scenario-format`). Units: metres, seconds.
+
+    Parameters
+    ----------
+    replan : {"off", "blocked", "always"}
+        "off": plan once (a scenario without the table). "blocked": plan again when an observed
+        obstacle the plan did not know crosses the rest of the path, or when progress along the
+        path stalls for ``stall_time``. "always": also whenever a new static obstacle is seen.
+    sensor_range : float
+        Metres: an obstacle, known or not, reaches the controller only within this clearance of
+        the robot; ``inf`` sees everything, as before.
+    stall_time : float
+        Seconds without progress along the path (while the reference moves on) that count as
+        blocked.
+    replan_interval : float
+        Seconds: the least time between two replans.
+    """
+
+    replan: str = defaults.REPLAN
+    sensor_range: float = math.inf
+    stall_time: float = defaults.STALL_TIME
+    replan_interval: float = defaults.REPLAN_INTERVAL
+
+    def __post_init__(self) -> None:
+        if self.replan not in REPLAN:
+            raise ConfigError(f"replan must be one of {REPLAN}, got {self.replan!r}")
+        r = self.sensor_range
+        if isinstance(r, bool) or not isinstance(r, int | float) or math.isnan(r) or r <= 0:
+            raise ConfigError(f"sensor_range must be metres > 0 (inf: all seen), got {r!r}")
+        _positive_number("stall_time", self.stall_time)
+        _positive_number("replan_interval", self.replan_interval)
 
 
 REFERENCE_PREFIX = "reference_"

@@ -59,3 +59,11 @@ GOAL_REAPPROACH = 0.1
 """Distance in metres from the reference's end beyond which a settled robot re-approaches it."""
 SETTLE_TIME = 2.0
 """Seconds the reference rests at its end before the controller judges whether to re-approach."""
+
+# Navigation (replanning, sensing).
+REPLAN = "off"  # "off" | "blocked" | "always"
+STALL_TIME = 3.0  # s without progress along the path (while the reference moves on) = blocked
+STALL_DISTANCE = 0.2  # m of progress along the path that counts as moving on
+STALL_LAG = 1.0  # m the reference must be ahead of the robot for a stall to count
+REPLAN_INTERVAL = 1.0  # s, the least time between two replans
+MAX_STALLED_REPLANS = 3  # replans for a stall, with no progress between them, before "stalled"

@@ -119,14 +119,23 @@ def energy(v: Any, dt: float) -> float:
 
 
 def tracking_errors(sim: SimResult) -> np.ndarray:
-    """Position error in metres against the reference at the same time, per control step.
+    """Position error in metres against the reference in force at the same time (the latest
+    one after a replan), per control step.
 
     Parameters
     ----------
     sim : SimResult
         A closed-loop run.
     """
-    ref = np.array([sim.plan.reference.state_at(t)[:2] for t in sim.times])
+    refs = sim.references or [(0.0, sim.plan.reference)]
+    starts = np.array([t0 for t0, _ in refs])
+    which = np.searchsorted(starts, sim.times + 1e-9, side="right") - 1
+    ref = np.array(
+        [
+            refs[max(i, 0)][1].state_at(t - refs[max(i, 0)][0])[:2]
+            for i, t in zip(which, sim.times, strict=True)
+        ]
+    )
     return np.asarray(np.linalg.norm(sim.states[:, :2] - ref, axis=1))
 
 

@@ -77,7 +77,7 @@ def inflation_radius(scenario: Scenario) -> float:
     return scenario.radius + 0.5 * math.sqrt(2.0) * scenario.resolution
 
 
-def plan(scenario: Scenario) -> Plan:
+def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     """Plan the scenario: rasterise, inflate, search, smooth (the scenario's ``[planner]``).
 
     By default: A* with the paper's Euclidean heuristic, then line-of-sight shortcutting.
@@ -86,6 +86,9 @@ def plan(scenario: Scenario) -> Plan:
     ----------
     scenario : Scenario
         A validated scenario.
+    start_speed : float
+        Speed in m/s at which the reference starts (a replan under a moving robot); at rest by
+        default.
 
     Raises
     ------
@@ -155,6 +158,7 @@ def plan(scenario: Scenario) -> Plan:
         accel=settings.accel,
         max_corner_deviation=settings.max_corner_deviation,
         start_heading=scenario.start[2],
+        start_speed=start_speed,
     )
     surprises = tuple(_place(scenario, path, i) for i in range(len(scenario.surprises)))
     return Plan(

@@ -83,6 +83,7 @@ class Reference:
         accel: float = defaults.REFERENCE_ACCEL,
         max_corner_deviation: float = defaults.MAX_CORNER_DEVIATION,
         start_heading: float | None = None,
+        start_speed: float = 0.0,
     ) -> Reference:
         """Time-parameterise a polyline.
 
@@ -103,6 +104,9 @@ class Reference:
         start_heading : float, optional
             Heading of the robot at the start, in rad. When it differs from the first segment's
             direction the reference first turns on the spot.
+        start_speed : float
+            Speed in m/s at the first point (capped at ``speed``; 0 where the reference turns on
+            the spot first): a reference spliced in under a moving robot starts at its speed.
 
         Returns
         -------
@@ -118,10 +122,13 @@ class Reference:
             raise ConfigError(f"points must be a finite (n, 2) array, got shape {pts.shape}")
         if start_heading is not None and not math.isfinite(float(start_heading)):
             raise ConfigError(f"start_heading must be finite, got {start_heading!r}")
+        v0 = float(start_speed)
+        if not math.isfinite(v0) or v0 < 0:
+            raise ConfigError(f"start_speed must be a finite number >= 0, got {start_speed!r}")
         keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
         pts = pts[keep]
         xy, th, ds = _dense_geometry(pts, speed / turn_rate, max_dev, start_heading)
-        times = _time_law(ds, np.diff(th), speed, turn_rate, accel)
+        times = _time_law(ds, np.diff(th), speed, turn_rate, accel, min(v0, speed))
         return cls._sample(xy, th, times, dt)
 
     @classmethod
@@ -245,7 +252,9 @@ def _dense_geometry(
     return xy, th, np.linalg.norm(np.diff(xy, axis=0), axis=1)
 
 
-def _time_law(ds: Array, dth: Array, speed: float, turn_rate: float, accel: float) -> Array:
+def _time_law(
+    ds: Array, dth: Array, speed: float, turn_rate: float, accel: float, start: float = 0.0
+) -> Array:
     """Times of the dense samples under the speed, turn-rate and acceleration limits."""
     n = len(ds) + 1
     if n == 1:
@@ -256,7 +265,7 @@ def _time_law(ds: Array, dth: Array, speed: float, turn_rate: float, accel: floa
         cap = np.where(np.abs(dth) > 1e-12, turn_rate * ds / np.abs(dth), speed)
     cap = np.where(moving, np.minimum(cap, speed), 0.0)
     vmax = np.full(n, speed)
-    vmax[0] = vmax[-1] = 0.0
+    vmax[0], vmax[-1] = start, 0.0
     vmax[:-1] = np.minimum(vmax[:-1], cap)
     vmax[1:] = np.minimum(vmax[1:], cap)
     # A turn on the spot sits between two samples at rest; elsewhere the cap bounds both ends.

@@ -16,7 +16,13 @@ from pathlib import Path
 from typing import Any
 
 from linmpc import defaults
-from linmpc.config import REFERENCE_PREFIX, MPCConfig, mpc_table_kinds, split_mpc_table
+from linmpc.config import (
+    REFERENCE_PREFIX,
+    MPCConfig,
+    NavigationSettings,
+    mpc_table_kinds,
+    split_mpc_table,
+)
 from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.models import MODELS, Model, Unicycle, make_model
 from linmpc.obstacles import Box, Circle, Obstacle, Polygon
@@ -38,7 +44,7 @@ KEYS: dict[str, frozenset[str]] = {
     "": frozenset(
         {"name", "arena", "robot", "start", "goal", "obstacles", "rectangles", "polygons"}
         | {"surprises"}
-        | {"mpc", "sim", "planner"}
+        | {"mpc", "sim", "planner", "navigation"}
     ),
     "arena": frozenset({"width", "height", "resolution", "map"}),
     "robot": frozenset(
@@ -54,6 +60,7 @@ KEYS: dict[str, frozenset[str]] = {
     "mpc": frozenset(MPC_KEYS),
     "planner": frozenset({"path", "costmap_weight", "costmap_decay"}),
     "sim": frozenset({"max_time", "seed"}),
+    "navigation": frozenset({"replan", "sensor_range", "stall_time", "replan_interval"}),
 }
 """The keys each table may hold ("" is the top level); any other key is an error."""
 
@@ -160,6 +167,9 @@ class Scenario:
         The robot model of ``[robot] model`` with its parameters; the unicycle by default.
     polygons : tuple of Polygon
         Known convex polygons.
+    navigation : NavigationSettings
+        The ``[navigation]`` table: replanning and sensing (off, and everything seen, without
+        it).
     """
 
     name: str
@@ -186,6 +196,7 @@ class Scenario:
     map_boxes: tuple[Box, ...] = ()
     model: Model = field(default_factory=Unicycle)
     polygons: tuple[Polygon, ...] = ()
+    navigation: NavigationSettings = field(default_factory=NavigationSettings)
 
     @property
     def known_obstacles(self) -> tuple[Obstacle, ...]:
@@ -229,6 +240,7 @@ class _Reader:
         *,
         low: float | None = None,
         strict: bool = False,
+        infinite: bool = False,
     ) -> float:
         if key not in self.table:
             if default is None:
@@ -238,7 +250,7 @@ class _Reader:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(f"{self._name(key)} must be a number, got {value!r}")
         v = float(value)
-        if not math.isfinite(v):
+        if math.isnan(v) or (math.isinf(v) and not (infinite and v > 0)):
             raise self.error(f"{self._name(key)} must be finite, got {value!r}")
         if low is not None and (v < low or (strict and v == low)):
             raise self.error(
@@ -415,9 +427,25 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         else tuple(Box(*(float(v) for v in row)) for row in map_grid.boxes()),
         model=model,
         polygons=polygons,
+        navigation=_navigation(table("navigation")),
     )
     _check_placement(scenario)
     return scenario
+
+
+def _navigation(r: _Reader) -> NavigationSettings:
+    replan = r.string("replan", defaults.REPLAN)
+    try:
+        return NavigationSettings(
+            replan=str(replan),
+            sensor_range=r.number("sensor_range", math.inf, low=0, strict=True, infinite=True),
+            stall_time=r.number("stall_time", defaults.STALL_TIME, low=0, strict=True),
+            replan_interval=r.number(
+                "replan_interval", defaults.REPLAN_INTERVAL, low=0, strict=True
+            ),
+        )
+    except LinmpcError as exc:
+        raise r.error(f"navigation.{exc}") from None
 
 
 def _planner(r: _Reader) -> PlannerSettings:

@@ -11,8 +11,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
 from linmpc.models import Model
+from linmpc.navigator import Navigator
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.pipeline import Plan
+from linmpc.reference import Reference
 
 Array = NDArray[np.float64]
 
@@ -81,6 +83,8 @@ class SimResult:
         :class:`Controller`).
     replans : int
         How often the controller planned again (its ``replans``; 0 when it has none).
+    references : list of (float, Reference)
+        Each reference the controller tracked and the time it started (one without replans).
     """
 
     plan: Plan
@@ -101,6 +105,7 @@ class SimResult:
     horizon: int = 0
     termination: str = "timeout"
     replans: int = 0
+    references: list[tuple[float, Reference]] = field(default_factory=list, repr=False)
 
 
 def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
@@ -138,9 +143,14 @@ def simulate(
         Seconds; defaults to the scenario's ``sim.max_time``.
     model : Model, optional
         The plant; by default the controller's ``model`` (the scenario's if it has none).
+
+    The controller runs inside a :class:`~linmpc.navigator.Navigator` (unless it is one), which
+    applies the scenario's ``[navigation]`` settings: sensing range and replanning.
     """
+    if not isinstance(controller, Navigator):
+        controller = Navigator(plan, controller)
     if model is None:
-        model = getattr(controller, "model", None) or plan.scenario.model
+        model = controller.model
     sc = plan.scenario
     dt = plan.reference.dt
     horizon_t = sc.max_time if max_time is None else float(max_time)
@@ -210,7 +220,8 @@ def simulate(
         np.asarray(model.velocities(state_arr[1:], control_arr), dtype=float).reshape(-1, 2),
         *_describe(controller),
         termination,
-        int(getattr(controller, "replans", 0)),
+        int(controller.replans),
+        list(controller.references),
     )
 
 

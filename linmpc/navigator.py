@@ -1,0 +1,278 @@
+"""The Navigator: a planned scenario, a controller, what the robot senses, and replanning.
+
+It sits in the composition layer, beside :mod:`linmpc.pipeline`: the controllers know nothing of
+grids or planners. At every step it filters the obstacles to those within the sensor range,
+watches for a blocked path, and, when the settings ask for it, plans again from where the robot
+is, with the static obstacles it has seen marked on the map, and hands the controller the new
+reference (:meth:`linmpc.controller.RecedingHorizon.follow`). See :doc:`/concepts/navigation`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc import defaults
+from linmpc.config import NavigationSettings
+from linmpc.errors import ConfigError, PlanningError
+from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Polygon
+from linmpc.pipeline import Plan
+from linmpc.pipeline import plan as make_plan
+from linmpc.reference import Reference
+
+Array = NDArray[np.float64]
+
+_SENSED_CACHE = 64  # distinct sensed subsets kept
+_PATH_SAMPLE = 0.25  # m between the remaining path's points checked against new obstacles
+_BLOCK_MARGIN = 0.05  # m beyond the robot radius at which a new obstacle blocks the path
+
+
+def _static(ob: Obstacle) -> bool:
+    return not isinstance(ob, Circle) or ob.velocity == (0.0, 0.0)
+
+
+class Navigator:
+    """Track a planned scenario, sensing within a range and replanning when blocked.
+
+    It has the controllers' step interface, so :func:`linmpc.sim.simulate` and your own loop
+    drive it the same way; with ``replan = "off"`` and an infinite sensor range it passes
+    everything through unchanged.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario (its map, goal and first reference).
+    controller : object
+        The tracker: anything with ``step(state, t, obstacles)`` and, to replan, ``follow``
+        (:class:`~linmpc.tracker.LTVTracker`, :class:`~linmpc.nonlinear.NMPC`).
+    settings : NavigationSettings, optional
+        Defaults to the scenario's ``[navigation]`` table.
+
+    Attributes
+    ----------
+    replans : int
+        How often it planned again.
+    termination : str or None
+        None while it goes on; "unreachable" when a replan found no path, "stalled" when
+        replanning no longer gets the robot moving. The simulation ends the run on either.
+    references : list of (float, Reference)
+        Each reference in use and the time it started.
+    paths : list of (float, ndarray (k, 2))
+        Each planned path and the time it was planned.
+    replan_times_s : list of float
+        Wall time of each replan (rasterise, inflate, search, smooth, time-parameterise).
+    """
+
+    def __init__(
+        self, plan: Plan, controller: Any, settings: NavigationSettings | None = None
+    ) -> None:
+        self.plan = plan
+        self.controller = controller
+        self.settings = settings or plan.scenario.navigation
+        if self.settings.replan != "off" and not hasattr(controller, "follow"):
+            raise ConfigError(
+                f"replan = {self.settings.replan!r} needs a controller with follow(reference); "
+                f"{type(controller).__name__} has none"
+            )
+        self.replans = 0
+        self.termination: str | None = None
+        self.references: list[tuple[float, Reference]] = [(0.0, plan.reference)]
+        self.paths: list[tuple[float, Array]] = [(0.0, plan.path)]
+        self.replan_times_s: list[float] = []
+        self._t0 = 0.0  # when the reference in use started
+        self._known = set(plan.known)
+        self._memory: dict[Obstacle, None] = {}  # static obstacles seen, the planner not told
+        self._planned: set[Obstacle] = set()  # those the path in use was planned round
+        self._sensed: dict[bytes, ObstacleSet] = {}  # subsets of _sensed_of, by mask
+        self._sensed_of: Any = None
+        self._last_replan = -math.inf
+        self._stalls = 0
+        self._u: Any = None
+        self._set_path(plan.path)
+
+    # The controller's face, for the simulation and the result --------------------------------
+    @property
+    def model(self) -> Any:
+        """The controller's robot model (or the scenario's)."""
+        return getattr(self.controller, "model", None) or self.plan.scenario.model
+
+    @property
+    def config(self) -> Any:
+        """The controller's settings."""
+        return getattr(self.controller, "config", None)
+
+    @property
+    def kind(self) -> str:
+        """The controller's kind ("ltv", "nmpc", ...)."""
+        return str(getattr(self.controller, "kind", None) or type(self.controller).__name__)
+
+    @property
+    def solver_name(self) -> str:
+        """The controller's solver as named."""
+        own = getattr(self.controller, "solver_name", None)
+        return str(own or getattr(self.config, "solver", ""))
+
+    # The loop --------------------------------------------------------------------------------
+    def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, Any]:
+        """Sense, maybe replan, and return the controller's input and record for ``state``.
+
+        Parameters
+        ----------
+        state : array (nx,)
+            The measured state of the robot model.
+        t : float
+            Time in seconds since the start (the Navigator keeps each reference's own clock).
+        obstacles : ObstacleSet or iterable of obstacles
+            Everything that could be seen now; only what is in range reaches the controller.
+        """
+        s = np.asarray(state, dtype=float).reshape(-1)
+        seen = self._sense(s, t, obstacles)
+        if self.settings.replan != "off" and self.termination is None and s.size >= 2:
+            self._watch(s, t, seen)
+        u, record = self.controller.step(state, t - self._t0, seen)
+        self._u = u
+        if self._t0 and hasattr(record, "t"):
+            record = replace(record, t=t)
+        return u, record
+
+    def _sense(self, s: Array, t: float, obstacles: Any) -> Any:
+        """The obstacles within the sensor range of the robot (all of them when it is inf)."""
+        if math.isinf(self.settings.sensor_range):
+            return obstacles
+        every = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+        if len(every) == 0:
+            return every
+        clear = every.clearance(s[None, :2], np.array([t]))[0]
+        inside = clear <= self.settings.sensor_range
+        if every is not self._sensed_of:  # a new set: its subsets start afresh
+            self._sensed_of, self._sensed = every, {}
+        key = np.packbits(inside).tobytes()
+        sub = self._sensed.get(key)
+        if sub is None:
+            if len(self._sensed) >= _SENSED_CACHE:
+                self._sensed.clear()
+            sub = ObstacleSet([ob for ob, i in zip(every.obstacles, inside, strict=True) if i])
+            self._sensed[key] = sub
+        return sub
+
+    def _watch(self, s: Array, t: float, seen: Any) -> None:
+        """Keep the memory of static obstacles up to date and replan when blocked."""
+        sensed = seen if isinstance(seen, ObstacleSet) else ObstacleSet(seen)
+        now = {ob for ob in sensed.obstacles if _static(ob) and ob not in self._known}
+        for ob in now:
+            self._memory.setdefault(ob, None)
+        self._forget_vanished(s, t, now)
+        progress = self._progress(s[:2])
+        self._history.append((t, progress))
+        while self._history and self._history[0][0] < t - self.settings.stall_time - 1e-9:
+            self._history.popleft()
+        new = [ob for ob in self._memory if ob not in self._planned]
+        stalled = self._stalled(s, t, progress)
+        blocked = bool(new) and self._crosses_path(new, progress)
+        wanted = stalled or blocked or (self.settings.replan == "always" and bool(new))
+        if not wanted or t - self._last_replan < self.settings.replan_interval:
+            return
+        if stalled and not blocked:
+            self._stalls += 1
+            if self._stalls > defaults.MAX_STALLED_REPLANS:
+                self.termination = "stalled"
+                return
+        self._replan(s, t)
+
+    def _forget_vanished(self, s: Array, t: float, now: set[Obstacle]) -> None:
+        """Drop a remembered obstacle that is in sensor range but no longer seen."""
+        gone = [ob for ob in self._memory if ob not in now]
+        if not gone:
+            return
+        if not math.isinf(self.settings.sensor_range):
+            clear = ObstacleSet(gone).clearance(s[None, :2], np.array([t]))[0]
+            gone = [
+                ob for ob, c in zip(gone, clear, strict=True) if c <= self.settings.sensor_range
+            ]
+        for ob in gone:
+            del self._memory[ob]
+
+    def _stalled(self, s: Array, t: float, progress: float) -> bool:
+        """No progress along the path for ``stall_time`` while the reference moved on."""
+        if t - self._t0 < self.settings.stall_time or len(self._history) < 2:
+            return False
+        t_old, p_old = self._history[0]
+        if t - t_old < self.settings.stall_time - 1e-6:
+            return False
+        if progress - p_old > defaults.STALL_DISTANCE:
+            self._stalls = 0  # moving again
+            return False
+        goal = np.asarray(self.plan.scenario.goal)
+        if np.hypot(*(s[:2] - goal)) <= self.plan.scenario.goal_tolerance:
+            return False
+        ref = self.references[-1][1].state_at(t - self._t0)[:2]
+        return self._progress(ref) - progress > defaults.STALL_LAG
+
+    def _crosses_path(self, obstacles: list[Obstacle], progress: float) -> bool:
+        """Whether any of ``obstacles`` comes within the robot's radius of the path ahead."""
+        ahead = self._samples[self._sample_s >= progress - 1e-9]
+        if len(ahead) == 0:
+            return False
+        clear = ObstacleSet(obstacles).clearance(ahead, np.zeros(len(ahead)))
+        return bool((clear < self.plan.scenario.radius + _BLOCK_MARGIN).any())
+
+    def _replan(self, s: Array, t: float) -> None:
+        """Plan from the robot's pose with the remembered obstacles on the map, and splice."""
+        sc = self.plan.scenario
+        marked = list(self._memory)
+        started = time.perf_counter()
+        here = replace(
+            sc,
+            start=(float(s[0]), float(s[1]), float(s[2])),
+            obstacles=(*sc.obstacles, *(ob for ob in marked if isinstance(ob, Circle))),
+            rectangles=(*sc.rectangles, *(ob for ob in marked if isinstance(ob, Box))),
+            polygons=(*sc.polygons, *(ob for ob in marked if isinstance(ob, Polygon))),
+            surprises=(),
+        )
+        speed = 0.0
+        if self._u is not None:
+            speed = max(0.0, float(self.model.velocities(s, np.asarray(self._u))[0]))
+        self._last_replan = t
+        try:
+            new = make_plan(here, start_speed=speed)
+        except PlanningError:
+            self.termination = "unreachable"
+            return
+        self.replan_times_s.append(time.perf_counter() - started)
+        self.controller.follow(new.reference)
+        self._t0 = t
+        self._planned = set(marked)
+        self.replans += 1
+        self.references.append((t, new.reference))
+        self.paths.append((t, new.path))
+        self._set_path(new.path)
+
+    # The path in use -------------------------------------------------------------------------
+    def _set_path(self, path: Array) -> None:
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        self._path = np.asarray(path, dtype=float)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+        n = max(2, math.ceil(self._cum[-1] / _PATH_SAMPLE) + 1)
+        self._sample_s = np.linspace(0.0, self._cum[-1], n)
+        self._samples = np.column_stack(
+            [np.interp(self._sample_s, self._cum, self._path[:, i]) for i in (0, 1)]
+        )
+        self._history: deque[tuple[float, float]] = deque()
+
+    def _progress(self, p: Array) -> float:
+        """Arc length along the path in use of the point nearest to ``p``, metres."""
+        a, b = self._path[:-1], self._path[1:]
+        if len(a) == 0:
+            return 0.0
+        d = b - a
+        length2 = np.maximum(np.einsum("kd,kd->k", d, d), 1e-18)
+        f = np.clip(np.einsum("kd,kd->k", p - a, d) / length2, 0.0, 1.0)
+        dist = np.hypot(*(a + f[:, None] * d - p).T)
+        k = int(np.argmin(dist))
+        return float(self._cum[k] + f[k] * math.sqrt(length2[k]))
