@@ -31,7 +31,8 @@ class NavigationSettings:
     replan : {"off", "blocked", "always"}
         "off": plan once (a scenario without the table). "blocked": plan again when an observed
         obstacle the plan did not know crosses the rest of the path, or when progress along the
-        path stalls for ``stall_time``. "always": also whenever a new static obstacle is seen.
+        path stalls for ``stall_time``. "always": also whenever the static obstacles seen change
+        (a new one, or one seen to be gone).
     sensor_range : float
         Metres: an obstacle, known or not, reaches the controller only within this clearance of
         the robot; ``inf`` sees everything, as before.

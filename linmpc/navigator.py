@@ -175,7 +175,8 @@ class Navigator:
         new = [ob for ob in self._memory if ob not in self._planned]
         stalled = self._stalled(s, t, progress)
         blocked = bool(new) and self._crosses_path(new, progress)
-        wanted = stalled or blocked or (self.settings.replan == "always" and bool(new))
+        changed = set(self._memory) != self._planned  # seen, or seen to be gone
+        wanted = stalled or blocked or (self.settings.replan == "always" and changed)
         if not wanted or t - self._last_replan < self.settings.replan_interval:
             return
         if stalled and not blocked:

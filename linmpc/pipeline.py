@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -61,6 +61,10 @@ class Plan:
     def path_length(self) -> float:
         """Length of the planned polyline in metres."""
         return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
+
+
+_LEAD_IN_ALIGNED = math.radians(5.0)  # a robot under way this close to the path needs no stub
+_LEAD_IN_SHARPEST = math.radians(100.0)  # sharper: stop and turn on the spot instead
 
 
 def inflation_radius(scenario: Scenario) -> float:
@@ -149,17 +153,11 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     path = np.vstack([scenario.start[:2], pts, scenario.goal])
     keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9]
     path = path[keep]
-    settings = split_mpc_table(scenario.mpc)[1]
-    reference = Reference.from_path(
-        path,
-        float(scenario.mpc.get("dt", defaults.DT)),
-        speed=min(settings.speed, 0.9 * scenario.v_max),
-        turn_rate=min(settings.turn_rate, 0.8 * scenario.w_max),
-        accel=settings.accel,
-        max_corner_deviation=settings.max_corner_deviation,
-        start_heading=scenario.start[2],
-        start_speed=start_speed,
-    )
+    reference = None
+    if start_speed > defaults.REST_SPEED:
+        path, reference = _lead_in(scenario, inflated, path, start_speed)
+    if reference is None:
+        reference = reference_for(scenario, path, start_heading=scenario.start[2])
     surprises = tuple(_place(scenario, path, i) for i in range(len(scenario.surprises)))
     return Plan(
         scenario,
@@ -172,6 +170,80 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
         surprises,
         time.perf_counter() - started,
     )
+
+
+def reference_for(
+    scenario: Scenario,
+    path: Array,
+    *,
+    start_heading: float | None,
+    start_speed: float = 0.0,
+) -> Reference:
+    """The scenario's reference along ``path``: its ``[mpc]`` reference settings, the speed
+    capped at 0.9 v_max and the turn rate at 0.8 w_max, so the tracker has room to correct.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its dt, limits and reference settings.
+    path : array (k, 2)
+        The polyline in metres.
+    start_heading : float or None
+        The robot's heading at the start, rad (the reference turns on the spot to the path
+        first); None starts along the path.
+    start_speed : float
+        Speed at the start, m/s.
+    """
+    settings = split_mpc_table(scenario.mpc)[1]
+    return Reference.from_path(
+        path,
+        float(scenario.mpc.get("dt", defaults.DT)),
+        speed=min(settings.speed, 0.9 * scenario.v_max),
+        turn_rate=min(settings.turn_rate, 0.8 * scenario.w_max),
+        accel=settings.accel,
+        max_corner_deviation=settings.max_corner_deviation,
+        start_heading=start_heading,
+        start_speed=start_speed,
+    )
+
+
+def _lead_in(
+    scenario: Scenario, inflated: planners.OccupancyGrid, path: Array, speed: float
+) -> tuple[Array, Reference | None]:
+    """For a robot under way: the path with a straight stub ahead of the robot, as long as the
+    turn onto the path's first segment needs, and its reference at ``speed``; or the path and
+    None where the turn is too sharp or the stub would leave free space (then the reference
+    starts from rest and turns on the spot)."""
+    heading = scenario.start[2]
+    if len(path) < 2:
+        return path, None
+    h = np.array([math.cos(heading), math.sin(heading)])
+    first = path[1] - path[0]
+    turn = abs(math.atan2(h[0] * first[1] - h[1] * first[0], float(h @ first)))
+    if turn < _LEAD_IN_ALIGNED:
+        return path, reference_for(scenario, path, start_heading=None, start_speed=speed)
+    if turn > _LEAD_IN_SHARPEST:
+        return path, None
+    settings = split_mpc_table(scenario.mpc)[1]
+    radius = min(settings.speed, 0.9 * scenario.v_max) / min(
+        settings.turn_rate, 0.8 * scenario.w_max
+    )
+    stub = path[0] + h * (radius * math.tan(0.5 * turn) + inflated.resolution)
+    cells = [inflated.cell_of(*pt) for pt in (path[0], stub, path[1])]
+    if not all(inflated.contains(c) for c in cells) or inflated.occupied[cells[1]]:
+        return path, None
+    if not planners.line_of_sight(inflated, cells[0], cells[1]):
+        return path, None
+    rest = path[1:]
+    if not planners.line_of_sight(inflated, cells[1], cells[2]):
+        # The way on from the stub is not the old first leg: search again from the stub's end.
+        ahead = replace(scenario, start=(float(stub[0]), float(stub[1]), heading))
+        try:
+            rest = plan(ahead).path[1:]
+        except PlanningError:
+            return path, None
+    led = np.vstack([path[:1], stub, rest])
+    return led, reference_for(scenario, led, start_heading=heading, start_speed=speed)
 
 
 def _search(

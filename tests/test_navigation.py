@@ -1,0 +1,221 @@
+"""The Navigator: sensing within a range, replanning round sealed gaps, giving up when nothing
+is left, and passing everything through when it is off."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from linmpc import Circle, LTVTracker, Reference, ScenarioError
+from linmpc.config import NavigationSettings
+from linmpc.metrics import result
+from linmpc.navigator import Navigator
+from linmpc.pipeline import make_tracker, mpc_config, plan
+from linmpc.scenario import load_scenario
+from linmpc.sim import simulate
+
+# A wall across the arena at x = 14..15 with a near gap (y 3.5..6.5) and a far one (14.5..17.5).
+WALLS = """
+name = "{name}"
+[arena]
+width = 30.0
+height = 20.0
+[start]
+x = 2.0
+y = 5.0
+[goal]
+x = 28.0
+y = 5.0
+[[rectangles]]
+x0 = 14.0
+y0 = 0.0
+x1 = 15.0
+y1 = 3.5
+[[rectangles]]
+x0 = 14.0
+y0 = 6.5
+x1 = 15.0
+y1 = 14.5
+[[rectangles]]
+x0 = 14.0
+y0 = 17.5
+x1 = 15.0
+y1 = 20.0
+{extra}
+[sim]
+max_time = 90.0
+"""
+NEAR = "[[surprises]]\nx = 14.5\ny = 5.0\nradius = 1.4\nappear_at = {t}\n"
+FAR = "[[surprises]]\nx = 14.5\ny = 16.0\nradius = 1.4\nappear_at = {t}\n"
+
+
+def scenario(tmp_path, extra, name="walls"):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(WALLS.format(name=name, extra=extra))
+    return load_scenario(path)
+
+
+def navigation(**kw):
+    return "[navigation]\n" + "\n".join(
+        f"{k} = {v!r}" if isinstance(v, str) else f"{k} = {v}" for k, v in kw.items()
+    )
+
+
+def run(sc, **overrides):
+    p = plan(sc)
+    return p, simulate(p, make_tracker(p, **overrides))
+
+
+def test_a_sealed_gap_parks_the_robot_without_replanning_and_not_with_it(tmp_path):
+    _, parked = run(scenario(tmp_path, NEAR.format(t=0.0)))
+    assert not parked.reached_goal and parked.termination == "timeout" and parked.replans == 0
+    assert parked.states[-1, 0] < 14.0  # still in front of the wall
+    sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked"))
+    _p, sim = run(sc)
+    assert sim.reached_goal and sim.termination == "reached" and sim.collisions == 0
+    assert sim.replans >= 1
+    assert np.abs(sim.states[:, 1] - 16.0).min() < 1.0  # it went through the far gap
+    r = result(sim)
+    assert r["termination"] == "reached" and r["replans"] == sim.replans
+    assert r["tracking_rmse_m"] < 0.5  # measured against the new reference, not the old
+
+
+def test_a_gap_sealed_when_the_robot_is_close_is_replanned_from_where_it_is(tmp_path):
+    sc = scenario(tmp_path, NEAR.format(t=8.0) + navigation(replan="blocked"))
+    _p, sim = run(sc)
+    assert sim.reached_goal and sim.collisions == 0 and sim.replans >= 1
+    t_replan = sim.references[1][0]
+    assert t_replan >= 8.0 - 1e-9
+    # The new reference starts where the robot was, along its heading and at its speed, and
+    # turns onto the new path on an arc: no jump in what it asks for.
+    k = round(t_replan / 0.1)
+    ref = sim.references[1][1]
+    assert np.hypot(*(ref.states[0, :2] - sim.states[k, :2])) < 1e-6
+    assert abs(ref.states[0, 2] - sim.states[k, 2]) < 1e-9
+    assert ref.inputs[0, 0] == pytest.approx(sim.controls[k - 1, 0], abs=0.1)
+    assert np.abs(np.diff(ref.inputs[:30, 0])).max() < 0.3
+    assert (ref.inputs[:30, 0] > 0.3).all()  # no stop to turn on the spot
+
+
+def test_a_gap_sealed_at_the_arena_edge(tmp_path):
+    # The lowest wall segment ends short of the arena's edge: the near gap is at y 0..1.5.
+    sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked"))
+    walls = list(sc.rectangles)
+    walls[0] = dataclasses.replace(walls[0], y0=1.5, y1=3.5)
+    edge_surprise = dataclasses.replace(sc.surprises[0], y=0.7, radius=1.0)
+    sc = dataclasses.replace(sc, rectangles=tuple(walls), surprises=(*sc.surprises, edge_surprise))
+    _p, sim = run(sc)
+    assert sim.reached_goal and sim.collisions == 0 and sim.replans >= 1
+    assert np.abs(sim.states[:, 1] - 16.0).min() < 1.0
+
+
+def test_no_way_round_ends_unreachable_soon_after_the_block(tmp_path):
+    extra = NEAR.format(t=5.0) + FAR.format(t=5.0) + navigation(replan="blocked")
+    _, sim = run(scenario(tmp_path, extra))
+    assert sim.termination == "unreachable" and not sim.reached_goal
+    assert 5.0 <= sim.times[-1] <= 5.0 + 10.0
+    assert result(sim)["termination"] == "unreachable"
+
+
+def test_a_surprise_that_vanishes_again_is_forgotten_and_the_short_way_taken(tmp_path):
+    sc = scenario(tmp_path, navigation(replan="always", sensor_range=8.0))
+    p = plan(sc)
+    nav = Navigator(p, make_tracker(p))
+    plug = Circle(14.5, 5.0, 1.4)
+    state, t = np.array([2.0, 5.0, 0.0]), 0.0
+    for _ in range(600):
+        seen = [*p.known, *([plug] if t < 9.0 else [])]
+        u, _ = nav.step(state, t, seen)
+        state = nav.model.plant_step(state, u, 0.1)
+        t += 0.1
+        if np.hypot(state[0] - 28.0, state[1] - 5.0) < 0.5:
+            break
+    assert np.hypot(state[0] - 28.0, state[1] - 5.0) < 0.5
+    assert nav.replans >= 2  # once round it, once back when it had gone
+    last = nav.paths[-1][1]
+    assert np.abs(np.interp(14.5, last[:, 0], last[:, 1]) - 5.0) < 1.0  # the near gap again
+
+
+def test_replanning_under_a_moving_obstacle(tmp_path):
+    mover = "[[surprises]]\nx = 8.0\ny = 12.0\nradius = 0.6\nvelocity = [0.0, -0.8]\n"
+    extra = NEAR.format(t=0.0) + mover + navigation(replan="blocked")
+    _, sim = run(scenario(tmp_path, extra))
+    assert sim.reached_goal and sim.collisions == 0 and sim.replans >= 1
+
+
+def test_the_sensor_range_filters_what_the_controller_sees(tmp_path):
+    sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(sensor_range=3.0))
+    p = plan(sc)
+    seen_sets = []
+
+    class Spy:
+        def __init__(self, inner):
+            self.inner, self.model, self.config = inner, inner.model, inner.config
+
+        def step(self, state, t, obstacles=()):
+            seen_sets.append((np.array(state[:2]), obstacles))
+            return self.inner.step(state, t, obstacles)
+
+    simulate(p, Spy(make_tracker(p)), max_time=20.0)
+    assert any(len(obs) == 0 for _, obs in seen_sets)  # far from everything at the start
+    assert any(len(obs) > 0 for _, obs in seen_sets)
+    for pos, obs in seen_sets:
+        if len(obs):
+            assert obs.clearance(pos[None], [0.0]).max() <= 3.0 + 1e-9
+
+
+def test_with_navigation_off_the_navigator_passes_everything_through():
+    p = plan(load_scenario("corridor_surprise"))
+    direct, wrapped = make_tracker(p), make_tracker(p)
+    nav = Navigator(p, wrapped, NavigationSettings())
+    state = np.array(p.scenario.start)
+    for k in range(100):
+        obstacles = [*p.known, *p.surprises]
+        u1, r1 = direct.step(state, 0.1 * k, obstacles)
+        u2, r2 = nav.step(state, 0.1 * k, obstacles)
+        np.testing.assert_array_equal(u1, u2)
+        np.testing.assert_array_equal(r1.states, r2.states)
+        state = direct.model.plant_step(state, u1, 0.1)
+
+
+def test_the_nmpc_replans_round_a_sealed_gap(tmp_path):
+    pytest.importorskip("casadi")
+    from linmpc.nonlinear import NMPC
+
+    sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked"))
+    p = plan(sc)
+    sim = simulate(p, NMPC(p.reference, mpc_config(sc, horizon=15), boxes=True))
+    assert sim.replans >= 1 and sim.collisions == 0
+    assert np.abs(sim.states[:, 1] - 16.0).min() < 1.5  # it headed for the far gap
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [
+        ('replan = "sometimes"', r"navigation\.replan must be one of"),
+        ("sensor_range = 0.0", r"navigation\.sensor_range must be > 0"),
+        ("stall_time = -1.0", r"navigation\.stall_time must be > 0"),
+        ("sensor_range = nan", r"navigation\.sensor_range must be finite"),
+        ("range = 3.0", "unknown key navigation.range"),
+    ],
+)
+def test_a_bad_navigation_table_is_a_clear_error(tmp_path, table, match):
+    with pytest.raises(ScenarioError, match=match):
+        scenario(tmp_path, "[navigation]\n" + table)
+
+
+def test_an_infinite_sensor_range_is_accepted(tmp_path):
+    sc = scenario(tmp_path, '[navigation]\nsensor_range = inf\nreplan = "always"')
+    assert sc.navigation.sensor_range == np.inf and sc.navigation.replan == "always"
+
+
+def test_a_spliced_reference_starts_at_the_given_speed():
+    ref = Reference.from_path([[0, 0], [10, 0]], 0.1, start_speed=0.8, start_heading=0.0)
+    assert ref.inputs[0, 0] == pytest.approx(0.8 + 0.5 * 0.1 * 0.5, abs=0.03)
+    rest = Reference.from_path([[0, 0], [10, 0]], 0.1)
+    assert rest.inputs[0, 0] < 0.15 < 0.75 < ref.inputs[0, 0]
+    tr = LTVTracker(rest)
+    tr.follow(ref)
+    assert tr.reference is ref
