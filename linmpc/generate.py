@@ -121,3 +121,70 @@ def to_toml(data: dict[str, Any]) -> str:
                 lines.append(f"\n[[{key}]]")
                 lines += [f"{k} = {value(v)}" for k, v in item.items()]
     return "\n".join(lines) + "\n"
+
+
+SEALED_GAPS = ("near", "late", "edge", "disc", "pocket", "moving", "none")
+"""The sealed-gap scenarios of :func:`sealed_gap`; all but "none" have a way round."""
+
+
+def sealed_gap(variant: str, *, replan: str = "blocked") -> dict[str, Any]:
+    """A scenario in which a surprise seals the gap the planned path goes through.
+
+    A wall across a 30 m x 20 m arena has a near gap on the straight line from start to goal and
+    a far one; the surprise (a static disc of radius 1.4 m) fills the near gap. Variants:
+
+    * "near": the surprise is there from the start;
+    * "late": it appears when the robot is about 5 m from the wall;
+    * "edge": the near gap is at the arena's edge;
+    * "disc": the near gap lies between the wall and a large disc;
+    * "pocket": the start is in a pocket open towards the wall, and the surprise appears as the
+      robot drives out of it;
+    * "moving": as "near", with a disc crossing the way round;
+    * "none": both gaps are sealed: no way round.
+
+    Parameters
+    ----------
+    variant : str
+        One of :data:`SEALED_GAPS`.
+    replan : str
+        The ``[navigation] replan`` setting.
+    """
+    if variant not in SEALED_GAPS:
+        raise ValueError(f"variant must be one of {SEALED_GAPS}, got {variant!r}")
+
+    def box(x0: float, y0: float, x1: float, y1: float) -> dict[str, float]:
+        return {"x0": x0, "y0": y0, "x1": x1, "y1": y1}
+
+    def plug(x: float, y: float, t: float = 0.0, r: float = 1.4) -> dict[str, Any]:
+        return {"x": x, "y": y, "radius": r, "appear_at": t}
+
+    near_y = 1.5 if variant == "edge" else 5.0
+    walls = [box(14.0, 6.5, 15.0, 14.5), box(14.0, 17.5, 15.0, 20.0)]
+    walls.append(box(14.0, 3.0, 15.0, 6.5) if variant == "edge" else box(14.0, 0.0, 15.0, 3.5))
+    obstacles: list[dict[str, float]] = []
+    surprises = [plug(14.5, near_y, 8.0 if variant == "late" else 0.0)]
+    start = {"x": 2.0, "y": near_y, "theta": 0.0}
+    if variant == "disc":
+        walls[-1] = box(14.0, 0.0, 15.0, 1.5)
+        obstacles.append({"x": 14.5, "y": 3.0, "radius": 1.5})
+        surprises = [plug(14.5, 5.5, r=1.0)]
+        start["y"] = 5.5
+    if variant == "pocket":
+        walls += [box(4.0, 2.0, 12.0, 2.5), box(4.0, 7.5, 12.0, 8.0), box(3.5, 2.0, 4.0, 8.0)]
+        start = {"x": 5.0, "y": 5.0, "theta": 0.0}
+        surprises = [plug(14.5, 5.0, 4.0)]
+    if variant == "moving":
+        surprises.append({"x": 11.0, "y": 18.0, "radius": 0.6, "velocity": [0.0, -0.6]})
+    if variant == "none":
+        surprises.append(plug(14.5, 16.0))
+    return {
+        "name": f"sealed_{variant}",
+        "arena": {"width": 30.0, "height": 20.0, "resolution": 0.25},
+        "start": start,
+        "goal": {"x": 28.0, "y": start["y"] if variant != "pocket" else near_y},
+        "obstacles": obstacles,
+        "rectangles": walls,
+        "surprises": surprises,
+        "navigation": {"replan": replan},
+        "sim": {"max_time": 90.0},
+    }
