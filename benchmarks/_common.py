@@ -69,3 +69,6 @@ class Budgeted:
         u, rec = self.inner.step(state, t, obstacles)
         self.records.append(rec)
         return u, rec
+
+    def follow(self, reference):  # type: ignore[no-untyped-def]
+        self.inner.follow(reference)

@@ -118,6 +118,23 @@ def energy(v: Any, dt: float) -> float:
     return float(np.sum(kinetic_energy(np.asarray(v, dtype=float))) * dt)
 
 
+def reference_positions(sim: SimResult) -> np.ndarray:
+    """The reference's (x, y) in force at each control step time, (K + 1, 2) metres: the
+    latest one after a replan, on its own clock.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    """
+    refs = sim.references or [(0.0, sim.plan.reference)]
+    starts = np.array([t0 for t0, _ in refs])
+    which = np.maximum(np.searchsorted(starts, sim.times + 1e-9, side="right") - 1, 0)
+    return np.array(
+        [refs[i][1].state_at(t - refs[i][0])[:2] for i, t in zip(which, sim.times, strict=True)]
+    )
+
+
 def tracking_errors(sim: SimResult) -> np.ndarray:
     """Position error in metres against the reference in force at the same time (the latest
     one after a replan), per control step.
@@ -127,16 +144,7 @@ def tracking_errors(sim: SimResult) -> np.ndarray:
     sim : SimResult
         A closed-loop run.
     """
-    refs = sim.references or [(0.0, sim.plan.reference)]
-    starts = np.array([t0 for t0, _ in refs])
-    which = np.searchsorted(starts, sim.times + 1e-9, side="right") - 1
-    ref = np.array(
-        [
-            refs[max(i, 0)][1].state_at(t - refs[max(i, 0)][0])[:2]
-            for i, t in zip(which, sim.times, strict=True)
-        ]
-    )
-    return np.asarray(np.linalg.norm(sim.states[:, :2] - ref, axis=1))
+    return np.asarray(np.linalg.norm(sim.states[:, :2] - reference_positions(sim), axis=1))
 
 
 def result(

@@ -56,11 +56,6 @@ class Navigator:
 
     Attributes
     ----------
-    replans : int
-        How often it planned again.
-    termination : str or None
-        None while it goes on; "unreachable" when a replan found no path, "stalled" when
-        replanning no longer gets the robot moving. The simulation ends the run on either.
     references : list of (float, Reference)
         Each reference in use and the time it started.
     paths : list of (float, ndarray (k, 2))
@@ -80,8 +75,8 @@ class Navigator:
                 f"replan = {self.settings.replan!r} needs a controller with follow(reference); "
                 f"{type(controller).__name__} has none"
             )
-        self.replans = 0
-        self.termination: str | None = None
+        self._replans = 0
+        self._termination: str | None = None
         self.references: list[tuple[float, Reference]] = [(0.0, plan.reference)]
         self.paths: list[tuple[float, Array]] = [(0.0, plan.path)]
         self.replan_times_s: list[float] = []
@@ -97,6 +92,17 @@ class Navigator:
         self._set_path(plan.path)
 
     # The controller's face, for the simulation and the result --------------------------------
+    @property
+    def replans(self) -> int:
+        """How often it planned again (and the controller, if it replans itself)."""
+        return self._replans + int(getattr(self.controller, "replans", 0))
+
+    @property
+    def termination(self) -> str | None:
+        """Why the run should end ("unreachable", "stalled"), or None: its own reason, else the
+        controller's."""
+        return self._termination or getattr(self.controller, "termination", None)
+
     @property
     def model(self) -> Any:
         """The controller's robot model (or the scenario's)."""
@@ -133,7 +139,7 @@ class Navigator:
         """
         s = np.asarray(state, dtype=float).reshape(-1)
         seen = self._sense(s, t, obstacles)
-        if self.settings.replan != "off" and self.termination is None and s.size >= 2:
+        if self.settings.replan != "off" and self._termination is None and s.size >= 2:
             self._watch(s, t, seen)
         u, record = self.controller.step(state, t - self._t0, seen)
         self._u = u
@@ -182,7 +188,7 @@ class Navigator:
         if stalled and not blocked:
             self._stalls += 1
             if self._stalls > defaults.MAX_STALLED_REPLANS:
-                self.termination = "stalled"
+                self._termination = "stalled"
                 return
         self._replan(s, t)
 
@@ -243,13 +249,13 @@ class Navigator:
         try:
             new = make_plan(here, start_speed=speed)
         except PlanningError:
-            self.termination = "unreachable"
+            self._termination = "unreachable"
             return
         self.replan_times_s.append(time.perf_counter() - started)
         self.controller.follow(new.reference)
         self._t0 = t
         self._planned = set(marked)
-        self.replans += 1
+        self._replans += 1
         self.references.append((t, new.reference))
         self.paths.append((t, new.path))
         self._set_path(new.path)

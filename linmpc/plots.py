@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from linmpc.errors import MissingDependency
-from linmpc.metrics import kinetic_energy, tracking_errors
+from linmpc.metrics import kinetic_energy, reference_positions, tracking_errors
 from linmpc.pipeline import Plan
 from linmpc.sim import SimResult
 
@@ -103,6 +103,8 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 6))
     draw_map(ax, plan)
     ax.plot(*plan.path.T, "k--", lw=1, label="planned path")
+    for t0, replanned in sim.references[1:]:
+        ax.plot(*replanned.states[:, :2].T, "b:", lw=1.2, label=f"replanned at {t0:.1f} s")
     ax.plot(sim.states[:, 0], sim.states[:, 1], "r-", lw=1.8, label="MPC trajectory")
     ax.set_title("MPC tracking and obstacle avoidance")
     ax.legend(loc="upper left")
@@ -134,7 +136,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     ax.set_title(f"Kinetic energy m v^2 / 2 (m = {mass:g} kg)")
     save(fig, "fig9_energy.png")
 
-    ref = np.array([plan.reference.state_at(tt)[:2] for tt in sim.times])
+    ref = reference_positions(sim)
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot(sim.times, sim.states[:, 0] - ref[:, 0], label="x error")
     ax.plot(sim.times, sim.states[:, 1] - ref[:, 1], label="y error")

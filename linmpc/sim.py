@@ -129,7 +129,8 @@ def simulate(
     max_time: float | None = None,
     model: Model | None = None,
 ) -> SimResult:
-    """Run ``controller`` in closed loop on the model's plant until the goal or ``max_time``.
+    """Run ``controller`` in closed loop on the model's plant until the goal, ``max_time``, or
+    the controller's own stop (see :class:`Controller`).
 
     Parameters
     ----------
@@ -144,6 +145,8 @@ def simulate(
     model : Model, optional
         The plant; by default the controller's ``model`` (the scenario's if it has none).
 
+    Notes
+    -----
     The controller runs inside a :class:`~linmpc.navigator.Navigator` (unless it is one), which
     applies the scenario's ``[navigation]`` settings: sensing range and replanning.
     """

@@ -44,6 +44,9 @@ class Recorder:
             self.qps.append(self.tracker.last_qp())
         return u, rec
 
+    def follow(self, reference):  # type: ignore[no-untyped-def]
+        self.tracker.follow(reference)
+
 
 @pytest.fixture(scope="module")
 def recorded():
