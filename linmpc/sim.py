@@ -236,14 +236,27 @@ def _describe(controller: Any) -> tuple[str, str, int]:
     return str(kind), str(solver), int(getattr(config, "horizon", 0))
 
 
+_CHUNK_PAIRS = 250_000  # sample-obstacle pairs per block of the collision check (~40 MB)
+
+
 def _collisions(
     obs: ObstacleSet, appear: Array, pts: Array, t: Array, radius: float, known: NDArray[np.bool_]
 ) -> tuple[int, float, float]:
     """Colliding sub-samples, and the smallest clearance to everything and to the obstacles
-    that ``known`` marks (one flag and one ``appear`` time per column of ``obs``)."""
+    that ``known`` marks (one flag and one ``appear`` time per column of ``obs``).
+
+    The samples go through in blocks of at most ``_CHUNK_PAIRS`` sample-obstacle pairs, so the
+    memory stays bounded however long the run and however many boxes a map has.
+    """
     if len(obs) == 0:
         return 0, float("inf"), float("inf")
-    clear = obs.clearance(pts[:, :2], t) - radius
-    clear = np.where(t[:, None] + 1e-9 >= appear[None, :], clear, np.inf)
-    hits = int(np.count_nonzero((clear < 0).any(axis=1)))
-    return hits, float(clear.min()), float(clear[:, known].min(initial=np.inf))
+    hits, least, least_known = 0, np.inf, np.inf
+    block = max(1, _CHUNK_PAIRS // len(obs))
+    for a in range(0, len(pts), block):
+        b = min(a + block, len(pts))
+        clear = obs.clearance(pts[a:b, :2], t[a:b]) - radius
+        clear = np.where(t[a:b, None] + 1e-9 >= appear[None, :], clear, np.inf)
+        hits += int(np.count_nonzero((clear < 0).any(axis=1)))
+        least = min(least, float(clear.min()))
+        least_known = min(least_known, float(clear[:, known].min(initial=np.inf)))
+    return hits, least, least_known
