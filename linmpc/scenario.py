@@ -27,7 +27,7 @@ from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.models import MODELS, Model, Unicycle, make_model
 from linmpc.obstacles import Box, Circle, Obstacle, Polygon
 from planners import OccupancyGrid
-from planners.maps import MAX_CELLS
+from planners.maps import MAX_CELLS, UNKNOWN
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -46,7 +46,7 @@ KEYS: dict[str, frozenset[str]] = {
         | {"surprises"}
         | {"mpc", "sim", "planner", "navigation"}
     ),
-    "arena": frozenset({"width", "height", "resolution", "map"}),
+    "arena": frozenset({"width", "height", "resolution", "map", "unknown"}),
     "robot": frozenset(
         {"radius", "v_max", "w_max", "mass", "model"}
         | {name for cls in MODELS.values() for name in cls.parameters()}
@@ -463,6 +463,8 @@ def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
     """The ROS map that ``arena.map`` names, relative to the scenario file; it sets the arena."""
     name = arena.string("map", None)
     if name is None:
+        if "unknown" in arena.table:
+            raise arena.error("arena.unknown applies to a map: give arena.map too")
         return None
     clash = sorted({"width", "height", "resolution"} & set(arena.table))
     if clash:
@@ -479,8 +481,11 @@ def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
             f"arena.map needs PyYAML and Pillow ({', '.join(missing)} missing): "
             "pip install 'linmpc[maps]'"
         )
+    unknown = arena.string("unknown", "threshold")
+    if unknown not in UNKNOWN:
+        raise arena.error(f"arena.unknown must be one of {', '.join(UNKNOWN)}, got {unknown!r}")
     try:
-        return OccupancyGrid.from_ros_yaml(path)
+        return OccupancyGrid.from_ros_yaml(path, unknown=str(unknown))
     except ValueError as exc:  # MapError, or a grid above the size cap
         raise arena.error(f"arena.map {name!r}: {exc}") from None
 

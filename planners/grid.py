@@ -227,15 +227,18 @@ class OccupancyGrid:
         return cls(read_movingai(path), 1.0, (0.0, 0.0))
 
     @classmethod
-    def from_ros_yaml(cls, path: str | Path, *, unknown_blocked: bool = True) -> OccupancyGrid:
+    def from_ros_yaml(
+        cls, path: str | Path, *, unknown_blocked: bool = True, unknown: str = "threshold"
+    ) -> OccupancyGrid:
         """A ROS map_server map (YAML and image; needs PyYAML and Pillow).
 
         The image path is relative to the YAML; origin is the lower-left pixel; ``negate``,
         ``occupied_thresh``, ``free_thresh`` and the trinary, scale and raw modes follow
-        map_server. Unknown cells are blocked unless ``unknown_blocked=False``. Raises
-        :class:`planners.maps.MapError` for a malformed file.
+        map_server. Cells between the thresholds are blocked unless ``unknown_blocked=False``;
+        ``unknown`` decides map_saver's unknown cells (see :func:`planners.maps.read_ros_yaml`).
+        Raises :class:`planners.maps.MapError` for a malformed file.
         """
-        occ, res, origin = read_ros_yaml(path, unknown_blocked=unknown_blocked)
+        occ, res, origin = read_ros_yaml(path, unknown_blocked=unknown_blocked, unknown=unknown)
         return cls(occ, res, origin)
 
     def inflate(self, radius: float, *, border: bool = False) -> OccupancyGrid:

@@ -145,8 +145,14 @@ def read_scen(path: str | Path) -> list[ScenEntry]:
     return out
 
 
+UNKNOWN = ("threshold", "blocked", "free")
+"""How map_saver's unknown cells are read (see :func:`read_ros_yaml`)."""
+UNKNOWN_GREY = 205
+"""The grey map_saver writes for an unknown cell (trinary and scale images)."""
+
+
 def read_ros_yaml(
-    path: str | Path, *, unknown_blocked: bool = True
+    path: str | Path, *, unknown_blocked: bool = True, unknown: str = "threshold"
 ) -> tuple[NDArray[np.bool_], float, tuple[float, float]]:
     """Read a ROS map_server map: the YAML and the image it names.
 
@@ -156,6 +162,11 @@ def read_ros_yaml(
         The YAML file (loaded with ``yaml.safe_load``); ``image`` is relative to it.
     unknown_blocked : bool
         Whether cells between the free and occupied thresholds count as blocked.
+    unknown : {"threshold", "blocked", "free"}
+        The cells map_saver marks unknown (grey 205, or 255 in raw mode): "threshold" classes
+        them by the thresholds like any other pixel (map_server's reading: with
+        ``free_thresh = 0.25`` they come out free); "blocked" or "free" decides them outright,
+        whatever the thresholds.
 
     Returns
     -------
@@ -167,6 +178,8 @@ def read_ros_yaml(
         World position of the lower-left pixel's outer corner, metres.
     """
     p = Path(path)
+    if unknown not in UNKNOWN:
+        raise MapError(f"{p}: unknown must be one of {', '.join(UNKNOWN)}, got {unknown!r}")
     try:
         import yaml
         from PIL import Image
@@ -201,7 +214,7 @@ def read_ros_yaml(
         with Image.open(img_path) as im:
             if im.width * im.height > MAX_CELLS:
                 raise MapError(f"{img_path}: {im.width} x {im.height} pixels exceed the cap")
-            pixels = np.asarray(im.convert("L"), dtype=float)
+            pixels = _grey(im)
     except MapError:
         raise
     except Exception as exc:  # Pillow raises many types for a bad image
@@ -209,13 +222,27 @@ def read_ros_yaml(
     pixels = pixels[::-1]  # image row 0 is the top; grid row 0 is the bottom
     if mode == "raw":
         occupied = (pixels > occ_t * 100.0) & (pixels <= 100.0)
-        unknown = pixels > 100.0
+        between = pixels > 100.0
+        marked = between
     else:
         occ = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
         occupied = occ > occ_t
-        unknown = ~occupied & ~(occ < free_t)
-    blocked = occupied | (unknown if unknown_blocked else False)
+        between = ~occupied & ~(occ < free_t)
+        marked = np.rint(pixels) == (255 - UNKNOWN_GREY if negate else UNKNOWN_GREY)
+    blocked = occupied | (between if unknown_blocked else False)
+    if unknown != "threshold":
+        blocked = np.where(marked, unknown == "blocked", blocked)
     return np.ascontiguousarray(blocked), res, (ox, oy)
+
+
+def _grey(im: Any) -> NDArray[np.float64]:
+    """The image as grey levels 0..255. A 16-bit grey image (Pillow's modes "I;16" and "I") is
+    scaled down from its full range, not clipped, as converting to "L" would."""
+    if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+        values = np.asarray(im, dtype=float)
+        top = 65535.0 if im.mode.startswith("I;16") or values.max(initial=0) > 255 else 255.0
+        return np.asarray(values * (255.0 / top))
+    return np.asarray(im.convert("L"), dtype=float)
 
 
 def write_ros_map(

@@ -96,3 +96,18 @@ def test_map_scenario_runs_without_collision(tmp_path):
 def test_bad_map_scenarios_name_the_field(tmp_path, body, map_text, match):
     with pytest.raises(ScenarioError, match=match):
         load_scenario(write_scenario(tmp_path, body, map_text))
+
+
+def test_arena_unknown_is_read_and_checked(tmp_path):
+    sc = load_scenario(
+        write_scenario(tmp_path, ROBOT + ENDS, 'map = "maps/room.yaml"\nunknown = "blocked"')
+    )
+    assert sc.map_grid is not None
+    with pytest.raises(
+        ScenarioError, match=r"arena\.unknown must be one of threshold, blocked, free"
+    ):
+        load_scenario(
+            write_scenario(tmp_path, ROBOT + ENDS, 'map = "maps/room.yaml"\nunknown = "no"')
+        )
+    with pytest.raises(ScenarioError, match=r"arena\.unknown applies to a map"):
+        load_scenario(write_scenario(tmp_path, ROBOT + ENDS, 'width = 6.0\nunknown = "free"'))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from planners import MapError, OccupancyGrid, astar, read_scen, write_movingai
+from planners.maps import UNKNOWN
 
 
 @pytest.mark.parametrize("crlf", [False, True])
@@ -112,3 +113,53 @@ def test_ros_yaml_is_never_evaluated(tmp_path):
     (tmp_path / "evil.yaml").write_text("image: !!python/object/apply:os.system ['true']\n")
     with pytest.raises(MapError, match="not valid YAML"):
         OccupancyGrid.from_ros_yaml(tmp_path / "evil.yaml")
+
+
+def _map_files(tmp_path, pixels, *, mode="L", free_thresh=0.25):
+    from PIL import Image
+
+    image = Image.fromarray(pixels)  # uint8: "L"; uint16: a 16-bit grey mode
+    assert image.mode.startswith("I") == (mode != "L")
+    image.save(tmp_path / "m.pgm")
+    (tmp_path / "m.yaml").write_text(
+        "image: m.pgm\nresolution: 0.5\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+        f"occupied_thresh: 0.65\nfree_thresh: {free_thresh}\n"
+    )
+    return tmp_path / "m.yaml"
+
+
+def test_unknown_cells_follow_the_chosen_reading(tmp_path):
+    pytest.importorskip("PIL")
+    pytest.importorskip("yaml")
+    from planners import OccupancyGrid
+
+    # One row: free (254), unknown (205), occupied (0), and a grey between the thresholds (150).
+    pixels = np.array([[254, 205, 0, 150]], dtype=np.uint8)
+    loose = _map_files(tmp_path, pixels, free_thresh=0.25)  # map_saver's nav2 default
+    by = {u: OccupancyGrid.from_ros_yaml(loose, unknown=u).occupied[0].tolist() for u in UNKNOWN}
+    assert by["threshold"] == [False, False, True, True]  # 205 reads as free at 0.25
+    assert by["blocked"] == [False, True, True, True]
+    assert by["free"] == [False, False, True, True]
+    tight = _map_files(tmp_path, pixels, free_thresh=0.196)  # ROS 1's map_saver
+    assert OccupancyGrid.from_ros_yaml(tight).occupied[0].tolist() == [False, True, True, True]
+    assert OccupancyGrid.from_ros_yaml(tight, unknown="free").occupied[0].tolist() == [
+        False,
+        False,
+        True,
+        True,
+    ]
+    with pytest.raises(ValueError, match="unknown must be one of"):
+        OccupancyGrid.from_ros_yaml(tight, unknown="maybe")
+
+
+def test_a_16_bit_map_is_scaled_not_clipped(tmp_path):
+    pytest.importorskip("PIL")
+    pytest.importorskip("yaml")
+    from planners import OccupancyGrid
+
+    eight = np.array([[254, 205, 0, 150, 254, 0]], dtype=np.uint8)
+    sixteen = (eight.astype(np.uint16) * 257).astype(np.uint16)  # the same greys, full range
+    a = OccupancyGrid.from_ros_yaml(_map_files(tmp_path, eight)).occupied
+    (tmp_path / "m.pgm").unlink()
+    b = OccupancyGrid.from_ros_yaml(_map_files(tmp_path, sixteen, mode="I;16")).occupied
+    np.testing.assert_array_equal(a, b)
