@@ -1,4 +1,4 @@
-"""The ``linmpc`` command: demo, run, solvers (see :doc:`/cli`).
+"""The ``linmpc`` command: demo, run, plan, bench, solvers (see :doc:`/cli`).
 
 Exit codes: 0 the run completed (goal reached or not), 2 bad input or usage, 1 internal error.
 """
@@ -56,6 +56,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=None, help="directory for figures")
     run.add_argument("--json", default=None, help="write the result JSON here")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+
+    plan = sub.add_parser("plan", help="plan a scenario only: its path, clearance and time")
+    plan.add_argument("scenario", help="scenario TOML file")
+    plan.add_argument("--out", default=None, help="directory for plan.json and the path figure")
 
     bench = sub.add_parser("bench", help="every controller on every scenario")
     bench.add_argument("scenarios", nargs="+", help="scenario TOML files")
@@ -192,6 +196,40 @@ def _finish(
                 print(f"  (no figures: {exc})", file=sys.stderr)
 
 
+def _plan(args: argparse.Namespace) -> None:
+    """Plan only: print the path's length, its narrowest clearance and the time it took."""
+    from linmpc.metrics import write_json
+    from linmpc.pipeline import plan
+    from linmpc.scenario import load_scenario
+
+    planned = plan(load_scenario(args.scenario))
+    sc = planned.scenario
+    clear = planned.path_clearance
+    print(
+        f"{sc.name}: path {planned.path_length:.2f} m, {len(planned.path)} points, "
+        f"narrowest clearance {clear:.3f} m (robot radius {sc.radius:g} m), "
+        f"planned in {1e3 * planned.plan_time_s:.1f} ms"
+    )
+    if args.out:
+        out = Path(args.out)
+        write_json(
+            out / "plan.json",
+            {
+                "scenario": sc.name,
+                "path": planned.path.tolist(),
+                "path_length_m": planned.path_length,
+                "min_clearance_m": clear if clear != float("inf") else None,
+                "plan_time_s": planned.plan_time_s,
+            },
+        )
+        try:
+            from linmpc.plots import save_plan
+
+            print(f"  figure: {save_plan(planned, out)}")
+        except ImportError as exc:
+            print(f"  (no figure: {exc})", file=sys.stderr)
+
+
 def _solvers() -> None:
     from linmpc.solvers import EXTRAS, available_solvers, install_hint, is_native
 
@@ -241,6 +279,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             _finish(sim, res, args.out, None, not args.no_plots)
         elif args.command == "bench":
             _bench(args)
+        elif args.command == "plan":
+            _plan(args)
         elif args.command == "run":
             sim, res = run_scenario(
                 args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon

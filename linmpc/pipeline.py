@@ -62,6 +62,22 @@ class Plan:
         """Length of the planned polyline in metres."""
         return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
 
+    @property
+    def path_clearance(self) -> float:
+        """Metres between the robot's disc and the nearest known obstacle, at the narrowest
+        point of the planned path (sampled every 5 cm); inf with no obstacles."""
+        from linmpc.obstacles import ObstacleSet
+
+        known = ObstacleSet(self.known)
+        if len(known) == 0:
+            return math.inf
+        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        s = np.linspace(0.0, cum[-1], max(2, math.ceil(cum[-1] / 0.05) + 1))
+        pts = np.column_stack([np.interp(s, cum, self.path[:, i]) for i in (0, 1)])
+        clear = known.clearance(pts, np.zeros(len(pts)))
+        return float(clear.min()) - self.scenario.radius
+
 
 _LEAD_IN_ALIGNED = math.radians(5.0)  # a robot under way this close to the path needs no stub
 _LEAD_IN_SHARPEST = math.radians(100.0)  # sharper: stop and turn on the spot instead

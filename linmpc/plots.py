@@ -66,6 +66,33 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
     ax.plot(*sc.goal, "r*", markersize=12, label="goal")
 
 
+def save_plan(plan: Plan, out_dir: str | Path) -> Path:
+    """Write the paper's Fig. 2, the path planned by A* on the map, as ``fig2_path.png`` in
+    ``out_dir``; return its path.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    out_dir : str or Path
+        Directory for the PNG file (created if needed).
+    """
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6, 6))
+    draw_map(ax, plan, surprises=False)
+    ax.plot(*plan.grid.centers(plan.grid_path.cells).T, color="0.6", lw=1, label="A* cells")
+    ax.plot(*plan.path.T, "k--", lw=1.5, label="planned path")
+    ax.set_title("Path planned by A*")
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    path = out / "fig2_path.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     """Write the paper's figures as PNG files into ``out_dir`` and return their paths.
 
@@ -92,13 +119,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
         plt.close(fig)
         written.append(path)
 
-    fig, ax = plt.subplots(figsize=(6, 6))
-    draw_map(ax, plan, surprises=False)
-    ax.plot(*plan.grid.centers(plan.grid_path.cells).T, color="0.6", lw=1, label="A* cells")
-    ax.plot(*plan.path.T, "k--", lw=1.5, label="planned path")
-    ax.set_title("Path planned by A*")
-    ax.legend(loc="upper left")
-    save(fig, "fig2_path.png")
+    written.append(save_plan(plan, out))
 
     fig, ax = plt.subplots(figsize=(6, 6))
     draw_map(ax, plan)

@@ -286,3 +286,26 @@ def test_result_file_takes_the_users_umask(tmp_path, capsys):
         os.umask(old)
     assert code == 0, err
     assert stat.S_IMODE((tmp_path / "r.json").stat().st_mode) == 0o644
+
+
+def test_plan_prints_the_path_and_writes_it(tmp_path, capsys):
+    scen = write(tmp_path, GOOD)
+    code, out, err = run_cli(["plan", scen, "--out", tmp_path / "p"], capsys)
+    assert code == 0, err
+    first = out.splitlines()[0]
+    assert first.startswith("tiny: path ") and "narrowest clearance" in first and " ms" in first
+    data = json.loads((tmp_path / "p" / "plan.json").read_text())
+    assert data["scenario"] == "tiny" and data["path"][0] == [2.0, 2.0]
+    assert data["path"][-1] == [17.0, 9.0]
+    length = sum(
+        ((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2) ** 0.5
+        for a, b in zip(data["path"], data["path"][1:], strict=False)
+    )
+    assert data["path_length_m"] == pytest.approx(length)
+    assert 0.0 <= data["min_clearance_m"] < 3.0 and data["plan_time_s"] > 0
+
+
+def test_plan_of_an_unreachable_goal_is_exit_2(tmp_path, capsys):
+    walled = GOOD + "[[rectangles]]\nx0 = 14.0\ny0 = 0.0\nx1 = 15.0\ny1 = 12.0\n"
+    code, out, err = run_cli(["plan", write(tmp_path, walled)], capsys)
+    assert code == 2 and out == "" and "unreachable" in err
