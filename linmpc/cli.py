@@ -56,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=None, help="directory for figures")
     run.add_argument("--json", default=None, help="write the result JSON here")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    run.add_argument(
+        "--animate", default=None, help="write an animation of the run here (.gif, or .mp4)"
+    )
 
     plan = sub.add_parser("plan", help="plan a scenario only: its path, clearance and time")
     plan.add_argument("scenario", help="scenario TOML file")
@@ -272,6 +275,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _check_writable(getattr(args, "out", None), "--out", directory=True)
         _check_writable(getattr(args, "json", None), "--json", directory=False)
+        animate = getattr(args, "animate", None)
+        _check_writable(animate, "--animate", directory=False)
+        if animate and Path(animate).suffix.lower() not in (".gif", ".mp4"):
+            raise ConfigError(f"--animate {animate}: an animation is a .gif or an .mp4")
         if args.command == "solvers":
             _solvers()
         elif args.command == "demo":
@@ -286,6 +293,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon
             )
             _finish(sim, res, args.out, args.json, not args.no_plots)
+            if animate:
+                from linmpc.plots import animate as write_animation
+
+                print(f"  animation: {write_animation(sim, animate)}")
     except LinmpcError as exc:
         print(f"linmpc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -232,3 +233,91 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     fig.savefig(written[-1], dpi=110)
     plt.close(fig)
     return written
+
+
+def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60) -> Path:
+    """Write the run as an animation: the robot's footprint and heading, its trace, the
+    reference point it tracks, the horizon the MPC predicts at each step, and the obstacles as
+    they move and appear. ``.gif`` through Pillow; ``.mp4`` through ffmpeg, where it is
+    installed.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    path : str or Path
+        The file to write, ``.gif`` or ``.mp4``.
+    stride : int
+        Control steps per frame; 0 picks one that gives at most 150 frames.
+    dpi : int
+        Resolution of the frames (the figure is 6 inches across).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    plt = _pyplot()
+    from matplotlib import animation
+
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"an animation is a .gif or an .mp4, got {target.name!r}")
+    if suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
+        raise MissingDependency(f"{target.name}: writing .mp4 needs ffmpeg; write a .gif instead")
+    steps = len(sim.records)
+    stride = stride or max(1, math.ceil(steps / 150))
+    frames = list(range(0, steps, stride)) + ([steps - 1] if (steps - 1) % stride else [])
+    plan = sim.plan
+    x0, y0, x1, y1 = plan.scenario.bounds
+    width = 6.0
+    fig, ax = plt.subplots(figsize=(width, max(2.5, width * (y1 - y0) / (x1 - x0))))
+    draw_map(ax, plan, surprises=False)
+    ax.plot(*plan.path.T, "k--", lw=0.8, label="planned path")
+    (trace,) = ax.plot([], [], "r-", lw=1.5, label="trajectory")
+    (horizon,) = ax.plot([], [], "b.-", lw=0.8, ms=2, label="predicted horizon")
+    (target_pt,) = ax.plot([], [], "kx", ms=6, label="reference")
+    (heading,) = ax.plot([], [], "k-", lw=1.5)
+    body = plt.Circle((0, 0), plan.scenario.radius, color="tab:red", alpha=0.4)
+    ax.add_patch(body)
+    movers = [
+        plt.Polygon(s.outline(s.t0), closed=True, color="tab:blue", alpha=0.7)
+        for s in plan.surprises
+    ]
+    for patch in movers:
+        patch.set_visible(False)
+        ax.add_patch(patch)
+    refs = sim.references or [(0.0, plan.reference)]
+    title = ax.set_title("")
+    ax.legend(loc="upper left", fontsize=7)
+    r = plan.scenario.radius
+
+    def draw(k: int) -> list[Any]:
+        t = sim.times[k]
+        pose = sim.states[k]
+        trace.set_data(sim.states[: k + 1, 0], sim.states[: k + 1, 1])
+        predicted = sim.records[k].states
+        horizon.set_data(predicted[:, 0], predicted[:, 1])
+        t0, ref = [item for item in refs if item[0] <= t + 1e-9][-1]
+        rx, ry = ref.state_at(t - t0)[:2]
+        target_pt.set_data([rx], [ry])
+        body.center = (pose[0], pose[1])
+        heading.set_data(
+            [pose[0], pose[0] + r * math.cos(pose[2])], [pose[1], pose[1] + r * math.sin(pose[2])]
+        )
+        for s, patch in zip(plan.surprises, movers, strict=True):
+            patch.set_visible(t + 1e-9 >= s.t0)
+            patch.set_xy(s.outline(t))
+        title.set_text(f"{plan.scenario.name}: t = {t:.1f} s")
+        return [trace, horizon, target_pt, heading, body, title, *movers]
+
+    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
+    fps = max(1, round(1.0 / (plan.reference.dt * stride)))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    writer = (
+        animation.PillowWriter(fps=fps) if suffix == ".gif" else animation.FFMpegWriter(fps=fps)
+    )
+    anim.save(target, writer=writer, dpi=dpi)
+    plt.close(fig)
+    return target

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from linmpc.cli import main, paper_scenario_path
@@ -309,3 +310,28 @@ def test_plan_of_an_unreachable_goal_is_exit_2(tmp_path, capsys):
     walled = GOOD + "[[rectangles]]\nx0 = 14.0\ny0 = 0.0\nx1 = 15.0\ny1 = 12.0\n"
     code, out, err = run_cli(["plan", write(tmp_path, walled)], capsys)
     assert code == 2 and out == "" and "unreachable" in err
+
+
+def test_run_animates_the_run(tmp_path, capsys):
+    pytest.importorskip("PIL")
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    scen = write(tmp_path, GOOD)
+    gif = tmp_path / "anim" / "run.gif"
+    code, out, err = run_cli(["run", scen, "--no-plots", "--animate", gif], capsys)
+    assert code == 0, err
+    assert f"animation: {gif}" in out
+    with Image.open(gif) as im:
+        assert im.n_frames > 20
+        im.seek(0)
+        first = np.asarray(im.convert("L"))
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("L"))
+    assert (first != last).mean() > 0.001  # the robot moved
+
+
+def test_animate_refuses_a_format_before_the_run(tmp_path, capsys):
+    scen = write(tmp_path, GOOD)
+    code, out, err = run_cli(["run", scen, "--animate", tmp_path / "a.avi"], capsys)
+    assert code == 2 and out == "" and "a .gif or an .mp4" in err
