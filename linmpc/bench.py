@@ -126,6 +126,8 @@ def run_bench(
     progress: bool = True,
     on_result: Callable[[dict[str, Any]], None] | None = None,
     done: Sequence[dict[str, Any]] = (),
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, dict[str, SimResult]]]:
     """Every controller on every scenario, skipping the runs already in ``done``.
 
@@ -143,6 +145,10 @@ def run_bench(
     done : sequence of dict
         Results of an earlier, interrupted bench: a run whose scenario, controller, solver and
         horizon match one of them is not run again, and that result is returned in its place.
+    workers, scheduler : optional
+        Run through Dask (see :func:`linmpc.sweep.run_sweep`): a LocalCluster of ``workers``,
+        or the scheduler at that address. The results are the same, timings aside; the runs'
+        simulations stay on the workers, so ``sims`` is then empty.
 
     Returns
     -------
@@ -156,6 +162,10 @@ def run_bench(
     finished = {run_key(r): r for r in done}
     results: list[dict[str, Any]] = []
     sims: dict[str, dict[str, SimResult]] = {}
+    if workers is not None or scheduler is not None:
+        return _bench_on_dask(
+            scenarios, planned, controllers, horizon, finished, on_result, workers, scheduler
+        ), sims
     for p, spec in _progress(jobs, progress):
         n = mpc_config(p.scenario, horizon=horizon).horizon
         earlier = finished.get((p.scenario.name, spec.kind, spec.solver, n))
@@ -168,6 +178,45 @@ def run_bench(
         if on_result is not None:
             on_result(res)
     return results, sims
+
+
+def _bench_on_dask(
+    scenarios: Sequence[str | Path],
+    planned: Sequence[Plan],
+    controllers: Sequence[ControllerSpec],
+    horizon: int | None,
+    finished: dict[tuple[Any, Any, Any, Any], dict[str, Any]],
+    on_result: Callable[[dict[str, Any]], None] | None,
+    workers: int | None,
+    scheduler: str | None,
+) -> list[dict[str, Any]]:
+    """The bench's runs as sweep tasks on Dask, in the bench's order."""
+    from linmpc.sweep import Task, engine, run_result
+
+    slots: list[dict[str, Any] | None] = []
+    tasks = []
+    for path, p in zip(scenarios, planned, strict=True):
+        n = mpc_config(p.scenario, horizon=horizon).horizon
+        for spec in controllers:
+            earlier = finished.get((p.scenario.name, spec.kind, spec.solver, n))
+            slots.append(earlier)
+            if earlier is None:
+                tasks.append(Task(str(len(slots) - 1), str(path), spec.label, horizon))
+    for res in engine(tasks, workers, scheduler, fn=_Keyed(run_result)):
+        slots[int(res["slot"])] = res["result"]
+        if on_result is not None:
+            on_result(res["result"])
+    return [r for r in slots if r is not None]
+
+
+class _Keyed:
+    """A task function that also returns the task's key, for results arriving out of order."""
+
+    def __init__(self, fn: Callable[[Any], dict[str, Any]]) -> None:
+        self.fn = fn
+
+    def __call__(self, task: Any) -> dict[str, Any]:
+        return {"slot": task.key, "result": self.fn(task)}
 
 
 def run_key(res: dict[str, Any]) -> tuple[Any, Any, Any, Any]:

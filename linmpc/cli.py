@@ -80,9 +80,29 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="keep the finished runs already in --json and run only the others",
     )
+    _engine_options(bench)
+
+    sweep = sub.add_parser("sweep", help="the product of scenarios, controllers and settings")
+    sweep.add_argument("sweep", nargs="?", default=None, help="sweep TOML file")
+    sweep.add_argument(
+        "--out", default=None, help="results table (.csv, or .parquet; default: SWEEP-results.csv)"
+    )
+    sweep.add_argument("--resume", action="store_true", help="keep finished rows, run the rest")
+    sweep.add_argument("--report", default=None, help="summarise a results table instead")
+    _engine_options(sweep)
 
     sub.add_parser("solvers", help="list the QP solvers available here")
     return p
+
+
+def _engine_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument(
+        "--workers", type=_positive_int, default=None, help="a Dask LocalCluster of N workers"
+    )
+    group.add_argument(
+        "--scheduler", default=None, help="an existing Dask scheduler, e.g. tcp://HOST:8786"
+    )
 
 
 def paper_scenario_path() -> Path:
@@ -138,6 +158,8 @@ def _bench(args: argparse.Namespace) -> None:
         horizon=args.horizon,
         progress=sys.stderr.isatty(),
         on_result=keep,
+        workers=args.workers,
+        scheduler=args.scheduler,
         done=earlier,
     )
 
@@ -233,6 +255,35 @@ def _plan(args: argparse.Namespace) -> None:
             print(f"  (no figure: {exc})", file=sys.stderr)
 
 
+def _sweep(args: argparse.Namespace) -> None:
+    from linmpc import sweep
+
+    if args.report:
+        if args.sweep:
+            raise ConfigError("give a sweep file or --report RESULTS, not both")
+        path = Path(args.report)
+        if not path.is_file():
+            raise ConfigError(f"--report {args.report}: no such results table")
+        print(sweep.report(sweep.read_table(path)))
+        return
+    if not args.sweep:
+        raise ConfigError("sweep needs a sweep file (or --report RESULTS)")
+    tasks = sweep.load_sweep(args.sweep)
+    out = args.out or str(Path(args.sweep).with_name(Path(args.sweep).stem + "-results.csv"))
+    _check_writable(out, "--out", directory=False)
+    rows = sweep.run_sweep(
+        tasks,
+        out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        progress=sys.stderr.isatty(),
+    )
+    failed = sum(bool(r.get("error")) for r in rows)
+    print(f"{len(rows)} runs ({failed} failed) in {out}")
+    print(sweep.report(rows))
+
+
 def _solvers() -> None:
     from linmpc.solvers import EXTRAS, available_solvers, install_hint, is_native
 
@@ -273,7 +324,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, or a usage error already printed by argparse
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
-        _check_writable(getattr(args, "out", None), "--out", directory=True)
+        if args.command != "sweep":  # a sweep's --out is a file
+            _check_writable(getattr(args, "out", None), "--out", directory=True)
         _check_writable(getattr(args, "json", None), "--json", directory=False)
         animate = getattr(args, "animate", None)
         _check_writable(animate, "--animate", directory=False)
@@ -288,6 +340,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             _bench(args)
         elif args.command == "plan":
             _plan(args)
+        elif args.command == "sweep":
+            _sweep(args)
         elif args.command == "run":
             sim, res = run_scenario(
                 args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon

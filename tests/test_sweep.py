@@ -1,0 +1,191 @@
+"""Sweeps: the sweep file, the results table, resuming, failures as rows, and the same results
+in-process, on a LocalCluster and on a scheduler and worker started as separate processes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from linmpc.bench import parse_controllers, run_bench
+from linmpc.cli import main
+from linmpc.errors import ScenarioError
+from linmpc.metrics import TIMING_KEYS
+from linmpc.scenario import scenario_dir
+from linmpc.sweep import load_sweep, read_table, report, run_sweep, tasks_from
+
+SWEEP = """
+[sweep]
+scenarios = ["uturn", "corridor"]
+generated = {{ count = 3, seed = 4 }}
+controllers = ["ltv:osqp", "ltv:piqp"]
+horizons = [10]
+{extra}
+[grid]
+"mpc.energy_weight" = [0.05, 0.2]
+"""
+
+
+def sweep_file(tmp_path, extra=""):
+    path = tmp_path / "s.toml"
+    path.write_text(SWEEP.format(extra=extra))
+    return path
+
+
+def same(a, b):
+    """The rows agree on everything but the timings."""
+    timing = {"task_time_s", *TIMING_KEYS}
+    keys = {k for k in a if k.split(".")[0] not in timing}
+    return {k: a[k] for k in keys} == {k: b.get(k) for k in keys}
+
+
+def test_the_sweep_file_names_the_product(tmp_path):
+    tasks = load_sweep(sweep_file(tmp_path))
+    assert len(tasks) == 5 * 2 * 1 * 2
+    assert len({t.key for t in tasks}) == len(tasks)
+    assert {t.overrides["mpc.energy_weight"] for t in tasks} == {0.05, 0.2}
+    listed = tasks_from(
+        {
+            "sweep": {"scenarios": [str(scenario_dir() / "u*.toml")]},
+            "list": [{}, {"navigation.replan": "blocked"}],
+        }
+    )
+    assert [t.overrides for t in listed] == [{}, {"navigation.replan": "blocked"}]
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({}, "missing \\[sweep\\] table"),
+        ({"sweep": {"scenarios": ["uturn"], "speed": 1}}, "unknown key sweep.speed"),
+        ({"sweep": {"scenarios": ["nosuch*.toml"]}}, "matches no file and no shipped scenario"),
+        ({"sweep": {"scenarios": []}}, "names no scenarios"),
+        ({"sweep": {"scenarios": ["uturn"], "controllers": ["lqr:osqp"]}}, "sweep.controllers"),
+        ({"sweep": {"scenarios": ["uturn"], "horizons": [0]}}, "sweep.horizons"),
+        ({"sweep": {"scenarios": ["uturn"]}, "grid": {"mpc.energy": [1]}}, "no such key"),
+        ({"sweep": {"scenarios": ["uturn"]}, "grid": {"energy_weight": [1]}}, "mpc.KEY"),
+        ({"sweep": {"scenarios": ["uturn"]}, "grid": {"mpc.horizon": []}}, "non-empty list"),
+    ],
+)
+def test_a_bad_sweep_file_is_a_clear_error(data, match):
+    with pytest.raises(ScenarioError, match=match):
+        tasks_from(data)
+
+
+def test_rows_resume_and_failures(tmp_path):
+    tasks = load_sweep(sweep_file(tmp_path))[:6]
+    out = tmp_path / "r.csv"
+    rows = run_sweep(tasks, out)
+    assert len(rows) == 6 and all(r["error"] == "" for r in rows)
+    table = read_table(out)
+    assert [r["task"] for r in table] == [t.key for t in tasks]
+    assert {"scenario", "reached_goal", "step_time_ms.median", "mpc.energy_weight"} <= set(table[0])
+    assert table[0]["reached_goal"] is True and json.loads(table[0]["versions"])["linmpc"]
+    ran = []
+    again = run_sweep(load_sweep(sweep_file(tmp_path))[:8], out, resume=True, on_row=ran.append)
+    assert len(ran) == 2 and len(again) == 8  # only the two new tasks ran
+    # A task that raises, or runs out of time, is a row with its error; the sweep goes on.
+    slow = load_sweep(sweep_file(tmp_path, "run_time_limit = 0.001"))[:2]
+    bad = run_sweep(slow, tmp_path / "slow.csv")
+    assert len(bad) == 2 and all("run time limit" in r["error"] for r in bad)
+    assert "| ltv:osqp |" in report(read_table(out))
+
+
+def test_a_local_cluster_gives_the_same_results_as_in_process(tmp_path):
+    pytest.importorskip("distributed")
+    tasks = load_sweep(sweep_file(tmp_path))
+    assert len(tasks) == 20
+    local = run_sweep(tasks, tmp_path / "local.csv")
+    dask = run_sweep(tasks, tmp_path / "dask.csv", workers=2)
+    assert len(dask) == 20 and all(same(a, b) for a, b in zip(local, dask, strict=True))
+
+
+def test_a_scheduler_and_a_worker_started_apart_give_the_same_results(tmp_path):
+    pytest.importorskip("distributed")
+    dask_cli = shutil.which("dask") or str(
+        __import__("pathlib").Path(sys.executable).with_name("dask")
+    )
+    info = tmp_path / "scheduler.json"
+    env = {
+        "PATH": str(Path(sys.executable).parent),
+        "OPENBLAS_NUM_THREADS": "1",
+    }
+    scheduler = subprocess.Popen(
+        [
+            dask_cli,
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(info),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+    )
+    worker = None
+    try:
+        for _ in range(200):
+            if info.exists() and info.read_text().strip():
+                break
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = subprocess.Popen(
+            [
+                dask_cli,
+                "worker",
+                address,
+                "--nthreads",
+                "1",
+                "--no-dashboard",
+                "--host",
+                "127.0.0.1",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=env,
+        )
+        tasks = load_sweep(sweep_file(tmp_path))[:6]
+        local = run_sweep(tasks, tmp_path / "local.csv")
+        remote = run_sweep(tasks, tmp_path / "remote.csv", scheduler=address)
+        assert all(same(a, b) for a, b in zip(local, remote, strict=True))
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(timeout=30)
+
+
+def test_bench_on_workers_matches_the_bench_in_process():
+    pytest.importorskip("distributed")
+    files = [scenario_dir() / "uturn.toml", scenario_dir() / "corridor.toml"]
+    specs = parse_controllers("ltv:osqp,ltv:piqp")
+    here, _ = run_bench(files, specs, horizon=10, progress=False)
+    there, sims = run_bench(files, specs, horizon=10, progress=False, workers=2)
+    timing = set(TIMING_KEYS)
+    strip = lambda r: {k: v for k, v in r.items() if k not in timing}  # noqa: E731
+    assert [strip(r) for r in here] == [strip(r) for r in there] and sims == {}
+
+
+def test_cli_sweep_and_report(tmp_path, capsys):
+    path = sweep_file(tmp_path)
+    body = path.read_text().replace("generated = { count = 3, seed = 4 }", "")
+    path.write_text(
+        body.replace('controllers = ["ltv:osqp", "ltv:piqp"]', 'controllers = ["ltv:osqp"]')
+    )
+    assert main(["sweep", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("4 runs (0 failed)") and (tmp_path / "s-results.csv").exists()
+    assert main(["sweep", "--report", str(tmp_path / "s-results.csv")]) == 0
+    assert "| ltv:osqp | 10 | 0.05 |" in capsys.readouterr().out
+    assert main(["sweep", "--report", str(tmp_path / "nothing.csv")]) == 2
+    assert "no such results table" in capsys.readouterr().err
