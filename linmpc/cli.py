@@ -85,7 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="the product of scenarios, controllers and settings")
     sweep.add_argument("sweep", nargs="?", default=None, help="sweep TOML file")
     sweep.add_argument(
-        "--out", default=None, help="results table (.csv, or .parquet; default: SWEEP-results.csv)"
+        "--out",
+        default=None,
+        help="results table (.csv, or .parquet; default: SWEEP-results.csv); with --report, "
+        "the folder for the figures",
     )
     sweep.add_argument("--resume", action="store_true", help="keep finished rows, run the rest")
     sweep.add_argument("--report", default=None, help="summarise a results table instead")
@@ -264,7 +267,15 @@ def _sweep(args: argparse.Namespace) -> None:
         path = Path(args.report)
         if not path.is_file():
             raise ConfigError(f"--report {args.report}: no such results table")
-        print(sweep.report(sweep.read_table(path)))
+        rows = sweep.read_table(path)
+        print(sweep.report(rows))
+        try:
+            from linmpc.plots import sweep_figures
+
+            files = sweep_figures(rows, args.out or path.parent)
+            print(f"figures: {', '.join(str(f) for f in files)}")
+        except ImportError as exc:
+            print(f"(no figures: {exc})", file=sys.stderr)
         return
     if not args.sweep:
         raise ConfigError("sweep needs a sweep file (or --report RESULTS)")

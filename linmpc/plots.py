@@ -321,3 +321,72 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
     anim.save(target, writer=writer, dpi=dpi)
     plt.close(fig)
     return target
+
+
+def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:
+    """Figures of a sweep's results table: two Pareto plots (step time against tracking error,
+    energy against time to goal), one point per run coloured by controller; and, when the sweep
+    varied two settings, a heat map of the median tracking error over them.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of a results table (:func:`linmpc.sweep.read_table`).
+    out_dir : str or Path
+        Directory for the PNG files (created if needed).
+    """
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ok = [r for r in rows if not r.get("error")]
+    labels = sorted({f"{r.get('controller')}:{r.get('solver')}" for r in ok})
+    written = []
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for label in labels:
+        mine = [r for r in ok if f"{r.get('controller')}:{r.get('solver')}" == label]
+        axes[0].scatter(
+            [r["step_time_ms.median"] for r in mine],
+            [r["tracking_rmse_m"] for r in mine],
+            s=12,
+            label=label,
+        )
+        reached = [r for r in mine if r.get("time_to_goal_s") not in (None, "")]
+        axes[1].scatter(
+            [r["time_to_goal_s"] for r in reached], [r["energy"] for r in reached], s=12
+        )
+    axes[0].set_xscale("log")
+    axes[0].set_xlabel("median step time [ms]")
+    axes[0].set_ylabel("tracking RMSE [m]")
+    axes[0].set_title("Speed against tracking")
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("time to goal [s]")
+    axes[1].set_ylabel("energy (sum of v^2 dt)")
+    axes[1].set_title("Energy against time to goal (runs that reached)")
+    fig.tight_layout()
+    written.append(out / "sweep_pareto.png")
+    fig.savefig(written[-1], dpi=110)
+    plt.close(fig)
+    settings = sorted({k for r in rows for k in r if k.split(".")[0] in ("mpc", "navigation")})
+    if len(settings) >= 2:
+        a, b = settings[:2]
+        xs = sorted({r[a] for r in ok if r.get(a) is not None}, key=str)
+        ys = sorted({r[b] for r in ok if r.get(b) is not None}, key=str)
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for i, y in enumerate(ys):
+            for j, x in enumerate(xs):
+                vals = [r["tracking_rmse_m"] for r in ok if r.get(a) == x and r.get(b) == y]
+                if vals:
+                    grid[i, j] = float(np.median(vals))
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+        ax.set_xticks(range(len(xs)), [str(x) for x in xs])
+        ax.set_yticks(range(len(ys)), [str(y) for y in ys])
+        ax.set_xlabel(a)
+        ax.set_ylabel(b)
+        ax.set_title("Median tracking RMSE [m]")
+        fig.colorbar(image, ax=ax)
+        fig.tight_layout()
+        written.append(out / "sweep_heatmap.png")
+        fig.savefig(written[-1], dpi=110)
+        plt.close(fig)
+    return written

@@ -185,7 +185,38 @@ def test_cli_sweep_and_report(tmp_path, capsys):
     assert main(["sweep", str(path)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("4 runs (0 failed)") and (tmp_path / "s-results.csv").exists()
-    assert main(["sweep", "--report", str(tmp_path / "s-results.csv")]) == 0
-    assert "| ltv:osqp | 10 | 0.05 |" in capsys.readouterr().out
+    assert (
+        main(["sweep", "--report", str(tmp_path / "s-results.csv"), "--out", str(tmp_path / "f")])
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "| ltv:osqp | 10 | 0.05 |" in out
+    if "figures:" in out:  # matplotlib is installed
+        assert (tmp_path / "f" / "sweep_pareto.png").stat().st_size > 1000
     assert main(["sweep", "--report", str(tmp_path / "nothing.csv")]) == 2
     assert "no such results table" in capsys.readouterr().err
+
+
+def test_sweep_figures_draw_the_pareto_fronts_and_a_heat_map(tmp_path):
+    pytest.importorskip("matplotlib")
+    from linmpc.plots import sweep_figures
+
+    rows = [
+        {
+            "controller": "ltv",
+            "solver": s,
+            "mpc.energy_weight": e,
+            "mpc.horizon": n,
+            "step_time_ms.median": 0.2 * n,
+            "tracking_rmse_m": e + 0.01 * n,
+            "time_to_goal_s": 30.0 + n,
+            "energy": 40.0 - e,
+            "error": "",
+        }
+        for s in ("osqp", "piqp")
+        for e in (0.05, 0.1)
+        for n in (10, 20)
+    ]
+    files = sweep_figures(rows, tmp_path)
+    assert [f.name for f in files] == ["sweep_pareto.png", "sweep_heatmap.png"]
+    assert all(f.stat().st_size > 1000 for f in files)
