@@ -91,7 +91,7 @@ def test_docs_build_with_warnings_as_errors(site: Path) -> None:
     ):
         assert page in pages
     tutorials = sorted(p for p in pages if p.startswith("auto_examples/plot_"))
-    assert len(tutorials) == 10, tutorials
+    assert len(tutorials) == 11, tutorials
     # Nothing is fetched from the network: MathJax is the local copy.
     qp = (site / "concepts" / "qp.html").read_text()
     assert "_static/mathjax/MathJax.js" in qp and "cdn" not in qp.lower()
