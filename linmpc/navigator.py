@@ -86,6 +86,8 @@ class Navigator:
         self._planned: set[Obstacle] = set()  # those the path in use was planned round
         self._sensed: dict[bytes, ObstacleSet] = {}  # subsets of _sensed_of, by mask
         self._sensed_of: Any = None
+        self._seen_last: Any = None  # the obstacles of the last step, and the new static ones
+        self._seen_now: set[Obstacle] = set()
         self._last_replan = -math.inf
         self._stalls = 0
         self._u: Any = None
@@ -169,8 +171,13 @@ class Navigator:
 
     def _watch(self, s: Array, t: float, seen: Any) -> None:
         """Keep the memory of static obstacles up to date and replan when blocked."""
-        sensed = seen if isinstance(seen, ObstacleSet) else ObstacleSet(seen)
-        now = {ob for ob in sensed.obstacles if _static(ob) and ob not in self._known}
+        if seen is not self._seen_last:  # the same set as at the last step: the same obstacles
+            sensed = seen if isinstance(seen, ObstacleSet) else ObstacleSet(seen)
+            self._seen_last = seen
+            self._seen_now = {
+                ob for ob in sensed.obstacles if _static(ob) and ob not in self._known
+            }
+        now = self._seen_now
         for ob in now:
             self._memory.setdefault(ob, None)
         self._forget_vanished(s, t, now)
