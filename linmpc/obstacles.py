@@ -523,10 +523,6 @@ class Polygon(_Single):
         return ca.if_else(depth > 0, soft, depth) - inflation
 
 
-KINDS: tuple[type, ...] = (Circle, Box, Polygon)
-"""The obstacle kinds, in the order of an ObstacleSet's columns."""
-
-
 class ObstacleSet:
     """Obstacles packed into arrays for vectorised distance and cut computations.
 
