@@ -34,6 +34,18 @@ from linmpc.sim import simulate
 MODES = ("off", "blocked")
 
 
+def calm(sim) -> tuple[int, int]:  # type: ignore[no-untyped-def]
+    """Steps driven backwards (v < -0.05 m/s), and the most sign changes of w (|w| > 0.05
+    rad/s) within any one second."""
+    v, w = sim.velocities[:, 0], sim.velocities[:, 1]
+    sign = np.sign(np.where(np.abs(w) > 0.05, w, 0.0))
+    turning = np.flatnonzero(sign)
+    flips = turning[1:][np.diff(sign[turning]) != 0]
+    per_s = round(1.0 / sim.plan.reference.dt)
+    worst = max((int(np.sum((flips >= k) & (flips < k + per_s))) for k in range(len(w))), default=0)
+    return int(np.sum(v < -0.05)), worst
+
+
 def replan_cost(repeats: int = 9) -> tuple[float, float, tuple[int, int]]:
     """Median wall time (ms) of the paper scenario's first plan and of a replan from halfway
     along its path with a disc on the path marked, and the grid's shape."""
@@ -74,6 +86,7 @@ def main() -> None:
             for spec in specs:
                 sim = simulate(p, make_controller(p, spec))
                 r = result(sim)
+                backwards, flips = calm(sim)
                 t_goal = r["time_to_goal_s"]
                 rows.append(
                     [
@@ -86,6 +99,8 @@ def main() -> None:
                         str(r["collisions"]),
                         f"{r['tracking_rmse_m']:.3f}",
                         f"{r['energy']:.1f}",
+                        str(backwards),
+                        str(flips),
                     ]
                 )
                 key = (mode, spec.label)
@@ -120,6 +135,8 @@ def main() -> None:
             "inflate (a distance transform), A*, shortcut, time-parameterise; the replan adds "
             "the lead-in for a robot under way.",
             "## Every run",
+            "*steps backwards*: control steps with v < -0.05 m/s; *w sign changes*: the most "
+            "changes of the sign of w (where |w| > 0.05 rad/s) within any one second.",
             markdown_table(
                 [
                     "scenario",
@@ -131,6 +148,8 @@ def main() -> None:
                     "collisions",
                     "RMSE m",
                     "energy",
+                    "steps backwards",
+                    "w sign changes in 1 s (max)",
                 ],
                 rows,
             ),

@@ -187,7 +187,12 @@ class Navigator:
             self._history.popleft()
         new = [ob for ob in self._memory if ob not in self._planned]
         stalled = self._stalled(s, t, progress)
-        blocked = bool(new) and self._crosses_path(new, progress)
+        # An obstacle clear of the path ahead stays clear of it as the robot moves on: each one
+        # is checked once per path.
+        unchecked = [ob for ob in new if ob not in self._clear_of_path]
+        blocked = bool(unchecked) and self._crosses_path(unchecked, progress)
+        if not blocked:
+            self._clear_of_path.update(unchecked)
         changed = set(self._memory) != self._planned  # seen, or seen to be gone
         wanted = stalled or blocked or (self.settings.replan == "always" and changed)
         if not wanted or t - self._last_replan < self.settings.replan_interval:
@@ -278,6 +283,7 @@ class Navigator:
             [np.interp(self._sample_s, self._cum, self._path[:, i]) for i in (0, 1)]
         )
         self._history: deque[tuple[float, float]] = deque()
+        self._clear_of_path: set[Obstacle] = set()
 
     def _progress(self, p: Array) -> float:
         """Arc length along the path in use of the point nearest to ``p``, metres."""
