@@ -11,23 +11,19 @@ planning, which only the controller sees.
 # Load, plan, track
 # -----------------
 # The scenario file ships with the package. ``plan`` rasterises and inflates the known obstacles,
-# runs A* and smooths the path into a time-stamped reference; ``make_tracker`` builds the LTV
-# tracker with the scenario's limits and ``[mpc]`` settings; ``simulate`` closes the loop on the
-# exact unicycle.
+# runs A* and smooths the path into a time-stamped reference; ``simulate`` builds the LTV tracker
+# with the scenario's limits and ``[mpc]`` settings and closes the loop on the exact unicycle.
+# One import is enough.
 import matplotlib.pyplot as plt
 
-from linmpc.metrics import result
-from linmpc.pipeline import make_tracker, plan
+import linmpc
 from linmpc.plots import draw_map
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
-scenario = load_scenario("paper")
-planned = plan(scenario)
-run = simulate(planned, make_tracker(planned))
-summary = result(run)
-print(f"reached: {summary['reached_goal']} in {summary['time_to_goal_s']:.1f} s")
-print(f"collisions: {summary['collisions']}, min clearance {summary['min_clearance_m']:.3f} m")
+scenario = linmpc.load_scenario("paper")
+planned = linmpc.plan(scenario)
+run = linmpc.simulate(planned)
+print(run.summary())
+summary = run.to_json()  # the result JSON object; run.to_json("result.json") also writes it
 print(f"energy {summary['energy']:.1f}, tracking RMSE {summary['tracking_rmse_m']:.3f} m")
 
 # %%

@@ -6,7 +6,20 @@ become half-planes tangent to them, and any QP solver can be chosen by name.
 
 ``import linmpc`` loads only numpy, scipy and the default solver (OSQP); the simulation, the
 scenario files, the plots and the nonlinear reference live in modules imported on demand.
+
+The common path needs this one import::
+
+    import linmpc
+
+    run = linmpc.simulate(linmpc.plan(linmpc.load_scenario("paper")))
+    print(run.summary())
+    run.to_json("result.json")
+
+``load_scenario``, ``plan`` and ``simulate`` are :func:`linmpc.scenario.load_scenario`,
+:func:`linmpc.pipeline.plan` and :func:`linmpc.sim.simulate`, loaded when first used.
 """
+
+from typing import Any
 
 from linmpc.config import MPCConfig
 from linmpc.controller import StepRecord
@@ -25,6 +38,27 @@ from linmpc.solvers import available_solvers, register
 from linmpc.tracker import LTVTracker
 
 __version__ = "0.1.0"
+
+_FRONT_DOOR = {
+    "load_scenario": "linmpc.scenario",
+    "plan": "linmpc.pipeline",
+    "simulate": "linmpc.sim",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """``linmpc.load_scenario``, ``linmpc.plan`` and ``linmpc.simulate``, imported on first use
+    so that ``import linmpc`` stays light."""
+    if name in _FRONT_DOOR:
+        import importlib
+
+        return getattr(importlib.import_module(_FRONT_DOOR[name]), name)
+    raise AttributeError(f"module 'linmpc' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_FRONT_DOOR])
+
 
 __all__ = [
     "Box",
@@ -47,7 +81,10 @@ __all__ = [
     "available_solvers",
     "euler_step",
     "exact_step",
+    "load_scenario",
     "make_model",
+    "plan",
     "register",
+    "simulate",
     "wrap_angle",
 ]

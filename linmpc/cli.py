@@ -177,39 +177,12 @@ def _bench(args: argparse.Namespace) -> None:
             print(f"(no plots: {exc})", file=sys.stderr)
 
 
-def format_summary(res: dict[str, Any]) -> str:
-    """A few human-readable lines about one result."""
-    reached = (
-        f"reached the goal in {res['time_to_goal_s']:.1f} s"
-        if res["reached_goal"]
-        else f"did NOT reach the goal ({res['termination']})"
-    )
-    if res["replans"]:
-        reached += f", {res['replans']} replan{'s' if res['replans'] > 1 else ''}"
-    clear = res["min_clearance_m"]
-    clear_text = "n/a" if clear is None else f"{clear:.3f} m"
-    lines = [
-        f"{res['scenario']}: {res['controller']}:{res['solver']} N={res['horizon']} {reached} "
-        f"({res['steps']} steps)",
-        f"  collisions {res['collisions']}, min clearance {clear_text}, "
-        f"limit violation {res['limit_violation']:.2g}",
-        f"  tracking RMSE {res['tracking_rmse_m']:.3f} m "
-        f"(max {res['max_tracking_error_m']:.3f} m), energy {res['energy']:.1f}, "
-        f"path {res['path_length_m']:.1f} m",
-        f"  step time median {res['step_time_ms']['median']:.3f} ms, p95 "
-        f"{res['step_time_ms']['p95']:.3f} ms, max {res['step_time_ms']['max']:.3f} ms; "
-        f"solver median {res['solve_time_ms']['median']:.3f} ms",
-        f"  status {res['status_counts']}",
-    ]
-    return "\n".join(lines)
-
-
 def _finish(
     sim: Any, res: dict[str, Any], out: str | None, json_path: str | None, plots: bool
 ) -> None:
-    from linmpc.metrics import write_json
+    from linmpc.metrics import summary, write_json
 
-    print(format_summary(res))
+    print(summary(res))
     if json_path:
         write_json(json_path, res)
     if out:

@@ -222,6 +222,40 @@ def result(
     }
 
 
+def summary(res: dict[str, Any]) -> str:
+    """A few human-readable lines about one result: outcome, safety, tracking, energy, step
+    and solver times, statuses.
+
+    Parameters
+    ----------
+    res : dict
+        A result JSON object (:func:`result`).
+    """
+    reached = (
+        f"reached the goal in {res['time_to_goal_s']:.1f} s"
+        if res["reached_goal"]
+        else f"did NOT reach the goal ({res['termination']})"
+    )
+    if res["replans"]:
+        reached += f", {res['replans']} replan{'s' if res['replans'] > 1 else ''}"
+    clear = res["min_clearance_m"]
+    clear_text = "n/a" if clear is None else f"{clear:.3f} m"
+    lines = [
+        f"{res['scenario']}: {res['controller']}:{res['solver']} N={res['horizon']} {reached} "
+        f"({res['steps']} steps)",
+        f"  collisions {res['collisions']}, min clearance {clear_text}, "
+        f"limit violation {res['limit_violation']:.2g}",
+        f"  tracking RMSE {res['tracking_rmse_m']:.3f} m "
+        f"(max {res['max_tracking_error_m']:.3f} m), energy {res['energy']:.1f}, "
+        f"path {res['path_length_m']:.1f} m",
+        f"  step time median {res['step_time_ms']['median']:.3f} ms, p95 "
+        f"{res['step_time_ms']['p95']:.3f} ms, max {res['step_time_ms']['max']:.3f} ms; "
+        f"solver median {res['solve_time_ms']['median']:.3f} ms",
+        f"  status {res['status_counts']}",
+    ]
+    return "\n".join(lines)
+
+
 def write_json(path: str | Path, data: Any) -> None:
     """Write ``data`` as JSON to ``path`` atomically: a temporary file, then a rename.
 

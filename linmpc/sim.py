@@ -4,6 +4,7 @@ surprises and sub-sampled collision checks."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -107,6 +108,33 @@ class SimResult:
     replans: int = 0
     references: list[tuple[float, Reference]] = field(default_factory=list, repr=False)
 
+    def result(self) -> dict[str, Any]:
+        """The run's result JSON object (see :doc:`/result-json`)."""
+        from linmpc.metrics import result
+
+        return result(self)
+
+    def summary(self) -> str:
+        """A few lines about the run: outcome, safety, tracking, energy, step times."""
+        from linmpc.metrics import summary
+
+        return summary(self.result())
+
+    def to_json(self, path: str | Path | None = None) -> dict[str, Any]:
+        """The result JSON object; with ``path``, also written there atomically.
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Where to write it.
+        """
+        res = self.result()
+        if path is not None:
+            from linmpc.metrics import write_json
+
+            write_json(path, res)
+        return res
+
 
 def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
     """Obstacles the controller sees at time ``t``: the known ones and the surprises so far.
@@ -123,7 +151,7 @@ def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
 
 def simulate(
     plan: Plan,
-    controller: Controller,
+    controller: Controller | None = None,
     *,
     substeps: int = defaults.COLLISION_SUBSTEPS,
     max_time: float | None = None,
@@ -136,8 +164,9 @@ def simulate(
     ----------
     plan : Plan
         The planned scenario.
-    controller : Controller
-        Called once per control step with the measured state and the visible obstacles.
+    controller : Controller, optional
+        Called once per control step with the measured state and the visible obstacles; by
+        default the scenario's LTV tracker (:func:`linmpc.pipeline.make_tracker`).
     substeps : int
         Plant samples per control step used for collision and clearance checks.
     max_time : float, optional
@@ -150,6 +179,10 @@ def simulate(
     The controller runs inside a :class:`~linmpc.navigator.Navigator` (unless it is one), which
     applies the scenario's ``[navigation]`` settings: sensing range and replanning.
     """
+    if controller is None:
+        from linmpc.pipeline import make_tracker
+
+        controller = make_tracker(plan)
     if not isinstance(controller, Navigator):
         controller = Navigator(plan, controller)
     if model is None:

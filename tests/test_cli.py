@@ -335,3 +335,18 @@ def test_animate_refuses_a_format_before_the_run(tmp_path, capsys):
     scen = write(tmp_path, GOOD)
     code, out, err = run_cli(["run", scen, "--animate", tmp_path / "a.avi"], capsys)
     assert code == 2 and out == "" and "a .gif or an .mp4" in err
+
+
+def test_the_front_door_needs_one_import(tmp_path):
+    import linmpc
+    from linmpc.metrics import RESULT_KEYS
+
+    run = linmpc.simulate(linmpc.plan(linmpc.load_scenario("uturn")))
+    text = run.summary()
+    assert text.startswith("uturn: ltv:osqp N=20 reached the goal")
+    data = run.to_json(tmp_path / "r.json")
+    assert set(RESULT_KEYS) <= set(data) and data["reached_goal"]
+    assert json.loads((tmp_path / "r.json").read_text())["steps"] == data["steps"]
+    assert {"load_scenario", "plan", "simulate"} <= set(dir(linmpc))
+    with pytest.raises(AttributeError, match="no attribute 'nosuch'"):
+        linmpc.nosuch  # noqa: B018

@@ -32,3 +32,10 @@ def test_solver_table_names_every_native_backend():
     text = README.read_text()
     for name in NATIVE_MODULES:
         assert f"| `{name}` |" in text
+
+
+def test_front_door_example_runs(capsys):
+    code = _python_blocks()[1]
+    assert "import linmpc" in code and len(code.strip().splitlines()) <= 6
+    exec(compile(code, "README.md", "exec"), {})
+    assert "uturn: ltv:osqp N=20 reached the goal" in capsys.readouterr().out
