@@ -61,10 +61,51 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
         if id(ob) not in drawn:
             ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35"))
     if surprises:
-        for s in plan.surprises:
-            ax.add_patch(plt.Polygon(s.outline(s.t0), closed=True, color="tab:blue", alpha=0.7))
+        for i, s in enumerate(plan.surprises):
+            label = "surprise" if i == 0 else None
+            ax.add_patch(
+                plt.Polygon(s.outline(s.t0), closed=True, color="tab:blue", alpha=0.7, label=label)
+            )
+            if s.velocity != (0.0, 0.0):
+                _draw_track(ax, s, plan.reference.duration)
     ax.plot(*sc.start[:2], "go", label="start")
     ax.plot(*sc.goal, "r*", markersize=12, label="goal")
+
+
+def _draw_track(ax: Any, disc: Any, until: float) -> None:
+    """A moving disc's track from when it appears, with its centre marked every 5 s."""
+    times = disc.t0 + np.arange(0.0, max(until - disc.t0, 0.0) + 1e-9, 5.0)
+    if len(times) < 2:
+        return
+    centres = np.array([disc.center_at(t) for t in times])
+    ax.plot(*centres.T, ":", color="tab:blue", lw=1)
+    ax.plot(*centres.T, ".", color="tab:blue", ms=4)
+    for (x, y), t in zip(centres, times, strict=True):
+        ax.annotate(
+            f"{t:.0f} s",
+            (x, y),
+            fontsize=6,
+            color="tab:blue",
+            xytext=(3, 3),
+            textcoords="offset points",
+        )
+
+
+def map_figure(plan: Plan, width: float = 6.0) -> tuple[Any, Any]:
+    """A figure and axes sized to the arena's aspect (no empty bands for a long arena).
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    width : float
+        Figure width in inches.
+    """
+    plt = _pyplot()
+    x0, y0, x1, y1 = plan.scenario.bounds
+    height = min(max(2.5, width * (y1 - y0) / (x1 - x0) + 0.6), 2.0 * width)
+    fig, ax = plt.subplots(figsize=(width, height))
+    return fig, ax
 
 
 def save_plan(plan: Plan, out_dir: str | Path) -> Path:
@@ -81,7 +122,7 @@ def save_plan(plan: Plan, out_dir: str | Path) -> Path:
     plt = _pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = map_figure(plan)
     draw_map(ax, plan, surprises=False)
     ax.plot(*plan.grid.centers(plan.grid_path.cells).T, color="0.6", lw=1, label="A* cells")
     ax.plot(*plan.path.T, "k--", lw=1.5, label="planned path")
@@ -122,7 +163,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
 
     written.append(save_plan(plan, out))
 
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = map_figure(plan)
     draw_map(ax, plan)
     ax.plot(*plan.path.T, "k--", lw=1, label="planned path")
     for t0, replanned in sim.references[1:]:
@@ -190,7 +231,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     first = next(iter(sims.values()))
     written = []
 
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = map_figure(first.plan)
     draw_map(ax, first.plan)
     ax.plot(*first.plan.path.T, "k--", lw=1, label="planned path")
     for label, sim in sims.items():
