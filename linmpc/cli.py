@@ -41,6 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     from linmpc import __version__
 
     p.add_argument("--version", action="version", version=f"linmpc {__version__}")
+    p.add_argument("--debug", action="store_true", help="print the traceback of an internal error")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="the paper's scenario, end to end")
@@ -345,6 +346,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("linmpc: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:
+        if args.debug or os.environ.get("LINMPC_DEBUG", "") not in ("", "0"):
+            import traceback
+
+            traceback.print_exc()
         print(f"linmpc: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_INTERNAL
     return EXIT_OK

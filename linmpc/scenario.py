@@ -221,9 +221,17 @@ class _Reader:
             raise self.error(f"{where} must be a table, got {table!r}")
         unknown = sorted(set(table) - allowed)
         if unknown:
+            import difflib
+
+            guesses = [difflib.get_close_matches(str(k), allowed, n=1) for k in unknown]
+            hint = "".join(
+                f"did you mean {self._name(g[0])!r} for {self._name(k)!r}? "
+                for k, g in zip(unknown, guesses, strict=True)
+                if g
+            )
             raise self.error(
                 f"unknown key{'s' if len(unknown) > 1 else ''} "
-                f"{', '.join(self._name(k) for k in unknown)}; "
+                f"{', '.join(self._name(k) for k in unknown)}; {hint}"
                 f"allowed: {', '.join(sorted(allowed))}"
             )
 

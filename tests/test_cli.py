@@ -350,3 +350,32 @@ def test_the_front_door_needs_one_import(tmp_path):
     assert {"load_scenario", "plan", "simulate"} <= set(dir(linmpc))
     with pytest.raises(AttributeError, match="no attribute 'nosuch'"):
         linmpc.nosuch  # noqa: B018
+
+
+def test_names_match_whatever_their_case_and_typos_get_a_suggestion(tmp_path, capsys):
+    from linmpc.errors import SolverNotFound
+    from linmpc.solvers import resolve
+
+    assert resolve("OSQP") == resolve("osqp")
+    with pytest.raises(SolverNotFound, match="did you mean 'osqp'"):
+        resolve("osq")
+    typo = GOOD.replace("[sim]", "[robot]\nradious = 0.3\n[sim]")
+    code, _, err = run_cli(["run", write(tmp_path, typo), "--no-plots"], capsys)
+    assert code == 2 and "did you mean 'robot.radius' for 'robot.radious'" in err
+
+
+def test_debug_prints_the_traceback_of_an_internal_error(tmp_path, capsys, monkeypatch):
+    import linmpc.cli as cli
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(cli, "run_scenario", broken)
+    scen = write(tmp_path, GOOD)
+    code, _, err = run_cli(["run", scen, "--no-plots"], capsys)
+    assert code == 1 and err.strip() == "linmpc: internal error: RuntimeError: boom"
+    code, _, err = run_cli(["--debug", "run", scen, "--no-plots"], capsys)
+    assert code == 1 and "Traceback" in err and "boom" in err
+    monkeypatch.setenv("LINMPC_DEBUG", "1")
+    code, _, err = run_cli(["run", scen, "--no-plots"], capsys)
+    assert "Traceback" in err

@@ -171,13 +171,23 @@ def resolve(name: str) -> tuple[BackendFactory, dict[str, Any]]:
     qp_name = QPSOLVERS_ALIASES.get(name, name)
     if qp_name in generic.qpsolvers_names():
         return generic.factory, {"solver": qp_name}
+    if name != name.lower():  # solver names match whatever their case
+        try:
+            return resolve(name.lower())
+        except SolverNotFound:
+            pass
     raise _not_found(name)
 
 
 def _not_found(name: str) -> SolverNotFound:
+    import difflib
+
+    known = [*available_solvers(), *EXTRAS]
+    close = difflib.get_close_matches(name.lower(), known, n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
     return SolverNotFound(
-        f"unknown or uninstalled solver {name!r}; available: {', '.join(available_solvers())}; "
-        f"to get it: {install_hint(name)}"
+        f"unknown or uninstalled solver {name!r}; {hint}available: "
+        f"{', '.join(available_solvers())}; to get it: {install_hint(name)}"
     )
 
 
