@@ -145,6 +145,19 @@ def _bench(args: argparse.Namespace) -> None:
     from linmpc.metrics import write_json
 
     specs = parse_controllers(args.controllers or DEFAULT_CONTROLLERS)
+    if args.controllers is None:  # the default list: what is installed here
+        import importlib.util
+
+        missing = [
+            s for s in specs if s.kind == "nmpc" and importlib.util.find_spec("casadi") is None
+        ]
+        if missing:
+            print(
+                f"(left out {', '.join(s.label for s in missing)}: CasADi is not installed; "
+                "pip install '.[nonlinear]')",
+                file=sys.stderr,
+            )
+            specs = [s for s in specs if s not in missing]
     check_unique(specs)
     if args.resume and not args.json:
         raise ConfigError("--resume needs --json FILE: the results to resume from")

@@ -379,3 +379,15 @@ def test_debug_prints_the_traceback_of_an_internal_error(tmp_path, capsys, monke
     monkeypatch.setenv("LINMPC_DEBUG", "1")
     code, _, err = run_cli(["run", scen, "--no-plots"], capsys)
     assert "Traceback" in err
+
+
+def test_bench_by_default_leaves_out_what_is_not_installed(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "casadi" else real(name, *a)
+    )
+    code, out, err = run_cli(["bench", write(tmp_path, GOOD), "--no-plots"], capsys)
+    assert code == 0 and "left out nmpc:ipopt: CasADi is not installed" in err
+    assert "| tiny | ltv:osqp |" in out and "nmpc" not in out.split("\n", 2)[-1]
