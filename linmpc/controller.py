@@ -98,12 +98,9 @@ class RecedingHorizon:
     """
 
     def __init__(self, reference: Reference, config: MPCConfig) -> None:
-        if not isinstance(reference, Reference):
-            raise ConfigError(f"reference must be a linmpc.Reference, got {type(reference)!r}")
-        if config.dt is None:  # the step is held by the reference
+        if config.dt is None and isinstance(reference, Reference):  # the reference holds it
             config = replace(config, dt=reference.dt)
-        assert config.dt is not None
-        self._N, self._dt = config.horizon, config.dt
+        self._N, self._dt = config.horizon, float(config.dt or 0.0)
         self.reference = self._checked(reference)
         self.config = config
         self.model = config.model

@@ -22,7 +22,7 @@ from linmpc import defaults
 from linmpc.config import NavigationSettings
 from linmpc.errors import ConfigError, PlanningError
 from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Polygon
-from linmpc.pipeline import Plan
+from linmpc.pipeline import Plan, resample
 from linmpc.pipeline import plan as make_plan
 from linmpc.reference import Reference
 
@@ -277,11 +277,7 @@ class Navigator:
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
         self._path = np.asarray(path, dtype=float)
         self._cum = np.concatenate([[0.0], np.cumsum(seg)])
-        n = max(2, math.ceil(self._cum[-1] / _PATH_SAMPLE) + 1)
-        self._sample_s = np.linspace(0.0, self._cum[-1], n)
-        self._samples = np.column_stack(
-            [np.interp(self._sample_s, self._cum, self._path[:, i]) for i in (0, 1)]
-        )
+        self._sample_s, self._samples = resample(self._path, _PATH_SAMPLE)
         self._history: deque[tuple[float, float]] = deque()
         self._clear_of_path: set[Obstacle] = set()
 

@@ -71,10 +71,7 @@ class Plan:
         known = ObstacleSet(self.known)
         if len(known) == 0:
             return math.inf
-        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
-        s = np.linspace(0.0, cum[-1], max(2, math.ceil(cum[-1] / 0.05) + 1))
-        pts = np.column_stack([np.interp(s, cum, self.path[:, i]) for i in (0, 1)])
+        pts = resample(self.path, 0.05)[1]
         clear = known.clearance(pts, np.zeros(len(pts)))
         return float(clear.min()) - self.scenario.radius
 
@@ -283,6 +280,23 @@ def _place(scenario: Scenario, path: Array, i: int) -> Circle:
     else:
         x, y = point_along(path, s.on_path)
     return Circle(x, y, s.radius, s.velocity, s.appear_at)
+
+
+def resample(path: Array, spacing: float) -> tuple[Array, Array]:
+    """A polyline sampled every ``spacing`` metres or a little less, both ends included: the
+    arc lengths (n,) and the points (n, 2), metres.
+
+    Parameters
+    ----------
+    path : array (k, 2)
+        Polyline in metres.
+    spacing : float
+        Largest distance between samples, metres.
+    """
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, cum[-1], max(2, math.ceil(cum[-1] / spacing) + 1))
+    return s, np.column_stack([np.interp(s, cum, path[:, i]) for i in (0, 1)])
 
 
 def point_along(path: Array, fraction: float) -> tuple[float, float]:

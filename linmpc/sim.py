@@ -254,19 +254,13 @@ def simulate(
         min_known,
         model,
         np.asarray(model.velocities(state_arr[1:], control_arr), dtype=float).reshape(-1, 2),
-        *_describe(controller),
+        controller.kind,
+        controller.solver_name,
+        int(getattr(controller.config, "horizon", 0)),
         termination,
         int(controller.replans),
         list(controller.references),
     )
-
-
-def _describe(controller: Any) -> tuple[str, str, int]:
-    """The controller's kind, solver name and horizon, as far as it tells them."""
-    config = getattr(controller, "config", None)
-    kind = getattr(controller, "kind", None) or type(controller).__name__
-    solver = getattr(controller, "solver_name", None) or getattr(config, "solver", "")
-    return str(kind), str(solver), int(getattr(config, "horizon", 0))
 
 
 _CHUNK_PAIRS = 250_000  # sample-obstacle pairs per block of the collision check (~40 MB)
