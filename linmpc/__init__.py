@@ -29,6 +29,7 @@ from linmpc.errors import (
     MissingDependency,
     PlanningError,
     ScenarioError,
+    ScenarioWarning,
     SolverNotFound,
 )
 from linmpc.models import DiffDrive, Model, Unicycle, euler_step, exact_step, make_model, wrap_angle
@@ -74,6 +75,7 @@ __all__ = [
     "PlanningError",
     "Reference",
     "ScenarioError",
+    "ScenarioWarning",
     "SolverNotFound",
     "StepRecord",
     "Unicycle",

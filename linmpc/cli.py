@@ -8,13 +8,14 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from linmpc import defaults
 from linmpc.bench import DEFAULT_CONTROLLERS
-from linmpc.errors import ConfigError, LinmpcError
+from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning
 from linmpc.scenario import scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
@@ -321,6 +322,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help, or a usage error already printed by argparse
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
+        return _dispatch(args)
+
+
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
+    """linmpc's own warnings as the CLI's one-line notes; others as Python prints them."""
+    out = sys.stderr if file is None else file
+    if issubclass(category, ScenarioWarning):
+        print(f"linmpc: warning: {message}", file=out)
+    else:
+        out.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     try:
         if args.command != "sweep":  # a sweep's --out is a file
             _check_writable(getattr(args, "out", None), "--out", directory=True)

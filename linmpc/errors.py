@@ -25,3 +25,7 @@ class SolverNotFound(LinmpcError, LookupError):
 
 class MissingDependency(LinmpcError, ImportError):
     """An optional extra is needed for this feature. The message names the extra to install."""
+
+
+class ScenarioWarning(UserWarning):
+    """A scenario is valid but likely not what its author meant (say, a map without a robot)."""

@@ -16,7 +16,7 @@ from linmpc.config import MPCConfig, split_mpc_table
 from linmpc.errors import PlanningError, ScenarioError
 from linmpc.obstacles import Circle, Obstacle
 from linmpc.reference import Reference
-from linmpc.scenario import Scenario
+from linmpc.scenario import Scenario, blocked_point
 from linmpc.tracker import LTVTracker
 
 Array = NDArray[np.float64]
@@ -123,7 +123,8 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     shapes: tuple[Obstacle, ...] = (*scenario.obstacles, *scenario.rectangles, *scenario.polygons)
     for ob in shapes:
         occupied |= ob.cells(empty)
-    grid = planners.OccupancyGrid(occupied, empty.resolution, empty.origin)
+    unknown = None if scenario.map_grid is None else scenario.map_grid.unknown
+    grid = planners.OccupancyGrid(occupied, empty.resolution, empty.origin, unknown)
     inflated = grid.inflate(inflation_radius(scenario), border=True)
     reach = 2.0 * inflation_radius(scenario)
     ends = []
@@ -137,7 +138,7 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
         if free is None:
             raise PlanningError(
                 f"{scenario.source}: {label} ({x:g}, {y:g}) has no free planner cell within "
-                f"{reach:.2f} m (it is boxed in by obstacles)"
+                f"{reach:.2f} m: it " + blocked_point(grid, inflated, x, y, scenario.radius)
             )
         ends.append(free)
     costs = None
@@ -150,7 +151,8 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     except planners.NoPathError:
         raise PlanningError(
             f"{scenario.source}: goal ({scenario.goal[0]:g}, {scenario.goal[1]:g}) is unreachable "
-            f"from start ({scenario.start[0]:g}, {scenario.start[1]:g})"
+            f"from start ({scenario.start[0]:g}, {scenario.start[1]:g}): "
+            + _why_unreachable(scenario, grid, ends[0], ends[1])
         ) from None
     cells = grid_path.cells
     if scenario.planner.path == "shortcut":
@@ -257,6 +259,31 @@ def _lead_in(
             return path, None
     led = np.vstack([path[:1], stub, rest])
     return led, reference_for(scenario, led, start_heading=heading, start_speed=speed)
+
+
+def _why_unreachable(
+    scenario: Scenario, grid: planners.OccupancyGrid, start: tuple[int, int], goal: tuple[int, int]
+) -> str:
+    """What stops the robot: a gap narrower than it needs, or a goal enclosed (by unknown cells,
+    perhaps, that ``arena.unknown`` could open)."""
+    gap = planners.narrowest_gap(grid, start, goal)
+    if gap is None:
+        unknown = grid.unknown
+        if unknown is not None and (unknown & grid.occupied).any():
+            known = planners.OccupancyGrid(grid.occupied & ~unknown, grid.resolution, grid.origin)
+            if planners.narrowest_gap(known, start, goal) is not None:
+                return (
+                    "the goal is enclosed by occupied and unknown cells; a way through the "
+                    'unknown cells exists (arena.unknown = "free" would open it)'
+                )
+        return "the goal is enclosed: no free cells join it to the start, even for a point robot"
+    need = 2.0 * inflation_radius(scenario)
+    x, y = grid.centers([gap.cell])[0]
+    return (
+        f"the widest way to it passes a gap about {gap.width:.2f} m wide at ({x:.2f}, {y:.2f}), "
+        f"narrower than the {need:.2f} m the robot needs (twice its {scenario.radius:g} m "
+        "radius plus half a planner cell)"
+    )
 
 
 def _search(

@@ -6,10 +6,12 @@ This package knows grids, not controllers: it imports only numpy and scipy.
 from planners.anyangle import line_of_sight, shortcut, theta_star
 from planners.astar import ENGINES, HEURISTICS, GridPath, NoPathError, astar, path_length
 from planners.costmap import inflation_costs
+from planners.gaps import Gap, narrowest_gap
 from planners.generate import write_scen
 from planners.grid import OccupancyGrid
 from planners.maps import (
     MapError,
+    RosMap,
     ScenEntry,
     read_movingai,
     read_ros_yaml,
@@ -20,15 +22,18 @@ from planners.maps import (
 
 __all__ = [
     "ENGINES",
+    "Gap",
     "HEURISTICS",
     "GridPath",
     "MapError",
     "NoPathError",
     "OccupancyGrid",
+    "RosMap",
     "ScenEntry",
     "astar",
     "inflation_costs",
     "line_of_sight",
+    "narrowest_gap",
     "path_length",
     "read_movingai",
     "read_ros_yaml",

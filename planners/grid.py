@@ -46,11 +46,16 @@ class OccupancyGrid:
         Cell size in metres per cell.
     origin : tuple of float
         World (x, y) in metres of the outer corner of cell (0, 0).
+    unknown : ndarray of bool, shape (rows, cols), or None
+        ``True`` where a map does not know the cell (map_saver's unknown grey); None when every
+        cell is known. Whether such a cell is blocked is ``occupied``'s business: this mask is
+        kept for messages and figures.
     """
 
     occupied: NDArray[np.bool_]
     resolution: float
     origin: tuple[float, float] = field(default=(0.0, 0.0))
+    unknown: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         occ = np.asarray(self.occupied)
@@ -66,6 +71,12 @@ class OccupancyGrid:
         occ = np.ascontiguousarray(occ, dtype=bool)
         occ.setflags(write=False)
         object.__setattr__(self, "occupied", occ)
+        if self.unknown is not None:
+            unknown = np.ascontiguousarray(self.unknown, dtype=bool)
+            if unknown.shape != occ.shape:
+                raise ValueError(f"unknown has shape {unknown.shape}, occupied {occ.shape}")
+            unknown.setflags(write=False)
+            object.__setattr__(self, "unknown", unknown)
         object.__setattr__(self, "resolution", res)
         object.__setattr__(self, "origin", (ox, oy))
 
@@ -236,10 +247,12 @@ class OccupancyGrid:
         ``occupied_thresh``, ``free_thresh`` and the trinary, scale and raw modes follow
         map_server. Cells between the thresholds are blocked unless ``unknown_blocked=False``;
         ``unknown`` decides map_saver's unknown cells (see :func:`planners.maps.read_ros_yaml`).
-        Raises :class:`planners.maps.MapError` for a malformed file.
+        A non-zero origin yaw turns the image into the world frame (see
+        :func:`planners.maps.read_ros_yaml`). The grid's ``unknown`` holds the cells the map
+        does not know. Raises :class:`planners.maps.MapError` for a malformed file.
         """
-        occ, res, origin = read_ros_yaml(path, unknown_blocked=unknown_blocked, unknown=unknown)
-        return cls(occ, res, origin)
+        m = read_ros_yaml(path, unknown_blocked=unknown_blocked, unknown=unknown)
+        return cls(m.occupied, m.resolution, m.origin, m.unknown)
 
     def inflate(self, radius: float, *, border: bool = False) -> OccupancyGrid:
         """Block every cell whose centre lies within ``radius`` metres of a blocked cell's centre.
@@ -262,7 +275,7 @@ class OccupancyGrid:
         if r < 0:
             raise ValueError(f"inflation radius must be >= 0 m, got {radius!r}")
         if r == 0 or not (border or self.occupied.any()):
-            return OccupancyGrid(self.occupied.copy(), self.resolution, self.origin)
+            return OccupancyGrid(self.occupied.copy(), self.resolution, self.origin, self.unknown)
         free = np.pad(~self.occupied, 1, constant_values=False) if border else ~self.occupied
         dist = ndimage.distance_transform_edt(free, sampling=self.resolution)
         if border:
@@ -277,7 +290,9 @@ class OccupancyGrid:
                 + 0.5
             )
             dist = np.minimum(dist, edge * self.resolution)
-        return OccupancyGrid(np.asarray(dist <= r + 1e-12), self.resolution, self.origin)
+        return OccupancyGrid(
+            np.asarray(dist <= r + 1e-12), self.resolution, self.origin, self.unknown
+        )
 
     def boxes(self) -> NDArray[np.float64]:
         """The blocked cells merged into axis-aligned boxes, as rows of (x0, y0, x1, y1) in metres.

@@ -151,9 +151,33 @@ UNKNOWN_GREY = 205
 """The grey map_saver writes for an unknown cell (trinary and scale images)."""
 
 
+@dataclass(frozen=True, eq=False)
+class RosMap:
+    """A map_server map in the world frame, as :func:`read_ros_yaml` returns it.
+
+    Attributes
+    ----------
+    occupied : ndarray of bool (rows, cols)
+        True where blocked. Row 0 is the bottom row, so row index grows with y.
+    unknown : ndarray of bool (rows, cols)
+        True where the map does not know the cell: map_saver's unknown grey, a value between the
+        thresholds, or (with an origin yaw) a cell outside the rotated image. Whether such a
+        cell is blocked is ``occupied``'s business; this mask is for messages and figures.
+    resolution : float
+        Metres per cell.
+    origin : (x, y)
+        World position in metres of the outer corner of cell (0, 0).
+    """
+
+    occupied: NDArray[np.bool_]
+    unknown: NDArray[np.bool_]
+    resolution: float
+    origin: tuple[float, float]
+
+
 def read_ros_yaml(
     path: str | Path, *, unknown_blocked: bool = True, unknown: str = "threshold"
-) -> tuple[NDArray[np.bool_], float, tuple[float, float]]:
+) -> RosMap:
     """Read a ROS map_server map: the YAML and the image it names.
 
     Parameters
@@ -170,12 +194,11 @@ def read_ros_yaml(
 
     Returns
     -------
-    occupied : ndarray of bool (rows, cols)
-        Row 0 is the image's bottom row, so row index grows with y.
-    resolution : float
-        Metres per cell.
-    origin : (x, y)
-        World position of the lower-left pixel's outer corner, metres.
+    RosMap
+        The blocked and unknown cells, the resolution and the origin. A non-zero origin yaw
+        turns the image about its lower-left corner, as map_server does; the grid returned is
+        the world-aligned grid, at the map's resolution, that holds the turned image (nearest
+        pixel per cell). Its cells outside the image are blocked and unknown.
     """
     p = Path(path)
     if unknown not in UNKNOWN:
@@ -196,8 +219,7 @@ def read_ros_yaml(
     if not isinstance(origin, list | tuple) or len(origin) not in (2, 3):
         raise MapError(f"{p}: origin must be [x, y, yaw], got {origin!r}")
     ox, oy = (_number(p, "origin", v) for v in origin[:2])
-    if len(origin) == 3 and abs(_number(p, "origin", origin[2])) > 1e-9:
-        raise MapError(f"{p}: origin yaw {origin[2]!r} is not supported (only 0)")
+    yaw = _number(p, "origin", origin[2]) if len(origin) == 3 else 0.0
     occ_t = _field(p, meta, "occupied_thresh", default=0.65)
     free_t = _field(p, meta, "free_thresh", default=0.196)
     negate = meta.get("negate", 0)
@@ -232,7 +254,45 @@ def read_ros_yaml(
     blocked = occupied | (between if unknown_blocked else False)
     if unknown != "threshold":
         blocked = np.where(marked, unknown == "blocked", blocked)
-    return np.ascontiguousarray(blocked), res, (ox, oy)
+    unseen = (between | marked) & ~occupied
+    if abs(math.remainder(yaw, 2.0 * math.pi)) > 1e-12:
+        return _turned(p, blocked, unseen, res, (ox, oy), yaw)
+    return RosMap(np.ascontiguousarray(blocked), np.ascontiguousarray(unseen), res, (ox, oy))
+
+
+def _turned(
+    path: Path,
+    blocked: NDArray[np.bool_],
+    unseen: NDArray[np.bool_],
+    res: float,
+    origin: tuple[float, float],
+    yaw: float,
+) -> RosMap:
+    """The map whose image is turned by ``yaw`` about ``origin``, resampled onto the
+    world-aligned grid that holds it: each cell takes the pixel under its centre."""
+    from scipy import ndimage
+
+    rows, cols = blocked.shape
+    c, s = math.cos(yaw), math.sin(yaw)
+    turn = np.array([[c, -s], [s, c]])
+    corners = np.array([[0, 0], [cols, 0], [0, rows], [cols, rows]], dtype=float) * res @ turn.T
+    lo = corners.min(axis=0) + origin
+    # The world grid's extent, snapped so a quarter turn maps cells onto pixels exactly.
+    size = np.ceil((corners.max(axis=0) - corners.min(axis=0)) / res - 1e-9).astype(int)
+    if int(size[0]) * int(size[1]) > MAX_CELLS:
+        raise MapError(f"{path}: the map turned by its origin yaw needs {size[0]} x {size[1]} cells")
+    jj, ii = np.meshgrid(np.arange(size[0]), np.arange(size[1]))
+    world = np.stack([lo[0] + (jj + 0.5) * res, lo[1] + (ii + 0.5) * res], axis=-1) - origin
+    local = world @ turn / res - 0.5  # the image's (col, row), row 0 at the bottom
+    where = [np.rint(local[..., 1]), np.rint(local[..., 0])]
+    codes = blocked.astype(np.uint8) + 2 * unseen.astype(np.uint8)
+    picked = ndimage.map_coordinates(codes, where, order=0, mode="constant", cval=3)
+    return RosMap(
+        np.ascontiguousarray(picked % 2 == 1),
+        np.ascontiguousarray(picked >= 2),
+        res,
+        (float(lo[0]), float(lo[1])),
+    )
 
 
 def _grey(im: Any) -> NDArray[np.float64]:

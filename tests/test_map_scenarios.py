@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc.errors import ScenarioError
+from linmpc.errors import PlanningError, ScenarioError, ScenarioWarning
 from linmpc.obstacles import ObstacleSet
 from linmpc.pipeline import plan
 from linmpc.scenario import load_scenario
@@ -88,7 +88,12 @@ def test_map_scenario_runs_without_collision(tmp_path):
     [
         (ROBOT + ENDS, 'map = "maps/room.yaml"\nwidth = 5.0', "arena.width cannot be given"),
         (ROBOT + ENDS, 'map = "maps/none.yaml"', "arena.map 'maps/none.yaml'"),
-        (ROBOT + ENDS.replace("x = 2.3", "x = 0.0"), 'map = "maps/room.yaml"', "blocked cell"),
+        (
+            ROBOT + ENDS.replace("x = 2.3", "x = 0.0"),
+            'map = "maps/room.yaml"',
+            r"goal \(0, 1.6\) is on an occupied cell; the nearest point where the robot's 0.2 m "
+            r"disc fits is 0.45 m away, at \(0.45, 1.65\)",
+        ),
         (ROBOT + ENDS.replace("x = -2.3", "x = -4.0"), 'map = "maps/room.yaml"', "outside"),
         (ROBOT + ENDS, "map = 3", "arena.map"),
     ],
@@ -111,3 +116,83 @@ def test_arena_unknown_is_read_and_checked(tmp_path):
         )
     with pytest.raises(ScenarioError, match=r"arena\.unknown applies to a map"):
         load_scenario(write_scenario(tmp_path, ROBOT + ENDS, 'width = 6.0\nunknown = "free"'))
+
+
+def _grey_map(tmp_path, pixels, name="grey"):
+    """A map_saver-style trinary map from 0 / 205 / 254 greys (top image row first), 0.1 m."""
+    from PIL import Image
+
+    maps = tmp_path / "maps"
+    maps.mkdir(exist_ok=True)
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(maps / f"{name}.pgm")
+    (maps / f"{name}.yaml").write_text(
+        f"image: {name}.pgm\nresolution: 0.1\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    return f'map = "maps/{name}.yaml"'
+
+
+def test_a_start_on_an_unknown_cell_says_so_and_where_the_robot_fits(tmp_path):
+    pixels = np.full((40, 60), 254)
+    pixels[:, :20] = 205  # the left third unmapped
+    text = _grey_map(tmp_path, pixels)
+    body = ROBOT + "[start]\nx = 1.0\ny = 2.0\n[goal]\nx = 5.0\ny = 2.0\n"
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(write_scenario(tmp_path, body, text))
+    msg = str(err.value)
+    assert "start (1, 2) is on an unknown cell of arena.map" in msg
+    # The disc fits where a cell centre is more than 0.2 m plus half a cell diagonal from the
+    # last unknown cell's centre (1.95): the first is 2.25.
+    assert "fits is 1.25 m away, at (2.25, " in msg
+    # Read as free, the same cell is fine.
+    assert load_scenario(write_scenario(tmp_path, body, text + '\nunknown = "free"')).map_grid
+
+
+def test_unreachable_names_the_gap_the_robot_is_too_wide_for(tmp_path):
+    pixels = np.full((60, 60), 254)
+    pixels[:, 28:32] = 0
+    pixels[20:26, 28:32] = 254  # a 0.6 m door in a wall across the room
+    text = _grey_map(tmp_path, pixels)
+    ends = "[start]\nx = 1.5\ny = 3.0\n[goal]\nx = 4.5\ny = 3.0\n"
+    body = "[robot]\nradius = 0.35\n" + ends
+    with pytest.raises(PlanningError) as err:
+        plan(load_scenario(write_scenario(tmp_path, body, text)))
+    msg = str(err.value)
+    assert "passes a gap about 0.50 m wide at (" in msg  # 6 cells: even, so one cell less
+    x, y = (float(v) for v in msg.split("wide at (")[1].split(")")[0].split(", "))
+    assert 2.8 <= x <= 3.2 and 3.4 <= y <= 4.0  # in the door (image rows 20-25)
+    assert "narrower than the 0.84 m the robot needs" in msg
+    assert plan(load_scenario(write_scenario(tmp_path, "[robot]\nradius = 0.2\n" + ends, text)))
+
+
+def test_unreachable_says_when_the_goal_is_enclosed_and_when_unknown_cells_enclose_it(tmp_path):
+    pixels = np.full((60, 60), 254)
+    pixels[:, 28:32] = 0
+    ends = "[start]\nx = 1.5\ny = 3.0\n[goal]\nx = 4.5\ny = 3.0\n"
+    body = "[robot]\nradius = 0.2\n" + ends
+    with pytest.raises(PlanningError, match="the goal is enclosed: no free cells join it"):
+        plan(load_scenario(write_scenario(tmp_path, body, _grey_map(tmp_path, pixels))))
+    pixels[20:30, 28:32] = 205  # an unmapped stretch of the wall
+    text = _grey_map(tmp_path, pixels, "patchy")
+    with pytest.raises(PlanningError, match='arena.unknown = "free" would open it'):
+        plan(load_scenario(write_scenario(tmp_path, body, text)))
+
+
+def test_a_map_without_a_robot_warns_with_the_radius_it_assumes(tmp_path):
+    with pytest.warns(ScenarioWarning, match=r"without \[robot\] radius: the paper's 0.5 m robot"):
+        load_scenario(write_scenario(tmp_path, ENDS.replace("y = 1.6", "y = 2.6")))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_scenario(write_scenario(tmp_path, ROBOT + ENDS))
+
+
+def test_the_cli_prints_the_warning_on_one_line(tmp_path, capsys):
+    from linmpc.cli import main
+
+    path = write_scenario(tmp_path, ENDS.replace("y = 1.6", "y = 2.6"))
+    assert main(["plan", str(path), "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("linmpc: warning: ")
+    assert "0.5 m robot is assumed" in err[0]

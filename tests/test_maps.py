@@ -96,7 +96,7 @@ def test_ros_map_raw_mode(tmp_path):
     [
         ({"resolution": -1}, "resolution must be > 0"),
         ({"origin": '"[0, 0]"'}, "origin must be"),
-        ({"origin": [0.0, 0.0, 0.5]}, "yaw"),
+        ({"origin": [0.0, 0.0, "a"]}, "origin must be a finite number"),
         ({"mode": "fancy"}, "mode must be"),
         ({"image": "missing.pgm"}, "cannot read the map image"),
         ({"negate": 2}, "negate"),
@@ -163,3 +163,66 @@ def test_a_16_bit_map_is_scaled_not_clipped(tmp_path):
     (tmp_path / "m.pgm").unlink()
     b = OccupancyGrid.from_ros_yaml(_map_files(tmp_path, sixteen, mode="I;16")).occupied
     np.testing.assert_array_equal(a, b)
+
+
+def _pgm(tmp_path, pixels, yaw, res=1.0):
+    from PIL import Image
+
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(tmp_path / "m.pgm")
+    (tmp_path / "m.yaml").write_text(
+        f"image: m.pgm\nresolution: {res}\norigin: [10.0, 20.0, {yaw!r}]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    return tmp_path / "m.yaml"
+
+
+def test_unknown_cells_are_kept_in_a_mask(tmp_path):
+    pytest.importorskip("PIL")
+    pytest.importorskip("yaml")
+    pixels = np.array([[254, 205, 0, 150]], dtype=np.uint8)
+    for u in UNKNOWN:
+        grid = OccupancyGrid.from_ros_yaml(_map_files(tmp_path, pixels, free_thresh=0.196), unknown=u)
+        # 205 is unknown however it is read; 150 lies between the thresholds; 0 is occupied.
+        assert grid.unknown[0].tolist() == [False, True, False, True]
+        assert grid.inflate(0.5).unknown is grid.unknown
+
+
+@pytest.mark.parametrize("quarters", [1, 2, 3, -1])
+def test_origin_yaw_quarter_turns_rotate_the_image_exactly(tmp_path, quarters):
+    pytest.importorskip("PIL")
+    pytest.importorskip("yaml")
+    rng = np.random.default_rng(quarters + 4)
+    pixels = rng.choice([0, 205, 254], size=(4, 7))
+    grid = OccupancyGrid.from_ros_yaml(_pgm(tmp_path, pixels, quarters * np.pi / 2))
+    straight = OccupancyGrid.from_ros_yaml(_pgm(tmp_path, pixels, 0.0))
+    # A counter-clockwise turn by k quarters is np.rot90 by -k of the bottom-up array (its
+    # rows run up the page, so the array's own rotation sense is the world's mirrored).
+    np.testing.assert_array_equal(grid.occupied, np.rot90(straight.occupied, -quarters))
+    np.testing.assert_array_equal(grid.unknown, np.rot90(straight.unknown, -quarters))
+    corners = np.array([[0, 0], [7, 0], [0, 4], [7, 4]], dtype=float)
+    c, s = np.cos(quarters * np.pi / 2), np.sin(quarters * np.pi / 2)
+    turned = corners @ np.array([[c, s], [-s, c]]) + [10.0, 20.0]
+    np.testing.assert_allclose(grid.origin, turned.min(axis=0), atol=1e-9)
+
+
+def test_origin_yaw_places_each_pixel_where_map_server_puts_it(tmp_path):
+    pytest.importorskip("PIL")
+    pytest.importorskip("yaml")
+    yaw, res = 0.6, 0.5
+    rng = np.random.default_rng(7)
+    pixels = np.where(rng.random((30, 40)) < 0.3, 0, 254)
+    grid = OccupancyGrid.from_ros_yaml(_pgm(tmp_path, pixels, yaw, res))
+    # Each pixel's centre, put in the world by map_server's transform, lands in a grid cell of
+    # the same class (well inside the image, where the nearest pixel is the pixel itself).
+    rows, cols = pixels.shape
+    r, c = np.meshgrid(np.arange(2, rows - 2), np.arange(2, cols - 2), indexing="ij")
+    local = np.stack([(c + 0.5) * res, (rows - r - 0.5) * res], axis=-1)
+    world = local @ np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])
+    world += [10.0, 20.0]
+    hits = [grid.cell_of(x, y) for x, y in world.reshape(-1, 2)]
+    got = np.array([grid.occupied[h] for h in hits])
+    # Nearest-pixel resampling onto a turned lattice moves a cell by at most half a diagonal,
+    # so a pixel's own class is found at its centre on all but a few boundary pixels.
+    agree = float(np.mean(got == (pixels[r, c] == 0).reshape(-1)))
+    assert agree > 0.9
+    assert grid.unknown[0, 0] and grid.occupied[0, 0]  # a corner outside the turned image
