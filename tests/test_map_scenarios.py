@@ -191,8 +191,11 @@ def test_a_map_without_a_robot_warns_with_the_radius_it_assumes(tmp_path):
 def test_the_cli_prints_the_warning_on_one_line(tmp_path, capsys):
     from linmpc.cli import main
 
+    # The paper's 0.5 m robot is too wide for the room's 1 m gap: warned, then told why.
     path = write_scenario(tmp_path, ENDS.replace("y = 1.6", "y = 2.6"))
-    assert main(["plan", str(path), "--out", str(tmp_path / "out")]) == 0
+    assert main(["plan", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("linmpc: warning: ")
+    assert len(err) == 2 and err[0].startswith("linmpc: warning: ")
     assert "0.5 m robot is assumed" in err[0]
+    assert "passes a gap about 0.90 m wide" in err[1]  # 10 free cells: 1 m, less a cell
+    assert "narrower than the 1.14 m the robot needs" in err[1]
