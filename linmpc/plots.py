@@ -25,8 +25,46 @@ def _pyplot() -> Any:
     return plt
 
 
+_FREE, _OCCUPIED, _UNKNOWN = (1.0, 1.0, 1.0), (0.3, 0.3, 0.3), (0.72, 0.8, 0.9)
+"""Map cell colours: free white, occupied dark grey, unknown (map_saver's grey) pale blue."""
+
+
+def map_view(plan: Plan, margin: float = 1.0) -> tuple[float, float, float, float]:
+    """The part of the arena a map figure shows, (x0, y0, x1, y1) in metres.
+
+    The whole arena, or for a ROS map the part it has mapped (its known cells) together with
+    the start, the goal, the path and the surprises, plus ``margin``: a small yard on a large
+    canvas of unknown cells then fills the figure.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    margin : float
+        Metres added on every side (clipped to the arena).
+    """
+    sc = plan.scenario
+    grid = sc.map_grid
+    x0, y0, x1, y1 = sc.bounds
+    if grid is None or grid.unknown is None or not grid.unknown.any():
+        return x0, y0, x1, y1
+    known = np.argwhere(~grid.unknown)
+    points = [plan.path, np.array([sc.start[:2], sc.goal])]
+    if len(known):
+        points.append(grid.centers(known[[known[:, 0].argmin(), known[:, 0].argmax()]]))
+        points.append(grid.centers(known[[known[:, 1].argmin(), known[:, 1].argmax()]]))
+    points += [np.array(s.bounds(s.t0)).reshape(2, 2) for s in plan.surprises]
+    pts = np.vstack(points)
+    lo = np.maximum(pts.min(axis=0) - margin - grid.resolution, (x0, y0))
+    hi = np.minimum(pts.max(axis=0) + margin + grid.resolution, (x1, y1))
+    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+
 def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
     """Draw the arena, the known obstacles and (optionally) the surprises on ``ax``.
+
+    A ROS map is drawn cell by cell, occupied and unknown cells in their own colours, and
+    cropped to :func:`map_view`.
 
     Parameters
     ----------
@@ -39,37 +77,75 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
     """
     plt = _pyplot()
     sc = plan.scenario
-    x0, y0, x1, y1 = sc.bounds
+    x0, y0, x1, y1 = map_view(plan)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     if sc.map_grid is not None:
-        # One image for the map's cells rather than a patch per merged box.
-        ax.imshow(
-            sc.map_grid.occupied,
-            cmap="Greys",
-            vmin=0,
-            vmax=1.6,
-            origin="lower",
-            extent=(x0, x1, y0, y1),
-            interpolation="nearest",
-        )
+        _draw_cells(ax, sc.map_grid, (x0, y0, x1, y1))
     drawn = {id(b) for b in sc.map_boxes}  # the map's image shows those
     for ob in plan.known:
         if id(ob) not in drawn:
             ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35"))
     if surprises:
         for i, s in enumerate(plan.surprises):
-            label = "surprise" if i == 0 else None
+            # A bold edge keeps a small surprise visible on a large map.
             ax.add_patch(
-                plt.Polygon(s.outline(s.t0), closed=True, color="tab:blue", alpha=0.7, label=label)
+                plt.Polygon(
+                    s.outline(s.t0),
+                    closed=True,
+                    facecolor="tab:blue",
+                    edgecolor="navy",
+                    lw=1.5,
+                    alpha=0.75,
+                    label="surprise" if i == 0 else None,
+                )
             )
             if s.velocity != (0.0, 0.0):
                 _draw_track(ax, s, plan.reference.duration)
     ax.plot(*sc.start[:2], "go", label="start")
     ax.plot(*sc.goal, "r*", markersize=12, label="goal")
+
+
+def _draw_cells(ax: Any, grid: Any, view: tuple[float, float, float, float]) -> None:
+    """One image of the map's cells inside ``view`` (rather than a patch per merged box), with
+    legend entries for its occupied and unknown cells."""
+    x0, y0, x1, y1 = view
+    (ox, oy), res = grid.origin, grid.resolution
+    c0, r0 = max(0, math.floor((x0 - ox) / res)), max(0, math.floor((y0 - oy) / res))
+    c1 = min(grid.shape[1], math.ceil((x1 - ox) / res))
+    r1 = min(grid.shape[0], math.ceil((y1 - oy) / res))
+    occupied = grid.occupied[r0:r1, c0:c1]
+    unknown = np.zeros_like(occupied) if grid.unknown is None else grid.unknown[r0:r1, c0:c1]
+    image = np.empty((*occupied.shape, 3))
+    image[:] = _FREE
+    image[occupied] = _OCCUPIED
+    image[unknown] = _UNKNOWN
+    ax.imshow(
+        image,
+        origin="lower",
+        extent=(ox + c0 * res, ox + c1 * res, oy + r0 * res, oy + r1 * res),
+        interpolation="nearest",
+    )
+    ax.fill([], [], color=_OCCUPIED, label="occupied (map)")  # legend entries only
+    if unknown.any():
+        ax.fill([], [], color=_UNKNOWN, label="unknown (map)")
+
+
+def legend_outside(ax: Any, **kwargs: Any) -> Any:
+    """The legend to the right of the axes, so it never covers the path or the robot.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        The axes.
+    **kwargs
+        Passed on to :meth:`matplotlib.axes.Axes.legend`.
+    """
+    kwargs.setdefault("fontsize", 8)
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
 
 
 def _draw_track(ax: Any, disc: Any, until: float) -> None:
@@ -92,19 +168,20 @@ def _draw_track(ax: Any, disc: Any, until: float) -> None:
 
 
 def map_figure(plan: Plan, width: float = 6.0) -> tuple[Any, Any]:
-    """A figure and axes sized to the arena's aspect (no empty bands for a long arena).
+    """A figure and axes sized to the aspect of :func:`map_view` (no empty bands for a long
+    arena), with room on the right for :func:`legend_outside`.
 
     Parameters
     ----------
     plan : Plan
         The planned scenario.
     width : float
-        Figure width in inches.
+        Width of the map's axes in inches; the figure is 2 inches wider, for the legend.
     """
     plt = _pyplot()
-    x0, y0, x1, y1 = plan.scenario.bounds
+    x0, y0, x1, y1 = map_view(plan)
     height = min(max(2.5, width * (y1 - y0) / (x1 - x0) + 0.6), 2.0 * width)
-    fig, ax = plt.subplots(figsize=(width, height))
+    fig, ax = plt.subplots(figsize=(width + 2.0, height))
     return fig, ax
 
 
@@ -127,7 +204,7 @@ def save_plan(plan: Plan, out_dir: str | Path) -> Path:
     ax.plot(*plan.grid.centers(plan.grid_path.cells).T, color="0.6", lw=1, label="A* cells")
     ax.plot(*plan.path.T, "k--", lw=1.5, label="planned path")
     ax.set_title("Path planned by A*")
-    ax.legend(loc="upper left")
+    legend_outside(ax)
     fig.tight_layout()
     path = out / "fig2_path.png"
     fig.savefig(path, dpi=110)
@@ -170,7 +247,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
         ax.plot(*replanned.states[:, :2].T, "b:", lw=1.2, label=f"replanned at {t0:.1f} s")
     ax.plot(sim.states[:, 0], sim.states[:, 1], "r-", lw=1.8, label="MPC trajectory")
     ax.set_title("MPC tracking and obstacle avoidance")
-    ax.legend(loc="upper left")
+    legend_outside(ax)
     save(fig, "fig4_trajectory.png")
 
     t = sim.times[:-1]
@@ -237,7 +314,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     for label, sim in sims.items():
         ax.plot(sim.states[:, 0], sim.states[:, 1], lw=1.6, label=label)
     ax.set_title(f"{name}: trajectories")
-    ax.legend(loc="upper left", fontsize=8)
+    legend_outside(ax)
     fig.tight_layout()
     written.append(out / f"{name}_trajectories.png")
     fig.savefig(written[-1], dpi=110)
@@ -311,9 +388,7 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
     stride = stride or max(1, math.ceil(steps / 150))
     frames = list(range(0, steps, stride)) + ([steps - 1] if (steps - 1) % stride else [])
     plan = sim.plan
-    x0, y0, x1, y1 = plan.scenario.bounds
-    width = 6.0
-    fig, ax = plt.subplots(figsize=(width, max(2.5, width * (y1 - y0) / (x1 - x0))))
+    fig, ax = map_figure(plan)
     draw_map(ax, plan, surprises=False)
     ax.plot(*plan.path.T, "k--", lw=0.8, label="planned path")
     (trace,) = ax.plot([], [], "r-", lw=1.5, label="trajectory")
@@ -331,7 +406,7 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
         ax.add_patch(patch)
     refs = sim.references or [(0.0, plan.reference)]
     title = ax.set_title("")
-    ax.legend(loc="upper left", fontsize=7)
+    legend_outside(ax, fontsize=7)
     r = plan.scenario.radius
 
     def draw(k: int) -> list[Any]:

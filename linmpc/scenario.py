@@ -611,7 +611,7 @@ def _check_placement(sc: Scenario) -> None:
     """Start and goal must lie in the arena, and the start disc must not touch a known obstacle."""
     from linmpc.obstacles import ObstacleSet
 
-    shapes = ObstacleSet((*sc.obstacles, *sc.rectangles, *sc.polygons))
+    shapes = ObstacleSet(sc.known_obstacles[: len(sc.known_obstacles) - len(sc.map_boxes)])
     names = [
         f"{table}[{i}]"
         for table, items in (

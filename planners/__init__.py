@@ -22,8 +22,8 @@ from planners.maps import (
 
 __all__ = [
     "ENGINES",
-    "Gap",
     "HEURISTICS",
+    "Gap",
     "GridPath",
     "MapError",
     "NoPathError",

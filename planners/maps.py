@@ -280,7 +280,10 @@ def _turned(
     # The world grid's extent, snapped so a quarter turn maps cells onto pixels exactly.
     size = np.ceil((corners.max(axis=0) - corners.min(axis=0)) / res - 1e-9).astype(int)
     if int(size[0]) * int(size[1]) > MAX_CELLS:
-        raise MapError(f"{path}: the map turned by its origin yaw needs {size[0]} x {size[1]} cells")
+        raise MapError(
+            f"{path}: the map turned by its origin yaw needs {size[0]} x {size[1]} cells, "
+            f"above the cap of {MAX_CELLS}"
+        )
     jj, ii = np.meshgrid(np.arange(size[0]), np.arange(size[1]))
     world = np.stack([lo[0] + (jj + 0.5) * res, lo[1] + (ii + 0.5) * res], axis=-1) - origin
     local = world @ turn / res - 0.5  # the image's (col, row), row 0 at the bottom

@@ -15,7 +15,6 @@ from planners import OccupancyGrid, narrowest_gap
 
 def _joined(mask: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
     """Whether a and b are 4-connected within ``mask``: components of scipy's csgraph."""
-    rows, cols = mask.shape
     idx = np.arange(mask.size).reshape(mask.shape)
     right = mask[:, :-1] & mask[:, 1:]
     up = mask[:-1, :] & mask[1:, :]

@@ -174,7 +174,7 @@ def test_unreachable_says_when_the_goal_is_enclosed_and_when_unknown_cells_enclo
         plan(load_scenario(write_scenario(tmp_path, body, _grey_map(tmp_path, pixels))))
     pixels[20:30, 28:32] = 205  # an unmapped stretch of the wall
     text = _grey_map(tmp_path, pixels, "patchy")
-    with pytest.raises(PlanningError, match='arena.unknown = "free" would open it'):
+    with pytest.raises(PlanningError, match=r'arena\.unknown = "free" would open it'):
         plan(load_scenario(write_scenario(tmp_path, body, text)))
 
 

@@ -181,7 +181,8 @@ def test_unknown_cells_are_kept_in_a_mask(tmp_path):
     pytest.importorskip("yaml")
     pixels = np.array([[254, 205, 0, 150]], dtype=np.uint8)
     for u in UNKNOWN:
-        grid = OccupancyGrid.from_ros_yaml(_map_files(tmp_path, pixels, free_thresh=0.196), unknown=u)
+        files = _map_files(tmp_path, pixels, free_thresh=0.196)
+        grid = OccupancyGrid.from_ros_yaml(files, unknown=u)
         # 205 is unknown however it is read; 150 lies between the thresholds; 0 is occupied.
         assert grid.unknown[0].tolist() == [False, True, False, True]
         assert grid.inflate(0.5).unknown is grid.unknown

@@ -22,7 +22,7 @@ def test_map_figures_follow_the_arena_and_label_the_surprise():
     p = plan(load_scenario("crossing_pair"))  # a 40 x 30 m arena with two moving discs
     fig, ax = map_figure(p)
     w, h = fig.get_size_inches()
-    assert h / w == pytest.approx(30 / 40 + 0.1, abs=0.05)
+    assert h / (w - 2.0) == pytest.approx(30 / 40 + 0.1, abs=0.05)  # 2 inches for the legend
     draw_map(ax, p)
     labels = ax.get_legend_handles_labels()[1]
     assert labels.count("surprise") == 1
@@ -33,6 +33,57 @@ def test_map_figures_follow_the_arena_and_label_the_surprise():
     fig, _ = map_figure(dataclasses.replace(p, scenario=wide))
     h2 = fig.get_size_inches()[1]
     assert h2 < h  # a longer arena, a flatter figure
+    plt.close(fig)
+
+
+def _yard(tmp_path):
+    """A map_saver-style canvas: 30 x 30 m of unknown grey, an 8 x 6 m walled yard mapped in it."""
+    import numpy as np
+    from PIL import Image
+
+    pixels = np.full((300, 300), 205, dtype=np.uint8)
+    pixels[120:180, 110:190] = 254
+    pixels[120:122, 110:190] = pixels[178:180, 110:190] = 0
+    pixels[120:180, 110:112] = pixels[120:180, 188:190] = 0
+    Image.fromarray(pixels).save(tmp_path / "yard.pgm")
+    (tmp_path / "yard.yaml").write_text(
+        "image: yard.pgm\nresolution: 0.1\norigin: [-15.0, -15.0, 0.0]\nnegate: 0\n"
+        "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+    )
+    (tmp_path / "yard.toml").write_text(
+        'name = "yard"\n[arena]\nmap = "yard.yaml"\n[robot]\nradius = 0.2\n'
+        "[start]\nx = -2.5\ny = 0.0\n[goal]\nx = 2.5\ny = 0.0\n"
+        "[[surprises]]\non_path = 0.5\nradius = 0.3\nappear_at = 1.0\n"
+    )
+    return plan(load_scenario(tmp_path / "yard.toml"))
+
+
+def test_a_map_figure_is_cropped_to_the_mapped_area_and_shows_unknown_cells(tmp_path):
+    pytest.importorskip("PIL")
+    pytest.importorskip("yaml")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from linmpc.plots import draw_map, legend_outside, map_figure, map_view
+
+    p = _yard(tmp_path)
+    # The yard spans x -4..4, y -3..3 (image rows 120-179 from the top); 1 m margin, one cell.
+    x0, y0, x1, y1 = map_view(p)
+    assert (x0, y0, x1, y1) == pytest.approx((-5.1, -4.1, 5.1, 4.1), abs=0.06)
+    fig, ax = map_figure(p)
+    draw_map(ax, p)
+    ax.plot(*p.path.T, "k--", label="planned path")
+    legend = legend_outside(ax)
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert {"occupied (map)", "unknown (map)", "surprise", "planned path"} <= set(labels)
+    image = ax.get_images()[0].get_array()
+    assert image.shape[:2] == (82, 102)  # only the cells in view are drawn
+    colours = {tuple(np.round(c, 2)) for c in image.reshape(-1, 3)}
+    assert len(colours) == 3  # free, occupied and unknown, each its own colour
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    box, frame = legend.get_window_extent(renderer), ax.get_window_extent(renderer)
+    assert box.x0 >= frame.x1  # beside the map, never over the path
     plt.close(fig)
 
 
