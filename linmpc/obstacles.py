@@ -29,6 +29,9 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 
+_BLOCK_PAIRS = 250_000  # point-obstacle pairs per block of least_clearance (~40 MB)
+_LOCAL_POINTS = 256  # consecutive points that least_clearance takes against their neighbours
+_LOCAL_REACH = 1.0  # m: how near an obstacle's bounding box must come to be a neighbour
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
 SIDE_HYSTERESIS = 0.5
 """Radians: how much longer the way round a moving disc on its remembered passing side may be
@@ -648,6 +651,18 @@ class ObstacleSet:
         distance : float
             Metres.
         """
+        keep = self._within(points, times, distance)
+        key = np.packbits(keep).tobytes()
+        sub = self._subsets.get(key)
+        if sub is None:
+            if len(self._subsets) >= _SUBSET_CACHE:
+                self._subsets.clear()
+            sub = self._subset(np.flatnonzero(keep))
+            self._subsets[key] = sub
+        return sub
+
+    def _within(self, points: ArrayLike, times: ArrayLike, distance: float) -> NDArray[np.bool_]:
+        """Per column, whether its bounding box comes within ``distance`` of the points' box."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         lo = p.min(axis=0) - distance
         hi = p.max(axis=0) + distance
@@ -659,20 +674,12 @@ class ObstacleSet:
             box = box.copy()
             box[self._moving, :2] = ends.min(axis=0) - r
             box[self._moving, 2:] = ends.max(axis=0) + r
-        keep = (
+        return np.asarray(
             (box[:, 2] >= lo[0])
             & (box[:, 0] <= hi[0])
             & (box[:, 3] >= lo[1])
             & (box[:, 1] <= hi[1])
         )
-        key = np.packbits(keep).tobytes()
-        sub = self._subsets.get(key)
-        if sub is None:
-            if len(self._subsets) >= _SUBSET_CACHE:
-                self._subsets.clear()
-            sub = self._subset(np.flatnonzero(keep))
-            self._subsets[key] = sub
-        return sub
 
     def _subset(self, keep: NDArray[np.int64]) -> ObstacleSet:
         if keep.size == len(self):
@@ -977,6 +984,65 @@ class ObstacleSet:
             Their times in seconds (for moving discs).
         """
         return self.nearest(points, times)[2]
+
+    def least_clearance(
+        self, points: ArrayLike, times: ArrayLike, since: ArrayLike | None = None
+    ) -> Array:
+        """Clearance (P,) in metres from each point to the nearest obstacle; inf with none.
+
+        Consecutive points that lie close together (a run's samples, a path's) are taken in
+        blocks, each against only the obstacles whose bounding boxes come near it; a point with
+        none near looks again farther out. The pairs go through at most ``_BLOCK_PAIRS`` at a
+        time, so memory stays bounded however many points and however many obstacles (a map's
+        boxes), and the time grows with the obstacles near the points, not with the map.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Positions in metres.
+        times : array (P,)
+            Their times in seconds.
+        since : array (n,), optional
+            Per obstacle (in the order of :attr:`obstacles`), the time in seconds from which it
+            counts; before it the obstacle is ignored (a surprise that has not appeared).
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        t = np.asarray(times, dtype=float).reshape(-1)
+        since_all = None if since is None else np.asarray(since, dtype=float).reshape(-1)
+        out = np.full(len(p), np.inf)
+        if len(self) == 0:
+            return out
+        for a in range(0, len(p), _LOCAL_POINTS):
+            todo = np.arange(a, min(a + _LOCAL_POINTS, len(p)))
+            reach = _LOCAL_REACH
+            while todo.size:
+                keep = self._within(p[todo], t[todo], reach)
+                if keep.all():
+                    out[todo] = self._least(p[todo], t[todo], since_all)
+                    break
+                cols = np.flatnonzero(keep)
+                got = np.full(todo.size, np.inf)
+                if cols.size:
+                    part = None if since_all is None else since_all[cols]
+                    got = self._subset(cols)._least(p[todo], t[todo], part)
+                # Every obstacle left out is farther than ``reach`` from all these points.
+                found = got <= reach
+                out[todo[found]] = got[found]
+                todo = todo[~found]
+                reach *= 4.0
+        return out
+
+    def _least(self, p: Array, t: Array, since: Array | None) -> Array:
+        """:meth:`least_clearance` over every obstacle of the set, in bounded blocks."""
+        out = np.empty(len(p))
+        block = max(1, _BLOCK_PAIRS // len(self))
+        for a in range(0, len(p), block):
+            b = min(a + block, len(p))
+            clear = self.clearance(p[a:b], t[a:b])
+            if since is not None:
+                clear = np.where(t[a:b, None] + 1e-9 >= since[None, :], clear, np.inf)
+            out[a:b] = clear.min(axis=1)
+        return out
 
     def _circle_part(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
         centre = self._centres(t)

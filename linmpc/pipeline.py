@@ -68,11 +68,8 @@ class Plan:
         point of the planned path (sampled every 5 cm); inf with no obstacles."""
         from linmpc.obstacles import ObstacleSet
 
-        known = ObstacleSet(self.known)
-        if len(known) == 0:
-            return math.inf
         pts = resample(self.path, 0.05)[1]
-        clear = known.clearance(pts, np.zeros(len(pts)))
+        clear = ObstacleSet(self.known).least_clearance(pts, np.zeros(len(pts)))
         return float(clear.min()) - self.scenario.radius
 
 

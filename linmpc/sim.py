@@ -191,12 +191,6 @@ def simulate(
     dt = plan.reference.dt
     horizon_t = sc.max_time if max_time is None else float(max_time)
     n_steps = int(np.ceil(horizon_t / dt - 1e-9))
-    everything = ObstacleSet([*plan.known, *plan.surprises])
-    # Each column's obstacle: when it appears and whether the planner knew it.
-    appears_at = {id(ob): ob.t0 for ob in plan.surprises}
-    columns = everything.obstacles
-    appear = np.array([appears_at.get(id(ob), 0.0) for ob in columns])
-    known = np.array([id(ob) not in appears_at for ob in columns], dtype=bool)
     fractions = np.arange(1, substeps + 1) / substeps
 
     state = model.initial_state(sc.start)
@@ -235,9 +229,15 @@ def simulate(
     sample_t = np.concatenate(
         [[0.0], (np.arange(len(controls))[:, None] * dt + fractions[None, :] * dt).ravel()]
     )
-    collisions, min_clear, min_known = _collisions(
-        everything, appear, sample_arr, sample_t, sc.radius, known
-    )
+    # Clearance of every sub-sample, to the known obstacles and to the surprises once they
+    # have appeared; in bounded memory however long the run and however many boxes a map has.
+    to_known = ObstacleSet(plan.known).least_clearance(sample_arr[:, :2], sample_t) - sc.radius
+    seen = ObstacleSet(plan.surprises)
+    since = [s.t0 for s in seen.circles]  # surprises are discs: the set's only columns
+    to_seen = seen.least_clearance(sample_arr[:, :2], sample_t, since) - sc.radius
+    to_all = np.minimum(to_known, to_seen)
+    collisions = int(np.count_nonzero(to_all < 0))
+    min_clear, min_known = float(to_all.min(initial=np.inf)), float(to_known.min(initial=np.inf))
     state_arr = np.asarray(states)
     control_arr = np.asarray(controls).reshape(-1, nu)
     return SimResult(
@@ -261,29 +261,3 @@ def simulate(
         int(controller.replans),
         list(controller.references),
     )
-
-
-_CHUNK_PAIRS = 250_000  # sample-obstacle pairs per block of the collision check (~40 MB)
-
-
-def _collisions(
-    obs: ObstacleSet, appear: Array, pts: Array, t: Array, radius: float, known: NDArray[np.bool_]
-) -> tuple[int, float, float]:
-    """Colliding sub-samples, and the smallest clearance to everything and to the obstacles
-    that ``known`` marks (one flag and one ``appear`` time per column of ``obs``).
-
-    The samples go through in blocks of at most ``_CHUNK_PAIRS`` sample-obstacle pairs, so the
-    memory stays bounded however long the run and however many boxes a map has.
-    """
-    if len(obs) == 0:
-        return 0, float("inf"), float("inf")
-    hits, least, least_known = 0, np.inf, np.inf
-    block = max(1, _CHUNK_PAIRS // len(obs))
-    for a in range(0, len(pts), block):
-        b = min(a + block, len(pts))
-        clear = obs.clearance(pts[a:b, :2], t[a:b]) - radius
-        clear = np.where(t[a:b, None] + 1e-9 >= appear[None, :], clear, np.inf)
-        hits += int(np.count_nonzero((clear < 0).any(axis=1)))
-        least = min(least, float(clear.min()))
-        least_known = min(least_known, float(clear[:, known].min(initial=np.inf)))
-    return hits, least, least_known

@@ -116,6 +116,90 @@ def disc_arena(
     return occ
 
 
+def slam_map(
+    shape: tuple[int, int],
+    rng: np.random.Generator,
+    *,
+    mapped: float = 0.5,
+    room: int = 120,
+    wall: int = 3,
+    door: int = 30,
+    diagonals: int = 8,
+    speckle: float = 0.003,
+    holes: int = 40,
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """A map in the style of map_saver's output from a SLAM run: a mapped building in a larger
+    canvas of unknown cells, with rooms, doors, diagonal walls, speckle and unseen patches.
+
+    These are what make real maps hard for a grid-to-boxes tracker: a diagonal wall becomes one
+    box per row and each speckle cell a box of its own.
+
+    Parameters
+    ----------
+    shape : (rows, cols)
+        Canvas size in cells.
+    rng : numpy.random.Generator
+        Source of randomness.
+    mapped : float
+        Fraction of the canvas's area the building covers, 0 to 1 (centred, at a random offset).
+    room : int
+        Room size in cells.
+    wall : int
+        Wall thickness in cells.
+    door : int
+        Door width in cells (one door in each wall between two rooms).
+    diagonals : int
+        Diagonal wall segments, each about a room long, at random angles.
+    speckle : float
+        Probability that a free cell inside the building is a lone occupied cell (sensor noise).
+    holes : int
+        Unseen patches (discs of unknown cells, 3 to 12 cells across) inside the building.
+
+    Returns
+    -------
+    occupied, unknown : ndarray of bool (rows, cols)
+        Row 0 is the bottom row, as in :class:`planners.OccupancyGrid`.
+    """
+    rows, cols = shape
+    side = np.sqrt(np.clip(mapped, 0.0, 1.0))
+    h, w = max(3 * wall, int(rows * side)), max(3 * wall, int(cols * side))
+    r0 = int(rng.integers(0, rows - h + 1))
+    c0 = int(rng.integers(0, cols - w + 1))
+    occ = np.zeros(shape, dtype=bool)
+    unknown = np.ones(shape, dtype=bool)
+    unknown[r0 : r0 + h, c0 : c0 + w] = False
+    inside = (slice(r0, r0 + h), slice(c0, c0 + w))
+    b = occ[inside]  # a view: the building
+    b[:wall, :] = b[-wall:, :] = b[:, :wall] = b[:, -wall:] = True
+    for k in range(room, h - wall, room):  # walls along the rows, a door per room
+        b[k : k + wall, :] = True
+        for c in range(wall, w - wall, room):
+            gap = c + int(rng.integers(0, max(1, min(room, w - wall - c) - door)))
+            b[k : k + wall, gap : gap + door] = False
+    for k in range(room, w - wall, room):  # and along the columns
+        b[:, k : k + wall] = True
+        for r in range(wall, h - wall, room):
+            gap = r + int(rng.integers(0, max(1, min(room, h - wall - r) - door)))
+            b[gap : gap + door, k : k + wall] = False
+    rr, cc = np.mgrid[0:h, 0:w]
+    for _ in range(diagonals):
+        y, x = rng.uniform(0, h), rng.uniform(0, w)
+        angle = rng.uniform(0.15, np.pi / 2 - 0.15) * rng.choice([-1, 1])
+        dy, dx = np.sin(angle) * room / 2, np.cos(angle) * room / 2
+        y0, y1 = int(max(0, y - abs(dy) - wall)), int(min(h, y + abs(dy) + wall + 1))
+        x0, x1 = int(max(0, x - abs(dx) - wall)), int(min(w, x + abs(dx) + wall + 1))
+        py, px = rr[y0:y1, x0:x1] + 0.5 - y, cc[y0:y1, x0:x1] + 0.5 - x
+        along = np.clip((py * dy + px * dx) / (dy * dy + dx * dx), -1.0, 1.0)
+        b[y0:y1, x0:x1] |= np.hypot(py - along * dy, px - along * dx) <= wall / 2
+    b |= (rng.random(b.shape) < speckle) & ~b
+    seen = unknown[inside]
+    for _ in range(holes):
+        hy, hx, hr = rng.uniform(0, h), rng.uniform(0, w), rng.uniform(1.5, 6.0)
+        hole = (rr + 0.5 - hy) ** 2 + (cc + 0.5 - hx) ** 2 <= hr * hr
+        seen |= hole & ~b
+    return occ, unknown
+
+
 def connected_queries(
     occ: NDArray[np.bool_], count: int, rng: np.random.Generator, min_separation: float = 0.0
 ) -> list[tuple[tuple[int, int], tuple[int, int]]]:

@@ -313,11 +313,16 @@ def write_ros_map(
     occupied: NDArray[np.bool_],
     resolution: float,
     origin: tuple[float, float] = (0.0, 0.0),
+    *,
+    unknown: NDArray[np.bool_] | None = None,
+    bits: int = 8,
+    yaw: float = 0.0,
 ) -> Path:
-    """Write a grid as a ROS map_server map: ``path`` (YAML) and a PGM image beside it.
+    """Write a grid as a ROS map_server map, as map_saver does: ``path`` (YAML) and a PGM image
+    beside it.
 
-    Blocked cells are black (0) and free ones white (254), in trinary mode, so
-    :func:`read_ros_yaml` reads back the same grid.
+    Blocked cells are black (0), free ones white (254) and unknown ones grey (205), in trinary
+    mode, so :func:`read_ros_yaml` reads back the same grid.
 
     Parameters
     ----------
@@ -329,6 +334,12 @@ def write_ros_map(
         Metres per cell.
     origin : (x, y)
         World position in metres of the lower-left cell's outer corner.
+    unknown : ndarray of bool (rows, cols), optional
+        True where the map does not know the cell (written grey unless also occupied).
+    bits : {8, 16}
+        Grey depth of the PGM; a 16-bit image holds the same greys scaled to 0..65535.
+    yaw : float
+        The origin's yaw in radians, written to the YAML as it is (the grid is the image).
 
     Returns
     -------
@@ -337,12 +348,23 @@ def write_ros_map(
     """
     from PIL import Image
 
+    if bits not in (8, 16):
+        raise ValueError(f"bits must be 8 or 16, got {bits!r}")
     p = Path(path)
-    pixels = np.where(np.asarray(occupied, dtype=bool)[::-1], 0, 254).astype(np.uint8)
-    Image.fromarray(pixels, mode="L").save(p.with_suffix(".pgm"))
+    occ = np.asarray(occupied, dtype=bool)
+    grey = np.where(occ, 0, 254)
+    if unknown is not None:
+        grey = np.where(np.asarray(unknown, dtype=bool) & ~occ, UNKNOWN_GREY, grey)
+    image = grey[::-1].astype(np.uint8)
+    if bits == 16:
+        Image.fromarray((image.astype(np.uint16) * 257).astype(np.uint16)).save(
+            p.with_suffix(".pgm")
+        )
+    else:
+        Image.fromarray(image, mode="L").save(p.with_suffix(".pgm"))
     p.write_text(
         f"image: {p.with_suffix('.pgm').name}\nresolution: {float(resolution)!r}\n"
-        f"origin: [{float(origin[0])!r}, {float(origin[1])!r}, 0.0]\nnegate: 0\n"
+        f"origin: [{float(origin[0])!r}, {float(origin[1])!r}, {float(yaw)!r}]\nnegate: 0\n"
         "occupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n"
     )
     return p

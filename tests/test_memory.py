@@ -16,7 +16,7 @@ SCRIPT = textwrap.dedent(
     import resource, sys
     import numpy as np
     from linmpc.obstacles import Box, ObstacleSet
-    import linmpc.sim as sim
+    import linmpc.obstacles as obstacles
 
     rng = np.random.default_rng(0)
     lo = rng.uniform(0, 100, (1000, 2))
@@ -25,16 +25,15 @@ SCRIPT = textwrap.dedent(
     pts = rng.uniform(0, 100, (20000, 3))
     t = np.linspace(0.0, 400.0, len(pts))
     limit, chunk = int(sys.argv[1]), int(sys.argv[2])
-    if chunk:
-        sim._CHUNK_PAIRS = chunk
+    if chunk:  # one block of everything, to show the limit bites
+        obstacles._BLOCK_PAIRS = obstacles._LOCAL_POINTS = chunk
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     # All at once this is 2e7 pairs, over 3 GB of temporaries: it must go through in blocks.
-    known = np.ones(len(obs), bool)
-    hits, least, _ = sim._collisions(obs, np.zeros(len(obs)), pts, t, 0.3, known)
-    direct = min(float(obs.clearance(pts[i : i + 1000, :2], t[i : i + 1000]).min())
-                 for i in range(0, len(pts), 1000)) - 0.3
-    assert abs(least - direct) < 1e-12, (least, direct)
-    print(hits)
+    least = obs.least_clearance(pts[:, :2], t) - 0.3
+    direct = np.concatenate([obs.clearance(pts[i : i + 1000, :2], t[i : i + 1000]).min(axis=1)
+                             for i in range(0, len(pts), 1000)]) - 0.3
+    assert np.array_equal(least, direct)
+    print(int(np.count_nonzero(least < 0)))
     """
 )
 

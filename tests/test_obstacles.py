@@ -148,3 +148,21 @@ def test_a_disc_crossing_the_path_is_passed_behind():
     assert not _side_of(
         normal[k, 0], offset[k, 0], centre + np.array([0.0, 2.0])
     )  # in front: cut off
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 200), st.floats(0.05, 2.0))
+def test_least_clearance_is_the_brute_force_minimum(seed, boxes, step):
+    """The local blocks and the widening search give exactly the minimum over every obstacle,
+    for a random walk (close points) among boxes and moving discs that appear late."""
+    rng = np.random.default_rng(seed)
+    corners = rng.uniform(0, 40, (boxes, 2))
+    obs = [Box(x, y, x + rng.uniform(0.1, 4), y + rng.uniform(0.1, 4)) for x, y in corners]
+    obs += [Circle(x, y, 0.5, (1.0, -0.5), t0=float(rng.uniform(0, 5))) for x, y in corners[:3]]
+    s = ObstacleSet(obs)
+    walk = np.cumsum(rng.normal(0, step, (700, 2)), axis=0) + 20
+    t = np.linspace(0, 20, len(walk))
+    since = np.array([getattr(o, "t0", 0.0) for o in s.obstacles])
+    every = np.where(t[:, None] + 1e-9 >= since[None, :], s.clearance(walk, t), np.inf)
+    np.testing.assert_array_equal(s.least_clearance(walk, t, since), every.min(axis=1))
+    np.testing.assert_array_equal(s.least_clearance(walk, t), s.clearance(walk, t).min(axis=1))
