@@ -32,6 +32,7 @@ Array = NDArray[np.float64]
 _BLOCK_PAIRS = 250_000  # point-obstacle pairs per block of least_clearance (~40 MB)
 _LOCAL_POINTS = 256  # consecutive points that least_clearance takes against their neighbours
 _LOCAL_REACH = 1.0  # m: how near an obstacle's bounding box must come to be a neighbour
+_WINDOW_CELL = 1.0  # m: near() rounds its window out to these cells (a superset: still exact)
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
 SIDE_HYSTERESIS = 0.5
 """Radians: how much longer the way round a moving disc on its remembered passing side may be
@@ -581,7 +582,7 @@ class ObstacleSet:
             ]
         )
         self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
-        self._subsets: dict[bytes, ObstacleSet] = {}
+        self._subsets: dict[object, ObstacleSet] = {}
         self._cluster_cache: dict[float, list[NDArray[np.intp]]] = {}
 
     def __len__(self) -> int:
@@ -638,9 +639,11 @@ class ObstacleSet:
         """The obstacles that may come within ``distance`` metres of ``points``.
 
         A cheap, conservative test on bounding boxes (a moving disc is swept over the span of
-        ``times``); it lets the controller skip every obstacle out of reach of its horizon. The
+        ``times``) against the points' box grown by ``distance`` and rounded out to whole
+        metres; it lets the controller skip every obstacle out of reach of its horizon. The
         static boxes are computed once, when the set is built, and each distinct subset is kept,
-        so a controller that passes the same set at every step rebuilds nothing.
+        so a controller that passes the same set at every step rebuilds nothing; for a set with
+        nothing moving the rounded window is the key, so most steps test no box at all.
 
         Parameters
         ----------
@@ -651,21 +654,21 @@ class ObstacleSet:
         distance : float
             Metres.
         """
-        keep = self._within(points, times, distance)
-        key = np.packbits(keep).tobytes()
+        lo, hi = _window(points, distance)
+        keep = self._within(lo, hi, times) if self._moving.size else None
+        key = (*lo, *hi) if keep is None else np.packbits(keep).tobytes()
         sub = self._subsets.get(key)
         if sub is None:
             if len(self._subsets) >= _SUBSET_CACHE:
                 self._subsets.clear()
+            keep = self._within(lo, hi, times) if keep is None else keep
             sub = self._subset(np.flatnonzero(keep))
             self._subsets[key] = sub
         return sub
 
-    def _within(self, points: ArrayLike, times: ArrayLike, distance: float) -> NDArray[np.bool_]:
-        """Per column, whether its bounding box comes within ``distance`` of the points' box."""
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
-        lo = p.min(axis=0) - distance
-        hi = p.max(axis=0) + distance
+    def _within(self, lo: Array, hi: Array, times: ArrayLike) -> NDArray[np.bool_]:
+        """Per column, whether its bounding box (a moving disc's swept over ``times``) meets
+        the window from ``lo`` to ``hi``."""
         box = self._bbox
         if self._moving.size:
             t = np.asarray(times, dtype=float).reshape(-1)
@@ -1016,7 +1019,7 @@ class ObstacleSet:
             todo = np.arange(a, min(a + _LOCAL_POINTS, len(p)))
             reach = _LOCAL_REACH
             while todo.size:
-                keep = self._within(p[todo], t[todo], reach)
+                keep = self._within(*_window(p[todo], reach), t[todo])
                 if keep.all():
                     out[todo] = self._least(p[todo], t[todo], since_all)
                     break
@@ -1115,6 +1118,15 @@ class ObstacleSet:
         normal = np.where(inside[..., None], face_n, out_n)
         surface = np.where(inside[..., None], p[:, None, :] - depth[..., None] * face_n, q_out)
         return surface, normal, np.where(inside, depth, dist)
+
+
+def _window(points: ArrayLike, distance: float) -> tuple[Array, Array]:
+    """The box of ``points`` grown by ``distance`` and rounded out to whole ``_WINDOW_CELL``
+    cells, so nearby queries share a window: its lower and upper corners (2,), metres."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    lo = np.floor((p.min(axis=0) - distance) / _WINDOW_CELL) * _WINDOW_CELL
+    hi = np.ceil((p.max(axis=0) + distance) / _WINDOW_CELL) * _WINDOW_CELL
+    return lo, hi
 
 
 def _pack_polygons(polygons: Sequence[Polygon]) -> tuple[Array, Array]:

@@ -348,10 +348,10 @@ class LTVTracker(RecedingHorizon):
         if sides is not None:
             self._sides = dict(zip(obs.circles, sides.tolist(), strict=True))
         if clearance.shape[1] > M:
+            stage = np.arange(N)[:, None]
             pick = np.argpartition(clearance, M - 1, axis=1)[:, :M]
-            normal = np.take_along_axis(normal, pick[..., None], axis=1)
-            offset = np.take_along_axis(offset, pick, axis=1)
-            clearance = np.take_along_axis(clearance, pick, axis=1)
+            normal, offset = normal[stage, pick], offset[stage, pick]
+            clearance = clearance[stage, pick]
         k = clearance.shape[1]
         active = clearance < cfg.reach
         vals[:, :k, :2] = np.where(active[..., None], normal, 0.0)
