@@ -124,9 +124,9 @@ def slam_map(
     room: int = 120,
     wall: int = 3,
     door: int = 30,
-    diagonals: int = 8,
-    speckle: float = 0.003,
-    holes: int = 40,
+    diagonals: float = 0.4,
+    speckle: float = 0.001,
+    holes: float = 0.6,
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """A map in the style of map_saver's output from a SLAM run: a mapped building in a larger
     canvas of unknown cells, with rooms, doors, diagonal walls, speckle and unseen patches.
@@ -148,12 +148,12 @@ def slam_map(
         Wall thickness in cells.
     door : int
         Door width in cells (one door in each wall between two rooms).
-    diagonals : int
-        Diagonal wall segments, each about a room long, at random angles.
+    diagonals : float
+        Diagonal wall segments per room, each about a room long, at random angles.
     speckle : float
         Probability that a free cell inside the building is a lone occupied cell (sensor noise).
-    holes : int
-        Unseen patches (discs of unknown cells, 3 to 12 cells across) inside the building.
+    holes : float
+        Unseen patches per room (discs of unknown cells, 3 to 12 cells across).
 
     Returns
     -------
@@ -181,8 +181,9 @@ def slam_map(
         for r in range(wall, h - wall, room):
             gap = r + int(rng.integers(0, max(1, min(room, h - wall - r) - door)))
             b[gap : gap + door, k : k + wall] = False
+    rooms = h * w / room**2
     rr, cc = np.mgrid[0:h, 0:w]
-    for _ in range(diagonals):
+    for _ in range(round(diagonals * rooms)):
         y, x = rng.uniform(0, h), rng.uniform(0, w)
         angle = rng.uniform(0.15, np.pi / 2 - 0.15) * rng.choice([-1, 1])
         dy, dx = np.sin(angle) * room / 2, np.cos(angle) * room / 2
@@ -193,7 +194,7 @@ def slam_map(
         b[y0:y1, x0:x1] |= np.hypot(py - along * dy, px - along * dx) <= wall / 2
     b |= (rng.random(b.shape) < speckle) & ~b
     seen = unknown[inside]
-    for _ in range(holes):
+    for _ in range(round(holes * rooms)):
         hy, hx, hr = rng.uniform(0, h), rng.uniform(0, w), rng.uniform(1.5, 6.0)
         hole = (rr + 0.5 - hy) ** 2 + (cc + 0.5 - hx) ** 2 <= hr * hr
         seen |= hole & ~b
