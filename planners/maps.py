@@ -299,13 +299,17 @@ def _turned(
 
 
 def _grey(im: Any) -> NDArray[np.float64]:
-    """The image as grey levels 0..255. A 16-bit grey image (Pillow's modes "I;16" and "I") is
-    scaled down from its full range, not clipped, as converting to "L" would."""
+    """The image as grey levels 0..255, as map_server reads it. A 16-bit grey image (Pillow's
+    modes "I;16" and "I") is scaled down from its full range, not clipped, as converting to "L"
+    would. A colour pixel's grey is the mean of its colour channels (alpha left out), as
+    map_server averages them, not Pillow's weighted luminance."""
     if im.mode in ("I;16", "I;16B", "I;16L", "I"):
         values = np.asarray(im, dtype=float)
         top = 65535.0 if im.mode.startswith("I;16") or values.max(initial=0) > 255 else 255.0
         return np.asarray(values * (255.0 / top))
-    return np.asarray(im.convert("L"), dtype=float)
+    if im.mode in ("L", "LA"):
+        return np.asarray(im.getchannel(0), dtype=float)
+    return np.asarray(im.convert("RGB"), dtype=float).mean(axis=2)
 
 
 def write_ros_map(

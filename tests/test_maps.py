@@ -227,3 +227,29 @@ def test_origin_yaw_places_each_pixel_where_map_server_puts_it(tmp_path):
     agree = float(np.mean(got == (pixels[r, c] == 0).reshape(-1)))
     assert agree > 0.9
     assert grid.unknown[0, 0] and grid.occupied[0, 0]  # a corner outside the turned image
+
+
+def test_png_maps_average_the_colour_channels_as_map_server_does(tmp_path):
+    pytest.importorskip("PIL")
+    pytest.importorskip("yaml")
+    from PIL import Image
+
+    # Yellow averages to grey 170 (occupancy 0.33: between the thresholds, so blocked), though
+    # its luminance (226) would read as free; blue averages to 85 (0.67: occupied).
+    rgb = np.array([[[255, 255, 0], [0, 0, 255], [254, 254, 254]]], dtype=np.uint8)
+    for mode, pixels in (("RGB", rgb), ("RGBA", np.dstack([rgb, np.full((1, 3), 128, np.uint8)]))):
+        Image.fromarray(pixels, mode=mode).save(tmp_path / "m.png")
+        (tmp_path / "m.yaml").write_text(
+            "image: m.png\nresolution: 0.1\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+            "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
+        )
+        grid = OccupancyGrid.from_ros_yaml(tmp_path / "m.yaml")
+        assert grid.occupied[0].tolist() == [True, True, False], mode
+        assert grid.unknown[0].tolist() == [True, False, False], mode
+    grey = np.array([[0, 205, 254]], dtype=np.uint8)
+    Image.fromarray(grey, mode="L").save(tmp_path / "m.png")
+    assert OccupancyGrid.from_ros_yaml(tmp_path / "m.yaml").occupied[0].tolist() == [
+        True,
+        True,
+        False,
+    ]
