@@ -8,7 +8,7 @@ table apply to every controller, so the comparison is like for like.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -157,66 +157,51 @@ def run_bench(
     sims : dict
         ``sims[scenario_name][controller_label]`` for the runs made now, for the plots.
     """
-    planned = [plan(load_scenario(path)) for path in scenarios]
-    jobs = [(p, spec) for p in planned for spec in controllers]
+    from linmpc.sweep import Task, engine, progress_bar
+
     finished = {run_key(r): r for r in done}
-    results: list[dict[str, Any]] = []
-    sims: dict[str, dict[str, SimResult]] = {}
-    if workers is not None or scheduler is not None:
-        return _bench_on_dask(
-            scenarios, planned, controllers, horizon, finished, on_result, workers, scheduler
-        ), sims
-    for p, spec in _progress(jobs, progress):
-        n = mpc_config(p.scenario, horizon=horizon).horizon
-        earlier = finished.get((p.scenario.name, spec.kind, spec.solver, n))
-        if earlier is not None:
-            results.append(earlier)
-            continue
-        sim, res = run_one(p, spec, horizon)
-        results.append(res)
-        sims.setdefault(p.scenario.name, {})[spec.label] = sim
-        if on_result is not None:
-            on_result(res)
-    return results, sims
-
-
-def _bench_on_dask(
-    scenarios: Sequence[str | Path],
-    planned: Sequence[Plan],
-    controllers: Sequence[ControllerSpec],
-    horizon: int | None,
-    finished: dict[tuple[Any, Any, Any, Any], dict[str, Any]],
-    on_result: Callable[[dict[str, Any]], None] | None,
-    workers: int | None,
-    scheduler: str | None,
-) -> list[dict[str, Any]]:
-    """The bench's runs as sweep tasks on Dask, in the bench's order."""
-    from linmpc.sweep import Task, engine, run_result
-
     slots: list[dict[str, Any] | None] = []
     tasks = []
-    for path, p in zip(scenarios, planned, strict=True):
-        n = mpc_config(p.scenario, horizon=horizon).horizon
+    for path in scenarios:
+        sc = load_scenario(path)
+        n = mpc_config(sc, horizon=horizon).horizon
         for spec in controllers:
-            earlier = finished.get((p.scenario.name, spec.kind, spec.solver, n))
+            earlier = finished.get((sc.name, spec.kind, spec.solver, n))
             slots.append(earlier)
             if earlier is None:
                 tasks.append(Task(str(len(slots) - 1), str(path), spec.label, horizon))
-    for res in engine(tasks, workers, scheduler, fn=_Keyed(run_result)):
-        slots[int(res["slot"])] = res["result"]
+    # One path for every engine; only in-process do the runs come back whole, for the plots.
+    in_process = workers is None and scheduler is None
+    sims: dict[str, dict[str, SimResult]] = {}
+    bar = progress_bar(len(tasks), progress, "bench")
+    for out in engine(tasks, workers, scheduler, fn=_BenchRun(keep_sim=in_process)):
+        res = out["result"]
+        slots[int(out["slot"])] = res
+        if "sim" in out:
+            sims.setdefault(res["scenario"], {})[out["label"]] = out["sim"]
         if on_result is not None:
-            on_result(res["result"])
-    return [r for r in slots if r is not None]
+            on_result(res)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return [r for r in slots if r is not None], sims
 
 
-class _Keyed:
-    """A task function that also returns the task's key, for results arriving out of order."""
+class _BenchRun:
+    """A bench task: plan its scenario and run its controller (:func:`run_one`); returns the
+    task's slot, the result JSON and, when ``keep_sim``, the run itself."""
 
-    def __init__(self, fn: Callable[[Any], dict[str, Any]]) -> None:
-        self.fn = fn
+    def __init__(self, keep_sim: bool) -> None:
+        self.keep_sim = keep_sim
 
     def __call__(self, task: Any) -> dict[str, Any]:
-        return {"slot": task.key, "result": self.fn(task)}
+        spec = parse_controllers(task.controller)[0]
+        sim, res = run_one(plan(load_scenario(task.scenario)), spec, task.horizon)
+        out = {"slot": task.key, "label": spec.label, "result": res}
+        if self.keep_sim:
+            out["sim"] = sim
+        return out
 
 
 def run_key(res: dict[str, Any]) -> tuple[Any, Any, Any, Any]:
@@ -256,17 +241,6 @@ def load_results(path: str | Path) -> list[dict[str, Any]]:
     ):
         raise ConfigError(f"{p}: cannot resume from it: not a JSON list of bench results")
     return data
-
-
-def _progress(items: list[Any], enabled: bool) -> Iterable[Any]:
-    if not enabled:
-        return items
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return items
-    bar: Iterable[Any] = tqdm(items, desc="bench", unit="run", leave=False)
-    return bar
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:

@@ -395,7 +395,7 @@ def run_sweep(
         done = {r["task"]: r for r in read_table(out) if r.get("task") in order}
     todo = [t for t in tasks if t.key not in done]
     last = time.perf_counter()
-    bar = _bar(len(todo), progress)
+    bar = progress_bar(len(todo), progress, "sweep")
     failures = 0
     for row in engine(todo, workers, scheduler):
         done[row["task"]] = row
@@ -421,14 +421,25 @@ def _ordered(done: Mapping[str, dict[str, Any]], order: Mapping[str, int]) -> li
     return sorted(done.values(), key=lambda r: order.get(r["task"], len(order)))
 
 
-def _bar(total: int, progress: bool) -> Any:
-    if not progress:
+def progress_bar(total: int, enabled: bool, name: str) -> Any:
+    """A tqdm bar of ``total`` runs named ``name``, or None (disabled, or tqdm not installed).
+
+    Parameters
+    ----------
+    total : int
+        Runs to come.
+    enabled : bool
+        Whether to show one.
+    name : str
+        The bar's label.
+    """
+    if not enabled:
         return None
     try:
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=total, desc="sweep", unit="run")
+    return tqdm(total=total, desc=name, unit="run", leave=False)
 
 
 def engine(

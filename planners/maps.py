@@ -309,7 +309,7 @@ def _grey(im: Any) -> NDArray[np.float64]:
         return np.asarray(values * (255.0 / top))
     if im.mode in ("L", "LA"):
         return np.asarray(im.getchannel(0), dtype=float)
-    return np.asarray(im.convert("RGB"), dtype=float).mean(axis=2)
+    return np.asarray(np.asarray(im.convert("RGB"), dtype=float).mean(axis=2), dtype=float)
 
 
 def write_ros_map(
