@@ -35,6 +35,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from linmpc.errors import LinmpcError, ScenarioError
 
 RESULT_FLUSH_S = 2.0  # seconds between rewrites of the results table
@@ -547,7 +549,8 @@ def _cell(v: Any) -> Any:
 
 
 def read_table(path: str | Path) -> list[dict[str, Any]]:
-    """Rows of a results table written by :func:`write_table` (numbers parsed back).
+    """Rows of a results table written by :func:`write_table`, as plain Python values (numbers
+    and booleans parsed back; an empty cell is None), whichever the format.
 
     Parameters
     ----------
@@ -557,9 +560,17 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
     p = Path(path)
     if p.suffix == ".parquet":
         pd: Any = importlib.import_module("pandas")
-        return [dict(r) for r in pd.read_parquet(p).to_dict(orient="records")]
+        records = pd.read_parquet(p).to_dict(orient="records")
+        return [{k: _plain(v) for k, v in r.items()} for r in records]
     with open(p, encoding="utf-8", newline="") as fh:
         return [{k: _parse(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def _plain(value: Any) -> Any:
+    """A Parquet cell as the CSV reading gives it: numpy scalars as Python ones, "" as None."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    return None if value == "" else value
 
 
 def _parse(text: str) -> Any:

@@ -96,6 +96,24 @@ def test_rows_resume_and_failures(tmp_path):
     assert "| ltv:osqp |" in report(read_table(out))
 
 
+def test_parquet_tables_round_trip_and_resume(tmp_path):
+    pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    tasks = load_sweep(sweep_file(tmp_path))[:3]
+    csv = run_sweep(tasks, tmp_path / "r.csv")
+    parquet = run_sweep(tasks, tmp_path / "r.parquet")
+    back = read_table(tmp_path / "r.parquet")
+    assert [r["task"] for r in back] == [t.key for t in tasks]
+    assert all(same(a, b) for a, b in zip(read_table(tmp_path / "r.csv"), back, strict=True))
+    assert all(same(a, b) for a, b in zip(csv, parquet, strict=True))
+    assert back[0]["reached_goal"] is True and json.loads(back[0]["versions"])["linmpc"]
+    ran = []
+    run_sweep(
+        load_sweep(sweep_file(tmp_path))[:4], tmp_path / "r.parquet", resume=True, on_row=ran.append
+    )
+    assert [r["task"] for r in ran] == [load_sweep(sweep_file(tmp_path))[3].key]
+
+
 def test_a_local_cluster_gives_the_same_results_as_in_process(tmp_path):
     pytest.importorskip("distributed")
     tasks = load_sweep(sweep_file(tmp_path))
