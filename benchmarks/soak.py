@@ -1,12 +1,15 @@
 """Soak: many generated scenarios through planner and tracker, counting what went wrong.
 
 Each scenario is random (discs, boxes, start, goal, heading, sometimes a surprise on the path;
-see ``linmpc.generate.random_scenario``). For each one the counts are: planned (a path exists),
-reached the goal, runs with a collision, runs with an input over its limits or not finite, runs
-with fallback steps, and crashes (an exception other than the project's own PlanningError).
-Failing scenarios are written as TOML files for ``linmpc run``. Writes docs/benchmarks/soak.md.
+see ``linmpc.generate.random_scenario``). The soak is a sweep (:mod:`linmpc.sweep`): one task per
+scenario, in-process or on Dask (``--workers N``, ``--scheduler ADDRESS``), its rows written to
+a results table (``--table``). From the rows it counts: planned (a path exists), reached the
+goal, runs with a collision, runs with an input over its limits or not finite, runs with
+fallback steps, and crashes (an error other than the project's own PlanningError). Failing
+scenarios are written as TOML files for ``linmpc run``. Writes docs/benchmarks/soak.md.
 
     python benchmarks/soak.py [--count 500] [--seed 0] [--solver osqp] [--replan blocked]
+                              [--workers N | --scheduler ADDRESS]
 
 With replanning on (the default), a run that ends ``unreachable`` is checked: planning again
 with every obstacle, the surprises included, known from the start must find no path either.
@@ -21,32 +24,33 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import dataclasses
+import math
 import time
-import traceback
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
-import numpy as np
 from _common import machine_note, markdown_table  # first: see _common
 
 from linmpc.errors import PlanningError
-from linmpc.generate import random_scenario, to_toml
-from linmpc.pipeline import make_tracker, plan
+from linmpc.generate import to_toml
+from linmpc.pipeline import plan
 from linmpc.scenario import parse_scenario
-from linmpc.sim import simulate
+from linmpc.sweep import run_sweep, tasks_from
+
+STEP = ("solved", "inaccurate", "infeasible", "failed")  # solver statuses of status_counts
 
 
-def limits_broken(sim, v_max: float, w_max: float) -> bool:
-    u = sim.controls
-    return bool(
-        not np.isfinite(u).all()
-        or (np.abs(u[:, 0]) > v_max + 1e-9).any()
-        or (np.abs(u[:, 1]) > w_max + 1e-9).any()
-    )
+def step_counts(row: dict[str, Any]) -> dict[str, int]:
+    """The run's ``status_counts``, from the row's flattened ``status_counts.*`` columns."""
+    prefix = "status_counts."
+    return {k[len(prefix) :]: int(v) for k, v in row.items() if k.startswith(prefix) and v}
 
 
-def has_path(p) -> bool:  # type: ignore[no-untyped-def]
-    """Whether a path exists with every obstacle of the run known from the start."""
+def has_path(data: dict[str, Any]) -> bool:
+    """Whether the scenario has a path with every obstacle, the surprises included, known from
+    the start."""
+    p = plan(parse_scenario(data, source=str(data["name"])))
     sc = p.scenario
     everything = dataclasses.replace(sc, obstacles=(*sc.obstacles, *p.surprises), surprises=())
     try:
@@ -56,68 +60,84 @@ def has_path(p) -> bool:  # type: ignore[no-untyped-def]
     return True
 
 
+def problems(row: dict[str, Any], data: dict[str, Any], counts: Counter[str]) -> list[str]:
+    """Count one finished run's outcome into ``counts``; what went wrong with it, if anything."""
+    bad = []
+    if row["reached_goal"]:
+        counts["reached"] += 1
+    elif row["termination"] == "unreachable" and not has_path(data):
+        counts["unreachable, confirmed"] += 1
+    else:
+        bad.append(f"not reached ({row['termination']})")
+        counts[f"ended {row['termination']}"] += 1
+    counts["replans"] += int(row["replans"])
+    if row["collisions"]:
+        counts["runs with a collision (surprises included)"] += 1
+        bad.append("collision")
+    known = row["min_known_clearance_m"]
+    if known is not None and known < 0:
+        counts["runs with a collision with a known obstacle"] += 1
+        bad.append("known collision")
+    over = [row["limit_violation"], row["max_abs_v"], row["max_abs_w"]]
+    if row["limit_violation"] or not all(math.isfinite(float(v)) for v in over):
+        counts["runs with an input over its limits or not finite"] += 1
+        bad.append("limits")
+    statuses = step_counts(row)
+    fallbacks = statuses.get("shifted", 0) + statuses.get("brake", 0)
+    if fallbacks:
+        counts["runs with fallback steps"] += 1
+        counts["fallback steps"] += fallbacks
+    return bad
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--solver", default="osqp")
     parser.add_argument("--replan", default="blocked", choices=("off", "blocked", "always"))
+    parser.add_argument("--workers", type=int, default=None, help="a Dask LocalCluster")
+    parser.add_argument("--scheduler", default=None, help="an existing Dask scheduler")
+    parser.add_argument("--table", default="soak-results.csv", help="the sweep's results table")
     parser.add_argument("--failures", default="soak-failures", help="folder for failing TOMLs")
     parser.add_argument("--out", default="docs/benchmarks/soak.md")
     args = parser.parse_args()
-    rng = np.random.default_rng(args.seed)
+    tasks = tasks_from(
+        {
+            "sweep": {
+                "generated": {"count": args.count, "seed": args.seed},
+                "controllers": [f"ltv:{args.solver}"],
+            },
+            "grid": {"navigation.replan": [args.replan]},
+        }
+    )
+    scenarios = {t.key: t.scenario for t in tasks}
+    start = time.perf_counter()
+    rows = run_sweep(
+        tasks, args.table, workers=args.workers, scheduler=args.scheduler, progress=True
+    )
     counts: Counter[str] = Counter()
     statuses: Counter[str] = Counter()
     fails = Path(args.failures)
-    start = time.perf_counter()
-    for i in range(args.count):
-        data = random_scenario(rng)
-        data["name"] = f"soak-{args.seed}-{i}"
-        data["navigation"] = {"replan": args.replan}
+    for row in rows:
+        data = scenarios[row["task"]]
+        assert isinstance(data, dict)
         counts["run"] += 1
-        try:
-            sc = parse_scenario(data, source=data["name"])
-            try:
-                p = plan(sc)
-            except PlanningError:
-                counts["no path"] += 1
-                continue
-            counts["planned"] += 1
-            sim = simulate(p, make_tracker(p, solver=args.solver))
-        except Exception:
+        error = row.get("error") or ""
+        if error.startswith(PlanningError.__name__):
+            counts["no path"] += 1
+            continue
+        if error:
             counts["crashes"] += 1
             fails.mkdir(exist_ok=True)
-            (fails / f"{data['name']}.toml").write_text(to_toml(data))
-            (fails / f"{data['name']}.txt").write_text(traceback.format_exc())
+            (fails / f"{data['name']}.toml").write_text(f"# {error}\n" + to_toml(data))
             continue
-        statuses.update(rec.status for rec in sim.records)
-        bad = []
-        if sim.reached_goal:
-            counts["reached"] += 1
-        elif sim.termination == "unreachable" and not has_path(p):
-            counts["unreachable, confirmed"] += 1
-        else:
-            bad.append(f"not reached ({sim.termination})")
-            counts[f"ended {sim.termination}"] += 1
-        counts["replans"] += sim.replans
-        if sim.collisions:
-            counts["runs with a collision (surprises included)"] += 1
-            bad.append("collision")
-        if sim.min_known_clearance_m < 0:
-            counts["runs with a collision with a known obstacle"] += 1
-            bad.append("known collision")
-        if limits_broken(sim, sc.v_max, sc.w_max):
-            counts["runs with an input over its limits or not finite"] += 1
-            bad.append("limits")
-        fallbacks = sum(rec.fallback is not None for rec in sim.records)
-        if fallbacks:
-            counts["runs with fallback steps"] += 1
-            counts["fallback steps"] += fallbacks
+        counts["planned"] += 1
+        statuses.update({k: v for k, v in step_counts(row).items() if k in STEP})
+        bad = problems(row, data, counts)
         if bad:
             fails.mkdir(exist_ok=True)
             (fails / f"{data['name']}.toml").write_text(f"# {', '.join(bad)}\n" + to_toml(data))
-        if (i + 1) % 25 == 0:
-            print(f"{i + 1}/{args.count}: {dict(counts)}", flush=True)
     elapsed = time.perf_counter() - start
     keys = [
         "run",
@@ -138,11 +158,19 @@ def main() -> None:
     ]
     table = markdown_table(["count", "value"], [[k, counts.get(k, 0)] for k in keys])
     status_table = markdown_table(["step status", "steps"], sorted(statuses.items()))
+    engine = (
+        f"on a Dask LocalCluster of {args.workers} workers"
+        if args.workers
+        else f"on the Dask scheduler at {args.scheduler}"
+        if args.scheduler
+        else "in-process"
+    )
     text = "\n\n".join(
         [
             f"# Soak: {args.count} generated scenarios ({args.solver})",
             f"Generated by `python benchmarks/soak.py --count {args.count} --seed {args.seed} "
-            f"--solver {args.solver} --replan {args.replan}` in {elapsed / 60:.1f} min. "
+            f"--solver {args.solver} --replan {args.replan}` in {elapsed / 60:.1f} min, a sweep "
+            f"(`linmpc.sweep`) run {engine}. "
             "Scenarios come from `linmpc.generate.random_scenario`: a 20 m arena, 2-9 discs, "
             "0-3 boxes, random start, goal and heading, and half of the time a disc that "
             f"appears on the planned path. Replanning is `{args.replan}`; *unreachable, "
