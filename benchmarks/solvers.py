@@ -1,9 +1,11 @@
 """Per-step time of the LTV tracker for every solver, formulation and horizon.
 
 Runs the paper's scenario in closed loop for each available solver, each formulation and
-N in {10, 20, 40, 80}. Next to each native backend it runs ``qpsolvers:<same solver>`` in the same
-run, alternating the two, and reports the ratio of their median step times. Writes a markdown
-table to ``docs/benchmarks/solvers.md``.
+N in {10, 20, 40, 80}. Next to each native backend it runs ``qpsolvers:<same solver>``,
+alternating the two, and reports the ratio of their median step times. The runs are a sweep
+(:mod:`linmpc.sweep`): one task per run, their rows in a results table (``--table``). They run
+in-process, one after the other, by default: a timing benchmark wants the machine to itself, and
+side-by-side ratios want the same conditions for both. Writes ``docs/benchmarks/solvers.md``.
 
     python benchmarks/solvers.py              # the full table
     python benchmarks/solvers.py --quick      # N in {10, 20}, a shorter run
@@ -20,47 +22,92 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from _common import Budgeted, OutOfTime, machine_note, markdown_table  # first: see _common
+import tomllib
+from _common import machine_note, markdown_table  # first: see _common
 
 import linmpc
 from linmpc.cli import paper_scenario_path
 from linmpc.errors import ConfigError
 from linmpc.pipeline import make_tracker, plan
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
+from linmpc.scenario import parse_scenario
 from linmpc.solvers import is_native
+from linmpc.sweep import Task, run_sweep
 
 DENSE_ONLY = {"daqp", "quadprog"}
 
 
-def run(
-    p, solver: str, formulation: str, horizon: int, max_time: float, budget_s: float
-) -> dict[str, float]:
-    tracker = Budgeted(
-        make_tracker(p, solver=solver, formulation=formulation, horizon=horizon), budget_s
-    )
-    try:
-        sim = simulate(p, tracker, max_time=max_time)
-        reached, collisions, complete = float(sim.reached_goal), float(sim.collisions), 1.0
-    except OutOfTime:
-        reached, collisions, complete = 0.0, float("nan"), 0.0
-    rec = tracker.records[1:]  # the first step includes the solver's set-up
-    step = np.array([r.step_time_s for r in rec]) * 1e3
-    solve = np.array([r.solve_time_s for r in rec]) * 1e3
-    fill = np.array([r.fill_time_s for r in rec]) * 1e3
-    return {
-        "step_med": float(np.median(step)),
-        "step_p95": float(np.percentile(step, 95)),
-        "step_max": float(step.max()),
-        "fill_med": float(np.median(fill)),
-        "solve_med": float(np.median(solve)),
-        "reached": reached,
-        "collisions": collisions,
-        "complete": complete,
-        "steps": float(len(tracker.records)),
-    }
+def tasks_for(
+    scenario: dict[str, Any],
+    names: list[str],
+    horizons: list[int],
+    repeats: int,
+    budget_s: float,
+    skip: set[str],
+) -> tuple[list[Task], list[str]]:
+    """The sweep's tasks, each native backend's runs alternating with its generic twin's, and
+    the configurations left out (with why)."""
+    p = plan(parse_scenario(scenario, source="paper"))
+    tasks, skipped = [], []
+    for formulation in ("sparse", "condensed"):
+        for N in horizons:
+            for name in names:
+                if formulation == "sparse" and name in DENSE_ONLY:
+                    continue
+                if f"{name}@{N}" in skip:
+                    skipped.append(f"{formulation} N={N} {name}")
+                    continue
+                try:  # a backend may refuse a horizon it is known not to handle
+                    make_tracker(p, solver=name, formulation=formulation, horizon=N)
+                except ConfigError as exc:
+                    skipped.append(f"{formulation} N={N} {name} (refused: {exc})")
+                    continue
+                pair = [name] + ([f"qpsolvers:{name}"] if is_native(name) else [])
+                for r in range(repeats):
+                    for k in pair:
+                        tasks.append(
+                            Task(
+                                f"{formulation}/{N}/{k}/{r}",
+                                scenario,
+                                f"ltv:{k}",
+                                N,
+                                {"mpc.formulation": formulation},
+                                budget_s,
+                            )
+                        )
+    return tasks, skipped
+
+
+def medians(rows: list[dict[str, Any]]) -> dict[tuple[str, int, str], dict[str, float]]:
+    """Per (formulation, N, solver): the median over its repeats of each timing, the steps,
+    collisions, and whether every repeat finished within its time limit."""
+    groups: dict[tuple[str, int, str], list[dict[str, Any]]] = {}
+    for row in rows:
+        formulation, N, solver, _ = row["task"].split("/")
+        groups.setdefault((formulation, int(N), solver), []).append(row)
+    out = {}
+    for key, runs in groups.items():
+        done = [r for r in runs if not r.get("error")]
+        med = {
+            col: float(np.median([float(r[col]) for r in done])) if done else float("nan")
+            for col in COLUMNS
+        }
+        med["complete"] = float(len(done) == len(runs))
+        out[key] = med
+    return out
+
+
+COLUMNS = (
+    "step_time_ms.median",
+    "step_time_ms.p95",
+    "step_time_ms.max",
+    "fill_time_ms.median",
+    "solve_time_ms.median",
+    "steps",
+    "collisions",
+)
 
 
 def main() -> None:
@@ -82,67 +129,44 @@ def main() -> None:
     parser.add_argument(
         "--skip", default="", help="comma-separated SOLVER@N to leave out ('' for none)"
     )
+    parser.add_argument("--table", default="solvers-results.csv", help="the sweep's table")
     parser.add_argument("--out", default="docs/benchmarks/solvers.md")
     args = parser.parse_args()
     horizons = [10, 20] if args.quick else [10, 20, 40, 80]
     max_time = args.max_time or (30.0 if args.quick else 70.0)
-    p = plan(load_scenario(paper_scenario_path()))
+    scenario = tomllib.loads(paper_scenario_path().read_text())
+    scenario.setdefault("sim", {})["max_time"] = max_time
     names = [n for n in linmpc.available_solvers() if n != "testplugin"]
-    rows, results = [], {}
     skip = {item.strip() for item in args.skip.split(",") if item.strip()}
-    skipped: list[str] = []
-    for formulation in ("sparse", "condensed"):
-        for N in horizons:
-            for name in names:
-                if formulation == "sparse" and name in DENSE_ONLY:
-                    continue
-                if f"{name}@{N}" in skip:
-                    skipped.append(f"{formulation} N={N} {name}")
-                    continue
-                try:  # a backend may refuse a horizon it is known not to handle
-                    make_tracker(p, solver=name, formulation=formulation, horizon=N)
-                except ConfigError as exc:
-                    skipped.append(f"{formulation} N={N} {name} (refused: {exc})")
-                    continue
-                pair = [name] + ([f"qpsolvers:{name}"] if is_native(name) else [])
-                runs: dict[str, list[dict[str, float]]] = {k: [] for k in pair}
-                for _ in range(args.repeats):  # alternate native and generic
-                    for k in pair:
-                        runs[k].append(run(p, k, formulation, N, max_time, args.budget))
-                for k in pair:
-                    med = {f: float(np.median([r[f] for r in runs[k]])) for f in runs[k][0]}
-                    results[(formulation, N, k)] = med
-                for k in pair:
-                    med = results[(formulation, N, k)]
-                    speedup = ""
-                    if k == name and len(pair) == 2:
-                        generic = results[(formulation, N, pair[1])]["step_med"]
-                        speedup = f"{generic / med['step_med']:.1f}x"
-                    rows.append(
-                        [
-                            formulation,
-                            N,
-                            k,
-                            med["step_med"],
-                            med["step_p95"],
-                            med["step_max"],
-                            med["fill_med"],
-                            med["solve_med"],
-                            speedup,
-                            (
-                                f"{int(med['steps'])}"
-                                if med["complete"] >= 1
-                                else f"stopped at {int(med['steps'])}"
-                            ),
-                            "-" if med["complete"] < 1 else int(med["collisions"]),
-                        ]
-                    )
-                    print(rows[-1], flush=True)
+    tasks, skipped = tasks_for(scenario, names, horizons, args.repeats, args.budget, skip)
+    rows_out = run_sweep(tasks, args.table, progress=True)
+    results = medians(rows_out)
+    rows = []
+    for (formulation, N, k), med in results.items():
+        speedup = ""
+        generic = results.get((formulation, N, f"qpsolvers:{k}"))
+        if generic is not None:
+            speedup = f"{generic['step_time_ms.median'] / med['step_time_ms.median']:.1f}x"
+        rows.append(
+            [
+                formulation,
+                N,
+                k,
+                med["step_time_ms.median"],
+                med["step_time_ms.p95"],
+                med["step_time_ms.max"],
+                med["fill_time_ms.median"],
+                med["solve_time_ms.median"],
+                speedup,
+                f"{int(med['steps'])}" if med["complete"] >= 1 else "over the time limit",
+                "-" if med["complete"] < 1 else int(med["collisions"]),
+            ]
+        )
     slopes = []
     for formulation in ("sparse", "condensed"):
         for name in names:
             pts = [
-                (N, results[(formulation, N, name)]["step_med"])
+                (N, results[(formulation, N, name)]["step_time_ms.median"])
                 for N in horizons
                 if (formulation, N, name) in results
             ]
@@ -150,19 +174,21 @@ def main() -> None:
                 n_arr, t_arr = np.array(pts).T
                 slope, icpt = np.polyfit(n_arr, t_arr, 1)
                 slopes.append([formulation, name, slope * 1e3, icpt])
-    worst = max(v["step_max"] for v in results.values())
+    worst = max(v["step_time_ms.max"] for v in results.values() if v["complete"] >= 1)
     text = (
         "\n\n".join(
             [
                 "# Solver benchmark: per-step time of the LTV tracker",
-                "Generated by `python benchmarks/solvers.py`. The paper's scenario in closed "
-                f"loop ({max_time:g} s of simulated time), medians over {args.repeats} runs; the "
-                "first step (solver set-up) is left out. Times in ms. *fill* is linearising and "
+                f"Generated by `python benchmarks/solvers.py{' --quick' if args.quick else ''} "
+                f"--repeats {args.repeats}`: a sweep of the paper's scenario in "
+                f"closed loop ({max_time:g} s of simulated time), run in-process, medians over "
+                f"{args.repeats} runs of the result JSON's timings (so *step max* includes the "
+                "first step, the solver's set-up). Times in ms. *fill* is linearising and "
                 "filling the QP values (and condensing); *solve* is the solver's own reported "
                 "time. *vs generic* is the median step time of `qpsolvers:<same solver>`, run "
                 "alternately in the same process, divided by the native backend's. A run that "
-                f"takes more than {args.budget:g} s of wall time is stopped (*stopped at*): "
-                "its times are those of the steps it ran.",
+                f"takes more than {args.budget:g} s of wall time is stopped and recorded as "
+                "failed (*over the time limit*).",
                 machine_note(
                     (
                         "numpy",

@@ -37,6 +37,7 @@ RESULT_KEYS = (
     "limit_violation",
     "step_time_ms",
     "solve_time_ms",
+    "fill_time_ms",
     "status_counts",
     "termination",
     "replans",
@@ -45,7 +46,7 @@ RESULT_KEYS = (
     "plan_time_s",
     "versions",
 )
-TIMING_KEYS = ("step_time_ms", "solve_time_ms", "plan_time_s")
+TIMING_KEYS = ("step_time_ms", "solve_time_ms", "fill_time_ms", "plan_time_s")
 """Keys that change from run to run; everything else is deterministic."""
 
 _TOLERANCE = 1e-6  # m or m/s: solver tolerance, not a violation
@@ -214,6 +215,7 @@ def result(
         "limit_violation": violation if violation > _TOLERANCE else 0.0,
         "step_time_ms": _stats_ms([rec.step_time_s for rec in sim.records]),
         "solve_time_ms": _stats_ms([rec.solve_time_s for rec in sim.records]),
+        "fill_time_ms": _stats_ms([rec.fill_time_s for rec in sim.records]),
         "status_counts": dict(sorted(counts.items())),
         "termination": sim.termination,
         "replans": int(sim.replans),
