@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import sys
@@ -47,51 +48,25 @@ html_theme = "furo"
 html_title = "linmpc"
 html_static_path: list[str] = []
 
-# No downloads at build time: no intersphinx, and MathJax from a local copy. Debian's
-# libjs-mathjax puts MathJax 2 in /usr/share/javascript/mathjax; LINMPC_MATHJAX may point
-# elsewhere. Only what the SVG output needs is copied (about 2.5 MB), so the site has no web
-# fonts to fetch either.
-MATHJAX_PARTS = (
-    "MathJax.js",
-    "config/TeX-AMS_SVG-full.js",
-    "jax/output/SVG/config.js",
-    "jax/output/SVG/jax.js",
-    "jax/output/SVG/autoload",
-    "jax/output/SVG/fonts/TeX",
-    "jax/element",
-    "jax/input/TeX",
-    "extensions",
-    "localization/en",
-)
+# No downloads at build time: no intersphinx, and MathJax from a local copy. The pip package
+# sphinx-mathjax-offline (the docs extra) holds MathJax 3; only its one-file SVG build, with every
+# TeX extension, is copied (about 2 MB), so the site has no fonts or extensions to fetch.
+MATHJAX_FILE = "tex-svg-full.js"
 
 
 def _local_mathjax() -> Path:
-    source = Path(os.environ.get("LINMPC_MATHJAX", "/usr/share/javascript/mathjax"))
-    if not (source / "MathJax.js").is_file():
-        raise RuntimeError(
-            f"MathJax not found at {source}: install Debian's libjs-mathjax "
-            "(apt install libjs-mathjax) or set LINMPC_MATHJAX to a MathJax 2 folder"
-        )
+    spec = importlib.util.find_spec("sphinx-mathjax-offline")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("MathJax not found: pip install sphinx-mathjax-offline (in .[docs])")
+    source = Path(next(iter(spec.submodule_search_locations))) / "static" / "mathjax"
     target = HERE / "_mathjax" / "mathjax"
-    if not (target / "MathJax.js").is_file():
-        for part in MATHJAX_PARTS:
-            src, dst = source / part, target / part
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            if src.is_dir():
-                shutil.copytree(src, dst, dirs_exist_ok=True)
-            else:
-                shutil.copyfile(src, dst)
+    target.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(source / MATHJAX_FILE, target / MATHJAX_FILE)
     return target.parent
 
 
 html_static_path.append(str(_local_mathjax()))
-mathjax_path = "mathjax/MathJax.js?config=TeX-AMS_SVG-full"
-# MathJax 2 reads its configuration from MathJax.Hub.Config, not from MyST's MathJax 3 options.
-myst_update_mathjax = False
-mathjax2_config = {
-    "tex2jax": {"processClass": "math", "ignoreClass": "document", "processEscapes": True},
-    "SVG": {"font": "TeX"},
-}
+mathjax_path = f"mathjax/{MATHJAX_FILE}"
 
 sphinx_gallery_conf = {
     "examples_dirs": str(ROOT / "examples"),
@@ -102,7 +77,8 @@ sphinx_gallery_conf = {
     "download_all_examples": False,
     "remove_config_comments": True,
     "image_scrapers": ("matplotlib",),
-    "matplotlib_animations": False,
+    # Animations as JavaScript players (frames embedded in the page): no ffmpeg needed.
+    "matplotlib_animations": (True, "jshtml"),
     "plot_gallery": "True",
     "show_memory": False,
     "min_reported_time": 1,

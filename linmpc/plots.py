@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from linmpc.errors import MissingDependency
 from linmpc.metrics import kinetic_energy, reference_positions, tracking_errors
 from linmpc.pipeline import Plan
 from linmpc.sim import SimResult
+
+Array = NDArray[np.float64]
 
 
 def _pyplot() -> Any:
@@ -216,7 +220,9 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     """Write the paper's figures as PNG files into ``out_dir`` and return their paths.
 
     Fig. 2 the planned path; Figs. 4-6 the trajectory with the obstacles and the surprise;
-    Figs. 7-8 linear and angular velocity; Fig. 9 kinetic energy; Fig. 10 x and y error.
+    Figs. 7-8 linear and angular velocity; Fig. 9 kinetic energy; Fig. 10 x and y error; and
+    ``fig_horizon.png``, what the MPC predicted where it came nearest the obstacles
+    (:func:`horizon_figure`).
 
     Parameters
     ----------
@@ -286,6 +292,8 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     ax.set_title("Tracking error")
     ax.legend()
     save(fig, "fig10_error.png")
+
+    save(horizon_figure(sim), "fig_horizon.png")
     return written
 
 
@@ -338,9 +346,14 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    for label, sim in sims.items():
-        ms = 1e3 * np.array([r.step_time_s for r in sim.records])
-        ax.hist(ms, bins=np.logspace(-2, 3, 60), alpha=0.5, label=label)
+    times = {
+        label: 1e3 * np.array([r.step_time_s for r in sim.records]) for label, sim in sims.items()
+    }
+    every = np.concatenate([t[t > 0] for t in times.values()] or [np.ones(1)])
+    # Log bins over the data's own range, a little wider, so the axis fits what was measured.
+    bins = np.logspace(np.log10(every.min()) - 0.05, np.log10(every.max()) + 0.05, 60)
+    for label, ms in times.items():
+        ax.hist(ms, bins=bins, alpha=0.5, label=label)
     ax.set_xscale("log")
     ax.set_xlabel("step time [ms]")
     ax.set_ylabel("steps")
@@ -353,53 +366,104 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     return written
 
 
-def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60) -> Path:
-    """Write the run as an animation: the robot's footprint and heading, its trace, the
-    reference point it tracks, the horizon the MPC predicts at each step, and the obstacles as
-    they move and appear. ``.gif`` through Pillow; ``.mp4`` through ffmpeg, where it is
-    installed.
+def cut_segments(sim: SimResult, k: int, length: float = 3.0) -> Array:
+    """The obstacle cuts near the horizon MPC step ``k`` predicted, as line segments: for each
+    obstacle in reach, the half-plane boundary at the predicted stage nearest to it (the
+    tracker's cut at that stage: see :meth:`linmpc.ObstacleSet.cuts`), ``length`` metres long.
 
     Parameters
     ----------
     sim : SimResult
         A closed-loop run.
-    path : str or Path
-        The file to write, ``.gif`` or ``.mp4``.
-    stride : int
-        Control steps per frame; 0 picks one that gives at most 150 frames.
-    dpi : int
-        Resolution of the frames (the figure is 6 inches across).
+    k : int
+        The step.
+    length : float
+        Metres.
 
     Returns
     -------
-    Path
-        The file written.
+    ndarray (n, 2, 2)
+        Each segment's two ends, metres.
+    """
+    from linmpc.obstacles import ObstacleSet
+    from linmpc.pipeline import mpc_config
+    from linmpc.sim import visible_obstacles
+
+    rec = sim.records[k]
+    if len(rec.states) < 2:
+        return np.zeros((0, 2, 2))
+    cfg = mpc_config(sim.plan.scenario, horizon=len(rec.states) - 1, dt=sim.plan.reference.dt)
+    pts, headings = rec.states[1:, :2], rec.states[1:, 2]
+    times = sim.times[k] + cfg.step * np.arange(1, len(pts) + 1)
+    seen = ObstacleSet(visible_obstacles(sim.plan, sim.times[k])).near(pts, times, cfg.reach)
+    if len(seen) == 0:
+        return np.zeros((0, 2, 2))
+    normal, offset, clear = seen.cuts(
+        pts,
+        headings,
+        times,
+        sim.states[k, :2],
+        cfg.robot_radius + cfg.obstacle_margin,
+        cfg.arena,
+        turn=cfg.turn_cuts,
+    )
+    stage = clear.argmin(axis=0)  # per obstacle, its nearest stage
+    keep = clear[stage, np.arange(clear.shape[1])] < cfg.reach
+    cols = np.flatnonzero(keep)
+    n = normal[stage[cols], cols]
+    p = pts[stage[cols]]
+    foot = p - (np.einsum("ij,ij->i", n, p) - offset[stage[cols], cols])[:, None] * n
+    along = np.column_stack([-n[:, 1], n[:, 0]]) * (length / 2)
+    return np.stack([foot - along, foot + along], axis=1)
+
+
+def animation(sim: SimResult, *, stride: int = 0, dpi: int = 60) -> tuple[Any, Any]:
+    """The run as a matplotlib animation: the robot's footprint and heading, its trace, the
+    reference point it tracks, the horizon the MPC predicts at each step with its obstacle
+    cuts (:func:`cut_segments`), and the obstacles as they move and appear.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    stride : int
+        Control steps per frame; 0 picks one that gives at most 150 frames.
+    dpi : int
+        Resolution of the frames.
+
+    Returns
+    -------
+    fig, anim : matplotlib Figure and FuncAnimation
     """
     plt = _pyplot()
-    from matplotlib import animation
+    from matplotlib import animation as mpl_animation
+    from matplotlib.collections import LineCollection
 
-    target = Path(path)
-    suffix = target.suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise ValueError(f"an animation is a .gif or an .mp4, got {target.name!r}")
-    if suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
-        raise MissingDependency(f"{target.name}: writing .mp4 needs ffmpeg; write a .gif instead")
     steps = len(sim.records)
     stride = stride or max(1, math.ceil(steps / 150))
     frames = list(range(0, steps, stride)) + ([steps - 1] if (steps - 1) % stride else [])
     plan = sim.plan
     fig, ax = map_figure(plan)
+    fig.set_dpi(dpi)
     draw_map(ax, plan, surprises=False)
     ax.plot(*plan.path.T, "k--", lw=0.8, label="planned path")
     (trace,) = ax.plot([], [], "r-", lw=1.5, label="trajectory")
     (horizon,) = ax.plot([], [], "b.-", lw=0.8, ms=2, label="predicted horizon")
+    cuts = LineCollection([], colors="m", linewidths=1.6, zorder=4, label="obstacle cuts")
+    ax.add_collection(cuts)
     (target_pt,) = ax.plot([], [], "kx", ms=6, label="reference")
     (heading,) = ax.plot([], [], "k-", lw=1.5)
     body = plt.Circle((0, 0), plan.scenario.radius, color="tab:red", alpha=0.4)
     ax.add_patch(body)
     movers = [
-        plt.Polygon(s.outline(s.t0), closed=True, color="tab:blue", alpha=0.7)
-        for s in plan.surprises
+        plt.Polygon(
+            s.outline(s.t0),
+            closed=True,
+            color="tab:blue",
+            alpha=0.7,
+            label="surprise" if i == 0 else None,
+        )
+        for i, s in enumerate(plan.surprises)
     ]
     for patch in movers:
         patch.set_visible(False)
@@ -407,6 +471,7 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
     refs = sim.references or [(0.0, plan.reference)]
     title = ax.set_title("")
     legend_outside(ax, fontsize=7)
+    fig.tight_layout()
     r = plan.scenario.radius
 
     def draw(k: int) -> list[Any]:
@@ -415,6 +480,7 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
         trace.set_data(sim.states[: k + 1, 0], sim.states[: k + 1, 1])
         predicted = sim.records[k].states
         horizon.set_data(predicted[:, 0], predicted[:, 1])
+        cuts.set_segments(list(cut_segments(sim, k)))
         t0, ref = [item for item in refs if item[0] <= t + 1e-9][-1]
         rx, ry = ref.state_at(t - t0)[:2]
         target_pt.set_data([rx], [ry])
@@ -426,17 +492,148 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
             patch.set_visible(t + 1e-9 >= s.t0)
             patch.set_xy(s.outline(t))
         title.set_text(f"{plan.scenario.name}: t = {t:.1f} s")
-        return [trace, horizon, target_pt, heading, body, title, *movers]
+        return [trace, horizon, cuts, target_pt, heading, body, title, *movers]
 
-    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
-    fps = max(1, round(1.0 / (plan.reference.dt * stride)))
+    anim = mpl_animation.FuncAnimation(
+        fig, draw, frames=frames, blit=False, interval=1e3 * plan.reference.dt * stride
+    )
+    return fig, anim
+
+
+def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60) -> Path:
+    """Write the run's :func:`animation` to a file: ``.gif`` through Pillow; ``.mp4`` through
+    ffmpeg, where it is installed.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    path : str or Path
+        The file to write, ``.gif`` or ``.mp4``.
+    stride : int
+        Control steps per frame; 0 picks one that gives at most 150 frames.
+    dpi : int
+        Resolution of the frames.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    plt = _pyplot()
+    from matplotlib import animation as mpl_animation
+
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"an animation is a .gif or an .mp4, got {target.name!r}")
+    if suffix == ".mp4" and not mpl_animation.writers.is_available("ffmpeg"):
+        raise MissingDependency(f"{target.name}: writing .mp4 needs ffmpeg; write a .gif instead")
+    fig, anim = animation(sim, stride=stride, dpi=dpi)
+    fps = max(1, round(1e3 / anim._interval))
     target.parent.mkdir(parents=True, exist_ok=True)
     writer = (
-        animation.PillowWriter(fps=fps) if suffix == ".gif" else animation.FFMpegWriter(fps=fps)
+        mpl_animation.PillowWriter(fps=fps)
+        if suffix == ".gif"
+        else mpl_animation.FFMpegWriter(fps=fps)
     )
     anim.save(target, writer=writer, dpi=dpi)
     plt.close(fig)
     return target
+
+
+def horizon_figure(sim: SimResult, times: Sequence[float] | None = None) -> Any:
+    """What the MPC planned at chosen times: one panel per time with the map, the trajectory so
+    far, the predicted horizon and its obstacle cuts (:func:`cut_segments`), zoomed on the robot.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    times : sequence of float, optional
+        Seconds; by default the three steps where the robot came nearest an obstacle, or
+        evenly spaced ones.
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    plt = _pyplot()
+    from matplotlib.collections import LineCollection
+
+    steps = [_step_at(sim, t) for t in times] if times is not None else _nearest_steps(sim)
+    fig, axes = plt.subplots(1, len(steps), figsize=(4.2 * len(steps) + 1.8, 4.4), squeeze=False)
+    view = 2.5 * max(sim.plan.scenario.v_max * sim.plan.reference.dt * 20, 1.0)
+    for ax, k in zip(axes[0], steps, strict=True):
+        draw_map(ax, sim.plan, surprises=False)
+        _draw_surprises_at(ax, sim.plan, sim.times[k])
+        ax.plot(*sim.plan.path.T, "k--", lw=0.8, label="planned path")
+        ax.plot(sim.states[: k + 1, 0], sim.states[: k + 1, 1], "r-", lw=1.5, label="trajectory")
+        predicted = sim.records[k].states
+        ax.plot(predicted[:, 0], predicted[:, 1], "b.-", lw=1, ms=3, label="predicted horizon")
+        ax.add_collection(
+            LineCollection(
+                list(cut_segments(sim, k)),
+                colors="m",
+                lw=2.0,
+                zorder=4,
+                label="obstacle cuts",
+            )
+        )
+        x, y = sim.states[k, :2]
+        ax.set_xlim(x - view, x + view)
+        ax.set_ylim(y - view, y + view)
+        ax.set_title(f"t = {sim.times[k]:.1f} s")
+    legend_outside(axes[0, -1], fontsize=7)
+    fig.suptitle(f"{sim.plan.scenario.name}: what the MPC predicts")
+    fig.tight_layout()
+    return fig
+
+
+def _draw_surprises_at(ax: Any, plan: Plan, t: float) -> None:
+    """The surprises seen by time ``t``, where they are then, and the moving ones' tracks."""
+    plt = _pyplot()
+    seen = [s for s in plan.surprises if s.t0 <= t + 1e-9]
+    for i, s in enumerate(seen):
+        ax.add_patch(
+            plt.Polygon(
+                s.outline(t),
+                closed=True,
+                facecolor="tab:blue",
+                edgecolor="navy",
+                lw=1.5,
+                alpha=0.75,
+                label="surprise" if i == 0 else None,
+            )
+        )
+        if s.velocity != (0.0, 0.0):
+            _draw_track(ax, s, plan.reference.duration)
+
+
+def _step_at(sim: SimResult, t: float) -> int:
+    return int(np.clip(round(t / sim.plan.reference.dt), 0, len(sim.records) - 1))
+
+
+def _nearest_steps(sim: SimResult, count: int = 3) -> list[int]:
+    """The steps, at least a second apart, where the robot came nearest an obstacle; evenly
+    spaced steps without obstacles."""
+    from linmpc.obstacles import ObstacleSet
+
+    K = len(sim.records)
+    obstacles = [*sim.plan.known, *sim.plan.surprises]
+    if not obstacles:
+        return [int(k) for k in np.linspace(0, K - 1, count + 2)[1:-1]]
+    everything = ObstacleSet(obstacles)
+    since = [getattr(ob, "t0", 0.0) for ob in everything.obstacles]  # a box is there from 0
+    clear = everything.least_clearance(sim.states[:K, :2], sim.times[:K], since)
+    gap = max(1, round(1.0 / sim.plan.reference.dt))
+    chosen: list[int] = []
+    for k in np.argsort(clear):
+        if all(abs(int(k) - c) >= gap for c in chosen):
+            chosen.append(int(k))
+        if len(chosen) == count:
+            break
+    return sorted(chosen)
 
 
 def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:

@@ -128,6 +128,7 @@ def test_run_options(tmp_path, capsys):
         "fig7_8_velocities.png",
         "fig9_energy.png",
         "fig10_error.png",
+        "fig_horizon.png",
         "result.json",
     ):
         assert (tmp_path / "figs" / name).stat().st_size > 0

@@ -91,10 +91,10 @@ def test_docs_build_with_warnings_as_errors(site: Path) -> None:
     ):
         assert page in pages
     tutorials = sorted(p for p in pages if p.startswith("auto_examples/plot_"))
-    assert len(tutorials) == 11, tutorials
+    assert len(tutorials) == 12, tutorials
     # Nothing is fetched from the network: MathJax is the local copy.
     qp = (site / "concepts" / "qp.html").read_text()
-    assert "_static/mathjax/MathJax.js" in qp and "cdn" not in qp.lower()
+    assert "_static/mathjax/tex-svg-full.js" in qp and "cdn" not in qp.lower()
 
 
 @pytest.fixture(scope="session")
@@ -154,11 +154,24 @@ def test_tutorial_page_shows_its_figures(browser, server, tmp_path, page, figure
     assert extrema[1] - extrema[0] > 100, "the screenshot is blank"
 
 
+def test_the_gallery_plays_the_animation(site: Path, browser, server) -> None:
+    page = site / "auto_examples" / "plot_12_animation.html"
+    html = page.read_text()
+    assert 'class="animation"' in html  # matplotlib's JavaScript player, frames embedded
+    assert page.stat().st_size < 20e6
+    tab = browser.new_page()
+    tab.goto(f"{server}/auto_examples/plot_12_animation.html", wait_until="load")
+    width = tab.evaluate("document.querySelector('.animation img').naturalWidth")
+    frames = tab.evaluate("document.querySelector('.animation input[type=range]').max")
+    tab.close()
+    assert width > 0 and int(frames) > 10
+
+
 def test_math_is_typeset_offline(browser, server) -> None:
     tab = browser.new_page()
     tab.goto(f"{server}/concepts/qp.html", wait_until="networkidle")
     tab.wait_for_function(
-        "document.querySelectorAll('.MathJax_SVG, .MathJax_SVG_Display').length > 10",
+        "document.querySelectorAll('mjx-container svg').length > 10",
         timeout=30_000,
     )
     tab.close()

@@ -95,3 +95,59 @@ def test_save_figures_writes_the_papers_figures(tmp_path):
     names = [f.name for f in files]
     assert names[0] == "fig2_path.png" and "fig4_trajectory.png" in names
     assert all(f.stat().st_size > 5000 for f in files)
+
+
+def test_cut_segments_are_the_trackers_cuts_at_the_nearest_stage():
+    import numpy as np
+
+    from linmpc.plots import cut_segments
+
+    p = plan(load_scenario("crossing"))
+    sim = simulate(p, make_tracker(p))
+    disc = p.surprises[0]
+    pairs = zip(sim.states[:-1], sim.times[:-1], strict=True)
+    k = int(np.argmin([np.hypot(*(s[:2] - disc.center_at(t))) for s, t in pairs]))
+    segments = cut_segments(sim, k)
+    assert len(segments) >= 1
+    # Each segment lies on a line tangent to an obstacle grown by the robot and the margin:
+    # the disc's centre at the stage's time is that far from it, and the predicted stage is on
+    # the free side.
+    inflation = p.scenario.radius + 0.03
+    a, b = segments[0]
+    along = (b - a) / np.linalg.norm(b - a)
+    normal = np.array([along[1], -along[0]])
+    stages = sim.records[k].states[1:, :2]
+    times = sim.times[k] + p.reference.dt * np.arange(1, len(stages) + 1)
+    centres = np.array([disc.center_at(t) for t in times])
+    side = (centres - a) @ normal
+    normal = normal if np.median(side) < 0 else -normal
+    gaps = (a - centres) @ normal  # centre to line, along the outward normal
+    assert np.isclose(gaps, disc.radius + inflation, atol=1e-6).any()
+    assert len(cut_segments(sim, 0)) == 0  # at the start nothing is in reach
+
+
+def test_horizon_figure_and_animation_show_what_the_mpc_predicts(tmp_path):
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from PIL import Image
+
+    from linmpc.plots import animate, horizon_figure
+
+    p = plan(load_scenario("crossing"))
+    sim = simulate(p, make_tracker(p))
+    fig = horizon_figure(sim)
+    assert len(fig.axes) == 3
+    titles = [ax.get_title() for ax in fig.axes]
+    assert all(t.startswith("t = ") for t in titles)
+    plt.close(fig)
+    steps = len(sim.records)
+    frames = list(range(0, steps, 40)) + ([steps - 1] if (steps - 1) % 40 else [])
+    gif = animate(sim, tmp_path / "run.gif", stride=40, dpi=40)
+    with Image.open(gif) as im:
+        count = im.n_frames
+        im.seek(0)
+        first = np.asarray(im.convert("L"), dtype=float)
+        im.seek(count - 1)
+        last = np.asarray(im.convert("L"), dtype=float)
+    assert count == len(frames)
+    assert np.abs(first - last).mean() > 0.5  # the robot moved: the frames differ

@@ -12,8 +12,8 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 TUTORIALS = sorted(EXAMPLES.glob("plot_*.py"))
 
 
-def test_there_are_eleven_tutorials():
-    assert len(TUTORIALS) == 11
+def test_there_are_twelve_tutorials():
+    assert len(TUTORIALS) == 12
 
 
 @pytest.mark.parametrize("script", TUTORIALS, ids=[p.stem for p in TUTORIALS])
