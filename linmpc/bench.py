@@ -182,6 +182,7 @@ def run_bench(
         if on_result is not None:
             on_result(res)
         if bar is not None:
+            bar.set_postfix_str(f"{res['scenario']} {out['label']}")
             bar.update(1)
     if bar is not None:
         bar.close()

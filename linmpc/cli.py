@@ -15,7 +15,7 @@ from typing import Any
 
 from linmpc import defaults
 from linmpc.bench import DEFAULT_CONTROLLERS
-from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning
+from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning, install_line
 from linmpc.scenario import scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
@@ -155,7 +155,7 @@ def _bench(args: argparse.Namespace) -> None:
         if missing:
             print(
                 f"(left out {', '.join(s.label for s in missing)}: CasADi is not installed; "
-                "pip install '.[nonlinear]')",
+                f"{install_line('casadi', 'nonlinear')})",
                 file=sys.stderr,
             )
             specs = [s for s in specs if s not in missing]

@@ -27,5 +27,19 @@ class MissingDependency(LinmpcError, ImportError):
     """An optional extra is needed for this feature. The message names the extra to install."""
 
 
+def install_line(packages: str, extra: str) -> str:
+    """The commands that install an optional extra, as a message gives them: the packages from
+    the index, or the extra from a linmpc checkout or wheel (linmpc itself is on no index).
+
+    Parameters
+    ----------
+    packages : str
+        The PyPI packages, space-separated.
+    extra : str
+        linmpc's extra that holds them.
+    """
+    return f"pip install {packages} (or, from a linmpc checkout, pip install '.[{extra}]')"
+
+
 class ScenarioWarning(UserWarning):
     """A scenario is valid but likely not what its author meant (say, a map without a robot)."""

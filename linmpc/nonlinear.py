@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from linmpc.config import MPCConfig
 from linmpc.controller import RecedingHorizon, StepRecord
-from linmpc.errors import ConfigError, MissingDependency
+from linmpc.errors import ConfigError, MissingDependency, install_line
 from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Polygon
 from linmpc.reference import Reference
 from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
@@ -80,7 +80,7 @@ def _casadi() -> Any:
         import casadi
     except ImportError as exc:
         raise MissingDependency(
-            "the nonlinear MPC needs CasADi: pip install 'linmpc[nonlinear]'"
+            "the nonlinear MPC needs CasADi: " + install_line("casadi", "nonlinear")
         ) from exc
     return casadi
 

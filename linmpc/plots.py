@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc.errors import MissingDependency
+from linmpc.errors import MissingDependency, install_line
 from linmpc.metrics import kinetic_energy, reference_positions, tracking_errors
 from linmpc.pipeline import Plan
 from linmpc.sim import SimResult
@@ -25,7 +25,8 @@ def _pyplot() -> Any:
         matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
     except ImportError as exc:
-        raise MissingDependency("plots need matplotlib: pip install 'linmpc[plot]'") from exc
+        hint = install_line("matplotlib", "plot")
+        raise MissingDependency(f"plots need matplotlib: {hint}") from exc
     return plt
 
 

@@ -24,7 +24,7 @@ from linmpc.config import (
     mpc_table_kinds,
     split_mpc_table,
 )
-from linmpc.errors import LinmpcError, ScenarioError, ScenarioWarning
+from linmpc.errors import LinmpcError, ScenarioError, ScenarioWarning, install_line
 from linmpc.models import MODELS, Model, Unicycle, make_model
 from linmpc.obstacles import Box, Circle, Obstacle, Polygon
 from planners import OccupancyGrid
@@ -495,7 +495,7 @@ def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
     if missing:
         raise arena.error(
             f"arena.map needs PyYAML and Pillow ({', '.join(missing)} missing): "
-            "pip install 'linmpc[maps]'"
+            + install_line("pyyaml pillow", "maps")
         )
     unknown = arena.string("unknown", "threshold")
     if unknown not in UNKNOWN:

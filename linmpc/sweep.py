@@ -441,7 +441,7 @@ def progress_bar(total: int, enabled: bool, name: str) -> Any:
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=total, desc=name, unit="run", leave=False)
+    return tqdm(total=total, desc=name, unit="run")  # left on screen: the summary line
 
 
 def engine(
@@ -485,10 +485,11 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
         dask: Any = importlib.import_module("dask")
         distributed: Any = importlib.import_module("distributed")
     except ImportError as exc:
-        from linmpc.errors import MissingDependency
+        from linmpc.errors import MissingDependency, install_line
 
         raise MissingDependency(
-            f"--workers and --scheduler need Dask: pip install '.[dask]' ({exc})"
+            f"--workers and --scheduler need Dask ({exc}): "
+            + install_line("'dask[distributed]'", "dask")
         ) from None
     # One BLAS thread per task: set in the workers' environment before numpy loads there.
     one = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}

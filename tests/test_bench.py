@@ -166,3 +166,15 @@ def test_resume_from_a_bad_file_exits_2(tmp_path, capsys, text, match):
 def test_resume_needs_json(capsys):
     assert main(["bench", str(scenario_dir() / "uturn.toml"), "--resume"]) == 2
     assert "--resume needs --json" in capsys.readouterr().err
+
+
+def test_the_bench_progress_bar_names_each_run_and_stays_as_a_summary(capsys):
+    pytest.importorskip("tqdm")
+    from linmpc.bench import run_bench
+
+    scen = [str(scenario_dir() / "uturn.toml")]
+    run_bench(scen, parse_controllers("ltv:osqp,ltv:piqp"), horizon=8, progress=True)
+    err = capsys.readouterr().err
+    assert "uturn ltv:osqp" in err and "uturn ltv:piqp" in err
+    last = err.rsplit("\r", 1)[-1]  # the bar as it was left
+    assert "100%" in last and "2/2" in last and last.endswith("\n")

@@ -172,8 +172,12 @@ def test_register_and_not_found():
 
 
 def test_install_hint():
-    assert linmpc.solvers.install_hint("proxsuite") == "pip install 'linmpc[proxsuite]'"
-    assert linmpc.solvers.install_hint("qpsolvers:daqp") == "pip install 'linmpc[daqp]'"
+    # Commands that work where linmpc is on no index: the solver's own package, or the extra
+    # from a checkout.
+    assert linmpc.solvers.install_hint("proxsuite") == (
+        "pip install proxsuite (or, from a linmpc checkout, pip install '.[proxsuite]')"
+    )
+    assert linmpc.solvers.install_hint("qpsolvers:highs").startswith("pip install highspy ")
 
 
 @pytest.mark.parametrize("solver", [n for n in ("daqp", "quadprog", "piqp") if n in AVAILABLE])

@@ -31,16 +31,16 @@ NATIVE_MODULES = {
 """Solvers with a native, persistent-workspace backend, and the module that holds each."""
 
 EXTRAS = {
-    "osqp": "linmpc",
-    "piqp": "linmpc[piqp]",
-    "proxqp": "linmpc[proxsuite]",
-    "proxsuite": "linmpc[proxsuite]",
-    "clarabel": "linmpc[clarabel]",
-    "daqp": "linmpc[daqp]",
-    "quadprog": "linmpc[quadprog]",
-    "highs": "linmpc[highs]",
+    "osqp": ("osqp", "solvers"),
+    "piqp": ("piqp", "piqp"),
+    "proxqp": ("proxsuite", "proxsuite"),
+    "proxsuite": ("proxsuite", "proxsuite"),
+    "clarabel": ("clarabel", "clarabel"),
+    "daqp": ("daqp", "daqp"),
+    "quadprog": ("quadprog", "quadprog"),
+    "highs": ("highspy", "highs"),
 }
-"""What to ``pip install`` for each solver name."""
+"""For each solver name, its PyPI package and linmpc's extra that installs it."""
 
 QPSOLVERS_ALIASES = {"proxsuite": "proxqp"}
 """Our names that qpsolvers spells differently."""
@@ -135,9 +135,12 @@ def install_hint(name: str) -> str:
     name : str
         A solver name, or ``qpsolvers:NAME``.
     """
+    from linmpc.errors import install_line
+
     base = name.removeprefix(GENERIC_PREFIX)
-    extra = EXTRAS.get(base)
-    return f"pip install '{extra}'" if extra else f"install a package that provides {base!r}"
+    if base in EXTRAS:
+        return install_line(*EXTRAS[base])
+    return f"install a package that provides {base!r}"
 
 
 def resolve(name: str) -> tuple[BackendFactory, dict[str, Any]]:
