@@ -86,4 +86,7 @@ sphinx_gallery_conf = {
 }
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# The docs show what a user's install lists: not the tests' own solver plugin, when the docs are
+# built in the test environment (where tests/plugin is installed).
+os.environ["LINMPC_DISABLE_PLUGINS"] = "testplugin"
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

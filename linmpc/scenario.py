@@ -604,6 +604,13 @@ def _mpc(r: _Reader) -> dict[str, Any]:
         MPCConfig(**options)
     except LinmpcError as exc:
         raise r.error(f"mpc.{exc}") from None  # its messages start with the field's name
+    if "solver" in out:
+        from linmpc.solvers import resolve
+
+        try:
+            resolve(out["solver"])
+        except LinmpcError as exc:
+            raise r.error(f"mpc.solver: {exc}") from None
     return out
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from linmpc.cli import main, paper_scenario_path
+from linmpc.cli import main, paper_scenario_path, scenario_dir
 from linmpc.metrics import RESULT_KEYS, TIMING_KEYS
 
 GOOD = """
@@ -392,3 +392,11 @@ def test_bench_by_default_leaves_out_what_is_not_installed(tmp_path, capsys, mon
     code, out, err = run_cli(["bench", write(tmp_path, GOOD), "--no-plots"], capsys)
     assert code == 0 and "left out nmpc:ipopt: CasADi is not installed" in err
     assert "| tiny | ltv:osqp |" in out and "nmpc" not in out.split("\n", 2)[-1]
+
+
+def test_a_bad_solver_in_a_scenario_names_the_file_and_the_field(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((scenario_dir() / "uturn.toml").read_text() + '\n[mpc]\nsolver = "osqpp"\n')
+    code, _, err = run_cli(["run", bad, "--no-plots"], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert f"{bad}: mpc.solver: unknown or uninstalled solver 'osqpp'; did you mean 'osqp'?" in err

@@ -154,6 +154,11 @@ def test_tutorial_page_shows_its_figures(browser, server, tmp_path, page, figure
     assert extrema[1] - extrema[0] > 100, "the screenshot is blank"
 
 
+def test_the_docs_list_the_solvers_a_user_has_not_the_test_plugin(site: Path) -> None:
+    page = (site / "auto_examples" / "plot_02_swapping_solvers.html").read_text()
+    assert "osqp" in page and "testplugin" not in page
+
+
 def test_the_gallery_plays_the_animation(site: Path, browser, server) -> None:
     page = site / "auto_examples" / "plot_12_animation.html"
     html = page.read_text()

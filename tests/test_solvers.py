@@ -160,6 +160,19 @@ def test_entry_point_plugin_is_found_by_name():
     np.testing.assert_allclose(u, u_osqp, atol=1e-4)
 
 
+def test_a_disabled_plugin_is_not_loaded(monkeypatch):
+    import linmpc.solvers as solvers
+
+    assert "testplugin" in linmpc.available_solvers()
+    monkeypatch.setattr(solvers, "_registry", dict(solvers._registry))  # restored afterwards
+    monkeypatch.setattr(solvers, "_entry_points_loaded", False)
+    del solvers._registry["testplugin"]
+    monkeypatch.setenv("LINMPC_DISABLE_PLUGINS", "other, testplugin")
+    assert "testplugin" not in linmpc.available_solvers()
+    with pytest.raises(linmpc.SolverNotFound):
+        solvers.resolve("testplugin")
+
+
 def test_register_and_not_found():
     with pytest.raises(linmpc.ConfigError):
         linmpc.register("bad:name", Infeasible)

@@ -9,6 +9,7 @@ solver qpsolvers knows. ``qpsolvers:NAME`` always takes the generic qpsolvers pa
 from __future__ import annotations
 
 import importlib
+import os
 import warnings
 from importlib import metadata
 from typing import Any
@@ -86,8 +87,11 @@ def _load_entry_points() -> None:
     if _entry_points_loaded:
         return
     _entry_points_loaded = True
+    # LINMPC_DISABLE_PLUGINS names plugins not to load (comma-separated): a broken one, or the
+    # tests' own plugin when the docs are built in the test environment.
+    disabled = {n.strip() for n in os.environ.get("LINMPC_DISABLE_PLUGINS", "").split(",")}
     for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name in _registry:
+        if ep.name in _registry or ep.name in disabled:
             continue
         try:
             _registry[ep.name] = ep.load()
