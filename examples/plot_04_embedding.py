@@ -47,17 +47,23 @@ robot = LaggyRobot()
 # %%
 # The loop
 # --------
-# A real loop would sleep until the next tick; the budget check shows where to look.
+# A real loop would sleep until the next tick; the budget check shows where to look. The
+# tracker's ``reached`` and ``at_rest`` say when the robot has arrived: within a tolerance of the
+# reference's last point, and slower than 5 cm/s.
 log = []
 t = 0.0
 while t < ref.duration + 5.0:
     tick = time.perf_counter()
-    u, record = tracker.step(robot.measure(), t, obstacles)
+    state = robot.measure()
+    u, record = tracker.step(state, t, obstacles)
     robot.apply(u, dt)
     log.append((t, *robot.x, *u, *robot.applied, record.step_time_s))
     if record.step_time_s > dt:
         print(f"t={t:.1f}: step took {record.step_time_s:.3f} s, over the {dt} s budget")
     t += dt
+    if tracker.reached(state, tolerance=0.1) and tracker.at_rest(state, robot.applied):
+        print(f"arrived at t = {t:.1f} s")
+        break
 log = np.array(log)
 print("final position", np.round(robot.x[:2], 2), "goal", ref.states[-1, :2])
 print(f"slowest step {1e3 * log[:, -1].max():.2f} ms of the {1e3 * dt:.0f} ms budget")

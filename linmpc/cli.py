@@ -6,6 +6,7 @@ Exit codes: 0 the run completed (goal reached or not), 2 bad input or usage, 1 i
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 import warnings
@@ -19,6 +20,7 @@ from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning, install_lin
 from linmpc.scenario import scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
+DEFAULT_OUT = "linmpc-out"  # where demo, and run without --out, write their figures
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="the paper's scenario, end to end")
-    demo.add_argument("--out", default="linmpc-out", help="directory for figures and result")
+    demo.add_argument("--out", default=DEFAULT_OUT, help="directory for figures and result")
     demo.add_argument("--solver", default=None, help="QP solver name (default: the scenario's)")
     demo.add_argument("--no-plots", action="store_true", help="skip the figures")
 
@@ -55,7 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--solver", default=None, help="QP solver name")
     run.add_argument("--controller", choices=("ltv", "nmpc"), default="ltv")
     run.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N")
-    run.add_argument("--out", default=None, help="directory for figures")
+    run.add_argument(
+        "--out",
+        default=None,
+        help="directory for the figures and result.json (default: linmpc-out/SCENARIO_NAME, "
+        "unless --no-plots)",
+    )
     run.add_argument("--json", default=None, help="write the result JSON here")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.add_argument(
@@ -322,9 +329,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help, or a usage error already printed by argparse
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    _log_to_stderr()
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warning
         return _dispatch(args)
+
+
+def _log_to_stderr() -> None:
+    """linmpc's log (the library logs, never prints) as one-line notes on stderr, from INFO up:
+    the Dask dashboard's address, a solver's failures."""
+    logger = logging.getLogger("linmpc")
+    if not any(isinstance(h, _Stderr) for h in logger.handlers):
+        handler = _Stderr()
+        handler.setFormatter(logging.Formatter("linmpc: %(message)s"))
+        logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+
+
+class _Stderr(logging.StreamHandler):  # type: ignore[type-arg]
+    """A handler that writes to whatever ``sys.stderr`` is when a record comes."""
+
+    @property
+    def stream(self) -> Any:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value: Any) -> None:
+        pass
 
 
 def _one_line_warning(
@@ -345,6 +376,8 @@ def _one_line_warning(
 
 def _dispatch(args: argparse.Namespace) -> int:
     try:
+        if args.command == "run" and args.out is None and not args.no_plots:
+            _check_writable(DEFAULT_OUT, "--out", directory=True)  # where the figures go
         if args.command != "sweep":  # a sweep's --out is a file
             _check_writable(getattr(args, "out", None), "--out", directory=True)
         _check_writable(getattr(args, "json", None), "--json", directory=False)
@@ -367,7 +400,10 @@ def _dispatch(args: argparse.Namespace) -> int:
             sim, res = run_scenario(
                 args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon
             )
-            _finish(sim, res, args.out, args.json, not args.no_plots)
+            out = args.out
+            if out is None and not args.no_plots:  # like demo: the figures go somewhere
+                out = str(Path(DEFAULT_OUT) / sim.plan.scenario.name)
+            _finish(sim, res, out, args.json, not args.no_plots)
             if animate:
                 from linmpc.plots import animate as write_animation
 

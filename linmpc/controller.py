@@ -111,6 +111,33 @@ class RecedingHorizon:
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
 
+    def reached(self, state: ArrayLike, tolerance: float = defaults.GOAL_TOLERANCE) -> bool:
+        """Whether the robot is within ``tolerance`` metres of the reference's last point.
+
+        Parameters
+        ----------
+        state : array (nx,)
+            The measured state; its first two entries are the position, metres.
+        tolerance : float
+            Metres.
+        """
+        goal = self.reference.states[-1, :2]
+        return bool(np.hypot(*(np.asarray(state, dtype=float)[:2] - goal)) <= tolerance)
+
+    def at_rest(self, state: ArrayLike, control: ArrayLike) -> bool:
+        """Whether the robot's speed, given its state and the input applied, is below
+        :data:`linmpc.defaults.REST_SPEED` (m/s).
+
+        Parameters
+        ----------
+        state : array (nx,)
+            The measured state.
+        control : array (nu,)
+            The input last applied.
+        """
+        speed = self.model.velocities(np.asarray(state, dtype=float), np.asarray(control))[0]
+        return bool(abs(speed) <= defaults.REST_SPEED)
+
     def reset(self) -> None:
         """Forget the previous plan, the warm start and the failure count."""
         self._plan: tuple[Array, Array] | None = None

@@ -26,6 +26,7 @@ import importlib
 import io
 import itertools
 import json
+import logging
 import math
 import os
 import sys
@@ -39,6 +40,7 @@ import numpy as np
 
 from linmpc.errors import LinmpcError, ScenarioError
 
+log = logging.getLogger("linmpc")
 RESULT_FLUSH_S = 2.0  # seconds between rewrites of the results table
 SECTIONS = ("mpc", "navigation")  # the scenario tables an override may set
 
@@ -470,7 +472,7 @@ def engine(
     client, cluster = _client(workers, scheduler)
     try:
         as_completed = importlib.import_module("distributed").as_completed
-        print(f"dask dashboard: {client.dashboard_link}", file=sys.stderr)
+        log.info("dask dashboard: %s", client.dashboard_link)
         futures = client.map(fn, list(tasks), pure=False)
         for future in as_completed(futures):
             yield future.result()

@@ -400,3 +400,15 @@ def test_a_bad_solver_in_a_scenario_names_the_file_and_the_field(tmp_path, capsy
     code, _, err = run_cli(["run", bad, "--no-plots"], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert f"{bad}: mpc.solver: unknown or uninstalled solver 'osqpp'; did you mean 'osqp'?" in err
+
+
+def test_run_writes_its_figures_to_a_default_folder(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("matplotlib")
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(["run", "uturn"], capsys)
+    assert code == 0, err
+    folder = tmp_path / "linmpc-out" / "uturn"
+    assert (folder / "result.json").exists() and (folder / "fig4_trajectory.png").exists()
+    assert "linmpc-out/uturn/fig4_trajectory.png" in out
+    code, _, _ = run_cli(["run", "edge", "--no-plots"], capsys)
+    assert code == 0 and not (tmp_path / "linmpc-out" / "edge").exists()

@@ -50,3 +50,28 @@ def test_the_graph_sees_deferred_imports():
     graph = import_graph("planners")
     assert "planners.maps" in graph["planners.grid"]
     assert "planners.astar" in graph["planners.generate"]
+
+
+def test_library_code_logs_and_never_prints():
+    """Only the command line prints; the library reports through the ``linmpc`` logger."""
+    root = Path(__file__).resolve().parent.parent
+    offenders = []
+    for package in ("linmpc", "planners"):
+        for path in sorted((root / package).rglob("*.py")):
+            if path.name == "cli.py":
+                continue
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "print":
+                    offenders.append(f"{path.relative_to(root)}:{node.lineno}")
+    assert not offenders
+
+
+def test_the_cli_shows_the_librarys_log_on_stderr(capsys):
+    import logging
+
+    from linmpc.cli import main
+
+    assert main(["solvers"]) == 0
+    capsys.readouterr()
+    logging.getLogger("linmpc").info("dask dashboard: http://127.0.0.1:8787/status")
+    assert capsys.readouterr().err == "linmpc: dask dashboard: http://127.0.0.1:8787/status\n"

@@ -138,3 +138,14 @@ def test_bad_state_and_options(ref):
         LTVTracker(ref, solver="no-such-solver")
     with pytest.raises(ConfigError, match="dt"):
         LTVTracker(ref, dt=0.2)
+
+
+def test_reached_and_at_rest_say_when_the_robot_has_arrived():
+    ref = Reference.from_path(np.array([[0.0, 0.0], [4.0, 0.0]]), 0.1, speed=0.8)
+    tracker = LTVTracker(ref, horizon=8)
+    end = ref.states[-1]
+    assert tracker.reached([end[0] - 0.3, end[1], 0.0], tolerance=0.5)
+    assert not tracker.reached([end[0] - 0.6, end[1], 0.0], tolerance=0.5)
+    assert not tracker.reached([0.0, 0.0, 0.0])
+    assert tracker.at_rest(end, [0.04, 0.5])  # turning on the spot is at rest
+    assert not tracker.at_rest(end, [0.2, 0.0])
