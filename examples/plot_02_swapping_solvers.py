@@ -19,11 +19,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import matplotlib.pyplot as plt
 import numpy as np
 
+import linmpc
 from linmpc import available_solvers
-from linmpc.metrics import result
-from linmpc.pipeline import make_tracker, plan
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
 print(available_solvers())
 
@@ -32,13 +29,13 @@ print(available_solvers())
 # -----------------------------
 # Only the name changes. ``qpsolvers:osqp`` is the same OSQP reached through the generic
 # qpsolvers path (new matrices every step), the baseline the native backend is measured against.
-planned = plan(load_scenario("corridor_surprise"))
+planned = linmpc.plan(linmpc.load_scenario("corridor_surprise"))
 wanted = ["osqp", "piqp", "proxsuite", "clarabel", "qpsolvers:osqp"]
 names = [n for n in wanted if n.removeprefix("qpsolvers:") in available_solvers()]
 runs = {}
 for name in names:
-    sim = simulate(planned, make_tracker(planned, solver=name, horizon=20))
-    runs[name] = result(sim)
+    sim = linmpc.simulate(planned, linmpc.make_tracker(planned, solver=name, horizon=20))
+    runs[name] = sim.result()
     r = runs[name]
     print(
         f"{name:16s} reached={r['reached_goal']!s:5s} energy={r['energy']:6.1f} "

@@ -20,10 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import osqp
 
-from linmpc.metrics import result
-from linmpc.pipeline import make_tracker, plan
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
+import linmpc
 from linmpc.solvers import available_solvers, from_function, register
 
 
@@ -43,11 +40,11 @@ register("osqp-from-scratch", from_function(osqp_from_scratch), overwrite=True)
 # ----------------------
 # Whatever the function returns is screened like any backend's result: an exception, a NaN or a
 # wrong shape becomes the "failed" status and the tracker falls back to its previous plan.
-planned = plan(load_scenario("uturn"))
+planned = linmpc.plan(linmpc.load_scenario("uturn"))
 times = {}
 for name in ("osqp-from-scratch", "osqp"):
-    sim = simulate(planned, make_tracker(planned, solver=name, horizon=20))
-    r = result(sim)
+    sim = linmpc.simulate(planned, linmpc.make_tracker(planned, solver=name, horizon=20))
+    r = sim.result()
     times[name] = [rec.step_time_s * 1e3 for rec in sim.records]
     print(f"{name:18s} reached={r['reached_goal']} energy={r['energy']:.1f}")
 

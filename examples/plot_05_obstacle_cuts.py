@@ -14,15 +14,14 @@ one step of the corridor scenario, where a disc appears against the wall, and dr
 import matplotlib.pyplot as plt
 import numpy as np
 
+import linmpc
 from linmpc import ObstacleSet
-from linmpc.pipeline import make_tracker, plan
 from linmpc.plots import draw_map
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate, visible_obstacles
+from linmpc.sim import visible_obstacles
 
-planned = plan(load_scenario("corridor_surprise"))
-tracker = make_tracker(planned, horizon=20)
-run = simulate(planned, tracker)
+planned = linmpc.plan(linmpc.load_scenario("corridor_surprise"))
+tracker = linmpc.make_tracker(planned, horizon=20)
+run = linmpc.simulate(planned, tracker)
 surprise = planned.surprises[0]
 # The step at which the robot is closest to the surprise, where the cuts matter most.
 gap = np.hypot(run.states[:-1, 0] - surprise.x, run.states[:-1, 1] - surprise.y)

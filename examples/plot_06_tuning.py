@@ -15,17 +15,14 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import matplotlib.pyplot as plt
 
-from linmpc.metrics import result
-from linmpc.pipeline import make_tracker, plan
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
+import linmpc
 
-planned = plan(load_scenario("uturn"))
+planned = linmpc.plan(linmpc.load_scenario("uturn"))
 
 
 def evaluate(**weights: object) -> dict:
-    sim = simulate(planned, make_tracker(planned, horizon=15, **weights))
-    return result(sim)
+    sim = linmpc.simulate(planned, linmpc.make_tracker(planned, horizon=15, **weights))
+    return sim.result()
 
 
 # %%

@@ -15,22 +15,20 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from linmpc.metrics import result
+import linmpc
 from linmpc.nonlinear import NMPC
-from linmpc.pipeline import make_tracker, mpc_config, plan
+from linmpc.pipeline import mpc_config
 from linmpc.plots import draw_map
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
-planned = plan(load_scenario("uturn"))
+planned = linmpc.plan(linmpc.load_scenario("uturn"))
 N = 15
 controllers = {
-    "LTV (osqp)": make_tracker(planned, horizon=N),
+    "LTV (osqp)": linmpc.make_tracker(planned, horizon=N),
     "NMPC (ipopt)": NMPC(planned.reference, mpc_config(planned.scenario, horizon=N)),
 }
-runs = {name: simulate(planned, c) for name, c in controllers.items()}
+runs = {name: linmpc.simulate(planned, c) for name, c in controllers.items()}
 for name, sim in runs.items():
-    r = result(sim)
+    r = sim.result()
     print(
         f"{name:13s} reached={r['reached_goal']} time={r['time_to_goal_s']:.1f} s "
         f"energy={r['energy']:.1f} RMSE={r['tracking_rmse_m']:.3f} m "

@@ -15,6 +15,7 @@ keeps away from the shelves. The warehouse map ships with the benchmark scenario
 import matplotlib.pyplot as plt
 import numpy as np
 
+import linmpc
 import planners
 from linmpc.scenario import scenario_dir
 
@@ -77,9 +78,7 @@ plt.show()
 # A scenario names the map as ``[arena] map = "maps/warehouse.yaml"``; the map then sets the
 # arena, and its blocked cells become boxes that the MPC's obstacle cuts and the collision check
 # see too. ``linmpc run examples/scenarios/warehouse.toml`` runs it end to end.
-from linmpc.pipeline import plan  # noqa: E402
-from linmpc.scenario import load_scenario  # noqa: E402
 
-scenario = load_scenario("warehouse")
-planned = plan(scenario)
+scenario = linmpc.load_scenario("warehouse")
+planned = linmpc.plan(scenario)
 print(f"{len(scenario.map_boxes)} boxes stand for {int(grid.occupied.sum())} blocked cells")

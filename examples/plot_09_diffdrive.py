@@ -22,22 +22,19 @@ import dataclasses
 import matplotlib.pyplot as plt
 import numpy as np
 
+import linmpc
 from linmpc import DiffDrive
-from linmpc.metrics import result
-from linmpc.pipeline import make_tracker, plan
 from linmpc.plots import draw_map
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
-scenario = load_scenario("paper")
+scenario = linmpc.load_scenario("paper")
 robot = DiffDrive(wheel_base=0.8, wheel_speed_max=1.6, accel_max=0.8, angular_accel_max=1.5)
 runs = {}
 for label, model in (("unicycle", scenario.model), ("diffdrive", robot)):
     # In a scenario file this is [robot] model = "diffdrive" with the same four parameters.
-    planned = plan(dataclasses.replace(scenario, model=model))
-    runs[label] = simulate(planned, make_tracker(planned))
+    planned = linmpc.plan(dataclasses.replace(scenario, model=model))
+    runs[label] = linmpc.simulate(planned, linmpc.make_tracker(planned))
 for label, sim in runs.items():
-    r = result(sim)
+    r = sim.result()
     print(
         f"{label:9s} reached={r['reached_goal']} time={r['time_to_goal_s']:.1f} s "
         f"collisions={r['collisions']} energy={r['energy']:.1f} "

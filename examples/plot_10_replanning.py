@@ -20,20 +20,17 @@ import dataclasses
 
 import matplotlib.pyplot as plt
 
-from linmpc.metrics import result
-from linmpc.pipeline import make_tracker, plan
+import linmpc
 from linmpc.plots import draw_map
-from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
-scenario = load_scenario("sealed_gap")  # [navigation] replan = "blocked"
+scenario = linmpc.load_scenario("sealed_gap")  # [navigation] replan = "blocked"
 runs = {}
 for mode in ("off", "blocked"):
     settings = dataclasses.replace(scenario.navigation, replan=mode)
-    planned = plan(dataclasses.replace(scenario, navigation=settings))
-    runs[mode] = simulate(planned, make_tracker(planned))
+    planned = linmpc.plan(dataclasses.replace(scenario, navigation=settings))
+    runs[mode] = linmpc.simulate(planned, linmpc.make_tracker(planned))
 for mode, sim in runs.items():
-    r = result(sim)
+    r = sim.result()
     print(
         f"replan={mode:8s} {r['termination']:8s} replans={r['replans']} "
         f"time={sim.times[-1]:.1f} s collisions={r['collisions']} energy={r['energy']:.1f}"

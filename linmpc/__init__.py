@@ -15,8 +15,10 @@ The common path needs this one import::
     print(run.summary())
     run.to_json("result.json")
 
-``load_scenario``, ``plan`` and ``simulate`` are :func:`linmpc.scenario.load_scenario`,
-:func:`linmpc.pipeline.plan` and :func:`linmpc.sim.simulate`, loaded when first used.
+``load_scenario``, ``plan``, ``make_tracker`` (a tracker with other settings, for
+``simulate(planned, tracker)``) and ``simulate`` are :func:`linmpc.scenario.load_scenario`,
+:func:`linmpc.pipeline.plan`, :func:`linmpc.pipeline.make_tracker` and
+:func:`linmpc.sim.simulate`, loaded when first used.
 """
 
 from typing import Any
@@ -43,13 +45,14 @@ __version__ = "0.1.0"
 _FRONT_DOOR = {
     "load_scenario": "linmpc.scenario",
     "plan": "linmpc.pipeline",
+    "make_tracker": "linmpc.pipeline",
     "simulate": "linmpc.sim",
 }
 
 
 def __getattr__(name: str) -> Any:
-    """``linmpc.load_scenario``, ``linmpc.plan`` and ``linmpc.simulate``, imported on first use
-    so that ``import linmpc`` stays light."""
+    """``linmpc.load_scenario``, ``linmpc.plan``, ``linmpc.make_tracker`` and
+    ``linmpc.simulate``, imported on first use so that ``import linmpc`` stays light."""
     if name in _FRONT_DOOR:
         import importlib
 
@@ -85,6 +88,7 @@ __all__ = [
     "exact_step",
     "load_scenario",
     "make_model",
+    "make_tracker",
     "plan",
     "register",
     "simulate",
