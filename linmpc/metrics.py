@@ -44,9 +44,10 @@ RESULT_KEYS = (
     "final_state",
     "errors",
     "plan_time_s",
+    "load_time_s",
     "versions",
 )
-TIMING_KEYS = ("step_time_ms", "solve_time_ms", "fill_time_ms", "plan_time_s")
+TIMING_KEYS = ("step_time_ms", "solve_time_ms", "fill_time_ms", "plan_time_s", "load_time_s")
 """Keys that change from run to run; everything else is deterministic."""
 
 _TOLERANCE = 1e-6  # m or m/s: solver tolerance, not a violation
@@ -222,6 +223,7 @@ def result(
         "final_state": [float(v) for v in model.pose(sim.states[-1])],
         "errors": error_counts(sim.records),
         "plan_time_s": float(sim.plan.plan_time_s),
+        "load_time_s": float(sim.plan.scenario.load_time_s),
         "versions": versions(),
     }
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 import importlib.util
 import math
 import sys
+import time
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -171,6 +172,8 @@ class Scenario:
     navigation : NavigationSettings
         The ``[navigation]`` table: replanning and sensing (off, and everything seen, without
         it).
+    load_time_s : float
+        Seconds it took to validate the scenario, its map included.
     """
 
     name: str
@@ -198,6 +201,7 @@ class Scenario:
     model: Model = field(default_factory=Unicycle)
     polygons: tuple[Polygon, ...] = ()
     navigation: NavigationSettings = field(default_factory=NavigationSettings)
+    load_time_s: float = 0.0
 
     @property
     def known_obstacles(self) -> tuple[Obstacle, ...]:
@@ -352,6 +356,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     source : str
         Name used in error messages (usually the file path).
     """
+    started = time.perf_counter()
     top = _Reader(source, data, "", KEYS[""])
 
     def table(key: str) -> _Reader:
@@ -446,7 +451,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         navigation=_navigation(table("navigation")),
     )
     _check_placement(scenario)
-    return scenario
+    return replace(scenario, load_time_s=time.perf_counter() - started)
 
 
 def _navigation(r: _Reader) -> NavigationSettings:
