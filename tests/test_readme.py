@@ -39,3 +39,15 @@ def test_front_door_example_runs(capsys):
     assert "import linmpc" in code and len(code.strip().splitlines()) <= 6
     exec(compile(code, "README.md", "exec"), {})
     assert "uturn: ltv:osqp N=20 reached the goal" in capsys.readouterr().out
+
+
+def test_no_code_block_hides_columns():
+    """A code line over 100 characters scrolls sideways in the docs' theme; tables belong in
+    tables, and long commands are wrapped."""
+    root = README.parent
+    pages = [root / "README.md", *(root / "docs").glob("*.md"), *(root / "docs").glob("*/*.md")]
+    wide = []
+    for page in pages:
+        for block in re.findall(r"```[^\n]*\n(.*?)```", page.read_text(), re.S):
+            wide += [f"{page.name}: {line[:60]}" for line in block.splitlines() if len(line) > 100]
+    assert not wide
