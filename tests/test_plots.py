@@ -151,3 +151,15 @@ def test_horizon_figure_and_animation_show_what_the_mpc_predicts(tmp_path):
         last = np.asarray(im.convert("L"), dtype=float)
     assert count == len(frames)
     assert np.abs(first - last).mean() > 0.5  # the robot moved: the frames differ
+
+
+def test_the_paper_scenarios_animation_stays_small(tmp_path):
+    from PIL import Image
+
+    from linmpc.plots import animate
+
+    p = plan(load_scenario("paper"))
+    gif = animate(simulate(p, make_tracker(p)), tmp_path / "paper.gif")
+    assert gif.stat().st_size < 5e6  # the default stride keeps it to at most 151 frames
+    with Image.open(gif) as im:
+        assert 100 <= im.n_frames <= 151
