@@ -34,14 +34,8 @@ _LOCAL_POINTS = 256  # consecutive points that least_clearance takes against the
 _LOCAL_REACH = 1.0  # m: how near an obstacle's bounding box must come to be a neighbour
 _WINDOW_CELL = 1.0  # m: near() rounds its window out to these cells (a superset: still exact)
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
-SIDE_HYSTERESIS = 0.5
-"""Radians: how much longer the way round a moving disc on its remembered passing side may be
-than the other way before the side changes (see :meth:`ObstacleSet.cuts`)."""
 SHARPNESS = 50.0
 """1/m: sharpness of the smooth maxima in the NMPC's box and polygon distances."""
-CROSSING_FRACTION = 0.3
-"""A moving disc whose velocity has more than this fraction across the nominal heading crosses
-the path, and is passed behind (see :meth:`ObstacleSet._passing_side`)."""
 
 
 def _num(name: str, value: object) -> float:
@@ -754,7 +748,6 @@ class ObstacleSet:
         arena: tuple[float, float, float, float] | None = None,
         *,
         turn: bool = True,
-        sides: Array | None = None,
     ) -> tuple[Array, Array, Array]:
         """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
 
@@ -764,7 +757,11 @@ class ObstacleSet:
         direction has not yet turned round the disc, on the passing side, past the tangent
         through the robot's own position; then that tangent is used. So a cut
         never excludes both the robot (outside the grown disc) and its nominal point, and a robot
-        facing a disc slides past it along the tangent instead of stalling in front of it.
+        facing a disc slides past it along the tangent instead of stalling in front of it. A
+        moving disc keeps the radial cut, taken at its position at each stage's time (the
+        tangent only where the nominal point is inside the disc itself), so the robot may let
+        it go by as well as go round it; the nominal, the last plan shifted, carries the way it
+        chose from one step to the next.
 
         Parameters
         ----------
@@ -781,12 +778,8 @@ class ObstacleSet:
         arena : (xmin, ymin, xmax, ymax), optional
             Used to choose the side with more room when the nominal runs through a disc's centre.
         turn : bool
-            Turn disc cuts towards the passing side as described; False keeps the radial cuts.
-        sides : ndarray (number of discs,), optional
-            The passing side of each disc at the last step (+1, -1; 0 for none), updated in place
-            with the sides used now. A moving disc keeps its remembered side until going round it
-            that way is clearly longer than the other way (by more than :data:`SIDE_HYSTERESIS`),
-            so its side does not flip from step to step; a static disc's side is read afresh.
+            Turn static disc cuts towards the passing side as described; False keeps the radial
+            cuts.
 
         Returns
         -------
@@ -813,7 +806,6 @@ class ObstacleSet:
                 float(inflation),
                 arena,
                 turn,
-                sides,
             )
             nx, ny = np.cos(psi), np.sin(psi)
             normal[:, :nc, 0], normal[:, :nc, 1] = nx, ny
@@ -862,7 +854,6 @@ class ObstacleSet:
         inflation: float,
         arena: tuple[float, float, float, float] | None,
         turn: bool,
-        sides: Array | None,
     ) -> tuple[Array, Array, Array]:
         """Angles (P, nc) of the disc cuts' normals, the clearances (P, nc) of the nominal
         points, and the centres (P or 1, nc, 2) the cuts were taken at (see :meth:`cuts`)."""
@@ -882,19 +873,21 @@ class ObstacleSet:
         ex = position[0] - centre[..., 0]
         ey = position[1] - centre[..., 1]
         phi0 = np.arctan2(ey, ex)
-        if sides is not None and self._moving.size:
-            previous = np.zeros_like(sides)
-            previous[self._moving] = sides[self._moving]
-            _keep_sides(side, previous, phi0[0], phi[-1])
         if len(side) > 1:
             for members in self._clusters(centre, k, grown):
                 side[members] = side[members[np.argmin(clear[k[members], members])]]
-        if sides is not None:
-            sides[:] = side
         reach = np.arccos(np.minimum(grown / np.maximum(np.hypot(ex, ey), 1e-12), 1.0))
         rel = side * _wrap(phi - phi0)
         # A nominal point inside the grown disc says little about where to pass: use the tangent.
         turned = (rel < reach) | (clear < inflation)
+        # A moving disc keeps the radial cut at its position at each stage's time: the robot may
+        # then let it go by (slow down, pass behind it) as well as go round it, whichever the
+        # cost prefers, and the nominal (the last plan) carries the choice from step to step.
+        # Only a nominal point inside the disc itself, whose radial direction is arbitrary, gets
+        # the tangent. (Turned as a static disc's are, the cuts made the robot swerve round a
+        # crossing disc: RMSE 0.79 m against the NMPC's 0.15 on crossing, reversing on
+        # crossing_pair and along_path.)
+        turned[:, self._moving] = clear[:, self._moving] < 0.0
         return np.where(turned, phi0 + side * reach, phi), clear, centre
 
     def _passing_side(
@@ -910,8 +903,7 @@ class ObstacleSet:
         and the stage at which the nominal comes closest to each disc.
 
         Read off the nominal trajectory where it comes closest; where it runs through the centre,
-        take the side with more room from the other obstacles and the arena walls. A moving disc
-        that crosses the path is passed behind it.
+        take the side with more room from the other obstacles and the arena walls.
         """
         nc = clearance.shape[1]
         k = np.argmin(clearance, axis=0)
@@ -939,14 +931,6 @@ class ObstacleSet:
                 )
                 free = np.minimum(free, walls.min(axis=1))
             side[j] = -1.0 if free[0] >= free[1] else 1.0
-        if self._moving.size:
-            # A disc that crosses the path is passed behind it: on the side it moves away from.
-            # Passing in front means racing it, and going round the side it moves to, chasing it.
-            vel = self._c[self._moving, 2:4]
-            mdx, mdy = dx[self._moving], dy[self._moving]
-            across = mdx * vel[:, 1] - mdy * vel[:, 0]
-            crossing = np.abs(across) > CROSSING_FRACTION * np.hypot(vel[:, 0], vel[:, 1])
-            side[self._moving[crossing]] = np.sign(across[crossing])
         return np.asarray(side, dtype=np.float64), k
 
     def _clusters(self, centre: Array, k: NDArray[np.intp], grown: Array) -> list[NDArray[np.intp]]:
@@ -1142,27 +1126,6 @@ def _pack_polygons(polygons: Sequence[Polygon]) -> tuple[Array, Array]:
         verts[i, :k], verts[i, k:] = g.vertices, g.points[-1]
         planes[i, :k], planes[i, k:] = g.halfplanes(), g.halfplanes()[0]
     return verts, planes
-
-
-def _keep_sides(side: Array, previous: Array, robot: Array, end: Array) -> None:
-    """Keep each remembered passing side unless it is clearly the longer way round, in place.
-
-    Parameters
-    ----------
-    side : array (nc,)
-        Sides read off the nominal now; changed in place.
-    previous : array (nc,)
-        Sides used at the last step (0: none).
-    robot : array (nc,)
-        Angle of the robot seen from each disc's centre, rad.
-    end : array (nc,)
-        Angle of the nominal's last stage seen from each centre, rad.
-    """
-    # The way round on the remembered side, from the robot to where the nominal ends: turning by
-    # ``previous`` (counter-clockwise for +1), in [0, 2 pi). The other way is 2 pi minus it.
-    travel = np.mod(previous * (end - robot), 2.0 * np.pi)
-    keep = (previous != 0) & (travel < np.pi + SIDE_HYSTERESIS)
-    side[keep] = previous[keep]
 
 
 def _wrap(a: Array) -> Array:

@@ -170,7 +170,6 @@ class LTVTracker(RecedingHorizon):
         super().reset()
         self._d: Array | None = None
         self._y: Array | None = None
-        self._sides: dict[Obstacle, float] = {}
 
     def _on_failure(self) -> None:
         self._d = None
@@ -331,10 +330,7 @@ class LTVTracker(RecedingHorizon):
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
         if len(obs) == 0:
-            self._sides = {}
             return
-        # A moving disc's passing side is remembered from step to step (see ObstacleSet.cuts).
-        sides = np.array([self._sides.get(c, 0.0) for c in obs.circles]) if obs.moving else None
         normal, offset, clearance = obs.cuts(
             points,
             self._bar_s[1:, 2],
@@ -343,10 +339,7 @@ class LTVTracker(RecedingHorizon):
             cfg.robot_radius + cfg.obstacle_margin,
             cfg.arena,
             turn=cfg.turn_cuts,
-            sides=sides,
         )
-        if sides is not None:
-            self._sides = dict(zip(obs.circles, sides.tolist(), strict=True))
         if clearance.shape[1] > M:
             stage = np.arange(N)[:, None]
             pick = np.argpartition(clearance, M - 1, axis=1)[:, :M]

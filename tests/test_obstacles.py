@@ -136,18 +136,33 @@ def test_discs_too_close_to_pass_between_share_one_side():
         assert not _side_of(n1[k, 0], b1[k, 0], above if j == 0 else below)
 
 
-def test_a_disc_crossing_the_path_is_passed_behind():
-    # Moving up (+y) across a nominal heading +x: behind it is below, where it comes from.
+def test_a_moving_disc_gets_the_radial_cut_at_each_stages_time():
+    # Moving up (+y) across a nominal heading +x, next to a static disc that is turned. The
+    # moving disc's cut at stage k is tangent to it where it is at that stage's time, normal to
+    # the line from that centre to the nominal point: so the robot may slow down and let it by.
     disc = Circle(5.0, -1.0, 0.5, velocity=(0.0, 0.8))
+    still = Circle(2.0, 0.3, 0.4)
     pts = np.column_stack([np.linspace(1, 9, 17), np.zeros(17)])
     times = np.linspace(0.0, 1.6, 17)
-    normal, offset, _ = ObstacleSet([disc]).cuts(pts, np.zeros(17), times, [0.5, 0.0], 0.53)
-    k = 8
-    centre = np.array(disc.center_at(times[k]))
-    assert _side_of(normal[k, 0], offset[k, 0], centre + np.array([0.0, -2.0]))  # below: allowed
-    assert not _side_of(
-        normal[k, 0], offset[k, 0], centre + np.array([0.0, 2.0])
-    )  # in front: cut off
+    obs = ObstacleSet([disc, still])
+    normal, offset, clear = obs.cuts(pts, np.zeros(17), times, [0.5, 0.0], 0.53)
+    j = obs.obstacles.index(disc)
+    centres = np.array([disc.center_at(t) for t in times])
+    radial = pts - centres
+    dist = np.linalg.norm(radial, axis=1)
+    np.testing.assert_allclose(clear[:, j], dist - 0.5)
+    np.testing.assert_allclose(offset[:, j], np.sum(normal[:, j] * centres, axis=1) + 1.03)
+    out = dist >= 0.5
+    assert out.sum() >= 12 and (~out).any()
+    np.testing.assert_allclose(normal[out, j], radial[out] / dist[out, None], atol=1e-12)
+    # A nominal point inside the disc itself gets the tangent through the robot's position,
+    # which the robot (outside the grown disc) meets.
+    robot = np.array([0.5, 0.0])
+    assert (normal[~out, j] @ robot >= offset[~out, j] - 1e-9).all()
+    # The static disc next to the robot is still turned to the tangent through the robot.
+    s = obs.obstacles.index(still)
+    radial_still = (pts[0] - [2.0, 0.3]) / np.linalg.norm(pts[0] - [2.0, 0.3])
+    assert not np.allclose(normal[0, s], radial_still)
 
 
 @settings(max_examples=40, deadline=None)
