@@ -32,6 +32,7 @@ from linmpc.scenario import load_scenario, parse_scenario, scenario_dir
 from linmpc.sim import simulate
 
 MODES = ("off", "blocked")
+MOVING = ("crossing", "crossing_pair", "along_path")  # the calm-passing targets' scenarios
 
 
 def calm(sim) -> tuple[int, int]:  # type: ignore[no-untyped-def]
@@ -77,6 +78,7 @@ def main() -> None:
     scenarios = [load_scenario(p) for p in sorted(scenario_dir().glob("*.toml"))]
     scenarios += [parse_scenario(sealed_gap(v), source=f"sealed:{v}") for v in SEALED_GAPS]
     rows, summary = [], {}
+    moving: dict[tuple[str, str], tuple[float, float, int, int, int]] = {}
     for sc in scenarios:
         for mode in MODES:
             here = dataclasses.replace(
@@ -87,6 +89,14 @@ def main() -> None:
                 sim = simulate(p, make_controller(p, spec))
                 r = result(sim)
                 backwards, flips = calm(sim)
+                if sc.name in MOVING and mode == "off":
+                    moving[(sc.name, spec.label)] = (
+                        r["tracking_rmse_m"],
+                        r["energy"],
+                        backwards,
+                        flips,
+                        r["collisions"],
+                    )
                 t_goal = r["time_to_goal_s"]
                 rows.append(
                     [
@@ -110,6 +120,25 @@ def main() -> None:
                 s["collisions"] += r["collisions"]
                 print(*rows[-1], flush=True)
     first_ms, replan_ms, shape = replan_cost()
+    calm_rows = []
+    ltv = next((s.label for s in specs if s.kind == "ltv"), None)
+    nmpc = next((s.label for s in specs if s.kind == "nmpc"), None)
+    for name in MOVING:
+        if ltv is None or nmpc is None or (name, ltv) not in moving or (name, nmpc) not in moving:
+            continue
+        a, b = moving[(name, ltv)], moving[(name, nmpc)]
+        ok = a[0] <= 1.5 * b[0] and a[1] <= 1.1 * b[1] and a[3] <= 2 and a[4] == 0
+        calm_rows.append(
+            [
+                name,
+                f"{a[0]:.3f} / {b[0]:.3f} = {a[0] / b[0]:.2f}x",
+                f"{a[1]:.1f} / {b[1]:.1f} = {a[1] / b[1]:.2f}x",
+                f"{a[2]} / {b[2]}",
+                f"{a[3]} / {b[3]}",
+                str(a[4]),
+                "yes" if ok and (a[2] == 0 or b[2] > 0) else "no",
+            ]
+        )
     n = len(scenarios)
     text = "\n\n".join(
         [
@@ -127,6 +156,23 @@ def main() -> None:
                     [mode, label, str(s["reached"]), str(s["unreachable"]), str(s["collisions"])]
                     for (mode, label), s in summary.items()
                 ],
+            ),
+            "## Calm passing of moving obstacles",
+            f"{ltv} against {nmpc} on the scenarios with moving discs (replanning off). Targets: "
+            "RMSE within 1.5x of the NMPC's, energy within 1.1x, at most 2 sign changes of w "
+            "per second, 0 collisions, and no reversing unless the scenario forces it (the NMPC "
+            "reverses too).",
+            markdown_table(
+                [
+                    "scenario",
+                    "RMSE m (LTV / NMPC)",
+                    "energy (LTV / NMPC)",
+                    "steps backwards (LTV / NMPC)",
+                    "w sign changes in 1 s (LTV / NMPC)",
+                    "collisions (LTV)",
+                    "met",
+                ],
+                calm_rows,
             ),
             "## Replan cost",
             f"On the `paper` scenario's {shape[0]} x {shape[1]} grid (0.25 m cells): the first "

@@ -130,6 +130,9 @@ def main() -> None:
         "--skip", default="", help="comma-separated SOLVER@N to leave out ('' for none)"
     )
     parser.add_argument("--table", default="solvers-results.csv", help="the sweep's table")
+    parser.add_argument(
+        "--resume", action="store_true", help="keep the runs already in --table, run the rest"
+    )
     parser.add_argument("--out", default="docs/benchmarks/solvers.md")
     args = parser.parse_args()
     horizons = [10, 20] if args.quick else [10, 20, 40, 80]
@@ -139,13 +142,16 @@ def main() -> None:
     names = [n for n in linmpc.available_solvers() if n != "testplugin"]
     skip = {item.strip() for item in args.skip.split(",") if item.strip()}
     tasks, skipped = tasks_for(scenario, names, horizons, args.repeats, args.budget, skip)
-    rows_out = run_sweep(tasks, args.table, progress=True)
+    rows_out = run_sweep(tasks, args.table, resume=args.resume, progress=True)
     results = medians(rows_out)
     rows = []
     for (formulation, N, k), med in results.items():
+        if med["complete"] < 1:  # a run stopped at its time limit has no timings to show
+            rows.append([formulation, N, k, *["-"] * 6, "over the time limit", "-"])
+            continue
         speedup = ""
         generic = results.get((formulation, N, f"qpsolvers:{k}"))
-        if generic is not None:
+        if generic is not None and generic["complete"] >= 1:
             speedup = f"{generic['step_time_ms.median'] / med['step_time_ms.median']:.1f}x"
         rows.append(
             [
@@ -158,8 +164,8 @@ def main() -> None:
                 med["fill_time_ms.median"],
                 med["solve_time_ms.median"],
                 speedup,
-                f"{int(med['steps'])}" if med["complete"] >= 1 else "over the time limit",
-                "-" if med["complete"] < 1 else int(med["collisions"]),
+                f"{int(med['steps'])}",
+                int(med["collisions"]),
             ]
         )
     slopes = []
@@ -169,6 +175,7 @@ def main() -> None:
                 (N, results[(formulation, N, name)]["step_time_ms.median"])
                 for N in horizons
                 if (formulation, N, name) in results
+                and results[(formulation, N, name)]["complete"] >= 1
             ]
             if len(pts) >= 2:
                 n_arr, t_arr = np.array(pts).T
