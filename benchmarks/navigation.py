@@ -25,7 +25,7 @@ from _common import machine_note, markdown_table  # first: see _common
 
 from linmpc.bench import make_controller, parse_controllers
 from linmpc.generate import SEALED_GAPS, sealed_gap
-from linmpc.metrics import result
+from linmpc.metrics import calmness, result
 from linmpc.obstacles import Circle
 from linmpc.pipeline import plan
 from linmpc.scenario import load_scenario, parse_scenario, scenario_dir
@@ -33,18 +33,6 @@ from linmpc.sim import simulate
 
 MODES = ("off", "blocked")
 MOVING = ("crossing", "crossing_pair", "along_path")  # the calm-passing targets' scenarios
-
-
-def calm(sim) -> tuple[int, int]:  # type: ignore[no-untyped-def]
-    """Steps driven backwards (v < -0.05 m/s), and the most sign changes of w (|w| > 0.05
-    rad/s) within any one second."""
-    v, w = sim.velocities[:, 0], sim.velocities[:, 1]
-    sign = np.sign(np.where(np.abs(w) > 0.05, w, 0.0))
-    turning = np.flatnonzero(sign)
-    flips = turning[1:][np.diff(sign[turning]) != 0]
-    per_s = round(1.0 / sim.plan.reference.dt)
-    worst = max((int(np.sum((flips >= k) & (flips < k + per_s))) for k in range(len(w))), default=0)
-    return int(np.sum(v < -0.05)), worst
 
 
 def replan_cost(repeats: int = 9) -> tuple[float, float, tuple[int, int]]:
@@ -88,7 +76,7 @@ def main() -> None:
             for spec in specs:
                 sim = simulate(p, make_controller(p, spec))
                 r = result(sim)
-                backwards, flips = calm(sim)
+                backwards, flips = calmness(sim)
                 if sc.name in MOVING and mode == "off":
                     moving[(sc.name, spec.label)] = (
                         r["tracking_rmse_m"],

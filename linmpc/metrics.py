@@ -228,6 +228,26 @@ def result(
     }
 
 
+def calmness(sim: SimResult) -> tuple[int, int]:
+    """How calmly a run drove: the control steps driven backwards (v < -0.05 m/s), and the most
+    sign changes of the turn rate w (where |w| > 0.05 rad/s) within any one second.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    """
+    v, w = sim.velocities[:, 0], sim.velocities[:, 1]
+    sign = np.sign(np.where(np.abs(w) > 0.05, w, 0.0))
+    turning = np.flatnonzero(sign)
+    flips = turning[1:][np.diff(sign[turning]) != 0]
+    per_s = round(1.0 / sim.plan.reference.dt)
+    counts = np.searchsorted(flips, np.arange(len(w)) + per_s) - np.searchsorted(
+        flips, np.arange(len(w))
+    )
+    return int(np.sum(v < -0.05)), int(counts.max(initial=0))
+
+
 def summary(res: dict[str, Any]) -> str:
     """A few human-readable lines about one result: outcome, safety, tracking, energy, step
     and solver times, statuses.

@@ -10,7 +10,7 @@ import pytest
 
 from linmpc import Circle, LTVTracker, Reference, ScenarioError
 from linmpc.config import NavigationSettings
-from linmpc.metrics import result
+from linmpc.metrics import calmness, result
 from linmpc.navigator import Navigator
 from linmpc.pipeline import make_tracker, mpc_config, plan
 from linmpc.scenario import load_scenario
@@ -219,3 +219,31 @@ def test_a_spliced_reference_starts_at_the_given_speed():
     tr = LTVTracker(rest)
     tr.follow(ref)
     assert tr.reference is ref
+
+
+@pytest.mark.parametrize("name", ["crossing", "crossing_pair", "along_path"])
+def test_moving_discs_are_passed_calmly_and_as_well_as_the_nmpc(name):
+    pytest.importorskip("casadi")
+    from linmpc.nonlinear import NMPC
+
+    p = plan(load_scenario(name))
+    ltv = simulate(p, make_tracker(p))
+    nmpc = simulate(p, NMPC(p.reference, mpc_config(p.scenario)))
+    backwards, flips = calmness(ltv)
+    assert ltv.reached_goal and ltv.collisions == 0
+    assert backwards == 0 and flips <= 2
+    a, b = result(ltv), result(nmpc)
+    assert a["tracking_rmse_m"] <= 1.5 * b["tracking_rmse_m"], (a["tracking_rmse_m"], b)
+    assert a["energy"] <= 1.1 * b["energy"]
+
+
+def test_calmness_counts_reversing_and_turn_rate_flips_by_hand():
+    from types import SimpleNamespace
+
+    w = np.array([0.3, -0.3] * 5 + [0.0, 0.01, 0.2] + [0.2] * 20)  # 9 flips in the first second
+    v = np.r_[np.full(10, 0.5), np.full(3, -0.2), np.full(20, 0.5)]
+    run = SimpleNamespace(
+        velocities=np.column_stack([v, w]),
+        plan=SimpleNamespace(reference=SimpleNamespace(dt=0.1)),
+    )
+    assert calmness(run) == (3, 9)  # |w| of 0.0 and 0.01 is no turn, and counts no flip
