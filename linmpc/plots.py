@@ -95,21 +95,7 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
         if id(ob) not in drawn:
             ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35"))
     if surprises:
-        for i, s in enumerate(plan.surprises):
-            # A bold edge keeps a small surprise visible on a large map.
-            ax.add_patch(
-                plt.Polygon(
-                    s.outline(s.t0),
-                    closed=True,
-                    facecolor="tab:blue",
-                    edgecolor="navy",
-                    lw=1.5,
-                    alpha=0.75,
-                    label="surprise" if i == 0 else None,
-                )
-            )
-            if s.velocity != (0.0, 0.0):
-                _draw_track(ax, s, plan.reference.duration)
+        _draw_surprises(ax, plan)
     ax.plot(*sc.start[:2], "go", label="start")
     ax.plot(*sc.goal, "r*", markersize=12, label="goal")
 
@@ -567,7 +553,7 @@ def horizon_figure(sim: SimResult, times: Sequence[float] | None = None) -> Any:
     view = 2.5 * max(sim.plan.scenario.v_max * sim.plan.reference.dt * 20, 1.0)
     for ax, k in zip(axes[0], steps, strict=True):
         draw_map(ax, sim.plan, surprises=False)
-        _draw_surprises_at(ax, sim.plan, sim.times[k])
+        _draw_surprises(ax, sim.plan, sim.times[k])
         ax.plot(*sim.plan.path.T, "k--", lw=0.8, label="planned path")
         ax.plot(sim.states[: k + 1, 0], sim.states[: k + 1, 1], "r-", lw=1.5, label="trajectory")
         predicted = sim.records[k].states
@@ -591,14 +577,15 @@ def horizon_figure(sim: SimResult, times: Sequence[float] | None = None) -> Any:
     return fig
 
 
-def _draw_surprises_at(ax: Any, plan: Plan, t: float) -> None:
-    """The surprises seen by time ``t``, where they are then, and the moving ones' tracks."""
+def _draw_surprises(ax: Any, plan: Plan, t: float | None = None) -> None:
+    """The surprises seen by time ``t``, where they are then (with None: each where it appears),
+    and the moving ones' tracks. A bold edge keeps a small one visible on a large map."""
     plt = _pyplot()
-    seen = [s for s in plan.surprises if s.t0 <= t + 1e-9]
+    seen = [s for s in plan.surprises if t is None or s.t0 <= t + 1e-9]
     for i, s in enumerate(seen):
         ax.add_patch(
             plt.Polygon(
-                s.outline(t),
+                s.outline(s.t0 if t is None else t),
                 closed=True,
                 facecolor="tab:blue",
                 edgecolor="navy",
