@@ -230,7 +230,7 @@ def result(
 
 def calmness(sim: SimResult) -> tuple[int, int]:
     """How calmly a run drove: the control steps driven backwards (v < -0.05 m/s), and the most
-    sign changes of the turn rate w (where |w| > 0.05 rad/s) within any one second.
+    sign changes of the turn rate w (where ``abs(w) > 0.05`` rad/s) within any one second.
 
     Parameters
     ----------
