@@ -25,14 +25,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 from _common import machine_note, markdown_table  # first: see _common
 
 import linmpc
 from linmpc.cli import paper_scenario_path
 from linmpc.errors import ConfigError
 from linmpc.pipeline import make_tracker, plan
-from linmpc.scenario import parse_scenario
+from linmpc.scenario import parse_scenario, read_toml
 from linmpc.solvers import is_native
 from linmpc.sweep import Task, run_sweep
 
@@ -137,7 +136,7 @@ def main() -> None:
     args = parser.parse_args()
     horizons = [10, 20] if args.quick else [10, 20, 40, 80]
     max_time = args.max_time or (30.0 if args.quick else 70.0)
-    scenario = tomllib.loads(paper_scenario_path().read_text())
+    scenario = read_toml(paper_scenario_path(), "scenario")
     scenario.setdefault("sim", {})["max_time"] = max_time
     names = [n for n in linmpc.available_solvers() if n != "testplugin"]
     skip = {item.strip() for item in args.skip.split(",") if item.strip()}

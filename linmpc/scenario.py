@@ -335,15 +335,29 @@ def load_scenario(path: str | Path) -> Scenario:
                 f"(shipped: {', '.join(shipped_scenarios())})"
             )
         p = named
+    return parse_scenario(read_toml(p, "scenario"), source=str(p))
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """A TOML file as a dict, or a :class:`ScenarioError` naming the file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is ("scenario", "sweep"), for the message.
+    """
+    p = Path(path)
     try:
         text = p.read_bytes().decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{p}: cannot read scenario file: {exc}") from None
+        raise ScenarioError(f"{p}: cannot read {what} file: {exc}") from None
     try:
-        data = tomllib.loads(text)
+        data: dict[str, Any] = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
-    return parse_scenario(data, source=str(p))
+    return data
 
 
 def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Scenario:

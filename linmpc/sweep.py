@@ -29,7 +29,6 @@ import json
 import logging
 import math
 import os
-import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -204,19 +203,10 @@ def load_sweep(path: str | Path) -> list[Task]:
     ScenarioError
         A missing or malformed key, naming the file and the field.
     """
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover
-        import tomli as tomllib
+    from linmpc.scenario import read_toml
 
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{p}: cannot read sweep file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
-    return tasks_from(data, source=str(p), base=p.parent)
+    return tasks_from(read_toml(p, "sweep"), source=str(p), base=p.parent)
 
 
 def tasks_from(
