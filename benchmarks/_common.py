@@ -23,7 +23,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(
 
 from linmpc.bench import markdown_table
 
-__all__ = ["Budgeted", "OutOfTime", "machine_note", "markdown_table"]
+__all__ = ["Budgeted", "OutOfTime", "machine_note", "markdown_table", "write_page"]
 
 
 def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
@@ -49,6 +49,17 @@ def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
         f"{', '.join(versions)}. The machine is shared, so compare ratios within this table, "
         f"not absolute times across runs."
     )
+
+
+def write_page(path: str | Path, text: str) -> Path:
+    """Write a benchmark page atomically (a file beside it, then renamed over it), ending in
+    one newline, its folder created if needed; return its path."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(text.rstrip("\n") + "\n")
+    os.replace(tmp, out)
+    return out
 
 
 class OutOfTime(Exception):

@@ -18,11 +18,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse
 import dataclasses
 import itertools
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.cli import scenario_dir
 from linmpc.metrics import result
@@ -125,9 +124,7 @@ def main() -> None:
             ),
         ]
     )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text + "\n")
+    write_page(args.out, text)
     print(text)
 
 

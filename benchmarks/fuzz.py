@@ -16,7 +16,7 @@ import traceback
 from collections import Counter
 from pathlib import Path
 
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 from hypothesis import HealthCheck, given, settings
 
 TESTS = Path(__file__).resolve().parent.parent / "tests"
@@ -128,7 +128,7 @@ def main() -> None:
         for text in r["crash_text"]:
             parts.append("Crash:\n\n```\n" + text + "```")
     text = "\n\n".join(parts) + "\n"
-    Path(args.out).write_text(text)
+    write_page(args.out, text)
     print(text)
 
 

@@ -14,10 +14,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # see benchmarks/solvers.py
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-from pathlib import Path
 
 import numpy as np
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.cli import scenario_dir
 from linmpc.metrics import result
@@ -96,9 +95,7 @@ def main() -> None:
         )
         + "\n"
     )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_page(args.out, text)
     print(text)
 
 

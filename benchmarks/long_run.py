@@ -19,10 +19,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse
 import time
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc import Circle, LTVTracker, Reference, exact_step
 
@@ -109,7 +108,7 @@ def main() -> None:
             ),
         ]
     )
-    Path(args.out).write_text(text + "\n")
+    write_page(args.out, text)
     print(text)
 
 

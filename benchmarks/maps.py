@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
@@ -226,10 +226,10 @@ def main() -> None:
         bench = run_child("bench", str(folder / "b.json"), *twelve)
         print("bench", bench, flush=True)
         bench["rows"] = json.loads((folder / "b.json").read_text())
-    write_page(args, per_map, stuck, bench, time.perf_counter() - started)
+    report(args, per_map, stuck, bench, time.perf_counter() - started)
 
 
-def write_page(
+def report(
     args: argparse.Namespace,
     per_map: dict[str, dict[str, Any]],
     stuck: dict[str, Any],
@@ -347,7 +347,7 @@ def write_page(
         f"{worst:.3f} m, **peak RSS {bench_peak:.0f} MB** (target 2 GB).",
         "",
     ]
-    Path(args.out).write_text("\n".join(lines))
+    write_page(args.out, "\n".join(lines))
     print("wrote", args.out)
 
 

@@ -16,9 +16,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import dataclasses
-from pathlib import Path
 
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.bench import ControllerSpec, run_one
 from linmpc.models import MODELS
@@ -101,9 +100,7 @@ def main() -> None:
         )
         + "\n"
     )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_page(args.out, text)
     print(text)
 
 

@@ -18,10 +18,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse
 import dataclasses
 import time
-from pathlib import Path
 
 import numpy as np
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.bench import make_controller, parse_controllers
 from linmpc.generate import SEALED_GAPS, sealed_gap
@@ -189,9 +188,7 @@ def main() -> None:
             ),
         ]
     )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text + "\n")
+    write_page(args.out, text)
     print(text)
 
 

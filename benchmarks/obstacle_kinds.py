@@ -17,9 +17,8 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # see benchmarks/solvers.py
 
 import dataclasses
-from pathlib import Path
 
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.errors import PlanningError
 from linmpc.obstacles import Box
@@ -84,8 +83,7 @@ def main() -> None:
             "replanning round the surprise, not a better cut.",
         ]
     )
-    out = Path("docs/benchmarks/obstacle_kinds.md")
-    out.write_text(text + "\n")
+    write_page("docs/benchmarks/obstacle_kinds.md", text)
     print(text)
 
 

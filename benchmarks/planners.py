@@ -18,11 +18,10 @@ import math
 import statistics
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 from numpy.typing import NDArray
 from scipy.sparse import csgraph, csr_matrix
 
@@ -314,7 +313,7 @@ A* search for `shortcut(A*)`.
 
 {angles}
 """
-    Path(args.out).write_text(text)
+    write_page(args.out, text)
     print(f"wrote {args.out}")
 
 

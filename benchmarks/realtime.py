@@ -19,11 +19,16 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 from collections import defaultdict
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import Budgeted, OutOfTime, machine_note, markdown_table  # first: see _common
+from _common import (
+    Budgeted,
+    OutOfTime,
+    machine_note,
+    markdown_table,
+    write_page,
+)  # first: see _common
 
 import linmpc
 from linmpc.cli import scenario_dir
@@ -156,9 +161,7 @@ def main() -> None:
                     flush=True,
                 )
     text = report(runs, labels, horizons, list(plans), natives, args)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    out = write_page(args.out, text)
     print(f"wrote {out}")
 
 

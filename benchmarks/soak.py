@@ -24,13 +24,14 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import dataclasses
+import json
 import math
 import time
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.errors import PlanningError
 from linmpc.generate import to_toml
@@ -42,9 +43,9 @@ STEP = ("solved", "inaccurate", "infeasible", "failed")  # solver statuses of st
 
 
 def step_counts(row: dict[str, Any]) -> dict[str, int]:
-    """The run's ``status_counts``, from the row's flattened ``status_counts.*`` columns."""
-    prefix = "status_counts."
-    return {k[len(prefix) :]: int(v) for k, v in row.items() if k.startswith(prefix) and v}
+    """The run's ``status_counts``: the row holds them as JSON text (see
+    :func:`linmpc.sweep.flatten`)."""
+    return {k: int(v) for k, v in json.loads(row["status_counts"]).items()}
 
 
 def has_path(data: dict[str, Any]) -> bool:
@@ -182,7 +183,7 @@ def main() -> None:
             status_table,
         ]
     )
-    Path(args.out).write_text(text + "\n")
+    write_page(args.out, text)
     print(text)
 
 

@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import machine_note, markdown_table  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.sweep import run_sweep, tasks_from
 
@@ -94,7 +94,7 @@ def main() -> None:
             "sends a path; large maps want a shared file system).",
         ]
     )
-    Path(args.out).write_text(text + "\n")
+    write_page(args.out, text)
     print(text)
 
 
