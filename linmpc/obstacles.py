@@ -575,6 +575,8 @@ class ObstacleSet:
                 np.hstack([self._gv.min(axis=1), self._gv.max(axis=1)]).reshape(-1, 4),
             ]
         )
+        self._b_lo = np.ascontiguousarray(self._b[:, :2].T)  # (2, nb): x0 of every box, then y0
+        self._b_hi = np.ascontiguousarray(self._b[:, 2:].T)
         self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
         self._subsets: dict[object, ObstacleSet] = {}
         self._cluster_cache: dict[float, list[NDArray[np.intp]]] = {}
@@ -650,7 +652,7 @@ class ObstacleSet:
         """
         lo, hi = _window(points, distance)
         keep = self._within(lo, hi, times) if self._moving.size else None
-        key = (*lo, *hi) if keep is None else np.packbits(keep).tobytes()
+        key = (lo, hi) if keep is None else np.packbits(keep).tobytes()
         sub = self._subsets.get(key)
         if sub is None:
             if len(self._subsets) >= _SUBSET_CACHE:
@@ -660,7 +662,9 @@ class ObstacleSet:
             self._subsets[key] = sub
         return sub
 
-    def _within(self, lo: Array, hi: Array, times: ArrayLike) -> NDArray[np.bool_]:
+    def _within(
+        self, lo: tuple[float, float], hi: tuple[float, float], times: ArrayLike
+    ) -> NDArray[np.bool_]:
         """Per column, whether its bounding box (a moving disc's swept over ``times``) meets
         the window from ``lo`` to ``hi``."""
         box = self._bbox
@@ -748,6 +752,7 @@ class ObstacleSet:
         arena: tuple[float, float, float, float] | None = None,
         *,
         turn: bool = True,
+        slots: int | None = None,
     ) -> tuple[Array, Array, Array]:
         """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
 
@@ -780,6 +785,10 @@ class ObstacleSet:
         turn : bool
             Turn static disc cuts towards the passing side as described; False keeps the radial
             cuts.
+        slots : int, optional
+            Keep, for each point, only the ``slots`` cuts of the obstacles nearest to it (least
+            clearance), in no particular order: the results are then (P, slots) and their
+            columns no longer follow :attr:`obstacles`. All of them when there are no more.
 
         Returns
         -------
@@ -790,13 +799,14 @@ class ObstacleSet:
         clearance : ndarray (P, n)
             Clearance of each nominal point from each obstacle, metres (negative inside).
         """
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
         h = np.asarray(headings, dtype=float).reshape(-1)
-        nc = len(self.circles)
-        n = len(self)
-        normal = np.empty((len(p), n, 2))
-        offset = np.empty((len(p), n))
-        clearance = np.empty((len(p), n))
+        P, nc, nb, n = len(p), len(self.circles), len(self.boxes), len(self)
+        if slots is not None and slots < 1:
+            raise ConfigError(f"slots must be >= 1, got {slots}")
+        normal = np.empty((P, n, 2))
+        offset = np.empty((P, n))
+        clearance = np.empty((P, n))
         if nc:
             psi, clearance[:, :nc], centre = self._disc_normal_angles(
                 p,
@@ -810,36 +820,44 @@ class ObstacleSet:
             nx, ny = np.cos(psi), np.sin(psi)
             normal[:, :nc, 0], normal[:, :nc, 1] = nx, ny
             offset[:, :nc] = nx * centre[..., 0] + ny * centre[..., 1] + self._r + inflation
-        if self.boxes:
-            cols = self.box_columns
-            self._box_cuts(
-                p, float(inflation), normal[:, cols], offset[:, cols], clearance[:, cols]
-            )
         if self.polygons:
             cols = self.polygon_columns
             surface, normal[:, cols], clearance[:, cols] = self._polygon_part(p)
             offset[:, cols] = np.einsum("pnd,pnd->pn", normal[:, cols], surface) + inflation
-        return normal, offset, clearance
+        if nb:
+            self._box_cuts(p, float(inflation), normal, offset, clearance)
+        if slots is None or n <= slots:
+            return normal, offset, clearance
+        pick = np.argpartition(clearance, slots - 1, axis=1)[:, :slots]
+        flat = (pick + n * np.arange(P)[:, None]).ravel()  # one gather per array, not per axis
+        return (
+            np.take(normal.reshape(-1, 2), flat, axis=0).reshape(P, slots, 2),
+            np.take(offset, flat).reshape(P, slots),
+            np.take(clearance, flat).reshape(P, slots),
+        )
 
     def _box_cuts(
         self, p: Array, inflation: float, normal: Array, offset: Array, clearance: Array
     ) -> None:
-        """Fill the boxes' cuts (views of the outputs of :meth:`cuts`), tangent at the nearest
-        surface point: ``n' p >= n' q + inflation`` with ``n' q = n' p - clearance``."""
-        b = self._b
-        px, py = p[:, 0:1], p[:, 1:2]
-        dx = px - np.minimum(np.maximum(px, b[:, 0]), b[:, 2])
-        dy = py - np.minimum(np.maximum(py, b[:, 1]), b[:, 3])
-        dist = np.hypot(dx, dy)
-        if (dist < 1e-12).any():  # a point inside a box: leave through its nearest face
-            surface, n, clearance[:] = self._box_part(p)
-            normal[:] = n
-            offset[:] = np.einsum("pnd,pnd->pn", n, surface) + inflation
+        """Fill the boxes' columns of the outputs of :meth:`cuts`: tangent at the nearest
+        surface point q, ``n' p >= n' q + inflation``."""
+        cols = self.box_columns
+        # A map brings tens of boxes into reach at every step, and this runs at every step: few
+        # array operations, each over every stage and box at once, with x and y as the middle
+        # axis (P, 2, nb) so that broadcasting runs along the boxes.
+        q = np.minimum(np.maximum(p[:, :, None], self._b_lo), self._b_hi)
+        d = p[:, :, None] - q
+        d2 = d * d
+        dist = np.sqrt(d2[:, 0] + d2[:, 1])
+        clearance[:, cols] = dist
+        if not dist.min() >= 1e-12:  # a point inside a box: leave through its nearest face
+            surface, normal[:, cols], clearance[:, cols] = self._box_part(p)
+            offset[:, cols] = np.einsum("pnd,pnd->pn", normal[:, cols], surface) + inflation
             return
-        nx, ny = dx / dist, dy / dist
-        normal[..., 0], normal[..., 1] = nx, ny
-        offset[:] = nx * px + ny * py - dist + inflation
-        clearance[:] = dist
+        d /= dist[:, None, :]
+        normal[:, cols] = d.transpose(0, 2, 1)
+        d *= q
+        offset[:, cols] = d[:, 0] + d[:, 1] + inflation
 
     def _centres(self, t: Array) -> Array:
         c = self._c
@@ -1104,12 +1122,15 @@ class ObstacleSet:
         return surface, normal, np.where(inside, depth, dist)
 
 
-def _window(points: ArrayLike, distance: float) -> tuple[Array, Array]:
+def _window(points: ArrayLike, distance: float) -> tuple[tuple[float, float], tuple[float, float]]:
     """The box of ``points`` grown by ``distance`` and rounded out to whole ``_WINDOW_CELL``
-    cells, so nearby queries share a window: its lower and upper corners (2,), metres."""
+    cells, so nearby queries share a window: its lower and upper corners (x, y), metres."""
     p = np.asarray(points, dtype=float).reshape(-1, 2)
-    lo = np.floor((p.min(axis=0) - distance) / _WINDOW_CELL) * _WINDOW_CELL
-    hi = np.ceil((p.max(axis=0) + distance) / _WINDOW_CELL) * _WINDOW_CELL
+    # Four numbers: plain floats cost less than array arithmetic, once per controller step.
+    (x0, y0), (x1, y1) = p.min(axis=0).tolist(), p.max(axis=0).tolist()
+    cell = _WINDOW_CELL
+    lo = (math.floor((x0 - distance) / cell) * cell, math.floor((y0 - distance) / cell) * cell)
+    hi = (math.ceil((x1 + distance) / cell) * cell, math.ceil((y1 + distance) / cell) * cell)
     return lo, hi
 
 

@@ -146,6 +146,7 @@ class LTVTracker(RecedingHorizon):
             self._l[lay.r_rate], self._u[lay.r_rate] = -rate, rate
         self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
         self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
+        self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
         self._set_box()
         self.reset()
 
@@ -319,17 +320,15 @@ class LTVTracker(RecedingHorizon):
 
     def _fill_obstacles(self, obs: ObstacleSet, s: Array, t: float) -> None:
         cfg, lay = self.config, self.layout
-        N, M = cfg.horizon, cfg.obstacle_slots
-        if M == 0:
+        if cfg.obstacle_slots == 0:
             return
-        vals = lay.obs_values
-        lo = self._l[lay.r_obs].reshape(N, M)
-        vals[..., :2] = 0.0
-        lo[:] = -np.inf
+        vals, lo = lay.obs_values, self._l_obs
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
         if len(obs) == 0:
+            vals[..., :2] = 0.0
+            lo.fill(-np.inf)
             return
         normal, offset, clearance = obs.cuts(
             points,
@@ -339,16 +338,17 @@ class LTVTracker(RecedingHorizon):
             cfg.robot_radius + cfg.obstacle_margin,
             cfg.arena,
             turn=cfg.turn_cuts,
+            slots=cfg.obstacle_slots,
         )
-        if clearance.shape[1] > M:
-            stage = np.arange(N)[:, None]
-            pick = np.argpartition(clearance, M - 1, axis=1)[:, :M]
-            normal, offset = normal[stage, pick], offset[stage, pick]
-            clearance = clearance[stage, pick]
         k = clearance.shape[1]
-        active = clearance < cfg.reach
-        vals[:, :k, :2] = np.where(active[..., None], normal, 0.0)
-        lo[:, :k] = np.where(active, offset, -np.inf)
+        normals, bounds = vals[:, :k, :2], lo[:, :k]
+        normals[:] = normal
+        bounds[:] = offset
+        far = clearance >= cfg.reach  # out of reach of its stage: the slot stays empty
+        normals[far] = 0.0
+        bounds[far] = -np.inf
+        vals[:, k:, :2] = 0.0
+        lo[:, k:] = -np.inf
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from linmpc import Box, Circle, ConfigError, ObstacleSet
+from linmpc.obstacles import Polygon
 
 coord = st.floats(-10, 10)
 
@@ -181,3 +182,30 @@ def test_least_clearance_is_the_brute_force_minimum(seed, boxes, step):
     every = np.where(t[:, None] + 1e-9 >= since[None, :], s.clearance(walk, t), np.inf)
     np.testing.assert_array_equal(s.least_clearance(walk, t, since), every.min(axis=1))
     np.testing.assert_array_equal(s.least_clearance(walk, t), s.clearance(walk, t).min(axis=1))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.integers(1, 6), st.booleans())
+def test_cuts_kept_in_slots_are_those_of_the_nearest_obstacles(seed, boxes, slots, mixed):
+    """``cuts(slots=M)`` returns, per point, the cuts of its M obstacles of least clearance: the
+    same rows as the full cuts (the reference) restricted to those columns, inside a box too."""
+    rng = np.random.default_rng(seed)
+    corners = rng.uniform(0, 10, (boxes, 2))
+    obs: list = [Box(x, y, x + rng.uniform(0.1, 2), y + rng.uniform(0.1, 2)) for x, y in corners]
+    if mixed:
+        obs += [Circle(*rng.uniform(0, 10, 2), 0.4), Polygon([(1, 1), (2, 1), (1.5, 2)])]
+    s = ObstacleSet(obs)
+    pts = rng.uniform(-1, 11, (12, 2))
+    pts[0] = corners[0] + 0.05  # inside the first box
+    args = (pts, np.zeros(12), np.zeros(12), [5.0, 5.0], 0.3)
+    normal, offset, clear = s.cuts(*args)
+    n_k, b_k, c_k = s.cuts(*args, slots=slots)
+    k = min(slots, len(s))
+    assert n_k.shape == (12, k, 2) and b_k.shape == c_k.shape == (12, k)
+    for i in range(12):
+        assert np.sort(c_k[i]) == pytest.approx(np.sort(clear[i])[:k])
+        for j in range(k):  # each kept cut is the full cut of an obstacle with that clearance
+            col = np.flatnonzero((clear[i] == c_k[i, j]) & (offset[i] == b_k[i, j]))
+            assert col.size and np.allclose(normal[i, col[0]], n_k[i, j])
+    with pytest.raises(ConfigError, match="slots"):
+        s.cuts(*args, slots=0)
