@@ -562,6 +562,7 @@ class ObstacleSet:
         self._r = np.array([c.radius for c in circles], dtype=float)
         self._b = np.array([[b.x0, b.y0, b.x1, b.y1] for b in boxes], dtype=float).reshape(-1, 4)
         self._gv, self._gh = _pack_polygons(polygons)
+        self._source = np.arange(len(self))
         self._index()
 
     def _index(self) -> None:
@@ -583,6 +584,25 @@ class ObstacleSet:
 
     def __len__(self) -> int:
         return len(self.circles) + len(self.boxes) + len(self.polygons)
+
+    def numbered_like(self, other: ObstacleSet) -> bool:
+        """Whether ``other`` holds the same obstacles in the same columns (a set rebuilt from
+        the same list, say).
+
+        Parameters
+        ----------
+        other : ObstacleSet
+            The set to compare with.
+        """
+        if other is self:
+            return True
+        pairs = (
+            (self._c, other._c),
+            (self._r, other._r),
+            (self._b, other._b),
+            (self._gv, other._gv),
+        )
+        return all(a.shape == b.shape and np.array_equal(a, b) for a, b in pairs)
 
     @property
     def obstacles(self) -> tuple[Obstacle, ...]:
@@ -695,6 +715,7 @@ class ObstacleSet:
         sub.polygons = tuple(self.polygons[i] for i in keep_g)
         sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
         sub._gv, sub._gh = self._gv[keep_g], self._gh[keep_g]
+        sub._source = self._source[keep]
         sub._index()
         return sub
 
@@ -752,7 +773,6 @@ class ObstacleSet:
         arena: tuple[float, float, float, float] | None = None,
         *,
         turn: bool = True,
-        slots: int | None = None,
     ) -> tuple[Array, Array, Array]:
         """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
 
@@ -785,10 +805,6 @@ class ObstacleSet:
         turn : bool
             Turn static disc cuts towards the passing side as described; False keeps the radial
             cuts.
-        slots : int, optional
-            Keep, for each point, only the ``slots`` cuts of the obstacles nearest to it (least
-            clearance), in no particular order: the results are then (P, slots) and their
-            columns no longer follow :attr:`obstacles`. All of them when there are no more.
 
         Returns
         -------
@@ -802,8 +818,6 @@ class ObstacleSet:
         p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
         h = np.asarray(headings, dtype=float).reshape(-1)
         P, nc, nb, n = len(p), len(self.circles), len(self.boxes), len(self)
-        if slots is not None and slots < 1:
-            raise ConfigError(f"slots must be >= 1, got {slots}")
         normal = np.empty((P, n, 2))
         offset = np.empty((P, n))
         clearance = np.empty((P, n))
@@ -826,14 +840,55 @@ class ObstacleSet:
             offset[:, cols] = np.einsum("pnd,pnd->pn", normal[:, cols], surface) + inflation
         if nb:
             self._box_cuts(p, float(inflation), normal, offset, clearance)
-        if slots is None or n <= slots:
-            return normal, offset, clearance
+        return normal, offset, clearance
+
+    def nearest_cuts(
+        self,
+        points: ArrayLike,
+        headings: ArrayLike,
+        times: ArrayLike,
+        position: ArrayLike,
+        inflation: float,
+        slots: int,
+        arena: tuple[float, float, float, float] | None = None,
+        *,
+        turn: bool = True,
+    ) -> tuple[Array, Array, Array, NDArray[np.intp]]:
+        """The cuts of :meth:`cuts` of the ``slots`` obstacles nearest to each point.
+
+        Parameters
+        ----------
+        points, headings, times, position, inflation, arena, turn
+            As for :meth:`cuts`.
+        slots : int
+            How many cuts to keep per point (>= 1); all of them when there are no more.
+
+        Returns
+        -------
+        normal : ndarray (P, k, 2)
+            Unit normals, ``k = min(slots, n)`` per point, in no particular order.
+        offset, clearance : ndarray (P, k)
+            Right-hand sides and clearances, metres.
+        source : ndarray (P, k) of int
+            The obstacle behind each cut, as its column in the set this one was taken from by
+            :meth:`near` (its own column when it was not): the same obstacle has the same
+            number at every step.
+        """
+        if slots < 1:
+            raise ConfigError(f"slots must be >= 1, got {slots}")
+        normal, offset, clearance = self.cuts(
+            points, headings, times, position, inflation, arena, turn=turn
+        )
+        P, n = clearance.shape
+        if n <= slots:
+            return normal, offset, clearance, np.broadcast_to(self._source, (P, n))
         pick = np.argpartition(clearance, slots - 1, axis=1)[:, :slots]
         flat = (pick + n * np.arange(P)[:, None]).ravel()  # one gather per array, not per axis
         return (
             np.take(normal.reshape(-1, 2), flat, axis=0).reshape(P, slots, 2),
             np.take(offset, flat).reshape(P, slots),
             np.take(clearance, flat).reshape(P, slots),
+            np.take(self._source, pick),
         )
 
     def _box_cuts(

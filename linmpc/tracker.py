@@ -147,6 +147,12 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
         self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
         self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
+        # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
+        # and at the step before, and the sets they were numbered in (see _cut_duals).
+        self._slot_ids = np.full((N, M), -1, dtype=np.intp)
+        self._prev_ids: NDArray[np.intp] | None = None
+        self._ids_from: ObstacleSet | None = None
+        self._prev_from: ObstacleSet | None = None
         self._set_box()
         self.reset()
 
@@ -246,7 +252,8 @@ class LTVTracker(RecedingHorizon):
         cuts that push the plan off its nominal) changes little from one step to the next. A
         primal-dual pair taken from one QP also stays consistent with itself, which shifted
         duals against a shifted primal are not. Against the shifted warm start this took OSQP
-        from hundreds of iterations a step to a handful (see :doc:`/concepts/qp`).
+        from hundreds of iterations a step to a handful (see :doc:`/concepts/qp`). The cut rows'
+        duals are the exception (:meth:`_cut_duals`).
 
         Returns its result, the deviation d if usable (else None), and the time the QP was ready.
         """
@@ -257,7 +264,7 @@ class LTVTracker(RecedingHorizon):
         np.subtract(self._l, shift, out=self._l_dev)
         np.subtract(self._u, shift, out=self._u_dev)
         q, l, u = self._q_dev, self._l_dev, self._u_dev
-        d0, y0 = (self._d, self._y) if follows else (None, None)
+        d0, y0 = (self._d, self._cut_duals(self._y)) if follows else (None, None)
         if cond is None:
             ready = time.perf_counter()
             res = self.backend.solve(q, self._a_data, l, u, d0, y0)
@@ -286,6 +293,36 @@ class LTVTracker(RecedingHorizon):
             and bool(np.isfinite(x).all())
         )
         return res, (x if usable else None), ready
+
+    def _cut_duals(self, y: Array | None) -> Array | None:
+        """The previous duals ``y`` with each cut's dual moved to where its obstacle is now.
+
+        A wall the plan presses against binds one stage earlier at each step (the nominal is
+        the previous plan shifted), and in whichever slot its obstacle now holds: left where it
+        was, its multiplier (hundreds, on a wall) would press on another obstacle, or on none,
+        and OSQP spends tens of iterations moving it. So the dual of a cut goes to the slot of
+        the same obstacle one stage earlier (at the last stage, the same stage), and to none
+        where that obstacle is no longer kept. On generated building maps this took OSQP's
+        mean iterations per step from 54 to 40 (docs/benchmarks/maps.md). Only for a backend
+        that asks for it (``follows_cuts``).
+        """
+        ids, prev = self._slot_ids, self._prev_ids
+        if not self.backend.follows_cuts or y is None or prev is None:
+            return y
+        now, before = self._ids_from, self._prev_from
+        if not (isinstance(now, ObstacleSet) and isinstance(before, ObstacleSet)):
+            return y
+        if not now.numbered_like(before):  # the same number, another obstacle
+            return y
+        lay = self.layout
+        old = y[lay.r_obs].reshape(ids.shape)
+        moved = np.zeros(ids.shape)
+        earlier = np.vstack([prev[1:], prev[-1:]])[:, None, :] == ids[:, :, None]
+        np.einsum("kij,kj->ki", earlier, np.vstack([old[1:], old[-1:]]), out=moved)
+        moved[ids < 0] = 0.0
+        y = y.copy()
+        y[lay.r_obs] = moved.ravel()
+        return y
 
     # Steps of one control step ------------------------------------------------------------------
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
@@ -323,22 +360,26 @@ class LTVTracker(RecedingHorizon):
         if cfg.obstacle_slots == 0:
             return
         vals, lo = lay.obs_values, self._l_obs
+        ids = self._slot_ids
+        self._prev_ids, self._prev_from = ids.copy(), self._ids_from
+        self._ids_from = obs
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
         if len(obs) == 0:
             vals[..., :2] = 0.0
             lo.fill(-np.inf)
+            ids.fill(-1)
             return
-        normal, offset, clearance = obs.cuts(
+        normal, offset, clearance, source = obs.nearest_cuts(
             points,
             self._bar_s[1:, 2],
             times,
             s[:2],
             cfg.robot_radius + cfg.obstacle_margin,
+            cfg.obstacle_slots,
             cfg.arena,
             turn=cfg.turn_cuts,
-            slots=cfg.obstacle_slots,
         )
         k = clearance.shape[1]
         normals, bounds = vals[:, :k, :2], lo[:, :k]
@@ -349,6 +390,8 @@ class LTVTracker(RecedingHorizon):
         bounds[far] = -np.inf
         vals[:, k:, :2] = 0.0
         lo[:, k:] = -np.inf
+        ids[:, :k] = np.where(far, -1, source)
+        ids[:, k:] = -1
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout

@@ -186,26 +186,41 @@ def test_least_clearance_is_the_brute_force_minimum(seed, boxes, step):
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.integers(1, 6), st.booleans())
-def test_cuts_kept_in_slots_are_those_of_the_nearest_obstacles(seed, boxes, slots, mixed):
-    """``cuts(slots=M)`` returns, per point, the cuts of its M obstacles of least clearance: the
-    same rows as the full cuts (the reference) restricted to those columns, inside a box too."""
+def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mixed):
+    """``nearest_cuts`` returns, per point, the cuts of its M obstacles of least clearance: the
+    rows of the full cuts (the reference) of those columns, inside a box too, named by their
+    columns in the set that ``near`` was called on."""
     rng = np.random.default_rng(seed)
     corners = rng.uniform(0, 10, (boxes, 2))
     obs: list = [Box(x, y, x + rng.uniform(0.1, 2), y + rng.uniform(0.1, 2)) for x, y in corners]
     if mixed:
         obs += [Circle(*rng.uniform(0, 10, 2), 0.4), Polygon([(1, 1), (2, 1), (1.5, 2)])]
-    s = ObstacleSet(obs)
+    whole = ObstacleSet(obs)
     pts = rng.uniform(-1, 11, (12, 2))
     pts[0] = corners[0] + 0.05  # inside the first box
+    s = whole.near(pts, np.zeros(12), 1.0)
     args = (pts, np.zeros(12), np.zeros(12), [5.0, 5.0], 0.3)
-    normal, offset, clear = s.cuts(*args)
-    n_k, b_k, c_k = s.cuts(*args, slots=slots)
+    normal, offset, clear = whole.cuts(*args)
+    n_k, b_k, c_k, source = s.nearest_cuts(*args, slots=slots)
     k = min(slots, len(s))
-    assert n_k.shape == (12, k, 2) and b_k.shape == c_k.shape == (12, k)
+    assert n_k.shape == (12, k, 2) and b_k.shape == c_k.shape == source.shape == (12, k)
     for i in range(12):
-        assert np.sort(c_k[i]) == pytest.approx(np.sort(clear[i])[:k])
-        for j in range(k):  # each kept cut is the full cut of an obstacle with that clearance
-            col = np.flatnonzero((clear[i] == c_k[i, j]) & (offset[i] == b_k[i, j]))
-            assert col.size and np.allclose(normal[i, col[0]], n_k[i, j])
+        assert len(set(source[i])) == k
+        # The k nearest of the whole set, unless the window of near() left some out.
+        nearest = np.sort(clear[i])[:k]
+        within = nearest[nearest <= 1.0]
+        assert np.sort(c_k[i])[: within.size] == pytest.approx(within)
+        np.testing.assert_allclose(clear[i, source[i]], c_k[i])
+        np.testing.assert_allclose(offset[i, source[i]], b_k[i])
+        np.testing.assert_allclose(normal[i, source[i]], n_k[i])
     with pytest.raises(ConfigError, match="slots"):
-        s.cuts(*args, slots=0)
+        s.nearest_cuts(*args, slots=0)
+
+
+def test_sets_built_alike_are_numbered_alike():
+    obs = [Box(0, 0, 1, 1), Box(2, 2, 3, 3), Circle(3, 0, 0.5), Polygon([(5, 0), (6, 0), (5, 1)])]
+    s = ObstacleSet(obs)
+    assert s.numbered_like(s) and s.numbered_like(ObstacleSet(list(obs)))
+    assert not s.numbered_like(ObstacleSet([obs[1], obs[0], *obs[2:]]))  # the boxes swapped
+    assert not s.numbered_like(ObstacleSet([*obs, Box(8, 8, 9, 9)]))
+    assert not s.numbered_like(ObstacleSet([Box(0, 0, 1, 2), *obs[1:]]))

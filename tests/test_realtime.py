@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import linmpc
-from linmpc import Circle, ConfigError, LTVTracker, Reference, exact_step
+from linmpc import Box, Circle, ConfigError, LTVTracker, Reference, exact_step
 from linmpc.cli import scenario_dir
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
@@ -26,25 +26,61 @@ def _scenario(name: str):
     return plan(load_scenario(scenario_dir() / f"{name}.toml"))
 
 
-def test_warm_start_is_the_previous_deviation_and_duals_unshifted(monkeypatch):
+def _warm_starts(monkeypatch, solver: str):
+    """Six steps past two boxes and a disc (two slots a stage): per solve, the guesses passed
+    to the solver, its result, and the obstacle in each cut slot then and at the step before."""
     ref = Reference.from_path([[0, 0], [8, 0], [8, 6]], 0.1, start_heading=0.0)
-    tracker = LTVTracker(ref, solver="osqp")
+    tracker = LTVTracker(ref, solver=solver, obstacle_slots=2)
     seen = []
     solve = tracker.backend.solve
 
     def spy(q, A_data, l, u, x0=None, y0=None, P_data=None):
         res = solve(q, A_data, l, u, x0, y0, P_data)
-        seen.append((None if x0 is None else x0.copy(), None if y0 is None else y0.copy(), res))
+        ids = tracker._slot_ids.copy(), tracker._prev_ids
+        guess = [None if g is None else g.copy() for g in (x0, y0)]
+        seen.append((*guess, res, ids))
         return res
 
     monkeypatch.setattr(tracker.backend, "solve", spy)
     s, t = ref.states[0].copy(), 0.0
     for _ in range(6):
-        u, _rec = tracker.step(s, t, [Circle(4.0, 0.4, 0.5)])
+        # A new list at every step, as a user passes it: the same obstacles, the same columns.
+        seen_now = [Box(3.0, 0.45, 4.0, 1.5), Box(5.0, -1.2, 6.0, -0.4), Circle(4.5, -0.6, 0.3)]
+        u, _rec = tracker.step(s, t, seen_now)
         s, t = exact_step(s, u, 0.1), t + 0.1
     assert seen[0][0] is None and seen[0][1] is None  # nothing to start from: cold
-    for (x0, y0, _), (_, _, prev) in zip(seen[1:], seen[:-1], strict=True):
+    return tracker.layout, seen
+
+
+def test_warm_start_is_the_previous_deviation_and_duals_but_cuts_follow_their_obstacle(
+    monkeypatch,
+):
+    lay, seen = _warm_starts(monkeypatch, "osqp")
+    N, M = lay.N, lay.M
+    cut = np.zeros(lay.m, dtype=bool)
+    cut[lay.r_obs] = True
+    moved = 0
+    for (x0, y0, _, (ids, prev_ids)), (_, _, prev, _) in zip(seen[1:], seen[:-1], strict=True):
         np.testing.assert_array_equal(x0, prev.x)  # the deviation as it was, not shifted
+        np.testing.assert_array_equal(y0[~cut], prev.y[~cut])  # so are the other duals
+        old = prev.y[lay.r_obs].reshape(N, M)
+        want = np.zeros((N, M))
+        for k in range(N):
+            for j in range(M):
+                src = min(k + 1, N - 1)  # one stage later before; the last stage stays
+                hit = np.flatnonzero(prev_ids[src] == ids[k, j])
+                if ids[k, j] >= 0 and hit.size:
+                    want[k, j] = old[src, hit[0]]
+        np.testing.assert_array_equal(y0[lay.r_obs].reshape(N, M), want)
+        moved += int(np.count_nonzero(want != old))
+    assert moved > 0  # the cuts did bind and their duals did move
+
+
+@pytest.mark.skipif("proxsuite" not in NATIVE, reason="needs proxsuite installed")
+def test_a_solver_that_does_not_ask_gets_every_dual_unshifted(monkeypatch):
+    _, seen = _warm_starts(monkeypatch, "proxsuite")
+    for (x0, y0, _, _), (_, _, prev, _) in zip(seen[1:], seen[:-1], strict=True):
+        np.testing.assert_array_equal(x0, prev.x)
         np.testing.assert_array_equal(y0, prev.y)
 
 

@@ -96,7 +96,8 @@ class QPBackend(abc.ABC):
     refused, and an "inaccurate" point that violates its rows refused.
 
     A backend states what it can do as class attributes, which the tracker reads instead of
-    testing solver names: :attr:`warm_start`, :attr:`time_limit` and :attr:`dense`.
+    testing solver names: :attr:`warm_start`, :attr:`follows_cuts`, :attr:`time_limit` and
+    :attr:`dense`.
 
     Parameters
     ----------
@@ -117,6 +118,9 @@ class QPBackend(abc.ABC):
     name: str = "abstract"
     warm_start: bool = False
     """Whether ``solve`` uses the primal and dual guesses ``x0``, ``y0``."""
+    follows_cuts: bool = False
+    """Whether the dual guess of each obstacle cut should follow its obstacle to its slot one
+    stage earlier, rather than stay in its row (see :doc:`/concepts/qp`)."""
     time_limit: bool = False
     """Whether the solver stops itself at a ``time_limit`` option (seconds)."""
     time_limit_reason: str = "it has no setting that stops it at a deadline"

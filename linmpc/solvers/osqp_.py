@@ -79,6 +79,9 @@ class OSQPBackend(QPBackend):
 
     name = "osqp"
     warm_start = True
+    # On generated building maps: mean iterations per step 54 -> 40 (ProxQP, whose warm start
+    # is a proximal point, lost: 8 -> 16).
+    follows_cuts = True
     time_limit = True
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
