@@ -150,6 +150,7 @@ class LTVTracker(RecedingHorizon):
         # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
         # and at the step before, and the sets they were numbered in (see _cut_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)
+        self._later = np.r_[1:N, N - 1]
         self._prev_ids: NDArray[np.intp] | None = None
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
@@ -309,19 +310,20 @@ class LTVTracker(RecedingHorizon):
         ids, prev = self._slot_ids, self._prev_ids
         if not self.backend.follows_cuts or y is None or prev is None:
             return y
-        now, before = self._ids_from, self._prev_from
-        if not (isinstance(now, ObstacleSet) and isinstance(before, ObstacleSet)):
-            return y
-        if not now.numbered_like(before):  # the same number, another obstacle
-            return y
         lay = self.layout
         old = y[lay.r_obs].reshape(ids.shape)
-        moved = np.zeros(ids.shape)
-        earlier = np.vstack([prev[1:], prev[-1:]])[:, None, :] == ids[:, :, None]
-        np.einsum("kij,kj->ki", earlier, np.vstack([old[1:], old[-1:]]), out=moved)
-        moved[ids < 0] = 0.0
+        # No cut bound: nothing to move. (ADMM leaves round-off, 1e-22, on free rows; a binding
+        # cut's multiplier is 1 or more.)
+        if float(np.abs(old).max()) <= 1e-6:
+            return y
+        now, before = self._ids_from, self._prev_from
+        if now is None or before is None or not now.numbered_like(before):
+            return y  # numbered in another set: the same number, another obstacle
         y = y.copy()
-        y[lay.r_obs] = moved.ravel()
+        later = self._later  # stage k takes what stage k + 1 had (the last stage, its own)
+        same = prev[later][:, None, :] == ids[:, :, None]  # (N, M now, M before)
+        same &= (ids >= 0)[:, :, None]
+        np.matmul(same, old[later][:, :, None], out=y[lay.r_obs].reshape(*ids.shape, 1))
         return y
 
     # Steps of one control step ------------------------------------------------------------------
