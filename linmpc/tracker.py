@@ -148,9 +148,10 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
         self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
         # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
-        # and at the step before, and the sets they were numbered in (see _cut_duals).
+        # and at the step before, and the sets they were numbered in (see _warm_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)
         self._later = np.r_[1:N, N - 1]
+        self._nominal_cut = False  # whether this step's nominal breaks one of its cuts
         self._prev_ids: NDArray[np.intp] | None = None
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
@@ -254,7 +255,7 @@ class LTVTracker(RecedingHorizon):
         primal-dual pair taken from one QP also stays consistent with itself, which shifted
         duals against a shifted primal are not. Against the shifted warm start this took OSQP
         from hundreds of iterations a step to a handful (see :doc:`/concepts/qp`). The cut rows'
-        duals are the exception (:meth:`_cut_duals`).
+        duals are the exception (:meth:`_warm_duals`).
 
         Returns its result, the deviation d if usable (else None), and the time the QP was ready.
         """
@@ -265,7 +266,7 @@ class LTVTracker(RecedingHorizon):
         np.subtract(self._l, shift, out=self._l_dev)
         np.subtract(self._u, shift, out=self._u_dev)
         q, l, u = self._q_dev, self._l_dev, self._u_dev
-        d0, y0 = (self._d, self._cut_duals(self._y)) if follows else (None, None)
+        d0, y0 = (self._d, self._warm_duals(self._y)) if follows else (None, None)
         if cond is None:
             ready = time.perf_counter()
             res = self.backend.solve(q, self._a_data, l, u, d0, y0)
@@ -295,26 +296,34 @@ class LTVTracker(RecedingHorizon):
         )
         return res, (x if usable else None), ready
 
-    def _cut_duals(self, y: Array | None) -> Array | None:
+    def _warm_duals(self, y: Array | None) -> Array | None:
         """The previous duals ``y`` with each cut's dual moved to where its obstacle is now.
+
+        Where ``y`` has no binding cut and the nominal meets every cut (nothing binds before
+        the solver starts, nor, most likely, after it), the backend is first told to drop what
+        it adapted to the last hard solve (:meth:`~linmpc.solvers.base.QPBackend.reset_adaptation`).
 
         A wall the plan presses against binds one stage earlier at each step (the nominal is
         the previous plan shifted), and in whichever slot its obstacle now holds: left where it
         was, its multiplier (hundreds, on a wall) would press on another obstacle, or on none,
         and OSQP spends tens of iterations moving it. So the dual of a cut goes to the slot of
         the same obstacle one stage earlier (at the last stage, the same stage), and to none
-        where that obstacle is no longer kept. On generated building maps this took OSQP's
-        mean iterations per step from 54 to 40 (docs/benchmarks/maps.md). Only for a backend
-        that asks for it (``follows_cuts``).
+        where that obstacle is no longer kept. On three generated building maps this took
+        OSQP's mean iterations per step from 37 to 29 and the 90th percentile from 90 to 40
+        (docs/benchmarks/maps.md). Only for a backend that asks for it (``follows_cuts``).
         """
         ids, prev = self._slot_ids, self._prev_ids
-        if not self.backend.follows_cuts or y is None or prev is None:
-            return y
         lay = self.layout
+        if y is None:
+            return y
         old = y[lay.r_obs].reshape(ids.shape)
         # No cut bound: nothing to move. (ADMM leaves round-off, 1e-22, on free rows; a binding
         # cut's multiplier is 1 or more.)
-        if float(np.abs(old).max()) <= 1e-6:
+        if float(np.abs(old).max(initial=0.0)) <= 1e-6:
+            if not self._nominal_cut:
+                self.backend.reset_adaptation()
+            return y
+        if not self.backend.follows_cuts or prev is None:
             return y
         now, before = self._ids_from, self._prev_from
         if now is None or before is None or not now.numbered_like(before):
@@ -368,6 +377,7 @@ class LTVTracker(RecedingHorizon):
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
+        self._nominal_cut = False
         if len(obs) == 0:
             vals[..., :2] = 0.0
             lo.fill(-np.inf)
@@ -394,6 +404,9 @@ class LTVTracker(RecedingHorizon):
         lo[:, k:] = -np.inf
         ids[:, :k] = np.where(far, -1, source)
         ids[:, k:] = -1
+        # Whether a cut excludes its own nominal point: the QP must then move the plan (an
+        # obstacle that has just appeared on it, say), and binds.
+        self._nominal_cut = bool((clearance < cfg.robot_radius + cfg.obstacle_margin).any())
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout
