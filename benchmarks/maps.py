@@ -7,15 +7,16 @@ in a child process of its own, so its peak resident memory is its own:
 
 - load (the scenario with its map), plan (inflate and A*), the boxes the map becomes;
 - for each native solver, the tracker on the map and the same tracker on the same reference in
-  an empty arena (the plan with no known obstacle), alternated twice in one process: median step
-  time of each, and their ratio;
+  an empty arena (the plan with no known obstacle), alternated ``--repeats`` times in one
+  process: median step time of each, their ratio, and where the time goes (fill, solve,
+  iterations);
 - a robot stuck until ``max_time = 300`` s in front of a surprise that seals its way (replanning
   off), on a map at 0.10 m like the Willow Garage scan: the worst case for the collision check;
 - ``linmpc bench`` over 12 scenarios (three start and goal pairs on each of four maps).
 
 Writes ``docs/benchmarks/maps.md``.
 
-    python benchmarks/maps.py [--size 2000] [--solvers osqp,piqp,proxsuite]
+    python benchmarks/maps.py [--size 2000] [--solvers osqp,piqp,proxsuite] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -107,8 +108,9 @@ def stuck_scenario(source: Path) -> Path:
     return path
 
 
-def measure_map(scenario: Path, solvers: list[str]) -> dict[str, Any]:
-    """In this process: load, plan, and each solver on the map and in the empty arena."""
+def measure_map(scenario: Path, solvers: list[str], repeats: int) -> dict[str, Any]:
+    """In this process: load, plan, and each solver on the map and in the empty arena,
+    ``repeats`` times each, alternated."""
     t0 = time.perf_counter()
     sc = load_scenario(scenario)
     load_s = time.perf_counter() - t0
@@ -125,14 +127,27 @@ def measure_map(scenario: Path, solvers: list[str]) -> dict[str, Any]:
         "runs": {},
     }
     for solver in solvers:
-        steps: dict[str, list[float]] = {"map": [], "empty": []}
+        meds: dict[str, list[dict[str, float]]] = {"map": [], "empty": []}
         run: dict[str, Any] = {}
-        for _ in range(2):
-            for label, p in (("map", planned), ("empty", empty)):
+        for rep in range(repeats):
+            # Alternate which goes first, so that a slow spell of the shared machine falls on
+            # both; each repetition gives one ratio, and the page reports their median.
+            order = (("map", planned), ("empty", empty))
+            for label, p in order if rep % 2 == 0 else order[::-1]:
                 t0 = time.perf_counter()
                 sim = simulate(p, make_tracker(p, solver=solver))
                 wall = time.perf_counter() - t0
-                steps[label] += [r.step_time_s for r in sim.records]
+                recs = sim.records
+                meds[label].append(
+                    {
+                        "step": float(np.median([r.step_time_s for r in recs])),
+                        "p95": float(np.percentile([r.step_time_s for r in recs], 95)),
+                        "fill": float(np.median([r.fill_time_s for r in recs])),
+                        "solve": float(np.median([r.solve_time_s for r in recs])),
+                        "iters": float(np.median([r.iterations or 0 for r in recs])),
+                        "iters_mean": float(np.mean([r.iterations or 0 for r in recs])),
+                    }
+                )
                 if label == "map":
                     run.update(
                         reached=sim.reached_goal,
@@ -140,9 +155,12 @@ def measure_map(scenario: Path, solvers: list[str]) -> dict[str, Any]:
                         clearance_m=sim.min_clearance_m,
                         sim_s=wall,
                     )
-        run["map_ms"] = 1e3 * float(np.median(steps["map"]))
-        run["empty_ms"] = 1e3 * float(np.median(steps["empty"]))
-        run["map_p95_ms"] = 1e3 * float(np.percentile(steps["map"], 95))
+        for label in ("map", "empty"):
+            for key in meds[label][0]:
+                scale = 1.0 if key.startswith("iters") else 1e3
+                run[f"{label}_{key}"] = scale * float(np.median([m[key] for m in meds[label]]))
+        pairs = zip(meds["map"], meds["empty"], strict=True)
+        run["ratio"] = float(np.median([m["step"] / e["step"] for m, e in pairs]))
         out["runs"][solver] = run
     return out
 
@@ -182,10 +200,10 @@ def run_child(kind: str, *args: str) -> dict[str, Any]:
     return result
 
 
-def child_main(kind: str, args: list[str], solvers: list[str]) -> None:
+def child_main(kind: str, args: list[str], solvers: list[str], repeats: int) -> None:
     """What a child process measures, printed as one JSON line (last), with its peak RSS."""
     if kind == "map":
-        data = measure_map(Path(args[0]), solvers)
+        data = measure_map(Path(args[0]), solvers, repeats)
     elif kind == "stuck":
         data = measure_stuck(Path(args[0]))
     else:  # the CLI's bench, as a user runs it
@@ -203,11 +221,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=2000, help="canvas side in cells")
     parser.add_argument("--solvers", default="osqp,piqp,proxsuite")
+    parser.add_argument("--repeats", type=int, default=5, help="map and empty runs, alternated")
     parser.add_argument("--out", default="docs/benchmarks/maps.md")
     parser.add_argument("--child", nargs="+", metavar="ARG", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        child_main(args.child[0], args.child[1:], args.solvers.split(","))
+        child_main(args.child[0], args.child[1:], args.solvers.split(","), args.repeats)
         return
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
@@ -218,7 +237,9 @@ def main() -> None:
             scenarios[name] = write_scenarios(folder, name, 3, seed)
         per_map = {}
         for name, files in scenarios.items():
-            per_map[name] = run_child("map", str(files[0]), "--solvers", args.solvers)
+            per_map[name] = run_child(
+                "map", str(files[0]), "--solvers", args.solvers, "--repeats", str(args.repeats)
+            )
             print(name, json.dumps(per_map[name]), flush=True)
         stuck = run_child("stuck", str(stuck_scenario(scenarios["willow_like"][0])))
         print("stuck", stuck, flush=True)
@@ -237,7 +258,7 @@ def report(
     elapsed: float,
 ) -> None:
     solvers = args.solvers.split(",")
-    maps_rows, step_rows = [], []
+    maps_rows, step_rows, parts_rows = [], [], []
     for name, d in per_map.items():
         res, yaw, bits = MAPS[name][1], MAPS[name][3], MAPS[name][4]
         maps_rows.append(
@@ -262,16 +283,23 @@ def report(
                     "yes" if r["reached"] else "no",
                     r["collisions"],
                     f"{r['clearance_m']:.3f}",
-                    f"{r['map_ms']:.3f}",
-                    f"{r['map_p95_ms']:.3f}",
-                    f"{r['empty_ms']:.3f}",
-                    f"{r['map_ms'] / r['empty_ms']:.2f}x",
+                    f"{r['map_step']:.3f}",
+                    f"{r['map_p95']:.3f}",
+                    f"{r['empty_step']:.3f}",
+                    f"{r['ratio']:.2f}x",
                 ]
             )
-    ratios = {
-        s: [d["runs"][s]["map_ms"] / d["runs"][s]["empty_ms"] for d in per_map.values()]
-        for s in solvers
-    }
+            parts_rows.append(
+                [
+                    name,
+                    solver,
+                    f"{r['map_fill']:.3f} / {r['empty_fill']:.3f}",
+                    f"{r['map_solve']:.3f} / {r['empty_solve']:.3f}",
+                    f"{r['map_iters']:.0f} / {r['empty_iters']:.0f}",
+                    f"{r['map_iters_mean']:.1f} / {r['empty_iters_mean']:.1f}",
+                ]
+            )
+    ratios = {s: [d["runs"][s]["ratio"] for d in per_map.values()] for s in solvers}
     summary = [
         [s, f"{np.median(v):.2f}x", f"{max(v):.2f}x", "yes" if max(v) <= 1.5 else "no"]
         for s, v in ratios.items()
@@ -284,14 +312,16 @@ def report(
     lines = [
         "# Real maps at scale",
         "",
-        f"Generated by `python benchmarks/maps.py --size {args.size} --solvers {args.solvers}` "
+        f"Generated by `python benchmarks/maps.py --size {args.size} --solvers {args.solvers} "
+        f"--repeats {args.repeats}` "
         f"in {elapsed / 60:.1f} min. The maps are `planners.generate.slam_map` buildings (rooms, "
         "doors, diagonal walls, speckle, unseen patches) in canvases of unknown cells, written as "
         "map_saver writes them; every scenario has `[robot] radius = 0.2`. Each map runs in a "
         "child process of its own, and its peak resident memory (its own VmHWM) covers "
         "loading, planning and all the runs. The empty arena is the same plan and reference with "
-        "no known obstacle, run alternately with the map in the same process (two of each; "
-        "medians over all their steps).",
+        f"no known obstacle, run alternately with the map in the same process ({args.repeats} "
+        "of each, the first of each pair in turn): a ratio is the median over the pairs of the "
+        "map's median step over the empty arena's.",
         "",
         machine_note(("numpy", "scipy", "osqp", "piqp", "proxsuite")),
         "",
@@ -333,6 +363,22 @@ def report(
         "native solver.",
         "",
         markdown_table(["solver", "median ratio", "worst ratio", "within 1.5x"], summary),
+        "",
+        "Where the step's time goes, map / empty (medians over the steps, then over the "
+        "repetitions): `fill` is the tracker's own work before the solver is called "
+        "(linearising, the obstacle cuts, the bounds), `solve` the solver's own time.",
+        "",
+        markdown_table(
+            [
+                "map",
+                "solver",
+                "fill ms",
+                "solve ms",
+                "iterations, median",
+                "iterations, mean",
+            ],
+            parts_rows,
+        ),
         "",
         "## Worst cases for memory",
         "",
