@@ -240,3 +240,16 @@ def test_condensed_matches_sparse(solver):
             formulation="condensed",
         ).step(state, t, obs)
         np.testing.assert_allclose(u_cond, u_sparse, atol=1e-5)
+
+
+@pytest.mark.skipif("proxsuite" not in AVAILABLE, reason="needs proxsuite installed")
+def test_proxsuite_bounds_its_inner_iterations_too():
+    """ProxQP's max_iter counts outer iterations only; the inner ones are capped as well, in
+    the workspace itself, unless the user asks otherwise."""
+    P, A, l, u = infeasible_qp()
+    u = np.array([np.inf, 2.0, 1.0])  # feasible now
+    for options, cap in (({}, 200), ({"max_iter_in": 30}, 30)):
+        backend = make_backend("proxsuite", P, A.copy(), **options)
+        assert backend.solve(np.zeros(2), A.data.copy(), l, u).status == "solved"
+        assert backend._qp.settings.max_iter_in == cap
+        assert backend._qp.settings.max_iter == 100

@@ -17,6 +17,10 @@ DEFAULTS: dict[str, Any] = {
     # ProxQP's warm-started solves usually take tens of iterations; a cap keeps a hard step from
     # running for hundreds of milliseconds (seen at 1000).
     "max_iter": 100,
+    # ... and max_iter bounds only the outer loop: each outer iteration may run up to 1500 inner
+    # ones by default. On a generated building map one step ran 127 534 of them, for 23.5 s;
+    # with 200 that step took 43 ms and no other step of the maps or the suite changed.
+    "max_iter_in": 200,
     "verbose": False,
     "compute_timings": True,
 }
