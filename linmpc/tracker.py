@@ -306,9 +306,13 @@ class LTVTracker(RecedingHorizon):
         A wall the plan presses against binds one stage earlier at each step (the nominal is
         the previous plan shifted), and in whichever slot its obstacle now holds: left where it
         was, its multiplier (hundreds, on a wall) would press on another obstacle, or on none,
-        and OSQP spends tens of iterations moving it. So the dual of a cut goes to the slot of
-        the same obstacle one stage earlier (at the last stage, the same stage), and to none
-        where that obstacle is no longer kept. On three generated building maps this took
+        and OSQP spends tens of iterations moving it. So the dual of a box's or a polygon's cut
+        goes to the slot of the same obstacle one stage earlier (at the last stage, the same
+        stage), and to none where that obstacle is no longer kept. A disc's cut is not taken at
+        the nominal's nearest point (it is turned to the tangent through the robot, or taken
+        where a moving disc will be), so it does not move down the horizon with the plan, and
+        its dual stays in its row: moved too, they had raised the 90th percentile of OSQP's
+        iterations on ``clutter`` from 30 to 90. On three generated building maps this took
         OSQP's mean iterations per step from 37 to 29 and the 90th percentile from 90 to 40
         (docs/benchmarks/maps.md). Only for a backend that asks for it (``follows_cuts``).
         """
@@ -331,8 +335,10 @@ class LTVTracker(RecedingHorizon):
         y = y.copy()
         later = self._later  # stage k takes what stage k + 1 had (the last stage, its own)
         same = prev[later][:, None, :] == ids[:, :, None]  # (N, M now, M before)
-        same &= (ids >= 0)[:, :, None]
-        np.matmul(same, old[later][:, :, None], out=y[lay.r_obs].reshape(*ids.shape, 1))
+        moves = ids >= len(now.circles)  # a box or a polygon: columns after the discs
+        same &= moves[:, :, None]
+        moved = np.matmul(same, old[later][:, :, None])[..., 0]
+        y[lay.r_obs] = np.where(moves, moved, old).ravel()
         return y
 
     # Steps of one control step ------------------------------------------------------------------

@@ -68,13 +68,14 @@ def test_warm_start_is_the_previous_deviation_and_duals_but_cuts_follow_their_ob
         np.testing.assert_array_equal(x0, prev.x)  # the deviation as it was, not shifted
         np.testing.assert_array_equal(y0[~cut], prev.y[~cut])  # so are the other duals
         old = prev.y[lay.r_obs].reshape(N, M)
-        want = np.zeros((N, M))
+        want = old.copy()  # a disc's cut, or an empty slot: its dual stays in its row
         for k in range(N):
             for j in range(M):
+                if ids[k, j] < 1:  # column 0 is the disc (discs come first)
+                    continue
                 src = min(k + 1, N - 1)  # one stage later before; the last stage stays
                 hit = np.flatnonzero(prev_ids[src] == ids[k, j])
-                if ids[k, j] >= 0 and hit.size:
-                    want[k, j] = old[src, hit[0]]
+                want[k, j] = old[src, hit[0]] if hit.size else 0.0
         np.testing.assert_array_equal(y0[lay.r_obs].reshape(N, M), want)
         moved += int(np.count_nonzero(want != old))
     assert moved > 0  # the cuts did bind and their duals did move
