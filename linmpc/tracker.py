@@ -151,7 +151,6 @@ class LTVTracker(RecedingHorizon):
         # and at the step before, and the sets they were numbered in (see _warm_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)
         self._later = np.r_[1:N, N - 1]
-        self._nominal_cut = False  # whether this step's nominal breaks one of its cuts
         self._prev_ids: NDArray[np.intp] | None = None
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
@@ -299,10 +298,6 @@ class LTVTracker(RecedingHorizon):
     def _warm_duals(self, y: Array | None) -> Array | None:
         """The previous duals ``y`` with each cut's dual moved to where its obstacle is now.
 
-        Where ``y`` has no binding cut and the nominal meets every cut (nothing binds before
-        the solver starts, nor, most likely, after it), the backend is first told to drop what
-        it adapted to the last hard solve (:meth:`~linmpc.solvers.base.QPBackend.reset_adaptation`).
-
         A wall the plan presses against binds one stage earlier at each step (the nominal is
         the previous plan shifted), and in whichever slot its obstacle now holds: left where it
         was, its multiplier (hundreds, on a wall) would press on another obstacle, or on none,
@@ -317,17 +312,13 @@ class LTVTracker(RecedingHorizon):
         (docs/benchmarks/maps.md). Only for a backend that asks for it (``follows_cuts``).
         """
         ids, prev = self._slot_ids, self._prev_ids
-        lay = self.layout
-        if y is None:
+        if not self.backend.follows_cuts or y is None or prev is None:
             return y
+        lay = self.layout
         old = y[lay.r_obs].reshape(ids.shape)
         # No cut bound: nothing to move. (ADMM leaves round-off, 1e-22, on free rows; a binding
         # cut's multiplier is 1 or more.)
         if float(np.abs(old).max(initial=0.0)) <= 1e-6:
-            if not self._nominal_cut:
-                self.backend.reset_adaptation()
-            return y
-        if not self.backend.follows_cuts or prev is None:
             return y
         now, before = self._ids_from, self._prev_from
         if now is None or before is None or not now.numbered_like(before):
@@ -383,7 +374,6 @@ class LTVTracker(RecedingHorizon):
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
-        self._nominal_cut = False
         if len(obs) == 0:
             vals[..., :2] = 0.0
             lo.fill(-np.inf)
@@ -410,9 +400,6 @@ class LTVTracker(RecedingHorizon):
         lo[:, k:] = -np.inf
         ids[:, :k] = np.where(far, -1, source)
         ids[:, k:] = -1
-        # Whether a cut excludes its own nominal point: the QP must then move the plan (an
-        # obstacle that has just appeared on it, say), and binds.
-        self._nominal_cut = bool((clearance < cfg.robot_radius + cfg.obstacle_margin).any())
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout

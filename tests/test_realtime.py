@@ -28,24 +28,21 @@ def _scenario(name: str):
 
 def _warm_starts(monkeypatch, solver: str, steps: int = 6):
     """``steps`` steps past two boxes and a disc (two slots a stage): per solve, the guesses
-    passed to the solver, its result, the obstacle in each cut slot then and at the step
-    before, and whether the backend was told to drop its adaptation before it."""
+    passed to the solver, its result, and the obstacle in each cut slot then and at the step
+    before."""
     ref = Reference.from_path([[0, 0], [8, 0], [8, 6]], 0.1, start_heading=0.0)
     tracker = LTVTracker(ref, solver=solver, obstacle_slots=2)
     seen = []
-    solve, reset = tracker.backend.solve, tracker.backend.reset_adaptation
-    resets: list[int] = []
+    solve = tracker.backend.solve
 
     def spy(q, A_data, l, u, x0=None, y0=None, P_data=None):
         res = solve(q, A_data, l, u, x0, y0, P_data)
         ids = tracker._slot_ids.copy(), tracker._prev_ids
         guess = [None if g is None else g.copy() for g in (x0, y0)]
-        seen.append((*guess, res, ids, tracker._nominal_cut, bool(resets)))
-        resets.clear()
+        seen.append((*guess, res, ids))
         return res
 
     monkeypatch.setattr(tracker.backend, "solve", spy)
-    monkeypatch.setattr(tracker.backend, "reset_adaptation", lambda: (resets.append(1), reset()))
     s, t = ref.states[0].copy(), 0.0
     for _ in range(steps):
         # A new list at every step, as a user passes it: the same obstacles, the same columns.
@@ -87,22 +84,6 @@ def test_a_solver_that_does_not_ask_gets_every_dual_unshifted(monkeypatch):
     for (x0, y0, *_), (_, _, prev, *_) in zip(seen[1:], seen[:-1], strict=True):
         np.testing.assert_array_equal(x0, prev.x)
         np.testing.assert_array_equal(y0, prev.y)
-
-
-@pytest.mark.parametrize("solver", [n for n in ("osqp", "proxsuite") if n in NATIVE])
-def test_the_solver_drops_its_adaptation_exactly_before_an_easy_step(monkeypatch, solver):
-    """(The warm-started solvers: PIQP takes no duals.)"""
-    lay, seen = _warm_starts(monkeypatch, solver, steps=60)
-    told, easy = [], []
-    for (_, y0, *_, cut, was_told), (_, _, prev, *_) in zip(seen[1:], seen[:-1], strict=True):
-        if y0 is None:  # no duals to start from (a solver without them, or after a failure)
-            assert not was_told
-            continue
-        told.append(was_told)
-        # Nothing bound at the step before, and the nominal meets every cut now.
-        easy.append(float(np.abs(prev.y[lay.r_obs]).max()) <= 1e-6 and not cut)
-    assert told == easy
-    assert True in easy and False in easy  # both cases met
 
 
 def test_warm_start_takes_fewer_iterations_than_a_cold_start():

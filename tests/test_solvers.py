@@ -104,38 +104,6 @@ def test_native_backend_keeps_one_workspace(solver, monkeypatch):
         assert workspace() is first
 
 
-@pytest.mark.parametrize("rho", [0.1, 0.02])
-def test_osqp_puts_back_the_rho_it_adapted(rho, monkeypatch):
-    """A badly scaled QP makes adaptive rho move it; ``reset_adaptation`` returns it to the
-    setting (refactorising once), and does nothing while rho has not moved."""
-    P = sparse.csc_matrix(np.diag([1e4, 1.0]))
-    A = sparse.csc_matrix(np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]))
-    l, u = np.array([1.0, -np.inf, -np.inf]), np.array([np.inf, 0.9, 0.9])
-    options = {"rho": rho, "adaptive_rho_interval": 5, "check_termination": 1}
-    backend = make_backend("osqp", P, A.copy(), **options)
-    calls: list[float] = []
-    backend.reset_adaptation()  # before any solve: nothing to put back
-    res = backend.solve(np.ones(2), A.data.copy(), l, u)
-    moved = backend._solver.get_settings().rho
-    assert res.status == "solved" and moved != pytest.approx(rho)
-    workspace = backend._solver
-
-    class Spy:  # the compiled workspace's methods cannot be patched: wrap it
-        def __getattr__(self, name):
-            return getattr(workspace, name)
-
-        def update_rho(self, r):
-            calls.append(r)
-            workspace.update_rho(r)
-
-    monkeypatch.setattr(backend, "_solver", Spy())
-    backend.reset_adaptation()
-    backend.reset_adaptation()
-    assert calls == [rho] and workspace.get_settings().rho == pytest.approx(rho)
-    again = backend.solve(np.ones(2), A.data.copy(), l, u, res.x, res.y)
-    np.testing.assert_allclose(again.x, res.x, atol=1e-3)
-
-
 def infeasible_qp():
     P = sparse.csc_matrix(np.eye(2))
     A = sparse.csc_matrix(np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))

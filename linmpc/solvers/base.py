@@ -143,15 +143,6 @@ class QPBackend(abc.ABC):
         self.options = options
         self._A_view: sparse.csc_matrix | None = None
 
-    def reset_adaptation(self) -> None:
-        """Return what the solver adapted in earlier solves (a step size) to its settings.
-
-        The tracker calls this before a solve that looks easy (its warm start has no binding
-        obstacle cut, and its nominal meets every cut), where what a hard solve adapted to is
-        wrong. Nothing to do by default.
-        """
-        return None
-
     def _screen(self, status: str, x: Array | None, A_data: Array, l: Array, u: Array) -> str:
         """Downgrade an "inaccurate" result whose rows are violated by more than
         :data:`MAX_VIOLATION` to "failed": a solver out of iterations on an infeasible QP may

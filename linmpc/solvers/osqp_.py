@@ -60,7 +60,6 @@ _STATUS = {
     _S.OSQP_DUAL_INFEASIBLE_INACCURATE: INFEASIBLE,
 }
 _INFTY = 1e30  # OSQP's own infinity; row bounds beyond it are clipped to it
-_RHO = 0.1  # OSQP's default rho
 
 
 class OSQPBackend(QPBackend):
@@ -93,20 +92,6 @@ class OSQPBackend(QPBackend):
         self._u = np.empty(A.shape[0])
         self._zero_x = np.zeros(A.shape[1])
         self._zero_y = np.zeros(A.shape[0])
-        self._adapted = False  # rho has moved from its setting since it was last put back
-
-    def reset_adaptation(self) -> None:
-        """Put rho back to its setting if adaptive rho moved it.
-
-        A step that presses against a wall raises rho (to the hundreds) and the workspace keeps
-        it; the steps after, with nothing binding, then took 20 iterations instead of 10. On
-        three generated building maps, putting it back took the median from 20 to 10 and the
-        mean from 29 to 25 (docs/benchmarks/maps.md). It costs one refactorisation, on the few
-        steps that follow an adaptation.
-        """
-        if self._adapted and self._solver is not None:
-            self._solver.update_rho(self.options.get("rho", _RHO))
-            self._adapted = False
 
     def _solve(
         self,
@@ -140,7 +125,6 @@ class OSQPBackend(QPBackend):
             self._solver.warm_start(self._zero_x, self._zero_y)
         self._solver.solve()
         info = self._solver.info
-        self._adapted = self._adapted or info.rho_updates > 0
         sol = self._solver.solution
         return Outcome(
             _STATUS.get(info.status_val, FAILED),
