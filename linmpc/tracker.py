@@ -151,7 +151,7 @@ class LTVTracker(RecedingHorizon):
         # and at the step before, and the sets they were numbered in (see _warm_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)
         self._later = np.r_[1:N, N - 1]
-        self._prev_ids: NDArray[np.intp] | None = None
+        self._prev_ids = self._slot_ids.copy()
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
         self._set_box()
@@ -312,7 +312,7 @@ class LTVTracker(RecedingHorizon):
         (docs/benchmarks/maps.md). Only for a backend that asks for it (``follows_cuts``).
         """
         ids, prev = self._slot_ids, self._prev_ids
-        if not self.backend.follows_cuts or y is None or prev is None:
+        if not self.backend.follows_cuts or y is None:
             return y
         lay = self.layout
         old = y[lay.r_obs].reshape(ids.shape)
@@ -369,8 +369,8 @@ class LTVTracker(RecedingHorizon):
             return
         vals, lo = lay.obs_values, self._l_obs
         ids = self._slot_ids
-        self._prev_ids, self._prev_from = ids.copy(), self._ids_from
-        self._ids_from = obs
+        np.copyto(self._prev_ids, ids)
+        self._prev_from, self._ids_from = self._ids_from, obs
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)

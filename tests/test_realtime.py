@@ -26,8 +26,8 @@ def _scenario(name: str):
     return plan(load_scenario(scenario_dir() / f"{name}.toml"))
 
 
-def _warm_starts(monkeypatch, solver: str, steps: int = 6):
-    """``steps`` steps past two boxes and a disc (two slots a stage): per solve, the guesses
+def _warm_starts(monkeypatch, solver: str):
+    """Six steps past two boxes and a disc (two slots a stage): per solve, the guesses
     passed to the solver, its result, and the obstacle in each cut slot then and at the step
     before."""
     ref = Reference.from_path([[0, 0], [8, 0], [8, 6]], 0.1, start_heading=0.0)
@@ -37,16 +37,16 @@ def _warm_starts(monkeypatch, solver: str, steps: int = 6):
 
     def spy(q, A_data, l, u, x0=None, y0=None, P_data=None):
         res = solve(q, A_data, l, u, x0, y0, P_data)
-        ids = tracker._slot_ids.copy(), tracker._prev_ids
+        ids = tracker._slot_ids.copy(), tracker._prev_ids.copy()
         guess = [None if g is None else g.copy() for g in (x0, y0)]
         seen.append((*guess, res, ids))
         return res
 
     monkeypatch.setattr(tracker.backend, "solve", spy)
     s, t = ref.states[0].copy(), 0.0
-    for _ in range(steps):
+    for _ in range(6):
         # A new list at every step, as a user passes it: the same obstacles, the same columns.
-        seen_now = [Box(1.5, 0.45, 2.5, 1.5), Box(2.5, -1.2, 3.5, -0.4), Circle(3.0, -0.6, 0.3)]
+        seen_now = [Box(1.5, 0.45, 2.5, 1.5), Box(2.5, -1.2, 3.5, -0.4), Circle(1.0, -0.6, 0.3)]
         u, _rec = tracker.step(s, t, seen_now)
         s, t = exact_step(s, u, 0.1), t + 0.1
     assert seen[0][0] is None and seen[0][1] is None  # nothing to start from: cold
@@ -66,6 +66,9 @@ def test_warm_start_is_the_previous_deviation_and_duals_but_cuts_follow_their_ob
         np.testing.assert_array_equal(y0[~cut], prev.y[~cut])  # so are the other duals
         old = prev.y[lay.r_obs].reshape(N, M)
         want = old.copy()  # a disc's cut, or an empty slot: its dual stays in its row
+        if np.abs(old).max() <= 1e-6:  # no cut bound: nothing to move
+            np.testing.assert_array_equal(y0[lay.r_obs].reshape(N, M), old)
+            continue
         for k in range(N):
             for j in range(M):
                 if ids[k, j] < 1:  # column 0 is the disc (discs come first)
