@@ -876,6 +876,10 @@ class ObstacleSet:
         """
         if slots < 1:
             raise ConfigError(f"slots must be >= 1, got {slots}")
+        if len(self.boxes) > slots and not (self.circles or self.polygons):
+            chosen = self._nearest_box_cuts(points, float(inflation), slots)
+            if chosen is not None:
+                return chosen
         normal, offset, clearance = self.cuts(
             points, headings, times, position, inflation, arena, turn=turn
         )
@@ -890,6 +894,30 @@ class ObstacleSet:
             np.take(clearance, flat).reshape(P, slots),
             np.take(self._source, pick),
         )
+
+    def _nearest_box_cuts(
+        self, points: ArrayLike, inflation: float, slots: int
+    ) -> tuple[Array, Array, Array, NDArray[np.intp]] | None:
+        """:meth:`nearest_cuts` for a set of boxes only (a map's): the boxes are ranked on
+        their squared distances, and only the chosen ones get a tangent. None when a point is
+        inside a box (the general path then takes it out through the nearest face)."""
+        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        # This runs at every step with tens of boxes in reach: a few array operations over
+        # every stage and box, (P, 2, nb) with x and y as the middle axis so that broadcasting
+        # runs along the boxes, and the rest over the k chosen.
+        gap = p[:, :, None] - np.minimum(np.maximum(p[:, :, None], self._b_lo), self._b_hi)
+        gap *= gap
+        pick = np.argpartition(gap[:, 0] + gap[:, 1], slots - 1, axis=1)[:, :slots]
+        box = self._b[pick]  # (P, k, 4)
+        q = np.minimum(np.maximum(p[:, None, :], box[..., :2]), box[..., 2:])
+        d = p[:, None, :] - q
+        dist = np.hypot(d[..., 0], d[..., 1])
+        if not dist.min() >= 1e-12:
+            return None
+        d /= dist[..., None]
+        offset = np.einsum("pkd,pkd->pk", d, q)
+        offset += inflation
+        return d, offset, dist, self._source[pick]
 
     def _box_cuts(
         self, p: Array, inflation: float, normal: Array, offset: Array, clearance: Array

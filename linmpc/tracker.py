@@ -368,8 +368,9 @@ class LTVTracker(RecedingHorizon):
         if cfg.obstacle_slots == 0:
             return
         vals, lo = lay.obs_values, self._l_obs
-        ids = self._slot_ids
-        np.copyto(self._prev_ids, ids)
+        # The slots' obstacles of the step before are kept, to move their duals (_warm_duals).
+        ids, self._prev_ids = self._prev_ids, self._slot_ids
+        self._slot_ids = ids
         self._prev_from, self._ids_from = self._ids_from, obs
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
@@ -390,16 +391,14 @@ class LTVTracker(RecedingHorizon):
             turn=cfg.turn_cuts,
         )
         k = clearance.shape[1]
-        normals, bounds = vals[:, :k, :2], lo[:, :k]
-        normals[:] = normal
-        bounds[:] = offset
-        far = clearance >= cfg.reach  # out of reach of its stage: the slot stays empty
-        normals[far] = 0.0
-        bounds[far] = -np.inf
-        vals[:, k:, :2] = 0.0
-        lo[:, k:] = -np.inf
-        ids[:, :k] = np.where(far, -1, source)
-        ids[:, k:] = -1
+        near = clearance < cfg.reach  # out of reach of its stage, a slot stays empty
+        np.multiply(normal, near[..., None], out=vals[:, :k, :2])
+        np.copyto(lo[:, :k], np.where(near, offset, -np.inf))
+        np.copyto(ids[:, :k], np.where(near, source, -1))
+        if k < cfg.obstacle_slots:
+            vals[:, k:, :2] = 0.0
+            lo[:, k:] = -np.inf
+            ids[:, k:] = -1
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout

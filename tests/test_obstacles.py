@@ -185,11 +185,14 @@ def test_least_clearance_is_the_brute_force_minimum(seed, boxes, step):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.integers(1, 6), st.booleans())
-def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mixed):
+@given(
+    st.integers(0, 2**31 - 1), st.integers(1, 40), st.integers(1, 6), st.booleans(), st.booleans()
+)
+def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mixed, inside):
     """``nearest_cuts`` returns, per point, the cuts of its M obstacles of least clearance: the
     rows of the full cuts (the reference) of those columns, inside a box too, named by their
-    columns in the set that ``near`` was called on."""
+    columns in the set that ``near`` was called on. (Boxes alone, with no point inside one, take
+    a path of their own.)"""
     rng = np.random.default_rng(seed)
     corners = rng.uniform(0, 10, (boxes, 2))
     obs: list = [Box(x, y, x + rng.uniform(0.1, 2), y + rng.uniform(0.1, 2)) for x, y in corners]
@@ -197,7 +200,11 @@ def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mix
         obs += [Circle(*rng.uniform(0, 10, 2), 0.4), Polygon([(1, 1), (2, 1), (1.5, 2)])]
     whole = ObstacleSet(obs)
     pts = rng.uniform(-1, 11, (12, 2))
-    pts[0] = corners[0] + 0.05  # inside the first box
+    if inside:
+        pts[0] = corners[0] + 0.05  # inside the first box
+    else:
+        pts = pts[whole.clearance(pts, np.zeros(12)).min(axis=1) > 1e-9]
+        pts = np.vstack([pts, np.full((12 - len(pts), 2), -1.0)])  # (-1, -1): outside them all
     s = whole.near(pts, np.zeros(12), 1.0)
     args = (pts, np.zeros(12), np.zeros(12), [5.0, 5.0], 0.3)
     normal, offset, clear = whole.cuts(*args)
