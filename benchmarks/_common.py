@@ -51,10 +51,20 @@ def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
     )
 
 
-def write_page(path: str | Path, text: str) -> Path:
+def write_page(path: str | Path, text: str, keep_from: str | None = None) -> Path:
     """Write a benchmark page atomically (a file beside it, then renamed over it), ending in
-    one newline, its folder created if needed; return its path."""
+    one newline, its folder created if needed; return its path.
+
+    With ``keep_from`` (a heading line), the page already there keeps its text from that
+    heading on: notes written by hand under the generated tables, to be read again against
+    the new numbers.
+    """
     out = Path(path)
+    if keep_from is not None and out.exists():
+        old = out.read_text()
+        at = old.find(keep_from + "\n")
+        if at >= 0:
+            text = text.rstrip("\n") + "\n\n" + old[at:]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(text.rstrip("\n") + "\n")

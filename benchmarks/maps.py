@@ -58,6 +58,9 @@ MAPS = {  # name: (canvas cells, resolution m, origin, origin yaw rad, PGM bits,
 BENCHED = ("slam_8bit", "slam_16bit", "slam_yaw", "willow_like")  # the 12 of ``linmpc bench``
 
 
+NOTES = "## What the numbers say"  # hand-written, kept when the page is generated again
+
+
 def write_map(folder: Path, name: str, size: int) -> Path:
     """The map's YAML and PGM; ``slam_canvas_x2`` is ``slam_8bit``'s building in a canvas of
     twice the side (four times the cells), to show what the map's size costs."""
@@ -393,7 +396,7 @@ def report(
         f"{worst:.3f} m, **peak RSS {bench_peak:.0f} MB** (target 2 GB).",
         "",
     ]
-    write_page(args.out, "\n".join(lines))
+    write_page(args.out, "\n".join(lines), keep_from=NOTES)
     print("wrote", args.out)
 
 

@@ -26,3 +26,20 @@ def test_a_small_soak_counts_its_runs_and_step_statuses(tmp_path):
     steps = {m[0]: int(m[1]) for m in re.findall(r"\| (solved|inaccurate) \| (\d+) \|", text)}
     # Every step of every planned run has a status; the four runs take hundreds of steps.
     assert steps.get("solved", 0) > 100
+
+
+def test_a_page_generated_again_keeps_its_notes(tmp_path, monkeypatch):
+    """The generated part is replaced; the text from the notes heading on is kept, and nothing
+    is kept from a page without it."""
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    from _common import write_page
+
+    page = tmp_path / "maps.md"
+    write_page(page, "# Maps\n\n| a |\n| 1 |\n", keep_from="## Notes")
+    page.write_text(page.read_text() + "\n## Notes\n\n- read by hand\n")
+    write_page(page, "# Maps\n\n| a |\n| 2 |\n", keep_from="## Notes")
+    assert page.read_text() == "# Maps\n\n| a |\n| 2 |\n\n## Notes\n\n- read by hand\n"
+    write_page(page, "# Maps\n\n| a |\n| 3 |\n")
+    page.write_text(page.read_text().replace("## Notes", "## Other"))
+    write_page(page, "# Maps\n", keep_from="## Notes")
+    assert page.read_text() == "# Maps\n"
