@@ -36,7 +36,7 @@ class Plan:
     grid_path : planners.GridPath
         The search's path on ``inflated``: A*'s cells, or Theta*'s turning points.
     path : ndarray (k, 2)
-        The planned polyline in metres after shortcutting, exact start and goal at its ends.
+        The planned polyline in metres after smoothing, exact start and goal at its ends.
     reference : Reference
         The time-parameterised path.
     known : tuple of Circle, Box and Polygon
@@ -94,7 +94,8 @@ def inflation_radius(scenario: Scenario) -> float:
 def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     """Plan the scenario: rasterise, inflate, search, smooth (the scenario's ``[planner]``).
 
-    By default: A* with the paper's Euclidean heuristic, then line-of-sight shortcutting.
+    By default: A* with the paper's Euclidean heuristic, then line-of-sight shortcutting, and
+    the staircases that line of sight cannot straighten cut along their diagonals.
 
     Parameters
     ----------
@@ -154,7 +155,9 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     cells = grid_path.cells
     if scenario.planner.path == "shortcut":
         cells = planners.shortcut(inflated, cells, costs)
-    pts = inflated.centers(cells)
+        pts = planners.straighten_stairs(inflated.centers(cells), inflated.resolution)
+    else:
+        pts = inflated.centers(cells)
     # The exact start and goal replace the centres of the cells that hold them: a stub from a
     # cell centre to a point inside the same cell has an arbitrary direction, and the reference
     # would turn on the spot to it (at the goal, to a final heading the robot then chases).

@@ -103,8 +103,9 @@ class PlannerSettings:
     Attributes
     ----------
     path : {"shortcut", "theta", "grid"}
-        "shortcut" (default): 8-connected A* then line-of-sight string pulling; "theta": Lazy
-        Theta*, any-angle; "grid": the raw 8-connected A* path.
+        "shortcut" (default): 8-connected A* then line-of-sight string pulling, staircases
+        straightened (:func:`planners.straighten_stairs`); "theta": Lazy Theta*, any-angle;
+        "grid": the raw 8-connected A* path.
     costmap_weight : float
         Extra A* cost factor next to obstacles (0 = none); see :func:`planners.inflation_costs`.
         Ignored by "theta".

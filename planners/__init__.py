@@ -3,7 +3,7 @@
 This package knows grids, not controllers: it imports only numpy and scipy.
 """
 
-from planners.anyangle import line_of_sight, shortcut, theta_star
+from planners.anyangle import line_of_sight, shortcut, straighten_stairs, theta_star
 from planners.astar import ENGINES, HEURISTICS, GridPath, NoPathError, astar, path_length
 from planners.costmap import inflation_costs
 from planners.gaps import Gap, narrowest_gap
@@ -39,6 +39,7 @@ __all__ = [
     "read_ros_yaml",
     "read_scen",
     "shortcut",
+    "straighten_stairs",
     "theta_star",
     "write_movingai",
     "write_ros_map",

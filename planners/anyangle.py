@@ -1,4 +1,5 @@
-"""Any-angle paths: line of sight on a grid, shortcutting a cell path, and Lazy Theta*."""
+"""Any-angle paths: line of sight on a grid, shortcutting a cell path, straightening its
+staircases, and Lazy Theta*."""
 
 from __future__ import annotations
 
@@ -96,6 +97,61 @@ def shortcut(
             kept.append(anchor)
     kept.append(len(path) - 1)
     return path[kept]
+
+
+def straighten_stairs(points: ArrayLike, cell: float) -> NDArray[np.float64]:
+    """Cut the corners next to single-cell steps, so that a staircase becomes its diagonal.
+
+    Where a diagonal gap is one cell wide, A* (which cuts no corner) can only zigzag through it
+    in single-cell steps, and line of sight cannot straighten them: every shortcut crosses a
+    blocked corner. A reference through such a staircase stops and turns on the spot at every
+    step. Here each corner with a step (a segment no longer than a cell's diagonal) on either
+    side is cut: at the middle of a step, half a cell along a longer segment. A regular
+    staircase then runs straight through the middles of its steps, and collinear vertices are
+    dropped. Each cut joins two points of the corner's own cell (the middle of an edge or a
+    point half a cell from the centre, or a corner that A* passed through diagonally and so one
+    with four free cells), so the path stays within the free cells it crossed before; a corner
+    between two longer segments is kept.
+
+    Parameters
+    ----------
+    points : array (k, 2)
+        A polyline through cell centres, e.g. a shortcut path's, in any unit.
+    cell : float
+        The cell side in the same unit.
+
+    Returns
+    -------
+    ndarray (m, 2)
+        The polyline with the same ends.
+    """
+    p: NDArray[np.float64] = np.array(points, dtype=float).reshape(-1, 2)
+    if len(p) < 3:
+        return p
+    seg = np.diff(p, axis=0)
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    step = length <= cell * SQRT2 * (1.0 + 1e-9)
+    cut = np.where(step, 0.5 * length, 0.5 * cell) / np.maximum(length, 1e-300)
+    out = [p[0]]
+    for i in range(1, len(p) - 1):
+        if step[i - 1] or step[i]:
+            out += [p[i] - cut[i - 1] * seg[i - 1], p[i] + cut[i] * seg[i]]
+        else:
+            out.append(p[i])
+    out.append(p[-1])
+    return _drop_collinear(np.array(out), 1e-9 * cell)
+
+
+def _drop_collinear(path: NDArray[np.float64], tol: float) -> NDArray[np.float64]:
+    """The polyline without repeated points and without vertices on a straight run."""
+    path = path[np.r_[True, np.hypot(*np.diff(path, axis=0).T) > tol]]
+    keep = [0]
+    for i in range(1, len(path) - 1):
+        a, b = path[i] - path[keep[-1]], path[i + 1] - path[i]
+        if abs(a[0] * b[1] - a[1] * b[0]) > tol * np.hypot(*a) or a @ b < 0:
+            keep.append(i)
+    keep.append(len(path) - 1)
+    return path[keep]
 
 
 def _visible_and_cheaper(

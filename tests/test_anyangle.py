@@ -10,7 +10,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners import NoPathError, OccupancyGrid, astar, line_of_sight, shortcut, theta_star
+from planners import (
+    NoPathError,
+    OccupancyGrid,
+    astar,
+    line_of_sight,
+    shortcut,
+    straighten_stairs,
+    theta_star,
+)
 
 
 @st.composite
@@ -72,3 +80,40 @@ def test_theta_star_turns_at_the_corner_of_a_wall():
     assert 3 <= len(path.cells) <= 4
     assert (path.cells[1:-1, 0] == 15).all()
     assert path.length < astar(OccupancyGrid(occ, 1.0), (0, 0), (0, 20)).length
+
+
+def test_a_staircase_becomes_its_diagonal():
+    """Single-cell steps through a one-cell diagonal gap: one straight run through the middles
+    of the steps, the ends kept; the reference through it then runs without stopping."""
+    from linmpc import Reference
+
+    stairs = np.array([(0, 0), (0, 1), (1, 1), (1, 2), (2, 2), (2, 3), (3, 3), (3, 4)], float)
+    straight = straighten_stairs(stairs, 1.0)
+    np.testing.assert_allclose(straight, [(0, 0), (0, 0.5), (3, 3.5), (3, 4)])
+    zigzag = Reference.from_path(0.05 * stairs, 0.1, start_heading=math.pi / 2)
+    run = Reference.from_path(0.05 * straight, 0.1, start_heading=math.pi / 2)
+    assert run.duration < 0.5 * zigzag.duration
+    # Corners between longer segments are kept as they are.
+    corner = np.array([(0, 0), (0, 5), (4, 5)], float)
+    np.testing.assert_array_equal(straighten_stairs(corner, 1.0), corner)
+
+
+@settings(max_examples=200, deadline=None)
+@given(cases())
+def test_straightened_paths_stay_in_free_cells(case):
+    """Every point of the straightened shortcut path lies in a free cell (sampled densely), its
+    ends are kept and it is no longer than the path it straightens."""
+    occ, start, goal = case
+    grid = OccupancyGrid(occ, 0.5)
+    try:
+        ref = astar(grid, start, goal)
+    except NoPathError:
+        return
+    pts = grid.centers(shortcut(grid, ref.cells))
+    out = straighten_stairs(pts, 0.5)
+    np.testing.assert_array_equal(out[[0, -1]], pts[[0, -1]])
+    assert polyline(out) <= polyline(pts) + 1e-9
+    f = np.linspace(0.0, 1.0, 41)[:, None, None]
+    samples = (out[:-1] + f * np.diff(out, axis=0)).reshape(-1, 2)
+    cells = np.array([grid.cell_of(x, y) for x, y in samples], dtype=int).reshape(-1, 2)
+    assert not occ[cells[:, 0], cells[:, 1]].any()
