@@ -391,7 +391,7 @@ class LTVTracker(RecedingHorizon):
             turn=cfg.turn_cuts,
         )
         k = clearance.shape[1]
-        near = clearance < cfg.reach  # out of reach of its stage, a slot stays empty
+        near = clearance < cfg.reach  # within reach of its stage; a slot out of reach is empty
         np.multiply(normal, near[..., None], out=vals[:, :k, :2])
         np.copyto(lo[:, :k], np.where(near, offset, -np.inf))
         np.copyto(ids[:, :k], np.where(near, source, -1))
