@@ -901,46 +901,31 @@ class ObstacleSet:
         """:meth:`nearest_cuts` for a set of boxes only (a map's): the boxes are ranked on
         their squared distances, and only the chosen ones get a tangent. None when a point is
         inside a box (the general path then takes it out through the nearest face)."""
-        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)[:, :, None]
         # This runs at every step with tens of boxes in reach: a few array operations over
-        # every stage and box, (P, 2, nb) with x and y as the middle axis so that broadcasting
-        # runs along the boxes, and the rest over the k chosen.
-        gap = p[:, :, None] - np.minimum(np.maximum(p[:, :, None], self._b_lo), self._b_hi)
+        # every stage and box, then the tangents of the k chosen per stage.
+        gap = p - np.minimum(np.maximum(p, self._b_lo), self._b_hi)
         gap *= gap
         pick = np.argpartition(gap[:, 0] + gap[:, 1], slots - 1, axis=1)[:, :slots]
-        box = self._b[pick]  # (P, k, 4)
-        q = np.minimum(np.maximum(p[:, None, :], box[..., :2]), box[..., 2:])
-        d = p[:, None, :] - q
-        dist = np.hypot(d[..., 0], d[..., 1])
-        if not dist.min() >= 1e-12:
+        box = self._b[pick].transpose(0, 2, 1)  # (P, 4, k)
+        cuts = _box_tangents(p, box[:, :2], box[:, 2:], inflation)
+        if cuts is None:
             return None
-        d /= dist[..., None]
-        offset = np.einsum("pkd,pkd->pk", d, q)
-        offset += inflation
-        return d, offset, dist, self._source[pick]
+        normal, offset, dist = cuts
+        return normal.transpose(0, 2, 1), offset, dist, self._source[pick]
 
     def _box_cuts(
         self, p: Array, inflation: float, normal: Array, offset: Array, clearance: Array
     ) -> None:
-        """Fill the boxes' columns of the outputs of :meth:`cuts`: tangent at the nearest
-        surface point q, ``n' p >= n' q + inflation``."""
+        """Fill the boxes' columns of the outputs of :meth:`cuts`."""
         cols = self.box_columns
-        # A map brings tens of boxes into reach at every step, and this runs at every step: few
-        # array operations, each over every stage and box at once, with x and y as the middle
-        # axis (P, 2, nb) so that broadcasting runs along the boxes.
-        q = np.minimum(np.maximum(p[:, :, None], self._b_lo), self._b_hi)
-        d = p[:, :, None] - q
-        d2 = d * d
-        dist = np.sqrt(d2[:, 0] + d2[:, 1])
-        clearance[:, cols] = dist
-        if not dist.min() >= 1e-12:  # a point inside a box: leave through its nearest face
+        cuts = _box_tangents(p[:, :, None], self._b_lo, self._b_hi, inflation)
+        if cuts is None:  # a point inside a box: leave through its nearest face
             surface, normal[:, cols], clearance[:, cols] = self._box_part(p)
             offset[:, cols] = np.einsum("pnd,pnd->pn", normal[:, cols], surface) + inflation
             return
-        d /= dist[:, None, :]
-        normal[:, cols] = d.transpose(0, 2, 1)
-        d *= q
-        offset[:, cols] = d[:, 0] + d[:, 1] + inflation
+        normal[:, cols] = cuts[0].transpose(0, 2, 1)
+        offset[:, cols], clearance[:, cols] = cuts[1], cuts[2]
 
     def _centres(self, t: Array) -> Array:
         c = self._c
@@ -1203,6 +1188,28 @@ class ObstacleSet:
         normal = np.where(inside[..., None], face_n, out_n)
         surface = np.where(inside[..., None], p[:, None, :] - depth[..., None] * face_n, q_out)
         return surface, normal, np.where(inside, depth, dist)
+
+
+def _box_tangents(
+    p: Array, lo: Array, hi: Array, inflation: float
+) -> tuple[Array, Array, Array] | None:
+    """Cuts tangent to boxes at their points nearest to ``p``: ``n' p >= n' q + inflation``.
+
+    Every array has x and y as its middle axis, so that broadcasting runs along the boxes
+    (the last axis), few operations over every stage and box at once: ``p`` (P, 2, 1), the
+    boxes' lower and upper corners ``lo``, ``hi`` (2, n) or (P, 2, n). Returns the unit normals
+    (P, 2, n), the offsets and the clearances (P, n); None when a point is inside a box, where
+    the nearest point gives no normal.
+    """
+    q = np.minimum(np.maximum(p, lo), hi)
+    d = p - q
+    d2 = d * d
+    dist = np.sqrt(d2[:, 0] + d2[:, 1])
+    if not dist.min() >= 1e-12:
+        return None
+    d /= dist[:, None, :]
+    q *= d
+    return d, q[:, 0] + q[:, 1] + inflation, dist
 
 
 def _window(points: ArrayLike, distance: float) -> tuple[tuple[float, float], tuple[float, float]]:
