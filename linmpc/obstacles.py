@@ -34,6 +34,8 @@ _LOCAL_POINTS = 256  # consecutive points that least_clearance takes against the
 _LOCAL_REACH = 1.0  # m: how near an obstacle's bounding box must come to be a neighbour
 _WINDOW_CELL = 1.0  # m: near() rounds its window out to these cells (a superset: still exact)
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
+_WINDOW_CACHE = 256  # windows that near() remembers the subset of, per set with nothing moving
+_EXACT_NEAR = 64  # near() tests a set of up to this many obstacles without rounding
 SHARPNESS = 50.0
 """1/m: sharpness of the smooth maxima in the NMPC's box and polygon distances."""
 
@@ -579,7 +581,8 @@ class ObstacleSet:
         self._b_lo = np.ascontiguousarray(self._b[:, :2].T)  # (2, nb): x0 of every box, then y0
         self._b_hi = np.ascontiguousarray(self._b[:, 2:].T)
         self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
-        self._subsets: dict[object, ObstacleSet] = {}
+        self._subsets: dict[bytes, ObstacleSet] = {}
+        self._windows: dict[tuple[tuple[float, float], tuple[float, float]], ObstacleSet] = {}
         self._cluster_cache: dict[float, list[NDArray[np.intp]]] = {}
 
     def __len__(self) -> int:
@@ -655,11 +658,12 @@ class ObstacleSet:
         """The obstacles that may come within ``distance`` metres of ``points``.
 
         A cheap, conservative test on bounding boxes (a moving disc is swept over the span of
-        ``times``) against the points' box grown by ``distance`` and rounded out to whole
-        metres; it lets the controller skip every obstacle out of reach of its horizon. The
-        static boxes are computed once, when the set is built, and each distinct subset is kept,
-        so a controller that passes the same set at every step rebuilds nothing; for a set with
-        nothing moving the rounded window is the key, so most steps test no box at all.
+        ``times``) against the points' box grown by ``distance``; it lets the controller skip
+        every obstacle out of reach of its horizon. The static boxes are computed once, when the
+        set is built, and each distinct subset is kept, so a controller that passes the same set
+        at every step rebuilds nothing. A set with something moving, or a large one, takes the
+        window rounded out to whole metres (a superset); a large set with nothing moving (a
+        map's boxes) remembers the subset of each rounded window, so most steps test no box.
 
         Parameters
         ----------
@@ -670,16 +674,31 @@ class ObstacleSet:
         distance : float
             Metres.
         """
-        lo, hi = _window(points, distance)
-        keep = self._within(lo, hi, times) if self._moving.size else None
-        key = (lo, hi) if keep is None else np.packbits(keep).tobytes()
+        # A small static set is tested exactly: that costs less than the cuts of the extra
+        # obstacles a rounded window lets in. A large one (a map's boxes) is tested once per
+        # rounded window. A moving set keeps the rounded window: where the nominal runs through
+        # a disc, its passing side reads the room beside it off the obstacles kept here, and
+        # the exact window leaves out obstacles that decide it (along_path with the DiffDrive
+        # then collides).
+        static = not self._moving.size
+        coarse = static and len(self) > _EXACT_NEAR
+        lo, hi = _window(points, distance, 0.0 if static and not coarse else _WINDOW_CELL)
+        sub = self._windows.get((lo, hi)) if coarse else None
+        if sub is not None:
+            return sub
+        keep = self._within(lo, hi, times)
+        key = np.packbits(keep).tobytes()
         sub = self._subsets.get(key)
         if sub is None:
             if len(self._subsets) >= _SUBSET_CACHE:
                 self._subsets.clear()
-            keep = self._within(lo, hi, times) if keep is None else keep
             sub = self._subset(np.flatnonzero(keep))
             self._subsets[key] = sub
+        if coarse:
+            # Many windows hold the same obstacles: they share one subset (and its caches).
+            if len(self._windows) >= _WINDOW_CACHE:
+                self._windows.clear()
+            self._windows[(lo, hi)] = sub
         return sub
 
     def _within(
@@ -1212,13 +1231,17 @@ def _box_tangents(
     return d, q[:, 0] + q[:, 1] + inflation, dist
 
 
-def _window(points: ArrayLike, distance: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The box of ``points`` grown by ``distance`` and rounded out to whole ``_WINDOW_CELL``
-    cells, so nearby queries share a window: its lower and upper corners (x, y), metres."""
+def _window(
+    points: ArrayLike, distance: float, cell: float = _WINDOW_CELL
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The box of ``points`` grown by ``distance`` and rounded out to whole cells of ``cell``
+    metres (none for 0), so nearby queries share a window: its lower and upper corners (x, y),
+    metres."""
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     # Four numbers: plain floats cost less than array arithmetic, once per controller step.
     (x0, y0), (x1, y1) = p.min(axis=0).tolist(), p.max(axis=0).tolist()
-    cell = _WINDOW_CELL
+    if cell == 0.0:
+        return (x0 - distance, y0 - distance), (x1 + distance, y1 + distance)
     lo = (math.floor((x0 - distance) / cell) * cell, math.floor((y0 - distance) / cell) * cell)
     hi = (math.ceil((x1 + distance) / cell) * cell, math.ceil((y1 + distance) / cell) * cell)
     return lo, hi

@@ -224,6 +224,40 @@ def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mix
         s.nearest_cuts(*args, slots=0)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.sampled_from([8, 200]), st.floats(0.2, 2.0))
+def test_near_keeps_every_obstacle_in_reach(seed, n, distance):
+    """``near`` keeps every obstacle within ``distance`` of the points (brute-force clearance),
+    for a small set (tested exactly) and a large one (tested per rounded window); a small set's
+    subset holds nothing whose bounding box misses the points' box grown by ``distance``."""
+    rng = np.random.default_rng(seed)
+    corners = rng.uniform(0, 20, (n, 2))
+    obs: list = [Box(x, y, x + rng.uniform(0.1, 1), y + rng.uniform(0.1, 1)) for x, y in corners]
+    obs += [Circle(*rng.uniform(0, 20, 2), rng.uniform(0.1, 1)) for _ in range(3)]
+    whole = ObstacleSet(obs)
+    for _ in range(5):  # several windows, so cached subsets are read back too
+        pts = rng.uniform(0, 20, 2) + rng.uniform(-2, 2, (6, 2))
+        kept = set(whole.near(pts, np.zeros(6), distance).obstacles)
+        clear = whole.clearance(pts, np.zeros(6)).min(axis=0)
+        assert {whole.obstacles[j] for j in np.flatnonzero(clear <= distance)} <= kept
+        if n == 8:
+            lo, hi = pts.min(axis=0) - distance, pts.max(axis=0) + distance
+            for ob in kept:
+                x0, y0, x1, y1 = ob.bounds()
+                assert x1 >= lo[0] and x0 <= hi[0] and y1 >= lo[1] and y0 <= hi[1]
+
+
+def test_near_shares_one_subset_between_windows_of_the_same_obstacles():
+    """A large static set keeps one subset per set of obstacles, not one per window: a
+    controller moving through a room reuses the subset (and what it caches) from step to step."""
+    rooms = [Box(10.0 * i, 0.0, 10.0 * i + 0.5, 0.5) for i in range(100)]
+    whole = ObstacleSet(rooms)
+    a = whole.near([[1.0, 1.0]], [0.0], 1.0)
+    b = whole.near([[1.6, 1.0]], [0.0], 1.0)  # another window, the same single box in it
+    assert a is b and a.obstacles == (rooms[0],)
+    assert whole.near([[11.0, 1.0]], [0.0], 1.0).obstacles == (rooms[1],)
+
+
 def test_sets_built_alike_are_numbered_alike():
     obs = [Box(0, 0, 1, 1), Box(2, 2, 3, 3), Circle(3, 0, 0.5), Polygon([(5, 0), (6, 0), (5, 1)])]
     s = ObstacleSet(obs)
