@@ -184,6 +184,24 @@ def test_register_and_not_found():
         linmpc.solvers.resolve("nosuch")
 
 
+def test_a_known_solver_that_is_not_installed_says_so(monkeypatch):
+    """Not "did you mean 'osqp'" for osqp itself: the name is right, the package is missing."""
+    from linmpc.solvers import generic
+
+    monkeypatch.setattr(linmpc.solvers, "_registry", {})
+    monkeypatch.setattr(linmpc.solvers, "_load_natives", lambda: None)
+    monkeypatch.setattr(linmpc.solvers, "_load_entry_points", lambda: None)
+    monkeypatch.setattr(generic, "qpsolvers_names", lambda: ())
+    with pytest.raises(linmpc.SolverNotFound) as err:
+        linmpc.solvers.resolve("OSQP")
+    assert str(err.value) == (
+        "solver 'OSQP' is not installed; available: none; to get it: pip install osqp "
+        "(or, from a linmpc checkout, pip install '.[solvers]')"
+    )
+    with pytest.raises(linmpc.SolverNotFound, match="did you mean 'piqp'"):
+        linmpc.solvers.resolve("piqpp")
+
+
 def test_install_hint():
     # Commands that work where linmpc is on no index: the solver's own package, or the extra
     # from a checkout.

@@ -189,12 +189,17 @@ def resolve(name: str) -> tuple[BackendFactory, dict[str, Any]]:
 def _not_found(name: str) -> SolverNotFound:
     import difflib
 
-    known = [*available_solvers(), *EXTRAS]
-    close = difflib.get_close_matches(name.lower(), known, n=1)
+    available = ", ".join(available_solvers()) or "none"
+    if name.removeprefix(GENERIC_PREFIX).lower() in EXTRAS:  # a solver we know, not installed
+        return SolverNotFound(
+            f"solver {name!r} is not installed; available: {available}; "
+            f"to get it: {install_hint(name.lower())}"
+        )
+    close = difflib.get_close_matches(name.lower(), [*available_solvers(), *EXTRAS], n=1)
     hint = f"did you mean {close[0]!r}? " if close else ""
     return SolverNotFound(
-        f"unknown or uninstalled solver {name!r}; {hint}available: "
-        f"{', '.join(available_solvers())}; to get it: {install_hint(name)}"
+        f"unknown or uninstalled solver {name!r}; {hint}available: {available}; "
+        f"to get it: {install_hint(name)}"
     )
 
 
