@@ -674,6 +674,8 @@ class ObstacleSet:
         distance : float
             Metres.
         """
+        if not len(self):  # the empty arena: nothing to test, at every step
+            return self
         # A small static set is tested exactly: that costs less than the cuts of the extra
         # obstacles a rounded window lets in. A large one (a map's boxes) is tested once per
         # rounded window. A moving set keeps the rounded window: where the nominal runs through
