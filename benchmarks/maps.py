@@ -132,13 +132,17 @@ def measure_map(scenario: Path, solvers: list[str], repeats: int) -> dict[str, A
     for solver in solvers:
         meds: dict[str, list[dict[str, float]]] = {"map": [], "empty": []}
         run: dict[str, Any] = {}
+        inputs: dict[str, list[tuple[Any, ...]]] = {}
         for rep in range(repeats):
             # Alternate which goes first, so that a slow spell of the shared machine falls on
             # both; each repetition gives one ratio, and the page reports their median.
             order = (("map", planned), ("empty", empty))
             for label, p in order if rep % 2 == 0 else order[::-1]:
+                tracker = make_tracker(p, solver=solver)
+                if rep == 0:
+                    inputs[label] = record_steps(tracker)
                 t0 = time.perf_counter()
-                sim = simulate(p, make_tracker(p, solver=solver))
+                sim = simulate(p, tracker)
                 wall = time.perf_counter() - t0
                 recs = sim.records
                 meds[label].append(
@@ -164,8 +168,41 @@ def measure_map(scenario: Path, solvers: list[str], repeats: int) -> dict[str, A
                 run[f"{label}_{key}"] = scale * float(np.median([m[key] for m in meds[label]]))
         pairs = zip(meds["map"], meds["empty"], strict=True)
         run["ratio"] = float(np.median([m["step"] / e["step"] for m, e in pairs]))
+        replayed = replay_steps({"map": planned, "empty": empty}, inputs, solver, repeats)
+        run.update({f"{label}_replayed": 1e3 * v for label, v in replayed.items()})
+        run["ratio_replayed"] = replayed["map"] / replayed["empty"]
         out["runs"][solver] = run
     return out
+
+
+def record_steps(tracker: Any) -> list[tuple[Any, ...]]:
+    """The inputs of every call of ``tracker.step`` from now on, appended to the list returned."""
+    calls: list[tuple[Any, ...]] = []
+    step = tracker.step
+
+    def recording(state: Any, t: float, obstacles: Any = ()) -> Any:
+        calls.append((np.array(state, dtype=float), t, obstacles))
+        return step(state, t, obstacles)
+
+    tracker.step = recording
+    return calls
+
+
+def replay_steps(
+    plans: dict[str, Any], inputs: dict[str, list[tuple[Any, ...]]], solver: str, repeats: int
+) -> dict[str, float]:
+    """The recorded steps given again, in order, to a new tracker, ``repeats`` times for each
+    plan (alternated): the median over the steps of each step's least time, in seconds.
+
+    The same inputs give the same QPs, so the least of a step's times is that step without the
+    slow spells of a shared machine, which a median over closed-loop runs still feels.
+    """
+    times: dict[str, list[list[float]]] = {label: [] for label in plans}
+    for rep in range(repeats):
+        for label in list(plans) if rep % 2 == 0 else list(plans)[::-1]:
+            tracker = make_tracker(plans[label], solver=solver)
+            times[label].append([tracker.step(*call)[1].step_time_s for call in inputs[label]])
+    return {label: float(np.median(np.min(t, axis=0))) for label, t in times.items()}
 
 
 def measure_stuck(scenario: Path) -> dict[str, Any]:
@@ -290,6 +327,8 @@ def report(
                     f"{r['map_p95']:.3f}",
                     f"{r['empty_step']:.3f}",
                     f"{r['ratio']:.2f}x",
+                    f"{r['map_replayed']:.3f} / {r['empty_replayed']:.3f}",
+                    f"{r['ratio_replayed']:.2f}x",
                 ]
             )
             parts_rows.append(
@@ -302,11 +341,21 @@ def report(
                     f"{r['map_iters_mean']:.1f} / {r['empty_iters_mean']:.1f}",
                 ]
             )
-    ratios = {s: [d["runs"][s]["ratio"] for d in per_map.values()] for s in solvers}
-    summary = [
-        [s, f"{np.median(v):.2f}x", f"{max(v):.2f}x", "yes" if max(v) <= 1.5 else "no"]
-        for s, v in ratios.items()
-    ]
+    summary = []
+    for s in solvers:
+        v = [d["runs"][s]["ratio"] for d in per_map.values()]
+        w = [d["runs"][s]["ratio_replayed"] for d in per_map.values()]
+        summary.append(
+            [
+                s,
+                f"{np.median(v):.2f}x",
+                f"{max(v):.2f}x",
+                "yes" if max(v) <= 1.5 else "no",
+                f"{np.median(w):.2f}x",
+                f"{max(w):.2f}x",
+                "yes" if max(w) <= 1.5 else "no",
+            ]
+        )
     stuck_data, stuck_peak = stuck, stuck["peak_mb"]
     rows, bench_peak = bench["rows"], bench["peak_mb"]
     reached = sum(1 for r in rows if r["reached_goal"])
@@ -358,14 +407,33 @@ def report(
                 "map p95 ms",
                 "empty median ms",
                 "map / empty",
+                "replayed ms, map / empty",
+                "replayed map / empty",
             ],
             step_rows,
         ),
         "",
+        "`replayed`: the steps of the first map run and of the first empty run given again, in "
+        f"order, to a new tracker, {args.repeats} times each (alternated); each step's least "
+        "time, then the median over the steps. The same inputs make the same QPs, so this leaves "
+        "out the slow spells of the shared machine that the closed-loop medians still feel (the "
+        "sim's own work between steps is left out too).",
+        "",
         "Target: the step on a map within 1.5x of the same tracker in an empty arena, for every "
         "native solver.",
         "",
-        markdown_table(["solver", "median ratio", "worst ratio", "within 1.5x"], summary),
+        markdown_table(
+            [
+                "solver",
+                "median ratio",
+                "worst ratio",
+                "within 1.5x",
+                "replayed, median",
+                "replayed, worst",
+                "replayed, within 1.5x",
+            ],
+            summary,
+        ),
         "",
         "Where the step's time goes, map / empty (medians over the steps, then over the "
         "repetitions): `fill` is the tracker's own work before the solver is called "

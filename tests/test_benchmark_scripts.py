@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -43,3 +45,28 @@ def test_a_page_generated_again_keeps_its_notes(tmp_path, monkeypatch):
     page.write_text(page.read_text().replace("## Notes", "## Other"))
     write_page(page, "# Maps\n", keep_from="## Notes")
     assert page.read_text() == "# Maps\n"
+
+
+def test_replayed_steps_make_the_same_qps_as_the_closed_loop(monkeypatch):
+    """The maps page's replayed step times rest on this: the recorded inputs given again to a
+    new tracker make the same QPs, so each step's solve takes the same iterations to the same
+    input, and only the time it took can differ."""
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    import maps
+
+    from linmpc import load_scenario, plan
+    from linmpc.pipeline import make_tracker
+    from linmpc.sim import simulate
+
+    p = plan(load_scenario("edge"))
+    tracker = make_tracker(p, solver="osqp")
+    calls = maps.record_steps(tracker)
+    sim = simulate(p, tracker)
+    assert len(calls) == len(sim.records) > 100
+    again = make_tracker(p, solver="osqp")
+    for call, rec, u in zip(calls, sim.records, sim.controls, strict=False):
+        u2, rec2 = again.step(*call)
+        assert rec2.iterations == rec.iterations
+        assert np.array_equal(u2, u)
+    times = maps.replay_steps({"edge": p}, {"edge": calls}, "osqp", 2)
+    assert 0.0 < times["edge"] < 0.1
