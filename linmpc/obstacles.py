@@ -976,7 +976,7 @@ class ObstacleSet:
         if not turn:
             return phi, clear, centre
         grown = self._r + inflation
-        side, k = self._passing_side(p, h, centre, clear, grown, arena)
+        side, k = self._passing_side(p, h, t, centre, clear, grown, arena)
         ex = position[0] - centre[..., 0]
         ey = position[1] - centre[..., 1]
         phi0 = np.arctan2(ey, ex)
@@ -1001,6 +1001,7 @@ class ObstacleSet:
         self,
         p: Array,
         h: Array,
+        t: Array,
         centre: Array,
         clearance: Array,
         grown: Array,
@@ -1024,7 +1025,7 @@ class ObstacleSet:
         for j in np.flatnonzero(tied):
             lft = np.array([-dy[j], dx[j]])
             cand = c[j] + np.outer([1.0, -1.0], lft) * (grown[j] + 0.5)
-            room = self.clearance(cand, np.full(2, 0.0))
+            room = self.clearance(cand, np.full(2, t[k[j]]))  # where the others are then
             room[:, j] = np.inf
             free = room.min(axis=1, initial=np.inf)
             if arena is not None:

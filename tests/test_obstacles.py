@@ -137,6 +137,25 @@ def test_discs_too_close_to_pass_between_share_one_side():
         assert not _side_of(n1[k, 0], b1[k, 0], above if j == 0 else below)
 
 
+def test_the_side_to_pass_a_disc_head_on_counts_a_moving_disc_where_it_will_be():
+    # The nominal runs through a static disc's centre, so the side is the one with more room.
+    # A moving disc beside it is on the left at t = 0 and on the right by the time the robot
+    # gets there: the cuts must be those of a still disc where the moving one will be then.
+    ahead = Circle(5.0, 0.0, 0.5)
+    pts = np.column_stack([np.linspace(0, 10, 11), np.zeros(11)])
+    times = 4.0 + 0.1 * (np.arange(11) - 5)  # the stage at the disc, x = 5, at t = 4
+    args = (pts, np.zeros(11), times, [0.0, 0.0], 0.3)
+    moving = ObstacleSet([ahead, Circle(5.0, 2.0, 0.3, velocity=(0.0, -1.0))])  # (5, -2) at 4
+    normal, offset, _ = moving.cuts(*args)
+    still = ObstacleSet([ahead, Circle(5.0, -2.0, 0.3)])
+    normal_still, offset_still, _ = still.cuts(*args)
+    np.testing.assert_allclose(normal[:, 0], normal_still[:, 0])
+    np.testing.assert_allclose(offset[:, 0], offset_still[:, 0])
+    # ... and not those of the disc where it was at t = 0.
+    was = ObstacleSet([ahead, Circle(5.0, 2.0, 0.3)])
+    assert not np.allclose(was.cuts(*args)[0][:, 0], normal[:, 0])
+
+
 def test_a_moving_disc_gets_the_radial_cut_at_each_stages_time():
     # Moving up (+y) across a nominal heading +x, next to a static disc that is turned. The
     # moving disc's cut at stage k is tangent to it where it is at that stage's time, normal to
