@@ -9,7 +9,8 @@ in a child process of its own, so its peak resident memory is its own:
 - for each native solver, the tracker on the map and the same tracker on the same reference in
   an empty arena (the plan with no known obstacle), alternated ``--repeats`` times in one
   process: median step time of each, their ratio, and where the time goes (fill, solve,
-  iterations);
+  iterations); then the first map and empty runs' steps replayed ``--repeats`` times, each
+  step's least time, and their median and ratio;
 - a robot stuck until ``max_time = 300`` s in front of a surprise that seals its way (replanning
   off), on a map at 0.10 m like the Willow Garage scan: the worst case for the collision check;
 - ``linmpc bench`` over 12 scenarios (three start and goal pairs on each of four maps).
@@ -194,8 +195,9 @@ def replay_steps(
     """The recorded steps given again, in order, to a new tracker, ``repeats`` times for each
     plan (alternated): the median over the steps of each step's least time, in seconds.
 
-    The same inputs give the same QPs, so the least of a step's times is that step without the
-    slow spells of a shared machine, which a median over closed-loop runs still feels.
+    The same inputs give the same QPs (the obstacle sets are the very objects of the recorded
+    run, their caches warm), so the least of a step's times leaves out most of the slow spells
+    of a shared machine that a median over closed-loop runs still feels.
     """
     times: dict[str, list[list[float]]] = {label: [] for label in plans}
     for rep in range(repeats):
@@ -341,21 +343,14 @@ def report(
                     f"{r['map_iters_mean']:.1f} / {r['empty_iters_mean']:.1f}",
                 ]
             )
-    summary = []
-    for s in solvers:
-        v = [d["runs"][s]["ratio"] for d in per_map.values()]
-        w = [d["runs"][s]["ratio_replayed"] for d in per_map.values()]
-        summary.append(
-            [
-                s,
-                f"{np.median(v):.2f}x",
-                f"{max(v):.2f}x",
-                "yes" if max(v) <= 1.5 else "no",
-                f"{np.median(w):.2f}x",
-                f"{max(w):.2f}x",
-                "yes" if max(w) <= 1.5 else "no",
-            ]
-        )
+    summary = [
+        [
+            s,
+            *ratio_cells([d["runs"][s]["ratio"] for d in per_map.values()]),
+            *ratio_cells([d["runs"][s]["ratio_replayed"] for d in per_map.values()]),
+        ]
+        for s in solvers
+    ]
     stuck_data, stuck_peak = stuck, stuck["peak_mb"]
     rows, bench_peak = bench["rows"], bench["peak_mb"]
     reached = sum(1 for r in rows if r["reached_goal"])
@@ -416,8 +411,8 @@ def report(
         "`replayed`: the steps of the first map run and of the first empty run given again, in "
         f"order, to a new tracker, {args.repeats} times each (alternated); each step's least "
         "time, then the median over the steps. The same inputs make the same QPs, so this leaves "
-        "out the slow spells of the shared machine that the closed-loop medians still feel (the "
-        "sim's own work between steps is left out too).",
+        "out most of the slow spells of the shared machine that the closed-loop medians still "
+        "feel (the sim's own work between steps is left out too).",
         "",
         "Target: the step on a map within 1.5x of the same tracker in an empty arena, for every "
         "native solver.",
@@ -466,6 +461,12 @@ def report(
     ]
     write_page(args.out, "\n".join(lines), keep_from=NOTES)
     print("wrote", args.out)
+
+
+def ratio_cells(ratios: list[float]) -> list[str]:
+    """The median and the worst of the maps' ratios, and whether the worst is within 1.5x."""
+    worst = max(ratios)
+    return [f"{np.median(ratios):.2f}x", f"{worst:.2f}x", "yes" if worst <= 1.5 else "no"]
 
 
 if __name__ == "__main__":
