@@ -683,8 +683,9 @@ class ObstacleSet:
         # the exact window leaves out obstacles that decide it (along_path with the DiffDrive
         # then collides).
         static = not self._moving.size
-        coarse = static and len(self) > _EXACT_NEAR
-        lo, hi = _window(points, distance, 0.0 if static and not coarse else _WINDOW_CELL)
+        exact = static and len(self) <= _EXACT_NEAR
+        coarse = static and not exact
+        lo, hi = _window(points, distance, 0.0 if exact else _WINDOW_CELL)
         sub = self._windows.get((lo, hi)) if coarse else None
         if sub is not None:
             return sub

@@ -165,9 +165,7 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     for i, (end, cell) in enumerate(zip((0, -1), ends, strict=True)):
         if tuple(inflated.cell_of(*exact[i])) == tuple(cell) and len(pts) > 1:
             pts[end] = exact[i]
-    path = np.vstack([scenario.start[:2], pts, scenario.goal])
-    keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9]
-    path = path[keep]
+    path = planners.drop_repeats(np.vstack([scenario.start[:2], pts, scenario.goal]))
     reference = None
     if start_speed > defaults.REST_SPEED:
         path, reference = _lead_in(scenario, inflated, path, start_speed)

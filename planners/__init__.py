@@ -3,7 +3,13 @@
 This package knows grids, not controllers: it imports only numpy and scipy.
 """
 
-from planners.anyangle import line_of_sight, shortcut, straighten_stairs, theta_star
+from planners.anyangle import (
+    drop_repeats,
+    line_of_sight,
+    shortcut,
+    straighten_stairs,
+    theta_star,
+)
 from planners.astar import ENGINES, HEURISTICS, GridPath, NoPathError, astar, path_length
 from planners.costmap import inflation_costs
 from planners.gaps import Gap, narrowest_gap
@@ -31,6 +37,7 @@ __all__ = [
     "RosMap",
     "ScenEntry",
     "astar",
+    "drop_repeats",
     "inflation_costs",
     "line_of_sight",
     "narrowest_gap",

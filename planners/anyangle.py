@@ -142,9 +142,23 @@ def straighten_stairs(points: ArrayLike, cell: float) -> NDArray[np.float64]:
     return _drop_collinear(np.array(out), 1e-9 * cell)
 
 
+def drop_repeats(points: ArrayLike, tol: float = 1e-9) -> NDArray[np.float64]:
+    """The polyline without the points that repeat the one before (within ``tol``).
+
+    Parameters
+    ----------
+    points : array (k, 2)
+        A polyline, in any unit.
+    tol : float
+        The distance, in the same unit, within which two consecutive points are one.
+    """
+    p: NDArray[np.float64] = np.asarray(points, dtype=float).reshape(-1, 2)
+    return p[np.r_[True, np.hypot(*np.diff(p, axis=0).T) > tol]]
+
+
 def _drop_collinear(path: NDArray[np.float64], tol: float) -> NDArray[np.float64]:
     """The polyline without repeated points and without vertices on a straight run."""
-    path = path[np.r_[True, np.hypot(*np.diff(path, axis=0).T) > tol]]
+    path = drop_repeats(path, tol)
     keep = [0]
     for i in range(1, len(path) - 1):
         a, b = path[i] - path[keep[-1]], path[i + 1] - path[i]

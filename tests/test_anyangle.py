@@ -14,6 +14,7 @@ from planners import (
     NoPathError,
     OccupancyGrid,
     astar,
+    drop_repeats,
     line_of_sight,
     shortcut,
     straighten_stairs,
@@ -117,3 +118,19 @@ def test_straightened_paths_stay_in_free_cells(case):
     samples = (out[:-1] + f * np.diff(out, axis=0)).reshape(-1, 2)
     cells = np.array([grid.cell_of(x, y) for x, y in samples], dtype=int).reshape(-1, 2)
     assert not occ[cells[:, 0], cells[:, 1]].any()
+
+
+@settings(max_examples=60)
+@given(
+    st.lists(st.tuples(st.integers(-5, 5), st.integers(-5, 5)), min_size=1, max_size=12),
+    st.lists(st.integers(0, 3), min_size=12, max_size=12),
+)
+def test_drop_repeats_keeps_each_point_that_differs_from_the_one_before(points, repeats):
+    # Each point repeated 0 to 3 more times, some with a jitter below the tolerance.
+    path = [p for p, n in zip(points, repeats, strict=False) for _ in range(1 + n)]
+    jittered = np.array(path, dtype=float) + 1e-12 * (np.arange(len(path)) % 2)[:, None]
+    expected = [points[0]]
+    for p in points[1:]:
+        if p != expected[-1]:
+            expected.append(p)
+    np.testing.assert_allclose(drop_repeats(jittered), expected, atol=1e-11)
