@@ -422,6 +422,12 @@ def animation(sim: SimResult, *, stride: int = 0, dpi: int = 60) -> tuple[Any, A
     -------
     fig, anim : matplotlib Figure and FuncAnimation
     """
+    fig, anim, _ = _animation(sim, stride, dpi)
+    return fig, anim
+
+
+def _animation(sim: SimResult, stride: int, dpi: int) -> tuple[Any, Any, list[Any]]:
+    """:func:`animation`, and the artists its frames change."""
     plt = _pyplot()
     from matplotlib import animation as mpl_animation
     from matplotlib.collections import LineCollection
@@ -440,7 +446,9 @@ def animation(sim: SimResult, *, stride: int = 0, dpi: int = 60) -> tuple[Any, A
     ax.add_collection(cuts)
     (target_pt,) = ax.plot([], [], "kx", ms=6, label="reference")
     (heading,) = ax.plot([], [], "k-", lw=1.5)
-    body = plt.Circle((0, 0), plan.scenario.radius, color="tab:red", alpha=0.4)
+    # What moves draws over everything that does not (zorder 3 > the path's 2), the order
+    # in which `animate` paints them.
+    body = plt.Circle((0, 0), plan.scenario.radius, color="tab:red", alpha=0.4, zorder=3)
     ax.add_patch(body)
     movers = [
         plt.Polygon(
@@ -448,16 +456,18 @@ def animation(sim: SimResult, *, stride: int = 0, dpi: int = 60) -> tuple[Any, A
             closed=True,
             color="tab:blue",
             alpha=0.7,
+            zorder=3,
             label="surprise" if i == 0 else None,
         )
         for i, s in enumerate(plan.surprises)
     ]
     for patch in movers:
-        patch.set_visible(False)
         ax.add_patch(patch)
     refs = sim.references or [(0.0, plan.reference)]
     title = ax.set_title("")
     legend_outside(ax, fontsize=7)
+    for patch in movers:
+        patch.set_visible(False)  # after the legend, which would copy a hidden swatch
     fig.tight_layout()
     r = plan.scenario.radius
 
@@ -479,12 +489,50 @@ def animation(sim: SimResult, *, stride: int = 0, dpi: int = 60) -> tuple[Any, A
             patch.set_visible(t + 1e-9 >= s.t0)
             patch.set_xy(s.outline(t))
         title.set_text(f"{plan.scenario.name}: t = {t:.1f} s")
-        return [trace, horizon, cuts, target_pt, heading, body, title, *movers]
+        return moving
 
+    moving = [trace, horizon, cuts, target_pt, heading, body, title, *movers]
     anim = mpl_animation.FuncAnimation(
         fig, draw, frames=frames, blit=False, interval=1e3 * plan.reference.dt * stride
     )
-    return fig, anim
+    return fig, anim, moving
+
+
+def _paint_still_once(fig: Any, moving: list[Any]) -> None:
+    """Turn everything but the ``moving`` artists into one picture behind them, at the
+    figure's resolution, so that a frame draws only what changes. Drawing the map, its axes
+    and the legend again for every frame took ~0.25 s a frame (three full draws: the
+    animation's own and the writer's two); a frame now takes ~0.03 s."""
+    from matplotlib.artist import Artist
+    from matplotlib.text import Text
+
+    for artist in moving:
+        artist.set_animated(True)  # left out of the draw below
+    fig.canvas.draw()
+    # Agg takes its rows bottom up; pasted as they are, with no resampling (an image artist
+    # resamples even at scale 1: 10 ms a draw).
+    still = np.asarray(fig.canvas.buffer_rgba())[::-1].copy()
+    for artist in moving:
+        artist.set_animated(False)
+    keep = {id(artist) for artist in moving}
+    for ax in fig.axes:
+        for artist in ax.get_children():
+            # An empty text draws nothing; hiding the axes' empty side titles would move
+            # the centre one, which matplotlib places clear of them.
+            empty = isinstance(artist, Text) and not artist.get_text()
+            if id(artist) not in keep and not empty:
+                artist.set_visible(False)
+    fig.patch.set_visible(False)
+
+    class Still(Artist):
+        def draw(self, renderer: Any) -> None:
+            gc = renderer.new_gc()
+            renderer.draw_image(gc, 0, 0, still)
+            gc.restore()
+
+    painted = Still()
+    painted.set_zorder(-1)
+    fig.add_artist(painted)
 
 
 def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60) -> Path:
@@ -516,7 +564,8 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
         raise ValueError(f"an animation is a .gif or an .mp4, got {target.name!r}")
     if suffix == ".mp4" and not mpl_animation.writers.is_available("ffmpeg"):
         raise MissingDependency(f"{target.name}: writing .mp4 needs ffmpeg; write a .gif instead")
-    fig, anim = animation(sim, stride=stride, dpi=dpi)
+    fig, anim, moving = _animation(sim, stride, dpi)
+    _paint_still_once(fig, moving)
     fps = max(1, round(1e3 / anim._interval))
     target.parent.mkdir(parents=True, exist_ok=True)
     writer = (

@@ -153,6 +153,32 @@ def test_horizon_figure_and_animation_show_what_the_mpc_predicts(tmp_path):
     assert np.abs(first - last).mean() > 0.5  # the robot moved: the frames differ
 
 
+def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path):
+    """`animate` draws the map, axes and legend once and each frame's moving artists over
+    them; the frames must be those of the plain animation, every frame drawn in full."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.animation import PillowWriter
+    from PIL import Image
+
+    from linmpc.plots import animate, animation
+
+    p = plan(load_scenario("corridor_surprise"))
+    sim = simulate(p, make_tracker(p))
+    fast = animate(sim, tmp_path / "fast.gif", stride=60, dpi=40)
+    fig, anim = animation(sim, stride=60, dpi=40)
+    legend = fig.axes[0].get_legend()
+    assert all(h.get_visible() for h in legend.legend_handles)  # the surprise's swatch too
+    anim.save(tmp_path / "plain.gif", writer=PillowWriter(fps=2), dpi=40)
+    plt.close(fig)
+    with Image.open(fast) as a, Image.open(tmp_path / "plain.gif") as b:
+        assert a.n_frames == b.n_frames > 5
+        for i in range(a.n_frames):
+            a.seek(i)
+            b.seek(i)
+            assert np.array_equal(np.asarray(a.convert("RGB")), np.asarray(b.convert("RGB"))), i
+
+
 def test_the_paper_scenarios_animation_stays_small(tmp_path):
     from PIL import Image
 
