@@ -8,14 +8,15 @@ reach every goal of the suite safely, with no failed step, and track as well as 
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
 
 import numpy as np
 import pytest
 
 import linmpc
+from linmpc.bench import ControllerSpec, run_bench
 from linmpc.cli import scenario_dir
-from linmpc.metrics import tracking_errors
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate
@@ -30,6 +31,7 @@ TIGHT = {
     "qpsolvers:clarabel": {"tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9},
 }
 NATIVE = [n for n in ("osqp", "piqp", "proxsuite") if n in AVAILABLE]
+TWINNED = [*NATIVE, *(f"qpsolvers:{n}" for n in NATIVE)]  # each native backend and its twin
 
 
 class Recorder:
@@ -80,24 +82,30 @@ def test_recorded_qps_have_one_first_input_whatever_the_solver(recorded):
 
 @pytest.fixture(scope="module")
 def closed_loop():
+    # The bench's own runs (the result JSON), on two Dask workers when Dask is installed:
+    # 84 closed loops take two minutes in one process.
+    specs = [ControllerSpec("ltv", solver) for solver in TWINNED]
+    paths = [scenario_dir() / f"{name}.toml" for name in SUITE]
+    workers = 2 if importlib.util.find_spec("distributed") else None
+    results, _ = run_bench(paths, specs, progress=False, workers=workers)
+    assert len(results) == len(paths) * len(specs)
     out: dict[tuple[str, str], dict[str, float]] = {}
-    for name in SUITE:
-        p = plan(load_scenario(scenario_dir() / f"{name}.toml"))
-        for solver in [*NATIVE, *(f"qpsolvers:{n}" for n in NATIVE)]:
-            sim = simulate(p, make_tracker(p, solver=solver))
-            out[(name, solver)] = {
-                "reached": float(sim.reached_goal),
-                "collisions": float(sim.collisions),
-                "clearance": float(sim.min_clearance_m),
-                "failed": float(sum(r.status in ("failed", "infeasible") for r in sim.records)),
-                "rmse": float(np.sqrt(np.mean(tracking_errors(sim) ** 2))),
-            }
+    for res in results:
+        counts = res["status_counts"]
+        out[(res["scenario"], res["solver"])] = {
+            "reached": float(res["reached_goal"]),
+            "collisions": float(res["collisions"]),
+            "clearance": res["min_clearance_m"] if res["min_clearance_m"] is not None else np.inf,
+            "failed": float(counts.get("failed", 0) + counts.get("infeasible", 0)),
+            "rmse": res["tracking_rmse_m"],
+        }
     return out
 
 
 @pytest.mark.parametrize("name", SUITE)
 def test_every_solver_reaches_safely_and_tracks_alike(closed_loop, name):
     runs = {s: r for (n, s), r in closed_loop.items() if n == name}
+    assert set(runs) == set(TWINNED), runs
     for solver, r in runs.items():
         assert r["reached"] == 1.0, (name, solver)
         assert r["collisions"] == 0.0 and r["clearance"] >= 0.0, (name, solver, r)
