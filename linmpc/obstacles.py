@@ -565,6 +565,7 @@ class ObstacleSet:
         self._b = np.array([[b.x0, b.y0, b.x1, b.y1] for b in boxes], dtype=float).reshape(-1, 4)
         self._gv, self._gh = _pack_polygons(polygons)
         self._source = np.arange(len(self))
+        self._whole: ObstacleSet | None = None  # the set :meth:`near` took this one from
         self._index()
 
     def _index(self) -> None:
@@ -661,9 +662,9 @@ class ObstacleSet:
         ``times``) against the points' box grown by ``distance``; it lets the controller skip
         every obstacle out of reach of its horizon. The static boxes are computed once, when the
         set is built, and each distinct subset is kept, so a controller that passes the same set
-        at every step rebuilds nothing. A set with something moving, or a large one, takes the
-        window rounded out to whole metres (a superset); a large set with nothing moving (a
-        map's boxes) remembers the subset of each rounded window, so most steps test no box.
+        at every step rebuilds nothing. A large set takes the window rounded out to whole
+        metres (a superset); with nothing moving (a map's boxes) it remembers the subset of each
+        rounded window, so most steps test no box.
 
         Parameters
         ----------
@@ -676,15 +677,11 @@ class ObstacleSet:
         """
         if not len(self):  # the empty arena: nothing to test, at every step
             return self
-        # A small static set is tested exactly: that costs less than the cuts of the extra
-        # obstacles a rounded window lets in. A large one (a map's boxes) is tested once per
-        # rounded window. A moving set keeps the rounded window: where the nominal runs through
-        # a disc, its passing side reads the room beside it off the obstacles kept here, and
-        # the exact window leaves out obstacles that decide it (along_path with the DiffDrive
-        # then collides).
-        static = not self._moving.size
-        exact = static and len(self) <= _EXACT_NEAR
-        coarse = static and not exact
+        # A small set is tested exactly: that costs less than the cuts of the extra obstacles
+        # a rounded window lets in. A large static one (a map's boxes) is tested once per
+        # rounded window.
+        exact = len(self) <= _EXACT_NEAR
+        coarse = not exact and not self._moving.size
         lo, hi = _window(points, distance, 0.0 if exact else _WINDOW_CELL)
         sub = self._windows.get((lo, hi)) if coarse else None
         if sub is not None:
@@ -738,6 +735,7 @@ class ObstacleSet:
         sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
         sub._gv, sub._gh = self._gv[keep_g], self._gh[keep_g]
         sub._source = self._source[keep]
+        sub._whole = self._whole if self._whole is not None else self
         sub._index()
         return sub
 
@@ -1012,8 +1010,11 @@ class ObstacleSet:
         and the stage at which the nominal comes closest to each disc.
 
         Read off the nominal trajectory where it comes closest; where it runs through the centre,
-        take the side with more room from the other obstacles and the arena walls.
+        take the side with more room from the other obstacles and the arena walls. The room is
+        measured against the whole set this one was taken from (:meth:`near`): an obstacle just
+        out of the horizon's reach may still be the nearest to one side.
         """
+        whole = self._whole if self._whole is not None else self
         nc = clearance.shape[1]
         k = np.argmin(clearance, axis=0)
         cols = np.arange(nc)
@@ -1026,8 +1027,8 @@ class ObstacleSet:
         for j in np.flatnonzero(tied):
             lft = np.array([-dy[j], dx[j]])
             cand = c[j] + np.outer([1.0, -1.0], lft) * (grown[j] + 0.5)
-            room = self.clearance(cand, np.full(2, t[k[j]]))  # where the others are then
-            room[:, j] = np.inf
+            room = whole.clearance(cand, np.full(2, t[k[j]]))  # where the others are then
+            room[:, self._source[j]] = np.inf
             free = room.min(axis=1, initial=np.inf)
             if arena is not None:
                 walls = np.column_stack(

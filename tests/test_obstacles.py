@@ -156,6 +156,21 @@ def test_the_side_to_pass_a_disc_head_on_counts_a_moving_disc_where_it_will_be()
     assert not np.allclose(was.cuts(*args)[0][:, 0], normal[:, 0])
 
 
+def test_the_side_to_pass_a_disc_head_on_counts_obstacles_out_of_the_horizons_reach():
+    # The nominal runs through the disc's centre; a box just beside the disc, on the side the
+    # tie would otherwise pick, is out of the horizon's reach, so `near` leaves it out. The
+    # side must still be the one away from the box: the cuts of the subset are the whole set's.
+    disc, box = Circle(5.0, 0.0, 0.5), Box(4.5, 1.2, 5.5, 1.5)
+    pts = np.column_stack([np.linspace(0, 10, 11), np.zeros(11)])
+    args = (pts, np.zeros(11), np.zeros(11), [0.0, 0.0], 0.3)
+    whole = ObstacleSet([disc, box])
+    sub = whole.near(pts, np.zeros(11), 1.0)
+    assert sub.obstacles == (disc,)
+    np.testing.assert_allclose(sub.cuts(*args)[0][:, 0], whole.cuts(*args)[0][:, 0])
+    alone = ObstacleSet([disc]).cuts(*args)[0][:, 0]
+    assert not np.allclose(alone, whole.cuts(*args)[0][:, 0])  # the box decides the side
+
+
 def test_a_moving_disc_gets_the_radial_cut_at_each_stages_time():
     # Moving up (+y) across a nominal heading +x, next to a static disc that is turned. The
     # moving disc's cut at stage k is tangent to it where it is at that stage's time, normal to
