@@ -1011,8 +1011,9 @@ class ObstacleSet:
 
         Read off the nominal trajectory where it comes closest; where it runs through the centre,
         take the side with more room from the other obstacles and the arena walls. The room is
-        measured against the whole set this one was taken from (:meth:`near`): an obstacle just
-        out of the horizon's reach may still be the nearest to one side.
+        measured at a point beside the disc on either side, against the obstacles of the whole
+        set this one was taken from (:meth:`near`) that come as near to it as it is to the
+        disc's centre: an obstacle out of the horizon's reach may still crowd one side.
         """
         whole = self._whole if self._whole is not None else self
         nc = clearance.shape[1]
@@ -1027,8 +1028,10 @@ class ObstacleSet:
         for j in np.flatnonzero(tied):
             lft = np.array([-dy[j], dx[j]])
             cand = c[j] + np.outer([1.0, -1.0], lft) * (grown[j] + 0.5)
-            room = whole.clearance(cand, np.full(2, t[k[j]]))  # where the others are then
-            room[:, self._source[j]] = np.inf
+            then = np.full(2, t[k[j]])  # where the others are then
+            crowd = whole.near(cand, then, grown[j] + 0.5)
+            room = crowd.clearance(cand, then)
+            room[:, crowd._source == self._source[j]] = np.inf
             free = room.min(axis=1, initial=np.inf)
             if arena is not None:
                 walls = np.column_stack(
