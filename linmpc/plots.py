@@ -502,7 +502,7 @@ def _paint_still_once(fig: Any, moving: list[Any]) -> None:
     """Turn everything but the ``moving`` artists into one picture behind them, at the
     figure's resolution, so that a frame draws only what changes. Drawing the map, its axes
     and the legend again for every frame took ~0.25 s a frame (three full draws: the
-    animation's own and the writer's two); a frame now takes ~0.03 s."""
+    animation's own and the writer's two); a frame now takes ~0.06 s with its GIF encoding."""
     from matplotlib.artist import Artist
     from matplotlib.text import Text
 
