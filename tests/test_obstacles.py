@@ -167,8 +167,11 @@ def test_the_side_to_pass_a_disc_head_on_counts_obstacles_out_of_the_horizons_re
     sub = whole.near(pts, np.zeros(11), 1.0)
     assert sub.obstacles == (disc,)
     np.testing.assert_allclose(sub.cuts(*args)[0][:, 0], whole.cuts(*args)[0][:, 0])
-    alone = ObstacleSet([disc]).cuts(*args)[0][:, 0]
-    assert not np.allclose(alone, whole.cuts(*args)[0][:, 0])  # the box decides the side
+    # The side is the one away from the box, whichever side the box is on: the cuts up to
+    # the disc push the robot to y < 0 with the box above, to y > 0 with it below.
+    for b in (box, Box(4.5, -1.5, 5.5, -1.2)):
+        normal = ObstacleSet([disc, b]).near(pts, np.zeros(11), 1.0).cuts(*args)[0][:6, 0]
+        assert (np.sign(normal[:, 1]) == -np.sign(b.y0)).all(), (b, normal)
 
 
 def test_a_moving_disc_gets_the_radial_cut_at_each_stages_time():
