@@ -18,7 +18,10 @@ TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 400000, "polishing": Tr
 # cuts needs a tighter relative tolerance and more iterations, given here. (qpsolvers reports
 # OSQP out of iterations as "not found", so qpsolvers:osqp is checked by the closed-loop tests.)
 TOLERANCE = {("osqp", "sparse"): 1e-2, ("osqp", "condensed"): 1e-2}
-COLD_OPTIONS = {"osqp": {"eps_rel": 1e-4, "max_iter": 10000}}
+# ADMM's residuals can meet 1e-4 while a flat cost leaves the inputs 0.03 off (one instance of
+# these, with rho adapting every 25 iterations); at 1e-5 every instance is within 1e-3 (8e-3
+# condensed).
+COLD_OPTIONS = {"osqp": {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 20000}}
 DEFAULT_TOL = 1e-4
 AVAILABLE = [n for n in linmpc.available_solvers() if n != "testplugin"]
 GENERIC = ["qpsolvers:" + n for n in ("piqp", "clarabel") if n in AVAILABLE]

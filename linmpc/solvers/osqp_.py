@@ -35,9 +35,11 @@ DEFAULTS: dict[str, Any] = {
     "polishing": False,
     "check_termination": 5,
     # Rho adapts on a fixed count of iterations, never on elapsed time, so that the same inputs
-    # give the same iterates however loaded the machine is.
+    # give the same iterates however loaded the machine is. Every 25 iterations, with rho set
+    # back after a hard step (OSQPBackend): on the suite, mean iterations 27.5 -> 26.3 and 0
+    # collisions, against 50 without the reset; every 10 made the suite collide (44 samples).
     "adaptive_rho": 1,
-    "adaptive_rho_interval": 50,
+    "adaptive_rho_interval": 25,
     # A warm-started step takes 10 to 20 iterations; one in two hundred on the suite needs more
     # than this (a new obstacle, a changed active set), and then its last iterate, used when it
     # meets its rows within 1e-2, or the fallback serves better than a late answer. Each 100
@@ -68,6 +70,12 @@ class OSQPBackend(QPBackend):
     The first solve calls ``setup``; later ones update the values of q, l, u and A in the same
     workspace and warm-start it from ``x0``, ``y0``, or cold-start it when there are none.
 
+    Rho is set back after a hard step. OSQP keeps the rho it adapted to in a hard step (a new
+    obstacle, a changed active set), and a warm-started easy step at that rho takes twice the
+    iterations it takes at the initial one (on generated building maps, median 20 against 10).
+    So the first solve that needs no adaptation at an adapted rho is followed by ``update_rho``
+    back to the initial value; while the steps stay hard, rho stays where they took it.
+
     Parameters
     ----------
     P, A : scipy.sparse.csc_matrix
@@ -92,6 +100,9 @@ class OSQPBackend(QPBackend):
         self._u = np.empty(A.shape[0])
         self._zero_x = np.zeros(A.shape[1])
         self._zero_y = np.zeros(A.shape[0])
+        self._rho0 = 0.0
+        self._rho_adapted = False  # rho is not the initial one
+        self._rho_reset = False  # set it back before the next solve
 
     def _solve(
         self,
@@ -114,17 +125,25 @@ class OSQPBackend(QPBackend):
             # The compiled workspace, called directly: the wrapper's update and solve copy the
             # bounds and build a namespace of every info field on each call.
             self._solver = solver._solver
+            self._rho0 = float(self._solver.get_settings().rho)
         else:
             self._solver.update_data_vec(q=q, l=lo, u=hi)
             self._solver.update_data_mat(
                 P_x=None if P_data is None else P_data[self._P_pos], P_i=None, A_x=A_data, A_i=None
             )
+            if self._rho_reset:
+                self._solver.update_rho(self._rho0)
+                self._rho_reset = False
         if x0 is not None:
             self._solver.warm_start(x0, self._zero_y if y0 is None else y0)
         else:
             self._solver.warm_start(self._zero_x, self._zero_y)
         self._solver.solve()
         info = self._solver.info
+        if info.rho_updates:
+            self._rho_adapted = True
+        elif self._rho_adapted:  # an easy step at a hard step's rho
+            self._rho_adapted, self._rho_reset = False, True
         sol = self._solver.solution
         return Outcome(
             _STATUS.get(info.status_val, FAILED),
