@@ -36,6 +36,7 @@ _WINDOW_CELL = 1.0  # m: near() rounds its window out to these cells (a superset
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
 _WINDOW_CACHE = 256  # windows that near() remembers the subset of, per set with nothing moving
 _EXACT_NEAR = 64  # near() tests a set of up to this many obstacles without rounding
+_SELECT_BY_MIN = 32  # columns beyond which _smallest takes k argmins rather than argpartition
 SHARPNESS = 50.0
 """1/m: sharpness of the smooth maxima in the NMPC's box and polygon distances."""
 
@@ -926,7 +927,7 @@ class ObstacleSet:
         # every stage and box, then the tangents of the k chosen per stage.
         gap = p - np.minimum(np.maximum(p, self._b_lo), self._b_hi)
         gap *= gap
-        pick = np.argpartition(gap[:, 0] + gap[:, 1], slots - 1, axis=1)[:, :slots]
+        pick = _smallest(gap[:, 0] + gap[:, 1], slots)
         box = self._b[pick].transpose(0, 2, 1)  # (P, 4, k)
         cuts = _box_tangents(p, box[:, :2], box[:, 2:], inflation)
         if cuts is None:
@@ -1237,6 +1238,25 @@ def _box_tangents(
     d /= dist[:, None, :]
     q *= d
     return d, q[:, 0] + q[:, 1] + inflation, dist
+
+
+def _smallest(values: Array, k: int) -> NDArray[np.intp]:
+    """Columns of the ``k`` smallest values in each row of ``values`` (P, n), n > k.
+
+    ``argpartition`` runs a selection per row, which on a map's window (a hundred boxes for each
+    of twenty stages) cost more than the distances themselves; ``k`` vectorised ``argmin`` over
+    the rows cost the same whatever n (12 us against 26 for n = 117, k = 4, and 11 against 13
+    for n = 50), so those take the rows beyond ``_SELECT_BY_MIN`` columns.
+    """
+    if values.shape[1] <= _SELECT_BY_MIN:
+        return np.argpartition(values, k - 1, axis=1)[:, :k]
+    left = values.copy()
+    rows = np.arange(len(values))
+    pick = np.empty((len(values), k), dtype=np.intp)
+    for j in range(k):
+        pick[:, j] = col = left.argmin(axis=1)
+        left[rows, col] = np.inf
+    return pick
 
 
 def _window(

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc import Box, Circle, ConfigError, ObstacleSet
+from linmpc import Box, Circle, ConfigError, ObstacleSet, obstacles
 from linmpc.obstacles import Polygon
 
 coord = st.floats(-10, 10)
@@ -223,7 +223,7 @@ def test_least_clearance_is_the_brute_force_minimum(seed, boxes, step):
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.integers(0, 2**31 - 1), st.integers(1, 40), st.integers(1, 6), st.booleans(), st.booleans()
+    st.integers(0, 2**31 - 1), st.integers(1, 80), st.integers(1, 6), st.booleans(), st.booleans()
 )
 def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mixed, inside):
     """``nearest_cuts`` returns, per point, the cuts of its M obstacles of least clearance: the
@@ -259,6 +259,21 @@ def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mix
         np.testing.assert_allclose(normal[i, source[i]], n_k[i])
     with pytest.raises(ConfigError, match="slots"):
         s.nearest_cuts(*args, slots=0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(2, 120), st.integers(1, 6), st.booleans())
+def test_smallest_picks_the_k_least_of_every_row(seed, n, k, ties):
+    """``_smallest`` (argpartition up to 32 columns, k argmins beyond) picks, in every row,
+    k distinct columns holding the row's k least values, ties included."""
+    k = min(k, n - 1)
+    rng = np.random.default_rng(seed)
+    values = rng.integers(0, 5, (20, n)).astype(float) if ties else rng.uniform(0, 9, (20, n))
+    pick = obstacles._smallest(values, k)
+    assert pick.shape == (20, k)
+    for row, cols in zip(values, pick, strict=True):
+        assert len(set(cols.tolist())) == k
+        np.testing.assert_array_equal(np.sort(row[cols]), np.sort(row)[:k])
 
 
 @settings(max_examples=60, deadline=None)
