@@ -1265,9 +1265,9 @@ def _window(
     """The box of ``points`` grown by ``distance`` and rounded out to whole cells of ``cell``
     metres (none for 0), so nearby queries share a window: its lower and upper corners (x, y),
     metres."""
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    # Four numbers: plain floats cost less than array arithmetic, once per controller step.
-    (x0, y0), (x1, y1) = p.min(axis=0).tolist(), p.max(axis=0).tolist()
+    # Four numbers: plain floats cost less than array reductions, once per controller step.
+    xs, ys = np.asarray(points, dtype=float).reshape(-1, 2).T.tolist()
+    x0, y0, x1, y1 = min(xs), min(ys), max(xs), max(ys)
     if cell == 0.0:
         return (x0 - distance, y0 - distance), (x1 + distance, y1 + distance)
     lo = (math.floor((x0 - distance) / cell) * cell, math.floor((y0 - distance) / cell) * cell)

@@ -392,9 +392,14 @@ class LTVTracker(RecedingHorizon):
         )
         k = clearance.shape[1]
         near = clearance < cfg.reach  # within reach of its stage; a slot out of reach is empty
-        np.multiply(normal, near[..., None], out=vals[:, :k, :2])
-        np.copyto(lo[:, :k], np.where(near, offset, -np.inf))
-        np.copyto(ids[:, :k], np.where(near, source, -1))
+        if near.all():  # in a building, nearly every step: plain copies
+            vals[:, :k, :2] = normal
+            lo[:, :k] = offset
+            ids[:, :k] = source
+        else:
+            np.multiply(normal, near[..., None], out=vals[:, :k, :2])
+            np.copyto(lo[:, :k], np.where(near, offset, -np.inf))
+            np.copyto(ids[:, :k], np.where(near, source, -1))
         if k < cfg.obstacle_slots:
             vals[:, k:, :2] = 0.0
             lo[:, k:] = -np.inf
