@@ -573,18 +573,21 @@ class ObstacleSet:
         """Bounding boxes of the static obstacles, for the cheap test in :meth:`near`."""
         c, r = self._c, self._r
         self._moving = np.flatnonzero((c[:, 2] != 0.0) | (c[:, 3] != 0.0))
-        self._bbox = np.vstack(
-            [
-                np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r]),
-                self._b,
-                np.hstack([self._gv.min(axis=1), self._gv.max(axis=1)]).reshape(-1, 4),
-            ]
-        )
+        # (4, n): x0, y0, x1, y1 of every column, each a contiguous row for the tests of _within.
+        # Only the kinds present: a map's subsets, made as the robot moves, are boxes alone.
+        parts = [self._b]
+        if len(c):
+            parts.insert(0, np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r]))
+        if len(self._gv):
+            parts.append(np.hstack([self._gv.min(axis=1), self._gv.max(axis=1)]))
+        self._bbox = np.vstack(parts).T.copy()
         self._b_lo = np.ascontiguousarray(self._b[:, :2].T)  # (2, nb): x0 of every box, then y0
         self._b_hi = np.ascontiguousarray(self._b[:, 2:].T)
         self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
         self._subsets: dict[bytes, ObstacleSet] = {}
         self._windows: dict[tuple[tuple[float, float], tuple[float, float]], ObstacleSet] = {}
+        self._last_window: tuple[tuple[float, float], tuple[float, float], ObstacleSet] | None
+        self._last_window = None
         self._cluster_cache: dict[float, list[NDArray[np.intp]]] = {}
 
     def __len__(self) -> int:
@@ -676,16 +679,23 @@ class ObstacleSet:
         distance : float
             Metres.
         """
-        if not len(self):  # the empty arena: nothing to test, at every step
+        n = len(self)
+        if not n:  # the empty arena: nothing to test, at every step
             return self
         # A small set is tested exactly: that costs less than the cuts of the extra obstacles
         # a rounded window lets in. A large static one (a map's boxes) is tested once per
-        # rounded window.
-        exact = len(self) <= _EXACT_NEAR
-        coarse = not exact and not self._moving.size
-        lo, hi = _window(points, distance, 0.0 if exact else _WINDOW_CELL)
+        # rounded window, and the last window serves for as long as it holds the one asked for.
+        lo, hi = _window(points, distance)
+        coarse = n > _EXACT_NEAR and not self._moving.size
+        if coarse:
+            last = self._last_window
+            if last is not None and _holds(last[0], last[1], lo, hi):
+                return last[2]
+        if n > _EXACT_NEAR:
+            lo, hi = _round_out(lo, hi, _WINDOW_CELL)
         sub = self._windows.get((lo, hi)) if coarse else None
         if sub is not None:
+            self._last_window = (lo, hi, sub)
             return sub
         keep = self._within(lo, hi, times)
         key = np.packbits(keep).tobytes()
@@ -700,6 +710,7 @@ class ObstacleSet:
             if len(self._windows) >= _WINDOW_CACHE:
                 self._windows.clear()
             self._windows[(lo, hi)] = sub
+            self._last_window = (lo, hi, sub)
         return sub
 
     def _within(
@@ -713,13 +724,10 @@ class ObstacleSet:
             ends = self._centres(np.array([t.min(), t.max()]))[:, self._moving]
             r = self._r[self._moving, None]
             box = box.copy()
-            box[self._moving, :2] = ends.min(axis=0) - r
-            box[self._moving, 2:] = ends.max(axis=0) + r
+            box[:2, self._moving] = (ends.min(axis=0) - r).T
+            box[2:, self._moving] = (ends.max(axis=0) + r).T
         return np.asarray(
-            (box[:, 2] >= lo[0])
-            & (box[:, 0] <= hi[0])
-            & (box[:, 3] >= lo[1])
-            & (box[:, 1] <= hi[1])
+            (box[2] >= lo[0]) & (box[0] <= hi[0]) & (box[3] >= lo[1]) & (box[1] <= hi[1])
         )
 
     def _subset(self, keep: NDArray[np.int64]) -> ObstacleSet:
@@ -730,9 +738,9 @@ class ObstacleSet:
         keep_b = keep[(keep >= nc) & (keep < nc + nb)] - nc
         keep_g = keep[keep >= nc + nb] - nc - nb
         sub = ObstacleSet.__new__(ObstacleSet)
-        sub.circles = tuple(self.circles[i] for i in keep_c)
-        sub.boxes = tuple(self.boxes[i] for i in keep_b)
-        sub.polygons = tuple(self.polygons[i] for i in keep_g)
+        sub.circles = tuple(map(self.circles.__getitem__, keep_c.tolist()))
+        sub.boxes = tuple(map(self.boxes.__getitem__, keep_b.tolist()))
+        sub.polygons = tuple(map(self.polygons.__getitem__, keep_g.tolist()))
         sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
         sub._gv, sub._gh = self._gv[keep_g], self._gh[keep_g]
         sub._source = self._source[keep]
@@ -1117,7 +1125,7 @@ class ObstacleSet:
             todo = np.arange(a, min(a + _LOCAL_POINTS, len(p)))
             reach = _LOCAL_REACH
             while todo.size:
-                keep = self._within(*_window(p[todo], reach), t[todo])
+                keep = self._within(*_round_out(*_window(p[todo], reach), _WINDOW_CELL), t[todo])
                 if keep.all():
                     out[todo] = self._least(p[todo], t[todo], since_all)
                     break
@@ -1259,20 +1267,38 @@ def _smallest(values: Array, k: int) -> NDArray[np.intp]:
     return pick
 
 
-def _window(
-    points: ArrayLike, distance: float, cell: float = _WINDOW_CELL
-) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The box of ``points`` grown by ``distance`` and rounded out to whole cells of ``cell``
-    metres (none for 0), so nearby queries share a window: its lower and upper corners (x, y),
-    metres."""
+def _window(points: ArrayLike, distance: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The box of ``points`` grown by ``distance``: its lower and upper corners (x, y), metres."""
     # Four numbers: plain floats cost less than array reductions, once per controller step.
     xs, ys = np.asarray(points, dtype=float).reshape(-1, 2).T.tolist()
-    x0, y0, x1, y1 = min(xs), min(ys), max(xs), max(ys)
-    if cell == 0.0:
-        return (x0 - distance, y0 - distance), (x1 + distance, y1 + distance)
-    lo = (math.floor((x0 - distance) / cell) * cell, math.floor((y0 - distance) / cell) * cell)
-    hi = (math.ceil((x1 + distance) / cell) * cell, math.ceil((y1 + distance) / cell) * cell)
-    return lo, hi
+    return (min(xs) - distance, min(ys) - distance), (max(xs) + distance, max(ys) + distance)
+
+
+def _round_out(
+    lo: tuple[float, float], hi: tuple[float, float], cell: float
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The window from ``lo`` to ``hi`` rounded out to whole cells of ``cell`` metres, so that
+    nearby queries share one."""
+    return (
+        (math.floor(lo[0] / cell) * cell, math.floor(lo[1] / cell) * cell),
+        (math.ceil(hi[0] / cell) * cell, math.ceil(hi[1] / cell) * cell),
+    )
+
+
+def _holds(
+    lo: tuple[float, float],
+    hi: tuple[float, float],
+    inner_lo: tuple[float, float],
+    inner_hi: tuple[float, float],
+) -> bool:
+    """Whether the window from ``lo`` to ``hi`` contains the one from ``inner_lo`` to
+    ``inner_hi``."""
+    return (
+        lo[0] <= inner_lo[0]
+        and lo[1] <= inner_lo[1]
+        and hi[0] >= inner_hi[0]
+        and hi[1] >= inner_hi[1]
+    )
 
 
 def _pack_polygons(polygons: Sequence[Polygon]) -> tuple[Array, Array]:

@@ -310,6 +310,30 @@ def test_near_shares_one_subset_between_windows_of_the_same_obstacles():
     assert whole.near([[11.0, 1.0]], [0.0], 1.0).obstacles == (rooms[1],)
 
 
+def test_near_serves_the_last_window_while_it_holds_the_one_asked_for(monkeypatch):
+    """A large static set gives back its last subset, testing no box, for points whose grown
+    box lies inside the last rounded window (a robot's horizon moving a few centimetres), and
+    that subset still holds every obstacle in reach; points beyond it get a new window."""
+    rng = np.random.default_rng(3)
+    corners = rng.uniform(0, 20, (200, 2))
+    whole = ObstacleSet([Box(x, y, x + 0.3, y + 0.3) for x, y in corners])
+    first = whole.near([[10.2, 10.2], [10.8, 10.6]], [0.0, 0.0], 1.0)  # rounded: 9..12 m
+
+    def no_test(*args: object) -> None:
+        raise AssertionError("a box was tested")
+
+    monkeypatch.setattr(ObstacleSet, "_within", no_test)
+    # Grown by 0.5 m: 9.5..10.9, inside 9..12, though rounded out on its own it is 9..11.
+    pts = np.array([[10.0, 10.0], [10.4, 10.4]])
+    assert whole.near(pts, [0.0, 0.0], 0.5) is first
+    clear = whole.clearance(pts, np.zeros(2)).min(axis=0)
+    assert {whole.obstacles[j] for j in np.flatnonzero(clear <= 0.5)} <= set(first.obstacles)
+    monkeypatch.undo()
+    moved = whole.near([[13.5, 10.5]], [0.0], 1.0)
+    assert moved is not first
+    assert whole.near([[10.5, 10.5]], [0.0], 1.0) is first  # the earlier window, remembered
+
+
 def test_sets_built_alike_are_numbered_alike():
     obs = [Box(0, 0, 1, 1), Box(2, 2, 3, 3), Circle(3, 0, 0.5), Polygon([(5, 0), (6, 0), (5, 1)])]
     s = ObstacleSet(obs)
