@@ -668,7 +668,8 @@ class ObstacleSet:
         set is built, and each distinct subset is kept, so a controller that passes the same set
         at every step rebuilds nothing. A large set takes the window rounded out to whole
         metres (a superset); with nothing moving (a map's boxes) it remembers the subset of each
-        rounded window, so most steps test no box.
+        rounded window, and gives back the last one for as long as it holds the points' grown
+        box, so most steps test no box.
 
         Parameters
         ----------

@@ -74,7 +74,8 @@ class OSQPBackend(QPBackend):
     obstacle, a changed active set), and a warm-started easy step at that rho takes twice the
     iterations it takes at the initial one (on generated building maps, median 20 against 10).
     So the first solve that needs no adaptation at an adapted rho is followed by ``update_rho``
-    back to the initial value; while the steps stay hard, rho stays where they took it.
+    back to the initial value; while the steps stay hard, rho stays where they took it (see
+    :doc:`/concepts/solvers`).
 
     Parameters
     ----------
