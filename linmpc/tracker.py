@@ -145,7 +145,14 @@ class LTVTracker(RecedingHorizon):
             rate = np.tile(self._rate, N)
             self._l[lay.r_rate], self._u[lay.r_rate] = -rate, rate
         self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
-        self._l[lay.r_obs], self._u[lay.r_obs] = -np.inf, np.inf
+        # OSQP gives each row a step size by whether its bounds are finite, and refactors its
+        # system whenever a row changes between free and bounded (a slot filled or emptied).
+        # For such a backend an empty slot is the zero row 0 >= -1, which every z meets.
+        steady = self.backend.steady_rows
+        self._empty_bound = -1.0 if steady else -np.inf
+        self._zeroed = 3 if steady else 2  # the values an empty slot zeroes: n, and the slack's
+        self._l[lay.r_obs], self._u[lay.r_obs] = self._empty_bound, np.inf
+        lay.obs_values[..., : self._zeroed] = 0.0
         self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
         # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
         # and at the step before, and the sets they were numbered in (see _warm_duals).
@@ -375,9 +382,10 @@ class LTVTracker(RecedingHorizon):
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
+        empty, zeroed = self._empty_bound, self._zeroed
         if len(obs) == 0:
-            vals[..., :2] = 0.0
-            lo.fill(-np.inf)
+            vals[..., :zeroed] = 0.0
+            lo.fill(empty)
             ids.fill(-1)
             return
         normal, offset, clearance, source = obs.nearest_cuts(
@@ -396,13 +404,17 @@ class LTVTracker(RecedingHorizon):
             vals[:, :k, :2] = normal
             lo[:, :k] = offset
             ids[:, :k] = source
+            if zeroed == 3:
+                vals[:, :k, 2] = 1.0
         else:
             np.multiply(normal, near[..., None], out=vals[:, :k, :2])
-            np.copyto(lo[:, :k], np.where(near, offset, -np.inf))
+            np.copyto(lo[:, :k], np.where(near, offset, empty))
             np.copyto(ids[:, :k], np.where(near, source, -1))
+            if zeroed == 3:
+                vals[:, :k, 2] = near
         if k < cfg.obstacle_slots:
-            vals[:, k:, :2] = 0.0
-            lo[:, k:] = -np.inf
+            vals[:, k:, :zeroed] = 0.0
+            lo[:, k:] = empty
             ids[:, k:] = -1
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:

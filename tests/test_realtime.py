@@ -82,6 +82,37 @@ def test_warm_start_is_the_previous_deviation_and_duals_but_cuts_follow_their_ob
 
 
 @pytest.mark.skipif("proxsuite" not in NATIVE, reason="needs proxsuite installed")
+@pytest.mark.parametrize("solver", NATIVE)
+def test_an_empty_slot_is_a_free_row_or_for_osqp_a_zero_row_that_stays_bounded(solver):
+    """Slots filled and emptied from one step to the next: for a backend with ``steady_rows``
+    (OSQP) every cut row keeps a finite lower bound and an empty slot's row is zero, slack
+    included, so that it holds for any z; for the others an empty slot is a free row."""
+    ref = Reference.from_path([[0, 0], [8, 0], [8, 6]], 0.1, start_heading=0.0)
+    tracker = LTVTracker(ref, solver=solver, obstacle_slots=3)
+    lay = tracker.layout
+    steady = tracker.backend.steady_rows
+    assert steady == (solver == "osqp")
+    s, t, counts = ref.states[0].copy(), 0.0, set()
+    for k in range(8):
+        seen = [Box(1.5, 0.45, 2.5, 1.5)]
+        if k % 2:
+            seen += [Box(2.5, -1.2, 3.5, -0.4), Circle(1.0, -0.6, 0.3)]
+        u, _rec = tracker.step(s, t, seen)
+        s, t = exact_step(s, u, 0.1), t + 0.1
+        qp = tracker.last_qp()
+        empty = (tracker._slot_ids == -1).ravel()
+        counts.add(int(empty.sum()))
+        lower = qp.l[lay.r_obs]
+        rows = abs(qp.A.tocsr()[lay.r_obs]).max(axis=1).toarray().ravel()
+        if steady:
+            assert np.isfinite(lower).all()
+            assert (rows[empty] == 0).all() and (lower[empty] < 0).all()
+        else:
+            assert np.isneginf(lower[empty]).all() and (rows[empty] == 1).all()
+        assert np.isfinite(lower[~empty]).all() and (rows[~empty] > 0).all()
+    assert len(counts) > 1  # slots did change between filled and empty
+
+
 def test_a_solver_that_does_not_ask_gets_every_dual_unshifted(monkeypatch):
     _, seen = _warm_starts(monkeypatch, "proxsuite")
     for (x0, y0, *_), (_, _, prev, *_) in zip(seen[1:], seen[:-1], strict=True):

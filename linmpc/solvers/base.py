@@ -96,8 +96,8 @@ class QPBackend(abc.ABC):
     refused, and an "inaccurate" point that violates its rows refused.
 
     A backend states what it can do as class attributes, which the tracker reads instead of
-    testing solver names: :attr:`warm_start`, :attr:`follows_cuts`, :attr:`time_limit` and
-    :attr:`dense`.
+    testing solver names: :attr:`warm_start`, :attr:`follows_cuts`, :attr:`steady_rows`,
+    :attr:`time_limit` and :attr:`dense`.
 
     Parameters
     ----------
@@ -121,6 +121,11 @@ class QPBackend(abc.ABC):
     follows_cuts: bool = False
     """Whether the dual guess of each obstacle cut should follow its obstacle to its slot one
     stage earlier, rather than stay in its row (see :doc:`/concepts/qp`)."""
+    steady_rows: bool = False
+    """Whether an empty obstacle slot should be a zero row with a finite bound rather than a
+    free row, so that no row changes between bounded and free from one step to the next (a
+    solver that treats free rows apart may refactor its system at each change; see
+    :doc:`/concepts/solvers`)."""
     time_limit: bool = False
     """Whether the solver stops itself at a ``time_limit`` option (seconds)."""
     time_limit_reason: str = "it has no setting that stops it at a deadline"

@@ -91,6 +91,9 @@ class OSQPBackend(QPBackend):
     # On three generated building maps: mean iterations per step 37 -> 29, p90 90 -> 40 (ProxQP,
     # whose warm start is a proximal point, lost: mean 7 -> 15, 105 steps not solved, not 15).
     follows_cuts = True
+    # A row changing between free and bounded changes its rho, and OSQP refactors for it: on
+    # a building map in most steps, a third of OSQP's update time.
+    steady_rows = True
     time_limit = True
 
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
