@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
+from linmpc import kernels
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate
@@ -172,6 +173,11 @@ def measure_map(scenario: Path, solvers: list[str], repeats: int) -> dict[str, A
         replayed = replay_steps({"map": planned, "empty": empty}, inputs, solver, repeats)
         run.update({f"{label}_replayed": 1e3 * v for label, v in replayed.items()})
         run["ratio_replayed"] = replayed["map"] / replayed["empty"]
+        if kernels.enabled():  # the same replay on the numpy path, in this process
+            with kernels.disabled():
+                plain = replay_steps({"map": planned, "empty": empty}, inputs, solver, repeats)
+            run.update({f"{label}_numpy": 1e3 * v for label, v in plain.items()})
+            run["ratio_numpy"] = plain["map"] / plain["empty"]
         out["runs"][solver] = run
     return out
 
@@ -300,7 +306,7 @@ def report(
     elapsed: float,
 ) -> None:
     solvers = args.solvers.split(",")
-    maps_rows, step_rows, parts_rows = [], [], []
+    maps_rows, step_rows, parts_rows, numpy_rows = [], [], [], []
     for name, d in per_map.items():
         res, yaw, bits = MAPS[name][1], MAPS[name][3], MAPS[name][4]
         maps_rows.append(
@@ -333,6 +339,8 @@ def report(
                     f"{r['ratio_replayed']:.2f}x",
                 ]
             )
+            if "ratio_numpy" in r:
+                numpy_rows.append((name, solver, r))
             parts_rows.append(
                 [
                     name,
@@ -430,6 +438,7 @@ def report(
             summary,
         ),
         "",
+        *numpy_section(numpy_rows, args.repeats),
         "Where the step's time goes, map / empty (medians over the steps, then over the "
         "repetitions): `fill` is the tracker's own work before the solver is called "
         "(linearising, the obstacle cuts, the bounds), `solve` the solver's own time.",
@@ -461,6 +470,55 @@ def report(
     ]
     write_page(args.out, "\n".join(lines), keep_from=NOTES)
     print("wrote", args.out)
+
+
+def numpy_section(runs: list[tuple[str, str, dict[str, Any]]], repeats: int) -> list[str]:
+    """The replay with the compiled kernel against the same replay on the numpy path (empty
+    when numba is not installed: then every figure above is the numpy path's)."""
+    if not runs:
+        return [
+            "numba is not installed here: every figure above is the numpy path's (without the "
+            "`fast` extra).",
+            "",
+        ]
+    return [
+        "## The compiled kernel against the numpy path",
+        "",
+        "The replay above (with the `fast` extra's compiled kernel for the nearest boxes' cuts) "
+        f"and the same recorded steps replayed on the numpy path (`kernels.disabled()`), "
+        f"{repeats} times each, in the same process:",
+        "",
+        markdown_table(
+            [
+                "map",
+                "solver",
+                "kernel ms, map / empty",
+                "kernel map / empty",
+                "numpy ms, map / empty",
+                "numpy map / empty",
+            ],
+            [
+                [
+                    name,
+                    solver,
+                    f"{r['map_replayed']:.3f} / {r['empty_replayed']:.3f}",
+                    f"{r['ratio_replayed']:.2f}x",
+                    f"{r['map_numpy']:.3f} / {r['empty_numpy']:.3f}",
+                    f"{r['ratio_numpy']:.2f}x",
+                ]
+                for name, solver, r in runs
+            ],
+        ),
+        "",
+        markdown_table(
+            ["solver", "numpy, median", "numpy, worst", "numpy, within 1.5x"],
+            [
+                [s, *ratio_cells([r["ratio_numpy"] for _, solver, r in runs if solver == s])]
+                for s in dict.fromkeys(solver for _, solver, _ in runs)
+            ],
+        ),
+        "",
+    ]
 
 
 def ratio_cells(ratios: list[float]) -> list[str]:

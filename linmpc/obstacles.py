@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from linmpc import kernels
 from linmpc.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -931,7 +932,16 @@ class ObstacleSet:
         """:meth:`nearest_cuts` for a set of boxes only (a map's): the boxes are ranked on
         their squared distances, and only the chosen ones get a tangent. None when a point is
         inside a box (the general path then takes it out through the nearest face)."""
-        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)[:, :, None]
+        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        kernel = kernels.box_cuts()
+        if kernel is not None:
+            P = len(p)
+            normal, offset = np.empty((P, slots, 2)), np.empty((P, slots))
+            dist, pick = np.empty((P, slots)), np.empty((P, slots), dtype=np.intp)
+            if not kernel(p, self._b, inflation, normal, offset, dist, pick):
+                return None
+            return normal, offset, dist, self._source[pick]
+        p = p[:, :, None]
         # This runs at every step with tens of boxes in reach: a few array operations over
         # every stage and box, then the tangents of the k chosen per stage.
         gap = p - np.minimum(np.maximum(p, self._b_lo), self._b_hi)

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 
+from linmpc import kernels
 from linmpc.config import MPCConfig
 from linmpc.controller import RecedingHorizon, StepRecord
 from linmpc.errors import ConfigError
@@ -154,6 +155,8 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_obs], self._u[lay.r_obs] = self._empty_bound, np.inf
         lay.obs_values[..., : self._zeroed] = 0.0
         self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
+        if M:
+            kernels.load()  # compiled now, so that no step pays for it
         # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
         # and at the step before, and the sets they were numbered in (see _warm_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc import Box, Circle, ConfigError, ObstacleSet, obstacles
+from linmpc import Box, Circle, ConfigError, ObstacleSet, kernels, obstacles
 from linmpc.obstacles import Polygon
 
 coord = st.floats(-10, 10)
@@ -221,15 +223,25 @@ def test_least_clearance_is_the_brute_force_minimum(seed, boxes, step):
     np.testing.assert_array_equal(s.least_clearance(walk, t), s.clearance(walk, t).min(axis=1))
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["kernel", "numpy"])
 @settings(max_examples=60, deadline=None)
 @given(
     st.integers(0, 2**31 - 1), st.integers(1, 80), st.integers(1, 6), st.booleans(), st.booleans()
 )
-def test_nearest_cuts_are_those_of_the_nearest_obstacles(seed, boxes, slots, mixed, inside):
+def test_nearest_cuts_are_those_of_the_nearest_obstacles(
+    compiled, seed, boxes, slots, mixed, inside
+):
     """``nearest_cuts`` returns, per point, the cuts of its M obstacles of least clearance: the
     rows of the full cuts (the reference) of those columns, inside a box too, named by their
     columns in the set that ``near`` was called on. (Boxes alone, with no point inside one, take
-    a path of their own.)"""
+    a path of their own: the compiled kernel, or its numpy twin.)"""
+    if compiled and not kernels.enabled():
+        pytest.skip("numba is not installed")
+    with contextlib.nullcontext() if compiled else kernels.disabled():
+        _check_nearest_cuts(seed, boxes, slots, mixed, inside)
+
+
+def _check_nearest_cuts(seed: int, boxes: int, slots: int, mixed: bool, inside: bool) -> None:
     rng = np.random.default_rng(seed)
     corners = rng.uniform(0, 10, (boxes, 2))
     obs: list = [Box(x, y, x + rng.uniform(0.1, 2), y + rng.uniform(0.1, 2)) for x, y in corners]

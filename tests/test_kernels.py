@@ -1,0 +1,99 @@
+"""The compiled kernels (numba, the ``fast`` extra) against the numpy code they stand in for."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from linmpc import ConfigError, ObstacleSet, kernels
+from linmpc.obstacles import Box
+
+needs_numba = pytest.mark.skipif(not kernels.enabled(), reason="numba is not installed")
+
+
+def _boxes(rng: np.random.Generator, n: int, grid: bool) -> list[Box]:
+    """Boxes anywhere, or on a 5 cm grid as a map's are (many exact ties in distance)."""
+    if grid:
+        lo = rng.integers(0, 120, (n, 2)) * 0.05
+        size = rng.integers(1, 20, (n, 2)) * 0.05
+    else:
+        lo = rng.uniform(0, 6, (n, 2))
+        size = rng.uniform(0.01, 1.5, (n, 2))
+    return [Box(x, y, x + w, y + h) for (x, y), (w, h) in zip(lo, size, strict=True)]
+
+
+@needs_numba
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 2**31 - 1),
+    st.integers(2, 150),
+    st.integers(1, 6),
+    st.booleans(),
+    st.booleans(),
+)
+def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
+    """Per stage, the kernel keeps boxes at the same k least distances as the numpy path, in
+    order, and each of its cuts is the numpy tangent of the box it names, to the last bit; a
+    point inside a box gives None on both."""
+    slots = min(slots, n - 1)
+    rng = np.random.default_rng(seed)
+    s = ObstacleSet(_boxes(rng, n, grid))
+    pts = rng.integers(-10, 130, (20, 2)) * 0.05 if on_grid_points else rng.uniform(-1, 7, (20, 2))
+    got = s._nearest_box_cuts(pts, 0.23, slots)
+    with kernels.disabled():
+        want = s._nearest_box_cuts(pts, 0.23, slots)
+    if want is None:
+        assert got is None
+        return
+    assert got is not None
+    normal, offset, clear, source = got
+    assert normal.shape == (20, slots, 2) and source.shape == offset.shape == (20, slots)
+    np.testing.assert_array_equal(clear, np.sort(clear, axis=1))  # nearest first
+    np.testing.assert_array_equal(clear, np.sort(want[2], axis=1))
+    # The numpy cuts of every box (the general path), in the boxes' columns.
+    e_normal, e_offset, e_clear = s.cuts(pts, np.zeros(20), np.zeros(20), [0.0, 0.0], 0.23)
+    for i in range(20):
+        assert len(set(source[i].tolist())) == slots
+        np.testing.assert_array_equal(e_clear[i, source[i]], clear[i])
+        np.testing.assert_array_equal(e_offset[i, source[i]], offset[i])
+        np.testing.assert_array_equal(e_normal[i, source[i]], normal[i])
+
+
+@needs_numba
+def test_box_kernel_refuses_a_point_inside_a_box():
+    s = ObstacleSet([Box(0, 0, 1, 1), Box(3, 3, 4, 4), Box(5, 0, 6, 1)])
+    assert s._nearest_box_cuts(np.array([[0.5, 0.5], [2.0, 2.0]]), 0.2, 2) is None
+    assert s._nearest_box_cuts(np.array([[2.0, 2.0], [2.5, 2.0]]), 0.2, 2) is not None
+
+
+def test_jit_switch(monkeypatch):
+    """``LINMPC_JIT=0`` turns the kernels off; any value but 0 or 1 is refused by name."""
+    monkeypatch.setattr(kernels, "_loaded", False)
+    monkeypatch.setattr(kernels, "_box_cuts", None)
+    monkeypatch.setenv("LINMPC_JIT", "0")
+    assert kernels.box_cuts() is None and not kernels.enabled()
+    monkeypatch.setattr(kernels, "_loaded", False)
+    monkeypatch.setenv("LINMPC_JIT", "yes")
+    with pytest.raises(ConfigError, match=r"LINMPC_JIT.*'yes'"):
+        kernels.load()
+
+
+def test_importing_linmpc_does_not_import_numba():
+    """numba is imported where it is used: when a tracker with obstacle slots is built."""
+    code = (
+        "import sys, linmpc; a = 'numba' in sys.modules; "
+        "from linmpc import kernels; kernels.load(); "
+        "print(a, 'numba' in sys.modules, kernels.enabled())"
+    )
+    env = {**os.environ, "LINMPC_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    before, after, enabled = out.stdout.split()
+    assert before == "False"
+    assert after == enabled
