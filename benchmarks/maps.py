@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc import kernels
+from linmpc import ObstacleSet, kernels
 from linmpc.pipeline import make_tracker, plan
 from linmpc.scenario import load_scenario
 from linmpc.sim import simulate
@@ -201,16 +201,30 @@ def replay_steps(
     """The recorded steps given again, in order, to a new tracker, ``repeats`` times for each
     plan (alternated): the median over the steps of each step's least time, in seconds.
 
-    The same inputs give the same QPs (the obstacle sets are the very objects of the recorded
-    run, their caches warm), so the least of a step's times leaves out most of the slow spells
-    of a shared machine that a median over closed-loop runs still feels.
+    The same inputs give the same QPs, so the least of a step's times leaves out most of the
+    slow spells of a shared machine that a median over closed-loop runs still feels. Each
+    repetition takes fresh copies of the recorded obstacle sets, so that their windows and
+    subsets are built at the steps where the run built them, as in a run.
     """
     times: dict[str, list[list[float]]] = {label: [] for label in plans}
     for rep in range(repeats):
         for label in list(plans) if rep % 2 == 0 else list(plans)[::-1]:
-            tracker = make_tracker(plans[label], solver=solver)
-            times[label].append([tracker.step(*call)[1].step_time_s for call in inputs[label]])
+            steps = replay_once(plans[label], inputs[label], solver)
+            times[label].append([rec.step_time_s for _, rec in steps])
     return {label: float(np.median(np.min(t, axis=0))) for label, t in times.items()}
+
+
+def replay_once(p: Any, calls: list[tuple[Any, ...]], solver: str) -> list[tuple[Any, Any]]:
+    """The recorded calls given to a new tracker, with fresh copies of their obstacle sets:
+    each step's control and record."""
+    tracker = make_tracker(p, solver=solver)
+    fresh: dict[int, ObstacleSet] = {}
+    out = []
+    for state, t, obs in calls:
+        if id(obs) not in fresh:
+            fresh[id(obs)] = ObstacleSet(obs.obstacles)
+        out.append(tracker.step(state, t, fresh[id(obs)]))
+    return out
 
 
 def measure_stuck(scenario: Path) -> dict[str, Any]:

@@ -5,8 +5,11 @@ out of the hundred or so in reach, and cuts them. In numpy that is some thirty a
 on arrays of a few thousand numbers, and their cost per call, not the arithmetic, is what they
 take: about 50 to 65 us a step on generated building maps, a fifth of OSQP's whole step. One
 compiled loop does the same in about 2 us. Without numba, or with the environment variable
-``LINMPC_JIT=0``, :func:`box_cuts` gives None and the callers keep their numpy code, which
-computes the same cuts (see :doc:`/concepts/qp`).
+``LINMPC_JIT=0``, :func:`box_cuts` and :func:`in_window` give None and the callers keep their
+numpy code, which computes the same (see :doc:`/concepts/qp`).
+
+The window test of :meth:`~linmpc.obstacles.ObstacleSet.near` (:func:`in_window`) is compiled
+too: on a map it runs whenever the horizon leaves the window it was last given.
 
 The kernels are compiled on first use, or read from numba's cache when an earlier process
 compiled them (about a second, once); :func:`load` does it ahead, so that no control step pays
@@ -25,10 +28,12 @@ import numpy as np
 from linmpc.errors import ConfigError
 
 BoxCuts = Callable[..., bool]
+InWindow = Callable[..., int]
 
 _ENV = "LINMPC_JIT"
 _loaded = False
 _box_cuts: BoxCuts | None = None
+_in_window: InWindow | None = None
 
 
 def enabled() -> bool:
@@ -53,6 +58,20 @@ def box_cuts() -> BoxCuts | None:
     return _box_cuts
 
 
+def in_window() -> InWindow | None:
+    """The compiled window test, or None (no numba, or ``LINMPC_JIT=0``).
+
+    Called as ``kernel(bbox, x0, y0, x1, y1, out)``: ``bbox`` (4, n) C-ordered float64, the
+    rows x0, y0, x1, y1 of n bounding boxes, and the window from (x0, y0) to (x1, y1), metres;
+    it writes the columns of the boxes that meet the window, in order, to the start of ``out``
+    (n,) and returns how many. On a map's 6000 boxes, a few microseconds against some 25 for
+    numpy's seven passes over them.
+    """
+    if not _loaded:
+        load()
+    return _in_window
+
+
 def load() -> None:
     """Import numba and compile the kernels (or read them from its cache), once per process.
 
@@ -61,7 +80,7 @@ def load() -> None:
     ConfigError
         ``LINMPC_JIT`` is set to something other than ``0`` or ``1``.
     """
-    global _loaded, _box_cuts
+    global _loaded, _box_cuts, _in_window
     if _loaded:
         return
     flag = os.environ.get(_ENV, "1").strip()
@@ -74,28 +93,33 @@ def load() -> None:
         import numba
     except ImportError:
         return
-    _box_cuts = _compile(numba, _nearest_box_cuts)
+    f8, f8_2d = numba.float64, numba.float64[:, ::1]
+    _box_cuts = _compile(
+        numba,
+        _nearest_box_cuts,
+        numba.boolean(f8_2d, f8_2d, f8, numba.float64[:, :, ::1], f8_2d, f8_2d, numba.intp[:, ::1]),
+    )
+    _in_window = _compile(
+        numba, _boxes_in_window, numba.intp(f8_2d, f8, f8, f8, f8, numba.intp[::1])
+    )
 
 
 @contextlib.contextmanager
 def disabled() -> Iterator[None]:
     """Within the block the callers run their numpy code, as without numba: to compare both in
     one process (``benchmarks/maps.py``, the tests)."""
-    global _box_cuts
+    global _box_cuts, _in_window
     load()
-    saved, _box_cuts = _box_cuts, None
+    saved = _box_cuts, _in_window
+    _box_cuts = _in_window = None
     try:
         yield
     finally:
-        _box_cuts = saved
+        _box_cuts, _in_window = saved
 
 
-def _compile(numba: Any, func: Callable[..., Any]) -> Any:
-    """``func`` compiled for C-ordered float64 arrays; cached on disk where numba can write."""
-    f8_2d = numba.float64[:, ::1]
-    signature = numba.boolean(
-        f8_2d, f8_2d, numba.float64, numba.float64[:, :, ::1], f8_2d, f8_2d, numba.intp[:, ::1]
-    )
+def _compile(numba: Any, func: Callable[..., Any], signature: Any) -> Any:
+    """``func`` compiled for ``signature``; cached on disk where numba can write."""
     try:
         return numba.njit(signature, cache=True, nogil=True)(func)
     except RuntimeError:  # no cache directory numba may write to: compile in memory
@@ -144,3 +168,15 @@ def _nearest_box_cuts(
             offset[i, s] = qx * nx + qy * ny + inflation
             clearance[i, s] = d
     return True
+
+
+def _boxes_in_window(
+    bbox: np.ndarray, x0: float, y0: float, x1: float, y1: float, out: np.ndarray
+) -> int:
+    """The loop :func:`in_window` compiles."""
+    count = 0
+    for j in range(bbox.shape[1]):
+        if bbox[2, j] >= x0 and bbox[0, j] <= x1 and bbox[3, j] >= y0 and bbox[1, j] <= y1:
+            out[count] = j
+            count += 1
+    return count

@@ -576,14 +576,20 @@ class ObstacleSet:
         self._moving = np.flatnonzero((c[:, 2] != 0.0) | (c[:, 3] != 0.0))
         # (4, n): x0, y0, x1, y1 of every column, each a contiguous row for the tests of _within.
         # Only the kinds present: a map's subsets, made as the robot moves, are boxes alone.
-        parts = [self._b]
-        if len(c):
-            parts.insert(0, np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r]))
-        if len(self._gv):
-            parts.append(np.hstack([self._gv.min(axis=1), self._gv.max(axis=1)]))
-        self._bbox = np.vstack(parts).T.copy()
-        self._b_lo = np.ascontiguousarray(self._b[:, :2].T)  # (2, nb): x0 of every box, then y0
-        self._b_hi = np.ascontiguousarray(self._b[:, 2:].T)
+        if len(c) or len(self._gv):
+            parts = [self._b]
+            if len(c):
+                parts.insert(
+                    0, np.column_stack([c[:, 0] - r, c[:, 1] - r, c[:, 0] + r, c[:, 1] + r])
+                )
+            if len(self._gv):
+                parts.append(np.hstack([self._gv.min(axis=1), self._gv.max(axis=1)]))
+            self._bbox = np.vstack(parts).T.copy()
+            self._b_lo = np.ascontiguousarray(self._b[:, :2].T)  # (2, nb): x0 of each box, y0
+            self._b_hi = np.ascontiguousarray(self._b[:, 2:].T)
+        else:
+            self._bbox = self._b.T.copy()
+            self._b_lo, self._b_hi = self._bbox[:2], self._bbox[2:]
         self._static_centres = c[None, :, 0:2] if self._moving.size == 0 else None
         self._subsets: dict[bytes, ObstacleSet] = {}
         self._windows: dict[tuple[tuple[float, float], tuple[float, float]], ObstacleSet] = {}
@@ -699,13 +705,13 @@ class ObstacleSet:
         if sub is not None:
             self._last_window = (lo, hi, sub)
             return sub
-        keep = self._within(lo, hi, times)
-        key = np.packbits(keep).tobytes()
+        cols = self._within(lo, hi, times)
+        key = cols.tobytes()
         sub = self._subsets.get(key)
         if sub is None:
             if len(self._subsets) >= _SUBSET_CACHE:
                 self._subsets.clear()
-            sub = self._subset(np.flatnonzero(keep))
+            sub = self._subset(cols)
             self._subsets[key] = sub
         if coarse:
             # Many windows hold the same obstacles: they share one subset (and its caches).
@@ -717,9 +723,9 @@ class ObstacleSet:
 
     def _within(
         self, lo: tuple[float, float], hi: tuple[float, float], times: ArrayLike
-    ) -> NDArray[np.bool_]:
-        """Per column, whether its bounding box (a moving disc's swept over ``times``) meets
-        the window from ``lo`` to ``hi``."""
+    ) -> NDArray[np.intp]:
+        """The columns, in order, whose bounding box (a moving disc's swept over ``times``)
+        meets the window from ``lo`` to ``hi``."""
         box = self._bbox
         if self._moving.size:
             t = np.asarray(times, dtype=float).reshape(-1)
@@ -728,25 +734,36 @@ class ObstacleSet:
             box = box.copy()
             box[:2, self._moving] = (ends.min(axis=0) - r).T
             box[2:, self._moving] = (ends.max(axis=0) + r).T
-        return np.asarray(
-            (box[2] >= lo[0]) & (box[0] <= hi[0]) & (box[3] >= lo[1]) & (box[1] <= hi[1])
-        )
+        kernel = kernels.in_window()
+        if kernel is None:
+            return np.flatnonzero(
+                (box[2] >= lo[0]) & (box[0] <= hi[0]) & (box[3] >= lo[1]) & (box[1] <= hi[1])
+            )
+        cols = np.empty(box.shape[1], dtype=np.intp)
+        return cols[: kernel(box, lo[0], lo[1], hi[0], hi[1], cols)]
 
-    def _subset(self, keep: NDArray[np.int64]) -> ObstacleSet:
+    def _subset(self, keep: NDArray[np.intp]) -> ObstacleSet:
         if keep.size == len(self):
             return self
+        sub = ObstacleSet.__new__(ObstacleSet)
+        sub._source = self._source[keep]
+        sub._whole = self._whole if self._whole is not None else self
+        if not (self.circles or self.polygons):  # a map's boxes, at every new window: no split
+            sub.circles, sub.polygons = (), ()
+            sub.boxes = tuple(map(self.boxes.__getitem__, keep.tolist()))
+            sub._c, sub._r, sub._b = self._c, self._r, self._b[keep]
+            sub._gv, sub._gh = self._gv, self._gh
+            sub._index()
+            return sub
         nc, nb = len(self.circles), len(self.boxes)
         keep_c = keep[keep < nc]
         keep_b = keep[(keep >= nc) & (keep < nc + nb)] - nc
         keep_g = keep[keep >= nc + nb] - nc - nb
-        sub = ObstacleSet.__new__(ObstacleSet)
         sub.circles = tuple(map(self.circles.__getitem__, keep_c.tolist()))
         sub.boxes = tuple(map(self.boxes.__getitem__, keep_b.tolist()))
         sub.polygons = tuple(map(self.polygons.__getitem__, keep_g.tolist()))
         sub._c, sub._r, sub._b = self._c[keep_c], self._r[keep_c], self._b[keep_b]
         sub._gv, sub._gh = self._gv[keep_g], self._gh[keep_g]
-        sub._source = self._source[keep]
-        sub._whole = self._whole if self._whole is not None else self
         sub._index()
         return sub
 
@@ -1136,11 +1153,10 @@ class ObstacleSet:
             todo = np.arange(a, min(a + _LOCAL_POINTS, len(p)))
             reach = _LOCAL_REACH
             while todo.size:
-                keep = self._within(*_round_out(*_window(p[todo], reach), _WINDOW_CELL), t[todo])
-                if keep.all():
+                cols = self._within(*_round_out(*_window(p[todo], reach), _WINDOW_CELL), t[todo])
+                if cols.size == len(self):
                     out[todo] = self._least(p[todo], t[todo], since_all)
                     break
-                cols = np.flatnonzero(keep)
                 got = np.full(todo.size, np.inf)
                 if cols.size:
                     part = None if since_all is None else since_all[cols]

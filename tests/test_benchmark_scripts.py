@@ -49,8 +49,8 @@ def test_a_page_generated_again_keeps_its_notes(tmp_path, monkeypatch):
 
 def test_replayed_steps_make_the_same_qps_as_the_closed_loop(monkeypatch):
     """The maps page's replayed step times rest on this: the recorded inputs given again to a
-    new tracker make the same QPs, so each step's solve takes the same iterations to the same
-    input, and only the time it took can differ."""
+    new tracker, with fresh copies of their obstacle sets, make the same QPs, so each step's
+    solve takes the same iterations to the same input, and only the time it took can differ."""
     monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
     import maps
 
@@ -63,9 +63,9 @@ def test_replayed_steps_make_the_same_qps_as_the_closed_loop(monkeypatch):
     calls = maps.record_steps(tracker)
     sim = simulate(p, tracker)
     assert len(calls) == len(sim.records) > 100
-    again = make_tracker(p, solver="osqp")
-    for call, rec, u in zip(calls, sim.records, sim.controls, strict=False):
-        u2, rec2 = again.step(*call)
+    again = maps.replay_once(p, calls, "osqp")
+    assert len(again) == len(calls)
+    for (u2, rec2), rec, u in zip(again, sim.records, sim.controls, strict=False):
         assert rec2.iterations == rec.iterations
         assert np.array_equal(u2, u)
     times = maps.replay_steps({"edge": p}, {"edge": calls}, "osqp", 2)

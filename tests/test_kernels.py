@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from linmpc import ConfigError, ObstacleSet, kernels
-from linmpc.obstacles import Box
+from linmpc.obstacles import Box, Circle
 
 needs_numba = pytest.mark.skipif(not kernels.enabled(), reason="numba is not installed")
 
@@ -63,6 +63,28 @@ def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
         np.testing.assert_array_equal(e_clear[i, source[i]], clear[i])
         np.testing.assert_array_equal(e_offset[i, source[i]], offset[i])
         np.testing.assert_array_equal(e_normal[i, source[i]], normal[i])
+
+
+@needs_numba
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(0, 300), st.booleans(), st.floats(0.0, 3.0))
+def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
+    """The compiled window test keeps exactly the columns numpy's keeps, in order, for boxes
+    and for discs, moving ones swept over the times (the bounding boxes' edges included)."""
+    rng = np.random.default_rng(seed)
+    obs: list = _boxes(rng, n, grid=bool(seed % 2))
+    if discs:
+        obs += [Circle(*rng.uniform(0, 6, 2), 0.3, (float(rng.normal()), 0.0)) for _ in range(3)]
+        obs += [Circle(*rng.uniform(0, 6, 2), 0.2)]
+    s = ObstacleSet(obs)
+    x, y = rng.integers(0, 120, 2) * 0.05  # on the grid: edges that touch the window
+    lo, hi = (float(x), float(y)), (float(x + size), float(y + size))
+    times = np.array([0.0, 2.0])
+    got = s._within(lo, hi, times)
+    with kernels.disabled():
+        want = s._within(lo, hi, times)
+    assert got.dtype == want.dtype
+    np.testing.assert_array_equal(got, want)
 
 
 @needs_numba
