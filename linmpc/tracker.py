@@ -149,11 +149,11 @@ class LTVTracker(RecedingHorizon):
         # OSQP gives each row a step size by whether its bounds are finite, and refactors its
         # system whenever a row changes between free and bounded (a slot filled or emptied).
         # For such a backend an empty slot is the zero row 0 >= -1, which every z meets.
-        steady = self.backend.steady_rows
+        self._steady = steady = self.backend.steady_rows
         self._empty_bound = -1.0 if steady else -np.inf
-        self._zeroed = 3 if steady else 2  # the values an empty slot zeroes: n, and the slack's
+        self._emptied = slice(0, 3 if steady else 2)  # what an empty slot zeroes: n (and slack)
         self._l[lay.r_obs], self._u[lay.r_obs] = self._empty_bound, np.inf
-        lay.obs_values[..., : self._zeroed] = 0.0
+        lay.obs_values[..., self._emptied] = 0.0
         self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
         if M:
             kernels.load()  # compiled now, so that no step pays for it
@@ -385,9 +385,9 @@ class LTVTracker(RecedingHorizon):
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
         obs = obs.near(points, times, cfg.reach)
-        empty, zeroed = self._empty_bound, self._zeroed
+        empty, emptied = self._empty_bound, self._emptied
         if len(obs) == 0:
-            vals[..., :zeroed] = 0.0
+            vals[..., emptied] = 0.0
             lo.fill(empty)
             ids.fill(-1)
             return
@@ -407,16 +407,16 @@ class LTVTracker(RecedingHorizon):
             vals[:, :k, :2] = normal
             lo[:, :k] = offset
             ids[:, :k] = source
-            if zeroed == 3:
+            if self._steady:
                 vals[:, :k, 2] = 1.0
         else:
             np.multiply(normal, near[..., None], out=vals[:, :k, :2])
             np.copyto(lo[:, :k], np.where(near, offset, empty))
             np.copyto(ids[:, :k], np.where(near, source, -1))
-            if zeroed == 3:
+            if self._steady:
                 vals[:, :k, 2] = near
         if k < cfg.obstacle_slots:
-            vals[:, k:, :zeroed] = 0.0
+            vals[:, k:, emptied] = 0.0
             lo[:, k:] = empty
             ids[:, k:] = -1
 
