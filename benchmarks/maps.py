@@ -434,7 +434,9 @@ def report(
         f"order, to a new tracker, {args.repeats} times each (alternated); each step's least "
         "time, then the median over the steps. The same inputs make the same QPs, so this leaves "
         "out most of the slow spells of the shared machine that the closed-loop medians still "
-        "feel (the sim's own work between steps is left out too).",
+        "feel (the sim's own work between steps is left out too); each repetition takes fresh "
+        "copies of the obstacle sets, so that the windows of `near` are built where the run "
+        "built them.",
         "",
         "Target: the step on a map within 1.5x of the same tracker in an empty arena, for every "
         "native solver.",

@@ -4,7 +4,7 @@ On a map the tracker picks, at every step, the few boxes nearest to each stage o
 out of the hundred or so in reach, and cuts them. In numpy that is some thirty array operations
 on arrays of a few thousand numbers, and their cost per call, not the arithmetic, is what they
 take: about 50 to 65 us a step on generated building maps, a fifth of OSQP's whole step. One
-compiled loop does the same in about 2 us. Without numba, or with the environment variable
+compiled loop does the same in a few microseconds (see :doc:`/benchmarks/maps`). Without numba, or with the environment variable
 ``LINMPC_JIT=0``, :func:`box_cuts` and :func:`in_window` give None and the callers keep their
 numpy code, which computes the same (see :doc:`/concepts/qp`).
 
