@@ -4,9 +4,9 @@ On a map the tracker picks, at every step, the few boxes nearest to each stage o
 out of the hundred or so in reach, and cuts them. In numpy that is some thirty array operations
 on arrays of a few thousand numbers, and their cost per call, not the arithmetic, is what they
 take: about 50 to 65 us a step on generated building maps, a fifth of OSQP's whole step. One
-compiled loop does the same in a few microseconds (see :doc:`/benchmarks/maps`). Without numba, or with the environment variable
-``LINMPC_JIT=0``, :func:`box_cuts` and :func:`in_window` give None and the callers keep their
-numpy code, which computes the same (see :doc:`/concepts/qp`).
+compiled loop does the same in a few microseconds (see :doc:`/benchmarks/maps`). Without numba,
+or with the environment variable ``LINMPC_JIT=0``, :func:`box_cuts` and :func:`in_window` give
+None and the callers keep their numpy code, which computes the same (see :doc:`/concepts/qp`).
 
 The window test of :meth:`~linmpc.obstacles.ObstacleSet.near` (:func:`in_window`) is compiled
 too: on a map it runs whenever the horizon leaves the window it was last given.
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import warnings
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -75,6 +76,9 @@ def in_window() -> InWindow | None:
 def load() -> None:
     """Import numba and compile the kernels (or read them from its cache), once per process.
 
+    Without numba, or with one that cannot compile them (a warning says why), the kernels stay
+    None and the numpy code runs.
+
     Raises
     ------
     ConfigError
@@ -94,14 +98,26 @@ def load() -> None:
     except ImportError:
         return
     f8, f8_2d = numba.float64, numba.float64[:, ::1]
-    _box_cuts = _compile(
-        numba,
-        _nearest_box_cuts,
-        numba.boolean(f8_2d, f8_2d, f8, numba.float64[:, :, ::1], f8_2d, f8_2d, numba.intp[:, ::1]),
-    )
-    _in_window = _compile(
-        numba, _boxes_in_window, numba.intp(f8_2d, f8, f8, f8, f8, numba.intp[::1])
-    )
+    try:
+        box_cuts = _compile(
+            numba,
+            _nearest_box_cuts,
+            numba.boolean(
+                f8_2d, f8_2d, f8, numba.float64[:, :, ::1], f8_2d, f8_2d, numba.intp[:, ::1]
+            ),
+        )
+        in_window = _compile(
+            numba, _boxes_in_window, numba.intp(f8_2d, f8, f8, f8, f8, numba.intp[::1])
+        )
+    except Exception as exc:  # a numba that imports but cannot compile: numpy serves
+        warnings.warn(
+            f"numba {getattr(numba, '__version__', '?')} could not compile linmpc's kernels "
+            f"({type(exc).__name__}: {exc}); the numpy code runs instead",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        return
+    _box_cuts, _in_window = box_cuts, in_window
 
 
 @contextlib.contextmanager

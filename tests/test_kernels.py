@@ -98,12 +98,29 @@ def test_jit_switch(monkeypatch):
     """``LINMPC_JIT=0`` turns the kernels off; any value but 0 or 1 is refused by name."""
     monkeypatch.setattr(kernels, "_loaded", False)
     monkeypatch.setattr(kernels, "_box_cuts", None)
+    monkeypatch.setattr(kernels, "_in_window", None)
     monkeypatch.setenv("LINMPC_JIT", "0")
     assert kernels.box_cuts() is None and not kernels.enabled()
     monkeypatch.setattr(kernels, "_loaded", False)
     monkeypatch.setenv("LINMPC_JIT", "yes")
     with pytest.raises(ConfigError, match=r"LINMPC_JIT.*'yes'"):
         kernels.load()
+
+
+def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(monkeypatch):
+    pytest.importorskip("numba")
+
+    def broken(*args, **kwargs):
+        raise TypeError("no such signature")
+
+    monkeypatch.setattr(kernels, "_loaded", False)
+    monkeypatch.setattr(kernels, "_box_cuts", None)
+    monkeypatch.setattr(kernels, "_in_window", None)
+    monkeypatch.setenv("LINMPC_JIT", "1")
+    monkeypatch.setattr(kernels, "_compile", broken)
+    with pytest.warns(RuntimeWarning, match="could not compile.*no such signature"):
+        kernels.load()
+    assert kernels.box_cuts() is None and kernels.in_window() is None
 
 
 def test_importing_linmpc_does_not_import_numba():
