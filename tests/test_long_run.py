@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import gc
 import tracemalloc
 
 import numpy as np
@@ -30,6 +31,9 @@ def test_memory_does_not_grow_and_step_time_holds():
         times[k % block] = rec.step_time_s
         state = exact_step(state, u, dt)
         if (k + 1) % block == 0:
+            # Live memory: a set and its cached subsets form a cycle that waits for the
+            # collector, so without a collection the reading depends on when it last ran.
+            gc.collect()
             memory.append(tracemalloc.get_traced_memory()[0])
             medians.append(float(np.median(times)))
     tracemalloc.stop()
