@@ -14,7 +14,9 @@ from hypothesis import strategies as st
 from linmpc import ConfigError, ObstacleSet, kernels
 from linmpc.obstacles import Box, Circle
 
-needs_numba = pytest.mark.skipif(not kernels.enabled(), reason="numba is not installed")
+needs_kernels = pytest.mark.skipif(
+    not kernels.enabled(), reason="the kernels are off (no numba, or LINMPC_JIT=0)"
+)
 
 
 def _boxes(rng: np.random.Generator, n: int, grid: bool) -> list[Box]:
@@ -28,7 +30,7 @@ def _boxes(rng: np.random.Generator, n: int, grid: bool) -> list[Box]:
     return [Box(x, y, x + w, y + h) for (x, y), (w, h) in zip(lo, size, strict=True)]
 
 
-@needs_numba
+@needs_kernels
 @settings(max_examples=80, deadline=None)
 @given(
     st.integers(0, 2**31 - 1),
@@ -65,7 +67,7 @@ def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
         np.testing.assert_array_equal(e_normal[i, source[i]], normal[i])
 
 
-@needs_numba
+@needs_kernels
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(0, 300), st.booleans(), st.floats(0.0, 3.0))
 def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
@@ -87,7 +89,7 @@ def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
     np.testing.assert_array_equal(got, want)
 
 
-@needs_numba
+@needs_kernels
 def test_box_kernel_refuses_a_point_inside_a_box():
     s = ObstacleSet([Box(0, 0, 1, 1), Box(3, 3, 4, 4), Box(5, 0, 6, 1)])
     assert s._nearest_box_cuts(np.array([[0.5, 0.5], [2.0, 2.0]]), 0.2, 2) is None

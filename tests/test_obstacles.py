@@ -236,7 +236,7 @@ def test_nearest_cuts_are_those_of_the_nearest_obstacles(
     columns in the set that ``near`` was called on. (Boxes alone, with no point inside one, take
     a path of their own: the compiled kernel, or its numpy twin.)"""
     if compiled and not kernels.enabled():
-        pytest.skip("numba is not installed")
+        pytest.skip("the kernels are off (no numba, or LINMPC_JIT=0)")
     with contextlib.nullcontext() if compiled else kernels.disabled():
         _check_nearest_cuts(seed, boxes, slots, mixed, inside)
 
