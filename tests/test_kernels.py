@@ -40,9 +40,10 @@ def _boxes(rng: np.random.Generator, n: int, grid: bool) -> list[Box]:
     st.booleans(),
 )
 def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
-    """Per stage, the kernel keeps boxes at the same k least distances as the numpy path, in
-    order, and each of its cuts is the numpy tangent of the box it names, to the last bit; a
-    point inside a box gives None on both."""
+    """Per stage, the kernel keeps the boxes of the k least clearances of all n (brute force
+    over the general path's cuts, ties included), nearest first, as the numpy path does, and
+    each of its cuts is the general path's tangent of the box it names, to the last bit; a
+    point inside a box gives None on both paths."""
     slots = min(slots, n - 1)
     rng = np.random.default_rng(seed)
     s = ObstacleSet(_boxes(rng, n, grid))
@@ -60,6 +61,7 @@ def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
     np.testing.assert_array_equal(clear, np.sort(want[2], axis=1))
     # The numpy cuts of every box (the general path), in the boxes' columns.
     e_normal, e_offset, e_clear = s.cuts(pts, np.zeros(20), np.zeros(20), [0.0, 0.0], 0.23)
+    np.testing.assert_array_equal(clear, np.sort(e_clear, axis=1)[:, :slots])
     for i in range(20):
         assert len(set(source[i].tolist())) == slots
         np.testing.assert_array_equal(e_clear[i, source[i]], clear[i])
@@ -72,21 +74,41 @@ def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
 @given(st.integers(0, 2**31 - 1), st.integers(0, 300), st.booleans(), st.floats(0.0, 3.0))
 def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
     """The compiled window test keeps exactly the columns numpy's keeps, in order, for boxes
-    and for discs, moving ones swept over the times (the bounding boxes' edges included)."""
+    and for discs, moving ones swept over the times (the bounding boxes' edges included, and
+    windows that only touch an obstacle): those whose own ``bounds`` at the first or the last
+    time, or between, meet the window."""
     rng = np.random.default_rng(seed)
     obs: list = _boxes(rng, n, grid=bool(seed % 2))
     if discs:
         obs += [Circle(*rng.uniform(0, 6, 2), 0.3, (float(rng.normal()), 0.0)) for _ in range(3)]
-        obs += [Circle(*rng.uniform(0, 6, 2), 0.2)]
+        obs += [Circle(*rng.uniform(0, 6, 2), float(rng.uniform(0.1, 1.0))) for _ in range(3)]
     s = ObstacleSet(obs)
-    x, y = rng.integers(0, 120, 2) * 0.05  # on the grid: edges that touch the window
-    lo, hi = (float(x), float(y)), (float(x + size), float(y + size))
+    side = seed % 5
+    if side == 4 or not obs:
+        x, y = rng.integers(0, 120, 2) * 0.05  # on the grid: edges that touch the window
+        lo, hi = (float(x), float(y)), (float(x + size), float(y + size))
+    else:  # a window that just touches one side of one obstacle's box at t = 0
+        x0, y0, x1, y1 = s.obstacles[int(rng.integers(len(obs)))].bounds(0.0)
+        lo, hi = [
+            ((x1, y0), (x1 + size, y1)),
+            ((x0 - size, y0), (x0, y1)),
+            ((x0, y1), (x1, y1 + size)),
+            ((x0, y0 - size), (x1, y0)),
+        ][side]
     times = np.array([0.0, 2.0])
     got = s._within(lo, hi, times)
     with kernels.disabled():
         want = s._within(lo, hi, times)
     assert got.dtype == want.dtype
     np.testing.assert_array_equal(got, want)
+    # The reference: each obstacle's own bounding boxes at both ends (motion is straight).
+    meets = []
+    for j, ob in enumerate(s.obstacles):
+        (a0, b0, a1, b1), (c0, d0, c1, d1) = ob.bounds(0.0), ob.bounds(2.0)
+        x0, y0, x1, y1 = min(a0, c0), min(b0, d0), max(a1, c1), max(b1, d1)
+        if x1 >= lo[0] and x0 <= hi[0] and y1 >= lo[1] and y0 <= hi[1]:
+            meets.append(j)
+    np.testing.assert_array_equal(got, meets)
 
 
 @needs_kernels
