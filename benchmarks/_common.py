@@ -1,5 +1,5 @@
 """Helpers shared by the benchmark scripts: the machine note, markdown tables (from
-:mod:`linmpc.bench`) and a wall-clock budget.
+:mod:`linmpc.report`) and the page writer (the wall-clock budget is :class:`linmpc.runs.Deadline`).
 
 Importing this module also moves the benchmarks folder to the end of ``sys.path``. Python puts
 a script's own folder first, and ``benchmarks/planners.py`` would then shadow the ``planners``
@@ -11,19 +11,18 @@ from __future__ import annotations
 import os
 import platform
 import sys
-import time
 from collections.abc import Sequence
 from datetime import date
 from importlib import metadata
 from pathlib import Path
-from typing import Any
 
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
 
-from linmpc.bench import markdown_table
+from linmpc.io import write_text
+from linmpc.report import markdown_table
 
-__all__ = ["Budgeted", "OutOfTime", "machine_note", "markdown_table", "write_page"]
+__all__ = ["machine_note", "markdown_table", "write_page"]
 
 
 def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
@@ -52,8 +51,8 @@ def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
 
 
 def write_page(path: str | Path, text: str, keep_from: str | None = None) -> Path:
-    """Write a benchmark page atomically (a file beside it, then renamed over it), ending in
-    one newline, its folder created if needed; return its path.
+    """Write a benchmark page atomically (:func:`linmpc.io.write_text`), ending in one newline,
+    its folder created if needed; return its path.
 
     With ``keep_from`` (a heading line), the page already there keeps its text from that
     heading on: notes written by hand under the generated tables, to be read again against
@@ -65,31 +64,5 @@ def write_page(path: str | Path, text: str, keep_from: str | None = None) -> Pat
         at = old.find(keep_from + "\n")
         if at >= 0:
             text = text.rstrip("\n") + "\n\n" + old[at:]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(text.rstrip("\n") + "\n")
-    os.replace(tmp, out)
+    write_text(out, text.rstrip("\n") + "\n")
     return out
-
-
-class OutOfTime(Exception):
-    """A run went over its wall-clock budget."""
-
-
-class Budgeted:
-    """Wraps a controller, keeps its records, and stops the run past a wall-clock budget."""
-
-    def __init__(self, inner: Any, budget_s: float) -> None:
-        self.inner, self.records = inner, []
-        self.deadline = time.perf_counter() + budget_s
-        self.config = inner.config
-
-    def step(self, state, t, obstacles=()):  # type: ignore[no-untyped-def]
-        if time.perf_counter() > self.deadline:
-            raise OutOfTime
-        u, rec = self.inner.step(state, t, obstacles)
-        self.records.append(rec)
-        return u, rec
-
-    def follow(self, reference):  # type: ignore[no-untyped-def]
-        self.inner.follow(reference)

@@ -19,10 +19,11 @@ import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.cli import scenario_dir
+from linmpc.factory import make_tracker
 from linmpc.metrics import result
-from linmpc.pipeline import make_tracker, plan
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
 VARIANTS: dict[str, dict[str, object]] = {
     "defaults": {},

@@ -41,9 +41,10 @@ import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc import ObstacleSet, kernels
-from linmpc.pipeline import make_tracker, plan
+from linmpc.factory import make_tracker
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 from planners import OccupancyGrid, write_ros_map
 from planners.generate import connected_queries, slam_map
 

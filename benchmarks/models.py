@@ -19,9 +19,10 @@ import dataclasses
 
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc.bench import ControllerSpec, run_one
+from linmpc.factory import ControllerSpec
 from linmpc.models import MODELS
 from linmpc.pipeline import plan
+from linmpc.runs import run_one
 from linmpc.scenario import load_scenario, scenario_dir
 
 

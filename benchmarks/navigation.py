@@ -22,13 +22,13 @@ import time
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc.bench import make_controller, parse_controllers
+from linmpc.factory import make_controller, parse_controllers
 from linmpc.generate import SEALED_GAPS, sealed_gap
 from linmpc.metrics import calmness, result
 from linmpc.obstacles import Circle
 from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario, parse_scenario, scenario_dir
-from linmpc.sim import simulate
 
 MODES = ("off", "blocked")
 MOVING = ("crossing", "crossing_pair", "along_path")  # the calm-passing targets' scenarios

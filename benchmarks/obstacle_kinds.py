@@ -21,10 +21,11 @@ import dataclasses
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.errors import PlanningError
+from linmpc.factory import make_tracker
 from linmpc.obstacles import Box
-from linmpc.pipeline import make_tracker, plan
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import Surprise, load_scenario
-from linmpc.sim import simulate
 
 FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 

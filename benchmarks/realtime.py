@@ -22,23 +22,18 @@ from collections import defaultdict
 from typing import Any
 
 import numpy as np
-from _common import (
-    Budgeted,
-    OutOfTime,
-    machine_note,
-    markdown_table,
-    write_page,
-)  # first: see _common
+from _common import machine_note, markdown_table, write_page  # first: see _common
 
 import linmpc
 from linmpc.cli import scenario_dir
 from linmpc.errors import ConfigError
+from linmpc.factory import make_tracker, mpc_config
 from linmpc.metrics import tracking_errors
 from linmpc.nonlinear import NMPC
 from linmpc.obstacles import Box
-from linmpc.pipeline import Plan, make_tracker, mpc_config, plan
+from linmpc.pipeline import Plan, plan
+from linmpc.runs import Deadline, OutOfTime, simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
 IPOPT_DEFAULTS = {
     "ipopt.mu_strategy": "adaptive",
@@ -72,7 +67,7 @@ def run(p: Plan, label: str, N: int, budget_s: float) -> dict[str, Any] | None:
     except ConfigError as exc:
         REFUSED[(label, N)] = str(exc)
         return None
-    ctrl = Budgeted(inner, budget_s)
+    ctrl = Deadline(inner, budget_s)
     complete = True
     try:
         sim = simulate(p, ctrl)

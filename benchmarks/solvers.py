@@ -29,10 +29,12 @@ from _common import machine_note, markdown_table, write_page  # first: see _comm
 import linmpc
 from linmpc.cli import paper_scenario_path
 from linmpc.errors import ConfigError
-from linmpc.pipeline import make_tracker, plan
+from linmpc.factory import make_tracker
+from linmpc.pipeline import plan
+from linmpc.runs import Task
 from linmpc.scenario import parse_scenario, read_toml
 from linmpc.solvers import is_native
-from linmpc.sweep import Task, run_sweep
+from linmpc.sweep import run_sweep
 
 DENSE_ONLY = {"daqp", "quadprog"}
 

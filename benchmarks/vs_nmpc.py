@@ -23,9 +23,11 @@ import argparse
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc.bench import parse_controllers, results_table, run_bench
+from linmpc.bench import run_bench
 from linmpc.cli import scenario_dir
-from linmpc.metrics import write_json
+from linmpc.factory import parse_controllers
+from linmpc.io import write_json
+from linmpc.report import results_table
 
 
 def main() -> None:

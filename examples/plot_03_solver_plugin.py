@@ -62,13 +62,15 @@ plt.show()
 # Step 3: an entry point
 # ----------------------
 # To ship the solver as a package, expose a factory ``factory(P, A, **options) -> QPBackend``
-# (``from_function(fn)`` returns one) in the entry-point group ``linmpc.solvers``:
+# in the entry-point group ``linmpc.solvers``: a ``QPBackend`` subclass is one (its
+# ``_solve(problem)`` gets a :class:`linmpc.solvers.problem.Problem`), and so is what
+# ``from_function(fn)`` returns:
 #
 # .. code-block:: toml
 #
 #     # pyproject.toml of your package
 #     [project.entry-points."linmpc.solvers"]
-#     mysolver = "mypackage.linmpc_plugin:factory"
+#     mysolver = "mypackage.linmpc_plugin:MySolverBackend"
 #
 # After ``pip install``, ``solver="mysolver"`` works everywhere, the command line included
 # (``linmpc run s.toml --solver mysolver``). The tests of linmpc install such a package,

@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import linmpc
+from linmpc.factory import mpc_config
 from linmpc.nonlinear import NMPC
-from linmpc.pipeline import mpc_config
 from linmpc.plots import draw_map
 
 planned = linmpc.plan(linmpc.load_scenario("uturn"))

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from linmpc.sweep import report, run_sweep, tasks_from
+from linmpc.report import sweep_report
+from linmpc.sweep import run_sweep, tasks_from
 
 tasks = tasks_from(
     {
@@ -30,7 +31,7 @@ print(f"{len(tasks)} runs")
 if __name__ == "__main__":  # the workers are processes: they import this file as a module
     with tempfile.TemporaryDirectory() as tmp:
         rows = run_sweep(tasks, Path(tmp) / "results.csv", workers=2)
-    print(report(rows))
+    print(sweep_report(rows))
 
     # %%
     # Each run is a point: how fast its steps were against how well it tracked, and how much

@@ -17,8 +17,8 @@ The common path needs this one import::
 
 ``load_scenario``, ``plan``, ``make_tracker`` (a tracker with other settings, for
 ``simulate(planned, tracker)``) and ``simulate`` are :func:`linmpc.scenario.load_scenario`,
-:func:`linmpc.pipeline.plan`, :func:`linmpc.pipeline.make_tracker` and
-:func:`linmpc.sim.simulate`, loaded when first used.
+:func:`linmpc.pipeline.plan`, :func:`linmpc.factory.make_tracker` and
+:func:`linmpc.runs.simulate`, loaded when first used.
 """
 
 from typing import Any
@@ -45,8 +45,8 @@ __version__ = "0.1.0"
 _FRONT_DOOR = {
     "load_scenario": "linmpc.scenario",
     "plan": "linmpc.pipeline",
-    "make_tracker": "linmpc.pipeline",
-    "simulate": "linmpc.sim",
+    "make_tracker": "linmpc.factory",
+    "simulate": "linmpc.runs",
 }
 
 

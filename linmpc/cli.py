@@ -14,9 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from linmpc import defaults
-from linmpc.bench import DEFAULT_CONTROLLERS
 from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning, install_line
+from linmpc.factory import DEFAULT_CONTROLLERS
 from linmpc.scenario import scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
@@ -130,27 +129,24 @@ def run_scenario(
     horizon: int | None = None,
 ) -> tuple[Any, dict[str, Any]]:
     """Load, plan and simulate one scenario; return the simulation and its result JSON."""
-    from linmpc.bench import ControllerSpec, parse_controllers, run_one
+    from linmpc.factory import ControllerSpec, parse_controllers
     from linmpc.pipeline import plan
+    from linmpc.runs import run_one
     from linmpc.scenario import load_scenario
 
     scenario = load_scenario(path)
     if controller == "nmpc":
         spec = parse_controllers(f"nmpc:{solver or 'ipopt'}")[0]
     else:
-        spec = ControllerSpec("ltv", solver or str(scenario.mpc.get("solver", defaults.SOLVER)))
+        spec = ControllerSpec("ltv", solver or scenario.mpc.solver)
     return run_one(plan(scenario), spec, horizon)
 
 
 def _bench(args: argparse.Namespace) -> None:
-    from linmpc.bench import (
-        check_unique,
-        load_results,
-        parse_controllers,
-        results_table,
-        run_bench,
-    )
-    from linmpc.metrics import write_json
+    from linmpc.bench import load_results, run_bench
+    from linmpc.factory import check_unique, parse_controllers
+    from linmpc.io import write_json
+    from linmpc.report import results_table
 
     specs = parse_controllers(args.controllers or DEFAULT_CONTROLLERS)
     if args.controllers is None:  # the default list: what is installed here
@@ -202,7 +198,8 @@ def _bench(args: argparse.Namespace) -> None:
 def _finish(
     sim: Any, res: dict[str, Any], out: str | None, json_path: str | None, plots: bool
 ) -> None:
-    from linmpc.metrics import summary, write_json
+    from linmpc.io import write_json
+    from linmpc.metrics import summary
 
     print(summary(res))
     if json_path:
@@ -221,7 +218,7 @@ def _finish(
 
 def _plan(args: argparse.Namespace) -> None:
     """Plan only: print the path's length, its narrowest clearance and the time it took."""
-    from linmpc.metrics import write_json
+    from linmpc.io import write_json
     from linmpc.pipeline import plan
     from linmpc.scenario import load_scenario
 
@@ -255,6 +252,8 @@ def _plan(args: argparse.Namespace) -> None:
 
 def _sweep(args: argparse.Namespace) -> None:
     from linmpc import sweep
+    from linmpc.io import read_table
+    from linmpc.report import sweep_report
 
     if args.report:
         if args.sweep:
@@ -262,8 +261,8 @@ def _sweep(args: argparse.Namespace) -> None:
         path = Path(args.report)
         if not path.is_file():
             raise ConfigError(f"--report {args.report}: no such results table")
-        rows = sweep.read_table(path)
-        print(sweep.report(rows))
+        rows = read_table(path)
+        print(sweep_report(rows))
         try:
             from linmpc.plots import sweep_figures
 
@@ -287,7 +286,7 @@ def _sweep(args: argparse.Namespace) -> None:
     )
     failed = sum(bool(r.get("error")) for r in rows)
     print(f"{len(rows)} runs ({failed} failed) in {out}")
-    print(sweep.report(rows))
+    print(sweep_report(rows))
 
 
 def _solvers() -> None:

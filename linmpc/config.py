@@ -1,12 +1,14 @@
-"""The MPC configuration: the tracker's settings (:class:`MPCConfig`) and the reference's
-(:class:`ReferenceSettings`), the one source of the ``[mpc]`` table of a scenario file (see
-:doc:`/scenario-format`)."""
+"""The settings, each table of a scenario file typed once (see :doc:`/scenario-format`): the
+tracker's (:class:`MPCConfig`) and the reference's (:class:`ReferenceSettings`), which make the
+``[mpc]`` table (:class:`MPCSettings`); the planner's (:class:`PlannerSettings`, ``[planner]``);
+and the Navigator's (:class:`NavigationSettings`, ``[navigation]``). Each dataclass checks its
+own values, and the scenario reader only adds the file and the table to its message."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -14,11 +16,40 @@ import numpy as np
 from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models import Model, Unicycle
-from linmpc.qp.weights import QPWeights
+from linmpc.weights import CostWeights, QPWeights
 
 LINEARIZE = ("previous", "reference")
 REPLAN = ("off", "blocked", "always")
 FORMULATIONS = ("sparse", "condensed")
+PATH_METHODS = ("shortcut", "theta", "grid")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """How the reference path is made (the ``[planner]`` table, see :doc:`/scenario-format`).
+
+    Parameters
+    ----------
+    path : {"shortcut", "theta", "grid"}
+        "shortcut" (default): 8-connected A* then line-of-sight string pulling, staircases
+        straightened (:func:`planners.straighten_stairs`); "theta": Lazy Theta*, any-angle;
+        "grid": the raw 8-connected A* path.
+    costmap_weight : float
+        Extra A* cost factor next to obstacles (0 = none); see :func:`planners.inflation_costs`.
+        Ignored by "theta".
+    costmap_decay : float
+        Its decay rate with distance, 1/m.
+    """
+
+    path: str = "shortcut"
+    costmap_weight: float = 0.0
+    costmap_decay: float = defaults.COSTMAP_DECAY
+
+    def __post_init__(self) -> None:
+        if self.path not in PATH_METHODS:
+            raise ConfigError(f"path must be one of {', '.join(PATH_METHODS)}, got {self.path!r}")
+        _number("costmap_weight", self.costmap_weight, strict=False)
+        _number("costmap_decay", self.costmap_decay, strict=True)
 
 
 @dataclass(frozen=True)
@@ -52,21 +83,24 @@ class NavigationSettings:
         if self.replan not in REPLAN:
             raise ConfigError(f"replan must be one of {REPLAN}, got {self.replan!r}")
         r = self.sensor_range
-        if isinstance(r, bool) or not isinstance(r, int | float) or math.isnan(r) or r <= 0:
-            raise ConfigError(f"sensor_range must be metres > 0 (inf: all seen), got {r!r}")
-        _positive_number("stall_time", self.stall_time)
-        _positive_number("replan_interval", self.replan_interval)
+        if isinstance(r, bool) or not isinstance(r, int | float) or math.isnan(r):
+            raise ConfigError(f"sensor_range must be finite metres or inf, got {r!r}")
+        if r <= 0:
+            raise ConfigError(f"sensor_range must be > 0 metres (inf: all seen), got {r!r}")
+        _number("stall_time", self.stall_time, strict=True)
+        _number("replan_interval", self.replan_interval, strict=True)
 
 
 REFERENCE_PREFIX = "reference_"
 """The prefix of the ReferenceSettings fields among the ``[mpc]`` keys."""
 
 
-def _positive_number(name: str, v: object) -> None:
+def _number(name: str, v: object, *, strict: bool) -> None:
+    """Refuse a ``v`` that is not a finite number > 0 (``strict``) or >= 0."""
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
         raise ConfigError(f"{name} must be a finite number, got {v!r}")
-    if v <= 0:
-        raise ConfigError(f"{name} must be > 0, got {v!r}")
+    if v < 0 or (strict and v == 0):
+        raise ConfigError(f"{name} must be {'>' if strict else '>='} 0, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -173,7 +207,7 @@ class MPCConfig:
         if self.obstacle_slots < 0 or self.max_fallbacks < 0:
             raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
         if self.dt is not None:
-            _positive_number("dt", self.dt)
+            _number("dt", self.dt, strict=True)
         positive = ("v_max", "w_max")
         nonneg = (
             "robot_radius",
@@ -236,9 +270,24 @@ class MPCConfig:
         farther than this from every nominal stage get no cut."""
         return self.v_max * self.step * self.horizon + self.obstacle_margin
 
+    @property
+    def cost_weights(self) -> CostWeights:
+        """The weights of the tracking cost these settings give."""
+        return CostWeights(
+            state_weights=self.state_weights,
+            terminal_factor=self.terminal_factor,
+            input_weights=self.input_weights,
+            rate_weights=self.rate_weights,
+            energy_weight=self.energy_weight,
+            slack_l1=self.slack_l1,
+            slack_l2=self.slack_l2,
+            first_stage_weight=self.first_stage_weight,
+            dt=self.step,
+        )
+
     def weights(self) -> QPWeights:
         """The QP cost weights these settings give, per component of the model."""
-        return self.model.weights(self)
+        return self.model.weights(self.cost_weights)
 
 
 @dataclass(frozen=True)
@@ -267,7 +316,7 @@ class ReferenceSettings:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            _positive_number(REFERENCE_PREFIX + f.name, getattr(self, f.name))
+            _number(REFERENCE_PREFIX + f.name, getattr(self, f.name), strict=True)
 
 
 FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena", "model")
@@ -293,21 +342,82 @@ def mpc_table_kinds() -> dict[str, tuple[type, int]]:
     return kinds
 
 
-def split_mpc_table(table: Mapping[str, Any]) -> tuple[dict[str, Any], ReferenceSettings]:
-    """The ``[mpc]`` values as MPCConfig fields, and the reference settings they give.
+@dataclass(frozen=True)
+class MPCSettings:
+    """The ``[mpc]`` table, typed: the :class:`MPCConfig` fields it sets and the reference
+    settings (its ``reference_*`` keys). A scenario's robot and arena give the other fields
+    (:meth:`config`).
 
     Parameters
     ----------
-    table : mapping
-        ``[mpc]`` keys and values.
+    options : mapping
+        MPCConfig fields and their values (those the table sets).
+    reference : ReferenceSettings
+        How the planned path becomes a reference.
 
     Raises
     ------
     ConfigError
-        A reference setting that is not a number > 0.
+        An unknown field or a value MPCConfig refuses.
     """
-    mpc = {k: v for k, v in table.items() if not k.startswith(REFERENCE_PREFIX)}
-    ref = {
-        k[len(REFERENCE_PREFIX) :]: v for k, v in table.items() if k.startswith(REFERENCE_PREFIX)
-    }
-    return mpc, ReferenceSettings(**ref)
+
+    options: Mapping[str, Any] = field(default_factory=dict)
+    reference: ReferenceSettings = field(default_factory=ReferenceSettings)
+
+    def __post_init__(self) -> None:
+        self.config()  # MPCConfig's own checks, once, when the table is read
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any]) -> MPCSettings:
+        """The settings of an ``[mpc]`` table's keys and values.
+
+        Parameters
+        ----------
+        table : mapping
+            ``[mpc]`` keys (MPCConfig fields and ``reference_*``) and their values.
+        """
+        return cls().merged(table)
+
+    def merged(self, table: Mapping[str, Any]) -> MPCSettings:
+        """These settings with the ``[mpc]`` keys of ``table`` changed.
+
+        Parameters
+        ----------
+        table : mapping
+            ``[mpc]`` keys and their new values.
+        """
+        own = {k: v for k, v in table.items() if not k.startswith(REFERENCE_PREFIX)}
+        ref = {
+            k[len(REFERENCE_PREFIX) :]: v
+            for k, v in table.items()
+            if k.startswith(REFERENCE_PREFIX)
+        }
+        try:
+            reference = replace(self.reference, **ref)
+        except TypeError as exc:
+            raise ConfigError(f"unknown reference setting: {exc}") from None
+        return MPCSettings({**self.options, **own}, reference)
+
+    @property
+    def dt(self) -> float:
+        """The control step in seconds (the default step when the table gives none)."""
+        return self.config().step
+
+    @property
+    def solver(self) -> str:
+        """The QP solver named."""
+        return self.config().solver
+
+    def config(self, **others: Any) -> MPCConfig:
+        """The :class:`MPCConfig` of these settings and ``others`` (fields the table does not
+        set: the robot's limits, its model, the arena).
+
+        Parameters
+        ----------
+        **others
+            Further MPCConfig fields, or fields of the table to change.
+        """
+        try:
+            return MPCConfig(**{**self.options, **others})
+        except TypeError as exc:
+            raise ConfigError(f"unknown setting: {exc}") from None

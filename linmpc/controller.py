@@ -1,14 +1,18 @@
-"""What every receding-horizon controller here shares: the step record, the plan it keeps, the
-fallback when a solve fails, and the guarantees on the input it returns."""
+"""The controller seam: what the closed loop, the Navigator and the runs read of a controller
+(:class:`Controller`), and what every receding-horizon controller here shares
+(:class:`RecedingHorizon`): the step record, the plan it keeps, the fallback when a solve fails,
+and the guarantees on the input it returns. :class:`Wrapper` passes a controller through, for
+code that watches or limits one (a recorder, a deadline)."""
 
 from __future__ import annotations
 
 import logging
 import math
 import time
-from collections.abc import Iterable
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from linmpc import defaults
 from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError
-from linmpc.models import wrap_angle
+from linmpc.models import Model, wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.reference import Reference
 
@@ -77,7 +81,184 @@ class StepRecord:
     error: str | None = None
 
 
-class RecedingHorizon:
+@dataclass
+class Attempt:
+    """What one solve of a step gave (:meth:`RecedingHorizon._attempt`); the step makes the rest.
+
+    Attributes
+    ----------
+    status : str
+        The solver's status: "solved", "inaccurate", "infeasible" or "failed".
+    plan : (ndarray (N + 1, nx), ndarray (N, nu)) or None
+        The new plan's states and inputs; None when the solve gave nothing usable.
+    ready : float
+        ``time.perf_counter()`` when the problem was ready for the solver.
+    solve_time_s : float
+        The solver's own time in seconds.
+    iterations : int or None
+        Solver iterations, if reported.
+    max_slack : float
+        Largest obstacle slack in the plan, metres.
+    error : str or None
+        Why the solver failed, when it raised or returned something unusable.
+    """
+
+    status: str
+    plan: tuple[Array, Array] | None
+    ready: float
+    solve_time_s: float
+    iterations: int | None
+    max_slack: float = 0.0
+    error: str | None = None
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the closed loop (:func:`linmpc.sim.closed_loop`), the
+    :class:`~linmpc.navigator.Navigator` and the runs read of a controller: the LTV tracker,
+    the NMPC, a Navigator round either, or your own (a :class:`Wrapper` subclass passes
+    everything through but what it changes).
+
+    Attributes
+    ----------
+    kind : str
+        "ltv", "nmpc", or a name of your own.
+    solver_name : str
+        The solver as named ("osqp", "qpsolvers:osqp", "ipopt", ...).
+    config : MPCConfig
+        The settings (the horizon among them).
+    model : Model
+        The robot model: the state it measures and the input it returns.
+    termination : str or None
+        None while it goes on; a reason ("unreachable", "stalled") ends the run.
+    replans : int
+        How often it planned again.
+    references : sequence of (float, Reference)
+        Each reference it tracked and the time it started.
+    """
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def solver_name(self) -> str: ...
+
+    @property
+    def config(self) -> MPCConfig: ...
+
+    @property
+    def model(self) -> Model: ...
+
+    @property
+    def termination(self) -> str | None: ...
+
+    @property
+    def replans(self) -> int: ...
+
+    @property
+    def references(self) -> Sequence[tuple[float, Reference]]: ...
+
+    def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, StepRecord]:
+        """The input for the measured ``state`` at time ``t`` and the step's record.
+
+        Parameters
+        ----------
+        state : array (nx,)
+            The measured state of the robot model ((x, y, theta) in metres and radians for
+            the unicycle).
+        t : float
+            Time in seconds.
+        obstacles : object
+            The visible obstacles (an ObstacleSet, obstacle objects or arrays).
+        """
+        ...
+
+    def follow(self, reference: Reference) -> None:
+        """Track ``reference`` from now on, on its own clock.
+
+        Parameters
+        ----------
+        reference : Reference
+            The new reference.
+        """
+        ...
+
+
+class Wrapper:
+    """A controller that passes everything to ``inner``: subclass it and override what you
+    watch or change (``step``, say), and the rest of the :class:`Controller` face stays
+    ``inner``'s.
+
+    Parameters
+    ----------
+    inner : Controller
+        The controller wrapped.
+    """
+
+    def __init__(self, inner: Controller) -> None:
+        self.inner = inner
+
+    @property
+    def kind(self) -> str:
+        """The inner controller's kind."""
+        return self.inner.kind
+
+    @property
+    def solver_name(self) -> str:
+        """The inner controller's solver."""
+        return self.inner.solver_name
+
+    @property
+    def config(self) -> MPCConfig:
+        """The inner controller's settings."""
+        return self.inner.config
+
+    @property
+    def model(self) -> Model:
+        """The inner controller's model."""
+        return self.inner.model
+
+    @property
+    def termination(self) -> str | None:
+        """The inner controller's reason to stop, or None."""
+        return self.inner.termination
+
+    @property
+    def replans(self) -> int:
+        """The inner controller's replans."""
+        return self.inner.replans
+
+    @property
+    def references(self) -> Sequence[tuple[float, Reference]]:
+        """The inner controller's references."""
+        return self.inner.references
+
+    def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, StepRecord]:
+        """The inner controller's step.
+
+        Parameters
+        ----------
+        state : array (nx,)
+            The measured state.
+        t : float
+            Time in seconds.
+        obstacles : object
+            The visible obstacles.
+        """
+        return self.inner.step(state, t, obstacles)
+
+    def follow(self, reference: Reference) -> None:
+        """Hand ``reference`` to the inner controller.
+
+        Parameters
+        ----------
+        reference : Reference
+            The new reference.
+        """
+        self.inner.follow(reference)
+
+
+class RecedingHorizon(ABC):
     """Base of the controllers: checks inputs, keeps the plan, falls back, clips the output.
 
     Parameters
@@ -110,6 +291,21 @@ class RecedingHorizon:
         self._empty = ObstacleSet()
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
+
+    kind = "receding-horizon"
+    termination: str | None = None
+    """A controller alone never ends a run (a :class:`~linmpc.navigator.Navigator` may)."""
+    replans = 0
+
+    @property
+    def solver_name(self) -> str:
+        """The solver as named in the settings."""
+        return self.config.solver
+
+    @property
+    def references(self) -> Sequence[tuple[float, Reference]]:
+        """The reference in use, from t = 0 (a Navigator lists each one it planned)."""
+        return [(0.0, self.reference)]
 
     def reached(self, state: ArrayLike, tolerance: float = defaults.GOAL_TOLERANCE) -> bool:
         """Whether the robot is within ``tolerance`` metres of the reference's last point.
@@ -229,29 +425,21 @@ class RecedingHorizon:
         )
 
     def _conclude(
-        self,
-        *,
-        start: float,
-        t: float,
-        s: Array,
-        status: str,
-        plan: tuple[Array, Array] | None,
-        ready: float,
-        solve_time_s: float,
-        iterations: int | None,
-        max_slack: float = 0.0,
-        error: str | None = None,
+        self, start: float, t: float, s: Array, attempt: Attempt
     ) -> tuple[Array, StepRecord]:
-        """Adopt ``plan`` (or fall back when it is None) and return the input and the record.
+        """Adopt the attempt's plan (or fall back when it has none) and return the input and
+        the record.
 
         A solver error is logged once per distinct message, on the ``linmpc`` logger.
         """
+        error = attempt.error
         if error is not None and error not in self._logged:
             self._logged.add(error)
             log.warning("%s: solver failed at t = %.3f s: %s", type(self).__name__, t, error)
         fallback: str | None = None
-        if plan is not None:
-            self._plan = plan
+        max_slack = attempt.max_slack
+        if attempt.plan is not None:
+            self._plan = attempt.plan
             self._failures = 0
         else:
             fallback = self._fall_back()
@@ -266,22 +454,23 @@ class RecedingHorizon:
         self._t_prev = t
         record = StepRecord(
             t=t,
-            status=status,
+            status=attempt.status,
             fallback=fallback,
             control=u.copy(),
             states=plan_s.copy(),
             inputs=plan_u.copy(),
-            fill_time_s=ready - start,
-            solve_time_s=solve_time_s,
+            fill_time_s=attempt.ready - start,
+            solve_time_s=attempt.solve_time_s,
             step_time_s=time.perf_counter() - start,
-            iterations=iterations,
+            iterations=attempt.iterations,
             max_slack=max_slack,
             error=error,
         )
         return u, record
 
+    @abstractmethod
     def _on_failure(self) -> None:
-        """Hook: drop whatever warm start a failed solve leaves unusable."""
+        """Drop whatever warm start a failed solve leaves unusable."""
 
     def _fall_back(self) -> str:
         """Serve the previous plan shifted by one step, or brake after too many failures."""
@@ -296,20 +485,42 @@ class RecedingHorizon:
         )
         return FALLBACK_SHIFTED
 
-    def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, StepRecord]:
-        """Compute the input for the measured ``state`` at time ``t``; see subclasses.
+    def step(
+        self,
+        state: ArrayLike,
+        t: float,
+        obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike = (),
+    ) -> tuple[Array, StepRecord]:
+        """Compute the input for the measured ``state`` at time ``t``.
+
+        Every controller here takes the same steps: check the inputs and window the reference
+        (:meth:`_begin`), solve (:meth:`_attempt`, each controller's own), then adopt the plan
+        or fall back, and clip the input to the limits (:meth:`_conclude`).
 
         Parameters
         ----------
         state : array (nx,)
-            The measured state of the model ((x, y, theta) in metres and radians for the
-            unicycle).
+            The measured state of the model, (x, y, theta) in m, m, rad for the unicycle.
         t : float
-            Time in seconds, on the reference's clock.
-        obstacles : iterable of Circle and Box, or ObstacleSet
-            What the robot sees now (known obstacles and surprises).
+            Time in seconds on the reference's clock.
+        obstacles : ObstacleSet, iterable of Circle/Box/Polygon, or array (n, 3)
+            What the robot sees now; discs may move.
+
+        Returns
+        -------
+        control : ndarray (nu,)
+            The input, (v, w) in m/s and rad/s for the unicycle; always finite and within the
+            limits.
+        record : StepRecord
         """
-        raise NotImplementedError
+        start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
+        return self._conclude(start, t, s, self._attempt(s, t, obs, ref_s, ref_u))
+
+    @abstractmethod
+    def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
+        """Build and solve this step's problem for the measured state ``s`` (its heading on
+        the reference's branch) at ``t``, with the obstacles ``obs`` and the reference window
+        ``ref_s`` (N + 1, nx), ``ref_u`` (N, nu); may not raise for a solver's fault."""
 
 
 def _nonempty(obstacles: object) -> bool:

@@ -1,20 +1,22 @@
-"""The result JSON of a run (see :doc:`/result-json`), and writing it atomically."""
+"""The result JSON of a run (see :doc:`/result-json`) and its summary.
+
+It reads a :class:`~linmpc.sim.SimResult` and never imports :mod:`linmpc.sim` (but for the
+type): the run calls its report, as python-control's time responses call their plots. The file
+is written by :func:`linmpc.io.write_json`."""
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
 from collections import Counter
 from importlib import metadata
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from linmpc import defaults
-from linmpc.sim import SimResult
+
+if TYPE_CHECKING:
+    from linmpc.sim import SimResult
 
 RESULT_KEYS = (
     "scenario",
@@ -280,32 +282,3 @@ def summary(res: dict[str, Any]) -> str:
         f"  status {res['status_counts']}",
     ]
     return "\n".join(lines)
-
-
-def write_json(path: str | Path, data: Any) -> None:
-    """Write ``data`` as JSON to ``path`` atomically: a temporary file, then a rename.
-
-    Parameters
-    ----------
-    path : str or Path
-        Target file; written to a temporary name beside it, then renamed.
-    data : object
-        Anything :func:`json.dumps` accepts.
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        # mkstemp makes the file private (0600); a result file gets the user's usual mode.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

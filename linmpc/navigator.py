@@ -19,9 +19,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
-from linmpc.config import NavigationSettings
-from linmpc.errors import ConfigError, PlanningError
-from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Polygon
+from linmpc.config import MPCConfig, NavigationSettings
+from linmpc.controller import Controller
+from linmpc.errors import PlanningError
+from linmpc.models import Model
+from linmpc.obstacles import Circle, Obstacle, ObstacleSet
 from linmpc.pipeline import Plan, resample
 from linmpc.pipeline import plan as make_plan
 from linmpc.reference import Reference
@@ -40,7 +42,7 @@ def _static(ob: Obstacle) -> bool:
 class Navigator:
     """Track a planned scenario, sensing within a range and replanning when blocked.
 
-    It has the controllers' step interface, so :func:`linmpc.sim.simulate` and your own loop
+    It has the controllers' step interface, so :func:`linmpc.runs.simulate` and your own loop
     drive it the same way; with ``replan = "off"`` and an infinite sensor range it passes
     everything through unchanged.
 
@@ -48,9 +50,9 @@ class Navigator:
     ----------
     plan : Plan
         The planned scenario (its map, goal and first reference).
-    controller : object
-        The tracker: anything with ``step(state, t, obstacles)`` and, to replan, ``follow``
-        (:class:`~linmpc.tracker.LTVTracker`, :class:`~linmpc.nonlinear.NMPC`).
+    controller : Controller
+        The tracker (:class:`~linmpc.tracker.LTVTracker`, :class:`~linmpc.nonlinear.NMPC`,
+        or your own: see :class:`~linmpc.controller.Controller`).
     settings : NavigationSettings, optional
         Defaults to the scenario's ``[navigation]`` table.
 
@@ -65,16 +67,11 @@ class Navigator:
     """
 
     def __init__(
-        self, plan: Plan, controller: Any, settings: NavigationSettings | None = None
+        self, plan: Plan, controller: Controller, settings: NavigationSettings | None = None
     ) -> None:
         self.plan = plan
         self.controller = controller
         self.settings = settings or plan.scenario.navigation
-        if self.settings.replan != "off" and not hasattr(controller, "follow"):
-            raise ConfigError(
-                f"replan = {self.settings.replan!r} needs a controller with follow(reference); "
-                f"{type(controller).__name__} has none"
-            )
         self._replans = 0
         self._termination: str | None = None
         self.references: list[tuple[float, Reference]] = [(0.0, plan.reference)]
@@ -91,40 +88,52 @@ class Navigator:
         self._last_replan = -math.inf
         self._stalls = 0
         self._u: Any = None
+        self._t_last = 0.0
         self._set_path(plan.path)
 
-    # The controller's face, for the simulation and the result --------------------------------
+    # The controller's face (linmpc.controller.Controller), for the simulation and the result --
     @property
     def replans(self) -> int:
         """How often it planned again (and the controller, if it replans itself)."""
-        return self._replans + int(getattr(self.controller, "replans", 0))
+        return self._replans + self.controller.replans
 
     @property
     def termination(self) -> str | None:
         """Why the run should end ("unreachable", "stalled"), or None: its own reason, else the
         controller's."""
-        return self._termination or getattr(self.controller, "termination", None)
+        return self._termination or self.controller.termination
 
     @property
-    def model(self) -> Any:
-        """The controller's robot model (or the scenario's)."""
-        return getattr(self.controller, "model", None) or self.plan.scenario.model
+    def model(self) -> Model:
+        """The controller's robot model."""
+        return self.controller.model
 
     @property
-    def config(self) -> Any:
+    def config(self) -> MPCConfig:
         """The controller's settings."""
-        return getattr(self.controller, "config", None)
+        return self.controller.config
 
     @property
     def kind(self) -> str:
         """The controller's kind ("ltv", "nmpc", ...)."""
-        return str(getattr(self.controller, "kind", None) or type(self.controller).__name__)
+        return self.controller.kind
 
     @property
     def solver_name(self) -> str:
         """The controller's solver as named."""
-        own = getattr(self.controller, "solver_name", None)
-        return str(own or getattr(self.config, "solver", ""))
+        return self.controller.solver_name
+
+    def follow(self, reference: Reference) -> None:
+        """Hand the controller ``reference`` from the time of the last step on, and watch the
+        robot's progress along it.
+
+        Parameters
+        ----------
+        reference : Reference
+            The new reference.
+        """
+        self.controller.follow(reference)
+        self._start_reference(self._t_last, reference, reference.states[:, :2])
 
     # The loop --------------------------------------------------------------------------------
     def step(self, state: ArrayLike, t: float, obstacles: Any = ()) -> tuple[Array, Any]:
@@ -140,12 +149,13 @@ class Navigator:
             Everything that could be seen now; only what is in range reaches the controller.
         """
         s = np.asarray(state, dtype=float).reshape(-1)
+        self._t_last = t
         seen = self._sense(s, t, obstacles)
         if self.settings.replan != "off" and self._termination is None and s.size >= 2:
             self._watch(s, t, seen)
         u, record = self.controller.step(state, t - self._t0, seen)
         self._u = u
-        if self._t0 and hasattr(record, "t"):
+        if self._t0:
             record = replace(record, t=t)
         return u, record
 
@@ -246,14 +256,7 @@ class Navigator:
         sc = self.plan.scenario
         marked = list(self._memory)
         started = time.perf_counter()
-        here = replace(
-            sc,
-            start=(float(s[0]), float(s[1]), float(s[2])),
-            obstacles=(*sc.obstacles, *(ob for ob in marked if isinstance(ob, Circle))),
-            rectangles=(*sc.rectangles, *(ob for ob in marked if isinstance(ob, Box))),
-            polygons=(*sc.polygons, *(ob for ob in marked if isinstance(ob, Polygon))),
-            surprises=(),
-        )
+        here = replace(sc.with_known(marked), start=(float(s[0]), float(s[1]), float(s[2])))
         speed = 0.0
         if self._u is not None:
             speed = max(0.0, float(self.model.velocities(s, np.asarray(self._u))[0]))
@@ -265,12 +268,16 @@ class Navigator:
             return
         self.replan_times_s.append(time.perf_counter() - started)
         self.controller.follow(new.reference)
-        self._t0 = t
         self._planned = set(marked)
         self._replans += 1
-        self.references.append((t, new.reference))
-        self.paths.append((t, new.path))
-        self._set_path(new.path)
+        self._start_reference(t, new.reference, new.path)
+
+    def _start_reference(self, t: float, reference: Reference, path: Array) -> None:
+        """Make ``reference`` (along ``path``) the one in use from ``t`` on."""
+        self._t0 = t
+        self.references.append((t, reference))
+        self.paths.append((t, path))
+        self._set_path(path)
 
     # The path in use -------------------------------------------------------------------------
     def _set_path(self, path: Array) -> None:

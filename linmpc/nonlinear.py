@@ -14,17 +14,16 @@ again when a kind first comes into reach); a step only passes parameters and a w
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from linmpc.config import MPCConfig
-from linmpc.controller import RecedingHorizon, StepRecord
+from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError, MissingDependency, install_line
-from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Polygon
+from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.reference import Reference
 from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
 
@@ -49,30 +48,12 @@ IPOPT_OPTIONS: dict[str, Any] = {
 }
 """Ipopt settings used unless overridden through ``solver_options``."""
 
-_FAR = 1e6  # m: where empty obstacle slots are parked
-_PARKED: dict[Any, tuple[float, ...]] = {
-    Circle: (_FAR, _FAR, 0.0),
-    Box: (_FAR, _FAR, 1.0, 1.0),
-    Polygon: (1.0, 0.0, -_FAR, _FAR, _FAR, _FAR, _FAR),  # per edge: x >= -FAR, far off
-}
-
 _STATUS = {
     "Solve_Succeeded": SOLVED,
     "Solved_To_Acceptable_Level": INACCURATE,
     "Maximum_Iterations_Exceeded": INACCURATE,
     "Infeasible_Problem_Detected": INFEASIBLE,
 }
-
-
-def _kind_params(near: ObstacleSet, kind: Any, times: Array, size: int) -> Array:
-    """The NLP parameters of every obstacle of ``kind`` in ``near``: (N, count, size) for
-    discs, which may move, and (1, count, size) for the others."""
-    if kind is Circle:
-        centres = near.centres(times)
-        radii = np.broadcast_to(near.radii[None, :, None], (*centres.shape[:2], 1))
-        return np.concatenate([centres, radii], axis=2)
-    members = near.boxes if kind is Box else near.polygons
-    return np.array([np.resize(ob.nlp_params(), size) for ob in members])[None]
 
 
 def _casadi() -> Any:
@@ -216,31 +197,9 @@ class NMPC(RecedingHorizon):
     def _on_failure(self) -> None:
         self._warm = None
 
-    def step(
-        self,
-        state: ArrayLike,
-        t: float,
-        obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike = (),
-    ) -> tuple[Array, StepRecord]:
-        """Compute the input for the measured ``state`` at time ``t``.
-
-        Parameters
-        ----------
-        state : array (nx,)
-            The measured state of the model, (x, y, theta) in m, m, rad for the unicycle.
-        t : float
-            Time in seconds on the reference's clock.
-        obstacles : ObstacleSet, iterable of Circle/Box, or array (n, 3)
-            What the robot sees now; discs may move.
-
-        Returns
-        -------
-        control : ndarray (nu,)
-            The input, (v, w) in m/s and rad/s for the unicycle; always finite and within the
-            limits.
-        record : StepRecord
-        """
-        start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
+    def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
+        """Pass this step's parameters and warm start to Ipopt (see
+        :meth:`RecedingHorizon.step`)."""
         cfg = self.config
         N, nx, nu = cfg.horizon, self.model.nx, self.model.nu
         obstacle_params = self._obstacle_params(obs, ref_s, t)
@@ -290,17 +249,7 @@ class NMPC(RecedingHorizon):
                     "lam_x": np.asarray(sol["lam_x"]).ravel(),
                     "lam_g": np.asarray(sol["lam_g"]).ravel(),
                 }
-        return self._conclude(
-            start=start,
-            t=t,
-            s=s,
-            status=status,
-            plan=plan,
-            ready=ready,
-            solve_time_s=solve_time,
-            iterations=iterations,
-            error=error,
-        )
+        return Attempt(status, plan, ready, solve_time, iterations, error=error)
 
     def _obstacle_params(self, obs: ObstacleSet, ref_s: Array, t: float) -> list[Array]:
         """Per kind of the NLP, its parameters (size, N*M) for the nearest obstacles of that
@@ -313,24 +262,21 @@ class NMPC(RecedingHorizon):
         times = np.asarray(t + cfg.step * np.arange(1, N + 1), dtype=np.float64)
         near = obs.near(nominal, times, cfg.reach)
         needed = dict(self._sizes)
-        if near.boxes:
-            needed.setdefault(Box, Box.nlp_size)
-        if near.polygons:
-            largest = max(g.nlp_size for g in near.polygons)
-            needed[Polygon] = max(needed.get(Polygon, 0), largest)
+        for group in near.groups:
+            largest = max(ob.nlp_size for ob in group.members)
+            needed[group.kind] = max(needed.get(group.kind, 0), largest)
         if needed != self._sizes:
             self._build(needed)  # a kind, or a larger polygon, in reach for the first time
         clear = near.clearance(nominal, times) if len(near) and M else None
         out = []
+        groups = {group.kind: group for group in near.groups}
         for kind, size in self._sizes.items():
-            parked = np.resize(np.array(_PARKED[kind]), size)
+            parked = np.resize(np.array(kind.parked), size)
             slots = np.broadcast_to(parked[:, None, None], (size, N, M)).copy()
-            cols = {Circle: near.circle_columns, Box: near.box_columns}.get(
-                kind, near.polygon_columns
-            )
+            cols = near.columns(kind)
             if clear is not None and cols.stop > cols.start:
                 order = np.argsort(clear[:, cols], axis=1)[:, :M]
-                params = _kind_params(near, kind, times, size)  # (N or 1, count, size)
+                params = groups[kind].nlp_params(times, size)  # (N or 1, count, size)
                 k = order.shape[1]
                 rows = np.arange(N)[:, None] if params.shape[0] > 1 else np.zeros((N, 1), int)
                 slots[:, :, :k] = params[rows, order].transpose(2, 0, 1)

@@ -1,23 +1,22 @@
-"""Where the planner meets the tracker: plan a scenario and build its reference and controller."""
+"""Where the planner meets the tracker: plan a scenario and build its reference (the controllers
+are built from a plan by :mod:`linmpc.factory`)."""
 
 from __future__ import annotations
 
 import math
 import time
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 import planners
 from linmpc import defaults
-from linmpc.config import MPCConfig, split_mpc_table
-from linmpc.errors import PlanningError, ScenarioError
+from linmpc.errors import PlanningError
 from linmpc.obstacles import Circle, Obstacle
+from linmpc.obstacles.raster import rasterise
 from linmpc.reference import Reference
 from linmpc.scenario import Scenario, blocked_point
-from linmpc.tracker import LTVTracker
 
 Array = NDArray[np.float64]
 
@@ -118,9 +117,7 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     occupied = np.zeros(empty.shape, dtype=bool)
     if scenario.map_grid is not None:
         occupied |= scenario.map_grid.occupied
-    shapes: tuple[Obstacle, ...] = (*scenario.obstacles, *scenario.rectangles, *scenario.polygons)
-    for ob in shapes:
-        occupied |= ob.cells(empty)
+    occupied |= rasterise((*scenario.obstacles, *scenario.rectangles, *scenario.polygons), empty)
     unknown = None if scenario.map_grid is None else scenario.map_grid.unknown
     grid = planners.OccupancyGrid(occupied, empty.resolution, empty.origin, unknown)
     inflated = grid.inflate(inflation_radius(scenario), border=True)
@@ -207,10 +204,10 @@ def reference_for(
     start_speed : float
         Speed at the start, m/s.
     """
-    settings = split_mpc_table(scenario.mpc)[1]
+    settings = scenario.mpc.reference
     return Reference.from_path(
         path,
-        float(scenario.mpc.get("dt", defaults.DT)),
+        scenario.mpc.dt,
         speed=min(settings.speed, 0.9 * scenario.v_max),
         turn_rate=min(settings.turn_rate, 0.8 * scenario.w_max),
         accel=settings.accel,
@@ -237,7 +234,7 @@ def _lead_in(
         return path, reference_for(scenario, path, start_heading=None, start_speed=speed)
     if turn > _LEAD_IN_SHARPEST:
         return path, None
-    settings = split_mpc_table(scenario.mpc)[1]
+    settings = scenario.mpc.reference
     radius = min(settings.speed, 0.9 * scenario.v_max) / min(
         settings.turn_rate, 0.8 * scenario.w_max
     )
@@ -338,41 +335,3 @@ def point_along(path: Array, fraction: float) -> tuple[float, float]:
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     target = fraction * cum[-1]
     return float(np.interp(target, cum, path[:, 0])), float(np.interp(target, cum, path[:, 1]))
-
-
-def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
-    """The tracker settings a scenario gives: its robot, arena and [mpc] table, then overrides.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        Its robot limits, arena and ``[mpc]`` table are the defaults.
-    **overrides
-        MPCConfig fields that replace them (None values are ignored).
-    """
-    options = split_mpc_table(scenario.mpc)[0]
-    options.update({k: v for k, v in overrides.items() if v is not None})
-    try:
-        return MPCConfig(
-            v_max=scenario.v_max,
-            w_max=scenario.w_max,
-            robot_radius=scenario.radius,
-            arena=scenario.bounds,
-            model=scenario.model,
-            **options,
-        )
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"{scenario.source}: [mpc] {exc}") from None
-
-
-def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
-    """The LTV tracker for a planned scenario; ``overrides`` are MPCConfig fields.
-
-    Parameters
-    ----------
-    p : Plan
-        The planned scenario.
-    **overrides
-        MPCConfig fields that replace the scenario's (None values are ignored).
-    """
-    return LTVTracker(p.reference, mpc_config(p.scenario, **overrides))

@@ -11,11 +11,29 @@ import numpy as np
 from numpy.typing import NDArray
 
 from linmpc.errors import MissingDependency, install_line
+from linmpc.io import atomic_write
 from linmpc.metrics import kinetic_energy, reference_positions, tracking_errors
 from linmpc.pipeline import Plan
 from linmpc.sim import SimResult
 
 Array = NDArray[np.float64]
+
+
+def save_figure(fig: Any, path: Path, dpi: int = 110) -> None:
+    """Save ``fig`` to ``path`` atomically (:func:`linmpc.io.atomic_write`), its format from the
+    name.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : Path
+        The file.
+    dpi : int
+        Dots per inch.
+    """
+    with atomic_write(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or None)
 
 
 def _pyplot() -> Any:
@@ -198,7 +216,7 @@ def save_plan(plan: Plan, out_dir: str | Path) -> Path:
     legend_outside(ax)
     fig.tight_layout()
     path = out / "fig2_path.png"
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -227,7 +245,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     def save(fig: Any, name: str) -> None:
         path = out / name
         fig.tight_layout()
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path)
         plt.close(fig)
         written.append(path)
 
@@ -312,7 +330,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     legend_outside(ax)
     fig.tight_layout()
     written.append(out / f"{name}_trajectories.png")
-    fig.savefig(written[-1], dpi=110)
+    save_figure(fig, written[-1])
     plt.close(fig)
 
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
@@ -329,7 +347,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     axes[0].set_title(f"{name}: speeds and kinetic energy")
     fig.tight_layout()
     written.append(out / f"{name}_inputs.png")
-    fig.savefig(written[-1], dpi=110)
+    save_figure(fig, written[-1])
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -348,7 +366,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     ax.legend(fontsize=8)
     fig.tight_layout()
     written.append(out / f"{name}_step_times.png")
-    fig.savefig(written[-1], dpi=110)
+    save_figure(fig, written[-1])
     plt.close(fig)
     return written
 
@@ -372,8 +390,8 @@ def cut_segments(sim: SimResult, k: int, length: float = 3.0) -> Array:
     ndarray (n, 2, 2)
         Each segment's two ends, metres.
     """
+    from linmpc.factory import mpc_config
     from linmpc.obstacles import ObstacleSet
-    from linmpc.pipeline import mpc_config
     from linmpc.sim import visible_obstacles
 
     rec = sim.records[k]
@@ -573,7 +591,8 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
         if suffix == ".gif"
         else mpl_animation.FFMpegWriter(fps=fps)
     )
-    anim.save(target, writer=writer, dpi=dpi)
+    with atomic_write(target) as tmp:
+        anim.save(tmp, writer=writer, dpi=dpi)
     plt.close(fig)
     return target
 
@@ -681,7 +700,7 @@ def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]
     Parameters
     ----------
     rows : list of dict
-        The rows of a results table (:func:`linmpc.sweep.read_table`).
+        The rows of a results table (:func:`linmpc.io.read_table`).
     out_dir : str or Path
         Directory for the PNG files (created if needed).
     """
@@ -714,7 +733,7 @@ def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]
     axes[1].set_title("Energy against time to goal (runs that reached)")
     fig.tight_layout()
     written.append(out / "sweep_pareto.png")
-    fig.savefig(written[-1], dpi=110)
+    save_figure(fig, written[-1])
     plt.close(fig)
     settings = sorted({k for r in rows for k in r if k.split(".")[0] in ("mpc", "navigation")})
     if len(settings) >= 2:
@@ -737,6 +756,6 @@ def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]
         fig.colorbar(image, ax=ax, label="median tracking RMSE [m]")
         fig.tight_layout()
         written.append(out / "sweep_heatmap.png")
-        fig.savefig(written[-1], dpi=110)
+        save_figure(fig, written[-1])
         plt.close(fig)
     return written

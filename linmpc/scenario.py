@@ -11,8 +11,8 @@ import math
 import sys
 import time
 import warnings
-from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -20,10 +20,10 @@ from typing import Any
 from linmpc import defaults
 from linmpc.config import (
     REFERENCE_PREFIX,
-    MPCConfig,
+    MPCSettings,
     NavigationSettings,
+    PlannerSettings,
     mpc_table_kinds,
-    split_mpc_table,
 )
 from linmpc.errors import LinmpcError, ScenarioError, ScenarioWarning, install_line
 from linmpc.models import MODELS, Model, Unicycle, make_model
@@ -60,9 +60,9 @@ KEYS: dict[str, frozenset[str]] = {
     "polygons": frozenset({"points"}),
     "surprises": frozenset({"on_path", "x", "y", "radius", "appear_at", "velocity"}),
     "mpc": frozenset(MPC_KEYS),
-    "planner": frozenset({"path", "costmap_weight", "costmap_decay"}),
+    "planner": frozenset(f.name for f in fields(PlannerSettings)),
     "sim": frozenset({"max_time", "seed"}),
-    "navigation": frozenset({"replan", "sensor_range", "stall_time", "replan_interval"}),
+    "navigation": frozenset(f.name for f in fields(NavigationSettings)),
 }
 """The keys each table may hold ("" is the top level); any other key is an error."""
 
@@ -91,31 +91,6 @@ class Surprise:
     on_path: float | None = None
     x: float | None = None
     y: float | None = None
-
-
-PATH_METHODS = ("shortcut", "theta", "grid")
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """The ``[planner]`` table: how the reference path is made.
-
-    Attributes
-    ----------
-    path : {"shortcut", "theta", "grid"}
-        "shortcut" (default): 8-connected A* then line-of-sight string pulling, staircases
-        straightened (:func:`planners.straighten_stairs`); "theta": Lazy Theta*, any-angle;
-        "grid": the raw 8-connected A* path.
-    costmap_weight : float
-        Extra A* cost factor next to obstacles (0 = none); see :func:`planners.inflation_costs`.
-        Ignored by "theta".
-    costmap_decay : float
-        Its decay rate with distance, 1/m.
-    """
-
-    path: str = "shortcut"
-    costmap_weight: float = 0.0
-    costmap_decay: float = defaults.COSTMAP_DECAY
 
 
 @dataclass(frozen=True)
@@ -150,8 +125,8 @@ class Scenario:
         Known boxes.
     surprises : tuple of Surprise
         Obstacles unknown to the planner.
-    mpc : mapping
-        The ``[mpc]`` table, validated.
+    mpc : MPCSettings
+        The ``[mpc]`` table: the tracker's settings and the reference's.
     max_time : float
         Simulation limit in seconds.
     seed : int
@@ -191,7 +166,7 @@ class Scenario:
     obstacles: tuple[Circle, ...]
     rectangles: tuple[Box, ...]
     surprises: tuple[Surprise, ...]
-    mpc: Mapping[str, Any] = field(default_factory=dict)
+    mpc: MPCSettings = field(default_factory=MPCSettings)
     max_time: float = defaults.MAX_TIME
     seed: int = 0
     source: str = "<scenario>"
@@ -208,6 +183,24 @@ class Scenario:
     def known_obstacles(self) -> tuple[Obstacle, ...]:
         """Every obstacle the planner knows: discs, boxes, polygons, then the map's boxes."""
         return (*self.obstacles, *self.rectangles, *self.polygons, *self.map_boxes)
+
+    def with_known(self, extra: Iterable[Obstacle]) -> Scenario:
+        """This scenario with ``extra`` obstacles known to the planner too, each in the table of
+        its kind (a Navigator replanning round what it has seen), and no surprises.
+
+        Parameters
+        ----------
+        extra : iterable of Obstacle
+            Circles, boxes and polygons.
+        """
+        extra = tuple(extra)
+        return replace(
+            self,
+            obstacles=(*self.obstacles, *(ob for ob in extra if isinstance(ob, Circle))),
+            rectangles=(*self.rectangles, *(ob for ob in extra if isinstance(ob, Box))),
+            polygons=(*self.polygons, *(ob for ob in extra if isinstance(ob, Polygon))),
+            surprises=(),
+        )
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -469,30 +462,57 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     return replace(scenario, load_time_s=time.perf_counter() - started)
 
 
+SECTIONS = ("mpc", "navigation")
+"""The scenario tables that :func:`override` may change."""
+
+
+def override(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """``scenario`` with ``section.key`` values changed, each checked as the file's would be.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    overrides : mapping
+        ``"mpc.KEY"`` or ``"navigation.KEY"`` -> value.
+
+    Raises
+    ------
+    ScenarioError
+        A key of no such table or field, or a value it refuses; the message names both.
+    """
+    tables: dict[str, dict[str, Any]] = {name: {} for name in SECTIONS}
+    for key, value in overrides.items():
+        section, dot, name = key.partition(".")
+        if not dot or section not in tables or not name:
+            raise ScenarioError(
+                f"{scenario.source}: override {key!r} must be mpc.KEY or navigation.KEY"
+            )
+        tables[section][name] = value
+    mpc, nav = scenario.mpc, scenario.navigation
+    if tables["mpc"]:
+        mpc = _mpc(_Reader(scenario.source, tables["mpc"], "mpc", KEYS["mpc"]), scenario.mpc)
+    if tables["navigation"]:
+        reader = _Reader(scenario.source, tables["navigation"], "navigation", KEYS["navigation"])
+        try:
+            nav = replace(nav, **reader.table)
+        except LinmpcError as exc:
+            raise reader.error(f"navigation.{exc}") from None
+    return replace(scenario, mpc=mpc, navigation=nav)
+
+
 def _navigation(r: _Reader) -> NavigationSettings:
-    replan = r.string("replan", defaults.REPLAN)
     try:
-        return NavigationSettings(
-            replan=str(replan),
-            sensor_range=r.number("sensor_range", math.inf, low=0, strict=True, infinite=True),
-            stall_time=r.number("stall_time", defaults.STALL_TIME, low=0, strict=True),
-            replan_interval=r.number(
-                "replan_interval", defaults.REPLAN_INTERVAL, low=0, strict=True
-            ),
-        )
+        return NavigationSettings(**r.table)
     except LinmpcError as exc:
         raise r.error(f"navigation.{exc}") from None
 
 
 def _planner(r: _Reader) -> PlannerSettings:
-    path = r.string("path", "shortcut")
-    if path not in PATH_METHODS:
-        raise r.error(f"planner.path must be one of {', '.join(PATH_METHODS)}, got {path!r}")
-    return PlannerSettings(
-        path=str(path),
-        costmap_weight=r.number("costmap_weight", 0.0, low=0),
-        costmap_decay=r.number("costmap_decay", defaults.COSTMAP_DECAY, low=0, strict=True),
-    )
+    try:
+        return PlannerSettings(**r.table)
+    except LinmpcError as exc:
+        raise r.error(f"planner.{exc}") from None
 
 
 def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
@@ -593,7 +613,8 @@ def _model(robot: _Reader) -> Model:
         raise robot.error(str(exc)) from None
 
 
-def _mpc(r: _Reader) -> dict[str, Any]:
+def _mpc(r: _Reader, base: MPCSettings | None = None) -> MPCSettings:
+    """The ``[mpc]`` table's values typed, on top of ``base`` (the defaults without it)."""
     out: dict[str, Any] = {}
     for key, kind in MPC_KEYS.items():
         if key not in r.table:
@@ -620,8 +641,7 @@ def _mpc(r: _Reader) -> dict[str, Any]:
     # The tracker's own checks, in one place: a value MPCConfig refuses is refused here, naming
     # the file. (Solver settings are checked by the solver itself, when the tracker is built.)
     try:
-        options, _ = split_mpc_table(out)
-        MPCConfig(**options)
+        settings = (base or MPCSettings()).merged(out)
     except LinmpcError as exc:
         raise r.error(f"mpc.{exc}") from None  # its messages start with the field's name
     if "solver" in out:
@@ -631,7 +651,7 @@ def _mpc(r: _Reader) -> dict[str, Any]:
             resolve(out["solver"])
         except LinmpcError as exc:
             raise r.error(f"mpc.solver: {exc}") from None
-    return out
+    return settings
 
 
 def _check_placement(sc: Scenario) -> None:

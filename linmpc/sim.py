@@ -1,47 +1,30 @@
 """Closed-loop simulation on the robot model's plant (the exact unicycle by default), with
-surprises and sub-sampled collision checks."""
+surprises and sub-sampled collision checks.
+
+:func:`closed_loop` drives the controller it is handed; the front door
+:func:`linmpc.simulate` builds the scenario's tracker and its Navigator first. A run's result
+JSON and summary come from :mod:`linmpc.metrics`, which never imports this module back.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from linmpc import defaults
+from linmpc.controller import Controller
 from linmpc.models import Model
-from linmpc.navigator import Navigator
 from linmpc.obstacles import Obstacle, ObstacleSet
-from linmpc.pipeline import Plan
-from linmpc.reference import Reference
+
+if TYPE_CHECKING:
+    from linmpc.pipeline import Plan
+    from linmpc.reference import Reference
 
 Array = NDArray[np.float64]
-
-
-class Controller(Protocol):
-    """Anything with the tracker's step interface (the LTV tracker, the NMPC, your own)."""
-
-    def step(self, state: ArrayLike, t: float, obstacles: Any = ...) -> tuple[Array, Any]:
-        """The input for ``state`` at time ``t``, and a record with ``status``, ``fallback``,
-        ``step_time_s`` and ``solve_time_s``.
-
-        A controller may also have ``termination`` (None while it goes on; a reason such as
-        "unreachable" or "stalled" ends the run) and ``replans`` (how often it planned again);
-        the simulation reports both.
-
-        Parameters
-        ----------
-        state : array (nx,)
-            The measured state of the robot model ((x, y, theta) in metres and radians for
-            the unicycle).
-        t : float
-            Time in seconds.
-        obstacles : object
-            The visible obstacles.
-        """
-        ...
 
 
 @dataclass
@@ -81,7 +64,7 @@ class SimResult:
         The controller's N (0 when it does not say).
     termination : str
         "reached", "timeout", or the reason the controller gave to stop (see
-        :class:`Controller`).
+        :class:`~linmpc.controller.Controller`).
     replans : int
         How often the controller planned again (its ``replans``; 0 when it has none).
     references : list of (float, Reference)
@@ -130,7 +113,7 @@ class SimResult:
         """
         res = self.result()
         if path is not None:
-            from linmpc.metrics import write_json
+            from linmpc.io import write_json
 
             write_json(path, res)
         return res
@@ -149,42 +132,33 @@ def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
     return [*plan.known, *(s for s in plan.surprises if s.t0 <= t + 1e-9)]
 
 
-def simulate(
+def closed_loop(
     plan: Plan,
-    controller: Controller | None = None,
+    controller: Controller,
     *,
     substeps: int = defaults.COLLISION_SUBSTEPS,
     max_time: float | None = None,
     model: Model | None = None,
 ) -> SimResult:
     """Run ``controller`` in closed loop on the model's plant until the goal, ``max_time``, or
-    the controller's own stop (see :class:`Controller`).
+    the controller's own stop (its ``termination``).
 
     Parameters
     ----------
     plan : Plan
         The planned scenario.
-    controller : Controller, optional
-        Called once per control step with the measured state and the visible obstacles; by
-        default the scenario's LTV tracker (:func:`linmpc.pipeline.make_tracker`).
+    controller : Controller
+        Called once per control step with the measured state and the visible obstacles (the
+        known ones and the surprises that have appeared). Wrap it in a
+        :class:`~linmpc.navigator.Navigator` for the scenario's sensing and replanning, as
+        :func:`linmpc.simulate` does.
     substeps : int
         Plant samples per control step used for collision and clearance checks.
     max_time : float, optional
         Seconds; defaults to the scenario's ``sim.max_time``.
     model : Model, optional
-        The plant; by default the controller's ``model`` (the scenario's if it has none).
-
-    Notes
-    -----
-    The controller runs inside a :class:`~linmpc.navigator.Navigator` (unless it is one), which
-    applies the scenario's ``[navigation]`` settings: sensing range and replanning.
+        The plant; by default the controller's ``model``.
     """
-    if controller is None:
-        from linmpc.pipeline import make_tracker
-
-        controller = make_tracker(plan)
-    if not isinstance(controller, Navigator):
-        controller = Navigator(plan, controller)
     if model is None:
         model = controller.model
     sc = plan.scenario
@@ -221,7 +195,7 @@ def simulate(
         if np.hypot(*(state[:2] - goal)) <= sc.goal_tolerance and abs(speed) <= defaults.REST_SPEED:
             reached, t_goal, termination = True, t + dt, "reached"
             break
-        stop = getattr(controller, "termination", None)
+        stop = controller.termination
         if stop:
             termination = str(stop)
             break
@@ -256,7 +230,7 @@ def simulate(
         np.asarray(model.velocities(state_arr[1:], control_arr), dtype=float).reshape(-1, 2),
         controller.kind,
         controller.solver_name,
-        int(getattr(controller.config, "horizon", 0)),
+        int(controller.config.horizon),
         termination,
         int(controller.replans),
         list(controller.references),

@@ -20,173 +20,26 @@ empty unless the run raised or ran out of time.
 
 from __future__ import annotations
 
-import csv
 import glob
-import importlib
-import io
 import itertools
 import json
-import logging
 import math
-import os
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from linmpc.engine import engine, progress_bar
 from linmpc.errors import LinmpcError, ScenarioError
+from linmpc.factory import parse_controllers
+from linmpc.generate import random_scenario
+from linmpc.io import read_table, write_table
+from linmpc.runs import Task, run_row
+from linmpc.scenario import KEYS, SECTIONS, read_toml, shipped_scenarios
 
-log = logging.getLogger("linmpc")
 RESULT_FLUSH_S = 2.0  # seconds between rewrites of the results table
-SECTIONS = ("mpc", "navigation")  # the scenario tables an override may set
-
-
-@dataclass(frozen=True)
-class Task:
-    """One run of a sweep.
-
-    Attributes
-    ----------
-    key : str
-        A stable id (scenario, controller, horizon, overrides), for ``--resume``.
-    scenario : str or dict
-        A scenario file, a shipped scenario's name, or a generated scenario mapping.
-    controller : str
-        ``KIND:SOLVER``.
-    horizon : int or None
-        N, or None for the scenario's.
-    overrides : dict
-        ``section.key`` -> value, for the ``[mpc]`` and ``[navigation]`` tables.
-    time_limit : float
-        Wall-clock seconds the run may take.
-    """
-
-    key: str
-    scenario: str | dict[str, Any]
-    controller: str
-    horizon: int | None
-    overrides: dict[str, Any] = field(default_factory=dict)
-    time_limit: float = math.inf
-
-
-class _OutOfTime(Exception):
-    pass
-
-
-class _Deadline:
-    """The controller, stopped between two steps once the run's wall-clock budget is spent."""
-
-    def __init__(self, inner: Any, seconds: float) -> None:
-        self.inner, self.deadline = inner, time.perf_counter() + seconds
-        self.config, self.model = inner.config, inner.model
-        self.kind = getattr(inner, "kind", None)
-        self.solver_name = getattr(inner, "solver_name", None)
-
-    def step(self, state: Any, t: float, obstacles: Any = ()) -> Any:
-        if time.perf_counter() > self.deadline:
-            raise _OutOfTime
-        return self.inner.step(state, t, obstacles)
-
-    def follow(self, reference: Any) -> None:
-        self.inner.follow(reference)
-
-
-def run_result(task: Task) -> dict[str, Any]:
-    """Run one task and return its result JSON (see :doc:`/result-json`); errors raise.
-
-    Parameters
-    ----------
-    task : Task
-        What to run.
-    """
-    from linmpc.bench import make_controller, parse_controllers
-    from linmpc.metrics import result
-    from linmpc.pipeline import plan
-    from linmpc.sim import simulate
-
-    scenario = _apply(_load(task.scenario), task.overrides)
-    spec = parse_controllers(task.controller)[0]
-    p = plan(scenario)
-    controller = make_controller(p, spec, task.horizon)
-    if math.isfinite(task.time_limit):
-        controller = _Deadline(controller, task.time_limit)
-    return result(simulate(p, controller))
-
-
-def run_task(task: Task) -> dict[str, Any]:
-    """Run one task and return its row; it never raises (an error becomes the row's ``error``).
-
-    Parameters
-    ----------
-    task : Task
-        What to run.
-    """
-    row: dict[str, Any] = {"task": task.key, **task.overrides}
-    started = time.perf_counter()
-    try:
-        row.update(flatten(run_result(task)))
-        row["error"] = ""
-    except _OutOfTime:
-        row.update(_failed(task, f"run time limit of {task.time_limit:g} s exceeded"))
-    except Exception as exc:  # a task's failure is its row, never the sweep's
-        row.update(_failed(task, f"{type(exc).__name__}: {exc}"))
-    row["task_time_s"] = time.perf_counter() - started
-    return row
-
-
-def _failed(task: Task, error: str) -> dict[str, Any]:
-    name = task.scenario if isinstance(task.scenario, str) else task.scenario.get("name", "")
-    return {"scenario": Path(str(name)).stem, "controller": task.controller, "error": error}
-
-
-def _load(source: str | dict[str, Any]) -> Any:
-    from linmpc.scenario import load_scenario, parse_scenario
-
-    if isinstance(source, dict):
-        return parse_scenario(source, source=str(source.get("name", "<generated>")))
-    return load_scenario(source)
-
-
-def _apply(scenario: Any, overrides: Mapping[str, Any]) -> Any:
-    """The scenario with ``section.key`` overrides, validated as a file's tables would be."""
-    if not overrides:
-        return scenario
-    from linmpc.config import MPCConfig, split_mpc_table
-
-    mpc = dict(scenario.mpc)
-    nav: dict[str, Any] = {}
-    for key, value in overrides.items():
-        section, _, name = key.partition(".")
-        (mpc if section == "mpc" else nav)[name] = value
-    MPCConfig(**split_mpc_table(mpc)[0])
-    navigation = replace(scenario.navigation, **nav) if nav else scenario.navigation
-    return replace(scenario, mpc=mpc, navigation=navigation)
-
-
-def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A nested mapping as one level: ``{"a": {"b": 1}}`` -> ``{"a.b": 1}``; other values, lists
-    included, as JSON text when they are not scalars.
-
-    Parameters
-    ----------
-    data : mapping
-        A result JSON object.
-    prefix : str
-        Prepended to every key.
-    """
-    out: dict[str, Any] = {}
-    for k, v in data.items():
-        name = f"{prefix}{k}"
-        if isinstance(v, Mapping) and k not in ("status_counts", "errors", "versions"):
-            out.update(flatten(v, name + "."))
-        elif isinstance(v, Mapping | list | tuple):
-            out[name] = json.dumps(v, sort_keys=True)
-        else:
-            out[name] = v
-    return out
 
 
 # The sweep file -------------------------------------------------------------------------------
@@ -203,8 +56,6 @@ def load_sweep(path: str | Path) -> list[Task]:
     ScenarioError
         A missing or malformed key, naming the file and the field.
     """
-    from linmpc.scenario import read_toml
-
     p = Path(path)
     return tasks_from(read_toml(p, "sweep"), source=str(p), base=p.parent)
 
@@ -223,8 +74,6 @@ def tasks_from(
     base : Path, optional
         Folder that relative scenario paths start from.
     """
-    from linmpc.bench import parse_controllers
-    from linmpc.generate import random_scenario
 
     def error(msg: str) -> ScenarioError:
         return ScenarioError(f"{source}: {msg}")
@@ -251,8 +100,6 @@ def tasks_from(
             isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in (count, seed)
         ):
             raise error(f"sweep.generated count and seed must be integers >= 0, got {gen!r}")
-        import numpy as np
-
         rng = np.random.default_rng(seed)
         for i in range(count):
             scenario = random_scenario(rng)
@@ -293,8 +140,6 @@ def _strings(value: Any, field: str, error: Callable[[str], ScenarioError]) -> l
 
 def _expand(item: str, base: Path | None, error: Callable[[str], ScenarioError]) -> list[str]:
     """A file, a glob (sorted) or a shipped scenario's name."""
-    from linmpc.scenario import shipped_scenarios
-
     if item in shipped_scenarios():
         return [item]
     pattern = item if base is None or Path(item).is_absolute() else str(base / item)
@@ -331,15 +176,10 @@ def _settings(
 
 
 def _check_key(key: str, error: Callable[[str], ScenarioError]) -> None:
-    from dataclasses import fields
-
-    from linmpc.config import NavigationSettings
-    from linmpc.scenario import MPC_KEYS
-
     section, dot, name = key.partition(".")
     if not dot or section not in SECTIONS or not name:
         raise error(f"override {key!r} must be mpc.KEY or navigation.KEY")
-    known = MPC_KEYS if section == "mpc" else {f.name for f in fields(NavigationSettings)}
+    known = KEYS[section]
     if name not in known:
         raise error(f"override {key!r}: no such key; allowed: {', '.join(sorted(known))}")
 
@@ -391,7 +231,7 @@ def run_sweep(
     last = time.perf_counter()
     bar = progress_bar(len(todo), progress, "sweep")
     failures = 0
-    for row in engine(todo, workers, scheduler):
+    for row in engine(todo, workers, scheduler, fn=run_row):
         done[row["task"]] = row
         failures += bool(row.get("error"))
         if bar is not None:
@@ -413,220 +253,3 @@ def run_sweep(
 
 def _ordered(done: Mapping[str, dict[str, Any]], order: Mapping[str, int]) -> list[dict[str, Any]]:
     return sorted(done.values(), key=lambda r: order.get(r["task"], len(order)))
-
-
-def progress_bar(total: int, enabled: bool, name: str) -> Any:
-    """A tqdm bar of ``total`` runs named ``name``, or None (disabled, or tqdm not installed).
-
-    Parameters
-    ----------
-    total : int
-        Runs to come.
-    enabled : bool
-        Whether to show one.
-    name : str
-        The bar's label.
-    """
-    if not enabled:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, desc=name, unit="run")  # left on screen: the summary line
-
-
-def engine(
-    tasks: Sequence[Task],
-    workers: int | None,
-    scheduler: str | None,
-    fn: Callable[[Task], dict[str, Any]] = run_task,
-) -> Iterator[dict[str, Any]]:
-    """``fn`` of each task as it finishes: in-process, or through Dask (see :func:`run_sweep`).
-
-    Parameters
-    ----------
-    tasks : sequence of Task
-        What to run.
-    workers : int, optional
-        A LocalCluster of this many workers.
-    scheduler : str, optional
-        An existing scheduler's address.
-    fn : callable
-        :func:`run_task` (rows) or :func:`run_result` (result JSON).
-    """
-    if workers is None and scheduler is None:
-        for task in tasks:
-            yield fn(task)
-        return
-    client, cluster = _client(workers, scheduler)
-    try:
-        as_completed = importlib.import_module("distributed").as_completed
-        log.info("dask dashboard: %s", client.dashboard_link)
-        futures = client.map(fn, list(tasks), pure=False)
-        for future in as_completed(futures):
-            yield future.result()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
-def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
-    try:
-        dask: Any = importlib.import_module("dask")
-        distributed: Any = importlib.import_module("distributed")
-    except ImportError as exc:
-        from linmpc.errors import MissingDependency, install_line
-
-        raise MissingDependency(
-            f"--workers and --scheduler need Dask ({exc}): "
-            + install_line("'dask[distributed]'", "dask")
-        ) from None
-    # One BLAS thread per task: set in the workers' environment before numpy loads there.
-    one = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    dask.config.set({"distributed.nanny.pre-spawn-environ": one})
-    if scheduler is not None:
-        return distributed.Client(scheduler), None
-    cluster = distributed.LocalCluster(
-        n_workers=int(workers or 1),
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-    )
-    return distributed.Client(cluster), cluster
-
-
-# The table ------------------------------------------------------------------------------------
-def write_table(path: str | Path, rows: Sequence[Mapping[str, Any]]) -> None:
-    """Write ``rows`` atomically: Parquet (pandas and pyarrow) for a ``.parquet`` name, else CSV.
-
-    Parameters
-    ----------
-    path : str or Path
-        The table.
-    rows : sequence of mapping
-        One row per run; the columns are the union of their keys.
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    columns = _columns(rows)
-    tmp = target.with_name(f".{target.name}.tmp")
-    if target.suffix == ".parquet":
-        pd: Any = importlib.import_module("pandas")
-        pd.DataFrame(list(rows), columns=columns).to_parquet(tmp, index=False)
-    else:
-        buf = io.StringIO()
-        writer = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: _cell(row.get(k)) for k in columns})
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
-            fh.write(buf.getvalue())
-            fh.flush()
-            os.fsync(fh.fileno())
-    os.replace(tmp, target)
-
-
-def _columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
-    seen: dict[str, None] = {}
-    for row in rows:
-        for k in row:
-            seen.setdefault(k, None)
-    return list(seen)
-
-
-def _cell(v: Any) -> Any:
-    return "" if v is None else v
-
-
-def read_table(path: str | Path) -> list[dict[str, Any]]:
-    """Rows of a results table written by :func:`write_table`, as plain Python values (numbers
-    and booleans parsed back; an empty cell is None), whichever the format.
-
-    Parameters
-    ----------
-    path : str or Path
-        A ``.csv`` or ``.parquet`` table.
-    """
-    p = Path(path)
-    if p.suffix == ".parquet":
-        pd: Any = importlib.import_module("pandas")
-        records = pd.read_parquet(p).to_dict(orient="records")
-        return [{k: _plain(v) for k, v in r.items()} for r in records]
-    with open(p, encoding="utf-8", newline="") as fh:
-        return [{k: _parse(v) for k, v in row.items()} for row in csv.DictReader(fh)]
-
-
-def _plain(value: Any) -> Any:
-    """A Parquet cell as the CSV reading gives it: numpy scalars as Python ones, "" as None."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    return None if value == "" else value
-
-
-def _parse(text: str) -> Any:
-    if text == "":
-        return None
-    if text in ("True", "False"):
-        return text == "True"
-    try:
-        return int(text)
-    except ValueError:
-        pass
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
-# The report -----------------------------------------------------------------------------------
-def report(rows: Sequence[Mapping[str, Any]]) -> str:
-    """A markdown summary per controller and setting: runs, reached, failed, collisions, median
-    RMSE and energy, and the median and 95th percentile of the runs' median step times.
-
-    Parameters
-    ----------
-    rows : sequence of mapping
-        A sweep's rows (:func:`read_table`).
-    """
-    import numpy as np
-
-    from linmpc.bench import markdown_table
-
-    groups: dict[tuple[str, ...], list[Mapping[str, Any]]] = {}
-    setting_cols = sorted(
-        {k for r in rows for k in r if k.split(".")[0] in SECTIONS and k != "task"}
-    )
-    for r in rows:
-        label = f"{r.get('controller', '')}:{r.get('solver', '')}".rstrip(":")
-        key = (label, str(r.get("horizon", "")), *(str(r.get(c, "")) for c in setting_cols))
-        groups.setdefault(key, []).append(r)
-    table = []
-    for key, members in groups.items():
-        ok = [m for m in members if not m.get("error")]
-
-        def med(col: str, pick: Sequence[Mapping[str, Any]] = ok) -> str:
-            vals = [float(m[col]) for m in pick if m.get(col) not in (None, "")]
-            return f"{np.median(vals):.3f}" if vals else "-"
-
-        steps = [
-            float(m["step_time_ms.median"]) for m in ok if m.get("step_time_ms.median") is not None
-        ]
-        table.append(
-            [
-                *key,
-                str(len(members)),
-                str(sum(bool(m.get("reached_goal")) for m in ok)),
-                str(len(members) - len(ok)),
-                str(sum(int(m.get("collisions") or 0) for m in ok)),
-                med("tracking_rmse_m"),
-                med("energy"),
-                f"{np.median(steps):.3f}" if steps else "-",
-                f"{np.percentile(steps, 95):.3f}" if steps else "-",
-            ]
-        )
-    header = ["controller", "horizon", *setting_cols, "runs", "reached", "failed", "collisions"]
-    header += ["RMSE m (median)", "energy (median)", "step ms (median)", "step ms (p95)"]
-    return markdown_table(header, table)

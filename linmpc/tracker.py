@@ -9,24 +9,23 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 from scipy import sparse
 
 from linmpc import kernels
 from linmpc.config import MPCConfig
-from linmpc.controller import RecedingHorizon, StepRecord
+from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
-from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.obstacles import ObstacleSet
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import SparseLayout, stage_scale
 from linmpc.reference import Reference
 from linmpc.solvers import make_backend
-from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, QPResult
+from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, Problem, QPResult
 
 Array = NDArray[np.float64]
 
@@ -136,6 +135,7 @@ class LTVTracker(RecedingHorizon):
         self._q_dev = np.empty(lay.n)
         self._l_dev = np.empty(lay.m)
         self._u_dev = np.empty(lay.m)
+        self._problem = Problem(self._q_dev, self._a_data, self._l_dev, self._u_dev)
         self._times = cfg.step * np.arange(1, N + 1)
         lim = np.tile(model.input_bounds(cfg.v_max, cfg.w_max), N)
         self._l[lay.r_ubox], self._u[lay.r_ubox] = -lim, lim
@@ -194,31 +194,8 @@ class LTVTracker(RecedingHorizon):
         self._y = None
 
     # ------------------------------------------------------------------------------------------
-    def step(
-        self,
-        state: ArrayLike,
-        t: float,
-        obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike = (),
-    ) -> tuple[Array, StepRecord]:
-        """Compute the input for the measured ``state`` at time ``t``.
-
-        Parameters
-        ----------
-        state : array (nx,)
-            The measured state of the model, (x, y, theta) in m, m, rad for the unicycle.
-        t : float
-            Time in seconds on the reference's clock.
-        obstacles : ObstacleSet, iterable of Circle/Box, or array (n, 3)
-            What the robot sees now; discs may move.
-
-        Returns
-        -------
-        control : ndarray (nu,)
-            The input, (v, w) in m/s and rad/s for the unicycle; always finite and within the
-            limits.
-        record : StepRecord
-        """
-        start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
+    def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
+        """Linearise, fill the QP's values and solve it (see :meth:`RecedingHorizon.step`)."""
         lay = self.layout
         follows = self._follows(t)
         self._nominal(s, ref_s, ref_u, follows)
@@ -236,17 +213,8 @@ class LTVTracker(RecedingHorizon):
             y_ok = res.y is not None and res.y.shape == (lay.m,) and np.isfinite(res.y).all()
             self._y = res.y if y_ok else None
             max_slack = float(slacks.max(initial=0.0))
-        return self._conclude(
-            start=start,
-            t=t,
-            s=s,
-            status=res.status,
-            plan=plan,
-            ready=ready,
-            solve_time_s=res.solve_time_s,
-            iterations=res.iterations,
-            max_slack=max_slack,
-            error=res.error,
+        return Attempt(
+            res.status, plan, ready, res.solve_time_s, res.iterations, max_slack, res.error
         )
 
     def _solve(self, follows: bool) -> tuple[QPResult, Array | None, float]:
@@ -277,15 +245,17 @@ class LTVTracker(RecedingHorizon):
         q, l, u = self._q_dev, self._l_dev, self._u_dev
         d0, y0 = (self._d, self._warm_duals(self._y)) if follows else (None, None)
         if cond is None:
+            problem = self._problem
+            problem.x0, problem.y0 = d0, y0
             ready = time.perf_counter()
-            res = self.backend.solve(q, self._a_data, l, u, d0, y0)
+            res = self.backend.solve(problem)
             x = res.x
         else:
             P_c, q_c, A_c, l_c, u_c = cond.condense(q, self._a_data, l, u)
             w0 = None if d0 is None else d0[lay.n_states :]
             y_in = None if y0 is None else y0[cond.in_rows]
             ready = time.perf_counter()
-            res = self.backend.solve(q_c, A_c, l_c, u_c, w0, y_in, P_data=P_c)
+            res = self.backend.solve(Problem(q_c, A_c, l_c, u_c, w0, y_in, P_c))
             ok = res.x is not None and res.x.shape == (cond.nw,)
             x = cond.expand(res.x) if ok and res.x is not None else None
             if res.y is not None and res.y.shape == (cond.in_rows.size,):

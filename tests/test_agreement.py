@@ -15,12 +15,14 @@ import numpy as np
 import pytest
 
 import linmpc
-from linmpc.bench import ControllerSpec, run_bench
+from linmpc.bench import run_bench
 from linmpc.cli import scenario_dir
-from linmpc.pipeline import make_tracker, plan
+from linmpc.controller import Wrapper
+from linmpc.factory import ControllerSpec, make_tracker
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
-from linmpc.solvers import make_backend
+from linmpc.solvers import Problem, make_backend
 
 SUITE = sorted(p.stem for p in scenario_dir().glob("*.toml"))
 AVAILABLE = linmpc.available_solvers()
@@ -34,20 +36,18 @@ NATIVE = [n for n in ("osqp", "piqp", "proxsuite") if n in AVAILABLE]
 TWINNED = [*NATIVE, *(f"qpsolvers:{n}" for n in NATIVE)]  # each native backend and its twin
 
 
-class Recorder:
+class Recorder(Wrapper):
     """Runs the default tracker and keeps a copy of every ``EVERY``-th step's QP."""
 
     def __init__(self, tracker: linmpc.LTVTracker) -> None:
-        self.tracker, self.config, self.qps = tracker, tracker.config, []
+        super().__init__(tracker)
+        self.tracker, self.qps = tracker, []
 
     def step(self, state, t, obstacles=()):  # type: ignore[no-untyped-def]
         u, rec = self.tracker.step(state, t, obstacles)
         if len(self.qps) * EVERY <= round(t / self.config.dt):
             self.qps.append(self.tracker.last_qp())
         return u, rec
-
-    def follow(self, reference):  # type: ignore[no-untyped-def]
-        self.tracker.follow(reference)
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,9 @@ def test_recorded_qps_have_one_first_input_whatever_the_solver(recorded):
     for name, qp in recorded:
         inputs = {}
         for solver, options in TIGHT.items():
-            res = make_backend(solver, qp.P, qp.A, **options).solve(qp.q, qp.A.data, qp.l, qp.u)
+            res = make_backend(solver, qp.P, qp.A, **options).solve(
+                Problem(qp.q, qp.A.data, qp.l, qp.u)
+            )
             assert res.status == "solved", (name, solver, res.status)
             inputs[solver] = qp.first_input(res.x)
         for a, b in itertools.combinations(inputs, 2):

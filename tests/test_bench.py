@@ -6,10 +6,11 @@ import json
 
 import pytest
 
-from linmpc.bench import ControllerSpec, parse_controllers, results_table
 from linmpc.cli import main, scenario_dir
 from linmpc.errors import ConfigError
+from linmpc.factory import ControllerSpec, parse_controllers
 from linmpc.metrics import RESULT_KEYS
+from linmpc.report import results_table
 
 
 def test_parse_controllers():
@@ -110,18 +111,18 @@ def test_table_speedup_column():
 def test_interrupted_bench_keeps_its_runs_and_resumes(tmp_path, monkeypatch, capsys):
     import importlib
 
-    bench = importlib.import_module("linmpc.bench")
-    real = bench.run_one
+    runs = importlib.import_module("linmpc.runs")
+    real = runs.run_one
     calls = []
     interrupt_at = [3]  # the user presses Ctrl-C during the third run
 
-    def counting(p, spec, horizon=None):
+    def counting(p, spec, horizon=None, time_limit=float("inf")):
         calls.append((p.scenario.name, spec.label))
         if len(calls) in interrupt_at:
             raise KeyboardInterrupt
-        return real(p, spec, horizon)
+        return real(p, spec, horizon, time_limit)
 
-    monkeypatch.setattr(bench, "run_one", counting)
+    monkeypatch.setattr(runs, "run_one", counting)
     scen = [str(scenario_dir() / "uturn.toml"), str(scenario_dir() / "edge.toml")]
     out = tmp_path / "bench.json"
     args = ["bench", *scen, "--controllers", "ltv:osqp,ltv:piqp", "--json", str(out)]

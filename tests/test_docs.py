@@ -184,3 +184,22 @@ def test_math_is_typeset_offline(browser, server) -> None:
         timeout=30_000,
     )
     tab.close()
+
+
+def test_every_module_has_its_api_page_in_the_index() -> None:
+    """One page per module (``docs/api/NAME.rst``), each listed in its package's index: a new
+    module that forgets its page fails here, without a docs build."""
+    api = ROOT / "docs" / "api"
+    names = set()
+    for package in ("linmpc", "planners"):
+        for path in (ROOT / package).rglob("*.py"):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            names.add(".".join(parts))
+    pages = {p.stem for p in api.glob("*.rst")}
+    assert names == pages
+    listed = (api / "linmpc.rst").read_text() + (api / "planners.rst").read_text()
+    assert {n for n in names if n not in ("linmpc", "planners")} <= {
+        line.strip() for line in listed.splitlines()
+    }

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from linmpc import Box, Circle, LTVTracker, ObstacleSet, Reference, exact_step
-from linmpc.pipeline import make_tracker, plan
+from linmpc.factory import make_tracker
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import parse_scenario
-from linmpc.sim import simulate
 
 V_MAX, W_MAX = 1.0, 1.2
 

@@ -29,16 +29,16 @@ class Faulty(QPBackend):
         self.inner = OSQPBackend(P, A)
         self.calls = 0
 
-    def _solve(self, q, A_data, l, u, x0, y0, P_data):
+    def _solve(self, problem):
         self.calls += 1
         if self.calls not in self.bad:
-            return self.inner._solve(q, A_data, l, u, x0, y0, P_data)
+            return self.inner._solve(problem)
         if self.kind == "raise":
             raise RuntimeError("solver crashed")
         if self.kind == "nan":
-            return Outcome(base.SOLVED, np.full(q.shape, np.nan))
+            return Outcome(base.SOLVED, np.full(problem.q.shape, np.nan))
         if self.kind == "shape":
-            return Outcome(base.SOLVED, np.zeros(q.size + 3))
+            return Outcome(base.SOLVED, np.zeros(problem.q.size + 3))
         return Outcome(base.INFEASIBLE)
 
 
@@ -92,10 +92,11 @@ def _shape_message():
 
 
 def test_fault_counts_reach_the_result_json(caplog):
+    from linmpc.factory import mpc_config
     from linmpc.metrics import result
-    from linmpc.pipeline import mpc_config, plan
+    from linmpc.pipeline import plan
+    from linmpc.runs import simulate
     from linmpc.scenario import parse_scenario
-    from linmpc.sim import simulate
 
     Faulty.kind, Faulty.bad = "raise", {3, 4}
     linmpc.register("faulty-test", Faulty, overwrite=True)
@@ -128,13 +129,13 @@ class Slow(QPBackend):
         self.inner = OSQPBackend(P, A)
         self.calls = 0
 
-    def _solve(self, q, A_data, l, u, x0, y0, P_data):
+    def _solve(self, problem):
         import time
 
         self.calls += 1
         if self.calls in self.slow:
             time.sleep(0.03)
-        return self.inner._solve(q, A_data, l, u, x0, y0, P_data)
+        return self.inner._solve(problem)
 
 
 def test_time_limit_turns_a_late_solve_into_a_fallback():

@@ -14,6 +14,14 @@ from hypothesis import strategies as st
 from linmpc import ConfigError, ObstacleSet, kernels
 from linmpc.obstacles import Box, Circle
 
+
+def box_cuts(s: ObstacleSet, pts: np.ndarray, inflation: float, slots: int):  # type: ignore[no-untyped-def]
+    """The boxes' own nearest cuts (:meth:`Boxes.nearest_cuts`), sources as the set's."""
+    (boxes,) = s.groups
+    got = boxes.nearest_cuts(np.ascontiguousarray(pts, dtype=float), inflation, slots)
+    return None if got is None else (*got[:3], s.source[got[3]])
+
+
 needs_kernels = pytest.mark.skipif(
     not kernels.enabled(), reason="the kernels are off (no numba, or LINMPC_JIT=0)"
 )
@@ -48,9 +56,9 @@ def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
     rng = np.random.default_rng(seed)
     s = ObstacleSet(_boxes(rng, n, grid))
     pts = rng.integers(-10, 130, (20, 2)) * 0.05 if on_grid_points else rng.uniform(-1, 7, (20, 2))
-    got = s._nearest_box_cuts(pts, 0.23, slots)
+    got = box_cuts(s, pts, 0.23, slots)
     with kernels.disabled():
-        want = s._nearest_box_cuts(pts, 0.23, slots)
+        want = box_cuts(s, pts, 0.23, slots)
     if want is None:
         assert got is None
         return
@@ -114,8 +122,8 @@ def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
 @needs_kernels
 def test_box_kernel_refuses_a_point_inside_a_box():
     s = ObstacleSet([Box(0, 0, 1, 1), Box(3, 3, 4, 4), Box(5, 0, 6, 1)])
-    assert s._nearest_box_cuts(np.array([[0.5, 0.5], [2.0, 2.0]]), 0.2, 2) is None
-    assert s._nearest_box_cuts(np.array([[2.0, 2.0], [2.5, 2.0]]), 0.2, 2) is not None
+    assert box_cuts(s, np.array([[0.5, 0.5], [2.0, 2.0]]), 0.2, 2) is None
+    assert box_cuts(s, np.array([[2.0, 2.0], [2.5, 2.0]]), 0.2, 2) is not None
 
 
 def test_jit_switch(monkeypatch):

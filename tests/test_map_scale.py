@@ -11,9 +11,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from linmpc.pipeline import make_tracker, plan
+from linmpc.factory import make_tracker
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 from planners import OccupancyGrid, write_ros_map
 from planners.generate import connected_queries, slam_map
 
@@ -67,9 +68,10 @@ def test_a_generated_building_is_planned_and_tracked_without_collision(tmp_path)
 STUCK = textwrap.dedent(
     """
     import resource, sys
-    from linmpc.pipeline import make_tracker, plan
+    from linmpc.pipeline import plan
+    from linmpc.factory import make_tracker
     from linmpc.scenario import load_scenario
-    from linmpc.sim import simulate
+    from linmpc.runs import simulate
 
     planned = plan(load_scenario(sys.argv[1]))
     limit = int(sys.argv[2])

@@ -73,8 +73,8 @@ def test_map_sets_the_arena_and_its_cells_are_known_obstacles(tmp_path):
 
 
 def test_map_scenario_runs_without_collision(tmp_path):
-    from linmpc.pipeline import make_tracker
-    from linmpc.sim import simulate
+    from linmpc.factory import make_tracker
+    from linmpc.runs import simulate
 
     sc = load_scenario(write_scenario(tmp_path, ROBOT + ENDS + "[sim]\nmax_time = 40.0\n"))
     p = plan(sc)

@@ -16,7 +16,7 @@ SCRIPT = textwrap.dedent(
     import resource, sys
     import numpy as np
     from linmpc.obstacles import Box, ObstacleSet
-    import linmpc.obstacles as obstacles
+    from linmpc.obstacles import distance
 
     rng = np.random.default_rng(0)
     lo = rng.uniform(0, 100, (1000, 2))
@@ -26,7 +26,7 @@ SCRIPT = textwrap.dedent(
     t = np.linspace(0.0, 400.0, len(pts))
     limit, chunk = int(sys.argv[1]), int(sys.argv[2])
     if chunk:  # one block of everything, to show the limit bites
-        obstacles._BLOCK_PAIRS = obstacles._LOCAL_POINTS = chunk
+        distance.BLOCK_PAIRS = distance.LOCAL_POINTS = chunk
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     # All at once this is 2e7 pairs, over 3 GB of temporaries: it must go through in blocks.
     least = obs.least_clearance(pts[:, :2], t) - 0.3

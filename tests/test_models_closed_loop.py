@@ -11,9 +11,11 @@ import pytest
 
 from linmpc import ConfigError, DiffDrive, LTVTracker, Reference, ScenarioError, Unicycle
 from linmpc.cli import main
-from linmpc.pipeline import make_tracker, mpc_config, plan
+from linmpc.controller import Wrapper
+from linmpc.factory import make_tracker, mpc_config
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario, shipped_scenarios
-from linmpc.sim import simulate
 
 SCENARIO = """
 name = "dd"
@@ -152,13 +154,15 @@ def test_follow_swaps_the_reference_and_the_sim_reports_a_controllers_stop():
     with pytest.raises(ConfigError, match="differs from the controller's dt"):
         tr.follow(Reference.from_path(p.path, 0.05))
 
-    class Quits:
+    class Quits(Wrapper):
         """A controller that gives up after ten steps, and says it planned once."""
 
         replans = 1
+        termination = None
 
         def __init__(self, inner):
-            self.inner, self.steps, self.termination = inner, 0, None
+            super().__init__(inner)
+            self.steps = 0
 
         def step(self, state, t, obstacles=()):
             self.steps += 1

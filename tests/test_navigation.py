@@ -10,11 +10,13 @@ import pytest
 
 from linmpc import Circle, LTVTracker, Reference, ScenarioError
 from linmpc.config import NavigationSettings
+from linmpc.controller import Wrapper
+from linmpc.factory import make_tracker, mpc_config
 from linmpc.metrics import calmness, result
 from linmpc.navigator import Navigator
-from linmpc.pipeline import make_tracker, mpc_config, plan
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
 # A wall across the arena at x = 14..15 with a near gap (y 3.5..6.5) and a far one (14.5..17.5).
 WALLS = """
@@ -150,10 +152,7 @@ def test_the_sensor_range_filters_what_the_controller_sees(tmp_path):
     p = plan(sc)
     seen_sets = []
 
-    class Spy:
-        def __init__(self, inner):
-            self.inner, self.model, self.config = inner, inner.model, inner.config
-
+    class Spy(Wrapper):
         def step(self, state, t, obstacles=()):
             seen_sets.append((np.array(state[:2]), obstacles))
             return self.inner.step(state, t, obstacles)

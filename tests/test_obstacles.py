@@ -9,8 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc import Box, Circle, ConfigError, ObstacleSet, kernels, obstacles
+from linmpc import Box, Circle, ConfigError, ObstacleSet, kernels
 from linmpc.obstacles import Polygon
+from linmpc.obstacles.cuts import smallest
 
 coord = st.floats(-10, 10)
 
@@ -276,12 +277,12 @@ def _check_nearest_cuts(seed: int, boxes: int, slots: int, mixed: bool, inside: 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(2, 120), st.integers(1, 6), st.booleans())
 def test_smallest_picks_the_k_least_of_every_row(seed, n, k, ties):
-    """``_smallest`` (argpartition up to 32 columns, k argmins beyond) picks, in every row,
+    """``smallest`` (argpartition up to 32 columns, k argmins beyond) picks, in every row,
     k distinct columns holding the row's k least values, ties included."""
     k = min(k, n - 1)
     rng = np.random.default_rng(seed)
     values = rng.integers(0, 5, (20, n)).astype(float) if ties else rng.uniform(0, 9, (20, n))
-    pick = obstacles._smallest(values, k)
+    pick = smallest(values, k)
     assert pick.shape == (20, k)
     for row, cols in zip(values, pick, strict=True):
         assert len(set(cols.tolist())) == k

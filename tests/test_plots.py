@@ -7,9 +7,10 @@ import dataclasses
 
 import pytest
 
-from linmpc.pipeline import make_tracker, plan
+from linmpc.factory import make_tracker
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
 pytest.importorskip("matplotlib")
 

@@ -11,10 +11,11 @@ from scipy.spatial import ConvexHull
 
 from linmpc import Box, ConfigError, ObstacleSet, ScenarioError
 from linmpc.cli import main
+from linmpc.factory import make_tracker, mpc_config
 from linmpc.obstacles import Polygon
-from linmpc.pipeline import make_tracker, mpc_config, plan
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 from planners import OccupancyGrid
 
 DIAMOND = Polygon(((14.0, 4.0), (16.5, 6.5), (14.0, 9.0), (11.5, 6.5)))

@@ -12,11 +12,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from linmpc.errors import PlanningError
+from linmpc.factory import make_tracker
 from linmpc.generate import random_scenario, to_toml
 from linmpc.obstacles import ObstacleSet
-from linmpc.pipeline import make_tracker, plan
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import parse_scenario
-from linmpc.sim import simulate
 
 
 @settings(

@@ -7,7 +7,7 @@ import pytest
 
 from linmpc import LTVTracker, Reference
 from linmpc.qp.layout import SparseLayout, stage_scale
-from linmpc.qp.weights import QPWeights
+from linmpc.weights import QPWeights
 
 ENERGY = 0.3
 W = QPWeights(

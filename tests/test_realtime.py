@@ -15,9 +15,10 @@ import pytest
 import linmpc
 from linmpc import Box, Circle, ConfigError, LTVTracker, Reference, exact_step
 from linmpc.cli import scenario_dir
-from linmpc.pipeline import make_tracker, plan
+from linmpc.factory import make_tracker
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
 from linmpc.scenario import load_scenario
-from linmpc.sim import simulate
 
 NATIVE = [n for n in ("osqp", "piqp", "proxsuite") if n in linmpc.available_solvers()]
 
@@ -35,10 +36,10 @@ def _warm_starts(monkeypatch, solver: str):
     seen = []
     solve = tracker.backend.solve
 
-    def spy(q, A_data, l, u, x0=None, y0=None, P_data=None):
-        res = solve(q, A_data, l, u, x0, y0, P_data)
+    def spy(problem):
+        res = solve(problem)
         ids = tracker._slot_ids.copy(), tracker._prev_ids.copy()
-        guess = [None if g is None else g.copy() for g in (x0, y0)]
+        guess = [None if g is None else g.copy() for g in (problem.x0, problem.y0)]
         seen.append((*guess, res, ids))
         return res
 

@@ -9,7 +9,7 @@ from scipy import sparse
 import linmpc
 from linmpc import Circle, LTVTracker, Reference
 from linmpc.solvers import base, make_backend
-from linmpc.solvers.base import Outcome, QPBackend
+from linmpc.solvers.base import Outcome, Problem, QPBackend
 
 TIGHT = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 400000, "polishing": True}
 # Stated agreement of the first input with the high-accuracy solve, from a cold start. OSQP's
@@ -118,7 +118,7 @@ def infeasible_qp():
 @pytest.mark.parametrize("solver", [n for n in AVAILABLE if linmpc.solvers.is_native(n)])
 def test_infeasible_qp_maps_to_infeasible(solver):
     P, A, l, u = infeasible_qp()
-    res = make_backend(solver, P, A).solve(np.zeros(2), A.data.copy(), l, u)
+    res = make_backend(solver, P, A).solve(Problem(np.zeros(2), A.data.copy(), l, u))
     assert res.status in ("infeasible", "failed")
     assert res.x is None
 
@@ -129,7 +129,7 @@ def test_small_qp_solution(solver):
     P = sparse.csc_matrix(2.0 * np.eye(2))
     A = sparse.csc_matrix(np.array([[1.0, 1.0], [1.0, 0.0]]))
     res = make_backend(solver, P, A).solve(
-        np.array([-4.0, 2.0]), A.data.copy(), np.array([0.5, 0.0]), np.array([0.5, 1.0])
+        Problem(np.array([-4.0, 2.0]), A.data.copy(), np.array([0.5, 0.0]), np.array([0.5, 1.0]))
     )
     assert res.status == "solved"
     # OSQP stops at its default tolerance, 1e-3 (osqp_.DEFAULTS); the others solve to 1e-6.
@@ -137,7 +137,7 @@ def test_small_qp_solution(solver):
 
 
 class Infeasible(QPBackend):
-    def _solve(self, q, A_data, l, u, x0, y0, P_data):
+    def _solve(self, problem):
         return Outcome(base.INFEASIBLE, iterations=3)
 
 
@@ -239,6 +239,6 @@ def test_proxsuite_bounds_its_inner_iterations_too():
     u = np.array([np.inf, 2.0, 1.0])  # feasible now
     for options, cap in (({}, 200), ({"max_iter_in": 30}, 30)):
         backend = make_backend("proxsuite", P, A.copy(), **options)
-        assert backend.solve(np.zeros(2), A.data.copy(), l, u).status == "solved"
+        assert backend.solve(Problem(np.zeros(2), A.data.copy(), l, u)).status == "solved"
         assert backend._qp.settings.max_iter_in == cap
         assert backend._qp.settings.max_iter == 100

@@ -12,12 +12,15 @@ from pathlib import Path
 
 import pytest
 
-from linmpc.bench import parse_controllers, run_bench
+from linmpc.bench import run_bench
 from linmpc.cli import main
 from linmpc.errors import ScenarioError
+from linmpc.factory import parse_controllers
+from linmpc.io import read_table
 from linmpc.metrics import TIMING_KEYS
+from linmpc.report import sweep_report
 from linmpc.scenario import scenario_dir
-from linmpc.sweep import load_sweep, read_table, report, run_sweep, tasks_from
+from linmpc.sweep import load_sweep, run_sweep, tasks_from
 
 SWEEP = """
 [sweep]
@@ -93,7 +96,7 @@ def test_rows_resume_and_failures(tmp_path):
     slow = load_sweep(sweep_file(tmp_path, "run_time_limit = 0.001"))[:2]
     bad = run_sweep(slow, tmp_path / "slow.csv")
     assert len(bad) == 2 and all("run time limit" in r["error"] for r in bad)
-    assert "| ltv:osqp |" in report(read_table(out))
+    assert "| ltv:osqp |" in sweep_report(read_table(out))
 
 
 def test_parquet_tables_round_trip_and_resume(tmp_path):

@@ -98,11 +98,11 @@ class Flaky(QPBackend):
         self.inner = OSQPBackend(P, A)
         self.calls = 0
 
-    def _solve(self, q, A_data, l, u, x0, y0, P_data):
+    def _solve(self, problem):
         self.calls += 1
         if self.calls in self.bad:
-            return Outcome(base.SOLVED, np.full(q.shape, np.nan))
-        return self.inner._solve(q, A_data, l, u, x0, y0, P_data)
+            return Outcome(base.SOLVED, np.full(problem.q.shape, np.nan))
+        return self.inner._solve(problem)
 
 
 def test_fallback_shifts_then_brakes_then_recovers(ref):

@@ -20,8 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from linmpc.errors import ConfigError
 
 if TYPE_CHECKING:
-    from linmpc.config import MPCConfig
-    from linmpc.qp.weights import QPWeights
+    from linmpc.weights import CostWeights, QPWeights
 
 Array = NDArray[np.float64]
 Pattern = tuple[tuple[int, int], ...]
@@ -335,11 +334,11 @@ class Model(ABC):
         return s
 
     @abstractmethod
-    def weights(self, config: MPCConfig) -> QPWeights:
-        """The QP cost weights, per state and input component, that ``config`` gives.
+    def weights(self, cost: CostWeights) -> QPWeights:
+        """The QP cost weights, per state and input component, that ``cost`` gives.
 
         Parameters
         ----------
-        config : MPCConfig
-            The MPC settings (state, input, rate and energy weights).
+        cost : CostWeights
+            The cost weights of the settings.
         """

@@ -12,17 +12,14 @@ rim speed ``v -+ w b / 2`` is bounded by ``wheel_speed_max``, on top of ``|v| <=
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
 from linmpc.models.base import Model
-from linmpc.qp.weights import QPWeights
-
-if TYPE_CHECKING:
-    from linmpc.config import MPCConfig
+from linmpc.weights import CostWeights, QPWeights
 
 Array = NDArray[np.float64]
 
@@ -326,26 +323,26 @@ class DiffDrive(Model):
         states = np.hstack([poses, speeds])
         return states, np.diff(speeds, axis=0) / dt
 
-    def weights(self, config: MPCConfig) -> QPWeights:
+    def weights(self, cost: CostWeights) -> QPWeights:
         """Q on the pose, R on the speeds' errors (the unicycle's input weights), S times dt^2
         on the accelerations (the unicycle's rate cost, per second), energy on v^2.
 
         Parameters
         ----------
-        config : MPCConfig
-            The MPC settings.
+        cost : CostWeights
+            The cost weights of the settings.
         """
-        dt = config.step
-        q = np.r_[np.asarray(config.state_weights, dtype=float), config.input_weights]
-        rate = np.asarray(config.rate_weights, dtype=float)
+        dt = cost.dt
+        q = np.r_[np.asarray(cost.state_weights, dtype=float), cost.input_weights]
+        rate = np.asarray(cost.rate_weights, dtype=float)
         return QPWeights(
             state=q,
-            terminal=q * config.terminal_factor,
+            terminal=q * cost.terminal_factor,
             input=rate * dt**2,
             rate=rate * dt**2,
-            energy_state=np.array([0.0, 0.0, 0.0, config.energy_weight, 0.0]),
+            energy_state=np.array([0.0, 0.0, 0.0, cost.energy_weight, 0.0]),
             energy_input=np.zeros(2),
-            slack_l1=float(config.slack_l1),
-            slack_l2=float(config.slack_l2),
-            first_stage=max(1.0, float(config.first_stage_weight)),
+            slack_l1=float(cost.slack_l1),
+            slack_l2=float(cost.slack_l2),
+            first_stage=max(1.0, float(cost.first_stage_weight)),
         )

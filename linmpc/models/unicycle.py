@@ -9,16 +9,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc.models.base import Model
-from linmpc.qp.weights import QPWeights
-
-if TYPE_CHECKING:
-    from linmpc.config import MPCConfig
+from linmpc.weights import CostWeights, QPWeights
 
 Array = NDArray[np.float64]
 
@@ -273,23 +270,23 @@ class Unicycle(Model):
         """
         return poses, velocities
 
-    def weights(self, config: MPCConfig) -> QPWeights:
+    def weights(self, cost: CostWeights) -> QPWeights:
         """Q on the pose, R on (v, w), S on their change, the energy weight on v^2.
 
         Parameters
         ----------
-        config : MPCConfig
-            The MPC settings.
+        cost : CostWeights
+            The cost weights of the settings.
         """
-        q = np.asarray(config.state_weights, dtype=float)
+        q = np.asarray(cost.state_weights, dtype=float)
         return QPWeights(
             state=q,
-            terminal=q * config.terminal_factor,
-            input=np.asarray(config.input_weights, dtype=float),
-            rate=np.asarray(config.rate_weights, dtype=float),
+            terminal=q * cost.terminal_factor,
+            input=np.asarray(cost.input_weights, dtype=float),
+            rate=np.asarray(cost.rate_weights, dtype=float),
             energy_state=np.zeros(3),
-            energy_input=np.array([config.energy_weight, 0.0]),
-            slack_l1=float(config.slack_l1),
-            slack_l2=float(config.slack_l2),
-            first_stage=max(1.0, float(config.first_stage_weight)),
+            energy_input=np.array([cost.energy_weight, 0.0]),
+            slack_l1=float(cost.slack_l1),
+            slack_l2=float(cost.slack_l2),
+            first_stage=max(1.0, float(cost.first_stage_weight)),
         )

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from scipy import sparse
 
 from linmpc.models import Model, Unicycle
-from linmpc.qp.weights import QPWeights
+from linmpc.weights import QPWeights
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]

@@ -1,9 +1,12 @@
 """QP solvers by name: the registry.
 
-Backends register themselves as their modules import, so a solver that is not installed simply
-does not appear. Names resolve in this order: a registered backend (native ones and
-``register()``-ed plugins), a plugin from the entry-point group ``linmpc.solvers``, then any
-solver qpsolvers knows. ``qpsolvers:NAME`` always takes the generic qpsolvers path.
+A backend is registered as its class (a :class:`~linmpc.solvers.base.QPBackend` subclass, which
+is a factory ``(P, A, **options) -> QPBackend``); a native one is looked up in its module when
+its name is first asked for, so a solver that is not installed simply does not appear.
+
+Names resolve in this order: a registered backend (native ones and ``register()``-ed plugins),
+a plugin from the entry-point group ``linmpc.solvers``, then any solver qpsolvers knows.
+``qpsolvers:NAME`` always takes the generic qpsolvers path.
 """
 
 from __future__ import annotations
@@ -18,18 +21,25 @@ import numpy as np
 from scipy import sparse
 
 from linmpc.errors import ConfigError, SolverNotFound
-from linmpc.solvers.base import STATUSES, BackendFactory, QPBackend, QPResult, describe
+from linmpc.solvers.base import (
+    STATUSES,
+    BackendFactory,
+    Problem,
+    QPBackend,
+    QPResult,
+    describe,
+)
 from linmpc.solvers.function import from_function
 
 ENTRY_POINT_GROUP = "linmpc.solvers"
 GENERIC_PREFIX = "qpsolvers:"
 
 NATIVE_MODULES = {
-    "osqp": "linmpc.solvers.osqp_",
-    "piqp": "linmpc.solvers.piqp_",
-    "proxsuite": "linmpc.solvers.proxsuite_",
+    "osqp": "linmpc.solvers.osqp_:OSQPBackend",
+    "piqp": "linmpc.solvers.piqp_:PIQPBackend",
+    "proxsuite": "linmpc.solvers.proxsuite_:ProxsuiteBackend",
 }
-"""Solvers with a native, persistent-workspace backend, and the module that holds each."""
+"""Solvers with a native, persistent-workspace backend, and ``module:class`` of each."""
 
 EXTRAS = {
     "osqp": ("osqp", "solvers"),
@@ -72,14 +82,15 @@ def register(name: str, factory: BackendFactory, *, overwrite: bool = False) -> 
 
 
 def _load_natives() -> None:
-    for name, module in NATIVE_MODULES.items():
+    for name, where in NATIVE_MODULES.items():
         if name in _registry:
             continue
+        module, _, cls = where.partition(":")
         try:
             mod = importlib.import_module(module)
         except ImportError:
             continue  # not installed: the name is simply unavailable
-        _registry[name] = mod.factory
+        _registry[name] = getattr(mod, cls)
 
 
 def _load_entry_points() -> None:
@@ -168,7 +179,7 @@ def resolve(name: str) -> tuple[BackendFactory, dict[str, Any]]:
         base = name[len(GENERIC_PREFIX) :]
         qp_name = QPSOLVERS_ALIASES.get(base, base)
         if qp_name in generic.qpsolvers_names():
-            return generic.factory, {"solver": qp_name}
+            return generic.QpsolversBackend, {"solver": qp_name}
         raise _not_found(name)
     _load_natives()
     if name not in _registry:
@@ -177,7 +188,7 @@ def resolve(name: str) -> tuple[BackendFactory, dict[str, Any]]:
         return _registry[name], {}
     qp_name = QPSOLVERS_ALIASES.get(name, name)
     if qp_name in generic.qpsolvers_names():
-        return generic.factory, {"solver": qp_name}
+        return generic.QpsolversBackend, {"solver": qp_name}
     if name != name.lower():  # solver names match whatever their case
         try:
             return resolve(name.lower())
@@ -239,7 +250,7 @@ def _check_options(name: str, probe: QPBackend, options: dict[str, Any]) -> None
     """Solve a one-variable QP with ``probe``: a setting the solver rejects (an unknown name, a
     bad value) then fails when the tracker is built, not at every step of the run."""
     try:
-        probe._solve(np.zeros(1), np.ones(1), -np.ones(1), np.ones(1), None, None, None)
+        probe._solve(Problem(np.zeros(1), np.ones(1), -np.ones(1), np.ones(1)))
     except Exception as exc:
         raise ConfigError(
             f"solver {name!r} rejects solver_options {options!r}: {describe(exc)}"
@@ -250,6 +261,7 @@ __all__ = [
     "ENTRY_POINT_GROUP",
     "STATUSES",
     "BackendFactory",
+    "Problem",
     "QPBackend",
     "QPResult",
     "available_solvers",

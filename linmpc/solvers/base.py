@@ -1,8 +1,9 @@
 """What every QP backend looks like.
 
 A backend solves ``min 1/2 z'Pz + q'z  s.t.  l <= A z <= u`` for a fixed sparsity pattern of P and
-A. It is built once from the pattern; each ``solve`` passes the new values of q, A, l and u (P is
-constant for the tracker) and, optionally, a warm start.
+A. It is built once from the pattern; each ``solve`` is handed the new values of q, A, l and u
+(P is constant for the tracker) and, optionally, a warm start, as a
+:class:`~linmpc.solvers.problem.Problem`, and returns a :class:`~linmpc.solvers.solution.QPResult`.
 """
 
 from __future__ import annotations
@@ -10,7 +11,6 @@ from __future__ import annotations
 import abc
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,73 +19,20 @@ from scipy import sparse
 
 from linmpc.errors import ConfigError
 
+# The value objects live in their own modules; backends and plugins find them here too.
+from linmpc.solvers.problem import Problem as Problem
+from linmpc.solvers.solution import FAILED as FAILED
+from linmpc.solvers.solution import INACCURATE as INACCURATE
+from linmpc.solvers.solution import INFEASIBLE as INFEASIBLE
+from linmpc.solvers.solution import SOLVED as SOLVED
+from linmpc.solvers.solution import STATUSES as STATUSES
+from linmpc.solvers.solution import Outcome as Outcome
+from linmpc.solvers.solution import QPResult as QPResult
+
 Array = NDArray[np.float64]
 
-SOLVED = "solved"
-INACCURATE = "inaccurate"
-INFEASIBLE = "infeasible"
-FAILED = "failed"
-STATUSES = (SOLVED, INACCURATE, INFEASIBLE, FAILED)
-"""Every backend reports one of these."""
 MAX_VIOLATION = 1e-2
 """Largest row violation (in the rows' units) for which an inexact result is still used."""
-
-
-@dataclass
-class QPResult:
-    """The outcome of one solve.
-
-    Attributes
-    ----------
-    x : ndarray or None
-        Primal solution (None when the solver returned nothing usable). ``x`` and ``y`` are the
-        result's own arrays, never views of a solver's workspace that its next solve overwrites.
-    y : ndarray or None
-        Dual solution of the rows of A, if the solver gives it.
-    status : str
-        One of :data:`STATUSES`.
-    iterations : int or None
-        Iterations, if the solver reports them.
-    solve_time_s : float
-        The solver's own time in seconds (its update plus its solve when it reports them; the
-        wall time of the call otherwise).
-    wall_time_s : float
-        Wall time of the whole backend call in seconds, conversions included.
-    error : str or None
-        Why the solve failed when the backend raised or returned something unusable (the
-        exception's type and message); None otherwise.
-    """
-
-    x: Array | None
-    y: Array | None
-    status: str
-    iterations: int | None
-    solve_time_s: float
-    wall_time_s: float
-    error: str | None = None
-
-
-@dataclass
-class Outcome:
-    """What a backend's :meth:`QPBackend._solve` reports; :meth:`QPBackend.solve` does the rest.
-
-    Attributes
-    ----------
-    status : str
-        One of :data:`STATUSES`.
-    x, y : ndarray or None
-        Primal solution, and the duals of the rows of A if the solver gives them.
-    iterations : int or None
-        Iterations, if the solver reports them.
-    solve_time_s : float or None
-        The solver's own time in seconds; None to use the wall time of the call.
-    """
-
-    status: str
-    x: Any = None
-    y: Any = None
-    iterations: int | None = None
-    solve_time_s: float | None = None
 
 
 class QPBackend(abc.ABC):
@@ -170,30 +117,13 @@ class QPBackend(abc.ABC):
             return self.P
         return sparse.csc_matrix((P_data, self.P.indices, self.P.indptr), shape=self.P.shape)
 
-    def solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None = None,
-        y0: Array | None = None,
-        P_data: Array | None = None,
-    ) -> QPResult:
+    def solve(self, problem: Problem) -> QPResult:
         """Solve with new values.
 
         Parameters
         ----------
-        q : ndarray (n,)
-            Linear cost.
-        A_data : ndarray (nnz,)
-            Values of A in the CSC order of the pattern given at construction.
-        l, u : ndarray (m,)
-            Row bounds; +-inf for a free side.
-        x0, y0 : ndarray, optional
-            Warm start: primal (n,) and dual (m,) guesses.
-        P_data : ndarray, optional
-            New values of P in the CSC order of its pattern (both triangles); None keeps P.
+        problem : Problem
+            The values of this QP over the pattern, and its warm start.
 
         Returns
         -------
@@ -201,7 +131,7 @@ class QPBackend(abc.ABC):
         """
         start = time.perf_counter()
         try:
-            out = self._solve(q, A_data, l, u, x0, y0, P_data)
+            out = self._solve(problem)
         except Exception as exc:  # a solver fault must not escape the control loop
             wall = time.perf_counter() - start
             return QPResult(None, None, FAILED, None, wall, wall, describe(exc))
@@ -215,7 +145,7 @@ class QPBackend(abc.ABC):
             elif not np.isfinite(x).all():
                 status, x, error = FAILED, None, "returned a non-finite solution"
             else:
-                status = self._screen(status, x, A_data, l, u)
+                status = self._screen(status, x, problem.A_data, problem.l, problem.u)
         if status not in (SOLVED, INACCURATE):
             x = None
         y = None if x is None or out.y is None else np.array(out.y, dtype=float)
@@ -223,17 +153,14 @@ class QPBackend(abc.ABC):
         return QPResult(x, y, status, out.iterations, own, wall, error)
 
     @abc.abstractmethod
-    def _solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None,
-        y0: Array | None,
-        P_data: Array | None,
-    ) -> Outcome:
-        """Run the solver on new values (the arguments of :meth:`solve`); may raise."""
+    def _solve(self, problem: Problem) -> Outcome:
+        """Run the solver on new values (the problem of :meth:`solve`); may raise.
+
+        Parameters
+        ----------
+        problem : Problem
+            The values and the warm start.
+        """
 
 
 def describe(exc: BaseException) -> str:
@@ -249,7 +176,8 @@ def describe(exc: BaseException) -> str:
 
 
 BackendFactory = Callable[..., QPBackend]
-"""Builds a backend from the fixed pattern: ``factory(P, A, **options) -> QPBackend``."""
+"""Builds a backend from the fixed pattern: ``factory(P, A, **options) -> QPBackend``; a
+:class:`QPBackend` subclass is one."""
 
 
 def upper_map(P: sparse.csc_matrix) -> tuple[sparse.csc_matrix, NDArray[np.int64]]:

@@ -13,7 +13,7 @@ from typing import Any
 
 from scipy import sparse
 
-from linmpc.solvers.base import FAILED, SOLVED, Array, BackendFactory, Outcome, QPBackend
+from linmpc.solvers.base import FAILED, SOLVED, BackendFactory, Outcome, Problem, QPBackend
 
 QPFunction = Callable[..., Any]
 """``solve(P, q, A, l, u, x0) -> x``: P and A are scipy CSC matrices, x0 the warm start (or
@@ -40,19 +40,11 @@ class FunctionBackend(QPBackend):
         self.name = getattr(function, "__name__", "function")
         super().__init__(P, A, **options)
 
-    def _solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None,
-        y0: Array | None,
-        P_data: Array | None,
-    ) -> Outcome:
+    def _solve(self, problem: Problem) -> Outcome:
         """Rebuild A (and P) from the values and call the function."""
-        A = sparse.csc_matrix((A_data, self.A.indices, self.A.indptr), shape=self.A.shape)
-        x = self.function(self._P_with(P_data), q, A, l, u, x0, **self.options)
+        A = sparse.csc_matrix((problem.A_data, self.A.indices, self.A.indptr), shape=self.A.shape)
+        P = self._P_with(problem.P_data)
+        x = self.function(P, problem.q, A, problem.l, problem.u, problem.x0, **self.options)
         return Outcome(FAILED) if x is None else Outcome(SOLVED, x)
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from scipy import sparse
 
 from linmpc.errors import MissingDependency
-from linmpc.solvers.base import FAILED, SOLVED, Array, Outcome, QPBackend
+from linmpc.solvers.base import FAILED, SOLVED, Outcome, Problem, QPBackend
 from linmpc.solvers.split import RowSplit
 
 
@@ -36,6 +36,11 @@ class QpsolversBackend(QPBackend):
     ``time_limit`` is refused: qpsolvers has no common deadline setting (pass a solver's own,
     such as Clarabel's ``time_limit``, in ``solver_options``).
 
+    OSQP through qpsolvers gets the native backend's settings, so that ``qpsolvers:osqp`` and
+    ``osqp`` solve to the same accuracy and compare like for like, but for the iteration cap:
+    qpsolvers passes on a primal guess only, so each solve starts without the duals that make
+    the native backend's warm start cheap, and needs up to ten times the iterations.
+
     Parameters
     ----------
     P, A : scipy.sparse.csc_matrix
@@ -56,6 +61,11 @@ class QpsolversBackend(QPBackend):
     ) -> None:
         self.solver = solver
         self.name = f"qpsolvers:{solver}"
+        if solver == "osqp":
+            from linmpc.solvers.osqp_ import DEFAULTS
+
+            generic = {k: v for k, v in DEFAULTS.items() if k != "warm_starting"}
+            options = {**generic, "max_iter": 10 * DEFAULTS["max_iter"], **options}
         super().__init__(P, A, **options)
         try:
             import qpsolvers
@@ -66,17 +76,8 @@ class QpsolversBackend(QPBackend):
         self.dense = solver not in getattr(qpsolvers, "sparse_solvers", [])
         self._split: RowSplit | None = None
 
-    def _solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None,
-        y0: Array | None,
-        P_data: Array | None,
-    ) -> Outcome:
-        problem = self._problem(self._P_with(P_data), q, A_data, l, u)
+    def _solve(self, problem: Problem) -> Outcome:
+        qp = self._problem(self._P_with(problem.P_data), problem)
         start = time.perf_counter()
         with warnings.catch_warnings():
             # Solvers' notices about their Python API, and qpsolvers' warnings about a
@@ -84,21 +85,16 @@ class QpsolversBackend(QPBackend):
             warnings.simplefilter("ignore", PendingDeprecationWarning)
             warnings.simplefilter("ignore", UserWarning)
             sol = self._qpsolvers.solve_problem(
-                problem, solver=self.solver, initvals=x0, **self.options
+                qp, solver=self.solver, initvals=problem.x0, **self.options
             )
         own = time.perf_counter() - start
         if not sol.found or sol.x is None:
             return Outcome(FAILED, solve_time_s=own)
         return Outcome(SOLVED, sol.x, solve_time_s=own)
 
-    def _problem(
-        self,
-        P_mat: sparse.csc_matrix,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-    ) -> Any:
+    def _problem(self, P_mat: sparse.csc_matrix, problem: Problem) -> Any:
+        """The qpsolvers problem of these values."""
+        q, A_data, l, u = problem.q, problem.A_data, problem.l, problem.u
         if self._split is None:
             self._split = RowSplit(self.A, l, u)
         sp = self._split
@@ -123,31 +119,4 @@ class QpsolversBackend(QPBackend):
         )
 
 
-def factory(
-    P: sparse.csc_matrix, A: sparse.csc_matrix, *, solver: str, **options: Any
-) -> QpsolversBackend:
-    """Build a :class:`QpsolversBackend` for the qpsolvers name ``solver``.
-
-    OSQP through qpsolvers gets the native backend's settings, so that ``qpsolvers:osqp`` and
-    ``osqp`` solve to the same accuracy and compare like for like, but for the iteration cap:
-    qpsolvers passes on a primal guess only, so each solve starts without the duals that make
-    the native backend's warm start cheap, and needs up to ten times the iterations.
-
-    Parameters
-    ----------
-    P, A : scipy.sparse.csc_matrix
-        Cost Hessian (both triangles) and constraint pattern.
-    solver : str
-        The qpsolvers solver name.
-    **options
-        Solver settings passed on to qpsolvers.
-    """
-    if solver == "osqp":
-        from linmpc.solvers.osqp_ import DEFAULTS
-
-        generic = {k: v for k, v in DEFAULTS.items() if k != "warm_starting"}
-        options = {**generic, "max_iter": 10 * DEFAULTS["max_iter"], **options}
-    return QpsolversBackend(P, A, solver=solver, **options)
-
-
-__all__ = ["FAILED", "SOLVED", "QpsolversBackend", "factory", "qpsolvers_names"]
+__all__ = ["QpsolversBackend", "qpsolvers_names"]

@@ -13,8 +13,8 @@ from linmpc.solvers.base import (
     INACCURATE,
     INFEASIBLE,
     SOLVED,
-    Array,
     Outcome,
+    Problem,
     QPBackend,
     upper_map,
 )
@@ -108,20 +108,12 @@ class OSQPBackend(QPBackend):
         self._rho_adapted = False  # rho is not the initial one
         self._rho_reset = False  # set it back before the next solve
 
-    def _solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None,
-        y0: Array | None,
-        P_data: Array | None,
-    ) -> Outcome:
-        lo = np.maximum(l, -_INFTY, out=self._l)
-        hi = np.minimum(u, _INFTY, out=self._u)
+    def _solve(self, problem: Problem) -> Outcome:
+        lo = np.maximum(problem.l, -_INFTY, out=self._l)
+        hi = np.minimum(problem.u, _INFTY, out=self._u)
+        q, P_data = problem.q, problem.P_data
         if self._solver is None:
-            self.A.data[:] = A_data
+            self.A.data[:] = problem.A_data
             if P_data is not None:
                 self._P_upper.data[:] = P_data[self._P_pos]
             solver = osqp.OSQP()
@@ -133,13 +125,17 @@ class OSQPBackend(QPBackend):
         else:
             self._solver.update_data_vec(q=q, l=lo, u=hi)
             self._solver.update_data_mat(
-                P_x=None if P_data is None else P_data[self._P_pos], P_i=None, A_x=A_data, A_i=None
+                P_x=None if P_data is None else P_data[self._P_pos],
+                P_i=None,
+                A_x=problem.A_data,
+                A_i=None,
             )
             if self._rho_reset:
                 self._solver.update_rho(self._rho0)
                 self._rho_reset = False
-        if x0 is not None:
-            self._solver.warm_start(x0, self._zero_y if y0 is None else y0)
+        if problem.x0 is not None:
+            y0 = self._zero_y if problem.y0 is None else problem.y0
+            self._solver.warm_start(problem.x0, y0)
         else:
             self._solver.warm_start(self._zero_x, self._zero_y)
         self._solver.solve()
@@ -156,16 +152,3 @@ class OSQPBackend(QPBackend):
             int(info.iter),
             float(info.solve_time + info.update_time),
         )
-
-
-def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> OSQPBackend:
-    """Build an :class:`OSQPBackend`.
-
-    Parameters
-    ----------
-    P, A : scipy.sparse.csc_matrix
-        Cost Hessian (both triangles) and constraint pattern.
-    **options
-        OSQP settings, and ``time_limit`` in seconds.
-    """
-    return OSQPBackend(P, A, **options)

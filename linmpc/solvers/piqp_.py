@@ -17,8 +17,8 @@ from linmpc.solvers.base import (
     INACCURATE,
     INFEASIBLE,
     SOLVED,
-    Array,
     Outcome,
+    Problem,
     QPBackend,
     upper_map,
 )
@@ -75,21 +75,13 @@ class PIQPBackend(QPBackend):
         self._split: RowSplit | None = None
         self._solver: Any = None
 
-    def _solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None,
-        y0: Array | None,
-        P_data: Array | None,
-    ) -> Outcome:
+    def _solve(self, problem: Problem) -> Outcome:
+        l, u, P_data = problem.l, problem.u, problem.P_data
         if self._split is None:
             self._split = RowSplit(self.A, l, u)
         sp = self._split
-        A_eq, G = sp.fill(A_data)
-        x_l, x_u = sp.box(A_data, l, u)
+        A_eq, G = sp.fill(problem.A_data)
+        x_l, x_u = sp.box(problem.A_data, l, u)
         P = self._P_upper
         if P_data is not None:
             np.take(P_data, self._P_pos, out=P.data)
@@ -103,12 +95,12 @@ class PIQPBackend(QPBackend):
             solver = piqp.SparseSolver()
             for key, value in self.options.items():
                 setattr(solver.settings, key, value)
-            solver.setup(P, q, A_eq, b, G, h_l, h_u, x_l, x_u)
+            solver.setup(P, problem.q, A_eq, b, G, h_l, h_u, x_l, x_u)
             self._solver = solver
         else:
             self._solver.update(
                 P=None if P_data is None else P,
-                c=q,
+                c=problem.q,
                 A=A_eq,
                 b=b,
                 G=G,
@@ -121,16 +113,3 @@ class PIQPBackend(QPBackend):
         res = self._solver.result
         own = float(res.info.run_time) if self.options.get("compute_timings") else None
         return Outcome(_STATUS.get(status, FAILED), res.x, None, int(res.info.iter), own)
-
-
-def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> PIQPBackend:
-    """Build a :class:`PIQPBackend`.
-
-    Parameters
-    ----------
-    P, A : scipy.sparse.csc_matrix
-        Cost Hessian (both triangles) and constraint pattern.
-    **options
-        PIQP settings.
-    """
-    return PIQPBackend(P, A, **options)

@@ -8,7 +8,7 @@ import numpy as np
 from proxsuite import proxqp
 from scipy import sparse
 
-from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Array, Outcome, QPBackend
+from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Outcome, Problem, QPBackend
 from linmpc.solvers.split import RowSplit
 
 DEFAULTS: dict[str, Any] = {
@@ -67,20 +67,12 @@ class ProxsuiteBackend(QPBackend):
         self._split: RowSplit | None = None
         self._qp: Any = None
 
-    def _solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None,
-        y0: Array | None,
-        P_data: Array | None,
-    ) -> Outcome:
+    def _solve(self, problem: Problem) -> Outcome:
+        l, u, P_data = problem.l, problem.u, problem.P_data
         if self._split is None:
             self._split = RowSplit(self.A, l, u, bounds=False)
         sp = self._split
-        A_eq, C = sp.fill(A_data)
+        A_eq, C = sp.fill(problem.A_data)
         b, lo, hi = u[sp.eq], l[sp.ineq], u[sp.ineq]
         H = self._P_with(P_data)
         if self._qp is None:
@@ -89,15 +81,18 @@ class ProxsuiteBackend(QPBackend):
             for key, value in self.options.items():
                 setattr(qp.settings, key, value)
             qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.init(H, q, A_eq, b, C, lo, hi)
+            qp.init(H, problem.q, A_eq, b, C, lo, hi)
             self._qp = qp
         else:
-            self._qp.update(H=None if P_data is None else H, g=q, A=A_eq, b=b, C=C, l=lo, u=hi)
-        if x0 is not None:
+            self._qp.update(
+                H=None if P_data is None else H, g=problem.q, A=A_eq, b=b, C=C, l=lo, u=hi
+            )
+        if problem.x0 is not None:
             self._qp.settings.initial_guess = proxqp.InitialGuess.WARM_START
+            y0 = problem.y0
             ye = None if y0 is None else y0[sp.eq]
             zi = None if y0 is None else y0[sp.ineq]
-            self._qp.solve(x0, ye, zi)
+            self._qp.solve(problem.x0, ye, zi)
         else:
             self._qp.solve()
         res = self._qp.results
@@ -106,16 +101,3 @@ class ProxsuiteBackend(QPBackend):
         y[sp.ineq] = res.z
         own = 1e-6 * float(res.info.solve_time + res.info.setup_time)
         return Outcome(_STATUS.get(res.info.status, FAILED), res.x, y, int(res.info.iter), own)
-
-
-def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> ProxsuiteBackend:
-    """Build a :class:`ProxsuiteBackend`.
-
-    Parameters
-    ----------
-    P, A : scipy.sparse.csc_matrix
-        Cost Hessian (both triangles) and constraint pattern.
-    **options
-        ProxQP settings.
-    """
-    return ProxsuiteBackend(P, A, **options)

@@ -1,7 +1,8 @@
 """A third-party backend, found by linmpc through the entry-point group ``linmpc.solvers``.
 
 It solves each QP with Clarabel through qpsolvers and counts its calls, so the tests can tell
-that the plugin, and not a built-in backend, did the work.
+that the plugin, and not a built-in backend, did the work. The entry point names the backend
+class itself: a class is a factory ``(P, A, **options) -> QPBackend``.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from typing import Any
 
 from scipy import sparse
 
-from linmpc.solvers.base import Array, Outcome, QPBackend
+from linmpc.solvers.base import Outcome, Problem, QPBackend
 from linmpc.solvers.generic import QpsolversBackend
 
 
@@ -24,21 +25,7 @@ class CountingBackend(QPBackend):
         super().__init__(P, A, **options)
         self._inner = QpsolversBackend(P, A, solver="clarabel")
 
-    def _solve(
-        self,
-        q: Array,
-        A_data: Array,
-        l: Array,
-        u: Array,
-        x0: Array | None,
-        y0: Array | None,
-        P_data: Array | None,
-    ) -> Outcome:
+    def _solve(self, problem: Problem) -> Outcome:
         """Solve through Clarabel."""
         CountingBackend.calls += 1
-        return self._inner._solve(q, A_data, l, u, x0, y0, P_data)
-
-
-def factory(P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> CountingBackend:
-    """The entry point: build the backend for the pattern of P and A."""
-    return CountingBackend(P, A, **options)
+        return self._inner._solve(problem)

@@ -1,0 +1,98 @@
+"""Where the runs of a bench or a sweep execute: in-process, or on a Dask cluster (a
+``LocalCluster`` on this machine, or an existing scheduler), one task per run, the same code
+path per task either way (see :doc:`/sweeps`)."""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, TypeVar
+
+from linmpc.errors import MissingDependency, install_line
+
+log = logging.getLogger("linmpc")
+
+T = TypeVar("T")
+
+
+def engine(
+    tasks: Sequence[T],
+    workers: int | None,
+    scheduler: str | None,
+    fn: Callable[[T], dict[str, Any]],
+) -> Iterator[dict[str, Any]]:
+    """``fn`` of each task as it finishes: in-process (in order) when neither ``workers`` nor
+    ``scheduler`` is given, else through Dask (in the order they finish).
+
+    Parameters
+    ----------
+    tasks : sequence
+        What to run; each must pickle, for Dask.
+    workers : int, optional
+        Start a Dask ``LocalCluster`` of this many single-threaded worker processes.
+    scheduler : str, optional
+        The address of an existing Dask scheduler, e.g. ``tcp://127.0.0.1:8786``.
+    fn : callable
+        Runs one task (it must pickle too, for Dask: a module-level function or an instance).
+    """
+    if workers is None and scheduler is None:
+        for task in tasks:
+            yield fn(task)
+        return
+    client, cluster = _client(workers, scheduler)
+    try:
+        as_completed = importlib.import_module("distributed").as_completed
+        log.info("dask dashboard: %s", client.dashboard_link)
+        futures = client.map(fn, list(tasks), pure=False)
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def progress_bar(total: int, enabled: bool, name: str) -> Any:
+    """A tqdm bar of ``total`` runs named ``name``, or None (disabled, or tqdm not installed).
+
+    Parameters
+    ----------
+    total : int
+        Runs to come.
+    enabled : bool
+        Whether to show one.
+    name : str
+        The bar's label.
+    """
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc=name, unit="run")  # left on screen: the summary line
+
+
+def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
+    try:
+        dask: Any = importlib.import_module("dask")
+        distributed: Any = importlib.import_module("distributed")
+    except ImportError as exc:
+        raise MissingDependency(
+            f"--workers and --scheduler need Dask ({exc}): "
+            + install_line("'dask[distributed]'", "dask")
+        ) from None
+    # One BLAS thread per task: set in the workers' environment before numpy loads there.
+    one = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    dask.config.set({"distributed.nanny.pre-spawn-environ": one})
+    if scheduler is not None:
+        return distributed.Client(scheduler), None
+    cluster = distributed.LocalCluster(
+        n_workers=int(workers or 1),
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+    )
+    return distributed.Client(cluster), cluster

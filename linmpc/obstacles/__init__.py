@@ -1,0 +1,31 @@
+"""Obstacles seen by the controller, and the half-plane cuts tangent to them.
+
+Three kinds: a disc (:class:`Circle`), which may move at constant velocity; an axis-aligned box
+(:class:`Box`); a convex polygon (:class:`Polygon`). For a point p, each obstacle gives its
+nearest surface point q, the unit normal n from q towards p and the clearance ``|p - q|``
+(negative inside). The MPC keeps the robot on the far side of the tangent line through q:
+``n' p >= n' q + r_robot + margin``.
+
+The package, a module each:
+
+- :mod:`~linmpc.obstacles.base`: the :class:`Obstacle` protocol, and a kind's group of packed
+  arrays (:class:`~linmpc.obstacles.base.Group`);
+- :mod:`~linmpc.obstacles.circle`, :mod:`~linmpc.obstacles.box`,
+  :mod:`~linmpc.obstacles.polygon`: each kind, its geometry vectorised, its CasADi distance for
+  the NMPC and its cells for the planner;
+- :mod:`~linmpc.obstacles.set`: :class:`ObstacleSet`, the kinds' groups in one column order,
+  and :mod:`~linmpc.obstacles.window`, the spatial window that skips what is out of reach;
+- :mod:`~linmpc.obstacles.cuts`: the cut rules and the choice of the nearest cuts;
+- :mod:`~linmpc.obstacles.distance`: least clearances in bounded memory;
+- :mod:`~linmpc.obstacles.nlp`: what the NMPC's smooth distances share;
+- :mod:`~linmpc.obstacles.raster`: the planner's raster.
+"""
+
+from linmpc.obstacles.base import Obstacle
+from linmpc.obstacles.box import Box
+from linmpc.obstacles.circle import Circle
+from linmpc.obstacles.nlp import SHARPNESS
+from linmpc.obstacles.polygon import Polygon
+from linmpc.obstacles.set import KINDS, ObstacleSet
+
+__all__ = ["KINDS", "SHARPNESS", "Box", "Circle", "Obstacle", "ObstacleSet", "Polygon"]

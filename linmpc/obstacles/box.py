@@ -1,0 +1,218 @@
+"""Axis-aligned boxes: :class:`Box` and its :class:`Boxes` (a map's cells, merged, are boxes)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from linmpc import kernels
+from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Shape, finite
+from linmpc.obstacles.cuts import box_tangents, smallest
+from linmpc.obstacles.nlp import FAR, softplus
+
+if TYPE_CHECKING:
+    from planners import OccupancyGrid
+
+
+@dataclass(frozen=True)
+class Box(Shape):
+    """An axis-aligned box [x0, x1] x [y0, y1] in metres.
+
+    Attributes
+    ----------
+    x0, y0 : float
+        Lower-left corner in metres.
+    x1, y1 : float
+        Upper-right corner in metres.
+    """
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+    group: ClassVar[type[Group]]
+    nlp_size: ClassVar[int] = 4
+    parked: ClassVar[tuple[float, ...]] = (FAR, FAR, 1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        vals = [finite(f"box {n}", getattr(self, n)) for n in ("x0", "y0", "x1", "y1")]
+        x0, x1 = sorted((vals[0], vals[2]))
+        y0, y1 = sorted((vals[1], vals[3]))
+        for name, v in zip(("x0", "y0", "x1", "y1"), (x0, y0, x1, y1), strict=True):
+            object.__setattr__(self, name, v)
+
+    def bounds(self, t: float = 0.0) -> tuple[float, float, float, float]:
+        """(x0, y0, x1, y1).
+
+        Parameters
+        ----------
+        t : float
+            Unused: a box does not move.
+        """
+        return self.x0, self.y0, self.x1, self.y1
+
+    def outline(self, t: float = 0.0) -> Array:
+        """The four corners, counter-clockwise.
+
+        Parameters
+        ----------
+        t : float
+            Unused.
+        """
+        x0, y0, x1, y1 = self.x0, self.y0, self.x1, self.y1
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+    def cells(self, grid: OccupancyGrid) -> NDArray[np.bool_]:
+        """The cells of ``grid`` the box overlaps.
+
+        Parameters
+        ----------
+        grid : planners.OccupancyGrid
+            The grid.
+        """
+        return grid.box_cells(self.x0, self.y0, self.x1, self.y1)
+
+    def nlp_params(self, t: float = 0.0) -> Array:
+        """Centre and half sizes (cx, cy, hx, hy).
+
+        Parameters
+        ----------
+        t : float
+            Unused.
+        """
+        return np.array(
+            [
+                0.5 * (self.x0 + self.x1),
+                0.5 * (self.y0 + self.y1),
+                0.5 * (self.x1 - self.x0),
+                0.5 * (self.y1 - self.y0),
+            ]
+        )
+
+    @staticmethod
+    def casadi_distance(ca: Any, x: Any, y: Any, params: Any, inflation: Any) -> Any:
+        """``|| softplus(|p - c| - h) || - inflation``: the distance to the box with a smooth
+        maximum, which overstates it by at most 1.4 cm.
+
+        Parameters
+        ----------
+        ca : module
+            ``casadi``.
+        x, y : casadi.SX
+            Position.
+        params : casadi.SX (4,)
+            (cx, cy, hx, hy).
+        inflation : float or casadi.SX
+            Robot radius plus margin.
+        """
+        ax = ca.sqrt((x - params[0]) ** 2 + 1e-9) - params[2]
+        ay = ca.sqrt((y - params[1]) ** 2 + 1e-9) - params[3]
+        return ca.sqrt(softplus(ca, ax) ** 2 + softplus(ca, ay) ** 2 + 1e-12) - inflation
+
+
+class Boxes(Group):
+    """Boxes packed into arrays: rows (x0, y0, x1, y1), and their corners as (2, k) rows.
+
+    Parameters
+    ----------
+    members : sequence of Box
+        The boxes.
+    rows : ndarray (k, 4), optional
+        Their rows, when the caller has them already (a subset of a map's boxes).
+    """
+
+    kind = Box
+
+    def __init__(self, members: Any, rows: Array | None = None) -> None:
+        super().__init__(members)
+        if rows is None:
+            rows = np.array([[b.x0, b.y0, b.x1, b.y1] for b in self.members], dtype=float)
+        self.b: Array = rows.reshape(-1, 4)
+        self._bbox: Array = self.b.T.copy()  # (4, k): contiguous rows, for the window test
+        self.lo, self.hi = self._bbox[:2], self._bbox[2:]
+
+    def take(self, keep: IntArray) -> Boxes:
+        return Boxes(tuple(map(self.members.__getitem__, keep.tolist())), self.b[keep])
+
+    def same(self, other: Group) -> bool:
+        assert isinstance(other, Boxes)
+        return self.b.shape == other.b.shape and np.array_equal(self.b, other.b)
+
+    def bbox(self) -> Array:
+        return self._bbox
+
+    def nearest(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
+        b = self.b
+        lo, hi = b[None, :, 0:2], b[None, :, 2:4]
+        q = np.clip(p[:, None, :], lo, hi)
+        d = p[:, None, :] - q
+        dist = np.hypot(d[..., 0], d[..., 1])
+        inside = dist < 1e-12
+        # Inside: leave through the nearest face.
+        pen = np.stack(
+            [
+                p[:, None, 0] - lo[..., 0],
+                hi[..., 0] - p[:, None, 0],
+                p[:, None, 1] - lo[..., 1],
+                hi[..., 1] - p[:, None, 1],
+            ],
+            axis=-1,
+        )
+        face = np.argmin(pen, axis=-1)
+        face_n = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])[face]
+        depth = np.take_along_axis(pen, face[..., None], axis=-1)[..., 0]
+        safe = np.where(inside, 1.0, dist)
+        n = np.where(inside[..., None], face_n, d / safe[..., None])
+        q_in = p[:, None, :] + face_n * depth[..., None]
+        surface = np.where(inside[..., None], q_in, q)
+        return surface, n, np.where(inside, -depth, dist)
+
+    def cuts(self, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
+        cut = box_tangents(p[:, :, None], self.lo, self.hi, ctx.inflation)
+        if cut is None:  # a point inside a box: leave through its nearest face
+            return super().cuts(p, ctx)
+        return cut[0].transpose(0, 2, 1), cut[1], cut[2]
+
+    def nearest_cuts(
+        self, p: Array, inflation: float, slots: int
+    ) -> tuple[Array, Array, Array, IntArray] | None:
+        """The boxes are ranked on their squared distances, and only the chosen ones get a
+        tangent: in one compiled loop (:func:`linmpc.kernels.box_cuts`), or in a few array
+        operations over every stage and box. None when a point is inside a chosen box.
+
+        Parameters
+        ----------
+        p : ndarray (P, 2)
+            Points, metres (C-ordered).
+        inflation : float
+            Robot radius plus margin, metres.
+        slots : int
+            Cuts per point (fewer than the boxes).
+        """
+        kernel = kernels.box_cuts()
+        if kernel is not None:
+            P = len(p)
+            normal, offset = np.empty((P, slots, 2)), np.empty((P, slots))
+            dist, pick = np.empty((P, slots)), np.empty((P, slots), dtype=np.intp)
+            if not kernel(p, self.b, inflation, normal, offset, dist, pick):
+                return None
+            return normal, offset, dist, pick
+        q = p[:, :, None]
+        # This runs at every step with tens of boxes in reach: a few array operations over
+        # every stage and box, then the tangents of the k chosen per stage.
+        gap = q - np.minimum(np.maximum(q, self.lo), self.hi)
+        gap *= gap
+        pick = smallest(gap[:, 0] + gap[:, 1], slots)
+        box = self.b[pick].transpose(0, 2, 1)  # (P, 4, k)
+        cuts = box_tangents(q, box[:, :2], box[:, 2:], inflation)
+        if cuts is None:
+            return None
+        normal, offset, dist = cuts
+        return normal.transpose(0, 2, 1), offset, dist, pick
+
+
+Box.group = Boxes

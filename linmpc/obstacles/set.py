@@ -1,0 +1,475 @@
+"""The obstacles the controller sees, as one :class:`ObstacleSet`: each kind's group of packed
+arrays (:data:`KINDS`), their columns in one public order, and the spatial window that lets a
+controller skip every obstacle out of reach of its horizon (:meth:`ObstacleSet.near`)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from linmpc.errors import ConfigError
+from linmpc.obstacles import distance, window
+from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Obstacle
+from linmpc.obstacles.box import Box, Boxes
+from linmpc.obstacles.circle import Circle, Discs
+from linmpc.obstacles.cuts import keep_nearest
+from linmpc.obstacles.polygon import Polygon
+
+KINDS: tuple[type[Any], ...] = (Circle, Box, Polygon)
+"""The obstacle kinds, in the order of their columns in a set."""
+
+_SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
+_WINDOW_CACHE = 256  # windows that near() remembers the subset of, per set with nothing moving
+_EXACT_NEAR = 64  # near() tests a set of up to this many obstacles without rounding
+
+
+class ObstacleSet:
+    """Obstacles packed into arrays for vectorised distance and cut computations.
+
+    The columns of every per-obstacle result (clearances, cuts) follow :attr:`obstacles`: the
+    discs, then the boxes, then the polygons (:data:`KINDS`), each kind in the order given.
+
+    Parameters
+    ----------
+    obstacles : iterable of Circle, Box or Polygon, or array (n, 3) of discs (x, y, radius)
+        What the controller sees.
+    """
+
+    def __init__(self, obstacles: Iterable[Obstacle] | ArrayLike = ()) -> None:
+        by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
+        if isinstance(obstacles, np.ndarray):
+            arr = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+            by_kind[Circle] = [Circle(*row) for row in arr]
+        else:
+            for i, ob in enumerate(obstacles):  # type: ignore[arg-type]
+                kind = type(ob)
+                if kind in by_kind:
+                    by_kind[kind].append(ob)
+                elif isinstance(ob, Sequence) and len(ob) == 3:
+                    by_kind[Circle].append(Circle(*ob))
+                else:
+                    raise ConfigError(
+                        f"obstacles[{i}] must be a Circle, a Box, a Polygon or (x, y, r): {ob!r}"
+                    )
+        groups = [kind.group(members) for kind, members in by_kind.items() if members]
+        self._build(groups, None, None)
+
+    @classmethod
+    def _of(cls, groups: list[Group], source: IntArray, whole: ObstacleSet) -> ObstacleSet:
+        sub = cls.__new__(cls)
+        sub._build(groups, source, whole)
+        return sub
+
+    def _build(
+        self, groups: list[Group], source: IntArray | None, whole: ObstacleSet | None
+    ) -> None:
+        self._groups = groups
+        self._kinds = {type(g).kind: g for g in groups}
+        sizes = [len(g) for g in groups]
+        self._n = sum(sizes)
+        self._starts = np.cumsum([0, *sizes]).tolist()
+        self._source = np.arange(self._n) if source is None else source
+        self._whole = whole  # the set near() took this one from
+        # (4, n): x0, y0, x1, y1 of every column, each a contiguous row for the window test.
+        if len(groups) == 1:
+            self._bbox = groups[0].bbox()
+        else:
+            self._bbox = np.hstack([g.bbox() for g in groups] or [np.zeros((4, 0))]).copy()
+        moving = [g.moving() + start for g, start in zip(groups, self._starts, strict=False)]
+        self._moving = np.concatenate(moving) if moving else np.zeros(0, dtype=np.intp)
+        self._subsets: dict[bytes, ObstacleSet] = {}
+        self._windows: dict[tuple[window.Corner, window.Corner], ObstacleSet] = {}
+        self._last_window: tuple[window.Corner, window.Corner, ObstacleSet] | None = None
+
+    def __len__(self) -> int:
+        return self._n
+
+    def numbered_like(self, other: ObstacleSet) -> bool:
+        """Whether ``other`` holds the same obstacles in the same columns (a set rebuilt from
+        the same list, say).
+
+        Parameters
+        ----------
+        other : ObstacleSet
+            The set to compare with.
+        """
+        if other is self:
+            return True
+        if list(self._kinds) != list(other._kinds):
+            return False
+        return all(a.same(b) for a, b in zip(self._groups, other._groups, strict=True))
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        """Every obstacle, in column order."""
+        return tuple(ob for g in self._groups for ob in g.members)
+
+    @property
+    def groups(self) -> tuple[Group, ...]:
+        """The kinds present, each as its group of packed arrays, in column order."""
+        return tuple(self._groups)
+
+    @property
+    def source(self) -> IntArray:
+        """Each column's obstacle as its column in the set this one was taken from by
+        :meth:`near` (its own column when it was not)."""
+        return self._source
+
+    def of(self, kind: type[Any]) -> tuple[Any, ...]:
+        """The obstacles of ``kind`` (a class of :data:`KINDS`), in order.
+
+        Parameters
+        ----------
+        kind : type
+            Circle, Box or Polygon.
+        """
+        group = self._kinds.get(kind)
+        return () if group is None else group.members
+
+    def columns(self, kind: type[Any]) -> slice:
+        """The columns of the obstacles of ``kind``.
+
+        Parameters
+        ----------
+        kind : type
+            Circle, Box or Polygon.
+        """
+        for g, start in zip(self._groups, self._starts, strict=False):
+            if type(g).kind is kind:
+                return slice(start, start + len(g))
+        at = next(
+            (s for g, s in zip(self._groups, self._starts, strict=False) if _after(g, kind)),
+            self._n,
+        )
+        return slice(at, at)
+
+    @property
+    def circles(self) -> tuple[Circle, ...]:
+        """The discs."""
+        return self.of(Circle)
+
+    @property
+    def boxes(self) -> tuple[Box, ...]:
+        """The boxes."""
+        return self.of(Box)
+
+    @property
+    def polygons(self) -> tuple[Polygon, ...]:
+        """The polygons."""
+        return self.of(Polygon)
+
+    @property
+    def circle_columns(self) -> slice:
+        """The columns of the discs."""
+        return self.columns(Circle)
+
+    @property
+    def box_columns(self) -> slice:
+        """The columns of the boxes."""
+        return self.columns(Box)
+
+    @property
+    def polygon_columns(self) -> slice:
+        """The columns of the polygons."""
+        return self.columns(Polygon)
+
+    @property
+    def radii(self) -> Array:
+        """The discs' radii (nc,), metres."""
+        discs = self._kinds.get(Circle)
+        return discs.r if isinstance(discs, Discs) else np.zeros(0)
+
+    @property
+    def box_bounds(self) -> Array:
+        """The boxes as rows (x0, y0, x1, y1), (nb, 4), metres."""
+        boxes = self._kinds.get(Box)
+        return boxes.b if isinstance(boxes, Boxes) else np.zeros((0, 4))
+
+    def centres(self, times: ArrayLike) -> Array:
+        """The discs' centres at each time, (T, nc, 2), metres.
+
+        Parameters
+        ----------
+        times : array (T,)
+            Times in seconds.
+        """
+        t = np.asarray(times, dtype=float).reshape(-1)
+        discs = self._kinds.get(Circle)
+        return discs.centres(t) if isinstance(discs, Discs) else np.zeros((len(t), 0, 2))
+
+    @property
+    def moving(self) -> bool:
+        """Whether any disc of the set moves."""
+        return bool(self._moving.size)
+
+    def near(self, points: ArrayLike, times: ArrayLike, distance: float) -> ObstacleSet:
+        """The obstacles that may come within ``distance`` metres of ``points``.
+
+        A cheap, conservative test on bounding boxes (a moving disc is swept over the span of
+        ``times``) against the points' box grown by ``distance``; it lets the controller skip
+        every obstacle out of reach of its horizon. The static boxes are computed once, when the
+        set is built, and each distinct subset is kept, so a controller that passes the same set
+        at every step rebuilds nothing. A large set takes the window rounded out to whole
+        metres (a superset); with nothing moving (a map's boxes) it remembers the subset of each
+        rounded window, and gives back the last one for as long as it holds the points' grown
+        box, so most steps test no box.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Positions in metres.
+        times : array (P,)
+            Their times in seconds.
+        distance : float
+            Metres.
+        """
+        n = self._n
+        if not n:  # the empty arena: nothing to test, at every step
+            return self
+        # A small set is tested exactly: that costs less than the cuts of the extra obstacles
+        # a rounded window lets in. A large static one (a map's boxes) is tested once per
+        # rounded window, and the last window serves for as long as it holds the one asked for.
+        lo, hi = window.window(points, distance)
+        coarse = n > _EXACT_NEAR and not self._moving.size
+        if coarse:
+            last = self._last_window
+            if last is not None and window.holds(last[0], last[1], lo, hi):
+                return last[2]
+        if n > _EXACT_NEAR:
+            lo, hi = window.round_out(lo, hi)
+        sub = self._windows.get((lo, hi)) if coarse else None
+        if sub is not None:
+            self._last_window = (lo, hi, sub)
+            return sub
+        cols = self._within(lo, hi, times)
+        key = cols.tobytes()
+        sub = self._subsets.get(key)
+        if sub is None:
+            if len(self._subsets) >= _SUBSET_CACHE:
+                self._subsets.clear()
+            sub = self._subset(cols)
+            self._subsets[key] = sub
+        if coarse:
+            # Many windows hold the same obstacles: they share one subset (and its caches).
+            if len(self._windows) >= _WINDOW_CACHE:
+                self._windows.clear()
+            self._windows[(lo, hi)] = sub
+            self._last_window = (lo, hi, sub)
+        return sub
+
+    def _within(self, lo: window.Corner, hi: window.Corner, times: ArrayLike) -> IntArray:
+        """The columns, in order, whose bounding box (a moving disc's swept over ``times``)
+        meets the window from ``lo`` to ``hi``."""
+        box = self._bbox
+        if self._moving.size:
+            box = box.copy()
+            for g, start in zip(self._groups, self._starts, strict=False):
+                if g.moving().size:
+                    box[:, g.moving() + start] = g.swept(np.asarray(times, dtype=float))
+        return window.within(box, lo, hi)
+
+    def _subset(self, keep: IntArray) -> ObstacleSet:
+        if keep.size == self._n:
+            return self
+        whole = self._whole if self._whole is not None else self
+        if len(self._groups) == 1:  # a map's boxes, at every new window: no split by kind
+            groups = [self._groups[0].take(keep)] if keep.size else []
+            return ObstacleSet._of(groups, self._source[keep], whole)
+        groups = []
+        for g, start in zip(self._groups, self._starts, strict=False):
+            local = keep[(keep >= start) & (keep < start + len(g))] - start
+            if local.size:
+                groups.append(g.take(local))
+        return ObstacleSet._of(groups, self._source[keep], whole)
+
+    def nearest(
+        self, points: ArrayLike, times: ArrayLike, fallback_normal: ArrayLike | None = None
+    ) -> tuple[Array, Array, Array]:
+        """Nearest surface point, outward normal and clearance of every obstacle from each point.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Query points in metres.
+        times : array (P,)
+            Time in seconds of each point (moving discs are placed at that time).
+        fallback_normal : array (P, 2), optional
+            Unit normal to use where a point sits exactly at a disc's centre; defaults to +x.
+
+        Returns
+        -------
+        surface : ndarray (P, n, 2)
+            Nearest point on each obstacle's boundary.
+        normal : ndarray (P, n, 2)
+            Unit normal pointing from the obstacle towards the point.
+        clearance : ndarray (P, n)
+            Distance from the point to the obstacle, negative inside, in metres.
+        """
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        t = np.asarray(times, dtype=float).reshape(-1)
+        fb = (
+            np.tile([1.0, 0.0], (len(p), 1))
+            if fallback_normal is None
+            else np.asarray(fallback_normal, dtype=float).reshape(-1, 2)
+        )
+        empty = (np.zeros((len(p), 0, 2)), np.zeros((len(p), 0, 2)), np.zeros((len(p), 0)))
+        return _joined([g.nearest(p, t, fb) for g in self._groups], empty)
+
+    def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
+        """Clearance (P, n) in metres of each obstacle from each point; negative inside.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Positions in metres.
+        times : array (P,)
+            Their times in seconds (for moving discs).
+        """
+        return self.nearest(points, times)[2]
+
+    def cuts(
+        self,
+        points: ArrayLike,
+        headings: ArrayLike,
+        times: ArrayLike,
+        position: ArrayLike,
+        inflation: float,
+        arena: tuple[float, float, float, float] | None = None,
+        *,
+        turn: bool = True,
+    ) -> tuple[Array, Array, Array]:
+        """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
+
+        Each cut is tangent to the obstacle grown by ``inflation``. For a box or a polygon it is
+        taken at the point nearest to the nominal point. For a disc it is taken at the nominal
+        point's radial direction, or turned to the tangent through the robot's position towards
+        its passing side (:func:`linmpc.obstacles.cuts.disc_normal_angles`). A moving disc
+        keeps the radial cut, taken at its position at each stage's time.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Nominal positions of the stages, metres.
+        headings : array (P,)
+            Nominal headings of the stages, rad (travel direction).
+        times : array (P,)
+            Times of the stages, seconds.
+        position : array (2,)
+            The robot's measured position, metres.
+        inflation : float
+            Robot radius plus safety margin, metres.
+        arena : (xmin, ymin, xmax, ymax), optional
+            Used to choose the side with more room when the nominal runs through a disc's centre.
+        turn : bool
+            Turn static disc cuts towards the passing side as described; False keeps the radial
+            cuts.
+
+        Returns
+        -------
+        normal : ndarray (P, n, 2)
+            Unit normals pointing away from the obstacles.
+        offset : ndarray (P, n)
+            Right-hand sides b, metres.
+        clearance : ndarray (P, n)
+            Clearance of each nominal point from each obstacle, metres (negative inside).
+        """
+        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        h = np.asarray(headings, dtype=float).reshape(-1)
+        t = np.asarray(times, dtype=float).reshape(-1)
+        at = np.asarray(position, dtype=float).reshape(2)
+        whole = self._whole if self._whole is not None else self
+        parts = []
+        for g, start in zip(self._groups, self._starts, strict=False):
+            own = self._source[start : start + len(g)]
+            ctx = CutContext(h, t, at, float(inflation), arena, turn, whole, own)
+            parts.append(g.cuts(p, ctx))
+        empty = (np.zeros((len(p), 0, 2)), np.zeros((len(p), 0)), np.zeros((len(p), 0)))
+        return _joined(parts, empty)
+
+    def nearest_cuts(
+        self,
+        points: ArrayLike,
+        headings: ArrayLike,
+        times: ArrayLike,
+        position: ArrayLike,
+        inflation: float,
+        slots: int,
+        arena: tuple[float, float, float, float] | None = None,
+        *,
+        turn: bool = True,
+    ) -> tuple[Array, Array, Array, IntArray]:
+        """The cuts of :meth:`cuts` of the ``slots`` obstacles nearest to each point.
+
+        Parameters
+        ----------
+        points, headings, times, position, inflation, arena, turn
+            As for :meth:`cuts`.
+        slots : int
+            How many cuts to keep per point (>= 1); all of them when there are no more.
+
+        Returns
+        -------
+        normal : ndarray (P, k, 2)
+            Unit normals, ``k = min(slots, n)`` per point, in no particular order.
+        offset, clearance : ndarray (P, k)
+            Right-hand sides and clearances, metres.
+        source : ndarray (P, k) of int
+            The obstacle behind each cut, as its column in the set this one was taken from by
+            :meth:`near` (its own column when it was not): the same obstacle has the same
+            number at every step.
+        """
+        if slots < 1:
+            raise ConfigError(f"slots must be >= 1, got {slots}")
+        if len(self._groups) == 1 and self._n > slots:
+            p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+            chosen = self._groups[0].nearest_cuts(p, float(inflation), slots)
+            if chosen is not None:
+                return chosen[0], chosen[1], chosen[2], self._source[chosen[3]]
+        normal, offset, clearance = self.cuts(
+            points, headings, times, position, inflation, arena, turn=turn
+        )
+        return keep_nearest(normal, offset, clearance, self._source, slots)
+
+    def least_clearance(
+        self, points: ArrayLike, times: ArrayLike, since: ArrayLike | None = None
+    ) -> Array:
+        """Clearance (P,) in metres from each point to the nearest obstacle; inf with none.
+
+        In bounded memory however many points and obstacles, in a time that grows with the
+        obstacles near the points, not with the map (:func:`linmpc.obstacles.distance.least`).
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Positions in metres.
+        times : array (P,)
+            Their times in seconds.
+        since : array (n,), optional
+            Per obstacle (in the order of :attr:`obstacles`), the time in seconds from which it
+            counts; before it the obstacle is ignored (a surprise that has not appeared).
+        """
+        return distance.least(self, points, times, since)
+
+
+def _after(group: Group, kind: type[Any]) -> bool:
+    """Whether ``group``'s kind comes after ``kind`` in :data:`KINDS`."""
+    return KINDS.index(type(group).kind) > KINDS.index(kind)
+
+
+def _joined(
+    parts: list[tuple[Array, Array, Array]], empty: tuple[Array, Array, Array]
+) -> tuple[Array, Array, Array]:
+    """Per-kind results (each with one column per member) as one, in column order; ``empty``
+    for a set without obstacles."""
+    if len(parts) == 1:
+        return parts[0]
+    if not parts:
+        return empty
+    return (
+        np.concatenate([a for a, _, _ in parts], axis=1),
+        np.concatenate([b for _, b, _ in parts], axis=1),
+        np.concatenate([c for _, _, c in parts], axis=1),
+    )

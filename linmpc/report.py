@@ -1,0 +1,126 @@
+"""The tables of a bench and a sweep, as markdown: :func:`results_table` (one row per run,
+with the speed-up over the NMPC) and :func:`sweep_report` (one row per controller, horizon and
+setting); :func:`markdown_table` makes both, and the benchmark pages' tables."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from linmpc.scenario import SECTIONS
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    """A markdown table; floats get three significant digits (whole numbers from 1000).
+
+    Parameters
+    ----------
+    header : sequence of str
+        Column titles.
+    rows : sequence of sequences
+        The cells, row by row; strings as they are.
+    """
+
+    def cell(v: object) -> str:
+        if isinstance(v, float):
+            return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def results_table(results: Sequence[dict[str, Any]]) -> str:
+    """The bench table: outcome, safety, tracking, energy, step time, speed-up over the NMPC.
+
+    Parameters
+    ----------
+    results : sequence of dict
+        Result records (see :doc:`/result-json`), in run order.
+    """
+    nmpc_step = {
+        r["scenario"]: r["step_time_ms"]["median"] for r in results if r["controller"] == "nmpc"
+    }
+    header = [
+        "scenario",
+        "controller",
+        "reached",
+        "collisions",
+        "min clearance m",
+        "RMSE m",
+        "energy",
+        "step median ms",
+        "step p95 ms",
+        "step max ms",
+        "speed-up vs NMPC",
+    ]
+    rows = []
+    for r in results:
+        ref = nmpc_step.get(r["scenario"])
+        med = r["step_time_ms"]["median"]
+        clear = r["min_clearance_m"]
+        rows.append(
+            [
+                r["scenario"],
+                f"{r['controller']}:{r['solver']}",
+                "yes" if r["reached_goal"] else "no",
+                str(r["collisions"]),
+                "-" if clear is None else f"{clear:.3f}",
+                f"{r['tracking_rmse_m']:.3f}",
+                f"{r['energy']:.1f}",
+                f"{med:.3f}",
+                f"{r['step_time_ms']['p95']:.3f}",
+                f"{r['step_time_ms']['max']:.2f}",
+                f"{ref / med:.1f}x" if ref and med > 0 else "-",
+            ]
+        )
+    return markdown_table(header, rows)
+
+
+def sweep_report(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A markdown summary per controller and setting: runs, reached, failed, collisions, median
+    RMSE and energy, and the median and 95th percentile of the runs' median step times.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        A sweep's rows (:func:`linmpc.io.read_table`).
+    """
+    groups: dict[tuple[str, ...], list[Mapping[str, Any]]] = {}
+    setting_cols = sorted(
+        {k for r in rows for k in r if k.split(".")[0] in SECTIONS and k != "task"}
+    )
+    for r in rows:
+        label = f"{r.get('controller', '')}:{r.get('solver', '')}".rstrip(":")
+        key = (label, str(r.get("horizon", "")), *(str(r.get(c, "")) for c in setting_cols))
+        groups.setdefault(key, []).append(r)
+    table = []
+    for key, members in groups.items():
+        ok = [m for m in members if not m.get("error")]
+
+        def med(col: str, pick: Sequence[Mapping[str, Any]] = ok) -> str:
+            vals = [float(m[col]) for m in pick if m.get(col) not in (None, "")]
+            return f"{np.median(vals):.3f}" if vals else "-"
+
+        steps = [
+            float(m["step_time_ms.median"]) for m in ok if m.get("step_time_ms.median") is not None
+        ]
+        table.append(
+            [
+                *key,
+                str(len(members)),
+                str(sum(bool(m.get("reached_goal")) for m in ok)),
+                str(len(members) - len(ok)),
+                str(sum(int(m.get("collisions") or 0) for m in ok)),
+                med("tracking_rmse_m"),
+                med("energy"),
+                f"{np.median(steps):.3f}" if steps else "-",
+                f"{np.percentile(steps, 95):.3f}" if steps else "-",
+            ]
+        )
+    header = ["controller", "horizon", *setting_cols, "runs", "reached", "failed", "collisions"]
+    header += ["RMSE m (median)", "energy (median)", "step ms (median)", "step ms (p95)"]
+    return markdown_table(header, table)
