@@ -6,7 +6,10 @@ that both see the same machine load; the table gives, per run, whether the hashe
 the ratio of the median step times (new over old).
 
     python benchmarks/fingerprint.py --old ../base --new . [--solvers osqp,piqp]
-        [--horizons 10,20] [--scenarios paper,uturn] [--out FILE.md]
+        [--horizons 10,20] [--scenarios paper,uturn] [--repeats 3] [--out FILE.md]
+
+With ``--repeats R`` each run is made R times per tree, alternating, and the step times are
+the median of the R runs' medians (the hashes must agree across repeats too).
 
 With ``--old`` alone it prints the fingerprints of that tree as JSON lines.
 """
@@ -79,6 +82,7 @@ def main() -> None:
     parser.add_argument("--solvers", default="osqp,piqp")
     parser.add_argument("--horizons", default="10,20")
     parser.add_argument("--scenarios", default=None, help="names; default: the shipped suite")
+    parser.add_argument("--repeats", type=int, default=1, help="runs per tree, alternating")
     parser.add_argument("--out", default=None, help="also write the table here (markdown)")
     args = parser.parse_args()
     suite = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -101,9 +105,14 @@ def main() -> None:
 
     rows, ratios, same = [], [], 0
     for run in runs:
-        old = _in_tree(args.old, *run)
-        new = _in_tree(args.new, *run)
-        match = old["hash"] == new["hash"]
+        olds, news = [], []
+        for _ in range(args.repeats):
+            olds.append(_in_tree(args.old, *run))
+            news.append(_in_tree(args.new, *run))
+        old, new = olds[0], news[0]
+        old["step_median_ms"] = float(np.median([o["step_median_ms"] for o in olds]))
+        new["step_median_ms"] = float(np.median([o["step_median_ms"] for o in news]))
+        match = len({o["hash"] for o in olds + news}) == 1
         same += match
         ratio = float(new["step_median_ms"]) / float(old["step_median_ms"])  # type: ignore[arg-type]
         ratios.append(ratio)
@@ -124,9 +133,21 @@ def main() -> None:
     text = "\n".join(head + rows) + "\n" + tail
     print(tail)
     if args.out:
-        from _common import write_page
+        from _common import machine_note, write_page
 
-        write_page(args.out, text)
+        command = " ".join(["python benchmarks/fingerprint.py", *sys.argv[1:]])
+        head = [
+            "# Refactors: the closed loop, bit for bit",
+            "",
+            f"`{command}` (old tree {args.old}, new tree {args.new or '-'}).",
+            "",
+            machine_note(("numpy", "scipy", "osqp", "piqp")),
+            "",
+            "Each run's plant states and controls are hashed (SHA-256 of their float64 bytes);",
+            "the step time is the median of the run's steps, the median over the repeats.",
+            "",
+        ]
+        write_page(args.out, "\n".join(head) + text)
 
 
 if __name__ == "__main__":

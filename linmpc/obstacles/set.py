@@ -45,8 +45,8 @@ class ObstacleSet:
             by_kind[Circle] = [Circle(*row) for row in arr]
         else:
             for i, ob in enumerate(obstacles):  # type: ignore[arg-type]
-                kind = type(ob)
-                if kind in by_kind:
+                kind = type(ob) if type(ob) in by_kind else _kind_of(ob)
+                if kind is not None:
                     by_kind[kind].append(ob)
                 elif isinstance(ob, Sequence) and len(ob) == 3:
                     by_kind[Circle].append(Circle(*ob))
@@ -137,14 +137,14 @@ class ObstacleSet:
         kind : type
             Circle, Box or Polygon.
         """
-        for g, start in zip(self._groups, self._starts, strict=False):
-            if type(g).kind is kind:
+        start, rank = 0, KINDS.index(kind)
+        for g in self._groups:
+            if g.kind is kind:
                 return slice(start, start + len(g))
-        at = next(
-            (s for g, s in zip(self._groups, self._starts, strict=False) if _after(g, kind)),
-            self._n,
-        )
-        return slice(at, at)
+            if KINDS.index(g.kind) > rank:
+                break
+            start += len(g)
+        return slice(start, start)  # none: where they would be
 
     @property
     def circles(self) -> tuple[Circle, ...]:
@@ -454,9 +454,9 @@ class ObstacleSet:
         return distance.least(self, points, times, since)
 
 
-def _after(group: Group, kind: type[Any]) -> bool:
-    """Whether ``group``'s kind comes after ``kind`` in :data:`KINDS`."""
-    return KINDS.index(type(group).kind) > KINDS.index(kind)
+def _kind_of(ob: object) -> type[Any] | None:
+    """The kind of :data:`KINDS` that ``ob`` is an instance of (a subclass's), if any."""
+    return next((kind for kind in KINDS if isinstance(ob, kind)), None)
 
 
 def _joined(
