@@ -34,15 +34,14 @@ class ObstacleSet:
 
     Parameters
     ----------
-    obstacles : iterable of Circle, Box or Polygon, or array (n, 3) of discs (x, y, radius)
+    obstacles : iterable of Circle, Box or Polygon, or an array (see :meth:`from_array`)
         What the controller sees.
     """
 
     def __init__(self, obstacles: Iterable[Obstacle] | ArrayLike = ()) -> None:
         by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
         if isinstance(obstacles, np.ndarray):
-            arr = np.asarray(obstacles, dtype=float).reshape(-1, 3)
-            by_kind[Circle] = [Circle(*row) for row in arr]
+            by_kind.update(_from_rows(obstacles, 0.0))
         else:
             for i, ob in enumerate(obstacles):  # type: ignore[arg-type]
                 kind = type(ob) if type(ob) in by_kind else _kind_of(ob)
@@ -56,6 +55,32 @@ class ObstacleSet:
                     )
         groups = [kind.group(members) for kind, members in by_kind.items() if members]
         self._build(groups, None, None)
+
+    @classmethod
+    def from_array(cls, rows: ArrayLike, t: float = 0.0) -> ObstacleSet:
+        """The obstacles of an array, by its number of columns: (n, 3) static discs
+        (x, y, r); (n, 5) discs (x, y, r, vx, vy) with their positions at time ``t``; (n, 4)
+        boxes (xmin, ymin, xmax, ymax), as :meth:`planners.OccupancyGrid.boxes` gives them.
+        Metres, seconds, m/s.
+
+        Parameters
+        ----------
+        rows : array (n, 3), (n, 4) or (n, 5)
+            The obstacles, one per row.
+        t : float
+            Seconds: the time of the moving discs' positions.
+
+        Raises
+        ------
+        ConfigError
+            Another shape, or a value that is not a finite number.
+        """
+        sub = cls.__new__(cls)
+        by_kind = _from_rows(rows, t)
+        sub._build(
+            [kind.group(members) for kind, members in by_kind.items() if members], None, None
+        )
+        return sub
 
     @classmethod
     def _of(cls, groups: list[Group], source: IntArray, whole: ObstacleSet) -> ObstacleSet:
@@ -452,6 +477,29 @@ class ObstacleSet:
             counts; before it the obstacle is ignored (a surprise that has not appeared).
         """
         return distance.least(self, points, times, since)
+
+
+def _from_rows(rows: ArrayLike, t: float) -> dict[type[Any], list[Any]]:
+    """The obstacles of an array's rows, by kind (see :meth:`ObstacleSet.from_array`)."""
+    try:
+        arr = np.asarray(rows, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"obstacles must be an array of numbers, got {rows!r}") from None
+    if arr.size == 0:
+        return {}
+    if arr.ndim != 2 or arr.shape[1] not in (3, 4, 5):
+        raise ConfigError(
+            "obstacles as an array must be (n, 3) discs (x, y, r), (n, 5) moving discs "
+            f"(x, y, r, vx, vy) or (n, 4) boxes (xmin, ymin, xmax, ymax), got shape {arr.shape}"
+        )
+    if not np.isfinite(arr).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise ConfigError(f"obstacles[{bad[0]}, {bad[1]}] must be finite, got {arr[bad]!r}")
+    if arr.shape[1] == 4:
+        return {Box: [Box(*row) for row in arr.tolist()]}
+    if arr.shape[1] == 3:
+        return {Circle: [Circle(*row) for row in arr.tolist()]}
+    return {Circle: [Circle(x, y, r, (vx, vy), t) for x, y, r, vx, vy in arr.tolist()]}
 
 
 def _kind_of(ob: object) -> type[Any] | None:
