@@ -34,7 +34,17 @@ from linmpc.errors import (
     ScenarioWarning,
     SolverNotFound,
 )
-from linmpc.models import DiffDrive, Model, Unicycle, euler_step, exact_step, make_model, wrap_angle
+from linmpc.models import (
+    DiffDrive,
+    Model,
+    Unicycle,
+    body_velocity,
+    euler_step,
+    exact_step,
+    make_model,
+    wheel_speeds,
+    wrap_angle,
+)
 from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.reference import Reference
 from linmpc.solvers import available_solvers, register
@@ -45,8 +55,10 @@ __version__ = "0.1.0"
 _FRONT_DOOR = {
     "load_scenario": "linmpc.scenario",
     "plan": "linmpc.pipeline",
+    "plan_path": "linmpc.pipeline",
     "make_tracker": "linmpc.factory",
     "simulate": "linmpc.runs",
+    "from_log": "linmpc.sim",
 }
 
 
@@ -84,13 +96,17 @@ __all__ = [
     "Unicycle",
     "__version__",
     "available_solvers",
+    "body_velocity",
     "euler_step",
     "exact_step",
+    "from_log",
     "load_scenario",
     "make_model",
     "make_tracker",
     "plan",
+    "plan_path",
     "register",
     "simulate",
+    "wheel_speeds",
     "wrap_angle",
 ]

@@ -155,6 +155,10 @@ class MPCConfig:
         Metres. A robot that has settled farther than this from the reference's end gets a
         fresh approach reference from where it stands (``inf`` turns this off); see
         :class:`linmpc.controller.RecedingHorizon`.
+    goal_tolerance : float
+        Metres: how near the reference's end the robot must be to have reached it
+        (:meth:`~linmpc.controller.RecedingHorizon.reached`); a scenario's ``[goal]
+        tolerance``.
     time_limit : float or None
         Per-step budget for the solver in seconds. A solve that runs past it counts as failed
         (the fallback serves the step). It is passed to a solver that can stop itself at it
@@ -191,6 +195,7 @@ class MPCConfig:
     jacobian_min_speed: float = defaults.JACOBIAN_MIN_SPEED
     max_fallbacks: int = defaults.MAX_FALLBACKS
     goal_reapproach: float = defaults.GOAL_REAPPROACH
+    goal_tolerance: float = defaults.GOAL_TOLERANCE
     time_limit: float | None = None
     formulation: str = "sparse"
     solver: str = defaults.SOLVER
@@ -208,7 +213,7 @@ class MPCConfig:
             raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
         if self.dt is not None:
             _number("dt", self.dt, strict=True)
-        positive = ("v_max", "w_max")
+        positive = ("v_max", "w_max", "goal_tolerance")
         nonneg = (
             "robot_radius",
             "terminal_factor",
@@ -319,8 +324,9 @@ class ReferenceSettings:
             _number(REFERENCE_PREFIX + f.name, getattr(self, f.name), strict=True)
 
 
-FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena", "model")
-"""MPCConfig fields a scenario sets from ``[robot]`` and ``[arena]``, not from ``[mpc]``."""
+FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena", "model", "goal_tolerance")
+"""MPCConfig fields a scenario sets from ``[robot]``, ``[arena]`` and ``[goal]``, not from
+``[mpc]``."""
 
 
 def mpc_table_kinds() -> dict[str, tuple[type, int]]:

@@ -308,16 +308,19 @@ class RecedingHorizon(ABC):
         """The reference in use, from t = 0 (a Navigator lists each one it planned)."""
         return [(0.0, self.reference)]
 
-    def reached(self, state: ArrayLike, tolerance: float = defaults.GOAL_TOLERANCE) -> bool:
+    def reached(self, state: ArrayLike, tolerance: float | None = None) -> bool:
         """Whether the robot is within ``tolerance`` metres of the reference's last point.
 
         Parameters
         ----------
         state : array (nx,)
             The measured state; its first two entries are the position, metres.
-        tolerance : float
-            Metres.
+        tolerance : float, optional
+            Metres; by default the settings' ``goal_tolerance`` (a tracker made from a plan has
+            the scenario's goal tolerance).
         """
+        if tolerance is None:
+            tolerance = self.config.goal_tolerance
         goal = self.reference.states[-1, :2]
         return bool(np.hypot(*(np.asarray(state, dtype=float)[:2] - goal)) <= tolerance)
 

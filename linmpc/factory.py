@@ -111,6 +111,7 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
             robot_radius=scenario.radius,
             arena=scenario.bounds,
             model=scenario.model,
+            goal_tolerance=scenario.goal_tolerance,
             **changes,
         )
     except ConfigError as exc:

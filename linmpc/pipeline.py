@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,7 +18,7 @@ from linmpc.errors import PlanningError
 from linmpc.obstacles import Circle, Obstacle
 from linmpc.obstacles.raster import rasterise
 from linmpc.reference import Reference
-from linmpc.scenario import Scenario, blocked_point
+from linmpc.scenario import Scenario, blocked_point, scenario_from
 
 Array = NDArray[np.float64]
 
@@ -180,6 +182,49 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
         surprises,
         time.perf_counter() - started,
     )
+
+
+def plan_path(
+    start: Sequence[float],
+    goal: Sequence[float],
+    obstacles: Any = (),
+    *,
+    arena: Any,
+    **settings: Any,
+) -> Plan:
+    """Plan from Python values, with no scenario file: the :class:`Plan` that :func:`plan`
+    gives for the same scenario, for :func:`linmpc.make_tracker` and :func:`linmpc.simulate`.
+
+    Parameters
+    ----------
+    start : (x, y, theta) or (x, y)
+        Start pose, metres and radians.
+    goal : (x, y)
+        Goal, metres.
+    obstacles : iterable of Circle, Box or Polygon, or an array
+        Known to the planner; see :func:`linmpc.scenario.scenario_from`.
+    arena : (xmin, ymin, xmax, ymax) or planners.OccupancyGrid
+        The world, metres.
+    **settings
+        The scenario's ``[robot]`` and ``[mpc]`` keys by their own names (``v_max``,
+        ``horizon``, ``dt``, ``solver``, ...), the robot's radius as ``robot_radius``, and
+        ``goal_tolerance`` (see :func:`linmpc.scenario.scenario_from` for the rest).
+
+    Raises
+    ------
+    ScenarioError
+        A bad value, named as a scenario file's would be.
+    PlanningError
+        No path joins the start and the goal.
+
+    Examples
+    --------
+    >>> planned = plan_path((1, 1, 0), (9, 7), [Circle(5, 4, 1)], arena=(0, 0, 10, 8),
+    ...                     robot_radius=0.3, v_max=1.0, horizon=20)  # doctest: +SKIP
+    >>> linmpc.simulate(planned).reached_goal  # doctest: +SKIP
+    True
+    """
+    return plan(scenario_from(start, goal, obstacles, arena=arena, **settings))
 
 
 def reference_for(

@@ -11,7 +11,7 @@ import math
 import sys
 import time
 import warnings
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
@@ -25,7 +25,7 @@ from linmpc.config import (
     PlannerSettings,
     mpc_table_kinds,
 )
-from linmpc.errors import LinmpcError, ScenarioError, ScenarioWarning, install_line
+from linmpc.errors import ConfigError, LinmpcError, ScenarioError, ScenarioWarning, install_line
 from linmpc.models import MODELS, Model, Unicycle, make_model
 from linmpc.obstacles import Box, Circle, Obstacle, Polygon
 from planners import OccupancyGrid
@@ -48,7 +48,7 @@ KEYS: dict[str, frozenset[str]] = {
         | {"surprises"}
         | {"mpc", "sim", "planner", "navigation"}
     ),
-    "arena": frozenset({"width", "height", "resolution", "map", "unknown"}),
+    "arena": frozenset({"width", "height", "resolution", "origin", "map", "unknown"}),
     "robot": frozenset(
         {"radius", "v_max", "w_max", "mass", "model"}
         | {name for cls in MODELS.values() for name in cls.parameters()}
@@ -354,7 +354,9 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
     return data
 
 
-def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Scenario:
+def parse_scenario(
+    data: Mapping[str, Any], *, source: str = "<scenario>", grid: OccupancyGrid | None = None
+) -> Scenario:
     """Validate a scenario given as a parsed TOML mapping.
 
     Parameters
@@ -363,6 +365,9 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
         The TOML document as a dict.
     source : str
         Name used in error messages (usually the file path).
+    grid : planners.OccupancyGrid, optional
+        The arena as a grid, in place of ``arena.map``: it sets the arena's size, origin and
+        resolution, and its blocked cells are known obstacles.
     """
     started = time.perf_counter()
     top = _Reader(source, data, "", KEYS[""])
@@ -381,8 +386,9 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
             f"arena.width {width:g} x arena.height {height:g} m at arena.resolution "
             f"{resolution:g} m needs {cells} planner cells, above the cap of {MAX_CELLS}"
         )
-    origin = (0.0, 0.0)
-    map_grid = _map(arena, source)
+    ox, oy = arena.vector("origin", 2, (0.0, 0.0))
+    origin = (ox, oy)
+    map_grid = _map(arena, source) if grid is None else _given(arena, grid)
     if map_grid is not None:
         rows, cols = map_grid.shape
         resolution = map_grid.resolution
@@ -462,6 +468,137 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     return replace(scenario, load_time_s=time.perf_counter() - started)
 
 
+SETTING_TABLES = ("robot", "mpc", "planner", "navigation", "sim")
+"""The tables whose keys :func:`scenario_from` takes as settings by their own names."""
+
+
+def scenario_from(
+    start: Sequence[float],
+    goal: Sequence[float],
+    obstacles: Any = (),
+    *,
+    arena: Any,
+    name: str = "plan_path",
+    **settings: Any,
+) -> Scenario:
+    """A scenario from Python values, checked as a file's would be, with the same messages.
+
+    Parameters
+    ----------
+    start : (x, y, theta) or (x, y)
+        Start pose, metres and radians (heading 0 if not given).
+    goal : (x, y)
+        Goal position, metres.
+    obstacles : iterable of Circle, Box or Polygon, an ObstacleSet, or an array
+        Known to the planner: (n, 3) discs, (n, 4) boxes (see
+        :meth:`~linmpc.obstacles.ObstacleSet.from_array`). A moving disc ((n, 5) rows, or a
+        Circle with a velocity) is no planner obstacle: it becomes a surprise seen from t = 0.
+    arena : (xmin, ymin, xmax, ymax) or planners.OccupancyGrid
+        The world box, metres, or a grid whose blocked cells are known obstacles.
+    name : str
+        The scenario's name (in messages and results).
+    **settings
+        The ``[robot]``, ``[mpc]``, ``[planner]``, ``[navigation]`` and ``[sim]`` keys by
+        their own names (``v_max``, ``horizon``, ``solver``, ``replan``, ``max_time``, ...),
+        but the robot's radius, ``robot_radius``; plus ``goal_tolerance`` and ``resolution``
+        (the planner's cell, metres).
+
+    Raises
+    ------
+    ScenarioError
+        An unknown setting, or a value the file format refuses; the message names both.
+    """
+    from linmpc.obstacles import ObstacleSet  # deferred: a file's reading needs no set
+
+    source = str(name)
+    data: dict[str, Any] = {"name": source, "arena": {}}
+    grid = None
+    if isinstance(arena, OccupancyGrid):
+        grid = arena
+    else:
+        box = _plain(arena)
+        if not (isinstance(box, list) and len(box) == 4):
+            raise ScenarioError(
+                f"{source}: arena must be (xmin, ymin, xmax, ymax) or an OccupancyGrid, "
+                f"got {arena!r}"
+            )
+        try:
+            x0, y0, x1, y1 = (float(v) for v in box)
+        except (TypeError, ValueError):
+            raise ScenarioError(f"{source}: arena must be four numbers, got {arena!r}") from None
+        data["arena"] = {"origin": [x0, y0], "width": x1 - x0, "height": y1 - y0}
+    pose = _plain(start)
+    if not isinstance(pose, list) or len(pose) not in (2, 3):
+        raise ScenarioError(f"{source}: start must be (x, y, theta) or (x, y), got {start!r}")
+    data["start"] = dict(zip(("x", "y", "theta"), pose, strict=False))
+    end = _plain(goal)
+    if not isinstance(end, list) or len(end) != 2:
+        raise ScenarioError(f"{source}: goal must be (x, y), got {goal!r}")
+    data["goal"] = dict(zip(("x", "y"), end, strict=True))
+    where = {"robot_radius": ("robot", "radius"), "goal_tolerance": ("goal", "tolerance")}
+    where["resolution"] = ("arena", "resolution")
+    for table in SETTING_TABLES:
+        where.update({k: (table, k) for k in KEYS[table] if k != "radius"})
+    unknown = sorted(set(settings) - set(where))
+    if unknown:
+        import difflib
+
+        close = difflib.get_close_matches(unknown[0], list(where), n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise ScenarioError(
+            f"{source}: unknown setting {unknown[0]!r}; {hint}allowed: {', '.join(sorted(where))}"
+        )
+    for key, value in settings.items():
+        table, field_name = where[key]
+        data.setdefault(table, {})[field_name] = _plain(value)
+    try:
+        seen = obstacles if isinstance(obstacles, ObstacleSet) else _known_set(obstacles)
+    except LinmpcError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    for ob in seen.obstacles:
+        table, entry = _entry(ob)
+        data.setdefault(table, []).append(entry)
+    return parse_scenario(data, source=source, grid=grid)
+
+
+def _known_set(obstacles: Any) -> Any:
+    """Obstacles given as objects, or rows of numbers (an array, or a list of them)."""
+    from linmpc.obstacles import ObstacleSet
+
+    if obstacles is None:
+        return ObstacleSet()
+    rows = _plain(obstacles) if hasattr(obstacles, "tolist") else obstacles
+    if isinstance(rows, list) and rows and all(isinstance(r, list | tuple) for r in rows):
+        return ObstacleSet.from_array(rows)
+    return ObstacleSet(obstacles)
+
+
+def _entry(ob: Obstacle) -> tuple[str, dict[str, Any]]:
+    """The scenario table and entry of an obstacle known to the planner (a moving disc is a
+    surprise from t = 0)."""
+    if isinstance(ob, Circle):
+        x, y = ob.center_at(0.0)
+        if ob.velocity != (0.0, 0.0):
+            return "surprises", {"x": x, "y": y, "radius": ob.radius, "velocity": list(ob.velocity)}
+        return "obstacles", {"x": x, "y": y, "radius": ob.radius}
+    if isinstance(ob, Box):
+        return "rectangles", {"x0": ob.x0, "y0": ob.y0, "x1": ob.x1, "y1": ob.y1}
+    if isinstance(ob, Polygon):
+        return "polygons", {"points": [list(p) for p in ob.points]}
+    raise ConfigError(f"cannot plan round {ob!r}")
+
+
+def _plain(value: Any) -> Any:
+    """Python values as TOML gives them: numbers, lists (for tuples and arrays), tables."""
+    if hasattr(value, "tolist"):  # numpy arrays and scalars
+        return value.tolist()
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    return value
+
+
 SECTIONS = ("mpc", "navigation")
 """The scenario tables that :func:`override` may change."""
 
@@ -522,12 +659,7 @@ def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
         if "unknown" in arena.table:
             raise arena.error("arena.unknown applies to a map: give arena.map too")
         return None
-    clash = sorted({"width", "height", "resolution"} & set(arena.table))
-    if clash:
-        raise arena.error(
-            f"arena.{clash[0]} cannot be given with arena.map: the map sets the arena's size, "
-            f"origin and resolution"
-        )
+    _no_clash(arena, "arena.map")
     path = Path(name)
     if not path.is_absolute() and source != "<scenario>":
         path = Path(source).parent / path
@@ -544,6 +676,25 @@ def _map(arena: _Reader, source: str) -> OccupancyGrid | None:
         return OccupancyGrid.from_ros_yaml(path, unknown=str(unknown))
     except ValueError as exc:  # MapError, or a grid above the size cap
         raise arena.error(f"arena.map {name!r}: {exc}") from None
+
+
+def _no_clash(arena: _Reader, what: str) -> None:
+    clash = sorted({"width", "height", "resolution", "origin"} & set(arena.table))
+    if clash:
+        raise arena.error(
+            f"arena.{clash[0]} cannot be given with {what}: the map sets the arena's size, "
+            f"origin and resolution"
+        )
+
+
+def _given(arena: _Reader, grid: OccupancyGrid) -> OccupancyGrid:
+    """A grid handed in as the arena (see :func:`parse_scenario`)."""
+    if not isinstance(grid, OccupancyGrid):
+        raise arena.error(f"the arena must be a planners.OccupancyGrid, got {grid!r}")
+    if "map" in arena.table:
+        raise arena.error("give arena.map or a grid, not both")
+    _no_clash(arena, "a grid")
+    return grid
 
 
 def _array(source: str, data: Mapping[str, Any], key: str) -> list[_Reader]:

@@ -79,3 +79,179 @@ def test_an_obstacle_set_reads_arrays_by_their_columns():
     assert disc.center_at(3.0) == (2.0, 2.0)
     assert ObstacleSet(np.array([[0.0, 0.0, 1.0, 1.0]])).boxes == (Box(0, 0, 1, 1),)
     assert len(ObstacleSet(np.zeros((0, 3)))) == 0
+
+
+# A planning call without a scenario file -----------------------------------------------------
+def test_plan_path_plans_the_scenario_a_file_would_give(tmp_path):
+    import linmpc
+
+    text = """
+name = "plan_path"
+[arena]
+width = 10.0
+height = 8.0
+resolution = 0.1
+[robot]
+radius = 0.3
+v_max = 1.0
+[start]
+x = 1.0
+y = 1.0
+theta = 0.0
+[goal]
+x = 9.0
+y = 7.0
+tolerance = 0.2
+[[obstacles]]
+x = 5.0
+y = 4.0
+radius = 1.0
+[[rectangles]]
+x0 = 2.0
+y0 = 5.0
+x1 = 3.0
+y1 = 7.0
+[mpc]
+horizon = 15
+energy_weight = 0.2
+"""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    from_file = linmpc.plan(linmpc.load_scenario(path))
+    given = linmpc.plan_path(
+        (1.0, 1.0, 0.0),
+        np.array([9.0, 7.0]),
+        [Circle(5.0, 4.0, 1.0), Box(2.0, 5.0, 3.0, 7.0)],
+        arena=(0.0, 0.0, 10.0, 8.0),
+        resolution=0.1,
+        robot_radius=0.3,
+        v_max=np.float64(1.0),
+        goal_tolerance=0.2,
+        horizon=15,
+        energy_weight=0.2,
+    )
+    np.testing.assert_array_equal(given.path, from_file.path)
+    assert linmpc.make_tracker(given).config == linmpc.make_tracker(from_file).config
+    a, b = linmpc.simulate(given), linmpc.simulate(from_file)
+    np.testing.assert_array_equal(a.states, b.states)
+    assert a.reached_goal and a.collisions == 0
+
+
+def test_plan_path_takes_an_offset_box_arrays_and_a_grid():
+    import linmpc
+    import planners
+
+    far = linmpc.plan_path(
+        (11, 11), (19, 17), np.array([[15.0, 14.0, 1.0]]), arena=(10, 10, 20, 18)
+    )
+    assert far.scenario.bounds == (10.0, 10.0, 20.0, 18.0)
+    assert far.known == (Circle(15.0, 14.0, 1.0),)
+    boxes = linmpc.plan_path((1, 1), (9, 7), [[4.0, 3.0, 6.0, 5.0]], arena=(0, 0, 10, 8))
+    assert boxes.known == (Box(4.0, 3.0, 6.0, 5.0),)
+    moving = linmpc.plan_path((1, 1), (9, 7), [Circle(5, 4, 0.5, (0.1, 0.0))], arena=(0, 0, 10, 8))
+    assert moving.known == () and moving.surprises[0].velocity == (0.1, 0.0)
+    grid = planners.OccupancyGrid.from_shapes(10, 8, 0.1, circles=[(5, 4, 1)])
+    on_grid = linmpc.plan_path((1, 1, 0), (9, 7), arena=grid, robot_radius=0.3)
+    assert on_grid.scenario.resolution == 0.1 and len(on_grid.known) > 0
+    run = linmpc.simulate(on_grid)
+    assert run.reached_goal and run.collisions == 0
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"horizn": 20}, "unknown setting 'horizn'; did you mean 'horizon'"),
+        ({"radius": 0.3}, "did you mean 'robot_radius'"),
+        ({"v_max": -1.0}, r"plan_path: robot\.v_max must be > 0, got -1"),
+        ({"horizon": 0}, r"mpc\.horizon must be >= 1"),
+        ({"solver": "opsq"}, "did you mean 'osqp'"),
+        ({"arena": (0, 0, 10)}, r"arena must be \(xmin, ymin, xmax, ymax\)"),
+    ],
+)
+def test_plan_path_refuses_bad_settings_as_a_file_would(settings, message):
+    import linmpc
+
+    kwargs = {"arena": (0, 0, 10, 8), **settings}
+    with pytest.raises(linmpc.ScenarioError, match=message):
+        linmpc.plan_path((1, 1), (9, 7), **kwargs)
+
+
+def test_a_tracker_from_a_plan_reaches_at_the_plans_tolerance():
+    import linmpc
+
+    planned = linmpc.plan_path((1, 1), (9, 7), arena=(0, 0, 10, 8), goal_tolerance=0.2)
+    tracker = linmpc.make_tracker(planned)
+    end = tracker.reference.states[-1, :2]
+    assert tracker.reached([end[0] - 0.15, end[1], 0.0])
+    assert not tracker.reached([end[0] - 0.25, end[1], 0.0])
+    assert tracker.reached([end[0] - 0.25, end[1], 0.0], tolerance=0.3)
+    assert LTVTracker(REF).config.goal_tolerance == 0.5  # the default, without a plan
+
+
+# Wheel speeds and a velocity-controlled base -------------------------------------------------
+def test_wheel_speeds_against_the_rim_speeds_by_hand():
+    import linmpc
+
+    left, right = linmpc.wheel_speeds(1.0, 0.5, track_width=0.4, wheel_radius=0.1)
+    assert (left, right) == pytest.approx(((1.0 - 0.1) / 0.1, (1.0 + 0.1) / 0.1))
+    v, w = np.array([0.0, 1.0, -0.5]), np.array([1.0, 0.0, 0.3])
+    back = linmpc.body_velocity(*linmpc.wheel_speeds(v, w, 0.4, 0.1), 0.4, 0.1)
+    np.testing.assert_allclose(back, (v, w), atol=1e-12)
+    turning_on_the_spot = linmpc.wheel_speeds(0.0, 1.0, 0.4, 0.1)
+    assert turning_on_the_spot[0] == -turning_on_the_spot[1]
+    with pytest.raises(ConfigError, match="track_width must be metres > 0"):
+        linmpc.wheel_speeds(1.0, 0.0, 0.0, 0.1)
+
+
+def test_the_velocity_command_is_the_speeds_the_model_reaches():
+    from linmpc import DiffDrive, Unicycle
+
+    np.testing.assert_array_equal(
+        Unicycle().velocity_command(np.zeros(3), [0.7, -0.2], 0.1), [0.7, -0.2]
+    )
+    s = np.array([0.0, 0.0, 0.3, 0.5, 0.1])
+    np.testing.assert_allclose(DiffDrive().velocity_command(s, [1.0, -0.5], 0.1), [0.6, 0.05])
+
+
+# Scoring a run made elsewhere -----------------------------------------------------------------
+def test_a_logged_run_scores_as_the_same_run_simulated():
+    import linmpc
+
+    planned = linmpc.plan(linmpc.load_scenario("corridor_surprise"))
+    run = linmpc.simulate(planned)
+    log = linmpc.from_log(
+        planned,
+        run.times,
+        run.states,
+        run.controls,
+        records=run.records,
+        samples=run.samples,
+        sample_times=np.concatenate(
+            [[0.0], (np.arange(len(run.controls))[:, None] * 0.1 + np.arange(1, 11) / 100).ravel()]
+        ),
+        controller=run.controller,
+        solver=run.solver,
+        horizon=run.horizon,
+    )
+    mine, theirs = log.result(), run.result()
+    timing = {"step_time_ms", "solve_time_ms", "fill_time_ms", "plan_time_s", "load_time_s"}
+    for key in set(mine) - timing:
+        assert mine[key] == theirs[key], key
+
+
+def test_a_logged_run_through_a_disc_counts_its_collisions():
+    import linmpc
+
+    planned = linmpc.plan_path((1, 4, 0), (9, 4), [Circle(5, 1, 1.0)], arena=(0, 0, 10, 8))
+    t = np.arange(0.0, 8.01, 0.1)
+    x = np.column_stack([1.0 + t, np.where((t > 3) & (t < 5), 1.0, 4.0), np.zeros_like(t)])
+    u = np.column_stack([np.full(len(t) - 1, 1.0), np.zeros(len(t) - 1)])
+    r = linmpc.from_log(planned, t, x, u).result()
+    # By hand: the robot's 0.5 m disc at y = 1 overlaps the disc of radius 1 at (5, 1) where
+    # |x - 5| < 1.5: the samples at t in (3, 5) with x = 1 + t in (3.5, 6.5).
+    inside = ((t > 3) & (t < 5)) & (np.abs(1.0 + t - 5.0) < 1.5)
+    assert r["collisions"] == int(inside.sum()) > 0
+    assert r["min_clearance_m"] == pytest.approx(-1.5)
+    assert not r["reached_goal"] and r["termination"] == "timeout"
+    with pytest.raises(ConfigError, match=r"controls must have shape \(80 x 2\)"):
+        linmpc.from_log(planned, t, x, u[:-1])

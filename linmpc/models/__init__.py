@@ -10,7 +10,7 @@ from typing import Any
 from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models.base import Model, wrap_angle
-from linmpc.models.diffdrive import DiffDrive
+from linmpc.models.diffdrive import DiffDrive, body_velocity, wheel_speeds
 from linmpc.models.unicycle import Unicycle, euler_step, exact_step
 
 MODELS: dict[str, type[Model]] = {
@@ -52,8 +52,10 @@ __all__ = [
     "DiffDrive",
     "Model",
     "Unicycle",
+    "body_velocity",
     "euler_step",
     "exact_step",
     "make_model",
+    "wheel_speeds",
     "wrap_angle",
 ]

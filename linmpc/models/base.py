@@ -309,6 +309,24 @@ class Model(ABC):
         inputs : ndarray (N, nu)
         """
 
+    def velocity_command(self, state: ArrayLike, control: ArrayLike, dt: float) -> Array:
+        """The body velocity (v, w), m/s and rad/s, to hand a velocity-controlled base for the
+        coming step: the speeds the model's own plant reaches at the step's end from ``state``
+        under ``control`` (the input itself for the unicycle; ``v + a dt``, ``w + alpha dt``
+        for a model with speed states). See :doc:`/concepts/robot`.
+
+        Parameters
+        ----------
+        state : array (nx,)
+            The state the step starts from (the one the controller was given).
+        control : array (nu,)
+            The input the controller returned.
+        dt : float
+            The control period, seconds.
+        """
+        u = np.asarray(control, dtype=float)
+        return np.asarray(self.velocities(self.plant_step(state, u, dt), u), dtype=float)
+
     def pose(self, states: ArrayLike) -> Array:
         """Position (x, y) in metres and heading in radians, (..., 3): the first three state
         components, which every model keeps in that order (the QP's obstacle and arena rows,

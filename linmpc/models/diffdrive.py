@@ -11,6 +11,7 @@ rim speed ``v -+ w b / 2`` is bounded by ``wheel_speed_max``, on top of ``|v| <=
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,10 +19,69 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
+from linmpc.errors import ConfigError
 from linmpc.models.base import Model
 from linmpc.weights import CostWeights, QPWeights
 
 Array = NDArray[np.float64]
+
+
+def wheel_speeds(
+    v: ArrayLike, w: ArrayLike, track_width: float, wheel_radius: float
+) -> tuple[Array, Array]:
+    """The wheels' angular speeds (left, right), rad/s, of a differential drive moving at
+    forward speed ``v`` (m/s) and turn rate ``w`` (rad/s, counter-clockwise positive): each
+    rim moves at ``v -+ w b / 2``.
+
+    Parameters
+    ----------
+    v, w : float or array
+        Forward speed in m/s and turn rate in rad/s.
+    track_width : float
+        Distance b between the wheels' contact points, metres (> 0).
+    wheel_radius : float
+        Wheel radius, metres (> 0).
+
+    Returns
+    -------
+    left, right : float or ndarray
+        rad/s; a robot at 1 m/s on 0.1 m wheels turns both at 10 rad/s.
+    """
+    b, r = _positive("track_width", track_width), _positive("wheel_radius", wheel_radius)
+    v, w = np.asarray(v, dtype=float), np.asarray(w, dtype=float)
+    return (v - 0.5 * b * w) / r, (v + 0.5 * b * w) / r
+
+
+def body_velocity(
+    left: ArrayLike, right: ArrayLike, track_width: float, wheel_radius: float
+) -> tuple[Array, Array]:
+    """The forward speed v (m/s) and turn rate w (rad/s) of a differential drive whose wheels
+    turn at ``left`` and ``right`` rad/s: the inverse of :func:`wheel_speeds`.
+
+    Parameters
+    ----------
+    left, right : float or array
+        The wheels' angular speeds, rad/s.
+    track_width : float
+        Distance b between the wheels' contact points, metres (> 0).
+    wheel_radius : float
+        Wheel radius, metres (> 0).
+    """
+    b, r = _positive("track_width", track_width), _positive("wheel_radius", wheel_radius)
+    rim_l = np.asarray(left, dtype=float) * r
+    rim_r = np.asarray(right, dtype=float) * r
+    return 0.5 * (rim_l + rim_r), (rim_r - rim_l) / b
+
+
+def _positive(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number of metres, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ConfigError(f"{name} must be metres > 0, got {value!r}")
+    return v
+
 
 # 8-point Gauss-Legendre rule on [0, 1]: the plant's position integral over one control step.
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
