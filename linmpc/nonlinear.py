@@ -13,7 +13,11 @@ again when a kind first comes into reach); a step only passes parameters and a w
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import replace
 from typing import Any
 
@@ -54,6 +58,33 @@ _STATUS = {
     "Maximum_Iterations_Exceeded": INACCURATE,
     "Infeasible_Problem_Detected": INFEASIBLE,
 }
+
+
+@contextlib.contextmanager
+def _interrupt_after() -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) that arrives during the block until it ends, then raise it.
+
+    CasADi checks for signals while Ipopt iterates and turns a KeyboardInterrupt into a failed
+    solve, so a run would go on, braking and shifting, and exit 0. Held here, the solve ends
+    as it would have, and the interrupt then reaches the caller as Python's own does (or the
+    handler installed before). Only the main thread receives signals; elsewhere (a Dask
+    worker's thread) the block runs as it is.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[Any] = []
+    before = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, lambda signum, frame: held.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
+    if held:
+        if callable(before):
+            before(signal.SIGINT, held[0])
+        elif before != signal.SIG_IGN:
+            raise KeyboardInterrupt
 
 
 def _casadi() -> Any:
@@ -219,16 +250,17 @@ class NMPC(RecedingHorizon):
         ready = time.perf_counter()
         error: str | None = None
         try:
-            sol = self._solver(
-                x0=x0,
-                p=params,
-                lbx=lbx,
-                ubx=ubx,
-                lbg=self._lbg,
-                ubg=self._ubg,
-                lam_x0=lam_x,
-                lam_g0=lam_g,
-            )
+            with _interrupt_after():
+                sol = self._solver(
+                    x0=x0,
+                    p=params,
+                    lbx=lbx,
+                    ubx=ubx,
+                    lbg=self._lbg,
+                    ubg=self._ubg,
+                    lam_x0=lam_x,
+                    lam_g0=lam_g,
+                )
             stats = self._solver.stats()
             status = _STATUS.get(stats["return_status"], FAILED)
             iterations = int(stats.get("iter_count", 0))

@@ -255,3 +255,41 @@ def test_a_logged_run_through_a_disc_counts_its_collisions():
     assert not r["reached_goal"] and r["termination"] == "timeout"
     with pytest.raises(ConfigError, match=r"controls must have shape \(80 x 2\)"):
         linmpc.from_log(planned, t, x, u[:-1])
+
+
+# Ctrl-C stops every controller ---------------------------------------------------------------
+def test_an_interrupt_during_a_solve_is_raised_when_the_solve_ends():
+    import os
+    import signal
+
+    from linmpc.nonlinear import _interrupt_after
+
+    finished = []
+    with pytest.raises(KeyboardInterrupt), _interrupt_after():
+        os.kill(os.getpid(), signal.SIGINT)  # what CasADi would swallow
+        finished.append(True)
+    assert finished == [True]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_ctrl_c_stops_an_nmpc_run_with_exit_130(tmp_path):
+    pytest.importorskip("casadi")
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    slow = tmp_path / "slow.toml"  # 40 m at 0.1 m/s: 400 s of robot time, over 10 s of solves
+    slow.write_text(
+        "[arena]\nwidth = 50.0\nheight = 10.0\n[start]\nx = 5.0\ny = 5.0\n"
+        "[goal]\nx = 45.0\ny = 5.0\n[mpc]\nreference_speed = 0.1\n[sim]\nmax_time = 600.0\n"
+    )
+    out = tmp_path / "r.json"
+    cmd = [sys.executable, "-m", "linmpc.cli", "run", str(slow), "--controller", "nmpc"]
+    cmd += ["--no-plots", "--json", str(out)]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    time.sleep(5.0)  # imports, the NLP's build, then into the run
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "linmpc: interrupted" in err and not out.exists()
