@@ -22,6 +22,7 @@ from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError
 from linmpc.models import Model, wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.obstacles.set import Feed
 from linmpc.reference import Reference
 
 Array = NDArray[np.float64]
@@ -288,8 +289,7 @@ class RecedingHorizon(ABC):
         self._v_max, self._w_max = config.v_max, config.w_max
         self._max_fallbacks = config.max_fallbacks
         self._reapproach = float(config.goal_reapproach)
-        self._empty = ObstacleSet()
-        self._last_array: tuple[Array, float, ObstacleSet] | None = None
+        self._feed = Feed()
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
 
@@ -364,47 +364,11 @@ class RecedingHorizon(ABC):
         t = float(t)
         if not math.isfinite(t):
             raise ConfigError(f"t must be finite, got {t!r}")
-        obs = self._seen(obstacles, t)
+        obs = self._feed(obstacles, t)
         ref, t0 = self._reference_at(s, t)
         ref_s, ref_u = model.lift(*ref.window(t - t0, self._N), self._dt)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u
-
-    def _seen(self, obstacles: object, t: float) -> ObstacleSet:
-        """The step's obstacles as a set: a set as it is; None or nothing as the empty set;
-        objects; or an array (:meth:`ObstacleSet.from_array`, moving discs placed at ``t``).
-        The same array as at the last step gives the same set (static rows), so its window and
-        caches carry over from step to step as a set's do."""
-        if isinstance(obstacles, ObstacleSet):
-            return obstacles
-        if obstacles is None:
-            return self._empty
-        if isinstance(obstacles, np.ndarray):
-            last = self._last_array
-            moving = obstacles.ndim == 2 and obstacles.shape[1] == 5
-            if (
-                last is not None
-                and last[0].shape == obstacles.shape
-                and (not moving or last[1] == t)
-                and np.array_equal(last[0], obstacles)
-            ):
-                return last[2]
-            obs = ObstacleSet.from_array(obstacles, t)
-            self._last_array = (obstacles.copy(), t, obs)
-            return obs
-        try:
-            some = len(obstacles) > 0  # type: ignore[arg-type]
-        except TypeError:
-            some = True  # an iterator: the set reads it
-        if not some:
-            return self._empty
-        try:
-            return ObstacleSet(obstacles)  # type: ignore[arg-type]
-        except TypeError:
-            raise ConfigError(
-                "obstacles must be an ObstacleSet, obstacle objects, an (n, 3), (n, 4) or (n, 5) "
-                f"array, or None; got {type(obstacles).__name__}"
-            ) from None
 
     def follow(self, reference: Reference) -> None:
         """Track ``reference`` from now on (a new plan, say), on its own clock.

@@ -24,6 +24,7 @@ from linmpc.controller import Controller
 from linmpc.errors import PlanningError
 from linmpc.models import Model
 from linmpc.obstacles import Circle, Obstacle, ObstacleSet
+from linmpc.obstacles.set import Feed
 from linmpc.pipeline import Plan, resample
 from linmpc.pipeline import plan as make_plan
 from linmpc.reference import Reference
@@ -89,6 +90,8 @@ class Navigator:
         self._stalls = 0
         self._u: Any = None
         self._t_last = 0.0
+        self._feed = Feed()
+        self._shifted: tuple[ObstacleSet, float, ObstacleSet] | None = None
         self._set_path(plan.path)
 
     # The controller's face (linmpc.controller.Controller), for the simulation and the result --
@@ -150,20 +153,34 @@ class Navigator:
         """
         s = np.asarray(state, dtype=float).reshape(-1)
         self._t_last = t
-        seen = self._sense(s, t, obstacles)
+        seen = self._sense(s, t, self._feed(obstacles, t))
         if self.settings.replan != "off" and self._termination is None and s.size >= 2:
             self._watch(s, t, seen)
-        u, record = self.controller.step(state, t - self._t0, seen)
+        u, record = self.controller.step(state, t - self._t0, self._on_its_clock(seen))
         self._u = u
         if self._t0:
             record = replace(record, t=t)
         return u, record
 
-    def _sense(self, s: Array, t: float, obstacles: Any) -> Any:
+    def _on_its_clock(self, seen: ObstacleSet) -> ObstacleSet:
+        """``seen`` with the moving discs' times on the controller's clock: after a replan the
+        controller counts from the new reference's start, the obstacles from the run's."""
+        if not self._t0 or not seen.moving:
+            return seen
+        if self._shifted is not None and self._shifted[:2] == (seen, self._t0):
+            return self._shifted[2]
+        shift = self._t0
+        moved = [
+            replace(ob, t0=ob.t0 - shift) if isinstance(ob, Circle) and not _static(ob) else ob
+            for ob in seen.obstacles
+        ]
+        self._shifted = (seen, shift, ObstacleSet(moved))
+        return self._shifted[2]
+
+    def _sense(self, s: Array, t: float, every: ObstacleSet) -> ObstacleSet:
         """The obstacles within the sensor range of the robot (all of them when it is inf)."""
         if math.isinf(self.settings.sensor_range):
-            return obstacles
-        every = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+            return every
         if len(every) == 0:
             return every
         clear = every.clearance(s[None, :2], np.array([t]))[0]
@@ -179,14 +196,11 @@ class Navigator:
             self._sensed[key] = sub
         return sub
 
-    def _watch(self, s: Array, t: float, seen: Any) -> None:
+    def _watch(self, s: Array, t: float, seen: ObstacleSet) -> None:
         """Keep the memory of static obstacles up to date and replan when blocked."""
         if seen is not self._seen_last:  # the same set as at the last step: the same obstacles
-            sensed = seen if isinstance(seen, ObstacleSet) else ObstacleSet(seen)
             self._seen_last = seen
-            self._seen_now = {
-                ob for ob in sensed.obstacles if _static(ob) and ob not in self._known
-            }
+            self._seen_now = {ob for ob in seen.obstacles if _static(ob) and ob not in self._known}
         now = self._seen_now
         for ob in now:
             self._memory.setdefault(ob, None)

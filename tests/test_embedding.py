@@ -53,10 +53,10 @@ def test_none_is_no_obstacle():
 def test_the_same_array_again_is_the_same_set():
     tracker = LTVTracker(REF)
     rows = np.array([[5.0, 0.1, 0.8]])
-    first = tracker._seen(rows, 0.0)
-    assert tracker._seen(rows.copy(), 0.1) is first  # static rows: the caches carry over
+    first = tracker._feed(rows, 0.0)
+    assert tracker._feed(rows.copy(), 0.1) is first  # static rows: the caches carry over
     moving = np.array([[5.0, 0.1, 0.8, 1.0, 0.0]])
-    assert tracker._seen(moving, 0.1) is not tracker._seen(moving, 0.2)
+    assert tracker._feed(moving, 0.1) is not tracker._feed(moving, 0.2)
 
 
 @pytest.mark.parametrize(
@@ -293,3 +293,40 @@ def test_ctrl_c_stops_an_nmpc_run_with_exit_130(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "linmpc: interrupted" in err and not out.exists()
+
+
+def test_after_a_replan_moving_discs_are_placed_on_the_controllers_clock():
+    """The Navigator hands the controller the time since the new reference began; a disc that
+    moves must be where it really is at that moment, not where it was that long ago."""
+    import linmpc
+    from linmpc.controller import Wrapper
+    from linmpc.navigator import Navigator
+    from linmpc.scenario import parse_scenario
+
+    data = {
+        "arena": {"width": 20.0, "height": 10.0},
+        "start": {"x": 1.0, "y": 5.0},
+        "goal": {"x": 19.0, "y": 5.0},
+        "surprises": [{"x": 8.0, "y": 5.0, "radius": 0.8, "appear_at": 2.0}],
+        "navigation": {"replan": "always"},
+    }
+    planned = linmpc.plan(parse_scenario(data))
+    crossing = Circle(12.0, 0.5, 0.4, (0.0, 0.3))  # the run's clock: at (12, 0.5) at t = 0
+    given = []
+
+    class Spy(Wrapper):
+        def step(self, state, t, obstacles=()):
+            given.append((t, obstacles))
+            return self.inner.step(state, t, obstacles)
+
+    nav = Navigator(planned, Spy(linmpc.make_tracker(planned)))
+    state = np.array(planned.scenario.start)
+    for k in range(80):
+        t = 0.1 * k
+        seen = [*planned.surprises, crossing] if t >= 2.0 else [crossing]
+        u, _ = nav.step(state, t, seen)
+        state = exact_step(state, u, 0.1)
+        t_ctrl, obs = given[-1]
+        (moving,) = [ob for ob in ObstacleSet(obs).circles if ob.velocity != (0.0, 0.0)]
+        assert moving.center_at(t_ctrl) == pytest.approx(crossing.center_at(t))
+    assert nav.replans >= 1 and given[-1][0] < 8.0 - 1.0  # the controller's clock restarted

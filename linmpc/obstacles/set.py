@@ -479,6 +479,61 @@ class ObstacleSet:
         return distance.least(self, points, times, since)
 
 
+class Feed:
+    """What a control loop hands over at each step, as an :class:`ObstacleSet`.
+
+    A set as it is; None or nothing as the empty set; obstacle objects; or an array
+    (:meth:`ObstacleSet.from_array`, moving discs placed at the step's time). The same array
+    as at the last step gives the same set (static rows), so its window and caches carry over
+    from step to step, as a set's do.
+    """
+
+    def __init__(self) -> None:
+        self._empty = ObstacleSet()
+        self._last: tuple[Array, float, ObstacleSet] | None = None
+
+    def __call__(self, obstacles: object, t: float) -> ObstacleSet:
+        """The set of ``obstacles`` at time ``t``.
+
+        Parameters
+        ----------
+        obstacles : ObstacleSet, iterable of obstacles, array, or None
+            What the loop hands over.
+        t : float
+            The step's time, seconds.
+        """
+        if isinstance(obstacles, ObstacleSet):
+            return obstacles
+        if obstacles is None:
+            return self._empty
+        if isinstance(obstacles, np.ndarray):
+            last = self._last
+            moving = obstacles.ndim == 2 and obstacles.shape[1] == 5
+            if (
+                last is not None
+                and last[0].shape == obstacles.shape
+                and (not moving or last[1] == t)
+                and np.array_equal(last[0], obstacles)
+            ):
+                return last[2]
+            obs = ObstacleSet.from_array(obstacles, t)
+            self._last = (obstacles.copy(), t, obs)
+            return obs
+        try:
+            some = len(obstacles) > 0  # type: ignore[arg-type]
+        except TypeError:
+            some = True  # an iterator: the set reads it
+        if not some:
+            return self._empty
+        try:
+            return ObstacleSet(obstacles)  # type: ignore[arg-type]
+        except TypeError:
+            raise ConfigError(
+                "obstacles must be an ObstacleSet, obstacle objects, an (n, 3), (n, 4) or (n, 5) "
+                f"array, or None; got {type(obstacles).__name__}"
+            ) from None
+
+
 def _from_rows(rows: ArrayLike, t: float) -> dict[type[Any], list[Any]]:
     """The obstacles of an array's rows, by kind (see :meth:`ObstacleSet.from_array`)."""
     try:
