@@ -4,7 +4,7 @@ controller skip every obstacle out of reach of its horizon (:meth:`ObstacleSet.n
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -111,6 +111,9 @@ class ObstacleSet:
 
     def __len__(self) -> int:
         return self._n
+
+    def __iter__(self) -> Iterator[Obstacle]:
+        return iter(self.obstacles)
 
     def numbered_like(self, other: ObstacleSet) -> bool:
         """Whether ``other`` holds the same obstacles in the same columns (a set rebuilt from
