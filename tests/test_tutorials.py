@@ -12,12 +12,18 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 TUTORIALS = sorted(EXAMPLES.glob("plot_*.py"))
 
 
-def test_there_are_twelve_tutorials():
-    assert len(TUTORIALS) == 12
+EXTRAS = {"plot_13_irsim": "irsim", "plot_14_mujoco": "mujoco"}
+"""Tutorials that need a simulator of an optional extra: the module each imports."""
+
+
+def test_there_are_fourteen_tutorials():
+    assert len(TUTORIALS) == 14
 
 
 @pytest.mark.parametrize("script", TUTORIALS, ids=[p.stem for p in TUTORIALS])
 def test_tutorial_runs_and_draws(script, monkeypatch):
+    if script.stem in EXTRAS:
+        pytest.importorskip(EXTRAS[script.stem])
     matplotlib = pytest.importorskip("matplotlib")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
