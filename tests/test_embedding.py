@@ -330,3 +330,30 @@ def test_after_a_replan_moving_discs_are_placed_on_the_controllers_clock():
         (moving,) = [ob for ob in ObstacleSet(obs).circles if ob.velocity != (0.0, 0.0)]
         assert moving.center_at(t_ctrl) == pytest.approx(crossing.center_at(t))
     assert nav.replans >= 1 and given[-1][0] < 8.0 - 1.0  # the controller's clock restarted
+
+
+def test_a_diffdrive_tracker_drives_a_velocity_controlled_base():
+    """The DiffDrive model's accelerations become the speeds to command (velocity_command);
+    on a base that holds each commanded (v, w) over the period (the exact unicycle), the
+    robot reaches the goal round a disc without touching it."""
+    import linmpc
+
+    planned = linmpc.plan_path(
+        (1.0, 4.0, 0.0),
+        (11.0, 4.0),
+        [Circle(6.0, 4.2, 0.8)],
+        arena=(0, 0, 12, 8),
+        model="diffdrive",
+    )
+    tracker = linmpc.make_tracker(planned)
+    dt = planned.reference.dt
+    state = tracker.model.initial_state(planned.scenario.start)
+    clearance = np.inf
+    for k in range(400):
+        u, _ = tracker.step(state, k * dt, planned.known)
+        command = tracker.model.velocity_command(state, u, dt)
+        state = np.r_[exact_step(state[:3], command, dt), command]  # the base holds its command
+        clearance = min(clearance, np.hypot(state[0] - 6.0, state[1] - 4.2) - 0.8 - 0.5)
+        if tracker.reached(state) and tracker.at_rest(state, u):
+            break
+    assert tracker.reached(state) and clearance > 0.0
