@@ -29,6 +29,7 @@ import sys
 from pathlib import Path
 
 _WORKER = "--worker"
+NOTES = "## Notes"  # the page keeps what is written by hand from this heading on
 
 
 def fingerprint(scenario: str, solver: str, horizon: int) -> dict[str, object]:
@@ -147,7 +148,7 @@ def main() -> None:
             "the step time is the median of the run's steps, the median over the repeats.",
             "",
         ]
-        write_page(args.out, "\n".join(head) + text)
+        write_page(args.out, "\n".join(head) + "\n" + text, keep_from=NOTES)
 
 
 if __name__ == "__main__":
