@@ -21,7 +21,9 @@ import numpy as np
 import linmpc
 from linmpc.sim import SimResult
 
-ROBOT = Path(__file__).resolve().parent / "robots" / "diffbot.xml"
+# Beside this script (the gallery runs it from its folder, where it has no __file__).
+HERE = Path(globals().get("__file__", "plot_14_mujoco.py")).resolve().parent
+ROBOT = HERE / "robots" / "diffbot.xml"
 TRACK, WHEEL = 0.4, 0.1  # metres: the MJCF's wheel track and wheel radius
 PHYSICS_STEPS = 50  # 500 Hz physics under a 10 Hz tracker
 known = [linmpc.Circle(6.0, 4.6, 0.7), linmpc.Box(10.0, 6.5, 11.0, 10.0)]

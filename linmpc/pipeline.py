@@ -18,7 +18,8 @@ from linmpc.errors import PlanningError
 from linmpc.obstacles import Circle, Obstacle
 from linmpc.obstacles.raster import rasterise
 from linmpc.reference import Reference
-from linmpc.scenario import Scenario, blocked_point, scenario_from
+from linmpc.scenario import Scenario, blocked_point
+from linmpc.values import scenario_from
 
 Array = NDArray[np.float64]
 
@@ -202,13 +203,13 @@ def plan_path(
     goal : (x, y)
         Goal, metres.
     obstacles : iterable of Circle, Box or Polygon, or an array
-        Known to the planner; see :func:`linmpc.scenario.scenario_from`.
+        Known to the planner; see :func:`linmpc.values.scenario_from`.
     arena : (xmin, ymin, xmax, ymax) or planners.OccupancyGrid
         The world, metres.
     **settings
         The scenario's ``[robot]`` and ``[mpc]`` keys by their own names (``v_max``,
         ``horizon``, ``dt``, ``solver``, ...), the robot's radius as ``robot_radius``, and
-        ``goal_tolerance`` (see :func:`linmpc.scenario.scenario_from` for the rest).
+        ``goal_tolerance`` (see :func:`linmpc.values.scenario_from` for the rest).
 
     Raises
     ------

@@ -174,35 +174,13 @@ class ObstacleSet:
             start += len(g)
         return slice(start, start)  # none: where they would be
 
-    @property
-    def circles(self) -> tuple[Circle, ...]:
-        """The discs."""
-        return self.of(Circle)
-
-    @property
-    def boxes(self) -> tuple[Box, ...]:
-        """The boxes."""
-        return self.of(Box)
-
-    @property
-    def polygons(self) -> tuple[Polygon, ...]:
-        """The polygons."""
-        return self.of(Polygon)
-
-    @property
-    def circle_columns(self) -> slice:
-        """The columns of the discs."""
-        return self.columns(Circle)
-
-    @property
-    def box_columns(self) -> slice:
-        """The columns of the boxes."""
-        return self.columns(Box)
-
-    @property
-    def polygon_columns(self) -> slice:
-        """The columns of the polygons."""
-        return self.columns(Polygon)
+    # Each shipped kind's obstacles and columns by name (see of() and columns()).
+    circles = property(lambda self: self.of(Circle), doc="The discs.")
+    boxes = property(lambda self: self.of(Box), doc="The boxes.")
+    polygons = property(lambda self: self.of(Polygon), doc="The polygons.")
+    circle_columns = property(lambda self: self.columns(Circle), doc="The discs' columns.")
+    box_columns = property(lambda self: self.columns(Box), doc="The boxes' columns.")
+    polygon_columns = property(lambda self: self.columns(Polygon), doc="The polygons' columns.")
 
     @property
     def radii(self) -> Array:
