@@ -146,7 +146,7 @@ def _bench(args: argparse.Namespace) -> None:
     from linmpc.bench import load_results, run_bench
     from linmpc.factory import check_unique, parse_controllers
     from linmpc.io import write_json
-    from linmpc.report import results_table
+    from linmpc.report import problems, results_table
 
     specs = parse_controllers(args.controllers or DEFAULT_CONTROLLERS)
     if args.controllers is None:  # the default list: what is installed here
@@ -185,6 +185,10 @@ def _bench(args: argparse.Namespace) -> None:
     )
 
     print(results_table(results))
+    for res in results:
+        said = problems(res)
+        if said:
+            print(f"linmpc: {said}", file=sys.stderr)
     if args.out and not args.no_plots:
         try:
             from linmpc.plots import save_comparison
@@ -200,8 +204,12 @@ def _finish(
 ) -> None:
     from linmpc.io import write_json
     from linmpc.metrics import summary
+    from linmpc.report import problems
 
     print(summary(res))
+    said = problems(res)
+    if said:  # the exit status stays 0: the run completed; the result says how it went
+        print(f"linmpc: {said}", file=sys.stderr)
     if json_path:
         write_json(json_path, res)
     if out:

@@ -36,14 +36,18 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> s
 def results_table(results: Sequence[dict[str, Any]]) -> str:
     """The bench table: outcome, safety, tracking, energy, step time, speed-up over the NMPC.
 
+    A run that did not reach the goal, or that collided, is marked in its ``reached`` and
+    ``collisions`` cells (``no (stalled)``, ``12 (!)``). The speed-up and the energy ratio
+    compare a run with the NMPC of the same scenario; a pair of which either run did not
+    reach or collided is not like for like: its cells are marked ``*``, which a line under the
+    table explains.
+
     Parameters
     ----------
     results : sequence of dict
         Result records (see :doc:`/result-json`), in run order.
     """
-    nmpc_step = {
-        r["scenario"]: r["step_time_ms"]["median"] for r in results if r["controller"] == "nmpc"
-    }
+    nmpc = {r["scenario"]: r for r in results if r["controller"] == "nmpc"}
     header = [
         "scenario",
         "controller",
@@ -56,28 +60,72 @@ def results_table(results: Sequence[dict[str, Any]]) -> str:
         "step p95 ms",
         "step max ms",
         "speed-up vs NMPC",
+        "energy vs NMPC",
     ]
-    rows = []
+    rows, unlike = [], False
     for r in results:
-        ref = nmpc_step.get(r["scenario"])
+        ref = nmpc.get(r["scenario"])
         med = r["step_time_ms"]["median"]
         clear = r["min_clearance_m"]
+        speed = energy = "-"
+        if ref is not None and med > 0:
+            mark = "" if _clean(r) and _clean(ref) else "*"
+            unlike |= bool(mark)
+            speed = f"{ref['step_time_ms']['median'] / med:.1f}x{mark}"
+            if ref["energy"] > 0:
+                energy = f"{r['energy'] / ref['energy']:.2f}{mark}"
         rows.append(
             [
                 r["scenario"],
                 f"{r['controller']}:{r['solver']}",
-                "yes" if r["reached_goal"] else "no",
-                str(r["collisions"]),
+                "yes" if r["reached_goal"] else f"no ({r.get('termination', 'timeout')})",
+                f"{r['collisions']} (!)" if r["collisions"] else "0",
                 "-" if clear is None else f"{clear:.3f}",
                 f"{r['tracking_rmse_m']:.3f}",
                 f"{r['energy']:.1f}",
                 f"{med:.3f}",
                 f"{r['step_time_ms']['p95']:.3f}",
                 f"{r['step_time_ms']['max']:.2f}",
-                f"{ref / med:.1f}x" if ref and med > 0 else "-",
+                speed,
+                energy,
             ]
         )
-    return markdown_table(header, rows)
+    table = markdown_table(header, rows)
+    if unlike:
+        table += (
+            "\n\n*: not like for like: this run or the NMPC of its scenario did not reach the "
+            "goal, or collided"
+        )
+    return table
+
+
+def _clean(result: Mapping[str, Any]) -> bool:
+    """Whether a run reached its goal without a collision."""
+    return bool(result["reached_goal"]) and not result["collisions"]
+
+
+def problems(result: Mapping[str, Any]) -> str | None:
+    """One line saying what went wrong in a run (collisions, limits exceeded), or None.
+
+    Parameters
+    ----------
+    result : mapping
+        A result JSON object (see :doc:`/result-json`).
+    """
+    said = []
+    if result["collisions"]:
+        clear = result["min_clearance_m"]
+        said.append(
+            f"{result['collisions']} colliding samples (the robot {-clear:.3f} m deep at worst)"
+            if clear is not None
+            else f"{result['collisions']} colliding samples"
+        )
+    if result["limit_violation"]:
+        said.append(f"limits exceeded by up to {result['limit_violation']:.3g}")
+    if not said:
+        return None
+    who = f"{result['scenario']} {result['controller']}:{result['solver']}"
+    return f"warning: {who}: {', '.join(said)}"
 
 
 def sweep_report(rows: Sequence[Mapping[str, Any]]) -> str:

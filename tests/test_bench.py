@@ -179,3 +179,62 @@ def test_the_bench_progress_bar_names_each_run_and_stays_as_a_summary(capsys):
     assert "uturn ltv:osqp" in err and "uturn ltv:piqp" in err
     last = err.rsplit("\r", 1)[-1]  # the bar as it was left
     assert "100%" in last and "2/2" in last and last.endswith("\n")
+
+
+def test_the_table_marks_runs_that_went_wrong_and_pairs_not_like_for_like():
+    base = {k: 0 for k in RESULT_KEYS}
+    timing = {"median": 1.0, "p95": 1.0, "max": 1.0}
+    good = dict(base, scenario="s", min_clearance_m=0.1, tracking_rmse_m=0.2, energy=2.0)
+    rows = [
+        dict(
+            good,
+            controller="nmpc",
+            solver="ipopt",
+            reached_goal=False,
+            termination="stalled",
+            step_time_ms={"median": 3.0, "p95": 3.0, "max": 3.0},
+        ),
+        dict(good, controller="ltv", solver="osqp", reached_goal=True, step_time_ms=timing),
+        dict(
+            good,
+            scenario="t",
+            controller="nmpc",
+            solver="ipopt",
+            reached_goal=True,
+            step_time_ms={"median": 2.0, "p95": 2.0, "max": 2.0},
+        ),
+        dict(
+            good,
+            scenario="t",
+            controller="ltv",
+            solver="osqp",
+            reached_goal=True,
+            collisions=7,
+            min_clearance_m=-0.04,
+            energy=1.0,
+            step_time_ms=timing,
+        ),
+    ]
+    table = results_table(rows)
+    lines = table.splitlines()
+    assert "| no (stalled) |" in lines[2] and "| 3.0x* | 1.00* |" in lines[3]
+    assert "| 7 (!) |" in lines[5] and "| 2.0x* | 0.50* |" in lines[5]
+    assert table.endswith("did not reach the goal, or collided")
+    clean = [dict(r, reached_goal=True, collisions=0) for r in rows]
+    assert "*" not in results_table(clean) and "| 3.0x | 1.00 |" in results_table(clean)
+
+
+def test_a_run_that_collides_says_so_in_one_line(tmp_path, capsys):
+    """A surprise that lands on the robot at t = 0: the first samples overlap it, whatever the
+    controller does next; the run completes (exit 0) and a warning says what went wrong."""
+    scen = tmp_path / "s.toml"
+    scen.write_text(
+        "[arena]\nwidth = 10.0\nheight = 6.0\n[start]\nx = 2.0\ny = 3.0\n[goal]\nx = 8.0\n"
+        "y = 3.0\n[[surprises]]\nx = 2.3\ny = 3.0\nradius = 0.6\n[sim]\nmax_time = 5.0\n"
+    )
+    assert main(["run", str(scen), "--no-plots"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("linmpc: warning: s ltv:osqp: ")
+    assert "colliding samples" in err[0] and "deep at worst" in err[0]
+    assert main(["run", "uturn", "--no-plots"]) == 0
+    assert capsys.readouterr().err == ""
