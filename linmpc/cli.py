@@ -16,7 +16,7 @@ from typing import Any
 
 from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning, install_line
 from linmpc.factory import DEFAULT_CONTROLLERS
-from linmpc.scenario import scenario_dir
+from linmpc.scenario import describe_shipped, safe_name, scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
 DEFAULT_OUT = "linmpc-out"  # where demo, and run without --out, write their figures
@@ -44,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p.add_argument("--version", action="version", version=f"linmpc {__version__}")
     p.add_argument("--debug", action="store_true", help="print the traceback of an internal error")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="the paper's scenario, end to end")
     demo.add_argument("--out", default=DEFAULT_OUT, help="directory for figures and result")
@@ -52,7 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--no-plots", action="store_true", help="skip the figures")
 
     run = sub.add_parser("run", help="one closed-loop run of a scenario file")
-    run.add_argument("scenario", help="scenario TOML file")
+    run.add_argument(
+        "scenario", help="scenario TOML file, or a shipped scenario's name (linmpc scenarios)"
+    )
     run.add_argument("--solver", default=None, help="QP solver name")
     run.add_argument("--controller", choices=("ltv", "nmpc"), default="ltv")
     run.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N")
@@ -73,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--out", default=None, help="directory for plan.json and the path figure")
 
     bench = sub.add_parser("bench", help="every controller on every scenario")
-    bench.add_argument("scenarios", nargs="+", help="scenario TOML files")
+    bench.add_argument("scenarios", nargs="+", help="scenario TOML files or shipped names")
     bench.add_argument(
         "--controllers",
         default=None,
@@ -103,6 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     _engine_options(sweep)
 
     sub.add_parser("solvers", help="list the QP solvers available here")
+    sub.add_parser("scenarios", help="list the shipped scenarios (names that run and bench take)")
     return p
 
 
@@ -392,7 +395,12 @@ def _dispatch(args: argparse.Namespace) -> int:
         _check_writable(animate, "--animate", directory=False)
         if animate and Path(animate).suffix.lower() not in (".gif", ".mp4"):
             raise ConfigError(f"--animate {animate}: an animation is a .gif or an .mp4")
-        if args.command == "solvers":
+        if args.command is None:  # plain ``linmpc``: what it can do
+            build_parser().print_help()
+        elif args.command == "scenarios":
+            for name, what in describe_shipped():
+                print(f"{name:<18} {what}".rstrip())
+        elif args.command == "solvers":
             _solvers()
         elif args.command == "demo":
             sim, res = run_scenario(paper_scenario_path(), solver=args.solver)
@@ -409,7 +417,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             )
             out = args.out
             if out is None and not args.no_plots:  # like demo: the figures go somewhere
-                out = str(Path(DEFAULT_OUT) / sim.plan.scenario.name)
+                out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
             _finish(sim, res, out, args.json, not args.no_plots)
             if animate:
                 from linmpc.plots import animate as write_animation

@@ -14,6 +14,7 @@ from linmpc.errors import MissingDependency, install_line
 from linmpc.io import atomic_write
 from linmpc.metrics import kinetic_energy, reference_positions, tracking_errors
 from linmpc.pipeline import Plan
+from linmpc.scenario import safe_name
 from linmpc.sim import SimResult
 
 Array = NDArray[np.float64]
@@ -316,6 +317,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
         File name prefix, usually the scenario's name.
     """
     plt = _pyplot()
+    prefix = safe_name(name)  # a scenario's name never decides where a file goes
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     first = next(iter(sims.values()))
@@ -329,7 +331,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     ax.set_title(f"{name}: trajectories")
     legend_outside(ax)
     fig.tight_layout()
-    written.append(out / f"{name}_trajectories.png")
+    written.append(out / f"{prefix}_trajectories.png")
     save_figure(fig, written[-1])
     plt.close(fig)
 
@@ -346,7 +348,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     axes[0].legend(fontsize=8)
     axes[0].set_title(f"{name}: speeds and kinetic energy")
     fig.tight_layout()
-    written.append(out / f"{name}_inputs.png")
+    written.append(out / f"{prefix}_inputs.png")
     save_figure(fig, written[-1])
     plt.close(fig)
 
@@ -365,7 +367,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     ax.set_title(f"{name}: step times")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    written.append(out / f"{name}_step_times.png")
+    written.append(out / f"{prefix}_step_times.png")
     save_figure(fig, written[-1])
     plt.close(fig)
     return written

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import re
 import sys
 import time
 import warnings
@@ -304,6 +305,37 @@ def scenario_dir() -> Path:
 def shipped_scenarios() -> list[str]:
     """Names of the shipped scenarios, each loadable as ``load_scenario(name)``."""
     return sorted(p.stem for p in scenario_dir().glob("*.toml"))
+
+
+def describe_shipped() -> list[tuple[str, str]]:
+    """Each shipped scenario's name and what it is: the first sentence of the comment that
+    opens its file (empty when there is none)."""
+    found = []
+    for name in shipped_scenarios():
+        text = (scenario_dir() / f"{name}.toml").read_text(encoding="utf-8")
+        comment = []
+        for line in text.splitlines():
+            if not line.startswith("#"):
+                break
+            comment.append(line.lstrip("#").strip())
+        words = " ".join(comment)
+        end = re.search(r"\.\s+(?=[A-Z])", words)  # a sentence's end, not "Fig. 6"
+        found.append((name, words if end is None else words[: end.start() + 1]))
+    return found
+
+
+def safe_name(name: str) -> str:
+    """``name`` as one safe file or folder name: letters, digits, ``-``, ``_`` and ``.`` kept,
+    every other run of characters (a path separator among them) made ``_``, no leading dot;
+    ``scenario`` if nothing is left. A scenario's name never decides where a file goes.
+
+    Parameters
+    ----------
+    name : str
+        A scenario's name.
+    """
+    safe = re.sub(r"[^\w.-]+", "_", str(name), flags=re.ASCII).lstrip("._")
+    return safe[:100] or "scenario"
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from linmpc.cli import main, paper_scenario_path, scenario_dir
 from linmpc.metrics import RESULT_KEYS, TIMING_KEYS
@@ -412,3 +414,49 @@ def test_run_writes_its_figures_to_a_default_folder(tmp_path, capsys, monkeypatc
     assert "linmpc-out/uturn/fig4_trajectory.png" in out
     code, _, _ = run_cli(["run", "edge", "--no-plots"], capsys)
     assert code == 0 and not (tmp_path / "linmpc-out" / "edge").exists()
+
+
+def test_plain_linmpc_prints_the_help_with_every_verb(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    for verb in ("demo", "run", "plan", "bench", "sweep", "solvers", "scenarios"):
+        assert verb in out
+
+
+def test_scenarios_lists_each_shipped_name_first_on_its_line(capsys):
+    from linmpc.scenario import load_scenario, shipped_scenarios
+
+    assert main(["scenarios"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    names = [line.split()[0] for line in lines]
+    assert names == shipped_scenarios() and len(names) >= 14
+    assert all(len(line.split(maxsplit=1)) == 2 for line in lines)  # each says what it is
+    assert load_scenario(names[0]).name == names[0]
+
+
+def test_a_scenario_name_never_decides_where_files_go(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    for i, name in enumerate(["../../escape", "/tmp/absolute", "..", "a/b\\\\c"]):
+        scen = work / f"s{i}.toml"
+        scen.write_text(
+            f'name = "{name}"\n[arena]\nwidth = 6.0\nheight = 6.0\n[start]\nx = 1.0\ny = 1.0\n'
+            "[goal]\nx = 5.0\ny = 5.0\n[sim]\nmax_time = 2.0\n"
+        )
+        assert main(["run", str(scen)]) == 0
+    written = {p for p in tmp_path.rglob("*") if p.is_file()} - set(work.glob("s*.toml"))
+    assert written and all(p.is_relative_to(work / "linmpc-out") for p in written), written
+    assert not Path("/tmp/absolute").exists()
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=60))
+def test_a_safe_name_is_one_plain_file_name(name):
+    from linmpc.scenario import safe_name
+
+    safe = safe_name(name)
+    assert safe and "/" not in safe and "\\" not in safe and not safe.startswith(".")
+    assert safe not in (".", "..") and len(safe) <= 100
+    assert all(c.isascii() and (c.isalnum() or c in "._-") for c in safe)
