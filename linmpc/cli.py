@@ -50,6 +50,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default=DEFAULT_OUT, help="directory for figures and result")
     demo.add_argument("--solver", default=None, help="QP solver name (default: the scenario's)")
     demo.add_argument("--no-plots", action="store_true", help="skip the figures")
+    demo.add_argument(
+        "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
+    )
+    demo.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
 
     run = sub.add_parser("run", help="one closed-loop run of a scenario file")
     run.add_argument(
@@ -66,6 +70,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--json", default=None, help="write the result JSON here")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    run.add_argument(
+        "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
+    )
+    run.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
     run.add_argument(
         "--animate", default=None, help="write an animation of the run here (.gif, or .mp4)"
     )
@@ -85,6 +93,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", default=None, help="write the results (a JSON list) here")
     bench.add_argument("--out", default=None, help="directory for the comparison plots")
     bench.add_argument("--no-plots", action="store_true", help="skip the plots")
+    bench.add_argument(
+        "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
+    )
+    bench.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
     bench.add_argument(
         "--resume",
         action="store_true",
@@ -197,13 +209,13 @@ def _bench(args: argparse.Namespace) -> None:
             from linmpc.plots import save_comparison
 
             for name, by_label in sims.items():
-                save_comparison(by_label, args.out, name)
+                save_comparison(by_label, args.out, name, fmt=args.format, dpi=args.dpi)
         except ImportError as exc:
             print(f"(no plots: {exc})", file=sys.stderr)
 
 
 def _finish(
-    sim: Any, res: dict[str, Any], out: str | None, json_path: str | None, plots: bool
+    sim: Any, res: dict[str, Any], out: str | None, json_path: str | None, args: argparse.Namespace
 ) -> None:
     from linmpc.io import write_json
     from linmpc.metrics import summary
@@ -217,11 +229,11 @@ def _finish(
         write_json(json_path, res)
     if out:
         write_json(Path(out) / "result.json", res)
-        if plots:
+        if not args.no_plots:
             try:
                 from linmpc.plots import save_figures
 
-                files = save_figures(sim, out)
+                files = save_figures(sim, out, fmt=args.format, dpi=args.dpi)
                 print(f"  figures: {', '.join(str(f) for f in files)}")
             except ImportError as exc:
                 print(f"  (no figures: {exc})", file=sys.stderr)
@@ -393,8 +405,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         _check_writable(getattr(args, "json", None), "--json", directory=False)
         animate = getattr(args, "animate", None)
         _check_writable(animate, "--animate", directory=False)
-        if animate and Path(animate).suffix.lower() not in (".gif", ".mp4"):
-            raise ConfigError(f"--animate {animate}: an animation is a .gif or an .mp4")
+        if animate:  # .gif, or .mp4 with ffmpeg: refused now, never after the run
+            from linmpc.plots import animation_target
+
+            animation_target(animate)
         if args.command is None:  # plain ``linmpc``: what it can do
             build_parser().print_help()
         elif args.command == "scenarios":
@@ -404,7 +418,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             _solvers()
         elif args.command == "demo":
             sim, res = run_scenario(paper_scenario_path(), solver=args.solver)
-            _finish(sim, res, args.out, None, not args.no_plots)
+            _finish(sim, res, args.out, None, args)
         elif args.command == "bench":
             _bench(args)
         elif args.command == "plan":
@@ -418,7 +432,7 @@ def _dispatch(args: argparse.Namespace) -> int:
             out = args.out
             if out is None and not args.no_plots:  # like demo: the figures go somewhere
                 out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
-            _finish(sim, res, out, args.json, not args.no_plots)
+            _finish(sim, res, out, args.json, args)
             if animate:
                 from linmpc.plots import animate as write_animation
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc.errors import MissingDependency, install_line
+from linmpc.errors import ConfigError, MissingDependency, install_line
 from linmpc.io import atomic_write
 from linmpc.metrics import kinetic_energy, reference_positions, tracking_errors
 from linmpc.pipeline import Plan
@@ -20,21 +20,33 @@ from linmpc.sim import SimResult
 Array = NDArray[np.float64]
 
 
-def save_figure(fig: Any, path: Path, dpi: int = 110) -> None:
-    """Save ``fig`` to ``path`` atomically (:func:`linmpc.io.atomic_write`), its format from the
-    name.
+FORMATS = ("png", "svg", "pdf")
+"""The figure formats: ``png`` (raster, ``dpi`` dots per inch) or a vector format."""
+DPI = 110
+"""Dots per inch of a PNG figure unless told otherwise."""
+
+
+def save_figure(fig: Any, path: Path, *, fmt: str = "png", dpi: int = DPI) -> Path:
+    """Save ``fig`` as ``path`` with the suffix of ``fmt``, atomically
+    (:func:`linmpc.io.atomic_write`), and return the file's path.
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
         The figure.
     path : Path
-        The file.
+        The file; its suffix becomes ``fmt``'s.
+    fmt : {"png", "svg", "pdf"}
+        The format.
     dpi : int
-        Dots per inch.
+        Dots per inch (of a PNG, and of what a vector figure rasterises).
     """
-    with atomic_write(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or None)
+    if fmt not in FORMATS:
+        raise MissingDependency(f"figure format {fmt!r}: use one of {', '.join(FORMATS)}")
+    target = path.with_suffix("." + fmt)
+    with atomic_write(target) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=fmt)
+    return target
 
 
 def _pyplot() -> Any:
@@ -195,7 +207,7 @@ def map_figure(plan: Plan, width: float = 6.0) -> tuple[Any, Any]:
     return fig, ax
 
 
-def save_plan(plan: Plan, out_dir: str | Path) -> Path:
+def save_plan(plan: Plan, out_dir: str | Path, *, fmt: str = "png", dpi: int = DPI) -> Path:
     """Write the paper's Fig. 2, the path planned by A* on the map, as ``fig2_path.png`` in
     ``out_dir``; return its path.
 
@@ -205,6 +217,10 @@ def save_plan(plan: Plan, out_dir: str | Path) -> Path:
         The planned scenario.
     out_dir : str or Path
         Directory for the PNG file (created if needed).
+    fmt : {"png", "svg", "pdf"}
+        The files' format.
+    dpi : int
+        Dots per inch.
     """
     plt = _pyplot()
     out = Path(out_dir)
@@ -216,14 +232,15 @@ def save_plan(plan: Plan, out_dir: str | Path) -> Path:
     ax.set_title("Path planned by A*")
     legend_outside(ax)
     fig.tight_layout()
-    path = out / "fig2_path.png"
-    save_figure(fig, path)
+    path = save_figure(fig, out / "fig2_path", fmt=fmt, dpi=dpi)
     plt.close(fig)
     return path
 
 
-def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
-    """Write the paper's figures as PNG files into ``out_dir`` and return their paths.
+def save_figures(
+    sim: SimResult, out_dir: str | Path, *, fmt: str = "png", dpi: int = DPI
+) -> list[Path]:
+    """Write the paper's figures into ``out_dir`` (PNG, or ``fmt``) and return their paths.
 
     Fig. 2 the planned path; Figs. 4-6 the trajectory with the obstacles and the surprise;
     Figs. 7-8 linear and angular velocity; Fig. 9 kinetic energy; Fig. 10 x and y error; and
@@ -236,6 +253,10 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
         A closed-loop run.
     out_dir : str or Path
         Directory for the PNG files (created if needed).
+    fmt : {"png", "svg", "pdf"}
+        The files' format.
+    dpi : int
+        Dots per inch.
     """
     plt = _pyplot()
     out = Path(out_dir)
@@ -244,13 +265,11 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     written: list[Path] = []
 
     def save(fig: Any, name: str) -> None:
-        path = out / name
         fig.tight_layout()
-        save_figure(fig, path)
+        written.append(save_figure(fig, out / name, fmt=fmt, dpi=dpi))
         plt.close(fig)
-        written.append(path)
 
-    written.append(save_plan(plan, out))
+    written.append(save_plan(plan, out, fmt=fmt, dpi=dpi))
 
     fig, ax = map_figure(plan)
     draw_map(ax, plan)
@@ -260,7 +279,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     ax.plot(sim.states[:, 0], sim.states[:, 1], "r-", lw=1.8, label="MPC trajectory")
     ax.set_title("MPC tracking and obstacle avoidance")
     legend_outside(ax)
-    save(fig, "fig4_trajectory.png")
+    save(fig, "fig4_trajectory")
 
     t = sim.times[:-1]
     fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
@@ -278,7 +297,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     axes[1].set_ylabel("w [rad/s]")
     axes[1].set_xlabel("t [s]")
     axes[0].set_title("Linear and angular velocity")
-    save(fig, "fig7_8_velocities.png")
+    save(fig, "fig7_8_velocities")
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
     mass = plan.scenario.mass
@@ -286,7 +305,7 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("kinetic energy [J]")
     ax.set_title(f"Kinetic energy m v^2 / 2 (m = {mass:g} kg)")
-    save(fig, "fig9_energy.png")
+    save(fig, "fig9_energy")
 
     ref = reference_positions(sim)
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -297,15 +316,22 @@ def save_figures(sim: SimResult, out_dir: str | Path) -> list[Path]:
     ax.set_ylabel("error [m]")
     ax.set_title("Tracking error")
     ax.legend()
-    save(fig, "fig10_error.png")
+    save(fig, "fig10_error")
 
-    save(horizon_figure(sim), "fig_horizon.png")
+    save(horizon_figure(sim), "fig_horizon")
     return written
 
 
-def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) -> list[Path]:
+def save_comparison(
+    sims: dict[str, SimResult],
+    out_dir: str | Path,
+    name: str,
+    *,
+    fmt: str = "png",
+    dpi: int = DPI,
+) -> list[Path]:
     """Controllers side by side on one scenario: trajectories on the map; v, w and kinetic energy
-    over time; a histogram of step times. Returns the PNG paths written into ``out_dir``.
+    over time; a histogram of step times. Returns the paths written into ``out_dir``.
 
     Parameters
     ----------
@@ -315,6 +341,10 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
         Directory for the PNG files (created if needed).
     name : str
         File name prefix, usually the scenario's name.
+    fmt : {"png", "svg", "pdf"}
+        The files' format.
+    dpi : int
+        Dots per inch.
     """
     plt = _pyplot()
     prefix = safe_name(name)  # a scenario's name never decides where a file goes
@@ -331,8 +361,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     ax.set_title(f"{name}: trajectories")
     legend_outside(ax)
     fig.tight_layout()
-    written.append(out / f"{prefix}_trajectories.png")
-    save_figure(fig, written[-1])
+    written.append(save_figure(fig, out / f"{prefix}_trajectories", fmt=fmt, dpi=dpi))
     plt.close(fig)
 
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
@@ -348,8 +377,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     axes[0].legend(fontsize=8)
     axes[0].set_title(f"{name}: speeds and kinetic energy")
     fig.tight_layout()
-    written.append(out / f"{prefix}_inputs.png")
-    save_figure(fig, written[-1])
+    written.append(save_figure(fig, out / f"{prefix}_inputs", fmt=fmt, dpi=dpi))
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -367,8 +395,7 @@ def save_comparison(sims: dict[str, SimResult], out_dir: str | Path, name: str) 
     ax.set_title(f"{name}: step times")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    written.append(out / f"{prefix}_step_times.png")
-    save_figure(fig, written[-1])
+    written.append(save_figure(fig, out / f"{prefix}_step_times", fmt=fmt, dpi=dpi))
     plt.close(fig)
     return written
 
@@ -555,6 +582,34 @@ def _paint_still_once(fig: Any, moving: list[Any]) -> None:
     fig.add_artist(painted)
 
 
+def animation_target(path: str | Path) -> Path:
+    """``path`` if an animation can be written there with what is installed: a ``.gif``, or an
+    ``.mp4`` where ffmpeg is; checked before a run, so that it never fails after one.
+
+    Parameters
+    ----------
+    path : str or Path
+        The animation's file.
+
+    Raises
+    ------
+    ConfigError
+        Another suffix.
+    MissingDependency
+        An ``.mp4`` without ffmpeg.
+    """
+    _pyplot()
+    from matplotlib import animation as mpl_animation
+
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ConfigError(f"--animate {target}: an animation is a .gif or an .mp4")
+    if suffix == ".mp4" and not mpl_animation.writers.is_available("ffmpeg"):
+        raise MissingDependency(f"{target.name}: writing .mp4 needs ffmpeg; write a .gif instead")
+    return target
+
+
 def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60) -> Path:
     """Write the run's :func:`animation` to a file: ``.gif`` through Pillow; ``.mp4`` through
     ffmpeg, where it is installed.
@@ -578,12 +633,8 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
     plt = _pyplot()
     from matplotlib import animation as mpl_animation
 
-    target = Path(path)
+    target = animation_target(path)
     suffix = target.suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise ValueError(f"an animation is a .gif or an .mp4, got {target.name!r}")
-    if suffix == ".mp4" and not mpl_animation.writers.is_available("ffmpeg"):
-        raise MissingDependency(f"{target.name}: writing .mp4 needs ffmpeg; write a .gif instead")
     fig, anim, moving = _animation(sim, stride, dpi)
     _paint_still_once(fig, moving)
     fps = max(1, round(1e3 / anim._interval))
@@ -734,8 +785,7 @@ def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]
     axes[1].set_ylabel("energy, sum of v^2 dt [m^2/s]")
     axes[1].set_title("Energy against time to goal (runs that reached)")
     fig.tight_layout()
-    written.append(out / "sweep_pareto.png")
-    save_figure(fig, written[-1])
+    written.append(save_figure(fig, out / "sweep_pareto"))
     plt.close(fig)
     settings = sorted({k for r in rows for k in r if k.split(".")[0] in ("mpc", "navigation")})
     if len(settings) >= 2:
@@ -757,7 +807,6 @@ def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]
         ax.set_title("Median tracking RMSE [m]")
         fig.colorbar(image, ax=ax, label="median tracking RMSE [m]")
         fig.tight_layout()
-        written.append(out / "sweep_heatmap.png")
-        save_figure(fig, written[-1])
+        written.append(save_figure(fig, out / "sweep_heatmap"))
         plt.close(fig)
     return written

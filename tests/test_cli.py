@@ -460,3 +460,32 @@ def test_a_safe_name_is_one_plain_file_name(name):
     assert safe and "/" not in safe and "\\" not in safe and not safe.startswith(".")
     assert safe not in (".", "..") and len(safe) <= 100
     assert all(c.isascii() and (c.isalnum() or c in "._-") for c in safe)
+
+
+def test_figures_in_the_format_and_dpi_asked_for(tmp_path, capsys):
+    out = tmp_path / "f"
+    assert main(["run", "uturn", "--out", str(out), "--format", "svg"]) == 0
+    svgs = sorted(p.name for p in out.glob("*.svg"))
+    assert "fig4_trajectory.svg" in svgs and not list(out.glob("*.png"))
+    assert (out / "fig4_trajectory.svg").read_text().lstrip().startswith("<?xml")
+    small, large = tmp_path / "small", tmp_path / "large"
+    for folder, dpi in ((small, "50"), (large, "200")):
+        assert main(["run", "uturn", "--out", str(folder), "--dpi", dpi]) == 0
+    from PIL import Image
+
+    width = {d: Image.open(d / "fig4_trajectory.png").size[0] for d in (small, large)}
+    assert width[large] == pytest.approx(4 * width[small], rel=0.02)
+    assert main(["run", "uturn", "--format", "tiff"]) == 2
+
+
+def test_an_mp4_without_ffmpeg_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    from matplotlib import animation
+
+    monkeypatch.setattr(animation.writers, "is_available", lambda name: False)
+    import linmpc.runs
+
+    ran = []
+    monkeypatch.setattr(linmpc.runs, "run_one", lambda *a, **k: ran.append(a))
+    code = main(["run", "uturn", "--no-plots", "--animate", str(tmp_path / "a.mp4")])
+    assert code == 2 and ran == []
+    assert "needs ffmpeg" in capsys.readouterr().err
