@@ -209,6 +209,11 @@ class MPCConfig:
                 raise ConfigError(f"{name} must be an integer, got {v!r}")
         if self.horizon < 1:
             raise ConfigError(f"horizon must be >= 1, got {self.horizon}")
+        if self.horizon > defaults.MAX_HORIZON:
+            raise ConfigError(
+                f"horizon must be <= {defaults.MAX_HORIZON} (the QP grows with it), "
+                f"got {self.horizon}"
+            )
         if self.obstacle_slots < 0 or self.max_fallbacks < 0:
             raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
         if self.dt is not None:

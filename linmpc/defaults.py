@@ -67,3 +67,12 @@ STALL_DISTANCE = 0.2  # m of progress along the path that counts as moving on
 STALL_LAG = 1.0  # m the reference must be ahead of the robot for a stall to count
 REPLAN_INTERVAL = 1.0  # s, the least time between two replans
 MAX_STALLED_REPLANS = 3  # replans for a stall, with no progress between them, before "stalled"
+
+# Bounds on sizes that cost memory or time (see docs/scenario-format.md, "Limits").
+MAX_HORIZON = 1000
+"""Largest horizon N: the QP grows linearly with N (at N = 1000 a step takes tens of ms, and
+N = 10000 took 225 ms, over twice the default period)."""
+MAX_COORDINATE = 1e6
+"""Metres: the largest coordinate or size of an obstacle (a 1e308 vertex overflowed)."""
+MAX_POLYGON_VERTICES = 1000
+"""Vertices of one convex polygon (each is a column of every distance it enters)."""

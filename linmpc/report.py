@@ -122,6 +122,9 @@ def problems(result: Mapping[str, Any]) -> str | None:
         )
     if result["limit_violation"]:
         said.append(f"limits exceeded by up to {result['limit_violation']:.3g}")
+    step, period = result["step_time_ms"]["median"], 1e3 * result["dt"]
+    if step > period:
+        said.append(f"the median step, {step:.1f} ms, is longer than the {period:.0f} ms period")
     if not said:
         return None
     who = f"{result['scenario']} {result['controller']}:{result['solver']}"

@@ -450,7 +450,7 @@ def parse_scenario(
     tol = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
 
     obstacles = tuple(
-        Circle(r.number("x"), r.number("y"), r.number("radius", low=0, strict=True))
+        _shape(r, Circle, r.number("x"), r.number("y"), r.number("radius", low=0, strict=True))
         for r in _array(source, data, "obstacles")
     )
     rectangles = []
@@ -458,7 +458,7 @@ def parse_scenario(
         x0, y0, x1, y1 = (r.number(k) for k in ("x0", "y0", "x1", "y1"))
         if x0 == x1 or y0 == y1:
             raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
-        rectangles.append(Box(x0, y0, x1, y1))
+        rectangles.append(_shape(r, Box, x0, y0, x1, y1))
     polygons = tuple(_polygon(r) for r in _array(source, data, "polygons"))
     surprises = tuple(_surprise(r) for r in _array(source, data, "surprises"))
 
@@ -605,6 +605,14 @@ def _array(source: str, data: Mapping[str, Any], key: str) -> list[_Reader]:
             f"{source}: {key} must be an array of tables ([[{key}]]), got {items!r}"
         )
     return [_Reader(source, item, f"{key}[{i}]", KEYS[key]) for i, item in enumerate(items)]
+
+
+def _shape(r: _Reader, kind: Any, *values: float) -> Any:
+    """The obstacle of ``kind`` with these values, its own refusal naming the file and table."""
+    try:
+        return kind(*values)
+    except LinmpcError as exc:
+        raise r.error(f"{r.where}: {exc}") from None
 
 
 def _polygon(r: _Reader) -> Polygon:

@@ -489,3 +489,31 @@ def test_an_mp4_without_ffmpeg_is_refused_before_the_run(tmp_path, monkeypatch, 
     code = main(["run", "uturn", "--no-plots", "--animate", str(tmp_path / "a.mp4")])
     assert code == 2 and ran == []
     assert "needs ffmpeg" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ("[mpc]\nhorizon = 1001\n", r"mpc\.horizon must be <= 1000"),
+        ("[mpc]\nhorizon = 9223372036854775807\n", r"mpc\.horizon must be <= 1000"),
+        ("[[polygons]]\npoints = [[1e308, 0.0], [0.0, 1.0], [1.0, 1.0]]\n", "within 1e\\+06 m"),
+        ("[[obstacles]]\nx = 3e7\ny = 1.0\nradius = 0.5\n", "within 1e\\+06 of 0"),
+    ],
+)
+def test_sizes_that_cost_memory_or_time_are_bounded(tmp_path, capsys, extra, message):
+    scen = tmp_path / "s.toml"
+    scen.write_text("[start]\nx = 5.0\ny = 5.0\n[goal]\nx = 45.0\ny = 45.0\n" + extra)
+    assert main(["run", str(scen), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and str(scen) in err
+    assert __import__("re").search(message, err), err
+
+
+def test_a_step_slower_than_its_period_is_a_warning():
+    from linmpc.report import problems
+
+    base = {k: 0 for k in RESULT_KEYS}
+    slow = dict(base, scenario="s", controller="ltv", solver="osqp", dt=0.1, collisions=0)
+    slow["step_time_ms"] = {"median": 225.0, "p95": 230.0, "max": 240.0}
+    assert "the median step, 225.0 ms, is longer than the 100 ms period" in problems(slow)
+    assert problems(dict(slow, step_time_ms={"median": 0.3, "p95": 1, "max": 2})) is None

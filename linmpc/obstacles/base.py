@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from linmpc import defaults
 from linmpc.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -27,7 +28,8 @@ IntArray = NDArray[np.intp]
 
 
 def finite(name: str, value: object) -> float:
-    """``value`` as a float, or a :class:`~linmpc.errors.ConfigError` naming ``name``.
+    """``value`` as a float, or a :class:`~linmpc.errors.ConfigError` naming ``name``: a
+    finite number within :data:`linmpc.defaults.MAX_COORDINATE` of zero.
 
     Parameters
     ----------
@@ -42,6 +44,8 @@ def finite(name: str, value: object) -> float:
         raise ConfigError(f"{name} must be a number, got {value!r}") from None
     if not math.isfinite(v):
         raise ConfigError(f"{name} must be finite, got {value!r}")
+    if abs(v) > defaults.MAX_COORDINATE:
+        raise ConfigError(f"{name} must be within {defaults.MAX_COORDINATE:g} of 0, got {value!r}")
     return v
 
 

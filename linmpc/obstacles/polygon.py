@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models import wrap_angle
 from linmpc.obstacles.base import Array, Group, IntArray, Shape
@@ -52,6 +53,15 @@ class Polygon(Shape):
             raise ConfigError(f"a polygon needs 3 or more (x, y) points, got {self.points!r}")
         if not np.isfinite(pts).all():
             raise ConfigError(f"polygon points must be finite, got {self.points!r}")
+        if np.abs(pts).max() > defaults.MAX_COORDINATE:
+            raise ConfigError(
+                f"polygon points must be within {defaults.MAX_COORDINATE:g} m of 0, "
+                f"got {self.points!r}"
+            )
+        if len(pts) > defaults.MAX_POLYGON_VERTICES:
+            raise ConfigError(
+                f"a polygon has at most {defaults.MAX_POLYGON_VERTICES} vertices, got {len(pts)}"
+            )
         scale = max(1.0, float(np.abs(pts).max()))
         if (np.hypot(*(np.roll(pts, -1, axis=0) - pts).T) <= 1e-9 * scale).any():
             raise ConfigError(f"polygon has a repeated vertex: {self.points!r}")
