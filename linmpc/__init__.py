@@ -63,12 +63,19 @@ _FRONT_DOOR = {
 
 
 def __getattr__(name: str) -> Any:
-    """``linmpc.load_scenario``, ``linmpc.plan``, ``linmpc.make_tracker`` and
-    ``linmpc.simulate``, imported on first use so that ``import linmpc`` stays light."""
-    if name in _FRONT_DOOR:
-        import importlib
+    """The front door (``linmpc.load_scenario``, ``plan``, ``plan_path``, ``make_tracker``,
+    ``simulate``, ``from_log``) and the submodules (``linmpc.scenario``, ...), imported on
+    first use so that ``import linmpc`` stays light."""
+    import importlib
 
+    if name in _FRONT_DOOR:
         return getattr(importlib.import_module(_FRONT_DOOR[name]), name)
+    if not name.startswith("_"):  # a submodule, as ``import linmpc.scenario`` would give it
+        try:
+            return importlib.import_module(f"linmpc.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"linmpc.{name}":
+                raise  # the submodule is there, something it needs is not
     raise AttributeError(f"module 'linmpc' has no attribute {name!r}")
 
 

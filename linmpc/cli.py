@@ -9,6 +9,7 @@ import argparse
 import logging
 import os
 import sys
+import tempfile
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -339,8 +340,10 @@ def _check_writable(path: str | None, flag: str, *, directory: bool) -> None:
         if not directory and target.is_dir():
             raise OSError(f"{target} is a directory")
         folder.mkdir(parents=True, exist_ok=True)
-        if not os.access(folder, os.W_OK):
-            raise OSError(f"{folder} is not writable")
+        # Write a file there and remove it: os.access says yes to root under /sys and /proc,
+        # where a file cannot be made.
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".linmpc-probe-"):
+            pass
     except OSError as exc:
         raise ConfigError(f"{flag} {path}: cannot write there ({exc})") from None
 
@@ -406,7 +409,7 @@ def _dispatch(args: argparse.Namespace) -> int:
         animate = getattr(args, "animate", None)
         _check_writable(animate, "--animate", directory=False)
         if animate:  # .gif, or .mp4 with ffmpeg: refused now, never after the run
-            from linmpc.plots import animation_target
+            from linmpc.animation import animation_target
 
             animation_target(animate)
         if args.command is None:  # plain ``linmpc``: what it can do
@@ -434,7 +437,7 @@ def _dispatch(args: argparse.Namespace) -> int:
                 out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
             _finish(sim, res, out, args.json, args)
             if animate:
-                from linmpc.plots import animate as write_animation
+                from linmpc.animation import animate as write_animation
 
                 print(f"  animation: {write_animation(sim, animate)}")
     except LinmpcError as exc:

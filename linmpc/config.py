@@ -300,6 +300,33 @@ class MPCConfig:
         return self.model.weights(self.cost_weights)
 
 
+def with_overrides(config: MPCConfig | None, overrides: Mapping[str, Any], who: str) -> MPCConfig:
+    """``config`` (the defaults when None) with ``overrides``, its fields by name; an unknown
+    name is a :class:`~linmpc.errors.ConfigError` with the nearest field's name.
+
+    Parameters
+    ----------
+    config : MPCConfig or None
+        The settings to start from.
+    overrides : mapping
+        MPCConfig fields and their new values.
+    who : str
+        What is being built ("tracker", "NMPC"), for the message.
+    """
+    names = [f.name for f in fields(MPCConfig)]
+    unknown = sorted(set(overrides) - set(names))
+    if unknown:
+        import difflib
+
+        close = difflib.get_close_matches(unknown[0], names, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ConfigError(
+            f"unknown {who} option {unknown[0]!r}{hint} (the options are MPCConfig's fields: "
+            f"{', '.join(names)})"
+        )
+    return replace(config or MPCConfig(), **overrides)
+
+
 @dataclass(frozen=True)
 class ReferenceSettings:
     """How a planned path becomes a reference (see :meth:`linmpc.Reference.from_path`).

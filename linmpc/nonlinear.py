@@ -18,15 +18,14 @@ import signal
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc.config import MPCConfig
+from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
-from linmpc.errors import ConfigError, MissingDependency, install_line
+from linmpc.errors import MissingDependency, install_line
 from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.reference import Reference
 from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
@@ -128,11 +127,7 @@ class NMPC(RecedingHorizon):
         **overrides: Any,
     ) -> None:
         ca = _casadi()
-        try:
-            cfg = replace(config or MPCConfig(), **overrides)
-        except TypeError as exc:
-            raise ConfigError(f"unknown NMPC option: {exc}") from None
-        super().__init__(reference, cfg)
+        super().__init__(reference, with_overrides(config, overrides, "NMPC"))
         self._ca = ca
         self._sizes: dict[Any, int] = {Circle: Circle.nlp_size}
         if boxes:

@@ -117,9 +117,15 @@ class Reference:
         turn_rate = _positive("turn_rate", turn_rate)
         accel = _positive("accel", accel)
         max_dev = _positive("max_corner_deviation", max_corner_deviation)
-        pts = np.asarray(points, dtype=float)
-        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1 or not np.isfinite(pts).all():
-            raise ConfigError(f"points must be a finite (n, 2) array, got shape {pts.shape}")
+        try:
+            pts = np.asarray(points, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(f"points must be (x, y) numbers, got {points!r}") from None
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1:
+            raise ConfigError(f"points must be an (n, 2) array of (x, y), got shape {pts.shape}")
+        if not np.isfinite(pts).all():
+            row = int(np.argwhere(~np.isfinite(pts))[0, 0])
+            raise ConfigError(f"points[{row}] must be finite, got {pts[row].tolist()}")
         if start_heading is not None and not math.isfinite(float(start_heading)):
             raise ConfigError(f"start_heading must be finite, got {start_heading!r}")
         v0 = float(start_speed)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from scipy import sparse
 
 from linmpc import kernels
-from linmpc.config import MPCConfig
+from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
 from linmpc.obstacles import ObstacleSet
@@ -97,11 +97,7 @@ class LTVTracker(RecedingHorizon):
     def __init__(
         self, reference: Reference, config: MPCConfig | None = None, **overrides: Any
     ) -> None:
-        try:
-            cfg = replace(config or MPCConfig(), **overrides)
-        except TypeError as exc:
-            raise ConfigError(f"unknown tracker option: {exc}") from None
-        super().__init__(reference, cfg)
+        super().__init__(reference, with_overrides(config, overrides, "tracker"))
         cfg = self.config  # its dt is the reference's when it gave none
         N, M = cfg.horizon, cfg.obstacle_slots
         model = self.model

@@ -401,7 +401,8 @@ def test_a_bad_solver_in_a_scenario_names_the_file_and_the_field(tmp_path, capsy
     bad.write_text((scenario_dir() / "uturn.toml").read_text() + '\n[mpc]\nsolver = "osqpp"\n')
     code, _, err = run_cli(["run", bad, "--no-plots"], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1
-    assert f"{bad}: mpc.solver: unknown or uninstalled solver 'osqpp'; did you mean 'osqp'?" in err
+    assert f"{bad}: mpc.solver: unknown solver 'osqpp'; did you mean 'osqp'?" in err
+    assert "install" not in err  # a typo: no package to install
 
 
 def test_run_writes_its_figures_to_a_default_folder(tmp_path, capsys, monkeypatch):
@@ -517,3 +518,18 @@ def test_a_step_slower_than_its_period_is_a_warning():
     slow["step_time_ms"] = {"median": 225.0, "p95": 230.0, "max": 240.0}
     assert "the median step, 225.0 ms, is longer than the 100 ms period" in problems(slow)
     assert problems(dict(slow, step_time_ms={"median": 0.3, "p95": 1, "max": 2})) is None
+
+
+def test_an_output_path_that_cannot_be_written_is_refused_before_the_run(capsys):
+    for args in (["--json", "/sys/result.json"], ["--no-plots", "--animate", "/proc/x.gif"]):
+        if not Path(args[-1]).parent.is_dir():
+            pytest.skip("no /sys or /proc here")
+        assert main(["run", "uturn", *args]) == 2
+        err = capsys.readouterr().err
+        assert "cannot write there" in err and len(err.strip().splitlines()) == 1
+
+
+def test_submodules_are_there_after_a_plain_import():
+    code = "import linmpc; print(len(linmpc.scenario.shipped_scenarios()))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert int(out.stdout) >= 14

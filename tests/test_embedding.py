@@ -357,3 +357,19 @@ def test_a_diffdrive_tracker_drives_a_velocity_controlled_base():
         if tracker.reached(state) and tracker.at_rest(state, u):
             break
     assert tracker.reached(state) and clearance > 0.0
+
+
+def test_messages_for_common_mistakes_name_the_fix():
+    import linmpc
+
+    with pytest.raises(
+        ConfigError, match="unknown tracker option 'horizn'; did you mean 'horizon'"
+    ):
+        LTVTracker(REF, horizn=20)
+    with pytest.raises(
+        linmpc.SolverNotFound, match="unknown solver 'opsq'; did you mean 'osqp'"
+    ) as err:
+        LTVTracker(REF, solver="opsq")
+    assert "install" not in str(err.value)
+    with pytest.raises(ConfigError, match=r"points\[1\] must be finite, got \[1.0, nan\]"):
+        Reference.from_path([[0.0, 0.0], [1.0, np.nan]], dt=0.1)

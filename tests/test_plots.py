@@ -132,7 +132,8 @@ def test_horizon_figure_and_animation_show_what_the_mpc_predicts(tmp_path):
     import numpy as np
     from PIL import Image
 
-    from linmpc.plots import animate, horizon_figure
+    from linmpc.animation import animate
+    from linmpc.plots import horizon_figure
 
     p = plan(load_scenario("crossing"))
     sim = simulate(p, make_tracker(p))
@@ -162,7 +163,7 @@ def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path
     from matplotlib.animation import PillowWriter
     from PIL import Image
 
-    from linmpc.plots import animate, animation
+    from linmpc.animation import animate, animation
 
     p = plan(load_scenario("corridor_surprise"))
     sim = simulate(p, make_tracker(p))
@@ -183,7 +184,7 @@ def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path
 def test_the_paper_scenarios_animation_stays_small(tmp_path):
     from PIL import Image
 
-    from linmpc.plots import animate
+    from linmpc.animation import animate
 
     p = plan(load_scenario("paper"))
     gif = animate(simulate(p, make_tracker(p)), tmp_path / "paper.gif")

@@ -207,10 +207,13 @@ def _not_found(name: str) -> SolverNotFound:
             f"to get it: {install_hint(name.lower())}"
         )
     close = difflib.get_close_matches(name.lower(), [*available_solvers(), *EXTRAS], n=1)
-    hint = f"did you mean {close[0]!r}? " if close else ""
+    if close:  # a typo, most likely: no package to install
+        return SolverNotFound(
+            f"unknown solver {name!r}; did you mean {close[0]!r}? available: {available}"
+        )
     return SolverNotFound(
-        f"unknown or uninstalled solver {name!r}; {hint}available: {available}; "
-        f"to get it: {install_hint(name)}"
+        f"unknown or uninstalled solver {name!r}; available: {available}; a plugin or a "
+        "qpsolvers backend of that name would provide it"
     )
 
 
