@@ -23,14 +23,13 @@ from typing import Any
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc.cli import scenario_dir
 from linmpc.config import PlannerSettings
 from linmpc.factory import make_tracker
 from linmpc.metrics import result
 from linmpc.obstacles import ObstacleSet
 from linmpc.pipeline import plan
 from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc.scenario import load_scenario, scenario_dir
 
 VARIANTS = {
     "8-connected A*": PlannerSettings(path="grid"),

@@ -25,7 +25,6 @@ import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 import linmpc
-from linmpc.cli import scenario_dir
 from linmpc.errors import ConfigError
 from linmpc.factory import make_tracker, mpc_config
 from linmpc.metrics import tracking_errors
@@ -33,7 +32,7 @@ from linmpc.nonlinear import NMPC
 from linmpc.obstacles import Box
 from linmpc.pipeline import Plan, plan
 from linmpc.runs import Deadline, OutOfTime, simulate
-from linmpc.scenario import load_scenario
+from linmpc.scenario import load_scenario, scenario_dir
 
 IPOPT_DEFAULTS = {
     "ipopt.mu_strategy": "adaptive",

@@ -24,10 +24,10 @@ import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.bench import run_bench
-from linmpc.cli import scenario_dir
 from linmpc.factory import parse_controllers
 from linmpc.io import write_json
 from linmpc.report import results_table
+from linmpc.scenario import scenario_dir
 
 
 def main() -> None:

@@ -4,8 +4,9 @@ A linear time-varying MPC tracks a time-parameterised reference. At every step t
 (the unicycle by default) is linearised into a sparse QP with a fixed sparsity pattern, obstacles
 become half-planes tangent to them, and any QP solver can be chosen by name.
 
-``import linmpc`` loads only numpy, scipy and the default solver (OSQP); the simulation, the
-scenario files, the plots and the nonlinear reference live in modules imported on demand.
+``import linmpc`` loads nothing but the exceptions: every name below, the tracker itself
+included, is imported from its module when first used, so that a command line reads its
+arguments, and a control loop starts, without paying for what it does not use.
 
 The common path needs this one import::
 
@@ -21,10 +22,8 @@ The common path needs this one import::
 :func:`linmpc.runs.simulate`, loaded when first used.
 """
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from linmpc.config import MPCConfig
-from linmpc.controller import StepRecord
 from linmpc.errors import (
     ConfigError,
     LinmpcError,
@@ -34,25 +33,56 @@ from linmpc.errors import (
     ScenarioWarning,
     SolverNotFound,
 )
-from linmpc.models import (
-    DiffDrive,
-    Model,
-    Unicycle,
-    body_velocity,
-    euler_step,
-    exact_step,
-    make_model,
-    wheel_speeds,
-    wrap_angle,
-)
-from linmpc.obstacles import Box, Circle, ObstacleSet
-from linmpc.reference import Reference
-from linmpc.solvers import available_solvers, register
-from linmpc.tracker import LTVTracker
+
+if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr__ below
+    from linmpc.config import MPCConfig
+    from linmpc.controller import StepRecord
+    from linmpc.factory import make_tracker
+    from linmpc.models import (
+        DiffDrive,
+        Model,
+        Unicycle,
+        body_velocity,
+        euler_step,
+        exact_step,
+        make_model,
+        wheel_speeds,
+        wrap_angle,
+    )
+    from linmpc.obstacles import Box, Circle, ObstacleSet, Polygon
+    from linmpc.pipeline import plan, plan_path
+    from linmpc.reference import Reference
+    from linmpc.runs import simulate
+    from linmpc.scenario import load_scenario
+    from linmpc.sim import from_log
+    from linmpc.solvers import available_solvers, register
+    from linmpc.tracker import LTVTracker
 
 __version__ = "0.1.0"
 
-_FRONT_DOOR = {
+_LAZY = {
+    "MPCConfig": "linmpc.config",
+    "StepRecord": "linmpc.controller",
+    **dict.fromkeys(
+        (
+            "DiffDrive",
+            "Model",
+            "Unicycle",
+            "body_velocity",
+            "euler_step",
+            "exact_step",
+            "make_model",
+            "wheel_speeds",
+            "wrap_angle",
+        ),
+        "linmpc.models",
+    ),
+    **dict.fromkeys(("Box", "Circle", "ObstacleSet", "Polygon"), "linmpc.obstacles"),
+    "Reference": "linmpc.reference",
+    "available_solvers": "linmpc.solvers",
+    "register": "linmpc.solvers",
+    "LTVTracker": "linmpc.tracker",
+    # The front door.
     "load_scenario": "linmpc.scenario",
     "plan": "linmpc.pipeline",
     "plan_path": "linmpc.pipeline",
@@ -60,16 +90,18 @@ _FRONT_DOOR = {
     "simulate": "linmpc.runs",
     "from_log": "linmpc.sim",
 }
+"""Each public name and the module that defines it, imported on first use."""
 
 
 def __getattr__(name: str) -> Any:
-    """The front door (``linmpc.load_scenario``, ``plan``, ``plan_path``, ``make_tracker``,
-    ``simulate``, ``from_log``) and the submodules (``linmpc.scenario``, ...), imported on
+    """A public name (:data:`_LAZY`), or a submodule (``linmpc.scenario``, ...), imported on
     first use so that ``import linmpc`` stays light."""
     import importlib
 
-    if name in _FRONT_DOOR:
-        return getattr(importlib.import_module(_FRONT_DOOR[name]), name)
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # the next use is a plain attribute
+        return value
     if not name.startswith("_"):  # a submodule, as ``import linmpc.scenario`` would give it
         try:
             return importlib.import_module(f"linmpc.{name}")
@@ -80,7 +112,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_FRONT_DOOR])
+    return sorted([*globals(), *_LAZY])
 
 
 __all__ = [
@@ -95,6 +127,7 @@ __all__ = [
     "Model",
     "ObstacleSet",
     "PlanningError",
+    "Polygon",
     "Reference",
     "ScenarioError",
     "ScenarioWarning",

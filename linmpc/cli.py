@@ -15,9 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from linmpc.defaults import CONTROLLERS
 from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning, install_line
-from linmpc.factory import DEFAULT_CONTROLLERS
-from linmpc.scenario import describe_shipped, safe_name, scenario_dir
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
 DEFAULT_OUT = "linmpc-out"  # where demo, and run without --out, write their figures
@@ -88,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--controllers",
         default=None,
-        help=f"comma-separated KIND:SOLVER list (default: {DEFAULT_CONTROLLERS})",
+        help=f"comma-separated KIND:SOLVER list (default: {CONTROLLERS})",
     )
     bench.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N")
     bench.add_argument("--json", default=None, help="write the results (a JSON list) here")
@@ -134,6 +133,8 @@ def _engine_options(parser: argparse.ArgumentParser) -> None:
 
 def paper_scenario_path() -> Path:
     """Path of the paper's scenario file."""
+    from linmpc.scenario import scenario_dir
+
     return scenario_dir() / "paper.toml"
 
 
@@ -164,7 +165,7 @@ def _bench(args: argparse.Namespace) -> None:
     from linmpc.io import write_json
     from linmpc.report import problems, results_table
 
-    specs = parse_controllers(args.controllers or DEFAULT_CONTROLLERS)
+    specs = parse_controllers(args.controllers or CONTROLLERS)
     if args.controllers is None:  # the default list: what is installed here
         import importlib.util
 
@@ -415,6 +416,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         if args.command is None:  # plain ``linmpc``: what it can do
             build_parser().print_help()
         elif args.command == "scenarios":
+            from linmpc.scenario import describe_shipped
+
             for name, what in describe_shipped():
                 print(f"{name:<18} {what}".rstrip())
         elif args.command == "solvers":
@@ -434,6 +437,8 @@ def _dispatch(args: argparse.Namespace) -> int:
             )
             out = args.out
             if out is None and not args.no_plots:  # like demo: the figures go somewhere
+                from linmpc.scenario import safe_name
+
                 out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
             _finish(sim, res, out, args.json, args)
             if animate:

@@ -39,6 +39,7 @@ LINEARIZE = "previous"  # "previous" (shifted previous plan) or "reference"
 JACOBIAN_MIN_SPEED = 0.5  # m/s, floor on |v| inside the Jacobians when moving
 MAX_FALLBACKS = 5  # failed solves in a row before braking to a stop
 SOLVER = "osqp"
+CONTROLLERS = f"ltv:{SOLVER},nmpc:ipopt"  # what linmpc bench compares unless told
 MODEL = "unicycle"
 
 # Reference.

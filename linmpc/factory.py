@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from linmpc.pipeline import Plan
     from linmpc.scenario import Scenario
 
-DEFAULT_CONTROLLERS = f"ltv:{defaults.SOLVER},nmpc:ipopt"
+DEFAULT_CONTROLLERS = defaults.CONTROLLERS
 KINDS = ("ltv", "nmpc")
 
 

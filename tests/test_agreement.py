@@ -16,12 +16,11 @@ import pytest
 
 import linmpc
 from linmpc.bench import run_bench
-from linmpc.cli import scenario_dir
 from linmpc.controller import Wrapper
 from linmpc.factory import ControllerSpec, make_tracker
 from linmpc.pipeline import plan
 from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc.scenario import load_scenario, scenario_dir
 from linmpc.solvers import Problem, make_backend
 
 SUITE = sorted(p.stem for p in scenario_dir().glob("*.toml"))

@@ -6,11 +6,12 @@ import json
 
 import pytest
 
-from linmpc.cli import main, scenario_dir
+from linmpc.cli import main
 from linmpc.errors import ConfigError
 from linmpc.factory import ControllerSpec, parse_controllers
 from linmpc.metrics import RESULT_KEYS
 from linmpc.report import results_table
+from linmpc.scenario import scenario_dir
 
 
 def test_parse_controllers():

@@ -12,8 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc.cli import main, paper_scenario_path, scenario_dir
+from linmpc.cli import main, paper_scenario_path
 from linmpc.metrics import RESULT_KEYS, TIMING_KEYS
+from linmpc.scenario import scenario_dir
 
 GOOD = """
 name = "tiny"
@@ -219,7 +220,7 @@ def test_import_stays_light():
 
 def test_run_nmpc_controller(tmp_path, capsys):
     pytest.importorskip("casadi")
-    from linmpc.cli import scenario_dir
+    from linmpc.scenario import scenario_dir
 
     out = tmp_path / "n.json"
     code, stdout, err = run_cli(
@@ -233,9 +234,8 @@ def test_run_nmpc_controller(tmp_path, capsys):
 
 
 def test_every_suite_scenario_loads_and_plans():
-    from linmpc.cli import scenario_dir
     from linmpc.pipeline import plan
-    from linmpc.scenario import load_scenario
+    from linmpc.scenario import load_scenario, scenario_dir
 
     files = sorted(scenario_dir().glob("*.toml"))
     assert len(files) >= 8
@@ -533,3 +533,18 @@ def test_submodules_are_there_after_a_plain_import():
     code = "import linmpc; print(len(linmpc.scenario.shipped_scenarios()))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert int(out.stdout) >= 14
+
+
+def test_help_and_version_load_no_numerics():
+    """``linmpc --help`` and ``--version`` read their arguments first: neither numpy nor scipy
+    (nor any solver) is imported for them, nor by a plain ``import linmpc``."""
+    code = (
+        "import sys, contextlib, io\n"
+        "import linmpc\n"
+        "from linmpc.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    main(['--version']); main(['--help']); main([])\n"
+        "print([m for m in ('numpy', 'scipy', 'osqp', 'planners') if m in sys.modules])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -14,11 +14,10 @@ import pytest
 
 import linmpc
 from linmpc import Box, Circle, ConfigError, LTVTracker, Reference, exact_step
-from linmpc.cli import scenario_dir
 from linmpc.factory import make_tracker
 from linmpc.pipeline import plan
 from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc.scenario import load_scenario, scenario_dir
 
 NATIVE = [n for n in ("osqp", "piqp", "proxsuite") if n in linmpc.available_solvers()]
 
