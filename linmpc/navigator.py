@@ -19,10 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
-from linmpc.config import MPCConfig, NavigationSettings
-from linmpc.controller import Controller
+from linmpc.config import NavigationSettings
+from linmpc.controller import Controller, Wrapper
 from linmpc.errors import PlanningError
-from linmpc.models import Model
 from linmpc.obstacles import Circle, Obstacle, ObstacleSet
 from linmpc.obstacles.set import Feed
 from linmpc.pipeline import Plan, resample
@@ -40,7 +39,7 @@ def _static(ob: Obstacle) -> bool:
     return not isinstance(ob, Circle) or ob.velocity == (0.0, 0.0)
 
 
-class Navigator:
+class Navigator(Wrapper):
     """Track a planned scenario, sensing within a range and replanning when blocked.
 
     It has the controllers' step interface, so :func:`linmpc.runs.simulate` and your own loop
@@ -70,12 +69,12 @@ class Navigator:
     def __init__(
         self, plan: Plan, controller: Controller, settings: NavigationSettings | None = None
     ) -> None:
+        super().__init__(controller)
         self.plan = plan
-        self.controller = controller
         self.settings = settings or plan.scenario.navigation
         self._replans = 0
         self._termination: str | None = None
-        self.references: list[tuple[float, Reference]] = [(0.0, plan.reference)]
+        self._references: list[tuple[float, Reference]] = [(0.0, plan.reference)]
         self.paths: list[tuple[float, Array]] = [(0.0, plan.path)]
         self.replan_times_s: list[float] = []
         self._t0 = 0.0  # when the reference in use started
@@ -94,37 +93,28 @@ class Navigator:
         self._shifted: tuple[ObstacleSet, float, ObstacleSet] | None = None
         self._set_path(plan.path)
 
-    # The controller's face (linmpc.controller.Controller), for the simulation and the result --
+    # The controller's face (linmpc.controller.Controller): the controller's own (Wrapper) but
+    # for what the Navigator adds -----------------------------------------------------------
     @property
     def replans(self) -> int:
         """How often it planned again (and the controller, if it replans itself)."""
-        return self._replans + self.controller.replans
+        return self._replans + self.inner.replans
 
     @property
     def termination(self) -> str | None:
         """Why the run should end ("unreachable", "stalled"), or None: its own reason, else the
         controller's."""
-        return self._termination or self.controller.termination
+        return self._termination or self.inner.termination
 
     @property
-    def model(self) -> Model:
-        """The controller's robot model."""
-        return self.controller.model
+    def references(self) -> list[tuple[float, Reference]]:
+        """Each reference in use and the time it started."""
+        return self._references
 
     @property
-    def config(self) -> MPCConfig:
-        """The controller's settings."""
-        return self.controller.config
-
-    @property
-    def kind(self) -> str:
-        """The controller's kind ("ltv", "nmpc", ...)."""
-        return self.controller.kind
-
-    @property
-    def solver_name(self) -> str:
-        """The controller's solver as named."""
-        return self.controller.solver_name
+    def controller(self) -> Controller:
+        """The controller it drives."""
+        return self.inner
 
     def follow(self, reference: Reference) -> None:
         """Hand the controller ``reference`` from the time of the last step on, and watch the
@@ -135,7 +125,7 @@ class Navigator:
         reference : Reference
             The new reference.
         """
-        self.controller.follow(reference)
+        self.inner.follow(reference)
         self._start_reference(self._t_last, reference, reference.states[:, :2])
 
     # The loop --------------------------------------------------------------------------------
@@ -156,7 +146,7 @@ class Navigator:
         seen = self._sense(s, t, self._feed(obstacles, t))
         if self.settings.replan != "off" and self._termination is None and s.size >= 2:
             self._watch(s, t, seen)
-        u, record = self.controller.step(state, t - self._t0, self._on_its_clock(seen))
+        u, record = self.inner.step(state, t - self._t0, self._on_its_clock(seen))
         self._u = u
         if self._t0:
             record = replace(record, t=t)
@@ -281,7 +271,7 @@ class Navigator:
             self._termination = "unreachable"
             return
         self.replan_times_s.append(time.perf_counter() - started)
-        self.controller.follow(new.reference)
+        self.inner.follow(new.reference)
         self._planned = set(marked)
         self._replans += 1
         self._start_reference(t, new.reference, new.path)
@@ -289,7 +279,7 @@ class Navigator:
     def _start_reference(self, t: float, reference: Reference, path: Array) -> None:
         """Make ``reference`` (along ``path``) the one in use from ``t`` on."""
         self._t0 = t
-        self.references.append((t, reference))
+        self._references.append((t, reference))
         self.paths.append((t, path))
         self._set_path(path)
 

@@ -320,8 +320,8 @@ def from_log(
     collisions, min_clear, min_known = _clearances(plan, pts, pts_t, obstacles)
     sc = plan.scenario
     near = np.hypot(*(x[1:, :2] - np.asarray(sc.goal)).T) <= sc.goal_tolerance
-    still = np.abs(np.asarray(model.velocities(x[1:], u), dtype=float).reshape(-1, 2)[:, 0])
-    done = np.flatnonzero(near & (still <= defaults.REST_SPEED))
+    velocities = np.asarray(model.velocities(x[1:], u), dtype=float).reshape(-1, 2)
+    done = np.flatnonzero(near & (np.abs(velocities[:, 0]) <= defaults.REST_SPEED))
     reached = bool(done.size)
     return SimResult(
         plan,
@@ -336,7 +336,7 @@ def from_log(
         x if samples is None else np.asarray(samples, dtype=float),
         min_known,
         model,
-        np.asarray(model.velocities(x[1:], u), dtype=float).reshape(-1, 2),
+        velocities,
         controller,
         solver,
         int(horizon),
