@@ -366,6 +366,7 @@ class RecedingHorizon(ABC):
             raise ConfigError(f"t must be finite, got {t!r}")
         obs = self._feed(obstacles, t)
         ref, t0 = self._reference_at(s, t)
+        self._in_use = ref  # the path the obstacle regions are built along
         ref_s, ref_u = model.lift(*ref.window(t - t0, self._N), self._dt)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u

@@ -188,3 +188,216 @@ def sealed_gap(variant: str, *, replan: str = "blocked") -> dict[str, Any]:
         "navigation": {"replan": replan},
         "sim": {"max_time": 90.0},
     }
+
+
+HARD_KINDS = ("gap", "head_on", "crossing", "bend", "blocked", "on_robot")
+"""The kinds of :func:`hard_cases`."""
+
+
+def hard_cases() -> dict[str, dict[str, Any]]:
+    """Scenarios off the point the controllers were tuned at, by name, for the safety benchmark
+    and the regression tests (see :doc:`/benchmarks/safety`): six kinds (:data:`HARD_KINDS`),
+    each name starting with its kind.
+
+    * ``gap_*``: a gap a little wider than the robot, beside the arena's edge, between boxes,
+      between discs or between polygons;
+    * ``head_on_*``: a disc driving down the path at the robot;
+    * ``crossing_*``: discs crossing the path at an angle;
+    * ``bend_*``: polygons and discs close to a bend of the path;
+    * ``blocked_*``: a surprise seals the way (the sealed gaps of :func:`sealed_gap`, "none"
+      with no way round);
+    * ``on_robot_*``: a surprise appears where the robot stands.
+
+    Returns
+    -------
+    dict
+        Name -> scenario mapping for :func:`linmpc.scenario.parse_scenario`. The
+        ``[navigation] replan`` setting is ``"blocked"``; a benchmark overrides it.
+    """
+    cases: dict[str, dict[str, Any]] = {}
+
+    def add(
+        name: str,
+        width: float,
+        height: float,
+        start: tuple[float, float, float],
+        goal: tuple[float, float],
+        **tables: Any,
+    ) -> None:
+        cases[name] = {
+            "name": name,
+            "arena": {"width": width, "height": height, "resolution": 0.1},
+            "start": {"x": start[0], "y": start[1], "theta": start[2]},
+            "goal": {"x": goal[0], "y": goal[1]},
+            "navigation": {"replan": "blocked"},
+            "sim": {"max_time": 80.0},
+            **tables,
+        }
+
+    def box(x0: float, y0: float, x1: float, y1: float) -> dict[str, float]:
+        return {"x0": x0, "y0": y0, "x1": x1, "y1": y1}
+
+    # Tight gaps, for the default robot of 1.0 m across.
+    for width in (1.8, 2.0):
+        tag = f"{round(width * 10):d}"
+        add(
+            f"gap_edge_{tag}",
+            20.0,
+            10.0,
+            (2.0, 2.0, 0.0),
+            (18.0, 2.0),
+            rectangles=[box(9.0, width, 11.0, 10.0)],
+        )
+        add(
+            f"gap_boxes_{tag}",
+            20.0,
+            12.0,
+            (2.0, 3.0, 0.0),
+            (18.0, 9.0),
+            rectangles=[
+                box(9.0, 0.0, 10.0, 6.0 - width / 2),
+                box(9.0, 6.0 + width / 2, 10.0, 12.0),
+            ],
+        )
+    add(
+        "gap_discs",
+        20.0,
+        12.0,
+        (2.0, 6.0, 0.0),
+        (18.0, 6.0),
+        obstacles=[{"x": 10.0, "y": 3.1, "radius": 2.0}, {"x": 10.0, "y": 8.9, "radius": 2.0}],
+    )
+    add(
+        "gap_polygons",
+        20.0,
+        12.0,
+        (2.0, 4.0, 0.0),
+        (18.0, 8.0),
+        polygons=[
+            {"points": [[8.0, 0.0], [12.0, 0.0], [10.0, 5.1]]},
+            {"points": [[8.0, 12.0], [10.0, 7.0], [12.0, 12.0]]},
+        ],
+    )
+    # Discs driving at the robot, down the path.
+    for speed in (0.5, 1.0):
+        tag = f"{round(speed * 10):d}"
+        add(
+            f"head_on_{tag}",
+            30.0,
+            12.0,
+            (2.0, 6.0, 0.0),
+            (28.0, 6.0),
+            surprises=[{"x": 26.0, "y": 6.0, "radius": 0.8, "velocity": [-speed, 0.0]}],
+        )
+    add(
+        "head_on_offset",
+        30.0,
+        12.0,
+        (2.0, 6.0, 0.0),
+        (28.0, 6.0),
+        surprises=[{"x": 26.0, "y": 6.4, "radius": 0.6, "velocity": [-0.8, 0.0]}],
+    )
+    # Discs crossing the path.
+    for angle in (45, 90, 135):
+        a = math.radians(angle)
+        speed = 0.8
+        # The crossing point is 14 m along the path; the disc gets there when the robot does.
+        t_meet = 12.0
+        vx, vy = speed * math.cos(a), speed * math.sin(a)
+        add(
+            f"crossing_{angle}",
+            30.0,
+            20.0,
+            (2.0, 10.0, 0.0),
+            (28.0, 10.0),
+            surprises=[
+                {
+                    "x": 16.0 - vx * t_meet,
+                    "y": 10.0 - vy * t_meet,
+                    "radius": 0.8,
+                    "velocity": [vx, vy],
+                }
+            ],
+        )
+    add(
+        "crossing_two",
+        30.0,
+        20.0,
+        (2.0, 10.0, 0.0),
+        (28.0, 10.0),
+        surprises=[
+            {"x": 12.0, "y": 2.0, "radius": 0.7, "velocity": [0.0, 0.8]},
+            {"x": 18.0, "y": 18.0, "radius": 0.7, "velocity": [0.0, -0.8]},
+        ],
+    )
+    # Obstacles close to a bend of the path.
+    add(
+        "bend_triangle_disc",
+        20.0,
+        20.0,
+        (2.0, 2.0, 0.0),
+        (16.0, 18.0),
+        polygons=[{"points": [[11.0, 0.0], [17.0, 0.0], [17.0, 6.0]]}],
+        obstacles=[{"x": 12.5, "y": 6.0, "radius": 1.0}],
+        rectangles=[box(0.0, 5.0, 10.0, 6.0)],
+    )
+    add(
+        "bend_l_wall",
+        20.0,
+        20.0,
+        (2.0, 2.0, 0.0),
+        (18.0, 18.0),
+        rectangles=[box(0.0, 4.0, 14.0, 5.0), box(16.0, 0.0, 20.0, 14.0)],
+        obstacles=[{"x": 15.0, "y": 7.0, "radius": 0.5}],
+    )
+    add(
+        "bend_polygons",
+        20.0,
+        20.0,
+        (2.0, 10.0, 0.0),
+        (10.0, 18.0),
+        polygons=[
+            {"points": [[6.0, 11.5], [9.0, 11.5], [9.0, 14.0]]},
+            {"points": [[11.0, 8.0], [13.0, 12.0], [11.0, 14.0]]},
+        ],
+    )
+    add(
+        "bend_zigzag",
+        24.0,
+        14.0,
+        (2.0, 2.0, 0.0),
+        (22.0, 12.0),
+        rectangles=[box(6.0, 0.0, 7.0, 9.5), box(12.0, 4.5, 13.0, 14.0), box(18.0, 0.0, 19.0, 9.5)],
+    )
+    # A surprise seals the way.
+    for variant in ("near", "late", "edge", "disc", "none"):
+        scenario = sealed_gap(variant)
+        scenario["name"] = f"blocked_{variant}"
+        cases[scenario["name"]] = scenario
+    # A surprise appears where the robot stands.
+    add(
+        "on_robot_open",
+        20.0,
+        12.0,
+        (2.0, 6.0, 0.0),
+        (18.0, 6.0),
+        surprises=[{"on_path": 0.25, "radius": 0.6, "appear_at": 4.0}],
+    )
+    add(
+        "on_robot_start",
+        20.0,
+        12.0,
+        (3.0, 6.0, 0.0),
+        (18.0, 6.0),
+        surprises=[{"x": 3.3, "y": 6.0, "radius": 0.5, "appear_at": 0.0}],
+    )
+    add(
+        "on_robot_corridor",
+        24.0,
+        10.0,
+        (2.0, 5.0, 0.0),
+        (22.0, 5.0),
+        rectangles=[box(6.0, 0.0, 18.0, 3.2), box(6.0, 6.8, 18.0, 10.0)],
+        surprises=[{"on_path": 0.4, "radius": 0.5, "appear_at": 8.0}],
+    )
+    return cases

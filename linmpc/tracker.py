@@ -21,6 +21,7 @@ from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
 from linmpc.obstacles import ObstacleSet
+from linmpc.obstacles.regions import PIECE, Corridor, Layers
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import SparseLayout, stage_scale
 from linmpc.reference import Reference
@@ -28,6 +29,13 @@ from linmpc.solvers import make_backend
 from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, Problem, QPResult
 
 Array = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+_LINE_IDS = 1 << 40
+"""Region lines are numbered from here, after every obstacle's column (see _warm_duals)."""
+_FIRST_STAGE_ROOM = 1e-3
+"""Metres a stage-1 cut is moved back from where braking would take the robot: the plant's
+step is not quite the model's."""
 
 
 @dataclass(frozen=True)
@@ -160,6 +168,9 @@ class LTVTracker(RecedingHorizon):
         self._prev_ids = self._slot_ids.copy()
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
+        self._layers = Layers()
+        # Pieces a stage may be matched to: as far as the robot can go over the horizon.
+        self._window = int(np.ceil(cfg.reach / PIECE)) + 4
         self._set_box()
         self.reset()
 
@@ -340,51 +351,131 @@ class LTVTracker(RecedingHorizon):
         self._u[lay.r_init] = s
 
     def _fill_obstacles(self, obs: ObstacleSet, s: Array, t: float) -> None:
+        """The cut slots: at stage 1 hard cuts at the robot's own position, then at every later
+        stage the moving discs' cuts at their predicted positions and the lines of the stage's
+        convex region for the static obstacles (:mod:`linmpc.obstacles.regions`), nearest first.
+        """
         cfg, lay = self.config, self.layout
         if cfg.obstacle_slots == 0:
             return
-        vals, lo = lay.obs_values, self._l_obs
+        M = cfg.obstacle_slots
+        vals, lo, ids = lay.obs_values, self._l_obs, self._prev_ids
         # The slots' obstacles of the step before are kept, to move their duals (_warm_duals).
-        ids, self._prev_ids = self._prev_ids, self._slot_ids
-        self._slot_ids = ids
+        self._prev_ids, self._slot_ids = self._slot_ids, ids
         self._prev_from, self._ids_from = self._ids_from, obs
+        normal = np.zeros((cfg.horizon, M, 2))
+        offset = np.full((cfg.horizon, M), -np.inf)
+        ids.fill(-1)
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times
-        obs = obs.near(points, times, cfg.reach)
-        empty, emptied = self._empty_bound, self._emptied
-        if len(obs) == 0:
-            vals[..., emptied] = 0.0
-            lo.fill(empty)
-            ids.fill(-1)
-            return
-        normal, offset, clearance, source = obs.nearest_cuts(
-            points,
-            self._bar_s[1:, 2],
-            times,
-            s[:2],
-            cfg.robot_radius + cfg.obstacle_margin,
-            cfg.obstacle_slots,
-            cfg.arena,
-            turn=cfg.turn_cuts,
-        )
-        k = clearance.shape[1]
-        near = clearance < cfg.reach  # within reach of its stage; a slot out of reach is empty
-        if near.all():  # in a building, nearly every step: plain copies
-            vals[:, :k, :2] = normal
-            lo[:, :k] = offset
-            ids[:, :k] = source
-            if self._steady:
-                vals[:, :k, 2] = 1.0
+        static, moving, moving_cols = self._layers.split(obs)
+        free = np.full(cfg.horizon, M)
+        inflation = cfg.robot_radius + cfg.obstacle_margin
+        near = moving.near(points, times, cfg.reach)
+        if len(near):
+            n_m, b_m, c_m, src = near.nearest_cuts(
+                points,
+                self._bar_s[1:, 2],
+                times,
+                s[:2],
+                inflation,
+                M,
+                cfg.arena,
+                turn=cfg.turn_cuts,
+            )
+            k = n_m.shape[1]
+            reach = c_m < cfg.reach
+            normal[:, :k] = n_m * reach[..., None]
+            offset[:, :k] = np.where(reach, b_m, -np.inf)
+            ids[:, :k] = np.where(reach, moving_cols[src], -1)
+            free -= reach.sum(axis=1)
+        lo_box, hi_box = self._box_lo, self._box_hi
+        if len(static):
+            corridor = self._layers.corridor(self._in_use, static, inflation, cfg.arena)
+            window = self._window
+            stages = corridor.assign(points, corridor.locate(s[:2], window), window)
+            self._fill_regions(corridor, stages, points, free, normal, offset, ids)
+            box = corridor.boxes[stages]
+            lo_box[:, 0] = np.maximum(self._arena_lo[:, 0], box[:, 0])
+            hi_box[:, 1] = np.minimum(self._arena_hi[:, 1], box[:, 2])
+            lo_box[:, 2] = np.maximum(self._arena_lo[:, 2], box[:, 1])
+            hi_box[:, 3] = np.minimum(self._arena_hi[:, 3], box[:, 3])
         else:
-            np.multiply(normal, near[..., None], out=vals[:, :k, :2])
-            np.copyto(lo[:, :k], np.where(near, offset, empty))
-            np.copyto(ids[:, :k], np.where(near, source, -1))
-            if self._steady:
-                vals[:, :k, 2] = near
-        if k < cfg.obstacle_slots:
-            vals[:, k:, emptied] = 0.0
-            lo[:, k:] = empty
-            ids[:, k:] = -1
+            lo_box[:], hi_box[:] = self._arena_lo, self._arena_hi
+        self._l[lay.r_pbox] = lo_box.ravel()
+        self._u[lay.r_pbox] = hi_box.ravel()
+        self._first_stage(obs, s, t, inflation, normal, offset, ids)
+        used = np.isfinite(offset)
+        vals[..., :2] = normal * used[..., None]
+        lo[:] = np.where(used, offset, self._empty_bound)
+        if self._steady:
+            vals[..., 2] = used
+        ids[~used] = -1
+
+    def _fill_regions(
+        self,
+        corridor: Corridor,
+        stages: IntArray,
+        points: Array,
+        free: IntArray,
+        normal: Array,
+        offset: Array,
+        ids: IntArray,
+    ) -> None:
+        """Fill each stage's free slots with the lines of its region its point is nearest to."""
+        M = normal.shape[1]
+        n_r = corridor.normals[stages]  # (N, K, 2)
+        b_r = corridor.offsets[stages]
+        margin = np.einsum("nkd,nd->nk", n_r, points) - b_r  # inf for no line
+        order = np.argsort(margin, axis=1)[:, :M]
+        rows = np.arange(len(stages))[:, None]
+        slot = np.arange(M)[None, :]
+        start = M - free  # the moving discs' cuts come first
+        take = slot - start[:, None]
+        ok = (take >= 0) & (take < order.shape[1])
+        pick = order[rows, np.clip(take, 0, order.shape[1] - 1)]
+        ok &= np.isfinite(b_r[rows, pick])
+        normal[ok] = n_r[rows, pick][ok]
+        offset[ok] = b_r[rows, pick][ok]
+        # A line's number: its piece and place, after every obstacle's column (see _warm_duals).
+        line = _LINE_IDS + stages[:, None] * n_r.shape[1] + pick
+        ids[ok] = line[ok]
+
+    def _first_stage(
+        self,
+        obs: ObstacleSet,
+        s: Array,
+        t: float,
+        inflation: float,
+        normal: Array,
+        offset: Array,
+        ids: IntArray,
+    ) -> None:
+        """Stage 1, the one about to be executed, gets hard cuts (no slack): the tangents of the
+        obstacles nearest to the robot's own position, grown by ``inflation``, each moved back
+        to where braking as hard as the limits allow would take the robot, when that is nearer.
+        So the robot never goes nearer an obstacle than it is, however the slack of the later
+        stages gives way, and the QP stays feasible."""
+        cfg = self.config
+        M = normal.shape[1]
+        normal[0], offset[0], ids[0] = 0.0, -np.inf, -1
+        when = np.array([t + cfg.step])
+        near = obs.near(s[None, :2], when, cfg.v_max * cfg.step + inflation + 1.0)
+        if not len(near):
+            return
+        surface, n, clear = near.nearest(s[None, :2], when)
+        k = min(M, clear.shape[1])
+        cols = np.argsort(clear[0])[:k]
+        n0, o0 = n[0, cols], surface[0, cols]
+        model = self.model
+        u_brake = model.clip(
+            s, model.brake(s, cfg.step), self._u_prev, cfg.step, cfg.v_max, cfg.w_max
+        )
+        x1 = model.step(s, u_brake, cfg.step)[:2]
+        grown = np.einsum("kd,kd->k", n0, o0) + inflation
+        normal[0, :k] = n0
+        offset[0, :k] = np.minimum(grown, n0 @ x1 - _FIRST_STAGE_ROOM)
+        ids[0, :k] = near.source[cols]
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout
@@ -399,8 +490,10 @@ class LTVTracker(RecedingHorizon):
             self._u[first] = self._u_prev + self._rate
 
     def _set_box(self) -> None:
-        """Arena rows, constant: the box is soft (an exact penalty) so the QP stays feasible
-        when linearisation error or a disturbance puts a predicted stage outside it."""
+        """Arena rows: the box is soft (a penalty) so the QP stays feasible when linearisation
+        error or a disturbance puts a predicted stage outside it. With static obstacles about,
+        each stage's box is the arena's within its region's local box (:meth:`_fill_obstacles`).
+        """
         cfg, lay = self.config, self.layout
         lo = np.full((cfg.horizon, 4), -np.inf)
         hi = np.full((cfg.horizon, 4), np.inf)
@@ -408,8 +501,13 @@ class LTVTracker(RecedingHorizon):
             r = cfg.robot_radius
             xmin, ymin, xmax, ymax = (float(v) for v in cfg.arena)
             lo[:, 0], hi[:, 1], lo[:, 2], hi[:, 3] = xmin + r, xmax - r, ymin + r, ymax - r
+        self._arena_lo, self._arena_hi = lo, hi
+        self._box_lo, self._box_hi = lo.copy(), hi.copy()
         self._l[lay.r_pbox] = lo.ravel()
         self._u[lay.r_pbox] = hi.ravel()
+        # Stage 1's cut slacks are held at zero: its cuts are hard (see _first_stage).
+        slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)
+        slacks[0, : cfg.obstacle_slots] = 0.0
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:

@@ -1,0 +1,314 @@
+"""Safety everywhere: the shipped suite and the hard cases of :func:`linmpc.generate.hard_cases`
+across horizons, every native solver and the NMPC, replanning on and off; reached, collisions and
+least clearance per run, for this tree and a previous one side by side.
+
+    python benchmarks/safety.py [--old TREE] [--horizons 10,20,30,40,60,80]
+        [--solvers osqp,piqp,proxsuite] [--nmpc-horizons 20,40] [--scenarios a,b]
+        [--workers 2] [--out docs/benchmarks/safety.md] [--rows FILE.json]
+
+    python benchmarks/safety.py --tree TREE --rows old.json    # one tree's rows, kept
+    python benchmarks/safety.py --tasks tasks.json ...         # the task list, for a worker
+    PYTHONPATH=TREE python benchmarks/safety.py --worker tasks.json 2 > old.jsonl
+    python benchmarks/safety.py --old-rows old.json --out ...  # this tree beside them
+
+Each tree runs in its own process (``PYTHONPATH=TREE``) with its own pool of ``--workers``
+processes, so the two trees run the same tasks on the same machine, one after the other. A run
+counts as right when it reaches the goal without touching an obstacle, or, where the way is
+sealed (``blocked_none``), when it ends ``unreachable`` or parks without touching one.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # see benchmarks/solvers.py
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from _common import machine_note, markdown_table, write_page  # first: see _common
+
+NOTES = "## Notes"  # the page keeps what is written by hand from this heading on
+_WORKER = "--worker"
+SEALED = ("blocked_none",)  # no way round: parking or `unreachable` is right
+KEEP = (
+    "termination",
+    "reached_goal",
+    "collisions",
+    "min_clearance_m",
+    "step_time_ms.median",
+    "error",
+    "task_time_s",
+)
+
+
+def tasks(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """Every run asked for, as JSON-ready task fields (scenario, controller, horizon,
+    overrides)."""
+    from linmpc.generate import hard_cases
+    from linmpc.scenario import shipped_scenarios
+
+    hard = hard_cases()
+    names = args.scenarios.split(",") if args.scenarios else shipped_scenarios() + list(hard)
+    out = []
+    for name in names:
+        source: str | dict[str, Any] = hard.get(name, name)
+        for replan in ("blocked", "off"):
+            runs = [(f"ltv:{s}", int(h)) for s in args.solvers.split(",") for h in args.horizons]
+            runs += [("nmpc:ipopt", int(h)) for h in args.nmpc_horizons if args.nmpc_horizons]
+            for controller, horizon in runs:
+                out.append(
+                    {
+                        "name": name,
+                        "scenario": source,
+                        "controller": controller,
+                        "horizon": horizon,
+                        "replan": replan,
+                    }
+                )
+    return out
+
+
+def run(task: dict[str, Any]) -> dict[str, Any]:
+    """One task's row, with the linmpc this process imports."""
+    from linmpc.runs import Task, run_row
+
+    key = f"{task['name']}|{task['controller']}|{task['horizon']}|{task['replan']}"
+    row = run_row(
+        Task(
+            key,
+            task["scenario"],
+            task["controller"],
+            task["horizon"],
+            {"navigation.replan": task["replan"]},
+            time_limit=600.0,
+        )
+    )
+    return {"key": key, **{k: row.get(k) for k in KEEP}}
+
+
+def _worker(path: str, workers: int) -> None:
+    todo = json.loads(Path(path).read_text())
+    with ProcessPoolExecutor(workers) as pool:
+        for row in pool.map(run, todo, chunksize=1):
+            print(json.dumps(row), flush=True)
+
+
+def in_tree(tree: str, todo: Sequence[dict[str, Any]], workers: int) -> dict[str, dict[str, Any]]:
+    """The rows of ``todo`` run with the linmpc of ``tree``, by task key."""
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as fh:
+        json.dump(list(todo), fh)
+    env = {**os.environ, "PYTHONPATH": str(Path(tree).resolve())}
+    rows: dict[str, dict[str, Any]] = {}
+    try:
+        with subprocess.Popen(
+            [sys.executable, __file__, _WORKER, fh.name, str(workers)],
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
+        ) as proc:
+            assert proc.stdout is not None
+            for line in proc.stdout:
+                row = json.loads(line)
+                rows[row["key"]] = row
+                print(f"{tree}: {len(rows)}/{len(todo)} {row['key']}", file=sys.stderr, flush=True)
+    finally:
+        os.unlink(fh.name)
+    return rows
+
+
+def read_rows(path: str) -> dict[str, dict[str, Any]]:
+    """Rows kept by ``--rows`` (JSON), or the JSON lines a worker printed, by task key."""
+    text = Path(path).read_text()
+    if text.lstrip().startswith("{\"new\""):
+        return dict(json.loads(text)["new"])
+    rows = [json.loads(line) for line in text.splitlines() if line.strip()]
+    return {row["key"]: row for row in rows}
+
+
+def verdict(name: str, row: dict[str, Any] | None) -> str:
+    """``ok``, ``collides``, ``not reached`` (stalled, timeout) or ``error`` for one row."""
+    if row is None or row.get("error"):
+        return "error"
+    if (row.get("collisions") or 0) > 0:
+        return "collides"
+    if row.get("reached_goal") or (name in SEALED and row.get("termination") != "timeout"):
+        return "ok"
+    if name in SEALED:
+        return "ok"  # parked in front of a sealed way, untouched
+    return "not reached"
+
+
+def main() -> None:
+    if len(sys.argv) == 4 and sys.argv[1] == _WORKER:
+        here = Path(__file__).resolve().parent
+        sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != here]
+        _worker(sys.argv[2], int(sys.argv[3]))
+        return
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--old", default=None, help="a previous tree, run beside this one")
+    parser.add_argument("--old-rows", default=None, help="its rows kept by an earlier --rows")
+    parser.add_argument("--tasks", default=None, help="only write the task list here")
+    parser.add_argument("--tree", default=None, help="the tree to run (default: this one)")
+    parser.add_argument("--horizons", type=lambda s: s.split(","), default="10,20,30,40,60,80")
+    parser.add_argument("--solvers", default="osqp,piqp,proxsuite")
+    parser.add_argument(
+        "--nmpc-horizons", type=lambda s: s.split(",") if s else [], default="20,40"
+    )
+    parser.add_argument("--scenarios", default=None, help="names; default: suite + hard cases")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", default=None, help="the page to write (markdown)")
+    parser.add_argument("--rows", default=None, help="also keep the rows here (JSON)")
+    args = parser.parse_args()
+    if isinstance(args.horizons, str):
+        args.horizons = args.horizons.split(",")
+    if isinstance(args.nmpc_horizons, str):
+        args.nmpc_horizons = args.nmpc_horizons.split(",")
+    here = args.tree or str(Path(__file__).resolve().parents[1])
+    todo = tasks(args)
+    if args.tasks:
+        Path(args.tasks).write_text(json.dumps(todo))
+        return
+    new = in_tree(here, todo, args.workers)
+    old = in_tree(args.old, todo, args.workers) if args.old else {}
+    if args.old_rows:
+        old = read_rows(args.old_rows)
+    if args.rows:
+        from linmpc.io import write_json
+
+        write_json(args.rows, {"new": new, "old": old})
+    text = page(todo, new, old, args)
+    print(text)
+    if args.out:
+        command = " ".join(["python benchmarks/safety.py", *sys.argv[1:]])
+        head = [
+            "# Safety everywhere: every horizon, tight gaps, blocked ways, both controllers",
+            "",
+            f"`{command}`",
+            "",
+            machine_note(("numpy", "scipy", "osqp", "piqp", "proxsuite", "casadi")),
+            "",
+        ]
+        figure = Path(args.out).with_name("safety.png")
+        grid_figure(todo, new, figure)
+        text += f"\n\n![Every run: this tree]({figure.name})\n"
+        write_page(args.out, "\n".join(head) + text, keep_from=NOTES)
+
+
+def page(
+    todo: Sequence[dict[str, Any]],
+    new: dict[str, dict[str, Any]],
+    old: dict[str, dict[str, Any]],
+    args: argparse.Namespace,
+) -> str:
+    """The summary per controller and replan setting, then per scenario, this tree beside the
+    previous one."""
+    def key(t: dict[str, Any]) -> str:
+        return f"{t['name']}|{t['controller']}|{t['horizon']}|{t['replan']}"
+
+    def tally(rows: dict[str, dict[str, Any]], group: Sequence[dict[str, Any]]) -> str:
+        if not rows:
+            return "-"
+        got = [verdict(t["name"], rows.get(key(t))) for t in group]
+        hits = sum(int(rows[key(t)].get("collisions") or 0) for t in group if key(t) in rows)
+        return (
+            f"{got.count('ok')}/{len(got)} right, {got.count('collides')} collide ({hits} samples)"
+        )
+
+    def least(rows: dict[str, dict[str, Any]], group: Sequence[dict[str, Any]]) -> str:
+        vals = [rows[key(t)].get("min_clearance_m") for t in group if key(t) in rows]
+        vals = [v for v in vals if isinstance(v, float)]
+        return f"{min(vals):+.3f}" if vals else "-"
+
+    by_ctrl: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for t in todo:
+        by_ctrl.setdefault((t["controller"], t["replan"]), []).append(t)
+    rows = [
+        [c, r, tally(new, g), least(new, g), tally(old, g), least(old, g)]
+        for (c, r), g in by_ctrl.items()
+    ]
+    summary = markdown_table(
+        ["controller", "replan", "this tree", "least clearance m", "previous tree", "least m"],
+        rows,
+    )
+    per: dict[str, list[dict[str, Any]]] = {}
+    for t in todo:
+        per.setdefault(t["name"], []).append(t)
+    detail = []
+    for name, group in per.items():
+        wrong = [
+            f"{t['controller']} N={t['horizon']} {t['replan']}: {verdict(name, new.get(key(t)))}"
+            for t in group
+            if verdict(name, new.get(key(t))) != "ok"
+        ]
+        detail.append(
+            [
+                name,
+                tally(new, group),
+                least(new, group),
+                tally(old, group),
+                "; ".join(wrong[:6]) + (f"; ... {len(wrong) - 6} more" if len(wrong) > 6 else ""),
+            ]
+        )
+    per_table = markdown_table(
+        ["scenario", "this tree", "least clearance m", "previous tree", "this tree's misses"],
+        detail,
+    )
+    return (
+        "## Per controller\n\n"
+        f"Horizons {', '.join(map(str, args.horizons))} for the LTV tracker, "
+        f"{', '.join(map(str, args.nmpc_horizons)) or 'none'} for the NMPC; "
+        "replanning `blocked` and `off`.\n\n" + summary + "\n\n## Per scenario\n\n" + per_table
+    )
+
+
+def grid_figure(
+    todo: Sequence[dict[str, Any]], rows: dict[str, dict[str, Any]], path: Path
+) -> None:
+    """Every run as one cell: scenarios down, controller x horizon x replan across."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+
+    names = list(dict.fromkeys(t["name"] for t in todo))
+    cols = list(dict.fromkeys((t["controller"], t["horizon"], t["replan"]) for t in todo))
+    code = {"ok": 0, "not reached": 1, "collides": 2, "error": 3}
+    grid = np.full((len(names), len(cols)), 3)
+    for t in todo:
+        k = f"{t['name']}|{t['controller']}|{t['horizon']}|{t['replan']}"
+        grid[names.index(t["name"]), cols.index((t["controller"], t["horizon"], t["replan"]))] = (
+            code[verdict(t["name"], rows.get(k))]
+        )
+    fig, ax = plt.subplots(figsize=(max(8, 0.18 * len(cols)), max(5, 0.22 * len(names))))
+    cmap = ListedColormap(["#4caf50", "#ffb300", "#e53935", "#9e9e9e"])
+    ax.imshow(grid, cmap=cmap, vmin=0, vmax=3, aspect="auto", interpolation="nearest")
+    ax.set_yticks(range(len(names)), names, fontsize=7)
+    ax.set_xticks(
+        range(len(cols)),
+        [f"{c.split(':')[-1]} {h} {'r' if r == 'blocked' else '-'}" for c, h, r in cols],
+        rotation=90,
+        fontsize=6,
+    )
+    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i)) for i in range(4)]
+    ax.legend(handles, list(code), loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7)
+    ax.set_title("solver, N, replanning (r: on, -: off)", fontsize=8)
+    fig.tight_layout()
+    from linmpc.plots import save_figure
+
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,363 @@
+"""Convex free regions along the path in use: the tracker's constraints for static obstacles
+(see :doc:`/concepts/regions`).
+
+The path is simplified and cut into short pieces. Each piece gets a convex region: half-planes
+``n' p >= b``, each tangent to one static obstacle grown by the robot's radius and margin, chosen
+together in the manner of safe flight corridors (Liu et al., RA-L 2017): the obstacle nearest to
+the piece gives a line tangent to it at its point nearest to the piece, every obstacle wholly
+behind that line is dropped, and so on until none is left. The nearest pair of points of two
+convex sets separates them, so each line holds the whole piece where the piece clears the grown
+obstacle, and no such line can close a wedge over the way the path takes. The side the path
+passes an obstacle on decides its line; that is the passing side, read off the path once, not
+chosen again at every step. A local box round the piece bounds the region's open sides.
+
+A piece that runs into an obstacle (a surprise on the path, with no replanning) gets a line
+beside the obstacle on the side with room for the robot, the side away from the obstacle's centre
+first; with room on neither side, a wall across the path, in front of the obstacle, where the
+robot parks.
+
+Regions are built when a stage first needs them and kept: a :class:`Corridor` belongs to one path
+and one set of static obstacles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from linmpc.obstacles.base import Array, IntArray
+from linmpc.obstacles.box import Box
+from linmpc.obstacles.circle import Circle
+from linmpc.obstacles.polygon import Polygon
+
+PIECE = 1.0
+"""Metres: the longest piece of path one region holds."""
+SIMPLIFY = 0.05
+"""Metres: the Douglas-Peucker tolerance the path is simplified with first."""
+LOCAL = 2.5
+"""Metres: how far the local box reaches beyond a piece on every side."""
+SAMPLE = 0.05
+"""Metres: the spacing of the points a piece is sampled at, to find each obstacle's nearest."""
+MAX_PLANES = 12
+"""The most lines a region keeps (a stage takes the ones its point is nearest to)."""
+ROOM = 0.05
+"""Metres: spare room beside an obstacle on the path, for a side to count as open."""
+CLUSTER = 4
+"""The most obstacles a line beside an obstacle on the path passes together."""
+
+
+def simplify(points: Array, tolerance: float = SIMPLIFY) -> Array:
+    """The polyline ``points`` (n, 2) with every vertex dropped that lies within ``tolerance``
+    metres of the simplified line (Douglas-Peucker); the ends are kept."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    keep = np.r_[True, np.hypot(*np.diff(pts, axis=0).T) > 1e-9]
+    pts = pts[keep]
+    if len(pts) < 3:
+        return pts
+    kept = np.zeros(len(pts), dtype=bool)
+    kept[[0, -1]] = True
+    stack = [(0, len(pts) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        a, b = pts[i], pts[j]
+        d = b - a
+        length = float(np.hypot(*d))
+        mid = pts[i + 1 : j]
+        if length < 1e-12:
+            dist = np.hypot(*(mid - a).T)
+        else:
+            dist = np.abs(d[0] * (mid[:, 1] - a[1]) - d[1] * (mid[:, 0] - a[0])) / length
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance:
+            kept[i + 1 + k] = True
+            stack += [(i, i + 1 + k), (i + 1 + k, j)]
+    return pts[kept]
+
+
+def pieces(points: Array, longest: float = PIECE) -> tuple[Array, Array]:
+    """The polyline cut into pieces of at most ``longest`` metres: their starts and ends (S, 2)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) == 1:
+        return pts.copy(), pts.copy()
+    starts, ends = [], []
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        n = max(1, int(np.ceil(float(np.hypot(*(b - a))) / longest - 1e-9)))
+        f = np.linspace(0.0, 1.0, n + 1)[:, None]
+        p = a + f * (b - a)
+        starts.append(p[:-1])
+        ends.append(p[1:])
+    return np.vstack(starts), np.vstack(ends)
+
+
+def segment_distance(points: Array, a: Array, b: Array) -> Array:
+    """Distances (P, S) in metres from each point (P, 2) to each segment from ``a`` to ``b``."""
+    d = b - a
+    length2 = np.maximum(np.einsum("sd,sd->s", d, d), 1e-18)
+    rel = points[:, None, :] - a[None]
+    f = np.clip(np.einsum("psd,sd->ps", rel, d) / length2, 0.0, 1.0)
+    gap = rel - f[..., None] * d[None]
+    return np.asarray(np.hypot(gap[..., 0], gap[..., 1]))
+
+
+@dataclass(frozen=True)
+class Hull:
+    """Static obstacles as padded vertex arrays and radii: a disc is its centre with its radius,
+    a box or a polygon its corners with radius 0. Its support in a direction ``n`` is
+    ``max_v n' v + r``."""
+
+    vertices: Array  # (n, V, 2)
+    radii: Array  # (n,)
+    centres: Array  # (n, 2): the centroid of each
+
+    @classmethod
+    def of(cls, shapes: tuple[Any, ...]) -> Hull:
+        """The hulls of static discs, boxes and polygons."""
+        verts: list[Array] = []
+        radii = []
+        for ob in shapes:
+            if isinstance(ob, Circle):
+                verts.append(np.array([[ob.x, ob.y]]))
+                radii.append(ob.radius)
+            elif isinstance(ob, Box):
+                verts.append(
+                    np.array([[ob.x0, ob.y0], [ob.x1, ob.y0], [ob.x1, ob.y1], [ob.x0, ob.y1]])
+                )
+                radii.append(0.0)
+            elif isinstance(ob, Polygon):
+                verts.append(ob.vertices)
+                radii.append(0.0)
+            else:
+                raise TypeError(f"no hull for {type(ob).__name__}")
+        size = max((len(v) for v in verts), default=1)
+        padded = np.zeros((len(verts), size, 2))
+        for i, v in enumerate(verts):
+            padded[i, : len(v)] = v
+            padded[i, len(v) :] = v[0]
+        centres = np.array([v.mean(axis=0) for v in verts]).reshape(-1, 2)
+        return cls(padded, np.asarray(radii, dtype=float), centres)
+
+    def support(self, cols: IntArray, normal: Array) -> Array:
+        """``max_x n' x`` over each obstacle ``cols`` (k,) for one direction ``normal`` (2,)."""
+        return np.asarray((self.vertices[cols] @ normal).max(axis=1) + self.radii[cols])
+
+
+class Corridor:
+    """The convex regions along one path, for one set of static obstacles.
+
+    Parameters
+    ----------
+    path : array (n, 2)
+        The path in use (the reference's positions), metres.
+    static : ObstacleSet
+        The static obstacles (no moving disc).
+    inflation : float
+        The robot's radius plus the margin, metres.
+    arena : (xmin, ymin, xmax, ymax), optional
+        The arena; a side beside an obstacle outside it has no room.
+    """
+
+    def __init__(
+        self,
+        path: Array,
+        static: Any,
+        inflation: float,
+        arena: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        self.starts, self.ends = pieces(simplify(path))
+        self.static = static
+        self.inflation = float(inflation)
+        self.arena = arena
+        self._hull = Hull.of(static.obstacles)
+        count = len(self.starts)
+        self.normals = np.zeros((count, MAX_PLANES, 2))
+        self.offsets = np.full((count, MAX_PLANES), -np.inf)
+        self.sources = np.full((count, MAX_PLANES), -1, dtype=np.intp)
+        lo = np.minimum(self.starts, self.ends) - LOCAL
+        hi = np.maximum(self.starts, self.ends) + LOCAL
+        self.boxes = np.column_stack([lo, hi])  # (S, 4): xmin, ymin, xmax, ymax
+        self._built = np.zeros(count, dtype=bool)
+        self._sides: dict[int, float] = {}  # obstacle column -> passing side (+1 left)
+        # Obstacles passed on the far side from the path, with one the path runs into: the
+        # normal of the line they were passed by.
+        self._passed: dict[int, Array] = {}
+        self.piece = 0  # the robot's piece at the last locate()
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def locate(self, position: Array, window: int) -> int:
+        """The piece the robot at ``position`` is on: the nearest within ``window`` pieces of
+        the last one, never going back (the nearest of all when it is far from those)."""
+        j0 = self.piece
+        j1 = min(len(self), j0 + window)
+        d = segment_distance(position[None], self.starts[j0:j1], self.ends[j0:j1])[0]
+        k = int(np.argmin(d))
+        if d[k] > 2.0 * LOCAL:  # lost (a new start, a long detour): search every piece
+            d = segment_distance(position[None], self.starts, self.ends)[0]
+            self.piece = int(np.argmin(d))
+        else:
+            self.piece = j0 + k
+        return self.piece
+
+    def assign(self, points: Array, start: int, window: int) -> IntArray:
+        """Each stage's piece (P,): the nearest of the ``window`` pieces from the last stage's
+        on, starting at ``start`` (the robot's), never going back along the horizon."""
+        j1 = min(len(self), start + window)
+        d = segment_distance(points, self.starts[start:j1], self.ends[start:j1]).tolist()
+        out = np.empty(len(points), dtype=np.intp)
+        j, ahead = 0, 3  # a stage moves at most a few pieces past the one before
+        for k, row in enumerate(d):
+            seg = row[j : j + ahead]
+            j += seg.index(min(seg))
+            out[k] = start + j
+        self.build(np.unique(out))
+        return out
+
+    # Building -----------------------------------------------------------------------------
+    def build(self, which: IntArray) -> None:
+        """Build the regions of the pieces ``which`` not built yet."""
+        for j in which[~self._built[which]]:
+            self._build(int(j))
+            self._built[j] = True
+
+    def _build(self, j: int) -> None:
+        a, b = self.starts[j], self.ends[j]
+        near = self.static.near(np.array([a, b]), np.zeros(2), LOCAL)
+        if not len(near):
+            return
+        count = max(2, int(np.ceil(float(np.hypot(*(b - a))) / SAMPLE)) + 1)
+        samples = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
+        surface, normal, clear = near.nearest(samples, np.zeros(count))
+        at = np.argmin(clear, axis=0)
+        cols = np.arange(clear.shape[1])
+        dist, o, n = clear[at, cols], surface[at, cols], normal[at, cols]
+        source = near.source  # columns in the static set
+        alive = np.ones(len(cols), dtype=bool)
+        infl = self.inflation
+        k = 0
+        while alive.any() and k < MAX_PLANES:
+            i = int(np.flatnonzero(alive)[np.argmin(dist[alive])])
+            passed = self._passed.get(int(source[i]))
+            if dist[i] > 0.0 and (passed is None or float(n[i] @ passed) >= 0.0):
+                ni = n[i]
+                bi = float(ni @ o[i]) + infl
+            elif dist[i] > 0.0:  # passed on the far side with the obstacle the path runs into
+                ni = passed
+                bi = float(self._hull.support(source[i : i + 1], ni)[0]) + infl
+            else:  # the path runs into it
+                ni, bi = self._beside(int(source[i]), a, b)
+            self.normals[j, k], self.offsets[j, k], self.sources[j, k] = ni, bi, source[i]
+            k += 1
+            alive[i] = False
+            rest = np.flatnonzero(alive)
+            if rest.size:
+                behind = self._hull.support(source[rest], ni) + infl <= bi + 1e-9
+                alive[rest[behind]] = False
+
+    def _beside(self, col: int, a: Array, b: Array) -> tuple[Array, float]:
+        """The line for an obstacle the piece from ``a`` to ``b`` runs into: beside it on the side
+        with room (the one kept from an earlier piece first), else a wall in front of it.
+
+        Where a neighbour crowds a side, the line passes beside both (up to :data:`CLUSTER`
+        obstacles), as a robot would go round a cluster of discs whose gaps it cannot take."""
+        infl, hull = self.inflation, self._hull
+        u = (b - a) / max(float(np.hypot(*(b - a))), 1e-12)
+        left = np.array([-u[1], u[0]])
+        kept = self._sides.get(col)
+        if kept is not None:
+            order = [kept, -kept]
+        else:
+            cross = float(left @ (hull.centres[col] - a))
+            order = [-1.0, 1.0] if cross > 0.0 else [1.0, -1.0]
+        lines = [(s, *self._round(col, s * left)) for s in order]
+        open_ = [(s, b_, g) for s, b_, g in lines if b_ is not None]
+        if open_:
+            if kept is None and len(open_) == 2:  # the side that needs the smaller detour
+                c = float(left @ hull.centres[col])
+                open_.sort(key=lambda sbg: float(sbg[1]) - sbg[0] * c)
+            side, offset, group = open_[0]
+            self._sides[col] = side
+            for member in group[1:]:
+                self._passed.setdefault(member, side * left)
+            return side * left, float(offset)
+        return -u, float(hull.support(np.array([col]), -u)[0]) + infl
+
+    def _round(self, col: int, n: Array) -> tuple[float | None, list[int]]:
+        """The offset of a line with normal ``n`` beside obstacle ``col`` and whatever crowds it
+        on that side (None where the robot does not fit beside them), and those obstacles.
+
+        A neighbour on that side whose gap to the obstacle is narrower than the robot joins it,
+        and the line passes beside both."""
+        infl, hull = self.inflation, self._hull
+        shapes = self.static.obstacles
+        group = [col]
+        for _ in range(CLUSTER):
+            cols = np.array(group)
+            offset = float(hull.support(cols, n).max()) + infl
+            c = hull.centres[cols].mean(axis=0)
+            spot = c + (offset - float(n @ c) + ROOM) * n
+            if self.arena is not None:
+                x0, y0, x1, y1 = self.arena
+                if not (x0 + infl <= spot[0] <= x1 - infl and y0 + infl <= spot[1] <= y1 - infl):
+                    return None, group
+            rim = np.vstack([shapes[i].outline() for i in group])
+            others = self.static.near(rim, np.zeros(len(rim)), 2.0 * infl + ROOM)
+            ahead = n @ (hull.centres[others.source] - c).T > 0.0  # on the side to pass on
+            crowd = ahead & ~np.isin(others.source, cols)
+            if not crowd.any():
+                return offset, group
+            gap = others.clearance(rim, np.zeros(len(rim))).min(axis=0)
+            gap[~crowd] = np.inf
+            if gap.min() >= 2.0 * infl + ROOM:
+                return offset, group
+            group.append(int(others.source[int(np.argmin(gap))]))
+        return None, group
+
+
+class Layers:
+    """A tracker's view of the obstacles it is given: the static ones and the moving discs
+    apart (kept while the same obstacles come back), and the :class:`Corridor` of the path in
+    use (kept while the path and the static obstacles stay the same)."""
+
+    def __init__(self) -> None:
+        self._split: tuple[Any, Any, Any, IntArray] | None = None
+        self._corridor: tuple[object, Any, Corridor] | None = None
+
+    def split(self, obs: Any) -> tuple[Any, Any, IntArray]:
+        """The static obstacles of ``obs`` (an ObstacleSet), its moving discs, and the moving
+        discs' columns in ``obs``."""
+        last = self._split
+        if last is not None and (last[0] is obs or last[0].numbered_like(obs)):
+            return last[1], last[2], last[3]
+        set_type = type(obs)
+        discs = obs.circles
+        moves = np.array([c.velocity != (0.0, 0.0) for c in discs], dtype=bool)
+        moving_cols = np.flatnonzero(moves).astype(np.intp)  # discs lead the columns
+        static = set_type(
+            [c for c, m in zip(discs, moves, strict=True) if not m]
+            + list(obs.boxes)
+            + list(obs.polygons)
+        )
+        moving = set_type([discs[i] for i in moving_cols])
+        self._split = (obs, static, moving, moving_cols)
+        return static, moving, moving_cols
+
+    def corridor(
+        self,
+        path: object,
+        static: Any,
+        inflation: float,
+        arena: tuple[float, float, float, float] | None,
+    ) -> Corridor:
+        """The corridor along ``path`` (a Reference: its positions) for ``static``."""
+        last = self._corridor
+        if last is not None and last[0] is path and last[1] is static:
+            return last[2]
+        states = path.states  # type: ignore[attr-defined]
+        corridor = Corridor(states[:, :2], static, inflation, arena)
+        self._corridor = (path, static, corridor)
+        return corridor
