@@ -169,6 +169,9 @@ class LTVTracker(RecedingHorizon):
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
         self._layers = Layers()
+        rate = model.rate_bounds(cfg.step)
+        dv = float(rate[0]) if rate is not None else math.inf
+        self._stop_factor = 1.0 + cfg.v_max / (2.0 * dv) if 0.0 < dv < math.inf else 1.0
         # Pieces a stage may be matched to: as far as the robot can go over the horizon.
         self._window = int(np.ceil(cfg.reach / PIECE)) + 4
         self._set_box()
@@ -451,11 +454,18 @@ class LTVTracker(RecedingHorizon):
         offset: Array,
         ids: IntArray,
     ) -> None:
-        """Stage 1, the one about to be executed, gets hard cuts (no slack): the tangents of the
-        obstacles nearest to the robot's own position, grown by ``inflation``, each moved back
-        to where braking as hard as the limits allow would take the robot, when that is nearer.
-        So the robot never goes nearer an obstacle than it is, however the slack of the later
-        stages gives way, and the QP stays feasible."""
+        """Stage 1, the one about to be executed, gets hard cuts (no slack) against the
+        obstacles nearest to the robot's own position: the tangents of the grown obstacles,
+        brought nearer the robot so that a step covers at most ``1 / c`` of its gap to each.
+
+        A robot that brakes at ``a`` needs ``v^2 / (2 a)`` to stop; below ``v_max`` that is at
+        most ``v v_max / (2 a)``, linear in the step ``v dt`` towards the obstacle. Asking the
+        gap left after the step to hold that gives ``c = 1 + v_max / (2 a dt)``: the robot can
+        always stop before the grown obstacle, whatever the slack of the later stages gives way
+        to. Where braking as hard as the limits allow would still go nearer (a robot already
+        too fast, or inside), the cut is moved back to where braking takes it, so the QP stays
+        feasible. Tangential motion is not slowed at all.
+        """
         cfg = self.config
         M = normal.shape[1]
         normal[0], offset[0], ids[0] = 0.0, -np.inf, -1
@@ -473,8 +483,10 @@ class LTVTracker(RecedingHorizon):
         )
         x1 = model.step(s, u_brake, cfg.step)[:2]
         grown = np.einsum("kd,kd->k", n0, o0) + inflation
+        here = n0 @ s[:2]
+        gap = grown - here  # negative outside the grown obstacle
         normal[0, :k] = n0
-        offset[0, :k] = np.minimum(grown, n0 @ x1 - _FIRST_STAGE_ROOM)
+        offset[0, :k] = np.minimum(here + gap / self._stop_factor, n0 @ x1 - _FIRST_STAGE_ROOM)
         ids[0, :k] = near.source[cols]
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:

@@ -40,6 +40,8 @@ LOCAL = 2.5
 """Metres: how far the local box reaches beyond a piece on every side."""
 SAMPLE = 0.05
 """Metres: the spacing of the points a piece is sampled at, to find each obstacle's nearest."""
+AHEAD = 3
+"""Pieces ahead in which an obstacle the path runs into already gets its line beside it."""
 MAX_PLANES = 12
 """The most lines a region keeps (a stage takes the ones its point is nearest to)."""
 ROOM = 0.05
@@ -226,15 +228,21 @@ class Corridor:
 
     def _build(self, j: int) -> None:
         a, b = self.starts[j], self.ends[j]
-        near = self.static.near(np.array([a, b]), np.zeros(2), LOCAL)
+        ahead = slice(j + 1, min(len(self), j + 1 + AHEAD))
+        stretch = np.vstack([[a, b], self.ends[ahead]])
+        near = self.static.near(stretch, np.zeros(len(stretch)), LOCAL)
         if not len(near):
             return
-        count = max(2, int(np.ceil(float(np.hypot(*(b - a))) / SAMPLE)) + 1)
-        samples = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
-        surface, normal, clear = near.nearest(samples, np.zeros(count))
-        at = np.argmin(clear, axis=0)
+        samples, piece = self._samples(j, ahead.stop)
+        surface, normal, clear = near.nearest(samples, np.zeros(len(samples)))
+        here = piece == j
+        at = np.argmin(np.where(here[:, None], clear, np.inf), axis=0)
         cols = np.arange(clear.shape[1])
         dist, o, n = clear[at, cols], surface[at, cols], normal[at, cols]
+        # An obstacle the path runs into a little further on is passed beside from here on,
+        # so that the robot moves aside in time, even with a short horizon.
+        into = np.where(~here[:, None] & (clear <= 0.0), piece[:, None], len(self))
+        blocked_at = into.min(axis=0)
         source = near.source  # columns in the static set
         alive = np.ones(len(cols), dtype=bool)
         infl = self.inflation
@@ -242,7 +250,10 @@ class Corridor:
         while alive.any() and k < MAX_PLANES:
             i = int(np.flatnonzero(alive)[np.argmin(dist[alive])])
             passed = self._passed.get(int(source[i]))
-            if dist[i] > 0.0 and (passed is None or float(n[i] @ passed) >= 0.0):
+            if dist[i] > 0.0 and blocked_at[i] < len(self):
+                m = int(blocked_at[i])
+                ni, bi = self._beside(int(source[i]), self.starts[m], self.ends[m])
+            elif dist[i] > 0.0 and (passed is None or float(n[i] @ passed) >= 0.0):
                 ni = n[i]
                 bi = float(ni @ o[i]) + infl
             elif dist[i] > 0.0:  # passed on the far side with the obstacle the path runs into
@@ -257,6 +268,17 @@ class Corridor:
             if rest.size:
                 behind = self._hull.support(source[rest], ni) + infl <= bi + 1e-9
                 alive[rest[behind]] = False
+
+    def _samples(self, first: int, stop: int) -> tuple[Array, IntArray]:
+        """Points every :data:`SAMPLE` metres along the pieces ``first`` to ``stop - 1``, and
+        the piece of each."""
+        pts, which = [], []
+        for j in range(first, max(stop, first + 1)):
+            a, b = self.starts[j], self.ends[j]
+            count = max(2, int(np.ceil(float(np.hypot(*(b - a))) / SAMPLE)) + 1)
+            pts.append(a + np.linspace(0.0, 1.0, count)[:, None] * (b - a))
+            which.append(np.full(count, j))
+        return np.vstack(pts), np.concatenate(which).astype(np.intp)
 
     def _beside(self, col: int, a: Array, b: Array) -> tuple[Array, float]:
         """The line for an obstacle the piece from ``a`` to ``b`` runs into: beside it on the side
