@@ -33,9 +33,6 @@ IntArray = NDArray[np.intp]
 
 _LINE_IDS = 1 << 40
 """Region lines are numbered from here, after every obstacle's column (see _warm_duals)."""
-_FIRST_STAGE_ROOM = 1e-3
-"""Metres a stage-1 cut is moved back from where braking would take the robot: the plant's
-step is not quite the model's."""
 
 
 @dataclass(frozen=True)
@@ -486,7 +483,8 @@ class LTVTracker(RecedingHorizon):
         here = n0 @ s[:2]
         gap = grown - here  # negative outside the grown obstacle
         normal[0, :k] = n0
-        offset[0, :k] = np.minimum(here + gap / self._stop_factor, n0 @ x1 - _FIRST_STAGE_ROOM)
+        # Braking's own step is met exactly; the solver's tolerance is the only room it needs.
+        offset[0, :k] = np.minimum(here + gap / self._stop_factor, n0 @ x1)
         ids[0, :k] = near.source[cols]
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:

@@ -44,7 +44,7 @@ AHEAD = 3
 """Pieces ahead in which an obstacle the path runs into already gets its line beside it."""
 MAX_PLANES = 12
 """The most lines a region keeps (a stage takes the ones its point is nearest to)."""
-ROOM = 0.05
+ROOM = 0.3
 """Metres: spare room beside an obstacle on the path, for a side to count as open."""
 CLUSTER = 4
 """The most obstacles a line beside an obstacle on the path passes together."""
@@ -141,6 +141,25 @@ class Hull:
             padded[i, len(v) :] = v[0]
         centres = np.array([v.mean(axis=0) for v in verts]).reshape(-1, 2)
         return cls(padded, np.asarray(radii, dtype=float), centres)
+
+    def tangent(
+        self, col: int, p: Array, inflation: float, side: float, ahead: Array
+    ) -> tuple[Array, float] | None:
+        """The line through ``p`` tangent to obstacle ``col`` grown by ``inflation``, passing it
+        on the left of the direction ``ahead`` (side +1) or on its right (-1), as a half-plane
+        ``n' x >= b`` that holds ``p`` and not the obstacle; None with ``p`` inside it."""
+        radius = self.radii[col] + inflation
+        rel = self.vertices[col] - p
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+        if (dist <= radius).any():
+            return None
+        base = float(np.arctan2(ahead[1], ahead[0]))
+        phi = np.angle(np.exp(1j * (np.arctan2(rel[:, 1], rel[:, 0]) - base)))
+        half = np.arcsin(radius / dist)
+        # Passing on the left, the line leaves the obstacle on its right: its leftmost tangent.
+        t = base + (float((phi + half).max()) if side > 0 else float((phi - half).min()))
+        n = side * np.array([-np.sin(t), np.cos(t)])
+        return n, float(n @ p)
 
     def support(self, cols: IntArray, normal: Array) -> Array:
         """``max_x n' x`` over each obstacle ``cols`` (k,) for one direction ``normal`` (2,)."""
@@ -253,6 +272,14 @@ class Corridor:
             if dist[i] > 0.0 and blocked_at[i] < len(self):
                 m = int(blocked_at[i])
                 ni, bi = self._beside(int(source[i]), self.starts[m], self.ends[m])
+                side = self._sides.get(int(source[i]))
+                if side is not None and float(ni @ (self.ends[m] - self.starts[m])) ** 2 < 1e-12:
+                    # Beside it, not a wall: the tangent through the piece's start on that side,
+                    # a funnel that turns the robot aside from here, where a line parallel to the
+                    # path would already ask for the whole offset.
+                    turned = self._hull.tangent(int(source[i]), a, infl, side, self.ends[m] - a)
+                    if turned is not None:
+                        ni, bi = turned
             elif dist[i] > 0.0 and (passed is None or float(n[i] @ passed) >= 0.0):
                 ni = n[i]
                 bi = float(ni @ o[i]) + infl
