@@ -452,6 +452,10 @@ class RecedingHorizon(ABC):
         plan_s, plan_u = self._plan
         chosen = self.model.brake(s, self._dt) if fallback == FALLBACK_BRAKE else plan_u[0]
         u = self.model.clip(s, chosen, self._u_prev, self._dt, self._v_max, self._w_max)
+        brake = self.model.clip(
+            s, self.model.brake(s, self._dt), self._u_prev, self._dt, self._v_max, self._w_max
+        )
+        u = self._safe(s, u, brake)
         self._u_prev = u
         self._t_prev = t
         record = StepRecord(
@@ -469,6 +473,12 @@ class RecedingHorizon(ABC):
             error=error,
         )
         return u, record
+
+    def _safe(self, s: Array, u: Array, brake: Array) -> Array:
+        """The input to apply in state ``s`` instead of ``u``, given the hardest braking input
+        ``brake`` (both within the limits): ``u`` itself, unless the controller knows hard
+        constraints that ``u`` breaks (see :class:`~linmpc.tracker.LTVTracker`)."""
+        return u
 
     @abstractmethod
     def _on_failure(self) -> None:

@@ -31,6 +31,10 @@ from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, Problem, QPResult
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
+_SAFE_TOLERANCE = 1e-4
+"""Metres by which an input may break a stage-1 cut before it is replaced (solver round-off)."""
+_SAFE_STEPS = 12
+"""Bisection steps for the share of the input that keeps the stage-1 cuts."""
 _LINE_IDS = 1 << 40
 """Region lines are numbered from here, after every obstacle's column (see _warm_duals)."""
 
@@ -199,6 +203,29 @@ class LTVTracker(RecedingHorizon):
     def _on_failure(self) -> None:
         self._d = None
         self._y = None
+
+    def _safe(self, s: Array, u: Array, brake: Array) -> Array:
+        """``u``, or the blend of ``u`` and ``brake`` nearest ``u`` that keeps the step's hard
+        stage-1 cuts (:meth:`_first_stage`), found by bisection: a solver's tolerance, or the
+        shifted plan served after a failed solve, must not take the robot nearer an obstacle.
+        Braking itself keeps them (they were moved back to where it takes the robot)."""
+        if self.config.obstacle_slots == 0 or self._keeps(s, u, _SAFE_TOLERANCE):
+            return u
+        if not self._keeps(s, brake, _SAFE_TOLERANCE):
+            return brake
+        lo, hi = 0.0, 1.0  # the share of u: lo keeps the cuts, hi does not
+        for _ in range(_SAFE_STEPS):
+            mid = 0.5 * (lo + hi)
+            if self._keeps(s, brake + mid * (u - brake), 0.0):
+                lo = mid
+            else:
+                hi = mid
+        return np.asarray(brake + lo * (u - brake))
+
+    def _keeps(self, s: Array, u: Array, tolerance: float) -> bool:
+        x1 = self.model.step(s, u, self.config.step)[:2]
+        vals, lo = self.layout.obs_values[0], self._l_obs[0]
+        return bool((vals[:, :2] @ x1 >= lo - tolerance).all())
 
     # ------------------------------------------------------------------------------------------
     def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
@@ -389,6 +416,7 @@ class LTVTracker(RecedingHorizon):
             offset[:, :k] = np.where(reach, b_m, -np.inf)
             ids[:, :k] = np.where(reach, moving_cols[src], -1)
             free -= reach.sum(axis=1)
+        self._escape(static, s, t, inflation, free, normal, offset, ids)
         lo_box, hi_box = self._box_lo, self._box_hi
         if len(static):
             corridor = self._layers.corridor(self._in_use, static, inflation, cfg.arena)
@@ -404,13 +432,45 @@ class LTVTracker(RecedingHorizon):
             lo_box[:], hi_box[:] = self._arena_lo, self._arena_hi
         self._l[lay.r_pbox] = lo_box.ravel()
         self._u[lay.r_pbox] = hi_box.ravel()
-        self._first_stage(obs, s, t, inflation, normal, offset, ids)
+        self._first_stage(obs, s, t, cfg.robot_radius, normal, offset, ids)
         used = np.isfinite(offset)
         vals[..., :2] = normal * used[..., None]
         lo[:] = np.where(used, offset, self._empty_bound)
         if self._steady:
             vals[..., 2] = used
         ids[~used] = -1
+
+    def _escape(
+        self,
+        static: ObstacleSet,
+        s: Array,
+        t: float,
+        inflation: float,
+        free: IntArray,
+        normal: Array,
+        offset: Array,
+        ids: IntArray,
+    ) -> None:
+        """A robot that overlaps a static obstacle backs out the shortest way: every later
+        stage gets the tangent of that obstacle grown by ``inflation`` at its point nearest to
+        the robot, ahead of the region lines (which pass beside it, or behind it, and say
+        nothing of the way out). Only an overlap counts: a robot within its margin of a wall
+        keeps the region's lines, which let it round the wall's end."""
+        radius = self.config.robot_radius
+        near = static.near(s[None, :2], np.array([t]), radius)
+        if not len(near):
+            return
+        surface, n, clear = near.nearest(s[None, :2], np.array([t]))
+        inside = np.flatnonzero(clear[0] < radius)
+        M = normal.shape[1]
+        for col in inside[: M - 1]:
+            slot = M - free[1:]  # the next free slot of every later stage
+            ok = free[1:] > 0
+            rows = np.flatnonzero(ok) + 1
+            normal[rows, slot[ok]] = n[0, col]
+            offset[rows, slot[ok]] = float(n[0, col] @ surface[0, col]) + inflation
+            ids[rows, slot[ok]] = _LINE_IDS - 1 - int(near.source[col])
+            free[rows] -= 1
 
     def _fill_regions(
         self,
@@ -446,14 +506,15 @@ class LTVTracker(RecedingHorizon):
         obs: ObstacleSet,
         s: Array,
         t: float,
-        inflation: float,
+        radius: float,
         normal: Array,
         offset: Array,
         ids: IntArray,
     ) -> None:
-        """Stage 1, the one about to be executed, gets hard cuts (no slack) against the
-        obstacles nearest to the robot's own position: the tangents of the grown obstacles,
-        brought nearer the robot so that a step covers at most ``1 / c`` of its gap to each.
+        """Stage 1, the one about to be executed, gets hard cuts against the obstacles nearest
+        to the robot's own position (kept by :meth:`_safe`): the tangents of the obstacles
+        grown by the robot's ``radius`` (the margin is the later stages' to keep), brought
+        nearer the robot so that a step covers at most ``1 / c`` of its gap to each.
 
         A robot that brakes at ``a`` needs ``v^2 / (2 a)`` to stop; below ``v_max`` that is at
         most ``v v_max / (2 a)``, linear in the step ``v dt`` towards the obstacle. Asking the
@@ -467,7 +528,7 @@ class LTVTracker(RecedingHorizon):
         M = normal.shape[1]
         normal[0], offset[0], ids[0] = 0.0, -np.inf, -1
         when = np.array([t + cfg.step])
-        near = obs.near(s[None, :2], when, cfg.v_max * cfg.step + inflation + 1.0)
+        near = obs.near(s[None, :2], when, cfg.v_max * cfg.step + radius + 1.0)
         if not len(near):
             return
         surface, n, clear = near.nearest(s[None, :2], when)
@@ -479,7 +540,7 @@ class LTVTracker(RecedingHorizon):
             s, model.brake(s, cfg.step), self._u_prev, cfg.step, cfg.v_max, cfg.w_max
         )
         x1 = model.step(s, u_brake, cfg.step)[:2]
-        grown = np.einsum("kd,kd->k", n0, o0) + inflation
+        grown = np.einsum("kd,kd->k", n0, o0) + radius
         here = n0 @ s[:2]
         gap = grown - here  # negative outside the grown obstacle
         normal[0, :k] = n0
@@ -515,9 +576,7 @@ class LTVTracker(RecedingHorizon):
         self._box_lo, self._box_hi = lo.copy(), hi.copy()
         self._l[lay.r_pbox] = lo.ravel()
         self._u[lay.r_pbox] = hi.ravel()
-        # Stage 1's cut slacks are held at zero: its cuts are hard (see _first_stage).
-        slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)
-        slacks[0, : cfg.obstacle_slots] = 0.0
+
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:
