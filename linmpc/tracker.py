@@ -34,6 +34,8 @@ IntArray = NDArray[np.intp]
 _SAFE_TOLERANCE = 1e-4
 """Metres by which an input may break a stage-1 cut before it is replaced (solver round-off)."""
 _SAFE_STEPS = 12
+_STAGE1_AIM = 0.01
+"""Metres the QP's stage-1 rows ask beyond the hard cuts that :meth:`LTVTracker._safe` keeps."""
 """Bisection steps for the share of the input that keeps the stage-1 cuts."""
 _LINE_IDS = 1 << 40
 """Region lines are numbered from here, after every obstacle's column (see _warm_duals)."""
@@ -170,6 +172,8 @@ class LTVTracker(RecedingHorizon):
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
         self._layers = Layers()
+        # Stage 1's hard cuts (normals, offsets) at this step, for _safe.
+        self._hard: tuple[Array, Array] = (np.zeros((0, 2)), np.zeros(0))
         rate = model.rate_bounds(cfg.step)
         dv = float(rate[0]) if rate is not None else math.inf
         self._stop_factor = 1.0 + cfg.v_max / (2.0 * dv) if 0.0 < dv < math.inf else 1.0
@@ -209,7 +213,7 @@ class LTVTracker(RecedingHorizon):
         stage-1 cuts (:meth:`_first_stage`), found by bisection: a solver's tolerance, or the
         shifted plan served after a failed solve, must not take the robot nearer an obstacle.
         Braking itself keeps them (they were moved back to where it takes the robot)."""
-        if self.config.obstacle_slots == 0 or self._keeps(s, u, _SAFE_TOLERANCE):
+        if not len(self._hard[1]) or self._keeps(s, u, _SAFE_TOLERANCE):
             return u
         if not self._keeps(s, brake, _SAFE_TOLERANCE):
             return brake
@@ -224,8 +228,8 @@ class LTVTracker(RecedingHorizon):
 
     def _keeps(self, s: Array, u: Array, tolerance: float) -> bool:
         x1 = self.model.step(s, u, self.config.step)[:2]
-        vals, lo = self.layout.obs_values[0], self._l_obs[0]
-        return bool((vals[:, :2] @ x1 >= lo - tolerance).all())
+        normal, offset = self._hard
+        return bool((normal @ x1 >= offset - tolerance).all())
 
     # ------------------------------------------------------------------------------------------
     def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
@@ -527,6 +531,7 @@ class LTVTracker(RecedingHorizon):
         cfg = self.config
         M = normal.shape[1]
         normal[0], offset[0], ids[0] = 0.0, -np.inf, -1
+        self._hard = (normal[0, :0], offset[0, :0])
         when = np.array([t + cfg.step])
         near = obs.near(s[None, :2], when, cfg.v_max * cfg.step + radius + 1.0)
         if not len(near):
@@ -543,9 +548,13 @@ class LTVTracker(RecedingHorizon):
         grown = np.einsum("kd,kd->k", n0, o0) + radius
         here = n0 @ s[:2]
         gap = grown - here  # negative outside the grown obstacle
-        normal[0, :k] = n0
         # Braking's own step is met exactly; the solver's tolerance is the only room it needs.
-        offset[0, :k] = np.minimum(here + gap / self._stop_factor, n0 @ x1)
+        hard = np.minimum(here + gap / self._stop_factor, n0 @ x1)
+        self._hard = (n0, hard)
+        normal[0, :k] = n0
+        # The QP's own stage-1 rows are soft, and aim a little further out than the hard cuts,
+        # so that the input it gives keeps them, rather than be cut back by _safe.
+        offset[0, :k] = hard + _STAGE1_AIM
         ids[0, :k] = near.source[cols]
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
@@ -576,7 +585,9 @@ class LTVTracker(RecedingHorizon):
         self._box_lo, self._box_hi = lo.copy(), hi.copy()
         self._l[lay.r_pbox] = lo.ravel()
         self._u[lay.r_pbox] = hi.ravel()
-
+        # Stage 1's cut slacks may not exceed the aim: its cuts are hard (see _first_stage).
+        slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)
+        slacks[0, : cfg.obstacle_slots] = _STAGE1_AIM
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:
