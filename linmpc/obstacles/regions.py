@@ -11,10 +11,10 @@ obstacle, and no such line can close a wedge over the way the path takes. The si
 passes an obstacle on decides its line; that is the passing side, read off the path once, not
 chosen again at every step. A local box round the piece bounds the region's open sides.
 
-A piece that runs into an obstacle (a surprise on the path, with no replanning) gets a line
-beside the obstacle on the side with room for the robot, the side away from the obstacle's centre
-first; with room on neither side, a wall across the path, in front of the obstacle, where the
-robot parks.
+A path that runs into an obstacle (a surprise on the path, with no replanning) is first moved
+aside of it, on the side with room (:mod:`linmpc.obstacles.detour`), and the regions are built
+along the detour; where neither side has room, the piece that runs into it gets a wall across the
+path, in front of the obstacle, where the robot parks.
 
 Regions are built when a stage first needs them and kept: a :class:`Corridor` belongs to one path
 and one set of static obstacles.
@@ -22,6 +22,7 @@ and one set of static obstacles.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +31,7 @@ import numpy as np
 from linmpc.obstacles.base import Array, IntArray
 from linmpc.obstacles.box import Box
 from linmpc.obstacles.circle import Circle
+from linmpc.obstacles.detour import detour
 from linmpc.obstacles.polygon import Polygon
 
 PIECE = 1.0
@@ -40,14 +42,8 @@ LOCAL = 2.5
 """Metres: how far the local box reaches beyond a piece on every side."""
 SAMPLE = 0.05
 """Metres: the spacing of the points a piece is sampled at, to find each obstacle's nearest."""
-AHEAD = 3
-"""Pieces ahead in which an obstacle the path runs into already gets its line beside it."""
 MAX_PLANES = 12
 """The most lines a region keeps (a stage takes the ones its point is nearest to)."""
-ROOM = 0.3
-"""Metres: spare room beside an obstacle on the path, for a side to count as open."""
-CLUSTER = 4
-"""The most obstacles a line beside an obstacle on the path passes together."""
 
 
 def simplify(points: Array, tolerance: float = SIMPLIFY) -> Array:
@@ -86,7 +82,7 @@ def pieces(points: Array, longest: float = PIECE) -> tuple[Array, Array]:
     if len(pts) == 1:
         return pts.copy(), pts.copy()
     starts, ends = [], []
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
+    for a, b in itertools.pairwise(pts):
         n = max(1, int(np.ceil(float(np.hypot(*(b - a))) / longest - 1e-9)))
         f = np.linspace(0.0, 1.0, n + 1)[:, None]
         p = a + f * (b - a)
@@ -142,25 +138,6 @@ class Hull:
         centres = np.array([v.mean(axis=0) for v in verts]).reshape(-1, 2)
         return cls(padded, np.asarray(radii, dtype=float), centres)
 
-    def tangent(
-        self, col: int, p: Array, inflation: float, side: float, ahead: Array
-    ) -> tuple[Array, float] | None:
-        """The line through ``p`` tangent to obstacle ``col`` grown by ``inflation``, passing it
-        on the left of the direction ``ahead`` (side +1) or on its right (-1), as a half-plane
-        ``n' x >= b`` that holds ``p`` and not the obstacle; None with ``p`` inside it."""
-        radius = self.radii[col] + inflation
-        rel = self.vertices[col] - p
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        if (dist <= radius).any():
-            return None
-        base = float(np.arctan2(ahead[1], ahead[0]))
-        phi = np.angle(np.exp(1j * (np.arctan2(rel[:, 1], rel[:, 0]) - base)))
-        half = np.arcsin(radius / dist)
-        # Passing on the left, the line leaves the obstacle on its right: its leftmost tangent.
-        t = base + (float((phi + half).max()) if side > 0 else float((phi - half).min()))
-        n = side * np.array([-np.sin(t), np.cos(t)])
-        return n, float(n @ p)
-
     def support(self, cols: IntArray, normal: Array) -> Array:
         """``max_x n' x`` over each obstacle ``cols`` (k,) for one direction ``normal`` (2,)."""
         return np.asarray((self.vertices[cols] @ normal).max(axis=1) + self.radii[cols])
@@ -188,7 +165,8 @@ class Corridor:
         inflation: float,
         arena: tuple[float, float, float, float] | None = None,
     ) -> None:
-        self.starts, self.ends = pieces(simplify(path))
+        self.path, self.sides = detour(path, static, inflation, arena)
+        self.starts, self.ends = pieces(simplify(self.path))
         self.static = static
         self.inflation = float(inflation)
         self.arena = arena
@@ -201,10 +179,6 @@ class Corridor:
         hi = np.maximum(self.starts, self.ends) + LOCAL
         self.boxes = np.column_stack([lo, hi])  # (S, 4): xmin, ymin, xmax, ymax
         self._built = np.zeros(count, dtype=bool)
-        self._sides: dict[int, float] = {}  # obstacle column -> passing side (+1 left)
-        # Obstacles passed on the far side from the path, with one the path runs into: the
-        # normal of the line they were passed by.
-        self._passed: dict[int, Array] = {}
         self.piece = 0  # the robot's piece at the last locate()
 
     def __len__(self) -> int:
@@ -247,124 +221,35 @@ class Corridor:
 
     def _build(self, j: int) -> None:
         a, b = self.starts[j], self.ends[j]
-        ahead = slice(j + 1, min(len(self), j + 1 + AHEAD))
-        stretch = np.vstack([[a, b], self.ends[ahead]])
-        near = self.static.near(stretch, np.zeros(len(stretch)), LOCAL)
+        near = self.static.near(np.array([a, b]), np.zeros(2), LOCAL)
         if not len(near):
             return
-        samples, piece = self._samples(j, ahead.stop)
-        surface, normal, clear = near.nearest(samples, np.zeros(len(samples)))
-        here = piece == j
-        at = np.argmin(np.where(here[:, None], clear, np.inf), axis=0)
+        count = max(2, int(np.ceil(float(np.hypot(*(b - a))) / SAMPLE)) + 1)
+        samples = a + np.linspace(0.0, 1.0, count)[:, None] * (b - a)
+        surface, normal, clear = near.nearest(samples, np.zeros(count))
+        at = np.argmin(clear, axis=0)
         cols = np.arange(clear.shape[1])
         dist, o, n = clear[at, cols], surface[at, cols], normal[at, cols]
-        # An obstacle the path runs into a little further on is passed beside from here on,
-        # so that the robot moves aside in time, even with a short horizon.
-        into = np.where(~here[:, None] & (clear <= 0.0), piece[:, None], len(self))
-        blocked_at = into.min(axis=0)
         source = near.source  # columns in the static set
         alive = np.ones(len(cols), dtype=bool)
-        infl = self.inflation
+        infl, hull = self.inflation, self._hull
         k = 0
         while alive.any() and k < MAX_PLANES:
             i = int(np.flatnonzero(alive)[np.argmin(dist[alive])])
-            passed = self._passed.get(int(source[i]))
-            if dist[i] > 0.0 and blocked_at[i] < len(self):
-                m = int(blocked_at[i])
-                ni, bi = self._beside(int(source[i]), self.starts[m], self.ends[m])
-                side = self._sides.get(int(source[i]))
-                if side is not None and float(ni @ (self.ends[m] - self.starts[m])) ** 2 < 1e-12:
-                    # Beside it, not a wall: the tangent through the piece's start on that side,
-                    # a funnel that turns the robot aside from here, where a line parallel to the
-                    # path would already ask for the whole offset.
-                    turned = self._hull.tangent(int(source[i]), a, infl, side, self.ends[m] - a)
-                    if turned is not None:
-                        ni, bi = turned
-            elif dist[i] > 0.0 and (passed is None or float(n[i] @ passed) >= 0.0):
+            if dist[i] > 0.0:
                 ni = n[i]
                 bi = float(ni @ o[i]) + infl
-            elif dist[i] > 0.0:  # passed on the far side with the obstacle the path runs into
-                ni = passed
-                bi = float(self._hull.support(source[i : i + 1], ni)[0]) + infl
-            else:  # the path runs into it
-                ni, bi = self._beside(int(source[i]), a, b)
+            else:  # the path runs into it, with no room to go round: a wall in front of it
+                u = (b - a) / max(float(np.hypot(*(b - a))), 1e-12)
+                ni = -u
+                bi = float(hull.support(source[i : i + 1], ni)[0]) + infl
             self.normals[j, k], self.offsets[j, k], self.sources[j, k] = ni, bi, source[i]
             k += 1
             alive[i] = False
             rest = np.flatnonzero(alive)
             if rest.size:
-                behind = self._hull.support(source[rest], ni) + infl <= bi + 1e-9
+                behind = hull.support(source[rest], ni) + infl <= bi + 1e-9
                 alive[rest[behind]] = False
-
-    def _samples(self, first: int, stop: int) -> tuple[Array, IntArray]:
-        """Points every :data:`SAMPLE` metres along the pieces ``first`` to ``stop - 1``, and
-        the piece of each."""
-        pts, which = [], []
-        for j in range(first, max(stop, first + 1)):
-            a, b = self.starts[j], self.ends[j]
-            count = max(2, int(np.ceil(float(np.hypot(*(b - a))) / SAMPLE)) + 1)
-            pts.append(a + np.linspace(0.0, 1.0, count)[:, None] * (b - a))
-            which.append(np.full(count, j))
-        return np.vstack(pts), np.concatenate(which).astype(np.intp)
-
-    def _beside(self, col: int, a: Array, b: Array) -> tuple[Array, float]:
-        """The line for an obstacle the piece from ``a`` to ``b`` runs into: beside it on the side
-        with room (the one kept from an earlier piece first), else a wall in front of it.
-
-        Where a neighbour crowds a side, the line passes beside both (up to :data:`CLUSTER`
-        obstacles), as a robot would go round a cluster of discs whose gaps it cannot take."""
-        infl, hull = self.inflation, self._hull
-        u = (b - a) / max(float(np.hypot(*(b - a))), 1e-12)
-        left = np.array([-u[1], u[0]])
-        kept = self._sides.get(col)
-        if kept is not None:
-            order = [kept, -kept]
-        else:
-            cross = float(left @ (hull.centres[col] - a))
-            order = [-1.0, 1.0] if cross > 0.0 else [1.0, -1.0]
-        lines = [(s, *self._round(col, s * left)) for s in order]
-        open_ = [(s, b_, g) for s, b_, g in lines if b_ is not None]
-        if open_:
-            if kept is None and len(open_) == 2:  # the side that needs the smaller detour
-                c = float(left @ hull.centres[col])
-                open_.sort(key=lambda sbg: float(sbg[1]) - sbg[0] * c)
-            side, offset, group = open_[0]
-            self._sides[col] = side
-            for member in group[1:]:
-                self._passed.setdefault(member, side * left)
-            return side * left, float(offset)
-        return -u, float(hull.support(np.array([col]), -u)[0]) + infl
-
-    def _round(self, col: int, n: Array) -> tuple[float | None, list[int]]:
-        """The offset of a line with normal ``n`` beside obstacle ``col`` and whatever crowds it
-        on that side (None where the robot does not fit beside them), and those obstacles.
-
-        A neighbour on that side whose gap to the obstacle is narrower than the robot joins it,
-        and the line passes beside both."""
-        infl, hull = self.inflation, self._hull
-        shapes = self.static.obstacles
-        group = [col]
-        for _ in range(CLUSTER):
-            cols = np.array(group)
-            offset = float(hull.support(cols, n).max()) + infl
-            c = hull.centres[cols].mean(axis=0)
-            spot = c + (offset - float(n @ c) + ROOM) * n
-            if self.arena is not None:
-                x0, y0, x1, y1 = self.arena
-                if not (x0 + infl <= spot[0] <= x1 - infl and y0 + infl <= spot[1] <= y1 - infl):
-                    return None, group
-            rim = np.vstack([shapes[i].outline() for i in group])
-            others = self.static.near(rim, np.zeros(len(rim)), 2.0 * infl + ROOM)
-            ahead = n @ (hull.centres[others.source] - c).T > 0.0  # on the side to pass on
-            crowd = ahead & ~np.isin(others.source, cols)
-            if not crowd.any():
-                return offset, group
-            gap = others.clearance(rim, np.zeros(len(rim))).min(axis=0)
-            gap[~crowd] = np.inf
-            if gap.min() >= 2.0 * infl + ROOM:
-                return offset, group
-            group.append(int(others.source[int(np.argmin(gap))]))
-        return None, group
 
 
 class Layers:
