@@ -236,6 +236,7 @@ class LTVTracker(RecedingHorizon):
         """Linearise, fill the QP's values and solve it (see :meth:`RecedingHorizon.step`)."""
         lay = self.layout
         follows = self._follows(t)
+        ref_s = self._detoured(ref_s, obs)
         self._nominal(s, ref_s, ref_u, follows)
         self._fill_dynamics(s, ref_s, ref_u)
         self._fill_obstacles(obs, s, t)
@@ -351,6 +352,25 @@ class LTVTracker(RecedingHorizon):
         return y
 
     # Steps of one control step ------------------------------------------------------------------
+    def _detoured(self, ref_s: Array, obs: ObstacleSet) -> Array:
+        """The reference window with its points inside a static obstacle that the path in use
+        runs into moved onto the way round it (:meth:`Corridor.around`)."""
+        cfg = self.config
+        if cfg.obstacle_slots == 0 or not len(obs):
+            return ref_s
+        static = self._layers.split(obs)[0]
+        if not len(static):
+            return ref_s
+        corridor = self._layers.corridor(
+            self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
+        )
+        moved = corridor.around(ref_s[:, :2])
+        if moved is ref_s[:, :2] or moved is None:
+            return ref_s
+        out = ref_s.copy()
+        out[:, :2] = moved
+        return out
+
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
         """Fill the linearisation trajectory: the shifted previous plan, or the reference."""
         bar_s, bar_u = self._bar_s, self._bar_u
@@ -436,7 +456,9 @@ class LTVTracker(RecedingHorizon):
             lo_box[:], hi_box[:] = self._arena_lo, self._arena_hi
         self._l[lay.r_pbox] = lo_box.ravel()
         self._u[lay.r_pbox] = hi_box.ravel()
-        self._first_stage(obs, s, t, cfg.robot_radius, normal, offset, ids)
+        self._first_stage(
+            obs, s, t, cfg.robot_radius + 0.5 * cfg.obstacle_margin, normal, offset, ids
+        )
         used = np.isfinite(offset)
         vals[..., :2] = normal * used[..., None]
         lo[:] = np.where(used, offset, self._empty_bound)

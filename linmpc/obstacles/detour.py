@@ -2,11 +2,13 @@
 (see :doc:`/concepts/regions`).
 
 A surprise on the path, with no replanning, leaves the path through an obstacle. Each stretch of
-path that runs into one is moved aside, sample by sample, as little as clears every static
-obstacle by the robot's radius, its margin and :data:`ROOM`; on the side away from the centre of
-the obstacle first, else the other. The offsets are smoothed (a running maximum) and ramped in
-and out, a lane change rather than a kink. Where neither side has room, the stretch is left as
-it is: the way is sealed, and the region of that piece becomes a wall in front of the obstacle.
+path that runs into one, widened to where the path is clear again, is replaced by the shortest
+way round it on a local grid (:data:`GRID` cells, :data:`REACH` metres round the stretch): the
+static obstacles rasterised and grown by the robot's radius, its margin and :data:`ROOM`, an A*
+search and string pulling (:mod:`planners`). So the way round takes whichever side, and round
+whichever neighbours, is shortest, and never through a gap the robot does not fit. Where there
+is no way round, the stretch is left as it is: the way is sealed, and the region of that piece
+becomes a wall in front of the obstacle.
 
 The detour decides the passing side once, from the path, and both controllers use it: the
 tracker's regions are built along the detour, and the NMPC starts from it.
@@ -18,22 +20,17 @@ import itertools
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
 
 from linmpc.obstacles.base import Array
 
 SPACING = 0.1
 """Metres between the samples of the path the detour is worked out on."""
-ROOM = 0.1
+ROOM = 0.2
 """Metres the detour clears the grown obstacles by."""
 REACH = 4.0
-"""Metres: the farthest a detour moves the path aside."""
-STEP = 0.05
-"""Metres between the offsets tried."""
-RAMP = 1.5
-"""Metres over which a detour leaves the path and rejoins it."""
-SMOOTH = 1.0
-"""Metres: the window of the running maximum that smooths the offsets."""
+"""Metres: how far round the stretch the local search looks."""
+GRID = 0.1
+"""Metres: the local search's cell size."""
 
 
 def resample(points: Array, spacing: float = SPACING) -> Array:
@@ -118,83 +115,42 @@ def _aside(
     arena: tuple[float, float, float, float] | None,
     sides: dict[int, float],
 ) -> Array | None:
-    """``pts`` with samples ``lo`` to ``hi`` moved aside, or None where no side has room."""
-    u = pts[hi] - pts[lo]
-    u = u / max(float(np.hypot(*u)), 1e-12)
-    left = np.array([-u[1], u[0]])
+    """``pts`` with samples ``lo`` to ``hi`` replaced by the shortest way round on a local grid
+    (A* and string pulling), or None where there is none."""
+    import planners
+    from linmpc.obstacles.raster import rasterise
+    from planners.anyangle import shortcut
+
     stretch = pts[lo : hi + 1]
-    near = static.near(stretch, np.zeros(len(stretch)), inflation)
-    clear = near.clearance(stretch, np.zeros(len(stretch)))
-    deepest = np.unravel_index(int(np.argmin(clear)), clear.shape)
-    col = int(near.source[deepest[1]])
-    centre = near.nearest(stretch[deepest[0]][None], np.zeros(1))[0][0, deepest[1]]
-    # The surface point nearest the deepest sample, against that sample: the obstacle's bulk
-    # lies beyond it, so pass on the other side of the sample first.
-    toward = float(left @ (centre - stretch[deepest[0]]))
-    order = (-1.0, 1.0) if toward > 0.0 else (1.0, -1.0)
-    tries = np.arange(0.0, REACH + STEP / 2, STEP)
-    for side in order:
-        offset = _offsets(stretch, side * left, tries, static, inflation, arena)
-        if offset is None:
-            continue
-        width = max(1, round(SMOOTH / SPACING))
-        offset = maximum_filter1d(offset, size=2 * width + 1, mode="nearest")
-        moved = pts.copy()
-        moved[lo : hi + 1] = stretch + offset[:, None] * (side * left)
-        moved = _ramp(moved, lo, hi, side * left, offset[0], offset[-1], static, inflation)
-        span = moved[max(0, lo - 1) : hi + 2]
-        if static.least_clearance(span, np.zeros(len(span))).min() > 0.0:
-            sides[col] = side
-            return moved
-    return None
-
-
-def _offsets(
-    stretch: Array,
-    normal: Array,
-    tries: Array,
-    static: Any,
-    inflation: float,
-    arena: tuple[float, float, float, float] | None,
-) -> Array | None:
-    """The least offset along ``normal`` (one of ``tries``) that clears every static obstacle
-    for each sample of ``stretch``, or None where some sample has none."""
-    cand = stretch[:, None, :] + tries[None, :, None] * normal  # (P, T, 2)
-    flat = cand.reshape(-1, 2)
-    ok = static.least_clearance(flat, np.zeros(len(flat))) >= inflation + ROOM
+    corner = stretch.min(axis=0) - REACH
+    far = stretch.max(axis=0) + REACH
     if arena is not None:
-        x0, y0, x1, y1 = arena
-        ok &= (flat[:, 0] >= x0 + inflation) & (flat[:, 0] <= x1 - inflation)
-        ok &= (flat[:, 1] >= y0 + inflation) & (flat[:, 1] <= y1 - inflation)
-    ok = ok.reshape(cand.shape[:2])
-    # The first offset from which the way out stays open: a sample must not jump over an
-    # obstacle, so every offset up to the chosen one but the blocked core must be reachable.
-    found = ok.any(axis=1)
-    if not found.all():
+        corner = np.maximum(corner, arena[:2])
+        far = np.minimum(far, arena[2:])
+    shape = np.maximum(np.ceil((far - corner) / GRID).astype(int), 1)
+    grid = planners.OccupancyGrid(np.zeros((shape[1], shape[0]), dtype=bool), GRID, tuple(corner))
+    near = static.near(np.array([corner, far]), np.zeros(2), 0.0)
+    grid = planners.OccupancyGrid(rasterise(near, grid), GRID, grid.origin)
+    blocked = grid.inflate(inflation + ROOM, border=arena is not None)
+    ends = []
+    for x, y in (pts[lo], pts[hi]):
+        cell = blocked.cell_of(float(x), float(y))
+        if not blocked.contains(cell):
+            return None
+        ends.append(blocked.nearest_free(cell, 1.0))
+    if ends[0] is None or ends[1] is None:
         return None
-    return np.asarray(tries[np.argmax(ok, axis=1)])
-
-
-def _ramp(
-    pts: Array,
-    lo: int,
-    hi: int,
-    normal: Array,
-    first: float,
-    last: float,
-    static: Any,
-    inflation: float,
-) -> Array:
-    """Blend the detour's ends into the path over :data:`RAMP` metres, where that stays clear."""
-    n = max(1, round(RAMP / SPACING))
-    out = pts.copy()
-    fade = 1.0 - np.arange(1, n + 1) / (n + 1)
-    before = np.arange(lo - 1, lo - 1 - n, -1)
-    after = np.arange(hi + 1, hi + 1 + n)
-    for idx, start in ((before, first), (after, last)):
-        keep = (idx >= 0) & (idx < len(pts))
-        idx, shift = idx[keep], start * fade[keep]
-        q = pts[idx] + shift[:, None] * normal
-        clear = static.least_clearance(q, np.zeros(len(q))) > 0.0
-        out[idx[clear]] = q[clear]
-    return out
+    try:
+        found = planners.astar(blocked, ends[0], ends[1])
+    except planners.NoPathError:
+        return None
+    way = blocked.centers(shortcut(blocked, found.cells))
+    way = resample(np.vstack([pts[lo], way, pts[hi]]))
+    # Which side the way round leaves the obstacle the path runs into deepest on.
+    clear = near.clearance(stretch, np.zeros(len(stretch)))
+    k, j = np.unravel_index(int(np.argmin(clear)), clear.shape)
+    u = pts[hi] - pts[lo]
+    left = np.array([-u[1], u[0]])
+    at = way[int(np.argmin(np.hypot(*(way - stretch[k]).T)))]
+    sides[int(near.source[j])] = 1.0 if float(left @ (at - stretch[k])) > 0.0 else -1.0
+    return np.vstack([pts[:lo], way, pts[hi + 1 :]])

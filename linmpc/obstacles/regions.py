@@ -42,6 +42,8 @@ LOCAL = 2.5
 """Metres: how far the local box reaches beyond a piece on every side."""
 SAMPLE = 0.05
 """Metres: the spacing of the points a piece is sampled at, to find each obstacle's nearest."""
+TIE = 0.05
+"""Metres: pieces this much farther from a stage than its nearest count as tied (see assign)."""
 MAX_PLANES = 12
 """The most lines a region keeps (a stage takes the ones its point is nearest to)."""
 
@@ -184,6 +186,20 @@ class Corridor:
     def __len__(self) -> int:
         return len(self.starts)
 
+    def around(self, points: Array) -> Array:
+        """``points`` (P, 2), each one inside an obstacle the path was detoured round moved to
+        the nearest point of the detour: where the tracker's reference runs through such an
+        obstacle, it pulls the robot along the way round instead."""
+        if not self.sides:
+            return points
+        inside = self.static.least_clearance(points, np.zeros(len(points))) < self.inflation
+        if not inside.any():
+            return points
+        out = points.copy()
+        d = np.hypot(*(points[inside][:, None, :] - self.path[None]).transpose(2, 0, 1))
+        out[inside] = self.path[np.argmin(d, axis=1)]
+        return out
+
     def locate(self, position: Array, window: int) -> int:
         """The piece the robot at ``position`` is on: the nearest within ``window`` pieces of
         the last one, never going back (the nearest of all when it is far from those)."""
@@ -207,7 +223,11 @@ class Corridor:
         j, ahead = 0, 3  # a stage moves at most a few pieces past the one before
         for k, row in enumerate(d):
             seg = row[j : j + ahead]
-            j += seg.index(min(seg))
+            best = min(seg)
+            # Ties go forward: a plan standing at the joint of two pieces (parked at the end of
+            # one) takes the next one's region, which leads on, not the last one's, which may end
+            # in a wall there.
+            j += max(i for i, v in enumerate(seg) if v <= best + TIE)
             out[k] = start + j
         self.build(np.unique(out))
         return out
