@@ -236,7 +236,7 @@ class LTVTracker(RecedingHorizon):
         """Linearise, fill the QP's values and solve it (see :meth:`RecedingHorizon.step`)."""
         lay = self.layout
         follows = self._follows(t)
-        ref_s = self._detoured(ref_s, obs)
+        ref_s = self._detoured(s, ref_s, obs)
         self._nominal(s, ref_s, ref_u, follows)
         self._fill_dynamics(s, ref_s, ref_u)
         self._fill_obstacles(obs, s, t)
@@ -352,14 +352,17 @@ class LTVTracker(RecedingHorizon):
         return y
 
     # Steps of one control step ------------------------------------------------------------------
-    def _detoured(self, ref_s: Array, obs: ObstacleSet) -> Array:
+    def _detoured(self, s: Array, ref_s: Array, obs: ObstacleSet) -> Array:
         """The reference window with its points inside a static obstacle that the path in use
-        runs into moved onto the way round it (:meth:`Corridor.around`)."""
+        runs into moved onto the way round it (:meth:`Corridor.around`). Not while the robot
+        overlaps an obstacle: it first backs out the shortest way (:meth:`_escape`)."""
         cfg = self.config
         if cfg.obstacle_slots == 0 or not len(obs):
             return ref_s
         static = self._layers.split(obs)[0]
         if not len(static):
+            return ref_s
+        if static.least_clearance(s[None, :2], np.zeros(1))[0] < cfg.robot_radius:
             return ref_s
         corridor = self._layers.corridor(
             self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
