@@ -22,6 +22,7 @@ from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError
 from linmpc.models import Model, wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.obstacles.regions import Corridor, Layers
 from linmpc.obstacles.set import Feed
 from linmpc.reference import Reference
 
@@ -290,6 +291,8 @@ class RecedingHorizon(ABC):
         self._max_fallbacks = config.max_fallbacks
         self._reapproach = float(config.goal_reapproach)
         self._feed = Feed()
+        self._layers = Layers()  # the static obstacles apart, and the regions of the path
+        self._detour: Corridor | None = None  # the corridor the last step's reference used
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
 
@@ -387,6 +390,29 @@ class RecedingHorizon(ABC):
         self._t_prev = None
         self._approach = None
         self._on_failure()  # the warm start belongs to the old plan
+
+    def _detoured(self, s: Array, ref_s: Array, obs: ObstacleSet) -> Array:
+        """The reference window with its points inside a static obstacle that the path in use
+        runs into moved onto the way round it (:meth:`Corridor.around`). Not while the robot
+        overlaps an obstacle: it first backs out the shortest way (:meth:`_escape`)."""
+        cfg = self.config
+        if cfg.obstacle_slots == 0 or not len(obs):
+            return ref_s
+        static = self._layers.split(obs)[0]
+        if not len(static):
+            return ref_s
+        if static.least_clearance(s[None, :2], np.zeros(1))[0] < cfg.robot_radius:
+            return ref_s
+        corridor = self._layers.corridor(
+            self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
+        )
+        self._detour = corridor
+        moved = corridor.around(ref_s[:, :2])
+        if moved is ref_s[:, :2] or moved is None:
+            return ref_s
+        out = ref_s.copy()
+        out[:, :2] = moved
+        return out
 
     def _checked(self, reference: Reference) -> Reference:
         if not isinstance(reference, Reference):

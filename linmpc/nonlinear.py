@@ -228,6 +228,12 @@ class NMPC(RecedingHorizon):
         :meth:`RecedingHorizon.step`)."""
         cfg = self.config
         N, nx, nu = cfg.horizon, self.model.nx, self.model.nu
+        before = self._detour
+        ref_s = self._detoured(s, ref_s, obs)
+        if self._detour is not before and self._detour is not None and self._detour.sides:
+            # A new way round an obstacle on the path: start from it, not from the last plan,
+            # which ran into the obstacle; the smooth distance alone picks no side and parks.
+            self._warm = None
         obstacle_params = self._obstacle_params(obs, ref_s, t)
         # A plant in a start outside the box must not make the NLP infeasible from the outset.
         lbx, ubx = self._lbx.copy(), self._ubx.copy()

@@ -21,7 +21,7 @@ from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
 from linmpc.obstacles import ObstacleSet
-from linmpc.obstacles.regions import PIECE, Corridor, Layers
+from linmpc.obstacles.regions import PIECE, Corridor
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import SparseLayout, stage_scale
 from linmpc.reference import Reference
@@ -171,7 +171,6 @@ class LTVTracker(RecedingHorizon):
         self._prev_ids = self._slot_ids.copy()
         self._ids_from: ObstacleSet | None = None
         self._prev_from: ObstacleSet | None = None
-        self._layers = Layers()
         # Stage 1's hard cuts (normals, offsets) at this step, for _safe.
         self._hard: tuple[Array, Array] = (np.zeros((0, 2)), np.zeros(0))
         rate = model.rate_bounds(cfg.step)
@@ -352,28 +351,6 @@ class LTVTracker(RecedingHorizon):
         return y
 
     # Steps of one control step ------------------------------------------------------------------
-    def _detoured(self, s: Array, ref_s: Array, obs: ObstacleSet) -> Array:
-        """The reference window with its points inside a static obstacle that the path in use
-        runs into moved onto the way round it (:meth:`Corridor.around`). Not while the robot
-        overlaps an obstacle: it first backs out the shortest way (:meth:`_escape`)."""
-        cfg = self.config
-        if cfg.obstacle_slots == 0 or not len(obs):
-            return ref_s
-        static = self._layers.split(obs)[0]
-        if not len(static):
-            return ref_s
-        if static.least_clearance(s[None, :2], np.zeros(1))[0] < cfg.robot_radius:
-            return ref_s
-        corridor = self._layers.corridor(
-            self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
-        )
-        moved = corridor.around(ref_s[:, :2])
-        if moved is ref_s[:, :2] or moved is None:
-            return ref_s
-        out = ref_s.copy()
-        out[:, :2] = moved
-        return out
-
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
         """Fill the linearisation trajectory: the shifted previous plan, or the reference."""
         bar_s, bar_u = self._bar_s, self._bar_u

@@ -17,6 +17,7 @@ tracker's regions are built along the detour, and the NMPC starts from it.
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -47,12 +48,54 @@ def resample(points: Array, spacing: float = SPACING) -> Array:
     return np.vstack(out)
 
 
+@dataclass(frozen=True)
+class Detour:
+    """A path moved aside of the static obstacles it runs into (:func:`detour`).
+
+    Attributes
+    ----------
+    path : ndarray (m, 2)
+        The detoured path, sampled every :data:`SPACING` metres, metres.
+    sides : dict
+        Column of each obstacle run into (in the static set) -> its passing side, +1 where the
+        way round leaves it on the right; an obstacle with no way round is left out.
+    stretches : list of (ndarray (k, 2), ndarray (j, 2))
+        Each stretch of the input path that was replaced, and the way round that replaced it.
+    """
+
+    path: Array
+    sides: dict[int, float] = field(default_factory=dict)
+    stretches: list[tuple[Array, Array]] = field(default_factory=list)
+
+    def around(self, points: Array, tolerance: float = 2 * SPACING) -> Array:
+        """``points`` (P, 2) that lie on a replaced stretch (within ``tolerance`` metres)
+        moved to the same fraction of the way along its way round: a reference that ran
+        through the obstacle runs round it, at the same time."""
+        if not self.stretches:
+            return points
+        out = points
+        for old, way in self.stretches:
+            d = np.hypot(*(points[:, None, :] - old[None]).transpose(2, 0, 1))  # (P, k)
+            on = d.min(axis=1) <= tolerance
+            if not on.any():
+                continue
+            if out is points:
+                out = points.copy()
+            along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(old, axis=0).T))]
+            frac = along[np.argmin(d[on], axis=1)] / max(float(along[-1]), 1e-12)
+            ways = np.r_[0.0, np.cumsum(np.hypot(*np.diff(way, axis=0).T))]
+            at = frac * ways[-1]
+            out[on, 0] = np.interp(at, ways, way[:, 0])
+            out[on, 1] = np.interp(at, ways, way[:, 1])
+        return out
+
+
 def detour(
     path: Array,
     static: Any,
     inflation: float,
     arena: tuple[float, float, float, float] | None = None,
-) -> tuple[Array, dict[int, float]]:
+) -> Detour:
     """The path moved aside of every static obstacle it runs into, and the side each such
     obstacle is passed on (+1: the obstacle on the robot's right).
 
@@ -69,33 +112,31 @@ def detour(
 
     Returns
     -------
-    path : ndarray (m, 2)
-        The detoured path, sampled every :data:`SPACING` metres (the input where it runs into
-        nothing).
-    sides : dict
-        Column of each obstacle run into (in ``static``) -> its passing side; an obstacle with
-        no room on either side is left out.
+    Detour
     """
     pts = resample(path)
-    sides: dict[int, float] = {}
     if not len(static) or len(pts) < 2:
-        return pts, sides
+        return Detour(pts)
     zero = np.zeros(len(pts))
     clear = static.least_clearance(pts, zero)
     into = clear <= 0.0
     if not into.any():
-        return pts, sides
+        return Detour(pts)
     out = pts.copy()
     free = clear >= inflation + ROOM
-    for i0, i1 in _stretches(into):
+    sides: dict[int, float] = {}
+    stretches: list[tuple[Array, Array]] = []
+    # From the last stretch back, so that the indices of the ones before stay valid.
+    for i0, i1 in reversed(_stretches(into)):
         # Widen the stretch to where the path is clear again on both ends.
         lo = int(np.flatnonzero(free[: i0 + 1])[-1]) if free[: i0 + 1].any() else 0
         hi_free = np.flatnonzero(free[i1:])
         hi = i1 + int(hi_free[0]) if hi_free.size else len(pts) - 1
-        moved = _aside(out, lo, hi, static, inflation, arena, sides)
-        if moved is not None:
-            out = moved
-    return out, sides
+        way = _aside(out, lo, hi, static, inflation, arena, sides)
+        if way is not None:
+            stretches.insert(0, (out[lo : hi + 1].copy(), way))
+            out = np.vstack([out[:lo], way, out[hi + 1 :]])
+    return Detour(out, sides, stretches)
 
 
 def _stretches(mask: Array) -> list[tuple[int, int]]:
@@ -115,8 +156,8 @@ def _aside(
     arena: tuple[float, float, float, float] | None,
     sides: dict[int, float],
 ) -> Array | None:
-    """``pts`` with samples ``lo`` to ``hi`` replaced by the shortest way round on a local grid
-    (A* and string pulling), or None where there is none."""
+    """The shortest way round on a local grid (A* and string pulling) from sample ``lo`` of
+    ``pts`` to sample ``hi``, or None where there is none."""
     import planners
     from linmpc.obstacles.raster import rasterise
     from planners.anyangle import shortcut
@@ -153,4 +194,4 @@ def _aside(
     left = np.array([-u[1], u[0]])
     at = way[int(np.argmin(np.hypot(*(way - stretch[k]).T)))]
     sides[int(near.source[j])] = 1.0 if float(left @ (at - stretch[k])) > 0.0 else -1.0
-    return np.vstack([pts[:lo], way, pts[hi + 1 :]])
+    return way

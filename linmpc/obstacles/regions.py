@@ -167,7 +167,8 @@ class Corridor:
         inflation: float,
         arena: tuple[float, float, float, float] | None = None,
     ) -> None:
-        self.path, self.sides = detour(path, static, inflation, arena)
+        self.detour = detour(path, static, inflation, arena)
+        self.path, self.sides = self.detour.path, self.detour.sides
         self.starts, self.ends = pieces(simplify(self.path))
         self.static = static
         self.inflation = float(inflation)
@@ -187,18 +188,9 @@ class Corridor:
         return len(self.starts)
 
     def around(self, points: Array) -> Array:
-        """``points`` (P, 2), each one inside an obstacle the path was detoured round moved to
-        the nearest point of the detour: where the tracker's reference runs through such an
-        obstacle, it pulls the robot along the way round instead."""
-        if not self.sides:
-            return points
-        inside = self.static.least_clearance(points, np.zeros(len(points))) < self.inflation
-        if not inside.any():
-            return points
-        out = points.copy()
-        d = np.hypot(*(points[inside][:, None, :] - self.path[None]).transpose(2, 0, 1))
-        out[inside] = self.path[np.argmin(d, axis=1)]
-        return out
+        """``points`` on a stretch of the path that was detoured, moved onto the way round
+        (:meth:`~linmpc.obstacles.detour.Detour.around`)."""
+        return self.detour.around(points)
 
     def locate(self, position: Array, window: int) -> int:
         """The piece the robot at ``position`` is on: the nearest within ``window`` pieces of
