@@ -128,7 +128,7 @@ def in_tree(tree: str, todo: Sequence[dict[str, Any]], workers: int) -> dict[str
 def read_rows(path: str) -> dict[str, dict[str, Any]]:
     """Rows kept by ``--rows`` (JSON), or the JSON lines a worker printed, by task key."""
     text = Path(path).read_text()
-    if text.lstrip().startswith("{\"new\""):
+    if text.lstrip().startswith('{"new"'):
         return dict(json.loads(text)["new"])
     rows = [json.loads(line) for line in text.splitlines() if line.strip()]
     return {row["key"]: row for row in rows}
@@ -211,6 +211,7 @@ def page(
 ) -> str:
     """The summary per controller and replan setting, then per scenario, this tree beside the
     previous one."""
+
     def key(t: dict[str, Any]) -> str:
         return f"{t['name']}|{t['controller']}|{t['horizon']}|{t['replan']}"
 

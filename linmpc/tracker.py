@@ -553,6 +553,11 @@ class LTVTracker(RecedingHorizon):
         # Braking's own step is met exactly; the solver's tolerance is the only room it needs.
         hard = np.minimum(here + gap / self._stop_factor, n0 @ x1)
         self._hard = (n0, hard)
+        # The bound holds them hard where the QP's stage 1 is the model's own step from the
+        # measured state (a nominal that starts there); else it could make the QP infeasible,
+        # and _safe keeps the cuts on its own.
+        exact = bool(np.array_equal(self._bar_s[0], s))
+        self._stage1_slacks[:] = _STAGE1_AIM if exact else np.inf
         normal[0, :k] = n0
         # The QP's own stage-1 rows are soft, and aim a little further out than the hard cuts,
         # so that the input it gives keeps them, rather than be cut back by _safe.
@@ -587,9 +592,11 @@ class LTVTracker(RecedingHorizon):
         self._box_lo, self._box_hi = lo.copy(), hi.copy()
         self._l[lay.r_pbox] = lo.ravel()
         self._u[lay.r_pbox] = hi.ravel()
-        # Stage 1's cut slacks may not exceed the aim: its cuts are hard (see _first_stage).
-        slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)
-        slacks[0, : cfg.obstacle_slots] = _STAGE1_AIM
+        # Stage 1's cut slacks, bounded by the aim at a step whose stage 1 the QP predicts
+        # exactly (see _first_stage).
+        self._stage1_slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)[
+            0, : cfg.obstacle_slots
+        ]
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:

@@ -233,7 +233,8 @@ class Corridor:
 
     def _build(self, j: int) -> None:
         a, b = self.starts[j], self.ends[j]
-        near = self.static.near(np.array([a, b]), np.zeros(2), LOCAL)
+        # Every obstacle whose grown shape meets the local box.
+        near = self.static.near(np.array([a, b]), np.zeros(2), LOCAL + self.inflation)
         if not len(near):
             return
         count = max(2, int(np.ceil(float(np.hypot(*(b - a))) / SAMPLE)) + 1)
