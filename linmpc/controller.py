@@ -394,7 +394,8 @@ class RecedingHorizon(ABC):
     def _detoured(self, s: Array, ref_s: Array, obs: ObstacleSet) -> Array:
         """The reference window with its points inside a static obstacle that the path in use
         runs into moved onto the way round it (:meth:`Corridor.around`). Not while the robot
-        overlaps an obstacle: it first backs out the shortest way (:meth:`_escape`)."""
+        overlaps an obstacle: it first backs out the shortest way
+        (:func:`linmpc.obstacles.rows.escape_rows`)."""
         cfg = self.config
         if cfg.obstacle_slots == 0 or not len(obs):
             return ref_s
@@ -407,10 +408,11 @@ class RecedingHorizon(ABC):
             self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
         )
         self._detour = corridor
-        moved = corridor.around(ref_s[:, :2])
-        if moved is ref_s[:, :2] or moved is None:
+        pose = ref_s[:, :2]
+        moved = corridor.around(pose)
+        if moved is pose:
             return ref_s
-        out = ref_s.copy()
+        out = np.array(ref_s, dtype=np.float64)
         out[:, :2] = moved
         return out
 

@@ -21,7 +21,8 @@ from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
 from linmpc.obstacles import ObstacleSet
-from linmpc.obstacles.regions import PIECE, Corridor
+from linmpc.obstacles import rows as cut_rows
+from linmpc.obstacles.regions import PIECE
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import SparseLayout, stage_scale
 from linmpc.reference import Reference
@@ -30,15 +31,6 @@ from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, Problem, QPResult
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-
-_SAFE_TOLERANCE = 1e-4
-"""Metres by which an input may break a stage-1 cut before it is replaced (solver round-off)."""
-_SAFE_STEPS = 12
-_STAGE1_AIM = 0.01
-"""Metres the QP's stage-1 rows ask beyond the hard cuts that :meth:`LTVTracker._safe` keeps."""
-"""Bisection steps for the share of the input that keeps the stage-1 cuts."""
-_LINE_IDS = 1 << 40
-"""Region lines are numbered from here, after every obstacle's column (see _warm_duals)."""
 
 
 @dataclass(frozen=True)
@@ -169,13 +161,11 @@ class LTVTracker(RecedingHorizon):
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)
         self._later = np.r_[1:N, N - 1]
         self._prev_ids = self._slot_ids.copy()
-        self._ids_from: ObstacleSet | None = None
-        self._prev_from: ObstacleSet | None = None
+        self._ids_from: tuple[ObstacleSet, object] | None = None  # the set and the corridor
+        self._prev_from: tuple[ObstacleSet, object] | None = None
         # Stage 1's hard cuts (normals, offsets) at this step, for _safe.
         self._hard: tuple[Array, Array] = (np.zeros((0, 2)), np.zeros(0))
-        rate = model.rate_bounds(cfg.step)
-        dv = float(rate[0]) if rate is not None else math.inf
-        self._stop_factor = 1.0 + cfg.v_max / (2.0 * dv) if 0.0 < dv < math.inf else 1.0
+        self._limits = cut_rows.Limits.of(model, cfg.step, cfg.v_max, cfg.w_max)
         # Pieces a stage may be matched to: as far as the robot can go over the horizon.
         self._window = int(np.ceil(cfg.reach / PIECE)) + 4
         self._set_box()
@@ -208,27 +198,9 @@ class LTVTracker(RecedingHorizon):
         self._y = None
 
     def _safe(self, s: Array, u: Array, brake: Array) -> Array:
-        """``u``, or the blend of ``u`` and ``brake`` nearest ``u`` that keeps the step's hard
-        stage-1 cuts (:meth:`_first_stage`), found by bisection: a solver's tolerance, or the
-        shifted plan served after a failed solve, must not take the robot nearer an obstacle.
-        Braking itself keeps them (they were moved back to where it takes the robot)."""
-        if not len(self._hard[1]) or self._keeps(s, u, _SAFE_TOLERANCE):
-            return u
-        if not self._keeps(s, brake, _SAFE_TOLERANCE):
-            return brake
-        lo, hi = 0.0, 1.0  # the share of u: lo keeps the cuts, hi does not
-        for _ in range(_SAFE_STEPS):
-            mid = 0.5 * (lo + hi)
-            if self._keeps(s, brake + mid * (u - brake), 0.0):
-                lo = mid
-            else:
-                hi = mid
-        return np.asarray(brake + lo * (u - brake))
-
-    def _keeps(self, s: Array, u: Array, tolerance: float) -> bool:
-        x1 = self.model.step(s, u, self.config.step)[:2]
-        normal, offset = self._hard
-        return bool((normal @ x1 >= offset - tolerance).all())
+        """``u``, or the blend of it and ``brake`` nearest it that keeps this step's hard
+        stage-1 cuts (:func:`linmpc.obstacles.rows.safe_input`)."""
+        return cut_rows.safe_input(self.model, self.config.step, self._hard, s, u, brake)
 
     # ------------------------------------------------------------------------------------------
     def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
@@ -339,12 +311,20 @@ class LTVTracker(RecedingHorizon):
         if float(np.abs(old).max(initial=0.0)) <= 1e-6:
             return y
         now, before = self._ids_from, self._prev_from
-        if now is None or before is None or not now.numbered_like(before):
-            return y  # numbered in another set: the same number, another obstacle
+        if now is None or before is None:
+            return y
+        # An obstacle's column means the same obstacle in a set numbered alike; a region's line
+        # number, the same line of the same corridor.
+        same_set = now[0].numbered_like(before[0])
+        same_lines = now[1] is not None and now[1] is before[1]
+        if not (same_set or same_lines):
+            return y
         y = y.copy()
         later = self._later  # stage k takes what stage k + 1 had (the last stage, its own)
         same = prev[later][:, None, :] == ids[:, :, None]  # (N, M now, M before)
-        moves = ids >= len(now.circles)  # a box or a polygon: columns after the discs
+        line = ids >= cut_rows.LINE_IDS // 2
+        # A box's or a polygon's cut (columns after the discs), and a region's line, move.
+        moves = (line & same_lines) | (~line & (ids >= len(now[0].circles)) & same_set)
         same &= moves[:, :, None]
         moved = np.matmul(same, old[later][:, :, None])[..., 0]
         y[lay.r_obs] = np.where(moves, moved, old).ravel()
@@ -393,7 +373,8 @@ class LTVTracker(RecedingHorizon):
         vals, lo, ids = lay.obs_values, self._l_obs, self._prev_ids
         # The slots' obstacles of the step before are kept, to move their duals (_warm_duals).
         self._prev_ids, self._slot_ids = self._slot_ids, ids
-        self._prev_from, self._ids_from = self._ids_from, obs
+        self._prev_from = self._ids_from
+        corridor = None
         normal = np.zeros((cfg.horizon, M, 2))
         offset = np.full((cfg.horizon, M), -np.inf)
         ids.fill(-1)
@@ -420,13 +401,13 @@ class LTVTracker(RecedingHorizon):
             offset[:, :k] = np.where(reach, b_m, -np.inf)
             ids[:, :k] = np.where(reach, moving_cols[src], -1)
             free -= reach.sum(axis=1)
-        self._escape(static, s, t, inflation, free, normal, offset, ids)
+        cut_rows.escape_rows(static, s, t, cfg.robot_radius, inflation, free, normal, offset, ids)
         lo_box, hi_box = self._box_lo, self._box_hi
         if len(static):
             corridor = self._layers.corridor(self._in_use, static, inflation, cfg.arena)
             window = self._window
             stages = corridor.assign(points, corridor.locate(s[:2], window), window)
-            self._fill_regions(corridor, stages, points, free, normal, offset, ids)
+            cut_rows.region_rows(corridor, stages, points, free, normal, offset, ids)
             box = corridor.boxes[stages]
             lo_box[:, 0] = np.maximum(self._arena_lo[:, 0], box[:, 0])
             hi_box[:, 1] = np.minimum(self._arena_hi[:, 1], box[:, 2])
@@ -436,133 +417,29 @@ class LTVTracker(RecedingHorizon):
             lo_box[:], hi_box[:] = self._arena_lo, self._arena_hi
         self._l[lay.r_pbox] = lo_box.ravel()
         self._u[lay.r_pbox] = hi_box.ravel()
-        self._first_stage(
-            obs, s, t, cfg.robot_radius + 0.5 * cfg.obstacle_margin, normal, offset, ids
+        self._hard = cut_rows.first_stage_rows(
+            obs,
+            s,
+            t,
+            cfg.robot_radius + 0.5 * cfg.obstacle_margin,
+            self._limits,
+            self._u_prev,
+            normal,
+            offset,
+            ids,
         )
+        # Held hard by the slack bound where the QP's stage 1 is the model's own step from the
+        # measured state (a nominal that starts there); elsewhere a hard row could make the QP
+        # infeasible, and _safe keeps the cuts on its own.
+        exact = bool(np.array_equal(self._bar_s[0], s))
+        self._stage1_slacks[:] = cut_rows.STAGE1_AIM if exact else np.inf
         used = np.isfinite(offset)
         vals[..., :2] = normal * used[..., None]
         lo[:] = np.where(used, offset, self._empty_bound)
         if self._steady:
             vals[..., 2] = used
         ids[~used] = -1
-
-    def _escape(
-        self,
-        static: ObstacleSet,
-        s: Array,
-        t: float,
-        inflation: float,
-        free: IntArray,
-        normal: Array,
-        offset: Array,
-        ids: IntArray,
-    ) -> None:
-        """A robot that overlaps a static obstacle backs out the shortest way: every later
-        stage gets the tangent of that obstacle grown by ``inflation`` at its point nearest to
-        the robot, ahead of the region lines (which pass beside it, or behind it, and say
-        nothing of the way out). Only an overlap counts: a robot within its margin of a wall
-        keeps the region's lines, which let it round the wall's end."""
-        radius = self.config.robot_radius
-        near = static.near(s[None, :2], np.array([t]), radius)
-        if not len(near):
-            return
-        surface, n, clear = near.nearest(s[None, :2], np.array([t]))
-        inside = np.flatnonzero(clear[0] < radius)
-        M = normal.shape[1]
-        for col in inside[: M - 1]:
-            slot = M - free[1:]  # the next free slot of every later stage
-            ok = free[1:] > 0
-            rows = np.flatnonzero(ok) + 1
-            normal[rows, slot[ok]] = n[0, col]
-            offset[rows, slot[ok]] = float(n[0, col] @ surface[0, col]) + inflation
-            ids[rows, slot[ok]] = _LINE_IDS - 1 - int(near.source[col])
-            free[rows] -= 1
-
-    def _fill_regions(
-        self,
-        corridor: Corridor,
-        stages: IntArray,
-        points: Array,
-        free: IntArray,
-        normal: Array,
-        offset: Array,
-        ids: IntArray,
-    ) -> None:
-        """Fill each stage's free slots with the lines of its region its point is nearest to."""
-        M = normal.shape[1]
-        n_r = corridor.normals[stages]  # (N, K, 2)
-        b_r = corridor.offsets[stages]
-        margin = np.einsum("nkd,nd->nk", n_r, points) - b_r  # inf for no line
-        order = np.argsort(margin, axis=1)[:, :M]
-        rows = np.arange(len(stages))[:, None]
-        slot = np.arange(M)[None, :]
-        start = M - free  # the moving discs' cuts come first
-        take = slot - start[:, None]
-        ok = (take >= 0) & (take < order.shape[1])
-        pick = order[rows, np.clip(take, 0, order.shape[1] - 1)]
-        ok &= np.isfinite(b_r[rows, pick])
-        normal[ok] = n_r[rows, pick][ok]
-        offset[ok] = b_r[rows, pick][ok]
-        # A line's number: its piece and place, after every obstacle's column (see _warm_duals).
-        line = _LINE_IDS + stages[:, None] * n_r.shape[1] + pick
-        ids[ok] = line[ok]
-
-    def _first_stage(
-        self,
-        obs: ObstacleSet,
-        s: Array,
-        t: float,
-        radius: float,
-        normal: Array,
-        offset: Array,
-        ids: IntArray,
-    ) -> None:
-        """Stage 1, the one about to be executed, gets hard cuts against the obstacles nearest
-        to the robot's own position (kept by :meth:`_safe`): the tangents of the obstacles
-        grown by the robot's ``radius`` (the margin is the later stages' to keep), brought
-        nearer the robot so that a step covers at most ``1 / c`` of its gap to each.
-
-        A robot that brakes at ``a`` needs ``v^2 / (2 a)`` to stop; below ``v_max`` that is at
-        most ``v v_max / (2 a)``, linear in the step ``v dt`` towards the obstacle. Asking the
-        gap left after the step to hold that gives ``c = 1 + v_max / (2 a dt)``: the robot can
-        always stop before the grown obstacle, whatever the slack of the later stages gives way
-        to. Where braking as hard as the limits allow would still go nearer (a robot already
-        too fast, or inside), the cut is moved back to where braking takes it, so the QP stays
-        feasible. Tangential motion is not slowed at all.
-        """
-        cfg = self.config
-        M = normal.shape[1]
-        normal[0], offset[0], ids[0] = 0.0, -np.inf, -1
-        self._hard = (normal[0, :0], offset[0, :0])
-        when = np.array([t + cfg.step])
-        near = obs.near(s[None, :2], when, cfg.v_max * cfg.step + radius + 1.0)
-        if not len(near):
-            return
-        surface, n, clear = near.nearest(s[None, :2], when)
-        k = min(M, clear.shape[1])
-        cols = np.argsort(clear[0])[:k]
-        n0, o0 = n[0, cols], surface[0, cols]
-        model = self.model
-        u_brake = model.clip(
-            s, model.brake(s, cfg.step), self._u_prev, cfg.step, cfg.v_max, cfg.w_max
-        )
-        x1 = model.step(s, u_brake, cfg.step)[:2]
-        grown = np.einsum("kd,kd->k", n0, o0) + radius
-        here = n0 @ s[:2]
-        gap = grown - here  # negative outside the grown obstacle
-        # Braking's own step is met exactly; the solver's tolerance is the only room it needs.
-        hard = np.minimum(here + gap / self._stop_factor, n0 @ x1)
-        self._hard = (n0, hard)
-        # The bound holds them hard where the QP's stage 1 is the model's own step from the
-        # measured state (a nominal that starts there); else it could make the QP infeasible,
-        # and _safe keeps the cuts on its own.
-        exact = bool(np.array_equal(self._bar_s[0], s))
-        self._stage1_slacks[:] = _STAGE1_AIM if exact else np.inf
-        normal[0, :k] = n0
-        # The QP's own stage-1 rows are soft, and aim a little further out than the hard cuts,
-        # so that the input it gives keeps them, rather than be cut back by _safe.
-        offset[0, :k] = hard + _STAGE1_AIM
-        ids[0, :k] = near.source[cols]
+        self._ids_from = (obs, corridor)
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout
@@ -593,7 +470,7 @@ class LTVTracker(RecedingHorizon):
         self._l[lay.r_pbox] = lo.ravel()
         self._u[lay.r_pbox] = hi.ravel()
         # Stage 1's cut slacks, bounded by the aim at a step whose stage 1 the QP predicts
-        # exactly (see _first_stage).
+        # exactly (see linmpc.obstacles.rows.first_stage_rows).
         self._stage1_slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)[
             0, : cfg.obstacle_slots
         ]

@@ -3,9 +3,10 @@
 
 A surprise on the path, with no replanning, leaves the path through an obstacle. Each stretch of
 path that runs into one, widened to where the path is clear again, is replaced by the shortest
-way round it on a local grid (:data:`GRID` cells, :data:`REACH` metres round the stretch): the
-static obstacles rasterised and grown by the robot's radius, its margin and :data:`ROOM`, an A*
-search and string pulling (:mod:`planners`). So the way round takes whichever side, and round
+way round it on a local grid (:data:`GRID` cells, :data:`REACH` metres round the stretch): a
+cell is free where every static obstacle clears its centre by the robot's radius, its margin and
+:data:`ROOM` (their own clearances), and Dijkstra's search (:mod:`scipy.sparse.csgraph`) and
+string pulling give the way. So the way round takes whichever side, and round
 whichever neighbours, is shortest, and never through a gap the robot does not fit. Where there
 is no way round, the stretch is left as it is: the way is sealed, and the region of that piece
 becomes a wall in front of the obstacle.
@@ -21,6 +22,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+from scipy.sparse.csgraph import dijkstra
 
 from linmpc.obstacles.base import Array
 
@@ -35,11 +39,18 @@ GRID = 0.1
 
 
 def resample(points: Array, spacing: float = SPACING) -> Array:
-    """The polyline ``points`` (n, 2) with samples at most ``spacing`` metres apart, its
-    vertices kept."""
+    """The polyline with samples at most ``spacing`` metres apart, its vertices kept.
+
+    Parameters
+    ----------
+    points : array (n, 2)
+        The polyline, metres.
+    spacing : float
+        Metres.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) < 2:
-        return pts.copy()
+        return np.array(pts, dtype=np.float64)
     out = [pts[:1]]
     for a, b in itertools.pairwise(pts):
         n = max(1, int(np.ceil(float(np.hypot(*(b - a))) / spacing)))
@@ -68,9 +79,17 @@ class Detour:
     stretches: list[tuple[Array, Array]] = field(default_factory=list)
 
     def around(self, points: Array, tolerance: float = 2 * SPACING) -> Array:
-        """``points`` (P, 2) that lie on a replaced stretch (within ``tolerance`` metres)
-        moved to the same fraction of the way along its way round: a reference that ran
-        through the obstacle runs round it, at the same time."""
+        """``points`` that lie on a replaced stretch (within ``tolerance`` metres) moved to the
+        same fraction of the way along its way round: a reference that ran through the
+        obstacle runs round it, at the same time.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Metres.
+        tolerance : float
+            Metres.
+        """
         if not self.stretches:
             return points
         out = points
@@ -126,12 +145,18 @@ def detour(
     free = clear >= inflation + ROOM
     sides: dict[int, float] = {}
     stretches: list[tuple[Array, Array]] = []
-    # From the last stretch back, so that the indices of the ones before stay valid.
-    for i0, i1 in reversed(_stretches(into)):
-        # Widen the stretch to where the path is clear again on both ends.
+    # Each stretch widened to where the path is clear again on both ends, overlapping ones
+    # merged, then replaced from the last back, so that the indices before stay valid.
+    spans: list[list[int]] = []
+    for i0, i1 in _stretches(into):
         lo = int(np.flatnonzero(free[: i0 + 1])[-1]) if free[: i0 + 1].any() else 0
-        hi_free = np.flatnonzero(free[i1:])
-        hi = i1 + int(hi_free[0]) if hi_free.size else len(pts) - 1
+        after = np.flatnonzero(free[i1:])
+        hi = i1 + int(after[0]) if after.size else len(pts) - 1
+        if spans and lo <= spans[-1][1]:
+            spans[-1][1] = max(spans[-1][1], hi)
+        else:
+            spans.append([lo, hi])
+    for lo, hi in reversed(spans):
         way = _aside(out, lo, hi, static, inflation, arena, sides)
         if way is not None:
             stretches.insert(0, (out[lo : hi + 1].copy(), way))
@@ -156,38 +181,32 @@ def _aside(
     arena: tuple[float, float, float, float] | None,
     sides: dict[int, float],
 ) -> Array | None:
-    """The shortest way round on a local grid (A* and string pulling) from sample ``lo`` of
-    ``pts`` to sample ``hi``, or None where there is none."""
-    import planners
-    from linmpc.obstacles.raster import rasterise
-    from planners.anyangle import shortcut
-
+    """The shortest way round on a local grid from sample ``lo`` of ``pts`` to sample ``hi``
+    (Dijkstra over the free cells, then string pulling), or None where there is none."""
     stretch = pts[lo : hi + 1]
     corner = stretch.min(axis=0) - REACH
     far = stretch.max(axis=0) + REACH
     if arena is not None:
-        corner = np.maximum(corner, arena[:2])
-        far = np.minimum(far, arena[2:])
-    shape = np.maximum(np.ceil((far - corner) / GRID).astype(int), 1)
-    grid = planners.OccupancyGrid(np.zeros((shape[1], shape[0]), dtype=bool), GRID, tuple(corner))
-    near = static.near(np.array([corner, far]), np.zeros(2), 0.0)
-    grid = planners.OccupancyGrid(rasterise(near, grid), GRID, grid.origin)
-    blocked = grid.inflate(inflation + ROOM, border=arena is not None)
-    ends = []
-    for x, y in (pts[lo], pts[hi]):
-        cell = blocked.cell_of(float(x), float(y))
-        if not blocked.contains(cell):
-            return None
-        ends.append(blocked.nearest_free(cell, 1.0))
+        corner = np.maximum(corner, np.asarray(arena[:2]) + inflation)
+        far = np.minimum(far, np.asarray(arena[2:]) - inflation)
+    cols, rows = (int(v) for v in np.maximum(np.ceil((far - corner) / GRID), 1))
+    gx, gy = np.meshgrid(corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows))
+    centres = np.column_stack([gx.ravel(), gy.ravel()])
+    free = static.least_clearance(centres, np.zeros(len(centres))) >= inflation + ROOM
+    ends = [_nearest_free(p, corner, free, rows, cols) for p in (pts[lo], pts[hi])]
     if ends[0] is None or ends[1] is None:
         return None
-    try:
-        found = planners.astar(blocked, ends[0], ends[1])
-    except planners.NoPathError:
+    graph = _grid_graph(free.reshape(rows, cols))
+    dist, pred = dijkstra(graph, indices=ends[0], return_predecessors=True)
+    if not np.isfinite(dist[ends[1]]):
         return None
-    way = blocked.centers(shortcut(blocked, found.cells))
-    way = resample(np.vstack([pts[lo], way, pts[hi]]))
+    chain = [ends[1]]
+    while chain[-1] != ends[0]:
+        chain.append(int(pred[chain[-1]]))
+    cells = centres[chain[::-1]]
+    way = resample(np.vstack([pts[lo], _pulled(cells, corner, free, rows, cols), pts[hi]]))
     # Which side the way round leaves the obstacle the path runs into deepest on.
+    near = static.near(stretch, np.zeros(len(stretch)), inflation)
     clear = near.clearance(stretch, np.zeros(len(stretch)))
     k, j = np.unravel_index(int(np.argmin(clear)), clear.shape)
     u = pts[hi] - pts[lo]
@@ -195,3 +214,63 @@ def _aside(
     at = way[int(np.argmin(np.hypot(*(way - stretch[k]).T)))]
     sides[int(near.source[j])] = 1.0 if float(left @ (at - stretch[k])) > 0.0 else -1.0
     return way
+
+
+def _cell(p: Array, corner: Array, rows: int, cols: int) -> int | None:
+    c, r = (int(v) for v in np.round((p - corner) / GRID))
+    return r * cols + c if 0 <= r < rows and 0 <= c < cols else None
+
+
+def _nearest_free(p: Array, corner: Array, free: Array, rows: int, cols: int) -> int | None:
+    """The free cell nearest to ``p`` within a metre, or None."""
+    at = _cell(p, corner, rows, cols)
+    if at is not None and free[at]:
+        return at
+    idx = np.flatnonzero(free)
+    if not idx.size:
+        return None
+    xy = corner + GRID * np.column_stack([idx % cols, idx // cols])
+    d = np.hypot(*(xy - p).T)
+    k = int(np.argmin(d))
+    return int(idx[k]) if d[k] <= 1.0 else None
+
+
+def _grid_graph(free: NDArray[np.bool_]) -> sparse.csr_matrix:
+    """The 8-connected graph of the free cells (a diagonal step needs both cells beside it
+    free), edge weights in metres."""
+    rows, cols = free.shape
+    index = np.arange(rows * cols).reshape(rows, cols)
+    heads, tails, weights = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        r0, r1 = max(0, -dr), rows - max(0, dr)
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        a = free[r0:r1, c0:c1] & free[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+        if dr and dc:
+            a &= free[r0 + dr : r1 + dr, c0:c1] & free[r0:r1, c0 + dc : c1 + dc]
+        heads.append(index[r0:r1, c0:c1][a])
+        tails.append(index[r0 + dr : r1 + dr, c0 + dc : c1 + dc][a])
+        weights.append(np.full(int(a.sum()), GRID * float(np.hypot(dr, dc))))
+    h, t, w = np.concatenate(heads), np.concatenate(tails), np.concatenate(weights)
+    n = rows * cols
+    return sparse.csr_matrix((np.r_[w, w], (np.r_[h, t], np.r_[t, h])), shape=(n, n))
+
+
+def _pulled(cells: Array, corner: Array, free: Array, rows: int, cols: int) -> Array:
+    """The cell path with every waypoint dropped that a straight line over free cells makes
+    unnecessary (greedy string pulling)."""
+
+    def seen(a: Array, b: Array) -> bool:
+        n = max(2, int(np.ceil(float(np.hypot(*(b - a))) / (0.5 * GRID))) + 1)
+        line = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+        c, r = np.round((line - corner) / GRID).astype(int).T
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        return bool(inside.all() and free[r * cols + c].all())
+
+    out, i = [cells[0]], 0
+    while i < len(cells) - 1:
+        j = len(cells) - 1
+        while j > i + 1 and not seen(cells[i], cells[j]):
+            j -= 1
+        out.append(cells[j])
+        i = j
+    return np.asarray(out)

@@ -49,13 +49,21 @@ MAX_PLANES = 12
 
 
 def simplify(points: Array, tolerance: float = SIMPLIFY) -> Array:
-    """The polyline ``points`` (n, 2) with every vertex dropped that lies within ``tolerance``
-    metres of the simplified line (Douglas-Peucker); the ends are kept."""
+    """The polyline ``points`` with every vertex dropped that lies within ``tolerance`` metres
+    of the simplified line (Douglas-Peucker); the ends are kept.
+
+    Parameters
+    ----------
+    points : array (n, 2)
+        The polyline, metres.
+    tolerance : float
+        Metres.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     keep = np.r_[True, np.hypot(*np.diff(pts, axis=0).T) > 1e-9]
     pts = pts[keep]
     if len(pts) < 3:
-        return pts
+        return np.asarray(pts, dtype=np.float64)
     kept = np.zeros(len(pts), dtype=bool)
     kept[[0, -1]] = True
     stack = [(0, len(pts) - 1)]
@@ -75,11 +83,19 @@ def simplify(points: Array, tolerance: float = SIMPLIFY) -> Array:
         if dist[k] > tolerance:
             kept[i + 1 + k] = True
             stack += [(i, i + 1 + k), (i + 1 + k, j)]
-    return pts[kept]
+    return np.asarray(pts[kept], dtype=np.float64)
 
 
 def pieces(points: Array, longest: float = PIECE) -> tuple[Array, Array]:
-    """The polyline cut into pieces of at most ``longest`` metres: their starts and ends (S, 2)."""
+    """The polyline cut into pieces of at most ``longest`` metres: their starts and ends (S, 2).
+
+    Parameters
+    ----------
+    points : array (n, 2)
+        The polyline, metres.
+    longest : float
+        Metres.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) == 1:
         return pts.copy(), pts.copy()
@@ -94,7 +110,15 @@ def pieces(points: Array, longest: float = PIECE) -> tuple[Array, Array]:
 
 
 def segment_distance(points: Array, a: Array, b: Array) -> Array:
-    """Distances (P, S) in metres from each point (P, 2) to each segment from ``a`` to ``b``."""
+    """Distances (P, S) in metres from each point to each segment from ``a`` to ``b``.
+
+    Parameters
+    ----------
+    points : array (P, 2)
+        Metres.
+    a, b : array (S, 2)
+        The segments' ends, metres.
+    """
     d = b - a
     length2 = np.maximum(np.einsum("sd,sd->s", d, d), 1e-18)
     rel = points[:, None, :] - a[None]
@@ -104,7 +128,7 @@ def segment_distance(points: Array, a: Array, b: Array) -> Array:
 
 
 @dataclass(frozen=True)
-class Hull:
+class _Hull:
     """Static obstacles as padded vertex arrays and radii: a disc is its centre with its radius,
     a box or a polygon its corners with radius 0. Its support in a direction ``n`` is
     ``max_v n' v + r``."""
@@ -114,7 +138,7 @@ class Hull:
     centres: Array  # (n, 2): the centroid of each
 
     @classmethod
-    def of(cls, shapes: tuple[Any, ...]) -> Hull:
+    def of(cls, shapes: tuple[Any, ...]) -> _Hull:
         """The hulls of static discs, boxes and polygons."""
         verts: list[Array] = []
         radii = []
@@ -173,7 +197,7 @@ class Corridor:
         self.static = static
         self.inflation = float(inflation)
         self.arena = arena
-        self._hull = Hull.of(static.obstacles)
+        self._hull = _Hull.of(static.obstacles)
         count = len(self.starts)
         self.normals = np.zeros((count, MAX_PLANES, 2))
         self.offsets = np.full((count, MAX_PLANES), -np.inf)
@@ -189,12 +213,26 @@ class Corridor:
 
     def around(self, points: Array) -> Array:
         """``points`` on a stretch of the path that was detoured, moved onto the way round
-        (:meth:`~linmpc.obstacles.detour.Detour.around`)."""
+        (:meth:`~linmpc.obstacles.detour.Detour.around`).
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Reference positions, metres.
+        """
         return self.detour.around(points)
 
     def locate(self, position: Array, window: int) -> int:
         """The piece the robot at ``position`` is on: the nearest within ``window`` pieces of
-        the last one, never going back (the nearest of all when it is far from those)."""
+        the last one, never going back (the nearest of all when it is far from those).
+
+        Parameters
+        ----------
+        position : array (2,)
+            Metres.
+        window : int
+            Pieces to search.
+        """
         j0 = self.piece
         j1 = min(len(self), j0 + window)
         d = segment_distance(position[None], self.starts[j0:j1], self.ends[j0:j1])[0]
@@ -208,7 +246,18 @@ class Corridor:
 
     def assign(self, points: Array, start: int, window: int) -> IntArray:
         """Each stage's piece (P,): the nearest of the ``window`` pieces from the last stage's
-        on, starting at ``start`` (the robot's), never going back along the horizon."""
+        on, starting at ``start`` (the robot's), never going back along the horizon; the
+        regions of those pieces are built.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            The stages' nominal positions, metres.
+        start : int
+            The robot's piece.
+        window : int
+            Pieces a horizon may span.
+        """
         j1 = min(len(self), start + window)
         d = segment_distance(points, self.starts[start:j1], self.ends[start:j1]).tolist()
         out = np.empty(len(points), dtype=np.intp)
@@ -226,7 +275,13 @@ class Corridor:
 
     # Building -----------------------------------------------------------------------------
     def build(self, which: IntArray) -> None:
-        """Build the regions of the pieces ``which`` not built yet."""
+        """Build the regions of the pieces ``which`` not built yet.
+
+        Parameters
+        ----------
+        which : array of int
+            Pieces.
+        """
         for j in which[~self._built[which]]:
             self._build(int(j))
             self._built[j] = True
@@ -275,8 +330,14 @@ class Layers:
         self._corridor: tuple[object, Any, Corridor] | None = None
 
     def split(self, obs: Any) -> tuple[Any, Any, IntArray]:
-        """The static obstacles of ``obs`` (an ObstacleSet), its moving discs, and the moving
-        discs' columns in ``obs``."""
+        """The static obstacles of ``obs``, its moving discs, and the moving discs' columns in
+        ``obs``.
+
+        Parameters
+        ----------
+        obs : ObstacleSet
+            A step's obstacles.
+        """
         last = self._split
         if last is not None and (last[0] is obs or last[0].numbered_like(obs)):
             return last[1], last[2], last[3]
@@ -284,11 +345,12 @@ class Layers:
         discs = obs.circles
         moves = np.array([c.velocity != (0.0, 0.0) for c in discs], dtype=bool)
         moving_cols = np.flatnonzero(moves).astype(np.intp)  # discs lead the columns
-        static = set_type(
-            [c for c, m in zip(discs, moves, strict=True) if not m]
-            + list(obs.boxes)
-            + list(obs.polygons)
-        )
+        # A still disc is where it is whatever its t0: rebuilt without one, the same discs
+        # handed as (n, 5) rows at every step give the same static set, and keep its corridor.
+        still = [Circle(c.x, c.y, c.radius) for c, m in zip(discs, moves, strict=True) if not m]
+        static = set_type(still + list(obs.boxes) + list(obs.polygons))
+        if last is not None and last[1].numbered_like(static):
+            static = last[1]
         moving = set_type([discs[i] for i in moving_cols])
         self._split = (obs, static, moving, moving_cols)
         return static, moving, moving_cols
@@ -300,7 +362,19 @@ class Layers:
         inflation: float,
         arena: tuple[float, float, float, float] | None,
     ) -> Corridor:
-        """The corridor along ``path`` (a Reference: its positions) for ``static``."""
+        """The corridor along ``path`` for ``static``, kept while both stay the same.
+
+        Parameters
+        ----------
+        path : Reference
+            The reference in use (its positions).
+        static : ObstacleSet
+            The static obstacles.
+        inflation : float
+            The robot's radius plus its margin, metres.
+        arena : (xmin, ymin, xmax, ymax) or None
+            Metres.
+        """
         last = self._corridor
         if last is not None and last[0] is path and last[1] is static:
             return last[2]
