@@ -422,6 +422,7 @@ class LTVTracker(RecedingHorizon):
             s,
             t,
             cfg.robot_radius + 0.5 * cfg.obstacle_margin,
+            cfg.robot_radius,
             self._limits,
             self._u_prev,
             normal,
@@ -431,8 +432,11 @@ class LTVTracker(RecedingHorizon):
         # Held hard by the slack bound where the QP's stage 1 is the model's own step from the
         # measured state (a nominal that starts there); elsewhere a hard row could make the QP
         # infeasible, and _safe keeps the cuts on its own.
+        # Only a static obstacle's row: a moving disc's, hard, took OSQP to its iteration cap
+        # while the robot overtook it (along_path), and _safe keeps it anyway.
         exact = bool(np.array_equal(self._bar_s[0], s))
-        self._stage1_slacks[:] = cut_rows.STAGE1_AIM if exact else np.inf
+        held = (ids[0] >= 0) & ~np.isin(ids[0], moving_cols)
+        self._stage1_slacks[:] = np.where(held & exact, cut_rows.STAGE1_AIM, np.inf)
         used = np.isfinite(offset)
         vals[..., :2] = normal * used[..., None]
         lo[:] = np.where(used, offset, self._empty_bound)

@@ -167,6 +167,7 @@ def first_stage_rows(
     s: Array,
     t: float,
     radius: float,
+    overlap: float,
     limits: Limits,
     u_prev: Array,
     normal: Array,
@@ -197,6 +198,9 @@ def first_stage_rows(
         Seconds.
     radius : float
         Metres the obstacles are grown by.
+    overlap : float
+        Metres: the robot's own radius; nearer than that to an obstacle it overlaps it, and
+        must back out.
     limits : Limits
         The robot's.
     u_prev : array (nu,)
@@ -228,7 +232,7 @@ def first_stage_rows(
     target = here + gap / limits.stop_factor
     # Braking's own step is met exactly; the solver's tolerance is the only room it needs.
     hard = np.minimum(target, n0 @ x1)
-    inside = gap > 0.0
+    inside = gap > radius - overlap  # the robot's own disc overlaps the obstacle
     if inside.any():
         drive = np.zeros(model.nu)
         drive[0] = 1.0  # the first input alone (the speed, for the unicycle)
