@@ -39,6 +39,17 @@ from _common import machine_note, markdown_table, write_page  # first: see _comm
 NOTES = "## Notes"  # the page keeps what is written by hand from this heading on
 _WORKER = "--worker"
 SEALED = ("blocked_none",)  # no way round: parking or `unreachable` is right
+SEALED_WITHOUT_REPLAN = (
+    "sealed_gap",
+    "sealed_pocket",
+    "blocked_near",
+    "blocked_late",
+    "blocked_edge",
+    "blocked_disc",
+    "blocked_none",
+)
+"""With replanning off the way the path takes is sealed (a way round exists only through
+another gap, which the tracker is never told of): parking untouched is right."""
 KEEP = (
     "termination",
     "reached_goal",
@@ -64,6 +75,8 @@ def tasks(args: argparse.Namespace) -> list[dict[str, Any]]:
         for replan in ("blocked", "off"):
             runs = [(f"ltv:{s}", int(h)) for s in args.solvers.split(",") for h in args.horizons]
             runs += [("nmpc:ipopt", int(h)) for h in args.nmpc_horizons if args.nmpc_horizons]
+            if name in MOVING and "10" in map(str, args.horizons):
+                runs.append(("nmpc:ipopt", 10))  # the yardstick at N = 10 with moving discs
             for controller, horizon in runs:
                 out.append(
                     {
@@ -134,17 +147,42 @@ def read_rows(path: str) -> dict[str, dict[str, Any]]:
     return {row["key"]: row for row in rows}
 
 
-def verdict(name: str, row: dict[str, Any] | None) -> str:
-    """``ok``, ``collides``, ``not reached`` (stalled, timeout) or ``error`` for one row."""
-    if row is None or row.get("error"):
+def verdict(name: str, row: dict[str, Any] | None, replan: str = "blocked") -> str:
+    """One run's verdict: ``ok``; ``parked`` (no collision, in front of a way sealed for it);
+    ``escaped`` (a surprise appeared on the robot, which backed out and reached the goal: the
+    collisions of its first moments are counted, and unavoidable); ``collides``; ``not
+    reached`` (stalled, timeout, on a way that is open); ``n/a`` (a solver refused at that
+    horizon); or ``error``."""
+    if row is None:
         return "error"
-    if (row.get("collisions") or 0) > 0:
+    if row.get("error"):
+        return "n/a" if "is refused at horizon" in str(row["error"]) else "error"
+    hits = int(row.get("collisions") or 0)
+    if name.startswith("on_robot") and row.get("reached_goal"):
+        return "escaped"
+    if hits:
         return "collides"
-    if row.get("reached_goal") or (name in SEALED and row.get("termination") != "timeout"):
+    if row.get("reached_goal"):
         return "ok"
-    if name in SEALED:
-        return "ok"  # parked in front of a sealed way, untouched
-    return "not reached"
+    sealed = name in SEALED or (replan == "off" and name in SEALED_WITHOUT_REPLAN)
+    return "parked" if sealed else "not reached"
+
+
+MOVING = (
+    "crossing",
+    "crossing_pair",
+    "along_path",
+    "head_on_5",
+    "head_on_10",
+    "head_on_offset",
+    "crossing_45",
+    "crossing_90",
+    "crossing_135",
+    "crossing_two",
+)
+"""The scenarios with moving discs (the NMPC also runs them at N = 10)."""
+RIGHT = ("ok", "parked", "escaped")
+"""The verdicts that count as right."""
 
 
 def main() -> None:
@@ -157,6 +195,7 @@ def main() -> None:
     parser.add_argument("--old", default=None, help="a previous tree, run beside this one")
     parser.add_argument("--old-rows", default=None, help="its rows kept by an earlier --rows")
     parser.add_argument("--tasks", default=None, help="only write the task list here")
+    parser.add_argument("--new-rows", default=None, help="this tree's rows, kept earlier")
     parser.add_argument("--tree", default=None, help="the tree to run (default: this one)")
     parser.add_argument("--horizons", type=lambda s: s.split(","), default="10,20,30,40,60,80")
     parser.add_argument("--solvers", default="osqp,piqp,proxsuite")
@@ -177,7 +216,7 @@ def main() -> None:
     if args.tasks:
         Path(args.tasks).write_text(json.dumps(todo))
         return
-    new = in_tree(here, todo, args.workers)
+    new = read_rows(args.new_rows) if args.new_rows else in_tree(here, todo, args.workers)
     old = in_tree(args.old, todo, args.workers) if args.old else {}
     if args.old_rows:
         old = read_rows(args.old_rows)
@@ -264,11 +303,122 @@ def page(
         detail,
     )
     return (
-        "## Per controller\n\n"
+        "## Targets\n\n" + targets(todo, new, old) + "\n\n## Per controller\n\n"
         f"Horizons {', '.join(map(str, args.horizons))} for the LTV tracker, "
         f"{', '.join(map(str, args.nmpc_horizons)) or 'none'} for the NMPC; "
         "replanning `blocked` and `off`.\n\n" + summary + "\n\n## Per scenario\n\n" + per_table
     )
+
+
+def targets(
+    todo: Sequence[dict[str, Any]],
+    new: dict[str, dict[str, Any]],
+    old: dict[str, dict[str, Any]],
+) -> str:
+    """The issue's targets, each measured on this tree and the previous one."""
+    import numpy as np
+
+    def key(t: dict[str, Any]) -> str:
+        return f"{t['name']}|{t['controller']}|{t['horizon']}|{t['replan']}"
+
+    def pick(rows: dict[str, dict[str, Any]], keep: Any) -> list[tuple[dict[str, Any], str]]:
+        out = []
+        for t in todo:
+            row = rows.get(key(t))
+            if keep(t) and row is not None:
+                out.append((t, verdict(t["name"], row, t["replan"])))
+        return out
+
+    def hits(rows: dict[str, dict[str, Any]], keep: Any) -> str:
+        got = [(t, v) for t, v in pick(rows, keep) if v != "n/a"]
+        bad = [t for t, v in got if v == "collides"]
+        samples = sum(int(rows[key(t)].get("collisions") or 0) for t in bad)
+        return f"{len(bad)} of {len(got)} runs ({samples} samples)" if rows else "-"
+
+    def reach(rows: dict[str, dict[str, Any]], keep: Any) -> str:
+        got = [(t, v) for t, v in pick(rows, keep) if v != "n/a"]
+        right = sum(v in RIGHT for _, v in got)
+        return f"{right} of {len(got)}" if rows else "-"
+
+    def step(rows: dict[str, dict[str, Any]], keep: Any) -> float:
+        vals = [rows[key(t)].get("step_time_ms.median") for t, v in pick(rows, keep)]
+        vals = [v for v in vals if isinstance(v, float)]
+        return float(np.median(vals)) if vals else float("nan")
+
+    shipped = {t["name"] for t in todo if not isinstance(t["scenario"], dict)}
+
+    def everywhere(t: dict[str, Any]) -> bool:
+        moving_n10 = t["name"] in MOVING and int(t["horizon"]) == 10
+        nmpc_ok = t["controller"] != "nmpc:ipopt" or int(t["horizon"]) in (20, 40)
+        return not moving_n10 and nmpc_ok and not t["name"].startswith("on_robot")
+
+    def moving(kind: str) -> Any:
+        return lambda t: (
+            t["name"] in MOVING and int(t["horizon"]) == 10 and (t["controller"].startswith(kind))
+        )
+
+    def replanning(kind: str) -> Any:
+        return lambda t: t["replan"] == "blocked" and t["controller"].startswith(kind)
+
+    def nmpc_open(t: dict[str, Any]) -> bool:
+        return (
+            t["controller"] == "nmpc:ipopt"
+            and t["replan"] == "off"
+            and t["name"] in shipped
+            and t["name"] not in SEALED_WITHOUT_REPLAN
+        )
+
+    def suite_at(n: int) -> Any:
+        return lambda t: (
+            t["controller"] == "ltv:osqp" and int(t["horizon"]) == n and (t["name"] in shipped)
+        )
+
+    s20n, s20o = step(new, suite_at(20)), step(old, suite_at(20))
+    rows = [
+        [
+            "collisions, every run but the two below (LTV, NMPC at N = 20 and 40)",
+            hits(new, everywhere),
+            hits(old, everywhere),
+        ],
+        [
+            "collisions with moving discs at N = 10, LTV",
+            hits(new, moving("ltv")),
+            hits(old, moving("ltv")),
+        ],
+        [
+            "collisions with moving discs at N = 10, NMPC",
+            hits(new, moving("nmpc")),
+            hits(old, moving("nmpc")),
+        ],
+        [
+            "surprise on the robot: runs that escape and reach",
+            reach(new, lambda t: t["name"].startswith("on_robot")),
+            reach(old, lambda t: t["name"].startswith("on_robot")),
+        ],
+        [
+            "replanning on: right (reached, or `unreachable` where sealed), LTV",
+            reach(new, replanning("ltv")),
+            reach(old, replanning("ltv")),
+        ],
+        [
+            "replanning on: right, NMPC",
+            reach(new, replanning("nmpc")),
+            reach(old, replanning("nmpc")),
+        ],
+        [
+            "NMPC without replanning, suite scenarios whose way is open: reached",
+            reach(new, nmpc_open),
+            reach(old, nmpc_open),
+        ],
+        ["N = 20 step median, osqp, suite (ms)", f"{s20n:.3f}", f"{s20o:.3f}"],
+        ["N = 20 step median, this tree / previous", f"{s20n / s20o:.2f}x" if old else "-", ""],
+        [
+            "N = 80 step median, osqp, suite (ms)",
+            f"{step(new, suite_at(80)):.3f}",
+            f"{step(old, suite_at(80)):.3f}",
+        ],
+    ]
+    return markdown_table(["target", "this tree", "previous tree"], rows)
 
 
 def grid_figure(
@@ -284,16 +434,24 @@ def grid_figure(
 
     names = list(dict.fromkeys(t["name"] for t in todo))
     cols = list(dict.fromkeys((t["controller"], t["horizon"], t["replan"]) for t in todo))
-    code = {"ok": 0, "not reached": 1, "collides": 2, "error": 3}
-    grid = np.full((len(names), len(cols)), 3)
+    code = {
+        "ok": 0,
+        "parked": 0,
+        "escaped": 0,
+        "not reached": 1,
+        "collides": 2,
+        "error": 3,
+        "n/a": 4,
+    }
+    grid = np.full((len(names), len(cols)), 4)
     for t in todo:
         k = f"{t['name']}|{t['controller']}|{t['horizon']}|{t['replan']}"
         grid[names.index(t["name"]), cols.index((t["controller"], t["horizon"], t["replan"]))] = (
-            code[verdict(t["name"], rows.get(k))]
+            code[verdict(t["name"], rows.get(k), t["replan"])]
         )
     fig, ax = plt.subplots(figsize=(max(8, 0.18 * len(cols)), max(5, 0.22 * len(names))))
-    cmap = ListedColormap(["#4caf50", "#ffb300", "#e53935", "#9e9e9e"])
-    ax.imshow(grid, cmap=cmap, vmin=0, vmax=3, aspect="auto", interpolation="nearest")
+    cmap = ListedColormap(["#4caf50", "#ffb300", "#e53935", "#616161", "#ffffff"])
+    ax.imshow(grid, cmap=cmap, vmin=0, vmax=4, aspect="auto", interpolation="nearest")
     ax.set_yticks(range(len(names)), names, fontsize=7)
     ax.set_xticks(
         range(len(cols)),
@@ -301,8 +459,9 @@ def grid_figure(
         rotation=90,
         fontsize=6,
     )
-    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(i)) for i in range(4)]
-    ax.legend(handles, list(code), loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7)
+    labels = ["right (ok, parked, escaped)", "not reached", "collides", "error", "n/a"]
+    handles = [plt.Rectangle((0, 0), 1, 1, facecolor=cmap(i), edgecolor="k") for i in range(5)]
+    ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7)
     ax.set_title("solver, N, replanning (r: on, -: off)", fontsize=8)
     fig.tight_layout()
     from linmpc.plots import save_figure

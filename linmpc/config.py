@@ -142,8 +142,9 @@ class MPCConfig:
         Factor on the slack penalties at stage 1, halving at each later stage down to 1: the
         near stages decide the input applied now, so their cuts are kept nearly hard.
     turn_cuts : bool
-        Turn the cut of a disc ahead round it towards a passing side (see
-        :meth:`ObstacleSet.cuts`); False gives the plain radial cut, a wall across the path.
+        For the cuts of :meth:`ObstacleSet.cuts` (the moving discs' rows, and the figures):
+        turn a disc's cut towards a passing side; False gives the plain radial cut. Static
+        obstacles get the lines of their regions instead (:doc:`/concepts/regions`).
     linearize : {"previous", "reference"}
         Nominal trajectory: the shifted previous plan (its last stage reseeded from the
         reference), or the reference itself.

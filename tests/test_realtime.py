@@ -174,9 +174,12 @@ def test_osqp_time_limit_bounds_a_hard_step_on_a_busy_machine():
     hard = {"eps_abs": 1e-14, "eps_rel": 1e-14, "max_iter": 10**7}
     limit = 0.005
     tracker = LTVTracker(ref, horizon=40, time_limit=limit, solver_options=hard)
+    # The first step builds the regions round the discs, once (docs/concepts/regions.md):
+    # not the solver's time, which is what the limit bounds.
+    tracker.step(ref.states[0] + [0.0, 0.2, 0.3], 0.0, discs)
     burners = _burn(20.0)
     try:
-        _u, rec = tracker.step(ref.states[0] + [0.0, 0.2, 0.3], 0.0, discs)
+        _u, rec = tracker.step(ref.states[1] + [0.0, 0.2, 0.3], 0.1, discs)
     finally:
         for b in burners:
             b.kill()
