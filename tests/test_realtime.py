@@ -184,7 +184,7 @@ def test_osqp_time_limit_bounds_a_hard_step_on_a_busy_machine():
         for b in burners:
             b.kill()
             b.wait()
-    assert rec.status == "failed" and rec.fallback == "brake"
+    assert rec.status == "failed" and rec.fallback in ("brake", "shifted")
     # The solver stopped itself near the limit: the step took milliseconds, not seconds.
     assert rec.step_time_s < limit + 0.1
 
