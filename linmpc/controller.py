@@ -402,7 +402,8 @@ class RecedingHorizon(ABC):
         static = self._layers.split(obs)[0]
         if not len(static):
             return ref_s
-        if static.least_clearance(s[None, :2], np.zeros(1))[0] < cfg.robot_radius:
+        here = static.near(s[None, :2], np.zeros(1), cfg.robot_radius)
+        if len(here) and here.clearance(s[None, :2], np.zeros(1)).min() < cfg.robot_radius:
             return ref_s
         corridor = self._layers.corridor(
             self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
