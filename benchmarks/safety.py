@@ -235,6 +235,14 @@ def main() -> None:
             "",
             machine_note(("numpy", "scipy", "osqp", "piqp", "proxsuite", "casadi")),
             "",
+            "Right: reached untouched; parked untouched in front of a way sealed for it "
+            "(`blocked_none`, and with replanning off every scenario whose surprise seals the "
+            "way its path takes); escaped (a surprise on the robot, which backed out and "
+            "reached: the collisions of its first moments are unavoidable and counted apart). "
+            "`n/a`: ProxSuite is refused beyond its horizon. Least clearances leave out the "
+            "surprises on the robot. The step medians come from runs made two at a time on a "
+            "shared machine: the side-by-side ratio is in the notes.",
+            "",
         ]
         figure = Path(args.out).with_name("safety.png")
         grid_figure(todo, new, figure)
@@ -257,14 +265,25 @@ def page(
     def tally(rows: dict[str, dict[str, Any]], group: Sequence[dict[str, Any]]) -> str:
         if not rows:
             return "-"
-        got = [verdict(t["name"], rows.get(key(t))) for t in group]
-        hits = sum(int(rows[key(t)].get("collisions") or 0) for t in group if key(t) in rows)
-        return (
-            f"{got.count('ok')}/{len(got)} right, {got.count('collides')} collide ({hits} samples)"
+        got = [verdict(t["name"], rows.get(key(t)), t["replan"]) for t in group]
+        counted = [g for g in got if g != "n/a"]
+        right = sum(g in RIGHT for g in counted)
+        hits = sum(
+            int(rows[key(t)].get("collisions") or 0)
+            for t, g in zip(group, got, strict=True)
+            if g == "collides"
         )
+        text = f"{right}/{len(counted)} right, {got.count('collides')} collide ({hits} samples)"
+        if got.count("not reached"):
+            text += f", {got.count('not reached')} not reached"
+        return text
 
     def least(rows: dict[str, dict[str, Any]], group: Sequence[dict[str, Any]]) -> str:
-        vals = [rows[key(t)].get("min_clearance_m") for t in group if key(t) in rows]
+        vals = [
+            rows[key(t)].get("min_clearance_m")
+            for t in group
+            if key(t) in rows and not t["name"].startswith("on_robot")  # appears on it
+        ]
         vals = [v for v in vals if isinstance(v, float)]
         return f"{min(vals):+.3f}" if vals else "-"
 
@@ -285,9 +304,10 @@ def page(
     detail = []
     for name, group in per.items():
         wrong = [
-            f"{t['controller']} N={t['horizon']} {t['replan']}: {verdict(name, new.get(key(t)))}"
+            f"{t['controller'].split(':')[-1]} N={t['horizon']} {t['replan']}: "
+            f"{verdict(name, new.get(key(t)), t['replan'])}"
             for t in group
-            if verdict(name, new.get(key(t))) != "ok"
+            if verdict(name, new.get(key(t)), t["replan"]) not in (*RIGHT, "n/a")
         ]
         detail.append(
             [
