@@ -7,7 +7,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from linmpc.obstacles import Box, Circle, ObstacleSet, Polygon
@@ -110,6 +110,9 @@ def test_stages_go_forward_and_ties_go_forward() -> None:
 )
 def test_a_detour_clears_the_obstacle_the_path_runs_into(r: float, dy: float, x: float) -> None:
     """A disc on the path: the way round clears it, grown, everywhere; the ends stay."""
+    # The path's samples (every 0.1 m) run into it; a disc that only grazes the path between
+    # two samples gets no detour, and the regions' nearest lines push the robot aside instead.
+    assume(abs(dy) <= r - 0.05)
     path = np.array([[0.0, 0.0], [20.0, 0.0]])
     static = ObstacleSet([Circle(x, dy, r)])
     found = detour(path, static, INFLATION, (-2.0, -8.0, 22.0, 8.0))
