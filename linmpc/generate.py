@@ -152,25 +152,22 @@ def sealed_gap(variant: str, *, replan: str = "blocked") -> dict[str, Any]:
     if variant not in SEALED_GAPS:
         raise ValueError(f"variant must be one of {SEALED_GAPS}, got {variant!r}")
 
-    def box(x0: float, y0: float, x1: float, y1: float) -> dict[str, float]:
-        return {"x0": x0, "y0": y0, "x1": x1, "y1": y1}
-
     def plug(x: float, y: float, t: float = 0.0, r: float = 1.4) -> dict[str, Any]:
         return {"x": x, "y": y, "radius": r, "appear_at": t}
 
     near_y = 1.5 if variant == "edge" else 5.0
-    walls = [box(14.0, 6.5, 15.0, 14.5), box(14.0, 17.5, 15.0, 20.0)]
-    walls.append(box(14.0, 3.0, 15.0, 6.5) if variant == "edge" else box(14.0, 0.0, 15.0, 3.5))
+    walls = [_box(14.0, 6.5, 15.0, 14.5), _box(14.0, 17.5, 15.0, 20.0)]
+    walls.append(_box(14.0, 3.0, 15.0, 6.5) if variant == "edge" else _box(14.0, 0.0, 15.0, 3.5))
     obstacles: list[dict[str, float]] = []
     surprises = [plug(14.5, near_y, 8.0 if variant == "late" else 0.0)]
     start = {"x": 2.0, "y": near_y, "theta": 0.0}
     if variant == "disc":
-        walls[-1] = box(14.0, 0.0, 15.0, 1.5)
+        walls[-1] = _box(14.0, 0.0, 15.0, 1.5)
         obstacles.append({"x": 14.5, "y": 3.0, "radius": 1.5})
         surprises = [plug(14.5, 5.5, r=1.0)]
         start["y"] = 5.5
     if variant == "pocket":
-        walls += [box(4.0, 2.0, 12.0, 2.5), box(4.0, 7.5, 12.0, 8.0), box(3.5, 2.0, 4.0, 8.0)]
+        walls += [_box(4.0, 2.0, 12.0, 2.5), _box(4.0, 7.5, 12.0, 8.0), _box(3.5, 2.0, 4.0, 8.0)]
         start = {"x": 5.0, "y": 5.0, "theta": 0.0}
         surprises = [plug(14.5, 5.0, 4.0)]
     if variant == "moving":
@@ -234,9 +231,6 @@ def hard_cases() -> dict[str, dict[str, Any]]:
             **tables,
         }
 
-    def box(x0: float, y0: float, x1: float, y1: float) -> dict[str, float]:
-        return {"x0": x0, "y0": y0, "x1": x1, "y1": y1}
-
     # Tight gaps, for the default robot of 1.0 m across.
     for width in (1.8, 2.0):
         tag = f"{round(width * 10):d}"
@@ -246,7 +240,7 @@ def hard_cases() -> dict[str, dict[str, Any]]:
             10.0,
             (2.0, 2.0, 0.0),
             (18.0, 2.0),
-            rectangles=[box(9.0, width, 11.0, 10.0)],
+            rectangles=[_box(9.0, width, 11.0, 10.0)],
         )
         add(
             f"gap_boxes_{tag}",
@@ -255,8 +249,8 @@ def hard_cases() -> dict[str, dict[str, Any]]:
             (2.0, 3.0, 0.0),
             (18.0, 9.0),
             rectangles=[
-                box(9.0, 0.0, 10.0, 6.0 - width / 2),
-                box(9.0, 6.0 + width / 2, 10.0, 12.0),
+                _box(9.0, 0.0, 10.0, 6.0 - width / 2),
+                _box(9.0, 6.0 + width / 2, 10.0, 12.0),
             ],
         )
     add(
@@ -339,7 +333,7 @@ def hard_cases() -> dict[str, dict[str, Any]]:
         (16.0, 18.0),
         polygons=[{"points": [[11.0, 0.0], [17.0, 0.0], [17.0, 6.0]]}],
         obstacles=[{"x": 12.5, "y": 6.0, "radius": 1.0}],
-        rectangles=[box(0.0, 5.0, 10.0, 6.0)],
+        rectangles=[_box(0.0, 5.0, 10.0, 6.0)],
     )
     add(
         "bend_l_wall",
@@ -347,7 +341,7 @@ def hard_cases() -> dict[str, dict[str, Any]]:
         20.0,
         (2.0, 2.0, 0.0),
         (18.0, 18.0),
-        rectangles=[box(0.0, 4.0, 14.0, 5.0), box(16.0, 0.0, 20.0, 14.0)],
+        rectangles=[_box(0.0, 4.0, 14.0, 5.0), _box(16.0, 0.0, 20.0, 14.0)],
         obstacles=[{"x": 15.0, "y": 7.0, "radius": 0.5}],
     )
     add(
@@ -367,7 +361,11 @@ def hard_cases() -> dict[str, dict[str, Any]]:
         14.0,
         (2.0, 2.0, 0.0),
         (22.0, 12.0),
-        rectangles=[box(6.0, 0.0, 7.0, 9.5), box(12.0, 4.5, 13.0, 14.0), box(18.0, 0.0, 19.0, 9.5)],
+        rectangles=[
+            _box(6.0, 0.0, 7.0, 9.5),
+            _box(12.0, 4.5, 13.0, 14.0),
+            _box(18.0, 0.0, 19.0, 9.5),
+        ],
     )
     # A surprise seals the way.
     for variant in ("near", "late", "edge", "disc", "none"):
@@ -397,7 +395,12 @@ def hard_cases() -> dict[str, dict[str, Any]]:
         10.0,
         (2.0, 5.0, 0.0),
         (22.0, 5.0),
-        rectangles=[box(6.0, 0.0, 18.0, 3.2), box(6.0, 6.8, 18.0, 10.0)],
+        rectangles=[_box(6.0, 0.0, 18.0, 3.2), _box(6.0, 6.8, 18.0, 10.0)],
         surprises=[{"on_path": 0.4, "radius": 0.5, "appear_at": 8.0}],
     )
     return cases
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> dict[str, float]:
+    """A ``[[rectangles]]`` row."""
+    return {"x0": x0, "y0": y0, "x1": x1, "y1": y1}
