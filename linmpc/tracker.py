@@ -159,6 +159,9 @@ class LTVTracker(RecedingHorizon):
         # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
         # and at the step before, and the sets they were numbered in (see _warm_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)
+        # Each step's cuts, slot by slot, before they are written into the QP's values.
+        self._cut_normal = np.zeros((N, M, 2))
+        self._cut_offset = np.full((N, M), -np.inf)
         self._later = np.r_[1:N, N - 1]
         self._prev_ids = self._slot_ids.copy()
         self._ids_from: tuple[ObstacleSet, object] | None = None  # the set and the corridor
@@ -375,8 +378,9 @@ class LTVTracker(RecedingHorizon):
         self._prev_ids, self._slot_ids = self._slot_ids, ids
         self._prev_from = self._ids_from
         corridor = None
-        normal = np.zeros((cfg.horizon, M, 2))
-        offset = np.full((cfg.horizon, M), -np.inf)
+        normal, offset = self._cut_normal, self._cut_offset
+        normal.fill(0.0)
+        offset.fill(-np.inf)  # an empty slot
         ids.fill(-1)
         points = self._bar_s[1:, :2]  # the pose leads every model's state
         times = t + self._times

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from linmpc.obstacles import Box, Circle, ObstacleSet, Polygon
 from linmpc.obstacles.detour import detour
-from linmpc.obstacles.regions import LOCAL, MAX_PLANES, Corridor, pieces, simplify
+from linmpc.obstacles.regions import MAX_PLANES, Corridor, pieces, simplify
 
 INFLATION = 0.53
 
@@ -149,4 +149,4 @@ def test_simplify_and_pieces() -> None:
     starts, ends = pieces(simplify(pts), 1.0)
     assert len(starts) == 10
     np.testing.assert_allclose(np.hypot(*(ends - starts).T), 1.0)
-    assert LOCAL > 0
+    np.testing.assert_allclose(starts[1:], ends[:-1])  # the pieces join up

@@ -22,7 +22,6 @@ and one set of static obstacles.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,8 +30,9 @@ import numpy as np
 from linmpc.obstacles.base import Array, IntArray
 from linmpc.obstacles.box import Box
 from linmpc.obstacles.circle import Circle
-from linmpc.obstacles.detour import detour
+from linmpc.obstacles.detour import detour, resample
 from linmpc.obstacles.polygon import Polygon
+from linmpc.obstacles.set import ObstacleSet
 
 PIECE = 1.0
 """Metres: the longest piece of path one region holds."""
@@ -96,17 +96,10 @@ def pieces(points: Array, longest: float = PIECE) -> tuple[Array, Array]:
     longest : float
         Metres.
     """
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    pts = resample(points, longest)
     if len(pts) == 1:
         return pts.copy(), pts.copy()
-    starts, ends = [], []
-    for a, b in itertools.pairwise(pts):
-        n = max(1, int(np.ceil(float(np.hypot(*(b - a))) / longest - 1e-9)))
-        f = np.linspace(0.0, 1.0, n + 1)[:, None]
-        p = a + f * (b - a)
-        starts.append(p[:-1])
-        ends.append(p[1:])
-    return np.vstack(starts), np.vstack(ends)
+    return pts[:-1].copy(), pts[1:].copy()
 
 
 def segment_distance(points: Array, a: Array, b: Array) -> Array:
@@ -135,7 +128,6 @@ class _Hull:
 
     vertices: Array  # (n, V, 2)
     radii: Array  # (n,)
-    centres: Array  # (n, 2): the centroid of each
 
     @classmethod
     def of(cls, shapes: tuple[Any, ...]) -> _Hull:
@@ -161,8 +153,7 @@ class _Hull:
         for i, v in enumerate(verts):
             padded[i, : len(v)] = v
             padded[i, len(v) :] = v[0]
-        centres = np.array([v.mean(axis=0) for v in verts]).reshape(-1, 2)
-        return cls(padded, np.asarray(radii, dtype=float), centres)
+        return cls(padded, np.asarray(radii, dtype=float))
 
     def support(self, cols: IntArray, normal: Array) -> Array:
         """``max_x n' x`` over each obstacle ``cols`` (k,) for one direction ``normal`` (2,)."""
@@ -187,13 +178,12 @@ class Corridor:
     def __init__(
         self,
         path: Array,
-        static: Any,
+        static: ObstacleSet,
         inflation: float,
         arena: tuple[float, float, float, float] | None = None,
     ) -> None:
         self.detour = detour(path, static, inflation, arena)
-        self.path, self.sides = self.detour.path, self.detour.sides
-        self.starts, self.ends = pieces(simplify(self.path))
+        self.starts, self.ends = pieces(simplify(self.detour.path))
         self.static = static
         self.inflation = float(inflation)
         self.arena = arena
@@ -210,6 +200,12 @@ class Corridor:
 
     def __len__(self) -> int:
         return len(self.starts)
+
+    @property
+    def sides(self) -> dict[int, float]:
+        """The passing side of each obstacle the path was detoured round (see
+        :class:`~linmpc.obstacles.detour.Detour`)."""
+        return self.detour.sides
 
     def around(self, points: Array) -> Array:
         """``points`` on a stretch of the path that was detoured, moved onto the way round
@@ -326,10 +322,10 @@ class Layers:
     use (kept while the path and the static obstacles stay the same)."""
 
     def __init__(self) -> None:
-        self._split: tuple[Any, Any, Any, IntArray] | None = None
-        self._corridor: tuple[object, Any, Corridor] | None = None
+        self._split: tuple[ObstacleSet, ObstacleSet, ObstacleSet, IntArray] | None = None
+        self._corridor: tuple[object, ObstacleSet, Corridor] | None = None
 
-    def split(self, obs: Any) -> tuple[Any, Any, IntArray]:
+    def split(self, obs: ObstacleSet) -> tuple[ObstacleSet, ObstacleSet, IntArray]:
         """The static obstacles of ``obs``, its moving discs, and the moving discs' columns in
         ``obs``.
 
@@ -341,24 +337,23 @@ class Layers:
         last = self._split
         if last is not None and (last[0] is obs or last[0].numbered_like(obs)):
             return last[1], last[2], last[3]
-        set_type = type(obs)
         discs = obs.circles
         moves = np.array([c.velocity != (0.0, 0.0) for c in discs], dtype=bool)
         moving_cols = np.flatnonzero(moves).astype(np.intp)  # discs lead the columns
         # A still disc is where it is whatever its t0: rebuilt without one, the same discs
         # handed as (n, 5) rows at every step give the same static set, and keep its corridor.
         still = [Circle(c.x, c.y, c.radius) for c, m in zip(discs, moves, strict=True) if not m]
-        static = set_type(still + list(obs.boxes) + list(obs.polygons))
+        static = ObstacleSet(still + list(obs.boxes) + list(obs.polygons))
         if last is not None and last[1].numbered_like(static):
             static = last[1]
-        moving = set_type([discs[i] for i in moving_cols])
+        moving = ObstacleSet([discs[i] for i in moving_cols])
         self._split = (obs, static, moving, moving_cols)
         return static, moving, moving_cols
 
     def corridor(
         self,
         path: object,
-        static: Any,
+        static: ObstacleSet,
         inflation: float,
         arena: tuple[float, float, float, float] | None,
     ) -> Corridor:
