@@ -16,11 +16,12 @@ import numpy as np
 from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models import Model, Unicycle
-from linmpc.weights import CostWeights, QPWeights
+from linmpc.weights import CostWeights, ProgressWeights, QPWeights
 
 LINEARIZE = ("previous", "reference")
 REPLAN = ("off", "blocked", "always")
 FORMULATIONS = ("sparse", "condensed")
+REFERENCES = ("time", "progress")
 PATH_METHODS = ("shortcut", "theta", "grid")
 
 
@@ -129,7 +130,27 @@ class MPCConfig:
     rate_weights : (2,)
         S on input changes between stages.
     energy_weight : float
-        Weight on v^2, the paper's kinetic energy.
+        Weight on v^2, the paper's kinetic energy, per (m/s)^2.
+    reference : {"time", "progress"}
+        "time" tracks the reference by the clock (the paper's way); "progress" makes the
+        progress along the path part of the prediction, so the reference waits for the robot
+        and the energy weight trades v^2 against progress (see :doc:`/concepts/progress`).
+    contour_weight, lag_weight : float
+        With ``reference = "progress"``: the weights on the error sideways of the path and
+        along it, per m^2, in place of Q on x and y (Q on the heading stays, R on v goes).
+    progress_weight : float
+        With ``reference = "progress"``: the weight on the path speed's shortfall from its
+        target, per (m/s)^2. On a straight path the robot settles at ``target *
+        progress_weight / (progress_weight + energy_weight)``
+        (:func:`linmpc.progress.steady_speed`).
+    cruise_speed : float or None
+        With ``reference = "progress"``: the speed in m/s to cruise at, whatever the energy
+        weight (the target is raised to make up for it). None: the target is the reference's
+        own cruise speed, and the energy weight slows the robot below it.
+    arrival_time : float or None
+        With ``reference = "progress"``: seconds on the reference's clock by which to arrive;
+        the cruise speed is the rest of the path over the time left, at every step (at most
+        ``v_max``). Give it or ``cruise_speed``, not both.
     obstacle_slots : int
         Obstacle rows per stage (the nearest obstacles fill them).
     obstacle_margin : float
@@ -186,6 +207,12 @@ class MPCConfig:
     input_weights: tuple[float, float] = defaults.INPUT_WEIGHTS
     rate_weights: tuple[float, float] = defaults.RATE_WEIGHTS
     energy_weight: float = defaults.ENERGY_WEIGHT
+    reference: str = defaults.REFERENCE
+    contour_weight: float = defaults.CONTOUR_WEIGHT
+    lag_weight: float = defaults.LAG_WEIGHT
+    progress_weight: float = defaults.PROGRESS_WEIGHT
+    cruise_speed: float | None = None
+    arrival_time: float | None = None
     obstacle_slots: int = defaults.OBSTACLE_SLOTS
     obstacle_margin: float = defaults.OBSTACLE_MARGIN
     slack_l1: float = defaults.SLACK_L1
@@ -229,6 +256,9 @@ class MPCConfig:
             "slack_l2",
             "first_stage_weight",
             "jacobian_min_speed",
+            "contour_weight",
+            "lag_weight",
+            "progress_weight",
         )
         for name in positive + nonneg:
             v = getattr(self, name)
@@ -254,6 +284,26 @@ class MPCConfig:
             or self.time_limit <= 0
         ):
             raise ConfigError(f"time_limit must be None or seconds > 0, got {self.time_limit!r}")
+        for name in ("cruise_speed", "arrival_time"):
+            v = getattr(self, name)
+            if v is not None and (
+                isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+            ):
+                raise ConfigError(f"{name} must be None or a finite number > 0, got {v!r}")
+            if v is not None and v <= 0:
+                raise ConfigError(f"{name} must be None or a finite number > 0, got {v!r}")
+        if self.reference not in REFERENCES:
+            raise ConfigError(f"reference must be one of {REFERENCES}, got {self.reference!r}")
+        if self.cruise_speed is not None and self.arrival_time is not None:
+            raise ConfigError(
+                f"cruise_speed ({self.cruise_speed!r}) and arrival_time ({self.arrival_time!r}) "
+                "both given: give one, or neither"
+            )
+        if self.reference == "progress" and self.progress_weight <= 0:
+            raise ConfigError(
+                f"progress_weight must be > 0 with reference 'progress', got "
+                f"{self.progress_weight!r}"
+            )
         if not isinstance(self.turn_cuts, bool):
             raise ConfigError(f"turn_cuts must be True or False, got {self.turn_cuts!r}")
         if self.formulation not in FORMULATIONS:
@@ -282,18 +332,37 @@ class MPCConfig:
         return self.v_max * self.step * self.horizon + self.obstacle_margin
 
     @property
+    def progress(self) -> bool:
+        """Whether the reference waits for the robot (``reference = "progress"``)."""
+        return self.reference == "progress"
+
+    @property
     def cost_weights(self) -> CostWeights:
-        """The weights of the tracking cost these settings give."""
+        """The weights of the tracking cost these settings give. With the progress reference
+        the errors of x and y and of v are not weighed: the contouring and lag errors and the
+        path speed's shortfall take their place (:attr:`progress_weights`)."""
+        state, inputs = self.state_weights, self.input_weights
+        if self.progress:
+            state, inputs = (0.0, 0.0, state[2]), (0.0, inputs[1])
         return CostWeights(
-            state_weights=self.state_weights,
+            state_weights=state,
             terminal_factor=self.terminal_factor,
-            input_weights=self.input_weights,
+            input_weights=inputs,
             rate_weights=self.rate_weights,
             energy_weight=self.energy_weight,
             slack_l1=self.slack_l1,
             slack_l2=self.slack_l2,
             first_stage_weight=self.first_stage_weight,
             dt=self.step,
+        )
+
+    @property
+    def progress_weights(self) -> ProgressWeights | None:
+        """The weights of the progress reference's terms; None with ``reference = "time"``."""
+        if not self.progress:
+            return None
+        return ProgressWeights(
+            self.contour_weight, self.lag_weight, self.progress_weight, self.terminal_factor
         )
 
     def weights(self) -> QPWeights:

@@ -22,9 +22,10 @@ from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError
 from linmpc.models import Model, wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
-from linmpc.obstacles.regions import Corridor, Layers
+from linmpc.obstacles.regions import Corridor, Layers, simplify
 from linmpc.obstacles.set import Feed
-from linmpc.reference import Reference
+from linmpc.progress import END, TURN_SHARE, Progress, Window
+from linmpc.reference import Reference, rounded
 
 Array = NDArray[np.float64]
 
@@ -293,6 +294,9 @@ class RecedingHorizon(ABC):
         self._feed = Feed()
         self._layers = Layers()  # the static obstacles apart, and the regions of the path
         self._detour: Corridor | None = None  # the corridor the last step's reference used
+        # With the progress reference: the path in use by arc length, and this step's window.
+        self._progress = Progress(self._N, self._dt, config.v_max, config.w_max)
+        self._along: Window | None = None
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
 
@@ -348,6 +352,8 @@ class RecedingHorizon(ABC):
         self._u_prev = np.zeros(self.model.nu)
         self._failures = 0
         self._approach: tuple[Reference, float] | None = None
+        self._rest_since: float | None = None  # at the path's end and at rest since then
+        self._progress.forget()
 
     def _begin(
         self, state: ArrayLike, t: float, obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike
@@ -370,9 +376,57 @@ class RecedingHorizon(ABC):
         obs = self._feed(obstacles, t)
         ref, t0 = self._reference_at(s, t)
         self._in_use = ref  # the path the obstacle regions are built along
-        ref_s, ref_u = model.lift(*ref.window(t - t0, self._N), self._dt)
+        if self.config.progress:
+            window = self._along = self._progress_window(s, t, obs)
+            ref_s, ref_u = model.lift(window.states(), window.inputs(self._dt), self._dt)
+        else:
+            ref_s, ref_u = model.lift(*ref.window(t - t0, self._N), self._dt)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u
+
+    def _progress_window(self, s: Array, t: float, obs: ObstacleSet) -> Window:
+        """The path in use at the predicted progress (``reference = "progress"``): the
+        reference's positions, or, with static obstacles about, its way round those it runs
+        into (:class:`~linmpc.obstacles.detour.Detour`)."""
+        cfg, ref = self.config, self._in_use
+        corridor = self._corridor(obs)
+        speed = float(ref.inputs[:, 0].max(initial=0.0))
+
+        def points() -> Array:
+            if corridor is None or not corridor.detour.stretches:
+                return ref.states[:, :2]
+            # The way round is a grid's string-pulled polyline: its corners rounded as the
+            # reference's are, so that the robot need not stop at them to turn.
+            radius = max(speed, 0.1) / (TURN_SHARE * cfg.w_max)
+            return rounded(simplify(corridor.detour.path), radius)
+
+        key = ref if corridor is None or not corridor.detour.stretches else corridor
+        path = self._progress.use(key, points, float(ref.states[0, 2]))
+        theta = self._progress.theta
+        left = path.length - (0.0 if theta is None else theta)
+        shortfall = 1.0 + cfg.energy_weight / cfg.progress_weight
+        if cfg.arrival_time is not None:
+            time_left = cfg.arrival_time - t
+            target = cfg.v_max if time_left <= 0 else shortfall * left / time_left
+        elif cfg.cruise_speed is not None:
+            target = shortfall * cfg.cruise_speed
+        else:
+            target = speed
+        target = min(target, cfg.v_max)
+        return self._progress.window(s[:2], float(s[2]), target, self._follows(t))
+
+    def _corridor(self, obs: ObstacleSet) -> Corridor | None:
+        """The corridor of the path in use for the static obstacles of ``obs`` (None without
+        any, or without obstacle slots)."""
+        cfg = self.config
+        if cfg.obstacle_slots == 0 or not len(obs):
+            return None
+        static = self._layers.split(obs)[0]
+        if not len(static):
+            return None
+        return self._layers.corridor(
+            self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
+        )
 
     def follow(self, reference: Reference) -> None:
         """Track ``reference`` from now on (a new plan, say), on its own clock.
@@ -389,25 +443,26 @@ class RecedingHorizon(ABC):
         self._plan = None
         self._t_prev = None
         self._approach = None
+        self._progress.forget()
         self._on_failure()  # the warm start belongs to the old plan
 
     def _detoured(self, s: Array, ref_s: Array, obs: ObstacleSet) -> Array:
         """The reference window with its points inside a static obstacle that the path in use
         runs into moved onto the way round it (:meth:`Corridor.around`). Not while the robot
         overlaps an obstacle: it first backs out the shortest way
-        (:func:`linmpc.obstacles.rows.escape_rows`)."""
+        (:func:`linmpc.obstacles.rows.escape_rows`). With the progress reference the window
+        already lies on the way round (:meth:`_progress_window`)."""
         cfg = self.config
-        if cfg.obstacle_slots == 0 or not len(obs):
+        corridor = self._corridor(obs)
+        if corridor is None:
+            return ref_s
+        if cfg.progress:
+            self._detour = corridor
             return ref_s
         static = self._layers.split(obs)[0]
-        if not len(static):
-            return ref_s
         here = static.near(s[None, :2], np.zeros(1), cfg.robot_radius)
         if len(here) and here.clearance(s[None, :2], np.zeros(1)).min() < cfg.robot_radius:
             return ref_s
-        corridor = self._layers.corridor(
-            self._in_use, static, cfg.robot_radius + cfg.obstacle_margin, cfg.arena
-        )
         self._detour = corridor
         pose = ref_s[:, :2]
         moved = corridor.around(pose)
@@ -431,7 +486,11 @@ class RecedingHorizon(ABC):
         if self._approach is not None and t < self._approach[1]:
             self._approach = None  # the clock went back: start over on the user's reference
         ref, t0 = self._approach or (self.reference, 0.0)
-        if t - t0 < ref.duration + defaults.SETTLE_TIME:
+        if self.config.progress:  # settled at the path's end, whatever the clock says
+            since = self._rest_since
+            if since is None or t - since < defaults.SETTLE_TIME:
+                return ref, t0
+        elif t - t0 < ref.duration + defaults.SETTLE_TIME:
             return ref, t0
         goal = self.reference.states[-1, :2]
         if float(np.hypot(*(s[:2] - goal))) <= self._reapproach:
@@ -445,6 +504,7 @@ class RecedingHorizon(ABC):
         )
         self._approach = (approach, t)
         self._plan = None  # the old plan was made for the old reference
+        self._rest_since = None
         return approach, t
 
     def _follows(self, t: float) -> bool:
@@ -487,6 +547,8 @@ class RecedingHorizon(ABC):
         u = self._safe(s, u, brake)
         self._u_prev = u
         self._t_prev = t
+        if self.config.progress:
+            self._settle(s, t, u)
         record = StepRecord(
             t=t,
             status=attempt.status,
@@ -502,6 +564,17 @@ class RecedingHorizon(ABC):
             error=error,
         )
         return u, record
+
+    def _settle(self, s: Array, t: float, u: Array) -> None:
+        """Note since when the robot has been at rest at the path's end (for the goal
+        re-approach of the progress reference)."""
+        theta, path = self._progress.theta, self._progress.path
+        at_end = theta is not None and path is not None and theta >= path.length - END
+        if at_end and self.at_rest(s, u):
+            if self._rest_since is None:
+                self._rest_since = t
+        else:
+            self._rest_since = None
 
     def _safe(self, s: Array, u: Array, brake: Array) -> Array:
         """The input to apply in state ``s`` instead of ``u``, given the hardest braking input

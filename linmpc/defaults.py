@@ -41,6 +41,10 @@ MAX_FALLBACKS = 5  # failed solves in a row before braking to a stop
 SOLVER = "osqp"
 CONTROLLERS = f"ltv:{SOLVER},nmpc:ipopt"  # what linmpc bench compares unless told
 MODEL = "unicycle"
+REFERENCE = "time"  # "progress" (the reference waits for the robot) or "time" (by the clock)
+CONTOUR_WEIGHT = 10.0  # on the error sideways of the path, per m^2 (reference "progress")
+LAG_WEIGHT = 10.0  # on the error along the path, per m^2 (reference "progress")
+PROGRESS_WEIGHT = 1.0  # on the path speed's shortfall from the cruise speed, per (m/s)^2
 
 # Reference.
 REFERENCE_SPEED = 1.0  # m/s cruise speed

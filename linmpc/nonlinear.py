@@ -122,6 +122,7 @@ class NMPC(RecedingHorizon):
         self,
         reference: Reference,
         config: MPCConfig | None = None,
+        /,
         *,
         boxes: bool = False,
         **overrides: Any,
@@ -167,6 +168,9 @@ class NMPC(RecedingHorizon):
             g.append(X[:, k + 1] - model.casadi_step(ca, X[:, k], U[:, k], dt))
         e = X[:, N] - R_s[:, N]
         J += e.T @ Pt @ e
+        progress, g_progress = self._progress_terms(X)
+        J += progress
+        g += g_progress
         limits = []  # the model's state rows and input-rate limits: |expr| <= bound
         for k in range(1, N + 1):
             limits += [(ca.mtimes(ca.DM(C), X[:, k]), h)] if len(h) else []
@@ -181,13 +185,14 @@ class NMPC(RecedingHorizon):
                     g.append(kind.casadi_distance(ca, X[0, k], X[1, k], o, inflation))
         g += [expr for expr, _ in limits]
         bound = np.concatenate([np.asarray(b, dtype=float) for _, b in limits] or [np.zeros(0)])
-        z = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1))
+        z = ca.vertcat(ca.reshape(X, -1, 1), ca.reshape(U, -1, 1), *self._path_vars)
         p = ca.vertcat(
             ca.reshape(R_s, -1, 1),
             ca.reshape(R_u, -1, 1),
             s0,
             u_prev,
             *(ca.reshape(params, -1, 1) for params in O.values()),
+            *self._path_params,
         )
         options = {**IPOPT_OPTIONS, **dict(cfg.solver_options)}
         if cfg.time_limit is not None:
@@ -195,11 +200,12 @@ class NMPC(RecedingHorizon):
         self._solver = ca.nlpsol(
             "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
         )
-        n_eq = nx * (N + 1)
+        n_eq = nx * (N + 1) + (N + 1 if cfg.progress else 0)
         n_obs = N * M * len(sizes)
         self._lbg = np.r_[np.zeros(n_eq), np.zeros(n_obs), -bound]
         self._ubg = np.r_[np.zeros(n_eq), np.full(n_obs, np.inf), bound]
-        lbx = np.full((N + 1) * nx + nu * N, -np.inf)
+        n_path = 2 * N + 1 if cfg.progress else 0
+        lbx = np.full((N + 1) * nx + nu * N + n_path, -np.inf)
         ubx = np.full_like(lbx, np.inf)
         if cfg.arena is not None:
             r = cfg.robot_radius
@@ -209,11 +215,56 @@ class NMPC(RecedingHorizon):
             lbx[nx + 1 : nx * (N + 1) : nx], ubx[nx + 1 : nx * (N + 1) : nx] = ymin + r, ymax - r
         nu0 = nx * (N + 1)
         hi = model.input_bounds(cfg.v_max, cfg.w_max)
-        lbx[nu0:], ubx[nu0:] = np.tile(-hi, N), np.tile(hi, N)
+        n_z = nu0 + nu * N
+        lbx[nu0:n_z], ubx[nu0:n_z] = np.tile(-hi, N), np.tile(hi, N)
+        if cfg.progress:  # the path speed within [0, v_max]; theta's end bound is per step
+            lbx[n_z + N + 1 :], ubx[n_z + N + 1 :] = 0.0, cfg.v_max
+        self._n_z = n_z
         self._lbx, self._ubx = lbx, ubx
         self._n_states = nu0
         self._sizes = dict(sizes)
         self._warm: dict[str, Array] | None = None
+
+    def _progress_terms(self, X: Any) -> tuple[Any, list[Any]]:
+        """With the progress reference, the path parameter ``theta`` (N + 1) and its speed
+        ``nu`` (N) as variables, and their cost and rows: the same contouring and lag errors
+        and path speed's shortfall as the LTV tracker's, on the path's lines at each stage's
+        nominal progress (parameters). Without it, nothing."""
+        ca, cfg = self._ca, self.config
+        self._path_vars: list[Any] = []
+        self._path_params: list[Any] = []
+        weights = cfg.progress_weights
+        if weights is None:
+            return 0, []
+        N, dt = cfg.horizon, cfg.step
+        TH = ca.SX.sym("theta", N + 1)
+        NU = ca.SX.sym("nu", N)
+        # Per stage 1..N: the path's point (2), unit tangent (2) and nominal progress (1);
+        # per stage 0..N-1 the path speed's target; the robot's progress.
+        line = ca.SX.sym("line", 5, N)
+        target = ca.SX.sym("target", N)
+        theta0 = ca.SX.sym("theta0")
+        J = 0
+        for k in range(1, N + 1):
+            point, tangent, bar = line[0:2, k - 1], line[2:4, k - 1], line[4, k - 1]
+            off = X[0:2, k] - point
+            contour = -tangent[1] * off[0] + tangent[0] * off[1]
+            lag = ca.dot(tangent, off) - (TH[k] - bar)
+            end = weights.terminal_factor if k == N else 1.0
+            J += end * (weights.contour * contour**2 + weights.lag * lag**2)
+        J += weights.speed * ca.sumsqr(NU - target)
+        g = [TH[0] - theta0] + [TH[k + 1] - TH[k] - dt * NU[k] for k in range(N)]
+        self._path_vars = [TH, NU]
+        self._path_params = [ca.reshape(line, -1, 1), target, theta0]
+        return J, g
+
+    def _path_values(self) -> Array:
+        """This step's values of the progress parameters (empty with the time reference)."""
+        window = self._along
+        if window is None or not self.config.progress:
+            return np.zeros(0)
+        line = np.vstack([window.points[1:].T, window.tangents[1:].T, window.theta[1:]])
+        return np.concatenate([line.ravel(order="F"), window.target, window.theta[:1]])
 
     def reset(self) -> None:
         """Forget the previous plan, the warm start and the failure count."""
@@ -238,6 +289,8 @@ class NMPC(RecedingHorizon):
         # A plant in a start outside the box must not make the NLP infeasible from the outset.
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[:nx], ubx[:nx] = s, s
+        if self._along is not None and cfg.progress:
+            ubx[self._n_z : self._n_z + N + 1] = self._along.length
         params = np.concatenate(
             [
                 ref_s.T.ravel(order="F"),
@@ -245,6 +298,7 @@ class NMPC(RecedingHorizon):
                 s,
                 self._u_prev,
                 *(params.ravel(order="F") for params in obstacle_params),
+                self._path_values(),
             ]
         )
         x0, lam_x, lam_g = self._initial_guess(s, ref_s, ref_u, t)
@@ -275,8 +329,10 @@ class NMPC(RecedingHorizon):
             z = np.asarray(sol["x"]).ravel()
             if np.isfinite(z).all():
                 states = z[: self._n_states].reshape(N + 1, nx)
-                inputs = z[self._n_states :].reshape(N, nu)
+                inputs = z[self._n_states : self._n_z].reshape(N, nu)
                 plan = (states.copy(), inputs.copy())
+                if cfg.progress:
+                    self._progress.adopt(z[self._n_z : self._n_z + N + 1])
                 self._warm = {
                     "x": z,
                     "lam_x": np.asarray(sol["lam_x"]).ravel(),
@@ -321,10 +377,14 @@ class NMPC(RecedingHorizon):
     ) -> tuple[Array, Array | float, Array | float]:
         """The previous solution shifted by one stage, or the reference for a cold start."""
         N, nx, nu = self.config.horizon, self.model.nx, self.model.nu
+        window = self._along if self.config.progress else None
+        path = np.zeros(0)
+        if window is not None:  # the window's progress is the last plan's, shifted
+            path = np.r_[window.theta, np.diff(window.theta) / self.config.step]
         if self._warm is not None and self._follows(t):
             z = self._warm["x"]
             states = z[: self._n_states].reshape(N + 1, nx)
-            inputs = z[self._n_states :].reshape(N, nu)
+            inputs = z[self._n_states : self._n_z].reshape(N, nu)
             states = np.vstack([s, states[2:], states[-1:]])
             inputs = np.vstack([inputs[1:], inputs[-1:]])
             lam_x: Array | float = self._warm["lam_x"]
@@ -333,4 +393,4 @@ class NMPC(RecedingHorizon):
             states, inputs = ref_s.copy(), ref_u.copy()
             states[0] = s
             lam_x, lam_g = 0.0, 0.0
-        return np.concatenate([states.ravel(), inputs.ravel()]), lam_x, lam_g
+        return np.concatenate([states.ravel(), inputs.ravel(), path]), lam_x, lam_g

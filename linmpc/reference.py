@@ -189,6 +189,28 @@ class Reference:
         return np.asarray(self.window(t, 0)[0][0], dtype=np.float64)
 
 
+def rounded(
+    points: ArrayLike,
+    arc_radius: float,
+    max_corner_deviation: float = defaults.MAX_CORNER_DEVIATION,
+) -> Array:
+    """A polyline with its corners rounded as :meth:`Reference.from_path` rounds them, sampled
+    densely (every few centimetres), metres.
+
+    Parameters
+    ----------
+    points : array (n, 2)
+        Waypoints in metres (repeated points are dropped).
+    arc_radius : float
+        The largest arc radius in metres (the reference's speed over its turn rate).
+    max_corner_deviation : float
+        Largest distance in metres between a rounded corner and its vertex.
+    """
+    pts = np.asarray(points, dtype=float)
+    pts = pts[np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]]
+    return _dense_geometry(pts, arc_radius, max_corner_deviation, None)[0]
+
+
 def _dense_geometry(
     pts: Array, arc_radius: float, max_dev: float, start_heading: float | None
 ) -> tuple[Array, Array, Array]:

@@ -696,7 +696,9 @@ def _mpc(r: _Reader, base: MPCSettings | None = None) -> MPCSettings:
                 raise r.error(f"mpc.{key} must be a table of solver settings, got {r.table[key]!r}")
             out[key] = dict(r.table[key])
         else:
-            strict = key in ("dt", "time_limit") or key.startswith(REFERENCE_PREFIX)
+            strict = key in ("dt", "time_limit", "cruise_speed", "arrival_time") or key.startswith(
+                REFERENCE_PREFIX
+            )
             out[key] = r.number(key, low=0, strict=strict)
     # The tracker's own checks, in one place: a value MPCConfig refuses is refused here, naming
     # the file. (Solver settings are checked by the solver itself, when the tracker is built.)

@@ -23,6 +23,7 @@ from linmpc.errors import ConfigError
 from linmpc.obstacles import ObstacleSet
 from linmpc.obstacles import rows as cut_rows
 from linmpc.obstacles.regions import PIECE
+from linmpc.progress import Window
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import SparseLayout, stage_scale
 from linmpc.reference import Reference
@@ -98,14 +99,21 @@ class LTVTracker(RecedingHorizon):
     kind = "ltv"
 
     def __init__(
-        self, reference: Reference, config: MPCConfig | None = None, **overrides: Any
+        self, reference: Reference, config: MPCConfig | None = None, /, **overrides: Any
     ) -> None:
         super().__init__(reference, with_overrides(config, overrides, "tracker"))
         cfg = self.config  # its dt is the reference's when it gave none
         N, M = cfg.horizon, cfg.obstacle_slots
         model = self.model
         self.layout = lay = SparseLayout(
-            N, M, cfg.weights(), cfg.step, model, v_max=cfg.v_max, w_max=cfg.w_max
+            N,
+            M,
+            cfg.weights(),
+            cfg.step,
+            model,
+            v_max=cfg.v_max,
+            w_max=cfg.w_max,
+            progress=cfg.progress_weights,
         )
         self.condenser = Condenser(lay) if cfg.formulation == "condensed" else None
         P, A = (lay.P, lay.A) if self.condenser is None else (self.condenser.P, self.condenser.A)
@@ -121,7 +129,9 @@ class LTVTracker(RecedingHorizon):
         self._r_input = w.input
         self._s_rate = w.rate
         self._q = np.zeros(lay.n)
-        self._q[lay.s_start :] = w.slack_l1 * np.repeat(stage_scale(N, w.first_stage), M + 1)
+        self._q[lay.s_start : lay.p_start] = w.slack_l1 * np.repeat(
+            stage_scale(N, w.first_stage), M + 1
+        )
         self._l = np.zeros(lay.m)
         self._u = np.zeros(lay.m)
         self._a_data = np.empty(lay.A.nnz)
@@ -152,6 +162,9 @@ class LTVTracker(RecedingHorizon):
         self._empty_bound = -1.0 if steady else -np.inf
         self._emptied = slice(0, 3 if steady else 2)  # what an empty slot zeroes: n (and slack)
         self._l[lay.r_obs], self._u[lay.r_obs] = self._empty_bound, np.inf
+        if lay.progress is not None:  # the path speed within [0, v_max]
+            self._l[lay.r_pbnd] = np.r_[np.zeros(N), np.full(N, -np.inf)]
+            self._u[lay.r_pbnd.start : lay.r_pbnd.start + N] = cfg.v_max
         lay.obs_values[..., self._emptied] = 0.0
         self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
         if M:
@@ -215,6 +228,8 @@ class LTVTracker(RecedingHorizon):
         self._fill_dynamics(s, ref_s, ref_u)
         self._fill_obstacles(obs, s, t)
         self._fill_cost(ref_s, ref_u)
+        if self._along is not None and lay.progress is not None:
+            self._fill_progress(self._along)
         lay.a_data(out=self._a_data)
         res, d, ready = self._solve(follows)
         plan, max_slack = None, 0.0
@@ -226,6 +241,8 @@ class LTVTracker(RecedingHorizon):
             y_ok = res.y is not None and res.y.shape == (lay.m,) and np.isfinite(res.y).all()
             self._y = res.y if y_ok else None
             max_slack = float(slacks.max(initial=0.0))
+            if lay.progress is not None:
+                self._progress.adopt(z[lay.c_theta])
         return Attempt(
             res.status, plan, ready, res.solve_time_s, res.iterations, max_slack, res.error
         )
@@ -460,6 +477,34 @@ class LTVTracker(RecedingHorizon):
             first = slice(lay.r_rate.start, lay.r_rate.start + lay.nu)
             self._l[first] = self._u_prev - self._rate
             self._u[first] = self._u_prev + self._rate
+
+    def _fill_progress(self, window: Window) -> None:
+        """The progress block of this step (see :class:`~linmpc.qp.layout.SparseLayout`):
+        the robot's progress, the path's end, each stage's contouring and lag rows at the
+        window's points, the path speed's target, and the block's nominal."""
+        lay = self.layout
+        N = lay.N
+        t, p = window.tangents[1:], window.points[1:]
+        n = np.column_stack([-t[:, 1], t[:, 0]])
+        lay.err_values[:, 0] = -n
+        lay.err_values[:, 1] = -t
+        rows = np.empty((N, 2))
+        rows[:, 0] = -(n * p).sum(axis=1)
+        rows[:, 1] = window.theta[1:] - (t * p).sum(axis=1)
+        self._l[lay.r_err] = self._u[lay.r_err] = rows.ravel()
+        self._l[lay.r_pinit] = self._u[lay.r_pinit] = window.theta[0]
+        self._u[lay.r_pbnd.start + N : lay.r_pbnd.stop] = window.length
+        assert lay.progress is not None
+        self._q[lay.c_nu] = -2.0 * lay.progress.speed * window.target
+        # The nominal: the window's progress, and the errors of the nominal states along it.
+        zbar = self._zbar
+        zbar[lay.c_theta] = window.theta
+        zbar[lay.c_nu] = np.diff(window.theta) / self.config.step
+        off = self._bar_s[1:, :2] - p
+        err = zbar[lay.c_err].reshape(N, 2)
+        err[:, 0] = (n * off).sum(axis=1)
+        err[:, 1] = (t * off).sum(axis=1)
+        zbar[lay.c_err] = err.ravel()
 
     def _set_box(self) -> None:
         """Arena rows: the box is soft (a penalty) so the QP stays feasible when linearisation

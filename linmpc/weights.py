@@ -79,3 +79,21 @@ class QPWeights:
     slack_l1: float
     slack_l2: float
     first_stage: float = 10.0
+
+
+@dataclass(frozen=True)
+class ProgressWeights:
+    """Weights of the progress reference's terms (see :mod:`linmpc.progress`).
+
+    Attributes
+    ----------
+    contour : float  on the contouring error, sideways of the path, per m^2.
+    lag : float  on the lag error, along the path, per m^2.
+    speed : float  on the path speed's shortfall from its target, per (m/s)^2.
+    terminal_factor : float  the last stage's errors weigh this much more.
+    """
+
+    contour: float
+    lag: float
+    speed: float
+    terminal_factor: float

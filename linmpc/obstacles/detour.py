@@ -36,6 +36,9 @@ REACH = 4.0
 """Metres: how far round the stretch the local search looks."""
 GRID = 0.1
 """Metres: the local search's cell size."""
+LEAD = 1.0
+"""Metres of clear path before and after a stretch that its way round may also replace: room
+to leave the path gently, not in a hook at the obstacle."""
 
 
 def resample(points: Array, spacing: float = SPACING) -> Array:
@@ -148,10 +151,12 @@ def detour(
     # Each stretch widened to where the path is clear again on both ends, overlapping ones
     # merged, then replaced from the last back, so that the indices before stay valid.
     spans: list[list[int]] = []
+    lead = round(LEAD / SPACING)
     for i0, i1 in _stretches(into):
         lo = int(np.flatnonzero(free[: i0 + 1])[-1]) if free[: i0 + 1].any() else 0
         after = np.flatnonzero(free[i1:])
         hi = i1 + int(after[0]) if after.size else len(pts) - 1
+        lo, hi = max(0, lo - lead), min(len(pts) - 1, hi + lead)
         if spans and lo <= spans[-1][1]:
             spans[-1][1] = max(spans[-1][1], hi)
         else:

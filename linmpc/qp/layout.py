@@ -15,6 +15,18 @@ Rows of ``l <= A z <= u``, in order:
 * ``sbox``  (N(M+1)): ``sigma >= 0``
 * ``obs``   (NM): ``n' p_k + sigma_kj >= b_kj``
 
+With the progress reference (:mod:`linmpc.progress`) the vector goes on with the progress
+block ``(theta_0 .. theta_N, nu_0 .. nu_{N-1}, e_1 .. e_N)``: the path parameter in metres, its
+speed in m/s, and each stage's contouring and lag errors ``e_k = (c_k, l_k)`` in metres; and the
+rows go on with
+
+* ``pinit`` (1): ``theta_0 = the robot's progress``
+* ``pdyn``  (N): ``theta_{k+1} - theta_k - dt nu_k = 0``
+* ``pbox``  (2N): ``0 <= nu_k <= v_max``, ``theta_k <= length`` (k = 1..N)
+* ``err``   (2N): ``c_k - n_k' p_k = -n_k' pbar_k`` and
+  ``l_k - t_k' p_k + theta_k = thetabar_k - t_k' pbar_k``, with the path's unit tangent ``t_k``
+  and normal ``n_k`` at the nominal progress ``thetabar_k`` (point ``pbar_k``) of stage k.
+
 Every structural non-zero of A keeps its place whatever its value, so one step differs from the
 next only in the value arrays. The values are written in a natural order (``values``, with views
 ``dyn_values`` and ``obs_values``) and gathered into CSC order by one permutation.
@@ -23,13 +35,14 @@ next only in the value arrays. The values are written in a natural order (``valu
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
 from linmpc.models import Model, Unicycle
-from linmpc.weights import QPWeights
+from linmpc.weights import ProgressWeights, QPWeights
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -69,6 +82,8 @@ class SparseLayout:
         The robot model; the unicycle by default.
     v_max, w_max : float
         The robot's speed and turn-rate limits (for the model's state rows, if it has any).
+    progress : ProgressWeights, optional
+        With these, the progress block (the progress reference's columns and rows).
     """
 
     def __init__(
@@ -80,6 +95,7 @@ class SparseLayout:
         model: Model | None = None,
         v_max: float = 0.0,
         w_max: float = 0.0,
+        progress: ProgressWeights | None = None,
     ) -> None:
         N, M = horizon, slots
         self.model = model = Unicycle() if model is None else model
@@ -90,12 +106,20 @@ class SparseLayout:
         self.n_states = nx * (N + 1)
         self.n_inputs = nu * N
         self.n_slacks = N * (M + 1)
-        self.n = self.n_states + self.n_inputs + self.n_slacks
+        self.progress = progress
+        self.n_progress = 0 if progress is None else 4 * N + 1
         self.u_start = self.n_states
         self.s_start = self.n_states + self.n_inputs
+        self.p_start = self.s_start + self.n_slacks
+        self.n = self.p_start + self.n_progress
+        # The progress block's columns: theta (N + 1), nu (N), then (c, l) per stage.
+        self.c_theta = slice(self.p_start, self.p_start + N + 1)
+        self.c_nu = slice(self.c_theta.stop, self.c_theta.stop + N)
+        self.c_err = slice(self.c_nu.stop, self.c_nu.stop + 2 * N)
         nc = len(self.row_bounds)
         rows = [nx, nx * N, nu * N, nc * N, nu * N if self.has_rate else 0]
         rows += [4 * N, N * (M + 1), N * M]
+        rows += [0] * 4 if progress is None else [1, N, 2 * N, 2 * N]
         offsets = np.concatenate([[0], np.cumsum(rows)])
         (
             self.r_init,
@@ -106,6 +130,10 @@ class SparseLayout:
             self.r_pbox,
             self.r_sbox,
             self.r_obs,
+            self.r_pinit,
+            self.r_pdyn,
+            self.r_pbnd,
+            self.r_err,
         ) = (slice(int(a), int(b)) for a, b in itertools.pairwise(offsets))
         self.m = int(offsets[-1])
         self.P = self._hessian(weights)
@@ -117,7 +145,10 @@ class SparseLayout:
         a0, b0 = model.jacobian_constants(dt)
         self.jac_A = np.tile(a0, (N, 1))
         self.jac_B = np.tile(b0, (N, 1))
-        self.obs_values = self.values[self.values.size - 3 * N * M :].reshape(N, M, 3)
+        self.obs_values = self.values[self._obs_at : self._obs_at + 3 * N * M].reshape(N, M, 3)
+        # Per stage: the contouring row's (-n_x, -n_y) and the lag row's (-t_x, -t_y).
+        n_err = 0 if progress is None else N
+        self.err_values = self.values[self._err_at : self._err_at + 4 * n_err].reshape(n_err, 2, 2)
 
     # Index maps ------------------------------------------------------------------------------
     def state(self, k: int | IntArray, i: int | IntArray) -> IntArray:
@@ -170,7 +201,7 @@ class SparseLayout:
         return (
             z[: self.n_states].reshape(self.N + 1, self.nx),
             z[self.u_start : self.s_start].reshape(self.N, self.nu),
-            z[self.s_start :].reshape(self.N, self.M + 1),
+            z[self.s_start : self.p_start].reshape(self.N, self.M + 1),
         )
 
     # Pattern ---------------------------------------------------------------------------------
@@ -185,7 +216,15 @@ class SparseLayout:
         rate_diag = np.tile(rate, N) * np.r_[np.full(nu * (N - 1), 2.0), np.ones(nu)]
         rate_diag[:nu] = rate * (2.0 if N > 1 else 1.0)
         diag[self.u_start : self.s_start] = np.tile(r, N) + rate_diag
-        diag[self.s_start :] = w.slack_l2 * np.repeat(stage_scale(N, w.first_stage), self.M + 1)
+        diag[self.s_start : self.p_start] = w.slack_l2 * np.repeat(
+            stage_scale(N, w.first_stage), self.M + 1
+        )
+        pw = self.progress
+        if pw is not None:
+            diag[self.c_nu] = pw.speed
+            end = np.ones(N)
+            end[-1] = pw.terminal_factor
+            diag[self.c_err] = (np.array([pw.contour, pw.lag])[None, :] * end[:, None]).ravel()
         cols = self.input(np.arange(1, N)[:, None], np.arange(nu)[None, :]).ravel()
         off = -np.tile(rate, N - 1)
         H = sparse.diags(diag, format="coo")
@@ -248,7 +287,7 @@ class SparseLayout:
         add(box_rows, box_cols, np.tile([1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0, -1.0], N))
         add(
             np.arange(self.r_sbox.start, self.r_sbox.stop),
-            np.arange(self.s_start, self.n),
+            np.arange(self.s_start, self.p_start),
             np.ones(N * (M + 1)),
         )
         k3 = np.arange(1, N + 1)[:, None, None]
@@ -264,7 +303,11 @@ class SparseLayout:
         )
         obs_val = np.zeros((N, M, 3))
         obs_val[..., 2] = 1.0
+        self._obs_at = sum(len(v) for v in parts_v)
         add(obs_row, obs_col, obs_val)
+        self._err_at = sum(len(v) for v in parts_v)
+        if self.progress is not None:
+            self._progress_pattern(add)
 
         rows = np.concatenate(parts_r)
         cols = np.concatenate(parts_c)
@@ -278,6 +321,27 @@ class SparseLayout:
         perm = (ids.data - 1).astype(np.int64)
         A = sparse.csc_matrix((values[perm], ids.indices.copy(), ids.indptr.copy()), ids.shape)
         return A, perm, values
+
+    def _progress_pattern(self, add: Any) -> None:
+        """The progress block's entries: the path parameter's rows and the error rows."""
+        N, dt = self.N, self.dt
+        theta = np.arange(self.c_theta.start, self.c_theta.stop)
+        nu = np.arange(self.c_nu.start, self.c_nu.stop)
+        err = np.arange(self.c_err.start, self.c_err.stop).reshape(N, 2)
+        kk = np.arange(1, N + 1)
+        # The error rows' varying entries first (err_values), then their constant ones.
+        rows = self.r_err.start + 2 * (kk - 1)[:, None, None] + np.arange(2)[None, :, None]
+        xy = np.broadcast_to(self.state(kk[:, None, None], np.arange(2)[None, None, :]), (N, 2, 2))
+        add(np.broadcast_to(rows, (N, 2, 2)), xy, np.zeros((N, 2, 2)))
+        add(rows[:, :, 0], err, np.ones((N, 2)))
+        add(rows[:, 1, 0], theta[1:], np.ones(N))
+        add([self.r_pinit.start], [theta[0]], [1.0])
+        pdyn = np.arange(self.r_pdyn.start, self.r_pdyn.stop)
+        add(pdyn, theta[1:], np.ones(N))
+        add(pdyn, theta[:-1], -np.ones(N))
+        add(pdyn, nu, np.full(N, -dt))
+        add(np.arange(self.r_pbnd.start, self.r_pbnd.start + N), nu, np.ones(N))
+        add(np.arange(self.r_pbnd.start + N, self.r_pbnd.stop), theta[1:], np.ones(N))
 
     def store_jacobians(self) -> None:
         """Write :attr:`jac_A` and :attr:`jac_B`, negated, into the dynamics rows' values."""
