@@ -404,15 +404,17 @@ class RecedingHorizon(ABC):
         path = self._progress.use(key, points, float(ref.states[0, 2]))
         theta = self._progress.theta
         left = path.length - (0.0 if theta is None else theta)
+        # A speed asked for is kept whatever the energy weight: the target is raised by the
+        # shortfall the weight leaves (linmpc.progress.steady_speed).
         shortfall = 1.0 + cfg.energy_weight / cfg.progress_weight
         if cfg.arrival_time is not None:
             time_left = cfg.arrival_time - t
-            target = cfg.v_max if time_left <= 0 else shortfall * left / time_left
+            wanted = cfg.v_max if time_left <= 0 else min(left / time_left, cfg.v_max)
+            target = shortfall * wanted
         elif cfg.cruise_speed is not None:
-            target = shortfall * cfg.cruise_speed
+            target = shortfall * min(cfg.cruise_speed, cfg.v_max)
         else:
-            target = speed
-        target = min(target, cfg.v_max)
+            target = min(speed, cfg.v_max)
         return self._progress.window(s[:2], float(s[2]), target, self._follows(t))
 
     def _corridor(self, obs: ObstacleSet) -> Corridor | None:

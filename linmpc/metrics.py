@@ -32,6 +32,9 @@ RESULT_KEYS = (
     "min_known_clearance_m",
     "tracking_rmse_m",
     "max_tracking_error_m",
+    "contour_rmse_m",
+    "max_contour_error_m",
+    "lag_rmse_m",
     "energy",
     "path_length_m",
     "max_abs_v",
@@ -108,10 +111,16 @@ def kinetic_energy(v: Any, mass: float = defaults.MASS) -> Any:
     return 0.5 * mass * np.square(v)
 
 
+ENERGY_UNIT = "m^2/s"
+"""The unit of a run's ``energy`` (:func:`energy`)."""
+
+
 def energy(v: Any, dt: float) -> float:
-    """The ``energy`` of a run: the paper's kinetic energy for its 2 kg robot, ``v^2``,
-    integrated over the run, ``sum(v_k^2) dt`` (J s). This is what the MPC's energy weight
-    penalises, so runs compare whatever robot mass a scenario gives.
+    """The ``energy`` of a run in m^2/s: the paper's kinetic energy for its 2 kg robot,
+    ``kE = v^2``, summed over the run, ``sum(v_k^2) dt``. This is what the MPC's energy weight
+    penalises, so runs compare whatever robot mass a scenario gives. At constant speed over a
+    distance L in a time T it is ``L^2 / T``, and no speed profile does better
+    (:func:`energy_bound`).
 
     Parameters
     ----------
@@ -123,6 +132,70 @@ def energy(v: Any, dt: float) -> float:
     return float(np.sum(kinetic_energy(np.asarray(v, dtype=float))) * dt)
 
 
+def energy_bound(distance: float, duration: float) -> float:
+    """The least ``energy`` (m^2/s) that covers ``distance`` metres in ``duration`` seconds:
+    ``distance^2 / duration``, at constant speed (Cauchy-Schwarz on ``sum(v_k) dt``).
+
+    Parameters
+    ----------
+    distance : float
+        Metres driven.
+    duration : float
+        Seconds taken (> 0).
+    """
+    return float(distance) ** 2 / float(duration)
+
+
+def _reference_in_force(sim: SimResult) -> tuple[list[Any], np.ndarray]:
+    """The references of a run with their start times, and the index of the one in force at
+    each control step time."""
+    refs = sim.references or [(0.0, sim.plan.reference)]
+    starts = np.array([t0 for t0, _ in refs])
+    which = np.maximum(np.searchsorted(starts, sim.times + 1e-9, side="right") - 1, 0)
+    return list(refs), which
+
+
+def path_errors(sim: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    """Tracking measured without the clock, per control step: the distance in metres from the
+    robot to the path of the reference in force (the contouring error), and the lag, metres
+    along that path from the robot's nearest point to where the reference is at the same time
+    (positive: behind).
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    """
+    refs, which = _reference_in_force(sim)
+    pos = sim.states[:, :2]
+    contour = np.zeros(len(pos))
+    lag = np.zeros(len(pos))
+    for i, (t0, ref) in enumerate(refs):
+        steps = np.flatnonzero(which == i)
+        if not steps.size:
+            continue
+        a, b = ref.states[:-1, :2], ref.states[1:, :2]
+        seg = b - a
+        length = np.hypot(seg[:, 0], seg[:, 1])
+        along_path = np.r_[0.0, np.cumsum(length)]
+        if not len(seg) or along_path[-1] <= 0:
+            contour[steps] = np.hypot(*(pos[steps] - ref.states[0, :2]).T)
+            continue
+        unit = seg / np.maximum(length, 1e-12)[:, None]
+        for chunk in np.array_split(steps, max(1, steps.size // 256)):
+            rel = pos[chunk, None, :] - a[None]
+            f = np.clip((rel * unit[None]).sum(axis=2), 0.0, length[None])
+            d = np.hypot(*(rel - f[..., None] * unit[None]).transpose(2, 0, 1))
+            j = np.argmin(d, axis=1)
+            contour[chunk] = d[np.arange(len(chunk)), j]
+            robot_s = along_path[j] + f[np.arange(len(chunk)), j]
+            k = np.clip(
+                np.round((sim.times[chunk] - t0) / ref.dt).astype(int), 0, len(ref.states) - 1
+            )
+            lag[chunk] = along_path[k] - robot_s
+    return contour, lag
+
+
 def reference_positions(sim: SimResult) -> np.ndarray:
     """The reference's (x, y) in force at each control step time, (K + 1, 2) metres: the
     latest one after a replan, on its own clock.
@@ -132,9 +205,7 @@ def reference_positions(sim: SimResult) -> np.ndarray:
     sim : SimResult
         A closed-loop run.
     """
-    refs = sim.references or [(0.0, sim.plan.reference)]
-    starts = np.array([t0 for t0, _ in refs])
-    which = np.maximum(np.searchsorted(starts, sim.times + 1e-9, side="right") - 1, 0)
+    refs, which = _reference_in_force(sim)
     return np.array(
         [refs[i][1].state_at(t - refs[i][0])[:2] for i, t in zip(which, sim.times, strict=True)]
     )
@@ -179,6 +250,7 @@ def result(
     dt = sim.plan.reference.dt
     vel = sim.velocities
     err = tracking_errors(sim)
+    contour, lag = path_errors(sim)
     r = sc.radius
     pos = sim.samples[:, :2]
     x0, y0, x1, y1 = sc.bounds
@@ -211,6 +283,9 @@ def result(
         "min_known_clearance_m": _finite_or_none(sim.min_known_clearance_m),
         "tracking_rmse_m": float(np.sqrt(np.mean(err**2))),
         "max_tracking_error_m": float(err.max()),
+        "contour_rmse_m": float(np.sqrt(np.mean(contour**2))),
+        "max_contour_error_m": float(contour.max()),
+        "lag_rmse_m": float(np.sqrt(np.mean(lag**2))),
         "energy": energy(vel[:, 0], dt),
         "path_length_m": sim.plan.path_length,
         "max_abs_v": max_v,
@@ -274,8 +349,11 @@ def summary(res: dict[str, Any]) -> str:
         f"  collisions {res['collisions']}, min clearance {clear_text}, "
         f"limit violation {res['limit_violation']:.2g}",
         f"  tracking RMSE {res['tracking_rmse_m']:.3f} m "
-        f"(max {res['max_tracking_error_m']:.3f} m), energy {res['energy']:.1f}, "
-        f"path {res['path_length_m']:.1f} m",
+        f"(max {res['max_tracking_error_m']:.3f} m); to the path RMSE "
+        f"{res['contour_rmse_m']:.3f} m (max {res['max_contour_error_m']:.3f} m), lag RMSE "
+        f"{res['lag_rmse_m']:.3f} m",
+        f"  energy {res['energy']:.1f} {ENERGY_UNIT} (sum of v^2 dt), path "
+        f"{res['path_length_m']:.1f} m",
         f"  step time median {res['step_time_ms']['median']:.3f} ms, p95 "
         f"{res['step_time_ms']['p95']:.3f} ms, max {res['step_time_ms']['max']:.3f} ms; "
         f"solver median {res['solve_time_ms']['median']:.3f} ms",

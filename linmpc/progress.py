@@ -33,6 +33,10 @@ TURN_SHARE = 0.8
 """Fraction of ``w_max`` the cruise speed leaves for turning along a bend (the reference's own
 cap on its turn rate): the path speed's target is at most this times ``w_max`` over the path's
 curvature there."""
+BEND_FLOOR = 0.3
+"""The least share of the target a bend leaves: at a kink (a turn on the spot of the
+reference) the bend's cap goes to nothing, and a path speed's target of nothing parks the robot
+there for good (measured on ``warehouse``)."""
 BRAKE = defaults.REFERENCE_ACCEL
 """m/s^2: the path speed's target brakes at this rate towards the end of the path."""
 HEADING_SPAN = 0.3
@@ -145,8 +149,10 @@ class Path:
             i0, i1 = 0, len(self._unit)
         a = self.points[i0:i1]
         u = self._unit[i0:i1]
-        span = self.s[i0 + 1 : i1 + 1] - self.s[i0:i1]
-        along = np.clip(((point - a) * u).sum(axis=1), 0.0, span)
+        start = self.s[i0:i1]
+        first = np.clip(lo - start, 0.0, None)
+        last = np.maximum(first, np.minimum(self.s[i0 + 1 : i1 + 1], hi) - start)
+        along = np.clip(((point - a) * u).sum(axis=1), first, last)
         near = a + along[:, None] * u
         j = int(np.argmin(np.hypot(*(near - point).T)))
         return float(np.clip(self.s[i0 + j] + along[j], lo, min(hi, self.length)))
@@ -298,5 +304,8 @@ class Progress:
                 np.inf,
             )
         end = np.sqrt(2.0 * BRAKE * np.maximum(path.length - theta[:-1], 0.0))
-        goal = np.minimum(np.minimum(target, bend), end)
+        # The path waits while the robot faces away from it (a start facing the other way): it
+        # turns where it stands, as the time reference turns on the spot.
+        facing = max(0.0, math.cos(heading - float(headings[0])))
+        goal = np.minimum(facing * np.minimum(target, np.maximum(bend, BEND_FLOOR * target)), end)
         return Window(theta, points, tangents, headings, goal, path.length)

@@ -55,7 +55,8 @@ def results_table(results: Sequence[dict[str, Any]]) -> str:
         "collisions",
         "min clearance m",
         "RMSE m",
-        "energy",
+        "to path RMSE m",
+        "energy m^2/s",
         "step median ms",
         "step p95 ms",
         "step max ms",
@@ -82,6 +83,7 @@ def results_table(results: Sequence[dict[str, Any]]) -> str:
                 f"{r['collisions']} (!)" if r["collisions"] else "0",
                 "-" if clear is None else f"{clear:.3f}",
                 f"{r['tracking_rmse_m']:.3f}",
+                f"{r.get('contour_rmse_m', 0.0):.3f}",
                 f"{r['energy']:.1f}",
                 f"{med:.3f}",
                 f"{r['step_time_ms']['p95']:.3f}",
@@ -173,5 +175,5 @@ def sweep_report(rows: Sequence[Mapping[str, Any]]) -> str:
             ]
         )
     header = ["controller", "horizon", *setting_cols, "runs", "reached", "failed", "collisions"]
-    header += ["RMSE m (median)", "energy (median)", "step ms (median)", "step ms (p95)"]
+    header += ["RMSE m (median)", "energy m^2/s (median)", "step ms (median)", "step ms (p95)"]
     return markdown_table(header, table)

@@ -354,7 +354,11 @@ class LTVTracker(RecedingHorizon):
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
         """Fill the linearisation trajectory: the shifted previous plan, or the reference."""
         bar_s, bar_u = self._bar_s, self._bar_u
-        if self.config.linearize == "reference" or not follows:
+        # With the progress reference the window is already at the plan's progress (the last
+        # plan's, shifted): around it, not around the last plan's states, a robot that has
+        # stopped at a corner is not linearised at rest (measured: corridor, stuck at its
+        # entrance for good around the shifted plan, reached in 44 s around the window).
+        if self.config.linearize == "reference" or self.config.progress or not follows:
             bar_s[:] = ref_s
             bar_u[:] = ref_u
             return
