@@ -10,6 +10,7 @@ least clearance per run, for this tree and a previous one side by side.
     python benchmarks/safety.py --tasks tasks.json ...         # the task list, for a worker
     PYTHONPATH=TREE python benchmarks/safety.py --worker tasks.json 2 > old.jsonl
     python benchmarks/safety.py --old-rows old.json --out ...  # this tree beside them
+    python benchmarks/safety.py --set mpc.reference=progress ...  # a setting for every run
 
 Each tree runs in its own process (``PYTHONPATH=TREE``) with its own pool of ``--workers``
 processes, so the two trees run the same tasks on the same machine, one after the other. A run
@@ -85,9 +86,19 @@ def tasks(args: argparse.Namespace) -> list[dict[str, Any]]:
                         "controller": controller,
                         "horizon": horizon,
                         "replan": replan,
+                        "settings": dict(_setting(item) for item in args.set),
                     }
                 )
     return out
+
+
+def _setting(item: str) -> tuple[str, Any]:
+    """``mpc.KEY=VALUE`` as a key and a value (a number or true/false where it reads as one)."""
+    key, _, text = item.partition("=")
+    try:
+        return key, json.loads(text)
+    except json.JSONDecodeError:
+        return key, text
 
 
 def run(task: dict[str, Any]) -> dict[str, Any]:
@@ -101,7 +112,7 @@ def run(task: dict[str, Any]) -> dict[str, Any]:
             task["scenario"],
             task["controller"],
             task["horizon"],
-            {"navigation.replan": task["replan"]},
+            {**task.get("settings", {}), "navigation.replan": task["replan"]},
             time_limit=600.0,
         )
     )
@@ -203,6 +214,13 @@ def main() -> None:
         "--nmpc-horizons", type=lambda s: s.split(",") if s else [], default="20,40"
     )
     parser.add_argument("--scenarios", default=None, help="names; default: suite + hard cases")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="mpc.KEY=VALUE",
+        help="a scenario setting for every run (repeatable), e.g. mpc.reference=progress",
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default=None, help="the page to write (markdown)")
     parser.add_argument("--rows", default=None, help="also keep the rows here (JSON)")

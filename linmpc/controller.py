@@ -22,10 +22,10 @@ from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError
 from linmpc.models import Model, wrap_angle
 from linmpc.obstacles import Obstacle, ObstacleSet
-from linmpc.obstacles.regions import Corridor, Layers, simplify
+from linmpc.obstacles.regions import Corridor, Layers
 from linmpc.obstacles.set import Feed
-from linmpc.progress import END, TURN_SHARE, Progress, Window
-from linmpc.reference import Reference, rounded
+from linmpc.progress import END, Progress, Window, smoothed
+from linmpc.reference import Reference
 
 Array = NDArray[np.float64]
 
@@ -395,10 +395,7 @@ class RecedingHorizon(ABC):
         def points() -> Array:
             if corridor is None or not corridor.detour.stretches:
                 return ref.states[:, :2]
-            # The way round is a grid's string-pulled polyline: its corners rounded as the
-            # reference's are, so that the robot need not stop at them to turn.
-            radius = max(speed, 0.1) / (TURN_SHARE * cfg.w_max)
-            return rounded(simplify(corridor.detour.path), radius)
+            return smoothed(corridor.detour.path, speed, cfg.w_max)
 
         key = ref if corridor is None or not corridor.detour.stretches else corridor
         path = self._progress.use(key, points, float(ref.states[0, 2]))

@@ -26,6 +26,8 @@ from numpy.typing import NDArray
 from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models.base import wrap_angle
+from linmpc.obstacles.regions import simplify
+from linmpc.reference import rounded
 
 Array = NDArray[np.float64]
 
@@ -46,6 +48,9 @@ BACK = 1.0
 """Metres behind the last projection that the next one searches (forward, the horizon's reach)."""
 END = 0.05
 """Metres from the path's end within which the robot's progress counts as at the end."""
+SMOOTHING = 0.1
+"""Metres: a way round is simplified to this before its corners are rounded, so that a hook of
+a few centimetres left by the grid search goes (one parked the robot on ``warehouse``)."""
 
 
 def steady_speed(target: float, progress_weight: float, energy_weight: float) -> float:
@@ -62,6 +67,25 @@ def steady_speed(target: float, progress_weight: float, energy_weight: float) ->
         Weight on v^2, per (m/s)^2.
     """
     return target * progress_weight / (progress_weight + energy_weight)
+
+
+def smoothed(points: Array, speed: float, w_max: float) -> Array:
+    """A way round obstacles (a grid's string-pulled polyline, metres) as a path to follow:
+    simplified to :data:`SMOOTHING` and its corners rounded as the reference's are
+    (:func:`linmpc.reference.rounded`, arcs of radius ``speed / (TURN_SHARE w_max)``), so
+    that the robot need not stop at them to turn.
+
+    Parameters
+    ----------
+    points : array (n, 2)
+        Metres.
+    speed : float
+        The cruise speed, m/s.
+    w_max : float
+        The robot's turn-rate limit, rad/s.
+    """
+    radius = max(speed, 0.1) / (TURN_SHARE * w_max)
+    return rounded(simplify(points, SMOOTHING), radius)
 
 
 class Path:
@@ -96,6 +120,9 @@ class Path:
         half = np.minimum(0.5 * HEADING_SPAN, 0.5 * lengths)
         self._mid = np.column_stack([self.s[:-1] + half, self.s[1:] - half]).ravel()
         self._heading = np.repeat(headings, 2)
+        ds = np.diff(self._mid)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self._rate = np.abs(np.where(ds > 1e-12, np.diff(self._heading) / ds, 0.0))
 
     def at(self, theta: Array) -> tuple[Array, Array, Array]:
         """Positions (n, 2), unit tangents (n, 2) and headings (n,) at progress ``theta``.
@@ -124,11 +151,8 @@ class Path:
         """
         if len(self._mid) < 2:
             return np.zeros(np.shape(theta))
-        ds = np.diff(self._mid)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rate = np.where(ds > 1e-12, np.diff(self._heading) / ds, 0.0)
-        i = np.clip(np.searchsorted(self._mid, theta, side="right") - 1, 0, len(rate) - 1)
-        return np.asarray(np.abs(rate[i]))
+        i = np.searchsorted(self._mid, theta, side="right") - 1
+        return np.asarray(self._rate[np.clip(i, 0, len(self._rate) - 1)])
 
     def project(self, point: Array, lo: float = 0.0, hi: float = math.inf) -> float:
         """The progress (metres) of the point of the path between ``lo`` and ``hi`` nearest
@@ -150,11 +174,13 @@ class Path:
         a = self.points[i0:i1]
         u = self._unit[i0:i1]
         start = self.s[i0:i1]
-        first = np.clip(lo - start, 0.0, None)
+        first = np.maximum(lo - start, 0.0)
         last = np.maximum(first, np.minimum(self.s[i0 + 1 : i1 + 1], hi) - start)
-        along = np.clip(((point - a) * u).sum(axis=1), first, last)
-        near = a + along[:, None] * u
-        j = int(np.argmin(np.hypot(*(near - point).T)))
+        rel = point - a
+        along = np.minimum(np.maximum(rel[:, 0] * u[:, 0] + rel[:, 1] * u[:, 1], first), last)
+        dx = rel[:, 0] - along * u[:, 0]
+        dy = rel[:, 1] - along * u[:, 1]
+        j = int(np.argmin(dx * dx + dy * dy))
         return float(np.clip(self.s[i0 + j] + along[j], lo, min(hi, self.length)))
 
 
@@ -297,12 +323,7 @@ class Progress:
             theta = np.minimum(theta0 + target * dt * np.arange(N + 1), path.length)
         points, tangents, headings = path.at(theta)
         headings = headings + (heading + float(wrap_angle(headings[0] - heading)) - headings[0])
-        with np.errstate(divide="ignore"):
-            bend = np.where(
-                path.curvature(theta[:-1]) > 1e-9,
-                TURN_SHARE * self.w_max / path.curvature(theta[:-1]),
-                np.inf,
-            )
+        bend = TURN_SHARE * self.w_max / np.maximum(path.curvature(theta[:-1]), 1e-9)
         end = np.sqrt(2.0 * BRAKE * np.maximum(path.length - theta[:-1], 0.0))
         # The path waits while the robot faces away from it (a start facing the other way): it
         # turns where it stands, as the time reference turns on the spot.

@@ -483,32 +483,17 @@ class LTVTracker(RecedingHorizon):
             self._u[first] = self._u_prev + self._rate
 
     def _fill_progress(self, window: Window) -> None:
-        """The progress block of this step (see :class:`~linmpc.qp.layout.SparseLayout`):
-        the robot's progress, the path's end, each stage's contouring and lag rows at the
-        window's points, the path speed's target, and the block's nominal."""
-        lay = self.layout
-        N = lay.N
-        t, p = window.tangents[1:], window.points[1:]
-        n = np.column_stack([-t[:, 1], t[:, 0]])
-        lay.err_values[:, 0] = -n
-        lay.err_values[:, 1] = -t
-        rows = np.empty((N, 2))
-        rows[:, 0] = -(n * p).sum(axis=1)
-        rows[:, 1] = window.theta[1:] - (t * p).sum(axis=1)
-        self._l[lay.r_err] = self._u[lay.r_err] = rows.ravel()
-        self._l[lay.r_pinit] = self._u[lay.r_pinit] = window.theta[0]
-        self._u[lay.r_pbnd.start + N : lay.r_pbnd.stop] = window.length
-        assert lay.progress is not None
-        self._q[lay.c_nu] = -2.0 * lay.progress.speed * window.target
-        # The nominal: the window's progress, and the errors of the nominal states along it.
-        zbar = self._zbar
-        zbar[lay.c_theta] = window.theta
-        zbar[lay.c_nu] = np.diff(window.theta) / self.config.step
-        off = self._bar_s[1:, :2] - p
-        err = zbar[lay.c_err].reshape(N, 2)
-        err[:, 0] = (n * off).sum(axis=1)
-        err[:, 1] = (t * off).sum(axis=1)
-        zbar[lay.c_err] = err.ravel()
+        """The progress block of this step (:meth:`SparseLayout.fill_progress`)."""
+        assert self.layout.progress is not None
+        self.layout.fill_progress(
+            window.theta,
+            window.points[1:],
+            window.tangents[1:],
+            window.target,
+            window.length,
+            self._bar_s[1:, :2],
+            (self._l, self._u, self._q, self._zbar),
+        )
 
     def _set_box(self) -> None:
         """Arena rows: the box is soft (a penalty) so the QP stays feasible when linearisation

@@ -95,7 +95,7 @@ def test_docs_build_with_warnings_as_errors(site: Path) -> None:
     assert {"api/linmpc.tracker.html", "api/planners.grid.html"} <= set(api)
     assert max((site / p).stat().st_size for p in api) < 250_000
     tutorials = sorted(p for p in pages if p.startswith("auto_examples/plot_"))
-    assert len(tutorials) == 14, tutorials
+    assert len(tutorials) == 15, tutorials
     # Nothing is fetched from the network: MathJax is the local copy.
     qp = (site / "concepts" / "qp.html").read_text()
     assert "_static/mathjax/tex-svg-full.js" in qp and "cdn" not in qp.lower()

@@ -29,6 +29,7 @@ CORE = {
     "linmpc.solvers",
     "linmpc.obstacles",
     "linmpc.reference",
+    "linmpc.progress",
     "linmpc.config",
     "linmpc.controller",
     "linmpc.tracker",

@@ -343,6 +343,55 @@ class SparseLayout:
         add(np.arange(self.r_pbnd.start, self.r_pbnd.start + N), nu, np.ones(N))
         add(np.arange(self.r_pbnd.start + N, self.r_pbnd.stop), theta[1:], np.ones(N))
 
+    def fill_progress(
+        self,
+        theta: Array,
+        points: Array,
+        tangents: Array,
+        target: Array,
+        length: float,
+        nominal: Array,
+        into: tuple[Array, Array, Array, Array],
+    ) -> None:
+        """Write one step's progress block: the robot's progress, the path's end, each
+        stage's contouring and lag rows, the path speed's target, and the block's nominal.
+
+        Parameters
+        ----------
+        theta : array (N + 1,)
+            Nominal progress, metres; ``theta[0]`` the robot's.
+        points, tangents : array (N, 2)
+            The path's points (metres) and unit tangents at stages 1..N's nominal progress.
+        target : array (N,)
+            The path speed's target, m/s.
+        length : float
+            The path's length, metres.
+        nominal : array (N, 2)
+            The nominal positions of stages 1..N, metres.
+        into : (l, u, q, zbar)
+            The row bounds, the linear cost and the nominal decision vector, written in place.
+        """
+        assert self.progress is not None
+        l, u, q, zbar = into
+        N = self.N
+        t, p = tangents, points
+        n = np.column_stack([-t[:, 1], t[:, 0]])
+        self.err_values[:, 0] = -n
+        self.err_values[:, 1] = -t
+        rows = np.empty((N, 2))
+        rows[:, 0] = -(n * p).sum(axis=1)
+        rows[:, 1] = theta[1:] - (t * p).sum(axis=1)
+        l[self.r_err] = u[self.r_err] = rows.ravel()
+        l[self.r_pinit] = u[self.r_pinit] = theta[0]
+        u[self.r_pbnd.start + N : self.r_pbnd.stop] = length
+        q[self.c_nu] = -2.0 * self.progress.speed * target
+        # The nominal: the progress, and the errors of the nominal states along the path.
+        zbar[self.c_theta] = theta
+        zbar[self.c_nu] = np.diff(theta) / self.dt
+        off = nominal - p
+        err = np.column_stack([(n * off).sum(axis=1), (t * off).sum(axis=1)])
+        zbar[self.c_err] = err.ravel()
+
     def store_jacobians(self) -> None:
         """Write :attr:`jac_A` and :attr:`jac_B`, negated, into the dynamics rows' values."""
         n_a, nx = self.jac_A.shape[1], self.nx
