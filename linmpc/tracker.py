@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
-from linmpc import kernels
+from linmpc import defaults, kernels
 from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
@@ -32,6 +32,10 @@ from linmpc.solvers.base import FAILED, INACCURATE, SOLVED, Problem, QPResult
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+
+HELD_STEPS = 5
+"""Steps in a row at rest, with the progress reference asking to move, after which the tracker
+linearises around the path's window rather than the last plan (see ``LTVTracker._nominal``)."""
 
 
 @dataclass(frozen=True)
@@ -208,6 +212,7 @@ class LTVTracker(RecedingHorizon):
         super().reset()
         self._d: Array | None = None
         self._y: Array | None = None
+        self._held = 0  # steps held at rest (see _nominal)
 
     def _on_failure(self) -> None:
         self._d = None
@@ -224,6 +229,7 @@ class LTVTracker(RecedingHorizon):
         lay = self.layout
         follows = self._follows(t)
         ref_s = self._detoured(s, ref_s, obs)
+        self._held = held_steps(self._held, self.config.progress, self._u_prev, ref_u)
         self._nominal(s, ref_s, ref_u, follows)
         self._fill_dynamics(s, ref_s, ref_u)
         self._fill_obstacles(obs, s, t)
@@ -354,13 +360,16 @@ class LTVTracker(RecedingHorizon):
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
         """Fill the linearisation trajectory: the shifted previous plan, or the reference."""
         bar_s, bar_u = self._bar_s, self._bar_u
-        # With the progress reference the window is already at the plan's progress (the last
-        # plan's, shifted): around it, not around the last plan's states, a robot that has
-        # stopped at a corner is not linearised at rest (measured: corridor, stuck at its
-        # entrance for good around the shifted plan, reached in 44 s around the window).
-        if self.config.linearize == "reference" or self.config.progress or not follows:
+        # A robot held at rest while the path would have it move (a plan that starts with
+        # standing and moves only later, at every step: corridor's entrance with the progress
+        # reference, for good) is linearised around the path's window instead, which the last
+        # plan's progress already places where it waits.
+        stuck = self._held >= HELD_STEPS
+        if self.config.linearize == "reference" or stuck or not follows:
             bar_s[:] = ref_s
             bar_u[:] = ref_u
+            if stuck:  # from where it stands: stage 1's hard cuts then hold in the QP
+                bar_s[0] = s
             return
         assert self._plan is not None
         prev_s, prev_u = self._plan
@@ -516,6 +525,15 @@ class LTVTracker(RecedingHorizon):
         self._stage1_slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)[
             0, : cfg.obstacle_slots
         ]
+
+
+def held_steps(held: int, progress: bool, u_prev: Array, ref_u: Array) -> int:
+    """The steps in a row at which the robot stood (``u_prev``) while the progress reference's
+    path speed target (``ref_u[0, 0]``) asked it to move, ``held`` before this one (0 with the
+    time reference; see ``LTVTracker._nominal``)."""
+    standing = abs(float(u_prev[0])) <= defaults.REST_SPEED
+    asked = float(ref_u[0, 0]) > 2.0 * defaults.REST_SPEED
+    return held + 1 if progress and standing and asked else 0
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:

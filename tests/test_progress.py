@@ -185,3 +185,14 @@ def test_cruise_speed_and_arrival_time_together_are_refused() -> None:
         MPCConfig(reference="progress", cruise_speed=1.0, arrival_time=30.0)
     with pytest.raises(ScenarioError, match="reference"):
         _straight(reference="sideways")
+
+
+@pytest.mark.parametrize("name", ["head_on_10", "head_on_offset"])
+def test_a_disc_coming_head_on_is_not_waited_for(name: str) -> None:
+    """A reference that waits costs nothing to wait: in front of a disc driving at the robot,
+    the plan stood still until it was hit, before such a disc's cuts were turned."""
+    from linmpc.generate import hard_cases
+
+    overrides = {"mpc.reference": "progress", "navigation.replan": "off"}
+    res = Task(name, hard_cases()[name], "ltv:osqp", 20, overrides).run()[1]
+    assert res["collisions"] == 0 and res["reached_goal"]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -150,3 +151,25 @@ def test_simplify_and_pieces() -> None:
     assert len(starts) == 10
     np.testing.assert_allclose(np.hypot(*(ends - starts).T), 1.0)
     np.testing.assert_allclose(starts[1:], ends[:-1])  # the pieces join up
+
+
+def test_the_safe_input_keeps_the_hard_cuts_or_comes_nearest_to_them() -> None:
+    """Closed-form unicycle steps against one hard cut ``x <= 2.9`` (its normal (-1, 0))."""
+    from linmpc.models import Unicycle
+    from linmpc.obstacles.rows import safe_input
+
+    model, dt = Unicycle(), 0.1
+    hard = (np.array([[-1.0, 0.0]]), np.array([-2.9]))
+    brake = np.zeros(2)
+    # Standing at x = 2.8 keeps the cut: an input that drives past it is cut back to the
+    # share that stops at it, x = 2.8 + 0.1 * share * 2 = 2.9.
+    s = np.array([2.8, 6.0, 0.0])
+    out = safe_input(model, dt, hard, s, np.array([2.0, 0.0]), brake)
+    assert out[0] == pytest.approx(1.0, abs=1e-3)
+    # Inside (x = 3.0) braking breaks it too (the leave rule asks to back out): the input that
+    # comes nearer is applied, whether it keeps the cut or falls just short of it.
+    s = np.array([3.0, 6.0, 0.0])
+    short = np.array([-0.99, 0.0])  # to x = 2.901
+    np.testing.assert_array_equal(safe_input(model, dt, hard, s, short, brake), short)
+    worse = np.array([0.5, 0.0])  # forwards, deeper in: braking is nearer
+    np.testing.assert_array_equal(safe_input(model, dt, hard, s, worse, brake), brake)

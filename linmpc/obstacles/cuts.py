@@ -75,8 +75,14 @@ def disc_normal_angles(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, 
     # the tangent. (Turned as a static disc's are, the cuts made the robot swerve round a
     # crossing disc: RMSE 0.79 m against the NMPC's 0.15 on crossing, reversing on
     # crossing_pair and along_path.)
+    # Unless the disc comes at the robot: where it would hit the robot standing where it is
+    # now, letting it go by is no way out, and a plan that waits in front of it (a reference
+    # that waits for the robot costs nothing to wait) is pushed back until it is hit (head-on
+    # discs with reference = "progress": 133 samples in contact on head_on_10). Such a disc's
+    # cuts are turned as a static disc's are, to the tangent on the passing side.
     moving = discs.moving()
-    turned[:, moving] = clear[:, moving] < 0.0
+    oncoming = np.hypot(ex, ey).min(axis=0) < grown
+    turned[:, moving] = (clear < 0.0)[:, moving] | (turned & oncoming[None, :])[:, moving]
     return np.where(turned, phi0 + side * reach, phi), clear, centre
 
 

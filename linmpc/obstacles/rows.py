@@ -272,14 +272,20 @@ def safe_input(
     """
     normals, offsets = hard
 
-    def keeps(v: Array, tolerance: float) -> bool:
+    def shortfall(v: Array) -> float:
         x1 = model.step(s, v, dt)[:2]
-        return bool((normals @ x1 >= offsets - tolerance).all())
+        return float((offsets - normals @ x1).max())
+
+    def keeps(v: Array, tolerance: float) -> bool:
+        return shortfall(v) <= tolerance
 
     if not len(offsets) or keeps(u, SAFE_TOLERANCE):
         return u
     if not keeps(brake, SAFE_TOLERANCE):
-        return brake
+        # The leave rule (a robot overlapping an obstacle backs out) asks for a motion that
+        # braking does not make: of the two, the one that comes nearer to the cuts. (Braking
+        # always, a robot that started inside a surprise stayed there: on_robot_start.)
+        return u if shortfall(u) <= shortfall(brake) else brake
     lo, hi = 0.0, 1.0  # the share of u: lo keeps the cuts, hi does not
     for _ in range(SAFE_STEPS):
         mid = 0.5 * (lo + hi)
