@@ -299,6 +299,12 @@ class MPCConfig:
                 f"cruise_speed ({self.cruise_speed!r}) and arrival_time ({self.arrival_time!r}) "
                 "both given: give one, or neither"
             )
+        asked = [n for n in ("cruise_speed", "arrival_time") if getattr(self, n) is not None]
+        if asked and self.reference != "progress":
+            raise ConfigError(
+                f"{asked[0]} ({getattr(self, asked[0])!r}) needs reference = 'progress' (the "
+                f"time reference's speed is reference_speed), got reference {self.reference!r}"
+            )
         if self.reference == "progress" and self.progress_weight <= 0:
             raise ConfigError(
                 f"progress_weight must be > 0 with reference 'progress', got "

@@ -172,6 +172,7 @@ def test_the_distance_to_the_path_is_never_above_the_tracking_error() -> None:
         ("reference", "banana", "reference must be one of"),
         ("cruise_speed", -1.0, "cruise_speed"),
         ("arrival_time", math.nan, "arrival_time"),
+        ("arrival_time", True, "arrival_time"),
         ("progress_weight", -1.0, "progress_weight"),
     ],
 )
@@ -185,6 +186,8 @@ def test_cruise_speed_and_arrival_time_together_are_refused() -> None:
         MPCConfig(reference="progress", cruise_speed=1.0, arrival_time=30.0)
     with pytest.raises(ScenarioError, match="reference"):
         _straight(reference="sideways")
+    with pytest.raises(ConfigError, match="cruise_speed .* needs reference = 'progress'"):
+        MPCConfig(cruise_speed=1.0)
 
 
 @pytest.mark.parametrize("name", ["head_on_10", "head_on_offset"])

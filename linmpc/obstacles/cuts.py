@@ -19,6 +19,10 @@ from linmpc.obstacles.base import Array, CutContext, IntArray
 if TYPE_CHECKING:
     from linmpc.obstacles.circle import Discs
 
+HEAD_ON = 0.3
+"""Cosine: a moving disc drives at the robot head-on when its velocity is within about 72
+degrees of the robot's heading reversed (:func:`disc_normal_angles`); a tighter cone lost the
+disc while the robot turned aside (0.7: 37 samples in contact on head_on_10 at N = 20)."""
 SELECT_BY_MIN = 32
 """Columns beyond which :func:`smallest` takes k argmins rather than argpartition."""
 
@@ -75,13 +79,19 @@ def disc_normal_angles(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, 
     # the tangent. (Turned as a static disc's are, the cuts made the robot swerve round a
     # crossing disc: RMSE 0.79 m against the NMPC's 0.15 on crossing, reversing on
     # crossing_pair and along_path.)
-    # Unless the disc comes at the robot: where it would hit the robot standing where it is
-    # now, letting it go by is no way out, and a plan that waits in front of it (a reference
-    # that waits for the robot costs nothing to wait) is pushed back until it is hit (head-on
-    # discs with reference = "progress": 133 samples in contact on head_on_10). Such a disc's
-    # cuts are turned as a static disc's are, to the tangent on the passing side.
+    # Unless the disc comes at the robot head-on: where it would hit the robot standing where
+    # it is now, driving against the robot's heading, letting it go by is no way out, and a
+    # plan that waits in front of it (a reference that waits for the robot costs nothing to
+    # wait) is pushed back until it is hit (head-on discs with reference = "progress": 133
+    # samples in contact on head_on_10). Such a disc's cuts are turned as a static disc's are,
+    # to the tangent on the passing side. (A disc crossing the robot's way also hits a
+    # standing robot, but the robot gets by in front of it or behind it: turned, its cuts made
+    # the robot weave, 10 sign changes of w a second on crossing.)
     moving = discs.moving()
-    oncoming = np.hypot(ex, ey).min(axis=0) < grown
+    ahead = np.array([np.cos(h[0]), np.sin(h[0])])
+    speed = np.hypot(discs.c[:, 2], discs.c[:, 3])
+    against = discs.c[:, 2:4] @ ahead < -HEAD_ON * speed
+    oncoming = (np.hypot(ex, ey).min(axis=0) < grown) & against
     turned[:, moving] = (clear < 0.0)[:, moving] | (turned & oncoming[None, :])[:, moving]
     return np.where(turned, phi0 + side * reach, phi), clear, centre
 
