@@ -186,7 +186,7 @@ def test_cruise_speed_and_arrival_time_together_are_refused() -> None:
         MPCConfig(reference="progress", cruise_speed=1.0, arrival_time=30.0)
     with pytest.raises(ScenarioError, match="reference"):
         _straight(reference="sideways")
-    with pytest.raises(ConfigError, match="cruise_speed .* needs reference = 'progress'"):
+    with pytest.raises(ConfigError, match=r"cruise_speed .* needs reference = 'progress'"):
         MPCConfig(cruise_speed=1.0)
 
 
