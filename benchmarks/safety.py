@@ -152,8 +152,12 @@ def in_tree(tree: str, todo: Sequence[dict[str, Any]], workers: int) -> dict[str
 def read_rows(path: str) -> dict[str, dict[str, Any]]:
     """Rows kept by ``--rows`` (JSON), or the JSON lines a worker printed, by task key."""
     text = Path(path).read_text()
-    if text.lstrip().startswith('{"new"'):
-        return dict(json.loads(text)["new"])
+    try:
+        kept = json.loads(text)
+    except json.JSONDecodeError:  # one row a line
+        kept = None
+    if isinstance(kept, dict) and "new" in kept:
+        return dict(kept["new"])
     rows = [json.loads(line) for line in text.splitlines() if line.strip()]
     return {row["key"]: row for row in rows}
 
