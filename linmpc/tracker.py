@@ -528,9 +528,20 @@ class LTVTracker(RecedingHorizon):
 
 
 def held_steps(held: int, progress: bool, u_prev: Array, ref_u: Array) -> int:
-    """The steps in a row at which the robot stood (``u_prev``) while the progress reference's
-    path speed target (``ref_u[0, 0]``) asked it to move, ``held`` before this one (0 with the
-    time reference; see ``LTVTracker._nominal``)."""
+    """The steps in a row at which the robot stood while the progress reference's path speed
+    target asked it to move (0 with the time reference; see ``LTVTracker._nominal``).
+
+    Parameters
+    ----------
+    held : int
+        The count before this step.
+    progress : bool
+        Whether the reference is the progress one.
+    u_prev : array (nu,)
+        The input applied last; its first entry is the speed, m/s.
+    ref_u : array (N, nu)
+        This step's reference inputs; ``ref_u[0, 0]`` is the path speed's target, m/s.
+    """
     standing = abs(float(u_prev[0])) <= defaults.REST_SPEED
     asked = float(ref_u[0, 0]) > 2.0 * defaults.REST_SPEED
     return held + 1 if progress and standing and asked else 0
