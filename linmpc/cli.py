@@ -301,6 +301,7 @@ def _sweep(args: argparse.Namespace) -> None:
     tasks = sweep.load_sweep(args.sweep)
     out = args.out or str(Path(args.sweep).with_name(Path(args.sweep).stem + "-results.csv"))
     _check_writable(out, "--out", directory=False)
+    ran: list[dict[str, Any]] = []
     rows = sweep.run_sweep(
         tasks,
         out,
@@ -308,7 +309,10 @@ def _sweep(args: argparse.Namespace) -> None:
         scheduler=args.scheduler,
         resume=args.resume,
         progress=sys.stderr.isatty(),
+        on_row=ran.append,
     )
+    if args.resume and not ran:
+        print(f"nothing left to run: the {len(rows)} tasks of {args.sweep} are all in {out}")
     failed = sum(bool(r.get("error")) for r in rows)
     print(f"{len(rows)} runs ({failed} failed) in {out}")
     print(sweep_report(rows))

@@ -128,7 +128,11 @@ def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
     **overrides
         MPCConfig fields that replace the scenario's (None values are ignored).
     """
-    return LTVTracker(p.reference, mpc_config(p.scenario, **overrides))
+    config = mpc_config(p.scenario, **overrides)
+    try:
+        return LTVTracker(p.reference, config)
+    except ConfigError as exc:  # the solver refuses a setting: name the file it came from
+        raise ScenarioError(f"{p.scenario.source}: [mpc] {exc}") from None
 
 
 def make_controller(p: Plan, spec: ControllerSpec, horizon: int | None = None) -> RecedingHorizon:

@@ -198,8 +198,23 @@ def run_row(task: Task) -> dict[str, Any]:
 
 
 def _failed(task: Task, error: str) -> dict[str, Any]:
+    """A failed task's row: what it was (scenario, controller kind and solver, horizon, as a
+    finished run's row names them, so a report groups it with them) and its error."""
     name = task.scenario if isinstance(task.scenario, str) else task.scenario.get("name", "")
-    return {"scenario": Path(str(name)).stem, "controller": task.controller, "error": error}
+    kind, _, solver = task.controller.partition(":")
+    horizon = task.horizon
+    if horizon is None:  # the scenario's own, when it can still be read
+        try:
+            horizon = task.load().mpc.config().horizon
+        except Exception:  # the scenario itself is what failed
+            horizon = None
+    return {
+        "scenario": Path(str(name)).stem,
+        "controller": kind,
+        "solver": solver or ("ipopt" if kind == "nmpc" else defaults.SOLVER),
+        "horizon": "" if horizon is None else int(horizon),
+        "error": error,
+    }
 
 
 def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

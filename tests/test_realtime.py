@@ -14,6 +14,7 @@ import pytest
 
 import linmpc
 from linmpc import Box, Circle, ConfigError, LTVTracker, Reference, exact_step
+from linmpc.errors import ScenarioError
 from linmpc.factory import make_tracker
 from linmpc.pipeline import plan
 from linmpc.runs import simulate
@@ -204,15 +205,30 @@ GENERIC = ["qpsolvers:" + n for n in ("osqp", "clarabel") if n in linmpc.availab
 @pytest.mark.parametrize("solver", NATIVE + GENERIC)
 def test_unknown_solver_option_is_refused_when_the_tracker_is_built(solver):
     ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
-    with pytest.raises(ConfigError, match=rf"solver '{solver}' rejects solver_options .*bogus"):
+    with pytest.raises(ConfigError, match=rf"solver '{solver}' rejects solver_options\.bogus = 1"):
         LTVTracker(ref, solver=solver, solver_options={"bogus": 1})
 
 
 @pytest.mark.parametrize("solver", NATIVE)
 def test_bad_solver_option_value_is_refused(solver):
     ref = Reference.from_path([[0, 0], [5, 0]], 0.1)
-    with pytest.raises(ConfigError, match=f"solver '{solver}' rejects solver_options"):
-        LTVTracker(ref, solver=solver, solver_options={"max_iter": "many"})
+    with pytest.raises(ConfigError) as info:
+        LTVTracker(ref, solver=solver, solver_options={"eps_abs": 1e-3, "max_iter": "many"})
+    # The setting at fault alone, and the solver's own words cut short (not a binding's dump).
+    text = str(info.value)
+    assert f"solver '{solver}' rejects solver_options.max_iter = 'many'" in text
+    assert len(text) < 260, text
+
+
+def test_a_scenario_s_bad_solver_option_names_its_file(tmp_path):
+    scenario = tmp_path / "bad_option.toml"
+    scenario.write_text(
+        "[arena]\nwidth = 10.0\nheight = 10.0\n[start]\nx = 1.0\ny = 1.0\n"
+        '[goal]\nx = 8.0\ny = 8.0\n[mpc]\nsolver_options = {max_iter = "lots"}\n'
+    )
+    planned = linmpc.plan(linmpc.load_scenario(scenario))
+    with pytest.raises(ScenarioError, match=r"bad_option\.toml: \[mpc\] solver 'osqp' rejects"):
+        linmpc.make_tracker(planned)
 
 
 def test_valid_solver_options_reach_the_solver():

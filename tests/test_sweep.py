@@ -96,6 +96,9 @@ def test_rows_resume_and_failures(tmp_path):
     slow = load_sweep(sweep_file(tmp_path, "run_time_limit = 0.001"))[:2]
     bad = run_sweep(slow, tmp_path / "slow.csv")
     assert len(bad) == 2 and all("run time limit" in r["error"] for r in bad)
+    # Named as a finished run is, so that a report groups it with them.
+    assert {(r["controller"], r["solver"]) for r in bad} == {("ltv", "osqp")}
+    assert all(isinstance(r["horizon"], int) for r in bad)
     assert "| ltv:osqp |" in sweep_report(read_table(out))
 
 
@@ -206,6 +209,9 @@ def test_cli_sweep_and_report(tmp_path, capsys):
     assert main(["sweep", str(path)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("4 runs (0 failed)") and (tmp_path / "s-results.csv").exists()
+    assert main(["sweep", str(path), "--resume"]) == 0  # nothing left: it says so
+    out = capsys.readouterr().out
+    assert out.startswith("nothing left to run: the 4 tasks of") and "4 runs (0 failed)" in out
     assert (
         main(["sweep", "--report", str(tmp_path / "s-results.csv"), "--out", str(tmp_path / "f")])
         == 0

@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 import os
 import warnings
+from collections.abc import Callable
 from importlib import metadata
 from typing import Any
 
@@ -242,22 +243,46 @@ def make_backend(
     factory, extra = resolve(name)
     backend = factory(P, A, **extra, **options)
     if options:
-        _check_options(name, factory(_ONE, _ONE.copy(), **extra, **options), options)
+
+        def probe(settings: dict[str, Any]) -> QPBackend:
+            return factory(_ONE, _ONE.copy(), **extra, **settings)
+
+        _check_options(name, probe, options)
     return backend
 
 
 _ONE = sparse.csc_matrix(np.ones((1, 1)))
+_SHORT = 160
+"""Characters of a solver's own message kept in an error (a binding's signature dump is not)."""
 
 
-def _check_options(name: str, probe: QPBackend, options: dict[str, Any]) -> None:
-    """Solve a one-variable QP with ``probe``: a setting the solver rejects (an unknown name, a
-    bad value) then fails when the tracker is built, not at every step of the run."""
-    try:
-        probe._solve(Problem(np.zeros(1), np.ones(1), -np.ones(1), np.ones(1)))
-    except Exception as exc:
-        raise ConfigError(
-            f"solver {name!r} rejects solver_options {options!r}: {describe(exc)}"
-        ) from None
+def _check_options(
+    name: str, probe: Callable[[dict[str, Any]], QPBackend], options: dict[str, Any]
+) -> None:
+    """Solve a one-variable QP with ``probe(options)``: a setting the solver rejects (an unknown
+    name, a bad value) then fails when the tracker is built, not at every step of the run. The
+    error names the first setting that fails alone, with its value."""
+
+    def fails(settings: dict[str, Any]) -> BaseException | None:
+        try:
+            probe(settings)._solve(Problem(np.zeros(1), np.ones(1), -np.ones(1), np.ones(1)))
+        except Exception as exc:
+            return exc
+        return None
+
+    exc = fails(options)
+    if exc is None:
+        return
+    culprit = next((key for key in options if fails({key: options[key]}) is not None), None)
+    what = (
+        f"solver_options {options!r}"
+        if culprit is None
+        else f"solver_options.{culprit} = {options[culprit]!r}"
+    )
+    text = describe(exc)
+    if len(text) > _SHORT:
+        text = text[: _SHORT - 3].rstrip() + "..."
+    raise ConfigError(f"solver {name!r} rejects {what}: {text}") from None
 
 
 __all__ = [
