@@ -176,7 +176,10 @@ BAD = [
     (GOOD + '[mpc]\nformulation = "dense"\n', "mpc.formulation must be one of"),
     (GOOD + "[mpc]\ntime_limit = 0.0\n", "mpc.time_limit must be > 0"),
     (GOOD + "[mpc]\nsolver_options = 3\n", "mpc.solver_options must be a table"),
-    (GOOD + "[mpc]\nsolver_options = {bogus = 1}\n", r"rejects solver_options .*bogus"),
+    (
+        GOOD + "[mpc]\nsolver_options = {bogus = 1}\n",
+        r"s\.toml: \[mpc\] solver .osqp. rejects solver_options\.bogus = 1",
+    ),
     (GOOD + '[mpc]\nsolver = "piqp"\ntime_limit = 0.05\n', "cannot keep time_limit"),
 ]
 
