@@ -166,6 +166,8 @@ def path_errors(sim: SimResult) -> tuple[np.ndarray, np.ndarray]:
     sim : SimResult
         A closed-loop run.
     """
+    from linmpc.progress import Path
+
     refs, which = _reference_in_force(sim)
     pos = sim.states[:, :2]
     contour = np.zeros(len(pos))
@@ -174,25 +176,13 @@ def path_errors(sim: SimResult) -> tuple[np.ndarray, np.ndarray]:
         steps = np.flatnonzero(which == i)
         if not steps.size:
             continue
-        a, b = ref.states[:-1, :2], ref.states[1:, :2]
-        seg = b - a
-        length = np.hypot(seg[:, 0], seg[:, 1])
-        along_path = np.r_[0.0, np.cumsum(length)]
-        if not len(seg) or along_path[-1] <= 0:
-            contour[steps] = np.hypot(*(pos[steps] - ref.states[0, :2]).T)
-            continue
-        unit = seg / np.maximum(length, 1e-12)[:, None]
-        for chunk in np.array_split(steps, max(1, steps.size // 256)):
-            rel = pos[chunk, None, :] - a[None]
-            f = np.clip((rel * unit[None]).sum(axis=2), 0.0, length[None])
-            d = np.hypot(*(rel - f[..., None] * unit[None]).transpose(2, 0, 1))
-            j = np.argmin(d, axis=1)
-            contour[chunk] = d[np.arange(len(chunk)), j]
-            robot_s = along_path[j] + f[np.arange(len(chunk)), j]
-            k = np.clip(
-                np.round((sim.times[chunk] - t0) / ref.dt).astype(int), 0, len(ref.states) - 1
-            )
-            lag[chunk] = along_path[k] - robot_s
+        path = Path(ref.states[:, :2])
+        # Metres along the path of each reference sample (a stop adds none).
+        along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(ref.states[:, :2], axis=0).T))]
+        k = np.clip(np.round((sim.times[steps] - t0) / ref.dt).astype(int), 0, len(along) - 1)
+        for chunk in np.array_split(np.arange(steps.size), max(1, steps.size // 256)):
+            theta, contour[steps[chunk]] = path.nearest(pos[steps[chunk]])
+            lag[steps[chunk]] = along[k[chunk]] - theta
     return contour, lag
 
 

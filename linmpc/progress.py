@@ -27,7 +27,7 @@ from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models.base import wrap_angle
 from linmpc.obstacles.regions import simplify
-from linmpc.reference import rounded
+from linmpc.reference import distinct, rounded
 
 Array = NDArray[np.float64]
 
@@ -100,10 +100,7 @@ class Path:
     """
 
     def __init__(self, points: Array, heading: float = 0.0) -> None:
-        pts = np.asarray(points, dtype=np.float64)
-        keep = np.r_[True, np.hypot(*np.diff(pts, axis=0).T) > 1e-9]
-        pts = pts[keep]
-        self.points = pts
+        self.points = pts = distinct(points)
         seg = np.diff(pts, axis=0)
         lengths = np.hypot(seg[:, 0], seg[:, 1])
         self.s = np.r_[0.0, np.cumsum(lengths)]
@@ -165,23 +162,39 @@ class Path:
         lo, hi : float
             The stretch searched, metres along the path.
         """
+        return float(self.nearest(np.reshape(point, (1, 2)), lo, hi)[0][0])
+
+    def nearest(self, points: Array, lo: float = 0.0, hi: float = math.inf) -> tuple[Array, Array]:
+        """For each of ``points``, the progress (metres) of the nearest point of the path
+        between ``lo`` and ``hi``, and the distance to it (metres).
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Metres.
+        lo, hi : float
+            The stretch searched, metres along the path.
+        """
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         if len(self.points) < 2:
-            return 0.0
+            return np.zeros(len(pts)), np.hypot(*(pts - self.points[0]).T)
         i0 = max(0, int(np.searchsorted(self.s, lo, side="right")) - 1)
         i1 = min(len(self._unit), int(np.searchsorted(self.s, hi, side="left")) + 1)
         if i1 <= i0:
             i0, i1 = 0, len(self._unit)
-        a = self.points[i0:i1]
-        u = self._unit[i0:i1]
-        start = self.s[i0:i1]
+        a, u, start = self.points[i0:i1], self._unit[i0:i1], self.s[i0:i1]
+        # Each segment clipped to the stretch [lo, hi]: from `first` to `last` along it.
         first = np.maximum(lo - start, 0.0)
         last = np.maximum(first, np.minimum(self.s[i0 + 1 : i1 + 1], hi) - start)
-        rel = point - a
-        along = np.minimum(np.maximum(rel[:, 0] * u[:, 0] + rel[:, 1] * u[:, 1], first), last)
-        dx = rel[:, 0] - along * u[:, 0]
-        dy = rel[:, 1] - along * u[:, 1]
-        j = int(np.argmin(dx * dx + dy * dy))
-        return float(np.clip(self.s[i0 + j] + along[j], lo, min(hi, self.length)))
+        rx = pts[:, None, 0] - a[None, :, 0]  # (P, segments)
+        ry = pts[:, None, 1] - a[None, :, 1]
+        along = np.minimum(np.maximum(rx * u[:, 0] + ry * u[:, 1], first), last)
+        dx, dy = rx - along * u[:, 0], ry - along * u[:, 1]
+        square = dx * dx + dy * dy
+        j = np.argmin(square, axis=1)
+        rows = np.arange(len(pts))
+        theta = np.clip(start[j] + along[rows, j], lo, min(hi, self.length))
+        return theta, np.sqrt(square[rows, j])
 
 
 @dataclass

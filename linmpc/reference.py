@@ -131,8 +131,7 @@ class Reference:
         v0 = float(start_speed)
         if not math.isfinite(v0) or v0 < 0:
             raise ConfigError(f"start_speed must be a finite number >= 0, got {start_speed!r}")
-        keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
-        pts = pts[keep]
+        pts = distinct(pts)
         xy, th, ds = _dense_geometry(pts, speed / turn_rate, max_dev, start_heading)
         times = _time_law(ds, np.diff(th), speed, turn_rate, accel, min(v0, speed))
         return cls._sample(xy, th, times, dt)
@@ -189,6 +188,18 @@ class Reference:
         return np.asarray(self.window(t, 0)[0][0], dtype=np.float64)
 
 
+def distinct(points: ArrayLike) -> Array:
+    """``points`` (n, 2) without the repeats of the point before (a stop, a turn on the spot).
+
+    Parameters
+    ----------
+    points : array (n, 2)
+        Metres.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    return pts[np.r_[True, np.hypot(*np.diff(pts, axis=0).T) > 1e-9]]
+
+
 def rounded(
     points: ArrayLike,
     arc_radius: float,
@@ -206,9 +217,7 @@ def rounded(
     max_corner_deviation : float
         Largest distance in metres between a rounded corner and its vertex.
     """
-    pts = np.asarray(points, dtype=float)
-    pts = pts[np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]]
-    return _dense_geometry(pts, arc_radius, max_corner_deviation, None)[0]
+    return _dense_geometry(distinct(points), arc_radius, max_corner_deviation, None)[0]
 
 
 def _dense_geometry(

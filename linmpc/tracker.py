@@ -229,7 +229,7 @@ class LTVTracker(RecedingHorizon):
         lay = self.layout
         follows = self._follows(t)
         ref_s = self._detoured(s, ref_s, obs)
-        self._held = held_steps(self._held, self.config.progress, self._u_prev, ref_u)
+        self._held = held_steps(self._held, self.at_rest(s, self._u_prev), self._along)
         self._nominal(s, ref_s, ref_u, follows)
         self._fill_dynamics(s, ref_s, ref_u)
         self._fill_obstacles(obs, s, t)
@@ -527,24 +527,22 @@ class LTVTracker(RecedingHorizon):
         ]
 
 
-def held_steps(held: int, progress: bool, u_prev: Array, ref_u: Array) -> int:
+def held_steps(held: int, standing: bool, window: Window | None) -> int:
     """The steps in a row at which the robot stood while the progress reference's path speed
-    target asked it to move (0 with the time reference; see ``LTVTracker._nominal``).
+    target asked it to move (0 with the time reference, which has no ``window``; see
+    ``LTVTracker._nominal``).
 
     Parameters
     ----------
     held : int
         The count before this step.
-    progress : bool
-        Whether the reference is the progress one.
-    u_prev : array (nu,)
-        The input applied last; its first entry is the speed, m/s.
-    ref_u : array (N, nu)
-        This step's reference inputs; ``ref_u[0, 0]`` is the path speed's target, m/s.
+    standing : bool
+        Whether the robot is at rest (:meth:`~linmpc.controller.RecedingHorizon.at_rest`).
+    window : Window or None
+        This step's window of the path (its ``target`` in m/s); None with the time reference.
     """
-    standing = abs(float(u_prev[0])) <= defaults.REST_SPEED
-    asked = float(ref_u[0, 0]) > 2.0 * defaults.REST_SPEED
-    return held + 1 if progress and standing and asked else 0
+    asked = window is not None and float(window.target[0]) > 2.0 * defaults.REST_SPEED
+    return held + 1 if standing and asked else 0
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:

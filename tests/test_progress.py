@@ -199,3 +199,33 @@ def test_a_disc_coming_head_on_is_not_waited_for(name: str) -> None:
     overrides = {"mpc.reference": "progress", "navigation.replan": "off"}
     res = Task(name, hard_cases()[name], "ltv:osqp", 20, overrides).run()[1]
     assert res["collisions"] == 0 and res["reached_goal"]
+
+
+def test_a_cruising_robot_is_not_held_whatever_its_model() -> None:
+    """The held-at-rest count (after which the tracker linearises around the path) reads the
+    model's speed: a differential drive's inputs are accelerations, and one cruising with no
+    acceleration is not at rest."""
+    from linmpc.tracker import held_steps
+
+    planned = linmpc.plan_path(
+        (2.0, 5.0, 0.0), (25.0, 6.0), arena=ARENA, model="diffdrive", reference="progress"
+    )
+    tracker = linmpc.make_tracker(planned)
+    cruising, standing = np.array([5.0, 5.0, 0.0, 1.0, 0.0]), np.array([5.0, 5.0, 0.0, 0.0, 0.0])
+    assert not tracker.at_rest(cruising, np.zeros(2)) and tracker.at_rest(standing, np.zeros(2))
+    _, record = tracker.step(cruising, 0.0)
+    window = tracker._along
+    assert window is not None and window.target[0] > 0.5
+    assert held_steps(3, tracker.at_rest(cruising, record.control), window) == 0
+    assert held_steps(3, True, window) == 4 and held_steps(3, True, None) == 0
+    res = result(linmpc.simulate(planned))
+    assert res["reached_goal"] and res["collisions"] == 0
+
+
+def test_the_distance_to_the_path_in_closed_form() -> None:
+    """path_errors against hand geometry: a path along y = 5 from x = 3, the robot 0.3 m to
+    its side is 0.3 m from it; ``Path.nearest`` gives its progress."""
+    path = Path(np.array([[3.0, 5.0], [13.0, 5.0], [13.0, 5.0], [13.0, 9.0]]))
+    theta, dist = path.nearest(np.array([[4.0, 5.3], [14.0, 7.0], [0.0, 5.0]]))
+    np.testing.assert_allclose(theta, [1.0, 12.0, 0.0])
+    np.testing.assert_allclose(dist, [0.3, 1.0, 3.0])
