@@ -252,7 +252,7 @@ def reference_for(
     """
     settings = scenario.mpc.reference
     return Reference.from_path(
-        path,
+        path if len(path) > 1 else np.repeat(path, 2, axis=0),  # start on the goal: stay there
         scenario.mpc.dt,
         speed=min(settings.speed, 0.9 * scenario.v_max),
         turn_rate=min(settings.turn_rate, 0.8 * scenario.w_max),

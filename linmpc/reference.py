@@ -89,8 +89,9 @@ class Reference:
 
         Parameters
         ----------
-        points : array (n, 2)
-            Waypoints in metres, start first.
+        points : array (n, 2), n >= 2
+            Waypoints in metres, start first. Repeated points count once: the same point twice
+            is a reference at rest there.
         dt : float
             Sample period in seconds.
         speed : float
@@ -123,6 +124,12 @@ class Reference:
             raise ConfigError(f"points must be (x, y) numbers, got {points!r}") from None
         if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 1:
             raise ConfigError(f"points must be an (n, 2) array of (x, y), got shape {pts.shape}")
+        if len(pts) < 2:
+            # One point is more likely a path cut short than a wish to stand still: say so.
+            raise ConfigError(
+                f"points must hold a start and an end, got one point {pts[0].tolist()} (give "
+                "the same point twice for a reference that stays there)"
+            )
         if not np.isfinite(pts).all():
             row = int(np.argwhere(~np.isfinite(pts))[0, 0])
             raise ConfigError(f"points[{row}] must be finite, got {pts[row].tolist()}")

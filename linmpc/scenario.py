@@ -463,6 +463,7 @@ def parse_scenario(
     surprises = tuple(_surprise(r) for r in _array(source, data, "surprises"))
 
     mpc = _mpc(table("mpc"))
+    _check_speeds(table("mpc"), mpc, v_max)
     planner = _planner(table("planner"))
     sim = table("sim")
     max_time = sim.number("max_time", defaults.MAX_TIME, low=0, strict=True)
@@ -529,7 +530,9 @@ def override(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
         tables[section][name] = value
     mpc, nav = scenario.mpc, scenario.navigation
     if tables["mpc"]:
-        mpc = _mpc(_Reader(scenario.source, tables["mpc"], "mpc", KEYS["mpc"]), scenario.mpc)
+        reader = _Reader(scenario.source, tables["mpc"], "mpc", KEYS["mpc"])
+        mpc = _mpc(reader, scenario.mpc)
+        _check_speeds(reader, mpc, scenario.v_max)
     if tables["navigation"]:
         reader = _Reader(scenario.source, tables["navigation"], "navigation", KEYS["navigation"])
         try:
@@ -537,6 +540,29 @@ def override(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
         except LinmpcError as exc:
             raise reader.error(f"navigation.{exc}") from None
     return replace(scenario, mpc=mpc, navigation=nav)
+
+
+REFERENCE_SHARE = 0.9
+"""The largest ``reference_speed`` as a share of ``v_max``: the tracker keeps the rest to correct
+with (see docs/scenario-format.md)."""
+
+
+def _check_speeds(r: _Reader, mpc: MPCSettings, v_max: float) -> None:
+    """A speed the ``[mpc]`` table sets must be one the robot can drive: ``reference_speed`` at
+    most 0.9 ``v_max`` and ``cruise_speed`` at most ``v_max``. (The default reference speed is
+    capped instead, so that a slow robot needs no setting.)"""
+    speed = mpc.reference.speed
+    if "reference_speed" in r.table and speed > REFERENCE_SHARE * v_max:
+        raise r.error(
+            f"mpc.reference_speed must be at most {REFERENCE_SHARE:g} robot.v_max "
+            f"({REFERENCE_SHARE * v_max:g} m/s), got {r.table['reference_speed']!r}"
+        )
+    cruise = mpc.options.get("cruise_speed")
+    if "cruise_speed" in r.table and cruise is not None and cruise > v_max:
+        raise r.error(
+            f"mpc.cruise_speed must be at most robot.v_max ({v_max:g} m/s), "
+            f"got {r.table['cruise_speed']!r}"
+        )
 
 
 def _navigation(r: _Reader) -> NavigationSettings:

@@ -220,8 +220,12 @@ def read_ros_yaml(
         raise MapError(f"{p}: origin must be [x, y, yaw], got {origin!r}")
     ox, oy = (_number(p, "origin", v) for v in origin[:2])
     yaw = _number(p, "origin", origin[2]) if len(origin) == 3 else 0.0
-    occ_t = _field(p, meta, "occupied_thresh", default=0.65)
-    free_t = _field(p, meta, "free_thresh", default=0.196)
+    occ_t = _field(p, meta, "occupied_thresh", default=0.65, unit=True)
+    free_t = _field(p, meta, "free_thresh", default=0.196, unit=True)
+    if free_t >= occ_t:
+        # map_server reads a pixel as free below free_thresh and occupied above occupied_thresh:
+        # crossed thresholds would make a pixel both.
+        raise MapError(f"{p}: free_thresh ({free_t!r}) must be below occupied_thresh ({occ_t!r})")
     negate = meta.get("negate", 0)
     if negate not in (0, 1, True, False):
         raise MapError(f"{p}: negate must be 0 or 1, got {negate!r}")
@@ -387,7 +391,9 @@ def _field(
     *,
     default: float | None = None,
     positive: bool = False,
+    unit: bool = False,
 ) -> float:
+    """The number ``meta[key]`` (or ``default``): > 0 if ``positive``, in [0, 1] if ``unit``."""
     if key not in meta:
         if default is None:
             raise MapError(f"{path}: missing {key}")
@@ -395,6 +401,8 @@ def _field(
     v = _number(path, key, meta[key])
     if positive and v <= 0:
         raise MapError(f"{path}: {key} must be > 0, got {v!r}")
+    if unit and not 0.0 <= v <= 1.0:
+        raise MapError(f"{path}: {key} is a probability, between 0 and 1, got {v!r}")
     return v
 
 

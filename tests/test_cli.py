@@ -513,6 +513,32 @@ def test_sizes_that_cost_memory_or_time_are_bounded(tmp_path, capsys, extra, mes
     assert __import__("re").search(message, err), err
 
 
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ("reference_speed = 100.0\n", r"reference_speed must be at most 0.9 robot.v_max \(1.8 m/s"),
+        ('reference = "progress"\ncruise_speed = 2.5\n', r"cruise_speed must be at most robot"),
+    ],
+)
+def test_speeds_the_robot_cannot_drive_are_refused(tmp_path, capsys, extra, message):
+    scen = tmp_path / "s.toml"
+    scen.write_text(
+        "[robot]\nv_max = 2.0\n[start]\nx = 5.0\ny = 5.0\n[goal]\nx = 45.0\ny = 45.0\n[mpc]\n"
+        + extra
+    )
+    assert main(["run", str(scen), "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and str(scen) in err
+    assert __import__("re").search(message, err), err
+    key, value = extra.splitlines()[-1].split(" = ")
+    from linmpc.errors import ScenarioError
+    from linmpc.scenario import load_scenario, override
+
+    given = {"mpc.reference": "progress", f"mpc.{key}": float(value)}  # a sweep's settings
+    with pytest.raises(ScenarioError, match=key):
+        override(load_scenario("paper"), given)
+
+
 def test_a_step_slower_than_its_period_is_a_warning():
     from linmpc.report import problems
 

@@ -100,6 +100,9 @@ def test_ros_map_raw_mode(tmp_path):
         ({"mode": "fancy"}, "mode must be"),
         ({"image": "missing.pgm"}, "cannot read the map image"),
         ({"negate": 2}, "negate"),
+        ({"occupied_thresh": 0.1}, r"free_thresh \(0.196\) must be below occupied_thresh"),
+        ({"occupied_thresh": 1.7}, "occupied_thresh is a probability, between 0 and 1, got 1.7"),
+        ({"free_thresh": -0.5}, "free_thresh is a probability, between 0 and 1, got -0.5"),
     ],
 )
 def test_ros_map_malformed(tmp_path, meta, match):

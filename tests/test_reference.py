@@ -78,3 +78,11 @@ def test_bad_points():
         Reference.from_path([[0, 0, 0]])
     with pytest.raises(ConfigError, match="points"):
         Reference.from_path([[0, np.nan], [1, 1]])
+
+
+def test_one_point_is_refused_and_the_same_point_twice_holds_the_pose():
+    with pytest.raises(ConfigError, match=r"got one point \[1.0, 2.0\]"):
+        Reference.from_path([[1.0, 2.0]])
+    ref = Reference.from_path([[1.0, 2.0], [1.0, 2.0]], start_heading=0.7)
+    np.testing.assert_allclose(ref.states, [[1.0, 2.0, 0.7]] * len(ref.states))
+    np.testing.assert_allclose(ref.inputs, 0.0)
