@@ -34,6 +34,9 @@ fig = horizon_figure(run)
 plt.show()
 
 # %%
-# The animation, one frame every half second of the run.
-fig, anim = animation(run, stride=5, dpi=50)
+# The animation, one frame every half second of the run, 640 pixels wide. ``follow=4.0``
+# would show an 8 m square that follows the robot; by default the view follows it only where
+# the whole map would draw it under 20 pixels across (``--animate-follow`` on the command
+# line).
+fig, anim = animation(run, stride=5, width=640, dpi=64)
 plt.show()

@@ -12,11 +12,33 @@ import numpy as np
 
 from linmpc.errors import ConfigError, MissingDependency
 from linmpc.io import atomic_write
-from linmpc.plots import _pyplot, cut_segments, draw_map, legend_outside, map_figure
+from linmpc.plots import _pyplot, cut_segments, draw_map, legend_outside, map_figure, map_view
 from linmpc.sim import SimResult
 
+WIDTH = 1024
+"""Default frame width, pixels: wide enough for a slide."""
 
-def animation(sim: SimResult, *, stride: int = 0, dpi: int = 60) -> tuple[Any, Any]:
+DPI = 100
+"""Default frame resolution: sets the size of the text and lines against the frame's pixels."""
+
+ROBOT_PIXELS = 20
+"""The smallest the robot may be drawn, pixels across; below it the default view follows it."""
+
+FOLLOW_PIXELS = 40
+"""How wide the robot is drawn, pixels, when the default view follows it."""
+
+LEGEND_INCHES = 2.2
+"""The strip right of the map that holds the legend."""
+
+
+def animation(
+    sim: SimResult,
+    *,
+    stride: int = 0,
+    dpi: int = DPI,
+    width: int = WIDTH,
+    follow: float | None = None,
+) -> tuple[Any, Any]:
     """The run as a matplotlib animation: the robot's footprint and heading, its trace, the
     reference point it tracks, the horizon the MPC predicts at each step with its obstacle
     cuts (:func:`cut_segments`), and the obstacles as they move and appear.
@@ -28,29 +50,93 @@ def animation(sim: SimResult, *, stride: int = 0, dpi: int = 60) -> tuple[Any, A
     stride : int
         Control steps per frame; 0 picks one that gives at most 150 frames.
     dpi : int
-        Resolution of the frames.
+        Dots per inch of the frames: with ``width`` it sets how large text and lines are.
+    width : int
+        Width of a frame in pixels (the legend's strip included).
+    follow : float or None
+        Half the width, in metres, of a square view centred on the robot, which follows it;
+        0 shows the whole map. None (the default) shows the whole map when the robot is at
+        least 20 pixels across there, and otherwise follows it, drawn 40 pixels across.
 
     Returns
     -------
     fig, anim : matplotlib Figure and FuncAnimation
     """
-    fig, anim, _ = _animation(sim, stride, dpi)
+    fig, anim, _ = _animation(sim, stride, dpi, width, follow)
     return fig, anim
 
 
-def _animation(sim: SimResult, stride: int, dpi: int) -> tuple[Any, Any, list[Any]]:
+def check_frame(width: int, dpi: int) -> None:
+    """Refuse a frame too small to hold the map beside its legend.
+
+    Parameters
+    ----------
+    width : int
+        Frame width, pixels; at least 400 and 3 inches beyond the legend's strip.
+    dpi : int
+        Dots per inch, at least 10.
+
+    Raises
+    ------
+    ConfigError
+        Either out of range; the message names it and its value.
+    """
+    for name, value, low in (("dpi", dpi, 10), ("width", width, 400)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"animation {name} must be a whole number >= {low}, got {value!r}")
+    if width < (LEGEND_INCHES + 3.0) * dpi:
+        raise ConfigError(
+            f"animation width {width} px leaves the map under 3 inches at {dpi} dpi (the "
+            f"legend takes {LEGEND_INCHES:g}): give at least {(LEGEND_INCHES + 3) * dpi:.0f} px"
+        )
+
+
+def view_half_width(sim: SimResult, dpi: int, width: int, follow: float | None) -> float:
+    """The half-width in metres of the view that follows the robot, or 0 for the whole map
+    (see :func:`animation`).
+
+    Parameters
+    ----------
+    sim : SimResult
+        The run.
+    dpi, width, follow
+        As :func:`animation` takes them.
+    """
+    if follow is not None:
+        if not (isinstance(follow, int | float) and math.isfinite(follow) and follow >= 0):
+            raise ConfigError(f"follow must be metres >= 0 (0: the whole map), got {follow!r}")
+        return float(follow)
+    x0, _, x1, _ = map_view(sim.plan)
+    map_pixels = width - LEGEND_INCHES * dpi
+    radius = sim.plan.scenario.radius
+    if 2.0 * radius * map_pixels / (x1 - x0) >= ROBOT_PIXELS:
+        return 0.0
+    return radius * map_pixels / FOLLOW_PIXELS
+
+
+def _animation(
+    sim: SimResult, stride: int, dpi: int, width: int, follow: float | None
+) -> tuple[Any, Any, list[Any]]:
     """:func:`animation`, and the artists its frames change."""
     plt = _pyplot()
     from matplotlib import animation as mpl_animation
     from matplotlib.collections import LineCollection
 
+    check_frame(width, dpi)
+    half = view_half_width(sim, dpi, width, follow)
     steps = len(sim.records)
     stride = stride or max(1, math.ceil(steps / 150))
     frames = list(range(0, steps, stride)) + ([steps - 1] if (steps - 1) % stride else [])
     plan = sim.plan
-    fig, ax = map_figure(plan)
+    inches = width / dpi
+    if half > 0:
+        fig, ax = plt.subplots(figsize=(inches, inches - LEGEND_INCHES + 0.6))
+    else:
+        fig, ax = map_figure(plan, inches - LEGEND_INCHES)
     fig.set_dpi(dpi)
+    fig.set_size_inches(inches, fig.get_size_inches()[1])
     draw_map(ax, plan, surprises=False)
+    full = (ax.get_xlim(), ax.get_ylim())
     ax.plot(*plan.path.T, "k--", lw=0.8, label="planned path")
     (trace,) = ax.plot([], [], "r-", lw=1.5, label="trajectory")
     (horizon,) = ax.plot([], [], "b.-", lw=0.8, ms=2, label="predicted horizon")
@@ -60,7 +146,9 @@ def _animation(sim: SimResult, stride: int, dpi: int) -> tuple[Any, Any, list[An
     (heading,) = ax.plot([], [], "k-", lw=1.5)
     # What moves draws over everything that does not (zorder 3 > the path's 2), the order
     # in which `animate` paints them.
-    body = plt.Circle((0, 0), plan.scenario.radius, color="tab:red", alpha=0.4, zorder=3)
+    body = plt.Circle(
+        (0, 0), plan.scenario.radius, color="tab:red", alpha=0.4, zorder=3, label="robot"
+    )
     ax.add_patch(body)
     movers = [
         plt.Polygon(
@@ -76,8 +164,9 @@ def _animation(sim: SimResult, stride: int, dpi: int) -> tuple[Any, Any, list[An
     for patch in movers:
         ax.add_patch(patch)
     refs = sim.references or [(0.0, plan.reference)]
-    title = ax.set_title("")
-    legend_outside(ax, fontsize=7)
+    # The longest title the frames get, so that the layout leaves room for it.
+    title = ax.set_title(f"{plan.scenario.name}: t = {sim.times[-1]:.1f} s")
+    legend_outside(ax, fontsize=9)
     for patch in movers:
         patch.set_visible(False)  # after the legend, which would copy a hidden swatch
     fig.tight_layout()
@@ -101,6 +190,9 @@ def _animation(sim: SimResult, stride: int, dpi: int) -> tuple[Any, Any, list[An
             patch.set_visible(t + 1e-9 >= s.t0)
             patch.set_xy(s.outline(t))
         title.set_text(f"{plan.scenario.name}: t = {t:.1f} s")
+        if half > 0:
+            ax.set_xlim(*_window(pose[0], half, full[0]))
+            ax.set_ylim(*_window(pose[1], half, full[1]))
         return moving
 
     moving = [trace, horizon, cuts, target_pt, heading, body, title, *movers]
@@ -108,6 +200,16 @@ def _animation(sim: SimResult, stride: int, dpi: int) -> tuple[Any, Any, list[An
         fig, draw, frames=frames, blit=False, interval=1e3 * plan.reference.dt * stride
     )
     return fig, anim, moving
+
+
+def _window(centre: float, half: float, bounds: tuple[float, float]) -> tuple[float, float]:
+    """The interval ``centre +- half`` moved inside ``bounds`` (the whole map's view) where it
+    fits, so the view never shows much beyond the map."""
+    lo, hi = bounds
+    if 2.0 * half >= hi - lo:
+        return 0.5 * (lo + hi) - half, 0.5 * (lo + hi) + half
+    start = min(max(centre - half, lo), hi - 2.0 * half)
+    return start, start + 2.0 * half
 
 
 def _paint_still_once(fig: Any, moving: list[Any]) -> None:
@@ -175,7 +277,15 @@ def animation_target(path: str | Path) -> Path:
     return target
 
 
-def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60) -> Path:
+def animate(
+    sim: SimResult,
+    path: str | Path,
+    *,
+    stride: int = 0,
+    dpi: int = DPI,
+    width: int = WIDTH,
+    follow: float | None = None,
+) -> Path:
     """Write the run's :func:`animation` to a file: ``.gif`` through Pillow; ``.mp4`` through
     ffmpeg, where it is installed.
 
@@ -185,10 +295,8 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
         A closed-loop run.
     path : str or Path
         The file to write, ``.gif`` or ``.mp4``.
-    stride : int
-        Control steps per frame; 0 picks one that gives at most 150 frames.
-    dpi : int
-        Resolution of the frames.
+    stride, dpi, width, follow
+        As :func:`animation` takes them.
 
     Returns
     -------
@@ -200,8 +308,9 @@ def animate(sim: SimResult, path: str | Path, *, stride: int = 0, dpi: int = 60)
 
     target = animation_target(path)
     suffix = target.suffix.lower()
-    fig, anim, moving = _animation(sim, stride, dpi)
-    _paint_still_once(fig, moving)
+    fig, anim, moving = _animation(sim, stride, dpi, width, follow)
+    if not view_half_width(sim, dpi, width, follow):  # a moving view redraws the map
+        _paint_still_once(fig, moving)
     fps = max(1, round(1e3 / anim._interval))
     target.parent.mkdir(parents=True, exist_ok=True)
     writer = (

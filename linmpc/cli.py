@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import sys
 import tempfile
@@ -37,6 +38,24 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _metres(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be metres, got {text!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be metres >= 0, got {text!r}")
+    return value
+
+
+def _figure_options(parser: argparse.ArgumentParser) -> None:
+    """``--format`` and ``--dpi``, for a verb that writes figures."""
+    parser.add_argument(
+        "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
+    )
+    parser.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``linmpc`` command."""
     p = _Parser(prog="linmpc", description="A* + linear time-varying MPC path tracking.")
@@ -50,10 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default=DEFAULT_OUT, help="directory for figures and result")
     demo.add_argument("--solver", default=None, help="QP solver name (default: the scenario's)")
     demo.add_argument("--no-plots", action="store_true", help="skip the figures")
-    demo.add_argument(
-        "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
-    )
-    demo.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
+    _figure_options(demo)
 
     run = sub.add_parser("run", help="one closed-loop run of a scenario file")
     run.add_argument(
@@ -70,12 +86,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--json", default=None, help="write the result JSON here")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
-    run.add_argument(
-        "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
-    )
-    run.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
+    _figure_options(run)
     run.add_argument(
         "--animate", default=None, help="write an animation of the run here (.gif, or .mp4)"
+    )
+    run.add_argument(
+        "--animate-width", type=_positive_int, default=1024, help="the frames' width, pixels"
+    )
+    run.add_argument(
+        "--animate-dpi", type=_positive_int, default=100, help="the frames' dots per inch"
+    )
+    run.add_argument(
+        "--animate-stride",
+        type=_positive_int,
+        default=None,
+        help="control steps per frame (default: at most 150 frames)",
+    )
+    run.add_argument(
+        "--animate-follow",
+        type=_metres,
+        default=None,
+        help="half-width in metres of a view that follows the robot; 0 for the whole map "
+        "(default: follow when the robot would be under 20 px across on the whole map)",
     )
 
     plan = sub.add_parser("plan", help="plan a scenario only: its path, clearance and time")
@@ -93,10 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", default=None, help="write the results (a JSON list) here")
     bench.add_argument("--out", default=None, help="directory for the comparison plots")
     bench.add_argument("--no-plots", action="store_true", help="skip the plots")
-    bench.add_argument(
-        "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
-    )
-    bench.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
+    _figure_options(bench)
     bench.add_argument(
         "--resume",
         action="store_true",
@@ -113,7 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
         "the folder for the figures",
     )
     sweep.add_argument("--resume", action="store_true", help="keep finished rows, run the rest")
-    sweep.add_argument("--report", default=None, help="summarise a results table instead")
+    sweep.add_argument(
+        "--report",
+        default=None,
+        help="summarise a results table instead (its figures too, with --out DIR)",
+    )
+    _figure_options(sweep)
     _engine_options(sweep)
 
     sub.add_parser("solvers", help="list the QP solvers available here")
@@ -288,10 +322,13 @@ def _sweep(args: argparse.Namespace) -> None:
             raise ConfigError(f"--report {args.report}: no such results table")
         rows = read_table(path)
         print(sweep_report(rows))
+        if args.out is None:  # figures only where the user asked for them
+            return
+        _check_writable(args.out, "--out", directory=True)
         try:
             from linmpc.plots import sweep_figures
 
-            files = sweep_figures(rows, args.out or path.parent)
+            files = sweep_figures(rows, args.out, fmt=args.format, dpi=args.dpi)
             print(f"figures: {', '.join(str(f) for f in files)}")
         except ImportError as exc:
             print(f"(no figures: {exc})", file=sys.stderr)
@@ -414,9 +451,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         animate = getattr(args, "animate", None)
         _check_writable(animate, "--animate", directory=False)
         if animate:  # .gif, or .mp4 with ffmpeg: refused now, never after the run
-            from linmpc.animation import animation_target
+            from linmpc.animation import animation_target, check_frame
 
             animation_target(animate)
+            check_frame(args.animate_width, args.animate_dpi)
         if args.command is None:  # plain ``linmpc``: what it can do
             build_parser().print_help()
         elif args.command == "scenarios":
@@ -448,7 +486,15 @@ def _dispatch(args: argparse.Namespace) -> int:
             if animate:
                 from linmpc.animation import animate as write_animation
 
-                print(f"  animation: {write_animation(sim, animate)}")
+                written = write_animation(
+                    sim,
+                    animate,
+                    stride=args.animate_stride or 0,
+                    dpi=args.animate_dpi,
+                    width=args.animate_width,
+                    follow=args.animate_follow,
+                )
+                print(f"  animation: {written}")
     except LinmpcError as exc:
         print(f"linmpc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

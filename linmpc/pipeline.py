@@ -17,8 +17,9 @@ from linmpc import defaults
 from linmpc.errors import PlanningError
 from linmpc.obstacles import Circle, Obstacle
 from linmpc.obstacles.raster import rasterise
+from linmpc.placement import blocked_point
 from linmpc.reference import Reference
-from linmpc.scenario import Scenario, blocked_point
+from linmpc.scenario import Scenario
 from linmpc.values import scenario_from
 
 Array = NDArray[np.float64]

@@ -122,9 +122,9 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
     if sc.map_grid is not None:
         _draw_cells(ax, sc.map_grid, (x0, y0, x1, y1))
     drawn = {id(b) for b in sc.map_boxes}  # the map's image shows those
-    for ob in plan.known:
-        if id(ob) not in drawn:
-            ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35"))
+    for i, ob in enumerate(ob for ob in plan.known if id(ob) not in drawn):
+        label = "known obstacle" if i == 0 else None
+        ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35", label=label))
     if surprises:
         _draw_surprises(ax, plan)
     ax.plot(*sc.start[:2], "go", label="start")
@@ -355,9 +355,10 @@ def save_comparison(
 
     fig, ax = map_figure(first.plan)
     draw_map(ax, first.plan)
-    ax.plot(*first.plan.path.T, "k--", lw=1, label="planned path")
+    ax.plot(*first.plan.path.T, color="0.5", ls=(0, (1, 1)), lw=1, label="planned path")
+    styles = {label: _style(i) for i, label in enumerate(sims)}
     for label, sim in sims.items():
-        ax.plot(sim.states[:, 0], sim.states[:, 1], lw=1.6, label=label)
+        ax.plot(sim.states[:, 0], sim.states[:, 1], lw=1.6, label=label, **styles[label])
     ax.set_title(f"{name}: trajectories")
     legend_outside(ax)
     fig.tight_layout()
@@ -367,9 +368,11 @@ def save_comparison(
     fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
     for label, sim in sims.items():
         t = sim.times[:-1]
-        axes[0].plot(t, sim.velocities[:, 0], lw=1, label=label)
-        axes[1].plot(t, sim.velocities[:, 1], lw=1)
-        axes[2].plot(t, kinetic_energy(sim.velocities[:, 0], sim.plan.scenario.mass), lw=1)
+        style = styles[label]
+        axes[0].plot(t, sim.velocities[:, 0], lw=1, label=label, **style)
+        axes[1].plot(t, sim.velocities[:, 1], lw=1, **style)
+        energy = kinetic_energy(sim.velocities[:, 0], sim.plan.scenario.mass)
+        axes[2].plot(t, energy, lw=1, **style)
     axes[0].set_ylabel("v [m/s]")
     axes[1].set_ylabel("w [rad/s]")
     axes[2].set_ylabel("kinetic energy [J]")
@@ -387,8 +390,8 @@ def save_comparison(
     every = np.concatenate([t[t > 0] for t in times.values()] or [np.ones(1)])
     # Log bins over the data's own range, a little wider, so the axis fits what was measured.
     bins = np.logspace(np.log10(every.min()) - 0.05, np.log10(every.max()) + 0.05, 60)
-    for label, ms in times.items():
-        ax.hist(ms, bins=bins, alpha=0.5, label=label)
+    for label, ms in times.items():  # outlines, not fills: one run's bars never hide another's
+        ax.hist(ms, bins=bins, histtype="step", lw=1.4, label=label, **styles[label])
     ax.set_xscale("log")
     ax.set_xlabel("step time [ms]")
     ax.set_ylabel("steps")
@@ -398,6 +401,16 @@ def save_comparison(
     written.append(save_figure(fig, out / f"{prefix}_step_times", fmt=fmt, dpi=dpi))
     plt.close(fig)
     return written
+
+
+LINE_STYLES = ("-", "--", "-.", ":")
+"""The line styles comparison plots cycle through, with the colours: runs that lie on top of
+each other stay apart in a printed grey-scale figure too."""
+
+
+def _style(i: int) -> dict[str, Any]:
+    """The colour and line style of the ``i``-th run of a comparison."""
+    return {"color": f"C{i % 10}", "ls": LINE_STYLES[i % len(LINE_STYLES)]}
 
 
 def cut_segments(sim: SimResult, k: int, length: float = 3.0) -> Array:
@@ -504,19 +517,23 @@ def _draw_surprises(ax: Any, plan: Plan, t: float | None = None) -> None:
     and the moving ones' tracks. A bold edge keeps a small one visible on a large map."""
     plt = _pyplot()
     seen = [s for s in plan.surprises if t is None or s.t0 <= t + 1e-9]
-    for i, s in enumerate(seen):
+    labelled: set[str] = set()
+    for s in seen:
+        moving = s.velocity != (0.0, 0.0)
+        kind = "moving surprise (track, time marks)" if moving else "surprise"
         ax.add_patch(
             plt.Polygon(
                 s.outline(s.t0 if t is None else t),
                 closed=True,
-                facecolor="tab:blue",
+                facecolor="tab:cyan" if moving else "tab:blue",
                 edgecolor="navy",
                 lw=1.5,
                 alpha=0.75,
-                label="surprise" if i == 0 else None,
+                label=None if kind in labelled else kind,
             )
         )
-        if s.velocity != (0.0, 0.0):
+        labelled.add(kind)
+        if moving:
             _draw_track(ax, s, plan.reference.duration)
 
 
@@ -546,49 +563,87 @@ def _nearest_steps(sim: SimResult, count: int = 3) -> list[int]:
     return sorted(chosen)
 
 
-def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]:
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+"""Pareto plots' markers, one a horizon."""
+
+_FAMILIES = ("Blues", "Oranges", "Greens", "Purples", "Reds", "Greys")
+"""Colour maps of the Pareto plots, one a controller; its shades tell the settings apart."""
+
+
+def _swept(rows: list[dict[str, Any]]) -> list[str]:
+    """The settings columns of a results table (``mpc.*``, ``navigation.*``)."""
+    return sorted({k for r in rows for k in r if k.split(".")[0] in ("mpc", "navigation")})
+
+
+def sweep_figures(
+    rows: list[dict[str, Any]], out_dir: str | Path, *, fmt: str = "png", dpi: int = DPI
+) -> list[Path]:
     """Figures of a sweep's results table: two Pareto plots (step time against tracking error,
-    energy against time to goal), one point per run coloured by controller; and, when the sweep
-    varied two settings, a heat map of the median tracking error over them.
+    energy against time to goal), one point per run, told apart by controller (colour family),
+    horizon (marker) and setting (shade); and, when the sweep varied two settings, a heat map of
+    the median tracking error over them.
 
     Parameters
     ----------
     rows : list of dict
         The rows of a results table (:func:`linmpc.io.read_table`).
     out_dir : str or Path
-        Directory for the PNG files (created if needed).
+        Directory for the files (created if needed).
+    fmt : {"png", "svg", "pdf"}
+        The files' format.
+    dpi : int
+        Dots per inch.
     """
     plt = _pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ok = [r for r in rows if not r.get("error")]
-    labels = sorted({f"{r.get('controller')}:{r.get('solver')}" for r in ok})
+    settings = _swept(rows)
+
+    def group(r: dict[str, Any]) -> tuple[str, str, str]:
+        combo = ", ".join(f"{k.split('.', 1)[1]}={r.get(k)}" for k in settings)
+        return f"{r.get('controller')}:{r.get('solver')}", str(r.get("horizon")), combo
+
+    groups = sorted({group(r) for r in ok})
+    kinds = sorted({g[0] for g in groups})
+    horizons = sorted({g[1] for g in groups}, key=lambda h: (len(h), h))
+    combos = sorted({g[2] for g in groups})
     written = []
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for label in labels:
-        mine = [r for r in ok if f"{r.get('controller')}:{r.get('solver')}" == label]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for g in groups:
+        mine = [r for r in ok if group(r) == g]
+        family = plt.get_cmap(_FAMILIES[kinds.index(g[0]) % len(_FAMILIES)])
+        shade = 0.85 - 0.5 * combos.index(g[2]) / max(len(combos) - 1, 1)
+        look = {
+            "color": family(shade),
+            "marker": MARKERS[horizons.index(g[1]) % len(MARKERS)],
+            "s": 18,
+            "edgecolors": "k",
+            "linewidths": 0.4,
+        }
+        label = f"{g[0]} N={g[1]}" + (f" {g[2]}" if g[2] else "")
         axes[0].scatter(
             [r["step_time_ms.median"] for r in mine],
             [r["tracking_rmse_m"] for r in mine],
-            s=12,
             label=label,
+            **look,
         )
         reached = [r for r in mine if r.get("time_to_goal_s") not in (None, "")]
         axes[1].scatter(
-            [r["time_to_goal_s"] for r in reached], [r["energy"] for r in reached], s=12
+            [r["time_to_goal_s"] for r in reached], [r["energy"] for r in reached], **look
         )
     axes[0].set_xscale("log")
     axes[0].set_xlabel("median step time [ms]")
     axes[0].set_ylabel("tracking RMSE [m]")
     axes[0].set_title("Speed against tracking")
-    axes[0].legend(fontsize=8)
     axes[1].set_xlabel("time to goal [s]")
     axes[1].set_ylabel("energy, sum of v^2 dt [m^2/s]")
     axes[1].set_title("Energy against time to goal (runs that reached)")
+    if groups:  # one legend for both plots, beside the second
+        legend_outside(axes[1], handles=axes[0].collections, fontsize=7)
     fig.tight_layout()
-    written.append(save_figure(fig, out / "sweep_pareto"))
+    written.append(save_figure(fig, out / "sweep_pareto", fmt=fmt, dpi=dpi))
     plt.close(fig)
-    settings = sorted({k for r in rows for k in r if k.split(".")[0] in ("mpc", "navigation")})
     if len(settings) >= 2:
         a, b = settings[:2]
         xs = sorted({r[a] for r in ok if r.get(a) is not None}, key=str)
@@ -608,6 +663,6 @@ def sweep_figures(rows: list[dict[str, Any]], out_dir: str | Path) -> list[Path]
         ax.set_title("Median tracking RMSE [m]")
         fig.colorbar(image, ax=ax, label="median tracking RMSE [m]")
         fig.tight_layout()
-        written.append(save_figure(fig, out / "sweep_heatmap"))
+        written.append(save_figure(fig, out / "sweep_heatmap", fmt=fmt, dpi=dpi))
         plt.close(fig)
     return written

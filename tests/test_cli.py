@@ -325,11 +325,12 @@ def test_run_animates_the_run(tmp_path, capsys):
 
     scen = write(tmp_path, GOOD)
     gif = tmp_path / "anim" / "run.gif"
-    code, out, err = run_cli(["run", scen, "--no-plots", "--animate", gif], capsys)
+    args = ["--animate", gif, "--animate-width", "1200", "--animate-stride", "3"]
+    code, out, err = run_cli(["run", scen, "--no-plots", *args], capsys)
     assert code == 0, err
     assert f"animation: {gif}" in out
     with Image.open(gif) as im:
-        assert im.n_frames > 20
+        assert im.n_frames > 20 and im.size[0] == 1200
         im.seek(0)
         first = np.asarray(im.convert("L"))
         im.seek(im.n_frames - 1)
@@ -341,6 +342,13 @@ def test_animate_refuses_a_format_before_the_run(tmp_path, capsys):
     scen = write(tmp_path, GOOD)
     code, out, err = run_cli(["run", scen, "--animate", tmp_path / "a.avi"], capsys)
     assert code == 2 and out == "" and "a .gif or an .mp4" in err
+    gif = tmp_path / "a.gif"
+    for extra, message in (
+        (["--animate-width", "500"], "leaves the map under 3 inches"),
+        (["--animate-follow", "-1"], "must be metres >= 0"),
+    ):
+        code, out, err = run_cli(["run", scen, "--animate", gif, *extra], capsys)
+        assert code == 2 and out == "" and message in err, err
 
 
 def test_the_front_door_needs_one_import(tmp_path):

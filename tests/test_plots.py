@@ -26,7 +26,12 @@ def test_map_figures_follow_the_arena_and_label_the_surprise():
     assert h / (w - 2.0) == pytest.approx(30 / 40 + 0.1, abs=0.05)  # 2 inches for the legend
     draw_map(ax, p)
     labels = ax.get_legend_handles_labels()[1]
-    assert labels.count("surprise") == 1
+    assert labels.count("moving surprise (track, time marks)") == 1  # two discs, one entry
+    assert "surprise" not in labels  # both discs move
+    fig2, ax2 = map_figure(plan(load_scenario("polygons")))
+    draw_map(ax2, plan(load_scenario("polygons")))
+    assert ax2.get_legend_handles_labels()[1].count("known obstacle") == 1
+    plt.close(fig2)
     marks = [t.get_text() for t in ax.texts]
     assert "0 s" in marks and "5 s" in marks  # the tracks are marked in time
     plt.close(fig)
@@ -167,8 +172,8 @@ def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path
 
     p = plan(load_scenario("corridor_surprise"))
     sim = simulate(p, make_tracker(p))
-    fast = animate(sim, tmp_path / "fast.gif", stride=60, dpi=40)
-    fig, anim = animation(sim, stride=60, dpi=40)
+    fast = animate(sim, tmp_path / "fast.gif", stride=60, dpi=40, follow=0)
+    fig, anim = animation(sim, stride=60, dpi=40, follow=0)
     legend = fig.axes[0].get_legend()
     assert all(h.get_visible() for h in legend.legend_handles)  # the surprise's swatch too
     anim.save(tmp_path / "plain.gif", writer=PillowWriter(fps=2), dpi=40)
@@ -181,13 +186,90 @@ def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path
             assert np.array_equal(np.asarray(a.convert("RGB")), np.asarray(b.convert("RGB"))), i
 
 
-def test_the_paper_scenarios_animation_stays_small(tmp_path):
+def _robot_pixels(fig, anim, sim, k):
+    """How many pixels across the robot is drawn in frame ``k``."""
+    anim._func(k)
+    ax = fig.axes[0]
+    x0, x1 = ax.get_xlim()
+    return 2.0 * sim.plan.scenario.radius * ax.get_window_extent().width / (x1 - x0)
+
+
+def test_the_paper_scenarios_animation_fits_a_slide_and_stays_small(tmp_path):
+    """The default GIF: at least 960 px wide, the robot at least 20 px across (the view
+    follows it on the paper's 50 m arena), the legend's text at least 12 px, under 5 MB."""
+    import matplotlib.pyplot as plt
     from PIL import Image
 
-    from linmpc.animation import animate
+    from linmpc.animation import animate, animation
 
     p = plan(load_scenario("paper"))
-    gif = animate(simulate(p, make_tracker(p)), tmp_path / "paper.gif")
+    sim = simulate(p, make_tracker(p))
+    gif = animate(sim, tmp_path / "paper.gif")
     assert gif.stat().st_size < 5e6  # the default stride keeps it to at most 151 frames
     with Image.open(gif) as im:
         assert 100 <= im.n_frames <= 151
+        assert im.size[0] >= 960
+    fig, anim = animation(sim)
+    legend = fig.axes[0].get_legend()
+    assert min(t.get_fontsize() for t in legend.get_texts()) * fig.dpi / 72 >= 12
+    assert _robot_pixels(fig, anim, sim, len(sim.records) // 2) >= 20
+    whole = animation(sim, follow=0)
+    assert _robot_pixels(*whole, sim, 0) < 20  # what the followed view is for
+    for f in (fig, whole[0]):
+        plt.close(f)
+
+
+def test_animation_frame_options_are_checked():
+    from linmpc.animation import check_frame
+    from linmpc.errors import ConfigError
+
+    check_frame(1024, 100)
+    for width, dpi, match in (
+        (300, 100, "width must be"),
+        (500, 100, "under 3 inches"),
+        (1024, 5, "dpi must be"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            check_frame(width, dpi)
+
+
+def test_comparison_runs_differ_in_colour_and_line_style():
+    from linmpc.plots import LINE_STYLES, _style
+
+    looks = [_style(i) for i in range(len(LINE_STYLES))]
+    assert len({s["color"] for s in looks}) == len({s["ls"] for s in looks}) == len(looks)
+
+
+def test_sweep_figures_tell_controller_horizon_and_setting_apart(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from linmpc.plots import sweep_figures
+
+    rows = [
+        {
+            "controller": c,
+            "solver": "osqp",
+            "horizon": n,
+            "mpc.energy_weight": e,
+            "step_time_ms.median": 0.1 * n,
+            "tracking_rmse_m": e,
+            "time_to_goal_s": 30.0,
+            "energy": 10.0,
+            "error": "",
+        }
+        for c in ("ltv", "nmpc")
+        for n in (10, 20)
+        for e in (0.05, 0.5)
+    ]
+    seen, close = [], plt.close
+    monkeypatch.setattr(plt, "close", seen.append)  # keep the figures to look at
+    files = sweep_figures(rows, tmp_path, fmt="svg")
+    assert [f.name for f in files] == ["sweep_pareto.svg"]
+    points = seen[0].axes[0].collections
+    assert len(points) == 8  # one group per controller, horizon and setting
+    looks = {(tuple(p.get_facecolor()[0]), p.get_paths()[0].vertices.tobytes()) for p in points}
+    assert len(looks) == 8
+    labels = seen[0].axes[1].get_legend().get_texts()
+    assert "nmpc:osqp N=20 energy_weight=0.5" in [t.get_text() for t in labels]
+    for fig in seen:
+        close(fig)
