@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from linmpc import defaults
+from linmpc import defaults, kernels
 from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError, ScenarioError
 from linmpc.obstacles import Box
@@ -129,6 +129,8 @@ def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
         MPCConfig fields that replace the scenario's (None values are ignored).
     """
     config = mpc_config(p.scenario, **overrides)
+    if config.obstacle_slots and kernels.wanted([*p.known, *p.surprises]):
+        kernels.load()  # now, so that no step pays for it
     try:
         return LTVTracker(p.reference, config)
     except ConfigError as exc:  # the solver refuses a setting: name the file it came from

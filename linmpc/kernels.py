@@ -11,9 +11,14 @@ None and the callers keep their numpy code, which computes the same (see :doc:`/
 The window test of :meth:`~linmpc.obstacles.ObstacleSet.near` (:func:`in_window`) is compiled
 too: on a map it runs whenever the horizon leaves the window it was last given.
 
-The kernels are compiled on first use, or read from numba's cache when an earlier process
-compiled them (about a second, once); :func:`load` does it ahead, so that no control step pays
-for it.
+The kernels are compiled, or read from numba's cache when an earlier process compiled them,
+once per process: importing numba and reading the cache take about half a second, which a
+short run without boxes would pay for nothing. So they are loaded only where a step needs
+them: :func:`linmpc.make_tracker` loads them for a scenario with boxes (rectangles, a map) or
+many obstacles (:func:`wanted`), before its first step; otherwise the first box cut loads them
+(:func:`box_cuts`). Code that builds an :class:`~linmpc.LTVTracker` for boxes itself calls
+:func:`load` before its loop, so that no control step pays for it. The window test
+(:func:`in_window`) never loads them: it runs compiled once they are loaded, in numpy before.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from __future__ import annotations
 import contextlib
 import os
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -62,15 +67,33 @@ def box_cuts() -> BoxCuts | None:
 def in_window() -> InWindow | None:
     """The compiled window test, or None (no numba, or ``LINMPC_JIT=0``).
 
+    Compiled only once :func:`load` has run (it does not load them: for a few discs numpy's
+    test costs some 7 us a call, less than loading numba for a short run).
     Called as ``kernel(bbox, x0, y0, x1, y1, out)``: ``bbox`` (4, n) C-ordered float64, the
     rows x0, y0, x1, y1 of n bounding boxes, and the window from (x0, y0) to (x1, y1), metres;
     it writes the columns of the boxes that meet the window, in order, to the start of ``out``
     (n,) and returns how many. On a map's 6000 boxes, a few microseconds against some 25 for
     numpy's seven passes over them.
     """
-    if not _loaded:
-        load()
     return _in_window
+
+
+MANY = 64
+"""From this many obstacles on, the window test is worth loading the kernels for."""
+
+
+def wanted(obstacles: Sequence[object]) -> bool:
+    """Whether a run among ``obstacles`` would use the kernels: a box among them (its cuts), or
+    at least :data:`MANY` of them (the window test).
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+        The known obstacles and the surprises.
+    """
+    from linmpc.obstacles import Box
+
+    return len(obstacles) >= MANY or any(isinstance(ob, Box) for ob in obstacles)
 
 
 def load() -> None:

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
-from linmpc import defaults, kernels
+from linmpc import defaults
 from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
@@ -171,8 +171,6 @@ class LTVTracker(RecedingHorizon):
             self._u[lay.r_pbnd.start : lay.r_pbnd.start + N] = cfg.v_max
         lay.obs_values[..., self._emptied] = 0.0
         self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
-        if M:
-            kernels.load()  # compiled now, so that no step pays for it
         # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
         # and at the step before, and the sets they were numbered in (see _warm_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)

@@ -156,7 +156,7 @@ def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(monkey
 
 
 def test_importing_linmpc_does_not_import_numba():
-    """numba is imported where it is used: when a tracker with obstacle slots is built."""
+    """numba is imported where it is used, not by ``import linmpc``."""
     code = (
         "import sys, linmpc; a = 'numba' in sys.modules; "
         "from linmpc import kernels; kernels.load(); "
@@ -168,3 +168,23 @@ def test_importing_linmpc_does_not_import_numba():
     before, after, enabled = out.stdout.split()
     assert before == "False"
     assert after == enabled
+
+
+def test_the_kernels_load_for_the_scenarios_that_use_them_before_the_first_step():
+    """A run among a few discs never imports numba (half a second of a short run); one with
+    boxes gets its kernels when its tracker is built, not in a step."""
+    code = (
+        "import sys\n"
+        "import linmpc\n"
+        "from linmpc import kernels\n"
+        "p = linmpc.plan(linmpc.load_scenario('uturn'))\n"
+        "linmpc.simulate(p, linmpc.make_tracker(p))\n"
+        "print('numba' in sys.modules, kernels._loaded)\n"
+        "q = linmpc.plan(linmpc.load_scenario('corridor'))\n"
+        "linmpc.make_tracker(q)\n"
+        "print(kernels._loaded, kernels.enabled() == ('numba' in sys.modules))\n"
+    )
+    env = {**os.environ, "LINMPC_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "False", "True", "True"]
