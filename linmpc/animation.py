@@ -12,7 +12,15 @@ import numpy as np
 
 from linmpc.errors import ConfigError, MissingDependency
 from linmpc.io import atomic_write
-from linmpc.plots import _pyplot, cut_segments, draw_map, legend_outside, map_figure, map_view
+from linmpc.plots import (
+    _pyplot,
+    cut_segments,
+    draw_map,
+    drawable,
+    legend_outside,
+    map_figure,
+    map_view,
+)
 from linmpc.sim import SimResult
 
 WIDTH = 1024
@@ -164,8 +172,9 @@ def _animation(
     for patch in movers:
         ax.add_patch(patch)
     refs = sim.references or [(0.0, plan.reference)]
+    name = drawable(plan.scenario.name)
     # The longest title the frames get, so that the layout leaves room for it.
-    title = ax.set_title(f"{plan.scenario.name}: t = {sim.times[-1]:.1f} s")
+    title = ax.set_title(f"{name}: t = {sim.times[-1]:.1f} s")
     legend_outside(ax, fontsize=9)
     for patch in movers:
         patch.set_visible(False)  # after the legend, which would copy a hidden swatch
@@ -189,7 +198,7 @@ def _animation(
         for s, patch in zip(plan.surprises, movers, strict=True):
             patch.set_visible(t + 1e-9 >= s.t0)
             patch.set_xy(s.outline(t))
-        title.set_text(f"{plan.scenario.name}: t = {t:.1f} s")
+        title.set_text(f"{name}: t = {t:.1f} s")
         if half > 0:
             ax.set_xlim(*_window(pose[0], half, full[0]))
             ax.set_ylim(*_window(pose[1], half, full[1]))

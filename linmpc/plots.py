@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -59,6 +60,30 @@ def _pyplot() -> Any:
         hint = install_line("matplotlib", "plot")
         raise MissingDependency(f"plots need matplotlib: {hint}") from exc
     return plt
+
+
+def drawable(text: str) -> str:
+    """``text`` with each character that matplotlib's font cannot draw replaced by ``?``: a
+    scenario's name in a title, where such a character would draw as an empty box and warn
+    (``Glyph ... missing``) once a figure.
+
+    Parameters
+    ----------
+    text : str
+        The text, a scenario's name say.
+    """
+    if text.isascii():
+        return text
+    return "".join(c if _has_glyph(c) else "?" for c in text)
+
+
+@functools.lru_cache(maxsize=1024)
+def _has_glyph(char: str) -> bool:
+    from matplotlib import font_manager
+    from matplotlib.ft2font import FT2Font
+
+    font = FT2Font(font_manager.findfont(font_manager.FontProperties()))
+    return char.isascii() or font.get_char_index(ord(char)) != 0
 
 
 _FREE, _OCCUPIED, _UNKNOWN = (1.0, 1.0, 1.0), (0.3, 0.3, 0.3), (0.72, 0.8, 0.9)
@@ -359,7 +384,7 @@ def save_comparison(
     styles = {label: _style(i) for i, label in enumerate(sims)}
     for label, sim in sims.items():
         ax.plot(sim.states[:, 0], sim.states[:, 1], lw=1.6, label=label, **styles[label])
-    ax.set_title(f"{name}: trajectories")
+    ax.set_title(f"{drawable(name)}: trajectories")
     legend_outside(ax)
     fig.tight_layout()
     written.append(save_figure(fig, out / f"{prefix}_trajectories", fmt=fmt, dpi=dpi))
@@ -378,7 +403,7 @@ def save_comparison(
     axes[2].set_ylabel("kinetic energy [J]")
     axes[2].set_xlabel("t [s]")
     axes[0].legend(fontsize=8)
-    axes[0].set_title(f"{name}: speeds and kinetic energy")
+    axes[0].set_title(f"{drawable(name)}: speeds and kinetic energy")
     fig.tight_layout()
     written.append(save_figure(fig, out / f"{prefix}_inputs", fmt=fmt, dpi=dpi))
     plt.close(fig)
@@ -395,7 +420,7 @@ def save_comparison(
     ax.set_xscale("log")
     ax.set_xlabel("step time [ms]")
     ax.set_ylabel("steps")
-    ax.set_title(f"{name}: step times")
+    ax.set_title(f"{drawable(name)}: step times")
     ax.legend(fontsize=8)
     fig.tight_layout()
     written.append(save_figure(fig, out / f"{prefix}_step_times", fmt=fmt, dpi=dpi))
@@ -507,7 +532,7 @@ def horizon_figure(sim: SimResult, times: Sequence[float] | None = None) -> Any:
         ax.set_ylim(y - view, y + view)
         ax.set_title(f"t = {sim.times[k]:.1f} s")
     legend_outside(axes[0, -1], fontsize=7)
-    fig.suptitle(f"{sim.plan.scenario.name}: what the MPC predicts")
+    fig.suptitle(f"{drawable(sim.plan.scenario.name)}: what the MPC predicts")
     fig.tight_layout()
     return fig
 

@@ -273,3 +273,17 @@ def test_sweep_figures_tell_controller_horizon_and_setting_apart(tmp_path, monke
     assert "nmpc:osqp N=20 energy_weight=0.5" in [t.get_text() for t in labels]
     for fig in seen:
         close(fig)
+
+
+def test_a_name_the_font_cannot_draw_gives_no_glyph_warnings(tmp_path):
+    import warnings
+
+    from linmpc.plots import drawable, save_comparison
+
+    assert drawable("paper") == "paper" and drawable("试验 ✓ é") == "?? ✓ é"
+    p = plan(load_scenario("uturn"))
+    named = dataclasses.replace(p, scenario=dataclasses.replace(p.scenario, name="试验"))
+    sim = simulate(named, make_tracker(named))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a "Glyph ... missing" warning fails the test
+        assert len(save_comparison({"ltv": sim}, tmp_path, "试验")) == 3
