@@ -4,6 +4,7 @@ path per task either way (see :doc:`/sweeps`)."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import logging
 from collections.abc import Callable, Iterator, Sequence
@@ -23,7 +24,8 @@ def engine(
     fn: Callable[[T], dict[str, Any]],
 ) -> Iterator[dict[str, Any]]:
     """``fn`` of each task as it finishes: in-process (in order) when neither ``workers`` nor
-    ``scheduler`` is given, else through Dask (in the order they finish).
+    ``scheduler`` is given, or for a single task with ``workers`` (a ``LocalCluster`` takes
+    longer to start than one run takes); else through Dask (in the order they finish).
 
     Parameters
     ----------
@@ -36,21 +38,52 @@ def engine(
     fn : callable
         Runs one task (it must pickle too, for Dask: a module-level function or an instance).
     """
-    if workers is None and scheduler is None:
+    if scheduler is None and (workers is None or len(tasks) <= 1):
+        if workers is not None:  # a LocalCluster takes seconds to start: more than one run
+            log.info("one run: in this process, without starting %d Dask workers", workers)
         for task in tasks:
             yield fn(task)
         return
-    client, cluster = _client(workers, scheduler)
+    with _quiet_dask():
+        client, cluster = _client(workers, scheduler)
+        try:
+            as_completed = importlib.import_module("distributed").as_completed
+            log.info("dask dashboard: %s", client.dashboard_link)
+            futures = client.map(fn, list(tasks), pure=False)
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+@contextlib.contextmanager
+def _quiet_dask() -> Iterator[None]:
+    """Dask's own log records only from ERROR up while a cluster runs, and those as one line
+    each through the ``linmpc`` logger: a worker's death, a restart or an interrupted shutdown
+    otherwise print Dask's multi-line records and tracebacks. What a run's caller must know
+    (a task that failed, a killed worker) reaches it as the task's exception."""
+    dask_log = logging.getLogger("distributed")
+    saved = dask_log.level, dask_log.propagate, list(dask_log.handlers)
+    relay = _OneLine(logging.ERROR)  # its sub-loggers set their own levels: filter here
+    dask_log.setLevel(logging.ERROR)
+    dask_log.handlers = [relay]
+    dask_log.propagate = False
     try:
-        as_completed = importlib.import_module("distributed").as_completed
-        log.info("dask dashboard: %s", client.dashboard_link)
-        futures = client.map(fn, list(tasks), pure=False)
-        for future in as_completed(futures):
-            yield future.result()
+        yield
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        dask_log.setLevel(saved[0])
+        dask_log.propagate = saved[1]
+        dask_log.handlers = saved[2]
+
+
+class _OneLine(logging.Handler):
+    """Hands a Dask record on to the ``linmpc`` logger as its first line, without traceback."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        first = record.getMessage().strip().splitlines()[:1] or [""]
+        log.log(record.levelno, "dask: %s", first[0])
 
 
 def progress_bar(total: int, enabled: bool, name: str) -> Any:
@@ -90,6 +123,7 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
         return distributed.Client(scheduler), None
     cluster = distributed.LocalCluster(
         n_workers=int(workers or 1),
+        silence_logs=logging.CRITICAL,  # the workers' own records (see _quiet_dask)
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",

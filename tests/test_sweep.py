@@ -4,6 +4,7 @@ in-process, on a LocalCluster and on a scheduler and worker started as separate 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -247,3 +248,29 @@ def test_sweep_figures_draw_the_pareto_fronts_and_a_heat_map(tmp_path):
     files = sweep_figures(rows, tmp_path)
     assert [f.name for f in files] == ["sweep_pareto.png", "sweep_heatmap.png"]
     assert all(f.stat().st_size > 1000 for f in files)
+
+
+def test_a_dead_worker_is_one_line_a_record_and_the_tasks_exception(caplog, capfd):
+    """A task that kills its worker: Dask's records reach the linmpc logger as one line each,
+    nothing of Dask's own reaches stderr, and the caller gets the task's KilledWorker."""
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    from linmpc.engine import engine
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with caplog.at_level("INFO", logger="linmpc"):
+            with pytest.raises(distributed.KilledWorker):
+                list(engine([3], 1, None, os._exit))  # the worker exits with status 3
+    dask_lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("dask:")]
+    assert dask_lines and all("\n" not in line for line in dask_lines)
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "distributed." not in err, err
+
+
+def test_a_single_run_on_workers_starts_no_cluster(caplog):
+    from linmpc.engine import engine
+
+    with caplog.at_level("INFO", logger="linmpc"):
+        assert list(engine([2], 4, None, lambda t: {"task": t})) == [{"task": 2}]  # no pickle
+    assert "without starting 4 Dask workers" in caplog.text
