@@ -51,6 +51,15 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     need("sphinx")
     need("sphinx_gallery")
     out = tmp_path_factory.mktemp("docs")
+    before = sorted(p.name for p in (ROOT / "docs").iterdir())
+    # Built from a copy: sphinx-gallery writes auto_examples (and MathJax its copy) into the
+    # source folder, and a later sphinx-build in the checkout would reuse them unseen.
+    tree = out / "tree"
+    skip = shutil.ignore_patterns("_build", "auto_examples", "_mathjax", "sg_execution_times.rst")
+    shutil.copytree(ROOT / "docs", tree / "docs", ignore=skip)
+    shutil.copytree(
+        ROOT / "examples", tree / "examples", ignore=shutil.ignore_patterns("__pycache__")
+    )
     start = time.perf_counter()
     proc = subprocess.run(
         [
@@ -64,7 +73,7 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "html",
             "-d",
             str(out / "doctrees"),
-            str(ROOT / "docs"),
+            str(tree / "docs"),
             str(out / "html"),
         ],
         capture_output=True,
@@ -74,6 +83,7 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     print(f"docs built in {time.perf_counter() - start:.1f} s")
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
+    assert sorted(p.name for p in (ROOT / "docs").iterdir()) == before  # the checkout's alone
     return out / "html"
 
 

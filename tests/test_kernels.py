@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -188,3 +189,10 @@ def test_the_kernels_load_for_the_scenarios_that_use_them_before_the_first_step(
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["False", "False", "True", "True"]
+
+
+def test_a_test_run_keeps_numbas_cache_out_of_the_checkout():
+    numba = pytest.importorskip("numba")
+    root = Path(kernels.__file__).resolve().parent.parent
+    cache = Path(numba.config.CACHE_DIR).resolve()
+    assert numba.config.CACHE_DIR and root not in cache.parents
