@@ -496,7 +496,8 @@ def _dispatch(args: argparse.Namespace) -> int:
                 )
                 print(f"  animation: {written}")
     except LinmpcError as exc:
-        print(f"linmpc: error: {exc}", file=sys.stderr)
+        # One line, whatever a library's message holds (a parser's may draw a caret below).
+        print(f"linmpc: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # the reader went away (``linmpc ... | head``): not an error
         sys.stderr.close()

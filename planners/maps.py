@@ -211,7 +211,7 @@ def read_ros_yaml(
     try:
         meta = yaml.safe_load(_read_text(p))
     except yaml.YAMLError as exc:
-        raise MapError(f"{p}: not valid YAML: {exc}") from None
+        raise MapError(f"{p}: not valid YAML: {_yaml_problem(exc)}") from None
     if not isinstance(meta, dict):
         raise MapError(f"{p}: expected a mapping of map_server keys, got {type(meta).__name__}")
     res = _field(p, meta, "resolution", positive=True)
@@ -382,6 +382,15 @@ def _number(path: Path, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise MapError(f"{path}: {key} must be a finite number, got {value!r}")
     return float(value)
+
+
+def _yaml_problem(exc: Exception) -> str:
+    """PyYAML's error in one line: what is wrong and where (its own text spans several, with
+    the offending line drawn under a caret)."""
+    problem = getattr(exc, "problem", None) or str(exc).strip().splitlines()[0]
+    mark = getattr(exc, "problem_mark", None)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+    return f"{problem}{where}"
 
 
 def _field(

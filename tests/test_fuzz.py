@@ -3,18 +3,30 @@
 Only the project's own exceptions may escape the loaders (ScenarioError, MapError), never a
 crash, a hang or a huge allocation. ``benchmarks/fuzz.py`` runs these same generators many more
 times and counts the inputs, the distinct errors and the crashes.
+
+Then the same kinds, and the sizes, bounds and names users get wrong, through the command line
+(``linmpc plan`` and ``linmpc run`` in a fresh folder): exit 0 or 2 (never 1, an internal
+error), on exit 2 one line ``linmpc: error: ...`` and no traceback, and no file written outside
+the output folder, whatever the scenario's name says.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
+import os
 import re
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from linmpc.cli import main
 from linmpc.errors import LinmpcError
 from linmpc.generate import random_scenario, to_toml
 from linmpc.scenario import KEYS
@@ -240,3 +252,137 @@ def test_huge_headers_are_refused_before_allocating():
     huge = "[arena]\nwidth = 1e6\nheight = 1e6\n[start]\nx = 1.0\ny = 1.0\n"
     with pytest.raises(ScenarioError, match=r"arena.width .* cap"):
         load_scenario_text(huge + "[goal]\nx = 5.0\ny = 5.0\n")
+
+
+# --- through the command line ----------------------------------------------------------------
+
+DEPTH = ("work", "deep", "deeper")
+"""The folders the command runs in, inside the case's own: a name of ``../../../x`` stays in."""
+
+
+def hostile_names(base: Path) -> list[str]:
+    """Scenario names that would write elsewhere if they were taken as paths."""
+    return [
+        "../../../escape",
+        str(base / "elsewhere" / "x"),
+        "a/b/../../../../up",
+        "..",
+        ".",
+        "",
+        "nul\x00byte",
+        "试验 ✓",
+        "x" * 300,
+    ]
+
+
+def hostile_tables(draw: st.DrawFn) -> dict[str, Any]:
+    """A generated scenario's data with one of the sizes, bounds and speeds users get wrong."""
+    data = random_scenario(np.random.default_rng(draw(st.integers(0, 2**32 - 1))), size=12.0)
+    kind = draw(st.sampled_from(["horizon", "polygon", "coordinate", "speed", "cruise", "plain"]))
+    if kind == "horizon":
+        data["mpc"]["horizon"] = draw(st.sampled_from([10**6, 2**63 - 1, 1001, 0, -1]))
+    elif kind == "polygon":
+        big = draw(st.sampled_from([1e308, -1e308, 1e7]))
+        data["polygons"] = [{"points": [[big, 0.0], [0.0, 1.0], [1.0, 1.0]]}]
+    elif kind == "coordinate":
+        data["obstacles"] = [{"x": draw(st.sampled_from([3e7, 1e300])), "y": 1.0, "radius": 0.5}]
+    elif kind == "speed":
+        data["mpc"]["reference_speed"] = draw(st.sampled_from([100.0, 0.95, 1e9]))
+    elif kind == "cruise":
+        data["mpc"].update(reference="progress", cruise_speed=draw(st.sampled_from([5.0, 1e9])))
+    return data
+
+
+@st.composite
+def hostile_scenarios(draw: st.DrawFn) -> tuple[str, str | None, bytes | None]:
+    """A scenario's text, and the map YAML and PGM it names (or None): a hostile table, a
+    damaged file (the loader fuzz's own), or a map with generated, maybe crossed, thresholds."""
+    base = Path("/nonexistent")  # names with a folder: placed under the case's folder later
+    kind = draw(st.sampled_from(["table", "text", "map", "name"]))
+    if kind == "text":
+        return draw(scenario_texts()), None, None
+    data = hostile_tables(draw)
+    if kind == "name":
+        data["name"] = draw(st.sampled_from(hostile_names(base)))
+    if kind != "map":
+        return to_toml(data), None, None
+    yaml_text, pgm = draw(ros_maps())
+    low, high = sorted(draw(st.lists(st.floats(-0.5, 1.5), min_size=2, max_size=2)))
+    if draw(st.booleans()):
+        low, high = high, low  # crossed thresholds
+    yaml_text += f"occupied_thresh: {high}\nfree_thresh: {low}\n"
+    data["arena"] = {"map": "m.yaml"}
+    return to_toml(data), yaml_text, pgm
+
+
+@contextlib.contextmanager
+def case_folder() -> Iterator[Path]:
+    """A fresh folder, the command's working directory three levels inside it."""
+    with tempfile.TemporaryDirectory() as d:
+        base = Path(d)
+        cwd = base.joinpath(*DEPTH)
+        cwd.mkdir(parents=True)
+        old = os.getcwd()
+        os.chdir(cwd)
+        try:
+            yield base
+        finally:
+            os.chdir(old)
+
+
+def files_under(base: Path) -> set[Path]:
+    return {p for p in base.rglob("*") if p.is_file()}
+
+
+def check_cli(args: list[str], base: Path, allowed: Path) -> tuple[int, str]:
+    """Run ``linmpc args`` and check the exit, the message and what it left outside ``allowed``."""
+    before = files_under(base)
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(args)
+    text = err.getvalue()
+    assert code in (0, 2), (code, text)
+    assert "Traceback" not in text, text
+    if code == 2:
+        errors = [line for line in text.splitlines() if not line.startswith("linmpc: warning:")]
+        assert len(errors) == 1 and errors[0].startswith("linmpc: error: "), text
+    stray = {p for p in files_under(base) - before if allowed not in p.parents}
+    assert not stray, stray
+    return code, text
+
+
+CLI_FUZZ = settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck))
+
+
+@CLI_FUZZ
+@given(hostile_scenarios())
+def test_hostile_scenarios_through_plan(case):
+    """``linmpc plan FILE --out DIR`` on a hostile scenario: exit 0 or 2 with one line."""
+    pytest.importorskip("matplotlib")
+    text, yaml_text, pgm = case
+    with case_folder() as base:
+        cwd = base.joinpath(*DEPTH)
+        scen = cwd / "s.toml"
+        scen.write_text(text, encoding="utf-8", errors="surrogatepass")
+        if yaml_text is not None and pgm is not None:
+            (cwd / "m.yaml").write_text(yaml_text, encoding="utf-8", errors="surrogatepass")
+            (cwd / "m.pgm").write_bytes(pgm)
+        check_cli(["plan", str(scen), "--out", str(cwd / "out")], base, cwd / "out")
+
+
+@pytest.mark.parametrize("index", range(len(hostile_names(Path("/")))))
+def test_a_hostile_name_never_decides_where_run_writes(index):
+    """``linmpc run FILE`` with its default output folder, ``linmpc-out/NAME``: whatever the
+    name, the figures and result land inside ``linmpc-out``."""
+    pytest.importorskip("matplotlib")
+    with case_folder() as base:
+        cwd = base.joinpath(*DEPTH)
+        data = random_scenario(np.random.default_rng(index), size=8.0)
+        data["name"] = hostile_names(base)[index]
+        data["sim"]["max_time"] = 3.0  # a few steps: the files are what is checked
+        scen = cwd / "s.toml"
+        scen.write_text(to_toml(data), encoding="utf-8", errors="surrogatepass")
+        code, _ = check_cli(["run", str(scen)], base, cwd / "linmpc-out")
+        if code == 0:  # (a NUL byte is refused: TOML has no raw NUL in a string)
+            assert (next((cwd / "linmpc-out").iterdir()) / "result.json").is_file()
+        assert not (base / "elsewhere").exists() and not (base / "escape").exists()
