@@ -201,8 +201,10 @@ def test_the_nmpc_replans_round_a_sealed_gap(tmp_path):
     ],
 )
 def test_a_bad_navigation_table_is_a_clear_error(tmp_path, table, match):
-    with pytest.raises(ScenarioError, match=match):
+    with pytest.raises(ScenarioError, match=match) as caught:
         scenario(tmp_path, "[navigation]\n" + table)
+    message = str(caught.value)  # the file and the table's prefix once each
+    assert message.count("navigation.") == 1 and message.count(".toml") == 1, message
 
 
 def test_an_infinite_sensor_range_is_accepted(tmp_path):
