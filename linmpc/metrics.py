@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Sequence
 from importlib import metadata
 from typing import TYPE_CHECKING, Any
 
@@ -46,13 +47,23 @@ RESULT_KEYS = (
     "status_counts",
     "termination",
     "replans",
+    "replan_time_ms",
+    "missed_periods",
     "final_state",
     "errors",
     "plan_time_s",
     "load_time_s",
     "versions",
 )
-TIMING_KEYS = ("step_time_ms", "solve_time_ms", "fill_time_ms", "plan_time_s", "load_time_s")
+TIMING_KEYS = (
+    "step_time_ms",
+    "solve_time_ms",
+    "fill_time_ms",
+    "plan_time_s",
+    "load_time_s",
+    "replan_time_ms",
+    "missed_periods",
+)
 """Keys that change from run to run; everything else is deterministic."""
 
 _TOLERANCE = 1e-6  # m or m/s: solver tolerance, not a violation
@@ -287,12 +298,37 @@ def result(
         "status_counts": dict(sorted(counts.items())),
         "termination": sim.termination,
         "replans": int(sim.replans),
+        "replan_time_ms": _replan_stats(sim.replan_times_s),
+        "missed_periods": missed_periods(sim),
         "final_state": [float(v) for v in model.pose(sim.states[-1])],
         "errors": error_counts(sim.records),
         "plan_time_s": float(sim.plan.plan_time_s),
         "load_time_s": float(sim.plan.scenario.load_time_s),
         "versions": versions(),
     }
+
+
+def missed_periods(sim: SimResult) -> int:
+    """The control periods in which the loop's step, replanning included, took longer than
+    ``dt`` (its ``loop_times_s``; a run rebuilt from a log has only its records' step times).
+
+    Parameters
+    ----------
+    sim : SimResult
+        The run.
+    """
+    loop = sim.loop_times_s
+    if len(loop) != len(sim.records):
+        loop = np.array([rec.step_time_s for rec in sim.records])
+    return int(np.count_nonzero(np.asarray(loop) > sim.plan.reference.dt))
+
+
+def _replan_stats(times_s: Sequence[float]) -> dict[str, float] | None:
+    """Median and largest replan time in ms, or None without replans."""
+    if not len(times_s):
+        return None
+    ms = 1e3 * np.asarray(times_s, dtype=float)
+    return {"median": float(np.median(ms)), "max": float(ms.max())}
 
 
 def calmness(sim: SimResult) -> tuple[int, int]:
@@ -331,6 +367,7 @@ def summary(res: dict[str, Any]) -> str:
     )
     if res["replans"]:
         reached += f", {res['replans']} replan{'s' if res['replans'] > 1 else ''}"
+    replanning = res.get("replan_time_ms")
     clear = res["min_clearance_m"]
     clear_text = "n/a" if clear is None else f"{clear:.3f} m"
     lines = [
@@ -349,4 +386,10 @@ def summary(res: dict[str, Any]) -> str:
         f"solver median {res['solve_time_ms']['median']:.3f} ms",
         f"  status {res['status_counts']}",
     ]
+    if replanning:
+        lines.insert(
+            -1,
+            f"  replan time median {replanning['median']:.1f} ms, max {replanning['max']:.1f} "
+            f"ms; control periods missed {res['missed_periods']}",
+        )
     return "\n".join(lines)

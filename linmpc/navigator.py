@@ -270,7 +270,8 @@ class Navigator(Wrapper):
         except PlanningError:
             self._termination = "unreachable"
             return
-        self.replan_times_s.append(time.perf_counter() - started)
+        finally:  # a replan that found no way cost its time too
+            self.replan_times_s.append(time.perf_counter() - started)
         self.inner.follow(new.reference)
         self._planned = set(marked)
         self._replans += 1

@@ -8,6 +8,7 @@ JSON and summary come from :mod:`linmpc.metrics`, which never imports this modul
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,6 +72,12 @@ class SimResult:
         How often the controller planned again (its ``replans``; 0 when it has none).
     references : list of (float, Reference)
         Each reference the controller tracked and the time it started (one without replans).
+    loop_times_s : ndarray (K,)
+        Wall time of each control step as the loop saw it, seconds: the controller's step and
+        whatever its wrapper did in it (a Navigator's sensing and replanning).
+    replan_times_s : list of float
+        Wall time of each replan, seconds (the controller's ``replan_times_s``; empty when it
+        has none).
     """
 
     plan: Plan
@@ -92,6 +99,8 @@ class SimResult:
     termination: str = "timeout"
     replans: int = 0
     references: list[tuple[float, Reference]] = field(default_factory=list, repr=False)
+    loop_times_s: Array = field(default_factory=lambda: np.zeros(0), repr=False)
+    replan_times_s: list[float] = field(default_factory=list, repr=False)
 
     def result(self) -> dict[str, Any]:
         """The run's result JSON object (see :doc:`/result-json`)."""
@@ -172,6 +181,7 @@ def closed_loop(
     state = model.initial_state(sc.start)
     nx, nu = model.nx, model.nu
     times, states, controls, records, samples = [0.0], [state.copy()], [], [], [state.copy()]
+    loop_times: list[float] = []
     cache: dict[tuple[bool, ...], ObstacleSet] = {}
     reached, t_goal, termination = False, None, "timeout"
     goal = np.asarray(sc.goal)
@@ -180,7 +190,9 @@ def closed_loop(
         key = tuple(s.t0 <= t + 1e-9 for s in plan.surprises)
         if key not in cache:
             cache[key] = ObstacleSet(visible_obstacles(plan, t))
+        started = time.perf_counter()
         u, rec = controller.step(state, t, cache[key])
+        loop_times.append(time.perf_counter() - started)
         u = np.asarray(u, dtype=float)
         sub = model.plant_step(
             np.broadcast_to(state, (substeps, nx)),
@@ -228,6 +240,8 @@ def closed_loop(
         termination,
         int(controller.replans),
         list(controller.references),
+        np.asarray(loop_times),
+        [float(v) for v in getattr(controller, "replan_times_s", ())],
     )
 
 

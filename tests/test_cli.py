@@ -68,8 +68,9 @@ def test_run_writes_complete_deterministic_json(tmp_path, capsys):
         results.append(json.loads(out.read_text()))
     a, b = results
     assert list(a) == list(RESULT_KEYS)
+    assert a["replan_time_ms"] is None and a["missed_periods"] == 0  # no replans, tiny steps
     for key in TIMING_KEYS:
-        if key.endswith("_ms"):
+        if key.endswith("_ms") and key != "replan_time_ms":
             assert set(a[key]) == {"median", "p95", "max"}
         a.pop(key), b.pop(key)
     assert a["termination"] == "reached" and a["replans"] == 0 and a["errors"] == {}

@@ -12,7 +12,7 @@ from linmpc import Circle, LTVTracker, Reference, ScenarioError
 from linmpc.config import NavigationSettings
 from linmpc.controller import Wrapper
 from linmpc.factory import make_tracker, mpc_config
-from linmpc.metrics import calmness, result
+from linmpc.metrics import calmness, result, summary
 from linmpc.navigator import Navigator
 from linmpc.pipeline import plan
 from linmpc.runs import simulate
@@ -248,3 +248,32 @@ def test_calmness_counts_reversing_and_turn_rate_flips_by_hand():
         plan=SimpleNamespace(reference=SimpleNamespace(dt=0.1)),
     )
     assert calmness(run) == (3, 9)  # |w| of 0.0 and 0.01 is no turn, and counts no flip
+
+
+def test_a_run_says_what_its_replans_cost_and_the_periods_they_missed(tmp_path, monkeypatch):
+    """replan_time_ms and missed_periods: a replan made to take 0.25 s (2.5 periods) is in
+    both, and in the summary; the same run without replanning has neither."""
+    import time
+
+    import linmpc.navigator
+
+    _, parked = run(scenario(tmp_path, NEAR.format(t=0.0)))
+    quiet = result(parked)
+    assert quiet["replan_time_ms"] is None and quiet["missed_periods"] == 0
+    assert "replan time" not in summary(quiet)
+    real = linmpc.navigator.make_plan
+
+    def slow(*args, **kwargs):
+        time.sleep(0.25)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(linmpc.navigator, "make_plan", slow)
+    _p, sim = run(scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked")))
+    r = result(sim)
+    assert sim.replans >= 1 and len(sim.replan_times_s) == sim.replans
+    assert 250.0 <= r["replan_time_ms"]["median"] <= r["replan_time_ms"]["max"]
+    assert r["missed_periods"] >= sim.replans  # each replan's step ran past its 0.1 s
+    late = np.flatnonzero(sim.loop_times_s > 0.1)
+    assert len(late) == r["missed_periods"]
+    assert all(sim.records[k].step_time_s < 0.1 for k in late)  # the replan, not the QP
+    assert "control periods missed" in summary(r)

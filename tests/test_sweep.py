@@ -263,7 +263,7 @@ def test_a_dead_worker_is_one_line_a_record_and_the_tasks_exception(caplog, capf
         caplog.at_level("INFO", logger="linmpc"),
         pytest.raises(distributed.KilledWorker),
     ):
-        list(engine([3], 1, None, os._exit))  # the worker exits with status 3
+        list(engine([3, 3], 1, None, os._exit))  # the worker exits (two tasks: on Dask)
     dask_lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("dask:")]
     assert dask_lines and all("\n" not in line for line in dask_lines)
     err = capfd.readouterr().err
