@@ -68,6 +68,11 @@ class StepRecord:
         Why the solver failed, when it raised or returned something unusable (the exception's
         type and message); None otherwise. A "failed" status with no error is the solver's
         own verdict (out of iterations, out of time).
+    warm_started : bool
+        Whether the solver started from the previous step's solution (and duals). A step
+        follows the previous one when its ``t`` is the previous ``t`` plus ``dt`` to within
+        ``dt / 2``, so a loop that passes a jittery wall clock keeps its warm start; after a
+        reset, a failure, a missed period or a clock that went back it is False.
     """
 
     t: float
@@ -82,6 +87,7 @@ class StepRecord:
     iterations: int | None
     max_slack: float
     error: str | None = None
+    warm_started: bool = False
 
 
 @dataclass
@@ -104,6 +110,8 @@ class Attempt:
         Largest obstacle slack in the plan, metres.
     error : str or None
         Why the solver failed, when it raised or returned something unusable.
+    warm_started : bool
+        Whether the solver started from the previous step's solution.
     """
 
     status: str
@@ -113,6 +121,7 @@ class Attempt:
     iterations: int | None
     max_slack: float = 0.0
     error: str | None = None
+    warm_started: bool = False
 
 
 @runtime_checkable
@@ -507,11 +516,13 @@ class RecedingHorizon(ABC):
         return approach, t
 
     def _follows(self, t: float) -> bool:
-        """Whether a plan from the step just before ``t`` is there to build on."""
+        """Whether a plan from the step just before ``t`` is there to build on: ``t`` is the
+        previous step's plus one period, to the nearest whole step (within ``dt / 2``, so that
+        a wall clock's jitter keeps the warm start; two periods later is a missed step)."""
         return (
             self._plan is not None
             and self._t_prev is not None
-            and abs(t - self._t_prev - self._dt) < 1e-6
+            and abs(t - self._t_prev - self._dt) < 0.5 * self._dt
         )
 
     def _conclude(
@@ -561,6 +572,7 @@ class RecedingHorizon(ABC):
             iterations=attempt.iterations,
             max_slack=max_slack,
             error=error,
+            warm_started=attempt.warm_started,
         )
         return u, record
 

@@ -301,6 +301,7 @@ class NMPC(RecedingHorizon):
                 self._path_values(),
             ]
         )
+        warm = self._warm is not None and self._follows(t)  # what _initial_guess starts from
         x0, lam_x, lam_g = self._initial_guess(s, ref_s, ref_u, t)
         ready = time.perf_counter()
         error: str | None = None
@@ -338,7 +339,7 @@ class NMPC(RecedingHorizon):
                     "lam_x": np.asarray(sol["lam_x"]).ravel(),
                     "lam_g": np.asarray(sol["lam_g"]).ravel(),
                 }
-        return Attempt(status, plan, ready, solve_time, iterations, error=error)
+        return Attempt(status, plan, ready, solve_time, iterations, error=error, warm_started=warm)
 
     def _obstacle_params(self, obs: ObstacleSet, ref_s: Array, t: float) -> list[Array]:
         """Per kind of the NLP, its parameters (size, N*M) for the nearest obstacles of that

@@ -235,6 +235,7 @@ class LTVTracker(RecedingHorizon):
         if self._along is not None and lay.progress is not None:
             self._fill_progress(self._along)
         lay.a_data(out=self._a_data)
+        warm = follows and self._d is not None  # what _solve starts from
         res, d, ready = self._solve(follows)
         plan, max_slack = None, 0.0
         if d is not None:
@@ -248,7 +249,14 @@ class LTVTracker(RecedingHorizon):
             if lay.progress is not None:
                 self._progress.adopt(z[lay.c_theta])
         return Attempt(
-            res.status, plan, ready, res.solve_time_s, res.iterations, max_slack, res.error
+            res.status,
+            plan,
+            ready,
+            res.solve_time_s,
+            res.iterations,
+            max_slack,
+            res.error,
+            warm_started=warm,
         )
 
     def _solve(self, follows: bool) -> tuple[QPResult, Array | None, float]:

@@ -247,3 +247,43 @@ def test_proxqp_is_refused_beyond_the_horizons_it_handles():
     LTVTracker(ref, solver="proxsuite", horizon=20)
     with pytest.raises(ConfigError, match=r"'proxsuite' is refused at horizon 40 .*piqp or osqp"):
         LTVTracker(ref, solver="proxsuite", horizon=40)
+
+
+def _clocked_run(jitter: float, steps: int = 150, seed: int = 0):
+    """A tracker driven along the paper's path by a loop whose clock is off by up to
+    ``jitter`` seconds at each step: the records."""
+    p = _scenario("paper")
+    tracker = make_tracker(p)
+    rng = np.random.default_rng(seed)
+    s = np.array(p.scenario.start, dtype=float)
+    obstacles = linmpc.ObstacleSet(p.known)
+    records = []
+    for k in range(steps):
+        t = k * tracker.config.dt + rng.uniform(-jitter, jitter)
+        u, rec = tracker.step(s, t, obstacles)
+        s = exact_step(s, u, tracker.config.dt)
+        records.append(rec)
+    return records
+
+
+def test_the_warm_start_survives_a_jittery_clock_and_the_record_says_so():
+    """A wall clock's ±2 ms (and ±10 us) keeps every step after the first warm-started, and
+    OSQP's median iterations within 1.2x those of an exact clock (#27: 10 -> 18 before)."""
+    exact = _clocked_run(0.0)
+    assert not exact[0].warm_started and all(r.warm_started for r in exact[1:])
+    base = np.median([r.iterations for r in exact[1:]])
+    for jitter in (1e-5, 2e-3):
+        jittered = _clocked_run(jitter)
+        assert all(r.warm_started for r in jittered[1:]), jitter
+        assert np.median([r.iterations for r in jittered[1:]]) <= 1.2 * base, jitter
+
+
+def test_a_missed_period_a_repeated_time_and_a_reset_start_cold():
+    ref = Reference.from_path([[0, 0], [8, 0]], 0.1, start_heading=0.0)
+    tracker = LTVTracker(ref)
+    s = np.zeros(3)
+    times = [0.0, 0.1, 0.3, 0.3, 0.4, 0.44, 0.56]  # a missed step, t twice, 0.4 dt, 1.2 dt
+    warm = [tracker.step(s, t)[1].warm_started for t in times]
+    assert warm == [False, True, False, False, True, False, True]
+    tracker.reset()
+    assert not tracker.step(s, 0.68)[1].warm_started
