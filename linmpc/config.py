@@ -73,12 +73,24 @@ class NavigationSettings:
         blocked.
     replan_interval : float
         Seconds: the least time between two replans.
+    beside : bool
+        Plan beside the control loop, as nav2's planner and controller servers do: the
+        controller keeps tracking the old path (a new obstacle is a cut already) while the new
+        one is planned from where the robot will be ``replan_delay`` later, and switches when it
+        is ready. False plans inside the control step, which waits for it.
+    replan_delay : float
+        Seconds a replan beside the loop is taken to need: it starts from the pose the
+        controller's plan predicts that much later. In a simulation it is also when the new path
+        is adopted, however long the replan took on the machine, so that runs stay
+        deterministic; in a real loop the path is adopted at the first step after it is ready.
     """
 
     replan: str = defaults.REPLAN
     sensor_range: float = math.inf
     stall_time: float = defaults.STALL_TIME
     replan_interval: float = defaults.REPLAN_INTERVAL
+    beside: bool = False
+    replan_delay: float = defaults.REPLAN_DELAY
 
     def __post_init__(self) -> None:
         if self.replan not in REPLAN:
@@ -90,6 +102,9 @@ class NavigationSettings:
             raise ConfigError(f"sensor_range must be > 0 metres (inf: all seen), got {r!r}")
         _number("stall_time", self.stall_time, strict=True)
         _number("replan_interval", self.replan_interval, strict=True)
+        _number("replan_delay", self.replan_delay, strict=False)
+        if not isinstance(self.beside, bool):
+            raise ConfigError(f"beside must be true or false, got {self.beside!r}")
 
 
 REFERENCE_PREFIX = "reference_"

@@ -71,6 +71,7 @@ STALL_TIME = 3.0  # s without progress along the path (while the reference moves
 STALL_DISTANCE = 0.2  # m of progress along the path that counts as moving on
 STALL_LAG = 1.0  # m the reference must be ahead of the robot for a stall to count
 REPLAN_INTERVAL = 1.0  # s, the least time between two replans
+REPLAN_DELAY = 0.5  # s a replan beside the loop is taken to need, in a simulation
 MAX_STALLED_REPLANS = 3  # replans for a stall, with no progress between them, before "stalled"
 
 # Bounds on sizes that cost memory or time (see docs/scenario-format.md, "Limits").

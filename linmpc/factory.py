@@ -118,6 +118,12 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
         raise ScenarioError(f"{scenario.source}: [mpc] {exc}") from None
 
 
+def _uses_kernels(obstacles: Sequence[object]) -> bool:
+    """Whether a run among ``obstacles`` would use the compiled kernels: a box among them (its
+    cuts), or at least :data:`linmpc.kernels.MANY` of them (the window test)."""
+    return len(obstacles) >= kernels.MANY or any(isinstance(ob, Box) for ob in obstacles)
+
+
 def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
     """The LTV tracker for a planned scenario; ``overrides`` are MPCConfig fields.
 
@@ -129,7 +135,7 @@ def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
         MPCConfig fields that replace the scenario's (None values are ignored).
     """
     config = mpc_config(p.scenario, **overrides)
-    if config.obstacle_slots and kernels.wanted([*p.known, *p.surprises]):
+    if config.obstacle_slots and _uses_kernels([*p.known, *p.surprises]):
         kernels.load()  # now, so that no step pays for it
     try:
         return LTVTracker(p.reference, config)

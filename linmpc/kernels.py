@@ -15,7 +15,7 @@ The kernels are compiled, or read from numba's cache when an earlier process com
 once per process: importing numba and reading the cache take about half a second, which a
 short run without boxes would pay for nothing. So they are loaded only where a step needs
 them: :func:`linmpc.make_tracker` loads them for a scenario with boxes (rectangles, a map) or
-many obstacles (:func:`wanted`), before its first step; otherwise the first box cut loads them
+many obstacles (:data:`MANY`), before its first step; otherwise the first box cut loads them
 (:func:`box_cuts`). Code that builds an :class:`~linmpc.LTVTracker` for boxes itself calls
 :func:`load` before its loop, so that no control step pays for it. The window test
 (:func:`in_window`) never loads them: it runs compiled once they are loaded, in numpy before.
@@ -26,7 +26,7 @@ from __future__ import annotations
 import contextlib
 import os
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -80,20 +80,6 @@ def in_window() -> InWindow | None:
 
 MANY = 64
 """From this many obstacles on, the window test is worth loading the kernels for."""
-
-
-def wanted(obstacles: Sequence[object]) -> bool:
-    """Whether a run among ``obstacles`` would use the kernels: a box among them (its cuts), or
-    at least :data:`MANY` of them (the window test).
-
-    Parameters
-    ----------
-    obstacles : sequence of Obstacle
-        The known obstacles and the surprises.
-    """
-    from linmpc.obstacles import Box
-
-    return len(obstacles) >= MANY or any(isinstance(ob, Box) for ob in obstacles)
 
 
 def load() -> None:

@@ -309,8 +309,10 @@ def result(
 
 
 def missed_periods(sim: SimResult) -> int:
-    """The control periods in which the loop's step, replanning included, took longer than
-    ``dt`` (its ``loop_times_s``; a run rebuilt from a log has only its records' step times).
+    """The control periods the loop missed: a step, replanning included, that took longer
+    than ``dt`` missed every period boundary it ran past (0.25 s at dt = 0.1 s: two; the robot
+    got no new command for them). From the run's ``loop_times_s``; a run rebuilt from a log has
+    only its records' step times.
 
     Parameters
     ----------
@@ -320,7 +322,8 @@ def missed_periods(sim: SimResult) -> int:
     loop = sim.loop_times_s
     if len(loop) != len(sim.records):
         loop = np.array([rec.step_time_s for rec in sim.records])
-    return int(np.count_nonzero(np.asarray(loop) > sim.plan.reference.dt))
+    periods = np.asarray(loop, dtype=float) / sim.plan.reference.dt
+    return int(np.maximum(np.ceil(periods) - 1.0, 0.0).sum())
 
 
 def _replan_stats(times_s: Sequence[float]) -> dict[str, float] | None:

@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from dataclasses import replace
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,29 @@ _PATH_SAMPLE = 0.25  # m between the remaining path's points checked against new
 _BLOCK_MARGIN = 0.05  # m beyond the robot radius at which a new obstacle blocks the path
 
 
+@dataclass
+class _Pending:
+    """A replan beside the loop: when it is due, what it plans round, and its outcome (a
+    simulation's, computed at once) or its future (a real loop's thread)."""
+
+    due: float
+    marked: list[Obstacle]
+    result: Plan | None = None
+    future: Future[Plan | None] | None = None
+
+
+_EXECUTOR: ThreadPoolExecutor | None = None
+
+
+def _executor() -> ThreadPoolExecutor:
+    """The thread that plans beside the control loops of this process (one replan at a time:
+    a second would only slow the first down, the planner holding the GIL)."""
+    global _EXECUTOR
+    if _EXECUTOR is None:
+        _EXECUTOR = ThreadPoolExecutor(max_workers=1, thread_name_prefix="linmpc-replan")
+    return _EXECUTOR
+
+
 def _static(ob: Obstacle) -> bool:
     return not isinstance(ob, Circle) or ob.velocity == (0.0, 0.0)
 
@@ -55,6 +79,12 @@ class Navigator(Wrapper):
         or your own: see :class:`~linmpc.controller.Controller`).
     settings : NavigationSettings, optional
         Defaults to the scenario's ``[navigation]`` table.
+    simulated : bool
+        Whether the loop is a simulation (:func:`linmpc.simulate` says so). A replan beside the
+        loop (``beside``) is then computed when it starts and adopted exactly ``replan_delay``
+        later, and its time is not the loop's (:attr:`beside_time_s`): the run is the same on
+        any machine. In a real loop (False) it runs in a thread, and the new path is adopted
+        at the first step after it is ready.
 
     Attributes
     ----------
@@ -64,14 +94,26 @@ class Navigator(Wrapper):
         Each planned path and the time it was planned.
     replan_times_s : list of float
         Wall time of each replan (rasterise, inflate, search, smooth, time-parameterise).
+    beside_time_s : float
+        Seconds of the steps so far spent on replans that a real loop runs beside it (in a
+        simulation with ``beside``): a loop's own time is its step's less what this grew by.
     """
 
     def __init__(
-        self, plan: Plan, controller: Controller, settings: NavigationSettings | None = None
+        self,
+        plan: Plan,
+        controller: Controller,
+        settings: NavigationSettings | None = None,
+        *,
+        simulated: bool = False,
     ) -> None:
         super().__init__(controller)
         self.plan = plan
         self.settings = settings or plan.scenario.navigation
+        self.simulated = simulated
+        self.beside_time_s = 0.0
+        self._pending: _Pending | None = None
+        self._last_plan: tuple[Array, Array] | None = None
         self._replans = 0
         self._termination: str | None = None
         self._references: list[tuple[float, Reference]] = [(0.0, plan.reference)]
@@ -144,10 +186,14 @@ class Navigator(Wrapper):
         s = np.asarray(state, dtype=float).reshape(-1)
         self._t_last = t
         seen = self._sense(s, t, self._feed(obstacles, t))
+        if self._pending is not None:
+            self._adopt_if_ready(t)
         if self.settings.replan != "off" and self._termination is None and s.size >= 2:
             self._watch(s, t, seen)
         u, record = self.inner.step(state, t - self._t0, self._on_its_clock(seen))
         self._u = u
+        states, inputs = getattr(record, "states", None), getattr(record, "inputs", None)
+        self._last_plan = None if states is None or inputs is None else (states, inputs)
         if self._t0:
             record = replace(record, t=t)
         return u, record
@@ -211,6 +257,8 @@ class Navigator(Wrapper):
         wanted = stalled or blocked or (self.settings.replan == "always" and changed)
         if not wanted or t - self._last_replan < self.settings.replan_interval:
             return
+        if self._pending is not None:  # one replan at a time
+            return
         if stalled and not blocked:
             self._stalls += 1
             if self._stalls > defaults.MAX_STALLED_REPLANS:
@@ -256,22 +304,73 @@ class Navigator(Wrapper):
         return bool((clear < self.plan.scenario.radius + _BLOCK_MARGIN).any())
 
     def _replan(self, s: Array, t: float) -> None:
-        """Plan from the robot's pose with the remembered obstacles on the map, and splice."""
-        sc = self.plan.scenario
+        """Plan from the robot's pose with the remembered obstacles on the map, and splice; or,
+        with ``beside``, start planning from where the robot will be and go on."""
         marked = list(self._memory)
-        started = time.perf_counter()
-        here = replace(sc.with_known(marked), start=(float(s[0]), float(s[1]), float(s[2])))
-        speed = 0.0
-        if self._u is not None:
-            speed = max(0.0, float(self.model.velocities(s, np.asarray(self._u))[0]))
         self._last_replan = t
-        try:
-            new = make_plan(here, start_speed=speed)
-        except PlanningError:
-            self._termination = "unreachable"
+        if not self.settings.beside:
+            speed = 0.0
+            if self._u is not None:
+                speed = max(0.0, float(self.model.velocities(s, np.asarray(self._u))[0]))
+            self._adopt(t, marked, self._timed_plan(marked, s, speed))
             return
+        delay = self.settings.replan_delay
+        pose, speed = self._predicted(s, delay)
+        pending = _Pending(t + delay, marked)
+        if self.simulated:
+            started = time.perf_counter()
+            pending.result = self._timed_plan(marked, pose, speed)
+            self.beside_time_s += time.perf_counter() - started
+        else:
+            pending.future = _executor().submit(self._timed_plan, marked, pose, speed)
+        self._pending = pending
+
+    def _timed_plan(self, marked: list[Obstacle], s: Array, speed: float) -> Plan | None:
+        """The plan from pose ``s`` at ``speed`` round the ``marked`` obstacles, or None when
+        there is no way; its wall time is appended to :attr:`replan_times_s`."""
+        here = self.plan.scenario.with_known(marked)
+        here = replace(here, start=(float(s[0]), float(s[1]), float(s[2])))
+        started = time.perf_counter()
+        try:
+            return make_plan(here, start_speed=speed)
+        except PlanningError:
+            return None
         finally:  # a replan that found no way cost its time too
             self.replan_times_s.append(time.perf_counter() - started)
+
+    def _predicted(self, s: Array, delay: float) -> tuple[Array, float]:
+        """The pose and speed the last plan predicts ``delay`` seconds from now (the measured
+        ones without a plan): where a replan beside the loop is to start."""
+        dt = float(self.config.dt or self.plan.reference.dt)
+        if self._last_plan is None:
+            return s, 0.0
+        states, inputs = self._last_plan
+        # The plan was made one step ago: its stage k is k - 1 steps from now.
+        k = min(round(delay / dt) + 1, len(inputs) - 1)
+        ahead = np.asarray(states[k], dtype=float)
+        speed = float(self.model.velocities(ahead, np.asarray(inputs[k]))[0])
+        return ahead, max(0.0, speed)
+
+    def _adopt_if_ready(self, t: float) -> None:
+        """Switch to the path planned beside the loop once it is due (simulated) or done."""
+        pending = self._pending
+        assert pending is not None
+        if self.simulated:
+            if t < pending.due - 1e-9:
+                return
+            new = pending.result
+        else:
+            if pending.future is None or not pending.future.done():
+                return
+            new = pending.future.result()
+        self._pending = None
+        self._adopt(t, pending.marked, new)
+
+    def _adopt(self, t: float, marked: list[Obstacle], new: Plan | None) -> None:
+        """Hand the controller the new plan's reference from ``t`` on; no plan: unreachable."""
+        if new is None:
+            self._termination = "unreachable"
+            return
         self.inner.follow(new.reference)
         self._planned = set(marked)
         self._replans += 1

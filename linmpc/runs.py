@@ -58,7 +58,7 @@ def simulate(
     if controller is None:
         controller = make_tracker(planned)
     if not isinstance(controller, Navigator):
-        controller = Navigator(planned, controller)
+        controller = Navigator(planned, controller, simulated=True)
     return closed_loop(planned, controller, substeps=substeps, max_time=max_time, model=model)
 
 

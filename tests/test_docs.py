@@ -57,6 +57,8 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tree = out / "tree"
     skip = shutil.ignore_patterns("_build", "auto_examples", "_mathjax", "sg_execution_times.rst")
     shutil.copytree(ROOT / "docs", tree / "docs", ignore=skip)
+    for package in ("linmpc", "planners"):  # read only: autodoc and literalinclude
+        (tree / package).symlink_to(ROOT / package, target_is_directory=True)
     shutil.copytree(
         ROOT / "examples", tree / "examples", ignore=shutil.ignore_patterns("__pycache__")
     )

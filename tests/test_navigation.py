@@ -8,7 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from linmpc import Circle, LTVTracker, Reference, ScenarioError
+import linmpc
+from linmpc import Circle, LTVTracker, Reference, ScenarioError, exact_step
 from linmpc.config import NavigationSettings
 from linmpc.controller import Wrapper
 from linmpc.factory import make_tracker, mpc_config
@@ -60,9 +61,10 @@ def scenario(tmp_path, extra, name="walls"):
 
 
 def navigation(**kw):
-    return "[navigation]\n" + "\n".join(
-        f"{k} = {v!r}" if isinstance(v, str) else f"{k} = {v}" for k, v in kw.items()
-    )
+    def toml(v):
+        return repr(v) if isinstance(v, str) else str(v).lower() if isinstance(v, bool) else v
+
+    return "[navigation]\n" + "\n".join(f"{k} = {toml(v)}" for k, v in kw.items())
 
 
 def run(sc, **overrides):
@@ -272,8 +274,79 @@ def test_a_run_says_what_its_replans_cost_and_the_periods_they_missed(tmp_path, 
     r = result(sim)
     assert sim.replans >= 1 and len(sim.replan_times_s) == sim.replans
     assert 250.0 <= r["replan_time_ms"]["median"] <= r["replan_time_ms"]["max"]
-    assert r["missed_periods"] >= sim.replans  # each replan's step ran past its 0.1 s
+    assert r["missed_periods"] >= 2 * sim.replans  # each replan's step ran past 0.1 and 0.2 s
     late = np.flatnonzero(sim.loop_times_s > 0.1)
-    assert len(late) == r["missed_periods"]
+    assert len(late) >= sim.replans
+    assert r["missed_periods"] == int(sum(np.ceil(sim.loop_times_s[late] / 0.1) - 1))
     assert all(sim.records[k].step_time_s < 0.1 for k in late)  # the replan, not the QP
     assert "control periods missed" in summary(r)
+
+
+def _slowed(monkeypatch, seconds):
+    """make_plan, as the Navigator calls it, made ``seconds`` slower."""
+    import time
+
+    import linmpc.navigator
+
+    real = linmpc.navigator.make_plan
+
+    def slow(*args, **kwargs):
+        time.sleep(seconds)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(linmpc.navigator, "make_plan", slow)
+
+
+def test_a_replan_beside_the_loop_misses_no_period_and_is_deterministic(tmp_path, monkeypatch):
+    """In a simulation a replan beside the loop is adopted replan_delay after it starts,
+    whatever it took: the same run with a 0.05 s and a 0.3 s planner, no period missed, and
+    the replan's time reported."""
+    sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked", beside=True))
+    runs = []
+    for seconds in (0.05, 0.3):
+        _slowed(monkeypatch, seconds)
+        runs.append(run(sc)[1])
+    fast, slow = runs
+    assert np.array_equal(fast.states, slow.states) and np.array_equal(fast.controls, slow.controls)
+    r = result(slow)
+    assert slow.reached_goal and slow.collisions == 0 and slow.replans >= 1
+    assert r["missed_periods"] == 0 and r["replan_time_ms"]["median"] >= 300.0
+    (t_seen, _), (t_new, _) = slow.references[:2]
+    assert t_new == pytest.approx(t_seen + sc.navigation.replan_delay)  # adopted on time
+    inline = run(scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked")))[1]
+    assert result(inline)["missed_periods"] >= 3  # the same 0.3 s inside the step
+
+
+def test_a_real_loop_keeps_stepping_while_the_thread_plans(tmp_path, monkeypatch):
+    """Outside a simulation the replan runs in a thread: the steps go on at their own pace
+    (the old path, the new wall a cut), and the new path is taken at the first step after it
+    is ready."""
+    import time
+
+    sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked", beside=True))
+    p = plan(sc)
+    nav = Navigator(p, make_tracker(p))
+    _slowed(monkeypatch, 0.4)
+    from linmpc.sim import visible_obstacles
+
+    s = np.array(p.scenario.start, dtype=float)
+    obstacles = linmpc.ObstacleSet(visible_obstacles(p, 0.0))
+    started, steps = time.perf_counter(), []
+    while nav.replans == 0 and time.perf_counter() - started < 10.0:
+        t0 = time.perf_counter()
+        u, _ = nav.step(s, 0.1 * len(steps), obstacles)
+        steps.append(time.perf_counter() - t0)
+        s = exact_step(s, u, 0.1)
+        time.sleep(0.01)
+    assert nav.replans == 1 and len(steps) >= 10  # it kept stepping for the 0.4 s
+    assert max(steps) < 0.2  # no step waited for the planner
+    assert time.perf_counter() - started >= 0.4
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [("beside = 1", "beside must be true or false"), ("replan_delay = -0.5", "replan_delay")],
+)
+def test_the_beside_settings_are_checked(tmp_path, table, match):
+    with pytest.raises(ScenarioError, match=match):
+        scenario(tmp_path, "[navigation]\n" + table)

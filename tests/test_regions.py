@@ -173,3 +173,43 @@ def test_the_safe_input_keeps_the_hard_cuts_or_comes_nearest_to_them() -> None:
     np.testing.assert_array_equal(safe_input(model, dt, hard, s, short, brake), short)
     worse = np.array([0.5, 0.0])  # forwards, deeper in: braking is nearer
     np.testing.assert_array_equal(safe_input(model, dt, hard, s, worse, brake), brake)
+
+
+@st.composite
+def static_sets(draw: st.DrawFn) -> ObstacleSet:
+    """Up to 80 boxes (more than the exact window test takes), a few discs and a triangle."""
+    coords = st.floats(0.0, 12.0)
+    boxes = []
+    for _ in range(draw(st.integers(0, 80))):
+        x, y = draw(coords), draw(coords)
+        w, h = draw(st.floats(0.05, 2.0)), draw(st.floats(0.05, 2.0))
+        boxes.append(Box(x, y, x + w, y + h))
+    discs = [
+        Circle(draw(coords), draw(coords), draw(st.floats(0.1, 1.5)))
+        for _ in range(draw(st.integers(0, 3)))
+    ]
+    extra = [Polygon([[5.0, 5.0], [6.0, 5.0], [5.5, 6.0]])] if draw(st.booleans()) else []
+    return ObstacleSet([*discs, *boxes, *extra])
+
+
+@settings(max_examples=60, deadline=None)
+@given(static_sets(), st.floats(0.1, 0.8))
+def test_the_detours_windowed_clearances_agree_with_every_obstacle(static, reach):
+    """The detour's local free cells (boxes by their grown blocks) and its path clearances (a
+    chunk at a time, against the obstacles in reach) agree with every obstacle's distance to
+    every point, at the thresholds the detour reads."""
+    from linmpc.obstacles.detour import GRID, _free_cells, _path_clearance
+
+    corner, rows, cols = np.array([1.3, 0.7]), 60, 70
+    gx, gy = np.meshgrid(corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows))
+    centres = np.column_stack([gx.ravel(), gy.ravel()])
+    full = static.least_clearance(centres, np.zeros(len(centres)))
+    free = _free_cells(static, centres, corner, rows, cols, reach)
+    np.testing.assert_array_equal(free, full >= reach)
+    path = np.column_stack([np.linspace(0.0, 12.0, 150), np.linspace(12.0, 3.0, 150)])
+    clear = _path_clearance(static, path, reach)
+    exact = static.least_clearance(path, np.zeros(len(path)))
+    np.testing.assert_array_equal(clear <= 0.0, exact <= 0.0)
+    np.testing.assert_array_equal(clear >= reach, exact >= reach)
+    near = exact < reach
+    np.testing.assert_allclose(clear[near], exact[near])

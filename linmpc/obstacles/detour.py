@@ -139,8 +139,7 @@ def detour(
     pts = resample(path)
     if not len(static) or len(pts) < 2:
         return Detour(pts)
-    zero = np.zeros(len(pts))
-    clear = static.least_clearance(pts, zero)
+    clear = _path_clearance(static, pts, inflation + ROOM)
     into = clear <= 0.0
     if not into.any():
         return Detour(pts)
@@ -169,7 +168,25 @@ def detour(
     return Detour(out, sides, stretches)
 
 
-def _stretches(mask: Array) -> list[tuple[int, int]]:
+CHUNK = 40
+"""Path samples (4 m) tested against the obstacles in reach of them at once."""
+
+
+def _path_clearance(static: Any, pts: Array, reach: float) -> Array:
+    """Each sample's least clearance to the static obstacles where it is below ``reach``, and
+    some value of at least ``reach`` elsewhere: a chunk of the path at a time, against the
+    obstacles in reach of that chunk (a map's whole set took 50 ms a path)."""
+    clear = np.full(len(pts), np.inf)
+    for start in range(0, len(pts), CHUNK):
+        chunk = pts[start : start + CHUNK]
+        zero = np.zeros(len(chunk))
+        local = static.near(chunk, zero, reach)
+        if len(local):
+            clear[start : start + CHUNK] = local.least_clearance(chunk, zero)
+    return clear
+
+
+def _stretches(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
     """The (first, last) indices of each run of True in ``mask``."""
     m = np.r_[False, mask, False].astype(np.int8)
     starts = np.flatnonzero(np.diff(m) == 1)
@@ -197,7 +214,7 @@ def _aside(
     cols, rows = (int(v) for v in np.maximum(np.ceil((far - corner) / GRID), 1))
     gx, gy = np.meshgrid(corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows))
     centres = np.column_stack([gx.ravel(), gy.ravel()])
-    free = static.least_clearance(centres, np.zeros(len(centres))) >= inflation + ROOM
+    free = _free_cells(static, centres, corner, rows, cols, inflation + ROOM)
     ends = [_nearest_free(p, corner, free, rows, cols) for p in (pts[lo], pts[hi])]
     if ends[0] is None or ends[1] is None:
         return None
@@ -221,12 +238,48 @@ def _aside(
     return way
 
 
+def _free_cells(
+    static: Any, centres: Array, corner: Array, rows: int, cols: int, reach: float
+) -> NDArray[np.bool_]:
+    """Which of the local grid's cell ``centres`` (rows x cols from ``corner``, flattened) are
+    at least ``reach`` from every static obstacle.
+
+    Only the obstacles within reach of the grid count. A box blocks the cells of its own
+    block grown by ``reach``, each tested against it alone: on a map's thousands of boxes the
+    distance from every cell to every box in reach took 0.2 to 0.4 s a detour (2000 x 2000
+    cells at 5 cm); the boxes' blocks take milliseconds. The other kinds are few, and tested
+    as before, every cell against each."""
+    from linmpc.obstacles.set import ObstacleSet
+
+    zero = np.zeros(len(centres))
+    local = static.near(centres, zero, reach)
+    blocked = np.zeros((rows, cols), dtype=bool)
+    xs, ys = corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows)
+    for x0, y0, x1, y1 in local.box_bounds:
+        # A cell more either side: the distance test below decides, not the rounding of x1 + reach.
+        j0, j1 = np.searchsorted(xs, (x0 - reach, x1 + reach), side="left")
+        i0, i1 = np.searchsorted(ys, (y0 - reach, y1 + reach), side="left")
+        j0, j1, i0, i1 = max(j0 - 1, 0), min(j1 + 1, cols), max(i0 - 1, 0), min(i1 + 1, rows)
+        if j0 >= j1 or i0 >= i1:
+            continue
+        dx = np.maximum(np.maximum(x0 - xs[j0:j1], xs[j0:j1] - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - ys[i0:i1], ys[i0:i1] - y1), 0.0)
+        blocked[i0:i1, j0:j1] |= np.hypot(dy[:, None], dx[None, :]) < reach
+    free = ~blocked.ravel()
+    others = ObstacleSet([*local.circles, *local.polygons])
+    if len(others):
+        free &= others.least_clearance(centres, zero) >= reach
+    return free
+
+
 def _cell(p: Array, corner: Array, rows: int, cols: int) -> int | None:
     c, r = (int(v) for v in np.round((p - corner) / GRID))
     return r * cols + c if 0 <= r < rows and 0 <= c < cols else None
 
 
-def _nearest_free(p: Array, corner: Array, free: Array, rows: int, cols: int) -> int | None:
+def _nearest_free(
+    p: Array, corner: Array, free: NDArray[np.bool_], rows: int, cols: int
+) -> int | None:
     """The free cell nearest to ``p`` within a metre, or None."""
     at = _cell(p, corner, rows, cols)
     if at is not None and free[at]:
@@ -260,7 +313,7 @@ def _grid_graph(free: NDArray[np.bool_]) -> sparse.csr_matrix:
     return sparse.csr_matrix((np.r_[w, w], (np.r_[h, t], np.r_[t, h])), shape=(n, n))
 
 
-def _pulled(cells: Array, corner: Array, free: Array, rows: int, cols: int) -> Array:
+def _pulled(cells: Array, corner: Array, free: NDArray[np.bool_], rows: int, cols: int) -> Array:
     """The cell path with every waypoint dropped that a straight line over free cells makes
     unnecessary (greedy string pulling)."""
 

@@ -131,29 +131,31 @@ class _Hull:
 
     @classmethod
     def of(cls, shapes: tuple[Any, ...]) -> _Hull:
-        """The hulls of static discs, boxes and polygons."""
-        verts: list[Array] = []
-        radii = []
+        """The hulls of static discs, boxes and polygons. The boxes, a map's thousands, are
+        packed in one go (one small array each took 50 ms a path on a 2000 x 2000 map)."""
+        kinds = (Circle, Box, Polygon)
         for ob in shapes:
-            if isinstance(ob, Circle):
-                verts.append(np.array([[ob.x, ob.y]]))
-                radii.append(ob.radius)
-            elif isinstance(ob, Box):
-                verts.append(
-                    np.array([[ob.x0, ob.y0], [ob.x1, ob.y0], [ob.x1, ob.y1], [ob.x0, ob.y1]])
-                )
-                radii.append(0.0)
-            elif isinstance(ob, Polygon):
-                verts.append(ob.vertices)
-                radii.append(0.0)
-            else:
+            if not isinstance(ob, kinds):
                 raise TypeError(f"no hull for {type(ob).__name__}")
-        size = max((len(v) for v in verts), default=1)
-        padded = np.zeros((len(verts), size, 2))
-        for i, v in enumerate(verts):
+        polygons = [i for i, ob in enumerate(shapes) if isinstance(ob, Polygon)]
+        size = max([4] + [len(shapes[i].vertices) for i in polygons])
+        padded = np.zeros((len(shapes), size, 2))
+        radii = np.zeros(len(shapes))
+        boxes = [i for i, ob in enumerate(shapes) if isinstance(ob, Box)]
+        if boxes:
+            b = np.array([(shapes[i].x0, shapes[i].y0, shapes[i].x1, shapes[i].y1) for i in boxes])
+            corners = b[:, [[0, 1], [2, 1], [2, 3], [0, 3]]]  # (k, 4, 2), counter-clockwise
+            padded[boxes, :4] = corners
+            padded[boxes, 4:] = corners[:, :1]
+        for i, ob in enumerate(shapes):
+            if isinstance(ob, Circle):
+                padded[i] = (ob.x, ob.y)
+                radii[i] = ob.radius
+        for i in polygons:
+            v = shapes[i].vertices
             padded[i, : len(v)] = v
             padded[i, len(v) :] = v[0]
-        return cls(padded, np.asarray(radii, dtype=float))
+        return cls(padded, radii)
 
     def support(self, cols: IntArray, normal: Array) -> Array:
         """``max_x n' x`` over each obstacle ``cols`` (k,) for one direction ``normal`` (2,)."""
