@@ -225,6 +225,24 @@ def test_cli_sweep_and_report(tmp_path, capsys):
     assert "no such results table" in capsys.readouterr().err
 
 
+def test_a_report_without_out_writes_nothing(tmp_path, capsys, monkeypatch):
+    """``sweep --report`` prints its summary; only ``--out DIR`` asks for the figures."""
+    path = sweep_file(tmp_path)
+    body = path.read_text().replace("generated = { count = 3, seed = 4 }", "")
+    path.write_text(
+        body.replace('controllers = ["ltv:osqp", "ltv:piqp"]', 'controllers = ["ltv:osqp"]')
+    )
+    assert main(["sweep", str(path)]) == 0
+    here = tmp_path / "cwd"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    capsys.readouterr()
+    assert main(["sweep", "--report", str(tmp_path / "s-results.csv")]) == 0
+    assert "| ltv:osqp |" in capsys.readouterr().out
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before
+
+
 def test_sweep_figures_draw_the_pareto_fronts_and_a_heat_map(tmp_path):
     pytest.importorskip("matplotlib")
     from linmpc.plots import sweep_figures
