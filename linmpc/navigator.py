@@ -264,7 +264,7 @@ class Navigator(Wrapper):
             if self._stalls > defaults.MAX_STALLED_REPLANS:
                 self._termination = "stalled"
                 return
-        self._replan(s, t)
+        self._replan(s, t, ahead=blocked)
 
     def _forget_vanished(self, s: Array, t: float, now: set[Obstacle]) -> None:
         """Drop a remembered obstacle that is in sensor range but no longer seen."""
@@ -303,9 +303,11 @@ class Navigator(Wrapper):
         clear = ObstacleSet(obstacles).clearance(ahead, np.zeros(len(ahead)))
         return bool((clear < self.plan.scenario.radius + _BLOCK_MARGIN).any())
 
-    def _replan(self, s: Array, t: float) -> None:
+    def _replan(self, s: Array, t: float, *, ahead: bool) -> None:
         """Plan from the robot's pose with the remembered obstacles on the map, and splice; or,
-        with ``beside``, start planning from where the robot will be and go on."""
+        with ``beside``, start planning and go on: from where the robot will be when the path
+        is ready, if it is under way (``ahead``: a new obstacle on the path), or from where it
+        is (a stall: a robot that makes no progress is not where its plan says it will be)."""
         marked = list(self._memory)
         self._last_replan = t
         if not self.settings.beside:
@@ -315,7 +317,7 @@ class Navigator(Wrapper):
             self._adopt(t, marked, self._timed_plan(marked, s, speed))
             return
         delay = self.settings.replan_delay
-        pose, speed = self._predicted(s, delay)
+        pose, speed = self._predicted(s, delay) if ahead else (s, 0.0)
         pending = _Pending(t + delay, marked)
         if self.simulated:
             started = time.perf_counter()

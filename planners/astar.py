@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csgraph, csr_matrix
 
+from planners import compiled
 from planners.grid import OccupancyGrid
 
 SQRT2 = math.sqrt(2.0)
@@ -39,7 +40,7 @@ THIN_FRONTIER = 10.0
 COMPILED_MAX_CELLS = 1 << 21
 """Largest grid (cells) on which ``engine="auto"`` hands over: the move graph it builds and caches
 keeps about 100 bytes per cell, and needs about 360 per cell while it is built."""
-ENGINES = ("auto", "frontier", "compiled")
+ENGINES = ("auto", "heap", "frontier", "compiled")
 
 
 class NoPathError(Exception):
@@ -148,13 +149,18 @@ def astar(
         Per-cell cost factors (>= 1 on free cells), e.g. from :func:`planners.inflation_costs`.
         A step then costs its length times the mean factor of the two cells it joins, so the
         path trades length for distance from walls. The heuristics stay admissible.
-    engine : {"auto", "frontier", "compiled"}
-        "frontier" is the bucketed A* vectorised over frontiers. "compiled" is
-        scipy.sparse.csgraph's Dijkstra on the grid's move graph, which is built once per grid
-        and cached; it is exact too, and wins in mazes and corridors, where the frontier is a
-        few cells wide and a round costs more than it expands. "auto" starts with the frontier
-        search and hands over when the frontier turns out thin, on grids of up to
-        ``COMPILED_MAX_CELLS`` cells. ``weight > 1`` always uses the frontier search.
+    engine : {"auto", "heap", "frontier", "compiled"}
+        "heap" is A* with a binary heap compiled with numba (:mod:`planners.compiled`; the
+        ``fast`` extra), the fastest everywhere; without numba (or with ``LINMPC_JIT=0``) it
+        falls back to "auto"'s numpy and scipy engines. "frontier" is the bucketed A*
+        vectorised over frontiers. "compiled" is scipy.sparse.csgraph's Dijkstra on the grid's
+        move graph, which is built once per grid and cached; it is exact too, and wins in mazes
+        and corridors, where the frontier is a few cells wide and a round costs more than it
+        expands. "auto" uses "heap" where numba is; otherwise it starts with the frontier search
+        and hands over when the frontier turns out thin, on grids of up to
+        ``COMPILED_MAX_CELLS`` cells. Without numba, ``weight > 1`` always uses the frontier
+        search. All give optimal paths at weight 1; ties between equally short ones may be
+        broken differently.
 
     Returns
     -------
@@ -183,7 +189,9 @@ def astar(
     cell_cost = _check_costs(grid, costs)
     rule = Rule(diagonal, corner_cutting)
     found = None
-    if engine != "compiled":
+    if engine in ("auto", "heap"):
+        found = _heap_search(grid, s, g, rule, heuristic, w, cell_cost)
+    if found is None and engine != "compiled":
         found = _frontier_search(
             grid,
             s,
@@ -220,6 +228,47 @@ class Rule:
 
 _Found = tuple[NDArray[np.int64], float, int]
 """Cells, cost and expansions of a search."""
+
+
+def _heap_search(
+    grid: OccupancyGrid,
+    s: tuple[int, int],
+    g: tuple[int, int],
+    rule: Rule,
+    heuristic: str,
+    w: float,
+    cell_cost: NDArray[np.float64] | None,
+) -> _Found | None:
+    """The compiled heap A* (:mod:`planners.compiled`) on the padded grid, or None without it."""
+    W = grid.shape[1] + 2
+    offsets, steps, masks = _move_table(W, rule.diagonal)
+    half_cost = (
+        None if cell_cost is None else 0.5 * np.pad(cell_cost, 1, constant_values=1.0).ravel()
+    )
+    start_i = (s[0] + 1) * W + s[1] + 1
+    goal_i = (g[0] + 1) * W + g[1] + 1
+    off_r = np.abs(np.arange(grid.shape[0] + 2) - (g[0] + 1))
+    off_c = np.abs(np.arange(W) - (g[1] + 1))
+    out = compiled.search(
+        _move_bits(grid, rule), offsets, steps, masks, half_cost, start_i, goal_i, W,
+        off_r, off_c, heuristic, w,
+    )  # fmt: skip
+    if out is None:
+        return None
+    g_cost, parent, expanded = out
+    if expanded < 0:
+        raise NoPathError(f"no path from start {s} to goal {g}")
+    return _chain(parent, start_i, goal_i, W), float(g_cost[goal_i]), expanded
+
+
+def _chain(parent: NDArray[np.int64], start_i: int, goal_i: int, W: int) -> NDArray[np.int64]:
+    """The (row, col) cells from the start to the goal, by the ``parent`` links of a search on
+    the padded grid ``W`` cells wide."""
+    chain = [goal_i]
+    while chain[-1] != start_i:
+        chain.append(int(parent[chain[-1]]))
+    idx = np.asarray(chain[::-1], dtype=np.int64)
+    return np.column_stack([idx // W - 1, idx % W - 1])
 
 
 def _frontier_search(
@@ -310,11 +359,7 @@ def _frontier_search(
 
     if not math.isfinite(g_cost[goal_i]):
         raise NoPathError(f"no path from start {s} to goal {g}")
-    chain = [goal_i]
-    while chain[-1] != start_i:
-        chain.append(int(parent[chain[-1]]))
-    idx = np.asarray(chain[::-1], dtype=np.int64)
-    return np.column_stack([idx // W - 1, idx % W - 1]), float(g_cost[goal_i]), expanded
+    return _chain(parent, start_i, goal_i, W), float(g_cost[goal_i]), expanded
 
 
 _BITS: weakref.WeakKeyDictionary[OccupancyGrid, dict[Rule, NDArray[np.uint8]]] = (
