@@ -1,4 +1,5 @@
-"""Grid planners side by side: our A* against networkx, pathfinding and scikit-image's MCP.
+"""Grid planners side by side: our A* (compiled with numba, and without) against pyastar2d,
+networkx, pathfinding and scikit-image's MCP.
 
 The same queries on three maps (a 512 x 512 map of random blocked cells, a 512 x 512 maze and a
 1000 x 1000 arena of discs) go through every planner. Every returned path is re-scored under our
@@ -8,7 +9,7 @@ Writes ``docs/benchmarks/planners.md``.
 
     python benchmarks/planners.py [--queries 5] [--seed 0]
 
-Needs the ``bench`` extras plus networkx, pathfinding and scikit-image.
+Needs the ``bench`` extras plus pyastar2d, networkx, pathfinding and scikit-image.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from _common import machine_note, markdown_table, write_page  # first: see _comm
 from numpy.typing import NDArray
 from scipy.sparse import csgraph, csr_matrix
 
-from planners import OccupancyGrid, astar, path_length, shortcut, theta_star
+from planners import OccupancyGrid, astar, compiled, path_length, shortcut, theta_star
 from planners.astar import Rule, move_graph
 from planners.generate import connected_queries, disc_arena, maze, random_cells
 
@@ -101,6 +102,28 @@ class Ours(Planner):
         return astar(self.grid, start, goal).cells
 
 
+class OursNumpy(Ours):
+    name = "linmpc planners.astar, no numba"
+
+    def query(self, start: Cell, goal: Cell) -> Cells:
+        with compiled.disabled():  # the frontier search, handing over to csgraph's Dijkstra
+            return astar(self.grid, start, goal).cells
+
+
+class PyAStar2D(Planner):
+    name = "pyastar2d (C++)"
+
+    def prepare(self, occ: NDArray[np.bool_]) -> None:
+        import pyastar2d
+
+        self.astar = pyastar2d.astar_path
+        self.weights = np.where(occ, np.inf, 1.0).astype(np.float32)
+
+    def query(self, start: Cell, goal: Cell) -> Cells:
+        path = self.astar(self.weights, start, goal, allow_diagonal=True)
+        return np.zeros((0, 2), dtype=np.int64) if path is None else path.astype(np.int64)
+
+
 class NetworkX(Planner):
     name = "networkx.astar_path"
 
@@ -160,7 +183,7 @@ class MCP(Planner):
         return np.array(self.mcp.traceback(goal), dtype=np.int64)
 
 
-PLANNERS: list[Callable[[], Planner]] = [Ours, NetworkX, PathFinding, MCP]
+PLANNERS: list[Callable[[], Planner]] = [Ours, OursNumpy, PyAStar2D, NetworkX, PathFinding, MCP]
 
 
 def maps(seed: int) -> dict[str, NDArray[np.bool_]]:
@@ -290,20 +313,29 @@ def main() -> None:
     text = f"""# Grid planners
 
 Written by `python benchmarks/planners.py --queries {args.queries} --seed {args.seed}`.
-{machine_note(("numpy", "scipy", "networkx", "pathfinding", "scikit-image"))}
+{machine_note(("numpy", "scipy", "numba", "pyastar2d", "networkx", "pathfinding", "scikit-image"))}
 
 ## Speed and optimality
 
 The same {args.queries} queries per map (start and goal drawn in the largest free region, at least
 a third of the map apart) go through every planner. The time is per query; each peer's once-per-map
 set-up is not counted: building the networkx graph, the pathfinding grid, scikit-image's MCP
-object, and our cached move graph (used when `astar` hands a thin-frontier search, such as a
-maze, over to scipy's compiled Dijkstra). "optimal" counts paths that are valid
+object, pyastar2d's weight array, and our cached move graph (used, without numba, when `astar`
+hands a thin-frontier search, such as a maze, over to scipy's compiled Dijkstra). "linmpc
+planners.astar" is the default engine with the `fast` extra: A* with a binary heap compiled
+with numba (`planners.compiled`); "no numba" is the same call without it (the numpy frontier
+search and scipy's Dijkstra). "optimal" counts paths that are valid
 under our rule (8-connected, sqrt(2) diagonals, no corner cutting) and exactly as long as
 scipy.sparse.csgraph's Dijkstra on the same move graph. MCP cuts corners, so its paths are shorter
 than the optimum and invalid under the rule.
 
 {speed}
+
+pyastar2d (a C++ A* on a weight array) is the speed anchor, not an exact one: its paths cut
+corners (a diagonal step past a blocked cell, which our rule forbids) and are longer than the
+optimum (a few per cent here), so it closes the goal after far fewer expansions than an exact
+A* may. Our compiled heap search is exact and expands every
+node an exact A* must; its time per expansion is what is left to win.
 
 ## Any-angle paths
 

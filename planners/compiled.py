@@ -15,8 +15,9 @@ scipy engines. The kernel is compiled on first use, or read from numba's cache.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -46,6 +47,19 @@ def heap_search() -> Callable[..., int] | None:
         _loaded = True
         _kernel = _compile()
     return _kernel
+
+
+@contextlib.contextmanager
+def disabled() -> Iterator[None]:
+    """Within the block :func:`heap_search` gives None, as without numba: to compare the
+    engines in one process (``benchmarks/planners.py``, the tests)."""
+    global _kernel
+    saved = heap_search()
+    _kernel = None
+    try:
+        yield
+    finally:
+        _kernel = saved
 
 
 def _compile() -> Callable[..., int] | None:

@@ -227,8 +227,26 @@ def test_bad_costs_are_refused():
         astar(grid, (0, 0), (2, 2), engine="compiled", weight=2.0)
 
 
+@pytest.fixture
+def without_numba(monkeypatch):
+    """The engines as they are without numba: no compiled heap search."""
+    monkeypatch.setattr(importlib.import_module("planners.compiled"), "heap_search", lambda: None)
+
+
+def test_auto_takes_the_compiled_heap_search_where_numba_is(monkeypatch):
+    compiled = importlib.import_module("planners.compiled")
+    if compiled.heap_search() is None:
+        pytest.skip("no numba, or LINMPC_JIT=0")
+    calls = []
+    search = compiled.search
+    monkeypatch.setattr(compiled, "search", lambda *a: calls.append(a) or search(*a))
+    grid = OccupancyGrid(np.zeros((30, 40), dtype=bool), 1.0)
+    path = astar(grid, (0, 0), (29, 39))
+    assert calls and path.cost == pytest.approx(10 + 29 * np.sqrt(2))
+
+
 @pytest.mark.parametrize("seed", range(3))
-def test_auto_hands_over_in_a_maze_and_stays_optimal(seed, monkeypatch):
+def test_auto_hands_over_in_a_maze_and_stays_optimal(seed, monkeypatch, without_numba):
     """A maze makes the frontier thin, so "auto" hands over to the compiled search mid-way."""
     module = importlib.import_module("planners.astar")  # the package re-exports astar()
     from planners.generate import connected_queries, maze
@@ -287,7 +305,7 @@ def test_movingai_benchmark_files_against_dijkstra(tmp_path, kind, crlf):
         check_path(occ, path.cells, False, True)
 
 
-def test_auto_stays_on_the_frontier_search_above_the_graph_size_cap(monkeypatch):
+def test_auto_stays_on_the_frontier_search_above_the_graph_size_cap(monkeypatch, without_numba):
     module = importlib.import_module("planners.astar")
     from planners.generate import maze
 
