@@ -99,7 +99,7 @@ class Ours(Planner):
         move_graph(self.grid, Rule(diagonal=True, corner_cutting=False))
 
     def query(self, start: Cell, goal: Cell) -> Cells:
-        return astar(self.grid, start, goal).cells
+        return astar(self.grid, start, goal, engine="heap").cells
 
 
 class OursNumpy(Ours):
@@ -317,14 +317,14 @@ Written by `python benchmarks/planners.py --queries {args.queries} --seed {args.
 
 ## Speed and optimality
 
-The same {args.queries} queries per map (start and goal drawn in the largest free region, at least
-a third of the map apart) go through every planner. The time is per query; each peer's once-per-map
-set-up is not counted: building the networkx graph, the pathfinding grid, scikit-image's MCP
-object, pyastar2d's weight array, and our cached move graph (used, without numba, when `astar`
-hands a thin-frontier search, such as a maze, over to scipy's compiled Dijkstra). "linmpc
-planners.astar" is the default engine with the `fast` extra: A* with a binary heap compiled
-with numba (`planners.compiled`); "no numba" is the same call without it (the numpy frontier
-search and scipy's Dijkstra). "optimal" counts paths that are valid
+The same {args.queries} queries per map (start and goal drawn in the largest free region, at least a
+third of the map apart) go through every planner. The time is per query; each peer's once-per-map
+set-up is not counted: building the networkx graph, the pathfinding grid, scikit-image's MCP object,
+pyastar2d's weight array, and our cached move graph (used, without numba, when `astar` hands a thin-
+frontier search, such as a maze, over to scipy's compiled Dijkstra). "linmpc planners.astar" is the
+compiled engine of the `fast` extra (`engine="heap"`, which "auto" takes from a million cells on):
+A* with a binary heap compiled with numba (`planners.compiled`); "no numba" is the default engine
+without it (the numpy frontier search and scipy's Dijkstra). "optimal" counts paths that are valid
 under our rule (8-connected, sqrt(2) diagonals, no corner cutting) and exactly as long as
 scipy.sparse.csgraph's Dijkstra on the same move graph. MCP cuts corners, so its paths are shorter
 than the optimum and invalid under the rule.

@@ -42,6 +42,11 @@ COMPILED_MAX_CELLS = 1 << 21
 keeps about 100 bytes per cell, and needs about 360 per cell while it is built."""
 ENGINES = ("auto", "heap", "frontier", "compiled")
 
+HEAP_MIN_CELLS = 1 << 20
+"""Smallest grid (cells) on which ``engine="auto"`` takes the compiled heap search: loading numba
+and the kernel takes about half a second, once per process, which a search on a smaller grid
+does not win back (a 512 x 512 query: 23 against 6 ms)."""
+
 
 class NoPathError(Exception):
     """No path joins the start and the goal on this grid."""
@@ -150,17 +155,16 @@ def astar(
         A step then costs its length times the mean factor of the two cells it joins, so the
         path trades length for distance from walls. The heuristics stay admissible.
     engine : {"auto", "heap", "frontier", "compiled"}
-        "heap" is A* with a binary heap compiled with numba (:mod:`planners.compiled`; the
-        ``fast`` extra), the fastest everywhere; without numba (or with ``LINMPC_JIT=0``) it
-        falls back to "auto"'s numpy and scipy engines. "frontier" is the bucketed A*
-        vectorised over frontiers. "compiled" is scipy.sparse.csgraph's Dijkstra on the grid's
-        move graph, which is built once per grid and cached; it is exact too, and wins in mazes
-        and corridors, where the frontier is a few cells wide and a round costs more than it
-        expands. "auto" uses "heap" where numba is; otherwise it starts with the frontier search
-        and hands over when the frontier turns out thin, on grids of up to
-        ``COMPILED_MAX_CELLS`` cells. Without numba, ``weight > 1`` always uses the frontier
-        search. All give optimal paths at weight 1; ties between equally short ones may be
-        broken differently.
+        "heap" is A* with a binary heap compiled with numba (:mod:`planners.compiled`; the ``fast``
+        extra), the fastest everywhere; without numba (or with ``LINMPC_JIT=0``) it falls back to
+        "auto"'s numpy and scipy engines. "frontier" is the bucketed A* vectorised over frontiers.
+        "compiled" is scipy.sparse.csgraph's Dijkstra on the grid's move graph, which is built once
+        per grid and cached; it is exact too, and wins in mazes and corridors, where the frontier is
+        a few cells wide and a round costs more than it expands. "auto" uses "heap" where numba is,
+        on grids of ``HEAP_MIN_CELLS`` cells or more; otherwise it starts with the frontier search
+        and hands over when the frontier turns out thin, on grids of up to ``COMPILED_MAX_CELLS``
+        cells. Without numba, ``weight > 1`` always uses the frontier search. All give optimal paths
+        at weight 1; ties between equally short ones may be broken differently.
 
     Returns
     -------
@@ -189,7 +193,7 @@ def astar(
     cell_cost = _check_costs(grid, costs)
     rule = Rule(diagonal, corner_cutting)
     found = None
-    if engine in ("auto", "heap"):
+    if engine == "heap" or (engine == "auto" and grid.occupied.size >= HEAP_MIN_CELLS):
         found = _heap_search(grid, s, g, rule, heuristic, w, cell_cost)
     if found is None and engine != "compiled":
         found = _frontier_search(

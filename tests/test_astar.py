@@ -233,7 +233,7 @@ def without_numba(monkeypatch):
     monkeypatch.setattr(importlib.import_module("planners.compiled"), "heap_search", lambda: None)
 
 
-def test_auto_takes_the_compiled_heap_search_where_numba_is(monkeypatch):
+def test_auto_takes_the_compiled_heap_search_on_large_grids_where_numba_is(monkeypatch):
     compiled = importlib.import_module("planners.compiled")
     if compiled.heap_search() is None:
         pytest.skip("no numba, or LINMPC_JIT=0")
@@ -241,6 +241,9 @@ def test_auto_takes_the_compiled_heap_search_where_numba_is(monkeypatch):
     search = compiled.search
     monkeypatch.setattr(compiled, "search", lambda *a: calls.append(a) or search(*a))
     grid = OccupancyGrid(np.zeros((30, 40), dtype=bool), 1.0)
+    path = astar(grid, (0, 0), (29, 39))
+    assert not calls  # a small grid: not worth loading numba for
+    monkeypatch.setattr(importlib.import_module("planners.astar"), "HEAP_MIN_CELLS", 1000)
     path = astar(grid, (0, 0), (29, 39))
     assert calls and path.cost == pytest.approx(10 + 29 * np.sqrt(2))
 
