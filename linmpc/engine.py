@@ -7,6 +7,8 @@ from __future__ import annotations
 import contextlib
 import importlib
 import logging
+import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
@@ -121,12 +123,28 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
     dask.config.set({"distributed.nanny.pre-spawn-environ": one})
     if scheduler is not None:
         return distributed.Client(scheduler), None
-    cluster = distributed.LocalCluster(
-        n_workers=int(workers or 1),
-        silence_logs=logging.CRITICAL,  # the workers' own records (see _quiet_dask)
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-    )
+    with _workers_ignore_ctrl_c():
+        cluster = distributed.LocalCluster(
+            n_workers=int(workers or 1),
+            silence_logs=logging.CRITICAL,  # the workers' own records (see _quiet_dask)
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+        )
     return distributed.Client(cluster), cluster
+
+
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c() -> Iterator[None]:
+    """SIGINT ignored while the LocalCluster spawns its worker processes, which inherit it: a
+    Ctrl-C at the terminal reaches every process of the group, and each worker printed its own
+    KeyboardInterrupt traceback. The command itself takes it and shuts the cluster down."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

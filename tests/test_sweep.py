@@ -294,3 +294,28 @@ def test_a_single_run_on_workers_starts_no_cluster(caplog):
     with caplog.at_level("INFO", logger="linmpc"):
         assert list(engine([2], 4, None, lambda t: {"task": t})) == [{"task": 2}]  # no pickle
     assert "without starting 4 Dask workers" in caplog.text
+
+
+def test_ctrl_c_on_a_bench_with_workers_is_one_line_and_exit_130(tmp_path):
+    """Ctrl-C at a terminal reaches the whole process group, the Dask workers included: the
+    command stops with exit 130 and no worker prints a traceback."""
+    pytest.importorskip("distributed")
+    import signal
+
+    cmd = [sys.executable, "-m", "linmpc.cli", "bench", "paper", "uturn", "--workers", "2"]
+    proc = subprocess.Popen(
+        [*cmd, "--no-plots"],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        start_new_session=True,
+        cwd=tmp_path,
+    )
+    assert proc.stderr is not None
+    first = proc.stderr.readline()  # the dashboard's line: the cluster is up, the runs going
+    assert "dask dashboard" in first, first
+    time.sleep(2.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 130, err
+    assert "Traceback" not in err, err
