@@ -124,7 +124,7 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     occupied |= rasterise((*scenario.obstacles, *scenario.rectangles, *scenario.polygons), empty)
     unknown = None if scenario.map_grid is None else scenario.map_grid.unknown
     grid = planners.OccupancyGrid(occupied, empty.resolution, empty.origin, unknown)
-    inflated = grid.inflate(inflation_radius(scenario), border=True)
+    inflated = _inflated(grid, inflation_radius(scenario))
     reach = 2.0 * inflation_radius(scenario)
     ends = []
     for label, (x, y) in (("start", scenario.start[:2]), ("goal", scenario.goal)):
@@ -227,6 +227,30 @@ def plan_path(
     True
     """
     return plan(scenario_from(start, goal, obstacles, arena=arena, **settings))
+
+
+_LAST_INFLATION: list[tuple[tuple[Any, ...], NDArray[np.bool_], planners.OccupancyGrid]] = []
+"""The last grid inflated in full: its key (shape, resolution, origin, radius), its blocked
+cells and its inflation. One, for a map of 16 million cells holds 32 MB here."""
+
+
+def _inflated(grid: planners.OccupancyGrid, radius: float) -> planners.OccupancyGrid:
+    """``grid`` inflated by ``radius`` with the border kept, incrementally where it can be.
+
+    A replan's grid is the last one planned on plus the obstacles seen since: its inflation is
+    then the last one's with only the new cells inflated
+    (:meth:`planners.OccupancyGrid.inflate_added`), the same grid cell for cell, in
+    milliseconds where the whole map's distance transform took up to seconds. Any other grid
+    (one that lost a blocked cell, or another map) is inflated in full and remembered.
+    """
+    key = (grid.shape, grid.resolution, grid.origin, radius)
+    for last_key, last_occupied, last_inflated in _LAST_INFLATION:
+        if last_key == key and not (last_occupied & ~grid.occupied).any():
+            added = grid.occupied & ~last_occupied
+            return grid.inflate_added(last_inflated, added, radius)
+    inflated = grid.inflate(radius, border=True)
+    _LAST_INFLATION[:] = [(key, grid.occupied.copy(), inflated)]
+    return inflated
 
 
 def reference_for(

@@ -294,6 +294,47 @@ class OccupancyGrid:
             np.asarray(dist <= r + 1e-12), self.resolution, self.origin, self.unknown
         )
 
+    def inflate_added(
+        self, inflated: OccupancyGrid, added: NDArray[np.bool_], radius: float
+    ) -> OccupancyGrid:
+        """This grid inflated by ``radius``, from ``inflated``, the inflation of this grid
+        without the cells ``added``: the same grid as :meth:`inflate` gives, computed near the
+        added cells only.
+
+        A cell's distance to the blocked cells of the grown grid is the lesser of its distance
+        to this grid's and to the added ones, and an added cell changes nothing beyond
+        ``radius``: so only a window round the added cells, ``radius`` wider, gets a distance
+        transform. On a 4000 x 4000 map a replan's inflation took 0.5 to 2 s; a few discs'
+        window takes milliseconds. The distances are the same floats as the whole grid's, so
+        the result is the same to the cell (``tests/test_grid.py``).
+
+        Parameters
+        ----------
+        inflated : OccupancyGrid
+            This grid without the ``added`` cells, inflated by ``radius`` (with or without
+            ``border``: the added cells do not change the border's part).
+        added : ndarray of bool (rows, cols)
+            The cells this grid blocks and that one did not.
+        radius : float
+            The inflation radius of ``inflated``, metres.
+
+        Returns
+        -------
+        OccupancyGrid
+            A new grid, the blocked cells those of ``inflated`` and of the added cells' inflation.
+        """
+        r = _finite("radius", radius)
+        out = inflated.occupied.copy()
+        rows, cols = np.nonzero(added)
+        if rows.size:
+            pad = int(np.ceil(r / self.resolution)) + 1
+            r0, r1 = max(int(rows.min()) - pad, 0), min(int(rows.max()) + pad + 1, self.shape[0])
+            c0, c1 = max(int(cols.min()) - pad, 0), min(int(cols.max()) + pad + 1, self.shape[1])
+            window = ~added[r0:r1, c0:c1]
+            dist = ndimage.distance_transform_edt(window, sampling=self.resolution)
+            out[r0:r1, c0:c1] |= dist <= r + 1e-12
+        return OccupancyGrid(out, self.resolution, self.origin, self.unknown)
+
     def boxes(self) -> NDArray[np.float64]:
         """The blocked cells merged into axis-aligned boxes, as rows of (x0, y0, x1, y1) in metres.
 

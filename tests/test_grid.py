@@ -146,3 +146,26 @@ def test_shortcut_keeps_sight_and_ends(seed):
         assert line_of_sight(grid, a, b)
     length = np.linalg.norm(np.diff(short, axis=0), axis=1).sum()
     assert length <= path.length + 1e-9
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.floats(0.0, 1.5),
+    st.sampled_from([0.05, 0.1, 0.25]),
+    st.booleans(),
+)
+def test_inflating_added_cells_equals_inflating_the_whole_grid(seed, radius, res, border):
+    """A replan's grid is the last one plus a few blocked cells: inflating only near them gives
+    the whole grid's inflation, cell for cell."""
+    rng = np.random.default_rng(seed)
+    base = rng.random((40, 55)) < 0.08
+    added = np.zeros_like(base)
+    r, c = rng.integers(0, 40), rng.integers(0, 55)
+    added[max(r - 3, 0) : r + 3, max(c - 2, 0) : c + 4] = True  # a dropped obstacle
+    added |= rng.random(base.shape) < 0.002  # and a few cells anywhere
+    before = OccupancyGrid(base, res)
+    after = OccupancyGrid(base | added, res)
+    full = after.inflate(radius, border=border)
+    step = after.inflate_added(before.inflate(radius, border=border), added & ~base, radius)
+    np.testing.assert_array_equal(step.occupied, full.occupied)

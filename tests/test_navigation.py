@@ -350,3 +350,32 @@ def test_a_real_loop_keeps_stepping_while_the_thread_plans(tmp_path, monkeypatch
 def test_the_beside_settings_are_checked(tmp_path, table, match):
     with pytest.raises(ScenarioError, match=match):
         scenario(tmp_path, "[navigation]\n" + table)
+
+
+def test_a_replan_inflates_only_what_is_new_and_plans_the_full_replans_path(monkeypatch):
+    """The pipeline inflates a replan's grid from the last one (the map plus the obstacles
+    seen since): the same inflated grid and path as a replan that inflates the whole map."""
+    import linmpc.pipeline as pipeline
+    from linmpc.scenario import load_scenario
+    from planners.grid import OccupancyGrid
+
+    sc = load_scenario("warehouse")
+    first = plan(sc)  # the map, inflated in full and remembered
+    mid = first.path[len(first.path) // 2]
+    pose = first.reference.state_at(first.reference.duration / 3)
+    here = dataclasses.replace(
+        sc.with_known([Circle(float(mid[0]), float(mid[1]), 0.4)]),
+        start=(float(pose[0]), float(pose[1]), float(pose[2])),
+    )
+    calls = []
+    inflate_added = OccupancyGrid.inflate_added
+    monkeypatch.setattr(
+        OccupancyGrid, "inflate_added", lambda *a: calls.append(1) or inflate_added(*a)
+    )
+    step = plan(here, start_speed=0.5)
+    assert calls  # the incremental way was taken
+    pipeline._LAST_INFLATION.clear()
+    full = plan(here, start_speed=0.5)
+    assert len(calls) == 1  # and not for the full one
+    np.testing.assert_array_equal(step.grid.occupied, full.grid.occupied)
+    np.testing.assert_array_equal(step.path, full.path)
