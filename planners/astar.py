@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import csgraph, csr_matrix
 
 from planners import compiled
-from planners.grid import OccupancyGrid
+from planners.grid import OccupancyGrid, derived_from
 
 SQRT2 = math.sqrt(2.0)
 HEURISTICS = ("octile", "euclidean", "manhattan", "zero")
@@ -388,26 +388,68 @@ def _move_bits(grid: OccupancyGrid, rule: Rule) -> NDArray[np.uint8]:
     """Per padded cell, bit k set when move k is allowed; built once per grid and rule.
 
     The grid is padded by a ring of blocked cells, so no move leaves it and neighbour look-ups
-    need no bounds checks.
+    need no bounds checks. A grid that :meth:`OccupancyGrid.inflate_added` made from another
+    takes that one's bits with only its changed window done again (on a 4000 x 4000 map the
+    whole grid's bits take about 0.1 s a replan).
     """
     cached = _BITS.setdefault(grid, {})
     if rule not in cached:
-        free = np.pad(~grid.occupied, 1, constant_values=False)
-        out = np.zeros(free.shape, dtype=np.uint8)
-        inner = free[1:-1, 1:-1]
-        rows, cols = grid.shape
-
-        def beside(dr: int, dc: int) -> NDArray[np.bool_]:
-            return free[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-
-        moves = _STRAIGHT + _DIAGONAL if rule.diagonal else _STRAIGHT
-        for k, (dr, dc) in enumerate(moves):
-            ok = inner & beside(dr, dc)
-            if dr and dc and not rule.corner_cutting:
-                ok &= beside(dr, 0) & beside(0, dc)
-            out[1:-1, 1:-1] |= ok.astype(np.uint8) << k
-        cached[rule] = out.ravel()
+        origin = derived_from(grid)
+        base = None if origin is None else _BITS.get(origin[0], {}).get(rule)
+        if origin is not None and base is not None:
+            cached[rule] = _patched_bits(grid, rule, base, origin[1])
+        else:
+            free = np.pad(~grid.occupied, 1, constant_values=False)
+            out = np.zeros(free.shape, dtype=np.uint8)
+            out[1:-1, 1:-1] = _bits(free, rule)
+            cached[rule] = out.ravel()
     return cached[rule]
+
+
+def _bits(free: NDArray[np.bool_], rule: Rule) -> NDArray[np.uint8]:
+    """The move bits of the inner cells of ``free``, a block of free cells with a one-cell
+    ring round it for the neighbours."""
+    rows, cols = free.shape[0] - 2, free.shape[1] - 2
+    out = np.zeros((rows, cols), dtype=np.uint8)
+    inner = free[1:-1, 1:-1]
+
+    def beside(dr: int, dc: int) -> NDArray[np.bool_]:
+        return free[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+
+    moves = _STRAIGHT + _DIAGONAL if rule.diagonal else _STRAIGHT
+    for k, (dr, dc) in enumerate(moves):
+        ok = inner & beside(dr, dc)
+        if dr and dc and not rule.corner_cutting:
+            ok &= beside(dr, 0) & beside(0, dc)
+        out |= ok.astype(np.uint8) << k
+    return out
+
+
+def _patched_bits(
+    grid: OccupancyGrid,
+    rule: Rule,
+    base: NDArray[np.uint8],
+    window: tuple[int, int, int, int],
+) -> NDArray[np.uint8]:
+    """``base``, the bits of the grid ``grid`` was derived from, with the cells of ``window``
+    (rows r0:r1, columns c0:c1, where the blocked cells changed) and their neighbours redone."""
+    rows, cols = grid.shape
+    bits: NDArray[np.uint8] = base.reshape(rows + 2, cols + 2).copy()
+    r0, r1, c0, c1 = window
+    if r0 >= r1 or c0 >= c1:
+        return bits.ravel()
+    # The changed cells and one ring beyond (their neighbours' moves change too), in grid rows
+    # and columns, then that block's free cells with one more ring of context (outside: blocked).
+    a, b = max(r0 - 1, 0), min(r1 + 1, rows)
+    c, d = max(c0 - 1, 0), min(c1 + 1, cols)
+    free = np.zeros((b - a + 2, d - c + 2), dtype=bool)
+    lo_r, hi_r = max(a - 1, 0), min(b + 1, rows)
+    lo_c, hi_c = max(c - 1, 0), min(d + 1, cols)
+    free[lo_r - (a - 1) : hi_r - (a - 1), lo_c - (c - 1) : hi_c - (c - 1)] = ~grid.occupied[
+        lo_r:hi_r, lo_c:hi_c
+    ]
+    bits[a + 1 : b + 1, c + 1 : d + 1] = _bits(free, rule)
+    return bits.ravel()
 
 
 _GRAPHS: weakref.WeakKeyDictionary[OccupancyGrid, dict[Rule, csr_matrix]] = (

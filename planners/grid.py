@@ -8,6 +8,7 @@ centre of cell ``(r, c)`` is ``origin + ((c + 0.5) * resolution, (r + 0.5) * res
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -325,7 +326,8 @@ class OccupancyGrid:
         """
         r = _finite("radius", radius)
         out = inflated.occupied.copy()
-        rows, cols = np.nonzero(added)
+        rows = np.flatnonzero(added.any(axis=1))  # the added cells' extent, not their list
+        cols = np.flatnonzero(added.any(axis=0))
         if rows.size:
             pad = int(np.ceil(r / self.resolution)) + 1
             r0, r1 = max(int(rows.min()) - pad, 0), min(int(rows.max()) + pad + 1, self.shape[0])
@@ -333,7 +335,11 @@ class OccupancyGrid:
             window = ~added[r0:r1, c0:c1]
             dist = ndimage.distance_transform_edt(window, sampling=self.resolution)
             out[r0:r1, c0:c1] |= dist <= r + 1e-12
-        return OccupancyGrid(out, self.resolution, self.origin, self.unknown)
+        else:
+            r0 = r1 = c0 = c1 = 0
+        grown = OccupancyGrid(out, self.resolution, self.origin, self.unknown)
+        _DERIVED[grown] = (inflated, (r0, r1, c0, c1))
+        return grown
 
     def boxes(self) -> NDArray[np.float64]:
         """The blocked cells merged into axis-aligned boxes, as rows of (x0, y0, x1, y1) in metres.
@@ -432,3 +438,20 @@ class OccupancyGrid:
         if math.sqrt(float(d2[best])) * self.resolution > max_distance:
             return None
         return int(free_r[best] + r0), int(free_c[best] + c0)
+
+
+_DERIVED: weakref.WeakKeyDictionary[OccupancyGrid, tuple[OccupancyGrid, tuple[int, int, int, int]]]
+_DERIVED = weakref.WeakKeyDictionary()
+
+
+def derived_from(grid: OccupancyGrid) -> tuple[OccupancyGrid, tuple[int, int, int, int]] | None:
+    """The grid ``grid`` was made from by :meth:`OccupancyGrid.inflate_added`, and the window
+    (rows r0:r1, columns c0:c1) outside which the two are the same; None for any other grid.
+    Lets a search reuse what it built for the first (:func:`planners.astar.astar`'s move bits).
+
+    Parameters
+    ----------
+    grid : OccupancyGrid
+        A grid.
+    """
+    return _DERIVED.get(grid)

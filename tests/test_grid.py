@@ -167,5 +167,14 @@ def test_inflating_added_cells_equals_inflating_the_whole_grid(seed, radius, res
     before = OccupancyGrid(base, res)
     after = OccupancyGrid(base | added, res)
     full = after.inflate(radius, border=border)
-    step = after.inflate_added(before.inflate(radius, border=border), added & ~base, radius)
+    grown = before.inflate(radius, border=border)
+    from planners.astar import Rule, _move_bits
+
+    rules = [Rule(True, False), Rule(True, True), Rule(False, False)]
+    for rule in rules:
+        _move_bits(grown, rule)  # the last replan's bits, which the next one patches
+    step = after.inflate_added(grown, added & ~base, radius)
     np.testing.assert_array_equal(step.occupied, full.occupied)
+    for rule in rules:  # the patched move bits are those of the whole grid
+        plain = OccupancyGrid(step.occupied.copy(), res)
+        np.testing.assert_array_equal(_move_bits(step, rule), _move_bits(plain, rule))
