@@ -269,7 +269,7 @@ def anyangle_table(queries_per_map: int, seed: int) -> str:
         times: dict[str, list[float]] = {"A*": [], "shortcut(A*)": [], "Theta*": []}
         for start, goal in queries:
             t0 = time.perf_counter()
-            path = astar(grid, start, goal)
+            path = astar(grid, start, goal, engine="heap")  # compiled, as Theta* is
             t1 = time.perf_counter()
             short = shortcut(grid, path.cells)
             t2 = time.perf_counter()

@@ -52,6 +52,40 @@ def run(scenario: Path, beside: bool) -> dict[str, Any]:
     return res
 
 
+def replan_cost(scenario: Path, repeats: int = 5) -> tuple[float, float, float]:
+    """Median ms of the first plan, of a full replan (nothing remembered) and of an incremental
+    one (the first plan's inflation and move bits kept), from a third of the way along with a
+    disc on the path ahead marked."""
+    import dataclasses
+
+    from linmpc import pipeline
+    from linmpc.obstacles import Circle
+
+    sc = load_scenario(scenario)
+    first = pipeline.plan(sc)
+    mid = first.path[2 * len(first.path) // 3]
+    pose = first.reference.state_at(first.reference.duration / 3)
+    here = dataclasses.replace(
+        sc.with_known([Circle(float(mid[0]), float(mid[1]), 0.6)]),
+        start=(float(pose[0]), float(pose[1]), float(pose[2])),
+    )
+    firsts, fulls, steps = [], [], []
+    for _ in range(repeats):
+        pipeline._LAST_INFLATION.clear()
+        t0 = time.perf_counter()
+        base = pipeline.plan(sc)
+        firsts.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        pipeline.plan(here, start_speed=0.5)  # from the first plan's inflation
+        steps.append(time.perf_counter() - t0)
+        pipeline._LAST_INFLATION.clear()
+        t0 = time.perf_counter()
+        pipeline.plan(here, start_speed=0.5)  # the whole map again
+        fulls.append(time.perf_counter() - t0)
+        del base
+    return tuple(1e3 * float(np.median(v)) for v in (firsts, fulls, steps))  # type: ignore[return-value]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="2000,4000", help="map sides in cells")
@@ -60,12 +94,16 @@ def main() -> None:
     args = parser.parse_args()
     started = time.perf_counter()
     rows = []
+    costs: list[tuple[int, str, tuple[float, float, float]]] = []
     with tempfile.TemporaryDirectory() as d:
         for size in (int(s) for s in args.sizes.split(",")):
             folder = Path(d) / str(size)
             folder.mkdir()
             write_map(folder, "slam_8bit", size)
             for scen in write_scenarios(folder, "slam_8bit", args.pairs, seed=size):
+                cost = replan_cost(scen)
+                print(scen.stem, size, "first / full / incremental ms", cost)
+                costs.append((size, scen.stem, cost))
                 scen.write_text(scen.read_text() + SURPRISE)
                 for beside in (False, True):
                     res = run(scen, beside)
@@ -101,6 +139,20 @@ def main() -> None:
         "collisions",
         "time to goal s",
     ]
+    cost_table = markdown_table(
+        [
+            "map",
+            "run",
+            "first plan ms",
+            "full replan ms",
+            "incremental replan ms",
+            "full / incremental",
+        ],
+        [
+            [f"{size} x {size}", stem, f"{a:.0f}", f"{b:.0f}", f"{c:.0f}", f"{b / c:.1f}"]
+            for size, stem, (a, b, c) in costs
+        ],
+    )
     text = "\n".join(
         [
             "# Replanning on large maps: in the step against beside the loop",
@@ -115,6 +167,18 @@ def main() -> None:
             "not the loop's time. The late steps are listed with the tracker's own share.",
             "",
             machine_note(),
+            "",
+            "## A replan's cost: full against incremental",
+            "",
+            "One replan from a third of the way along, a 0.6 m disc on the path ahead marked, "
+            "median of 5: *full* plans on the whole map again (rasterise, inflate, move bits, "
+            "search, smooth); *incremental* keeps the first plan's inflation and move bits and "
+            "redoes them round the disc only (`planners.OccupancyGrid.inflate_added`), the same "
+            "grid and path cell for cell.",
+            "",
+            cost_table,
+            "",
+            "## Closed loop: in the step against beside the loop",
             "",
             markdown_table(header, table),
         ]

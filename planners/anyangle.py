@@ -6,10 +6,12 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from planners import compiled
 from planners.astar import SQRT2, GridPath, NoPathError, _check_cell
 from planners.grid import OccupancyGrid
 
@@ -204,6 +206,9 @@ def theta_star(
     Euclidean shortest path, but is never longer than the 8-connected optimum in practice and is
     usually within a fraction of a percent of the true one.
 
+    With numba (the ``fast`` extra) the loop runs compiled (:func:`planners.compiled.theta_search`),
+    step for step the same as the Python loop, which runs without it (or with ``LINMPC_JIT=0``).
+
     Parameters
     ----------
     grid : OccupancyGrid
@@ -231,13 +236,22 @@ def theta_star(
     rows, cols = occ.shape
     blocked = occ.ravel().tolist()
 
-    def dist(a: int, b: int) -> float:
-        return math.hypot(a // cols - b // cols, a % cols - b % cols)
+    def dist(a: int, b: int) -> float:  # a square root of integers: the compiled loop's too
+        return math.sqrt((a // cols - b // cols) ** 2 + (a % cols - b % cols) ** 2)
 
     def sees(a: int, b: int) -> bool:
         return line_of_sight(grid, divmod(a, cols), divmod(b, cols))
 
     start_i, goal_i = s[0] * cols + s[1], g[0] * cols + g[1]
+    kernel = compiled.theta_search()
+    if kernel is not None:
+        costs = np.empty(rows * cols)
+        parents = np.empty(rows * cols, dtype=np.int64)
+        blocked_flat = np.ascontiguousarray(occ.ravel())
+        expanded = int(kernel(blocked_flat, rows, cols, start_i, goal_i, costs, parents))
+        if expanded < 0:
+            raise NoPathError(f"no path from start {s} to goal {g}")
+        return _any_angle_path(parents, start_i, goal_i, cols, float(costs[goal_i]), grid, expanded)
     cost: dict[int, float] = {start_i: 0.0}
     parent: dict[int, int] = {start_i: start_i}
     closed: set[int] = set()
@@ -267,17 +281,26 @@ def theta_star(
                 heapq.heappush(heap, (new + dist(n, goal_i), n))
     else:
         raise NoPathError(f"no path from start {s} to goal {g}")
+    return _any_angle_path(parent, start_i, goal_i, cols, cost[goal_i], grid, expanded)
+
+
+def _any_angle_path(
+    parent: Any,
+    start_i: int,
+    goal_i: int,
+    cols: int,
+    cost: float,
+    grid: OccupancyGrid,
+    expanded: int,
+) -> GridPath:
+    """The turning points from the start to the goal by the ``parent`` links (a dict or an
+    array of flat cells), as a GridPath of ``cost`` cells."""
     chain = [goal_i]
     while chain[-1] != start_i:
-        chain.append(parent[chain[-1]])
+        chain.append(int(parent[chain[-1]]))
     idx = np.asarray(chain[::-1], dtype=np.int64)
     cells = np.column_stack([idx // cols, idx % cols])
-    return GridPath(
-        cells=cells,
-        length=cost[goal_i] * grid.resolution,
-        expanded=expanded,
-        cost=cost[goal_i],
-    )
+    return GridPath(cells=cells, length=cost * grid.resolution, expanded=expanded, cost=cost)
 
 
 def _moves(blocked: list[bool], rows: int, cols: int, r: int, c: int) -> list[tuple[int, float]]:

@@ -28,6 +28,8 @@ HEURISTIC_CODES = {"octile": 0, "euclidean": 1, "manhattan": 2, "zero": 3}
 
 _loaded = False
 _kernel: Callable[..., int] | None = None
+_theta: Callable[..., int] | None = None
+_sees_jit: Any = None
 
 
 def heap_search() -> Callable[..., int] | None:
@@ -42,27 +44,48 @@ def heap_search() -> Callable[..., int] | None:
     (n,) (inf where not reached) and ``parent`` (n,) and returns the number of expansions, or
     -1 when the goal cannot be reached.
     """
-    global _loaded, _kernel
+    _load()
+    return _kernel
+
+
+def theta_search() -> Callable[..., int] | None:
+    """The compiled Lazy Theta*, or None (no numba, or ``LINMPC_JIT=0``).
+
+    Called as ``kernel(blocked, rows, cols, start, goal, cost, parent)``: ``blocked`` (rows *
+    cols,) bool, the flat ``start`` and ``goal``; it fills ``cost`` (inf where not reached) and
+    ``parent`` and returns the number of expansions, or -1 when the goal cannot be reached. It
+    makes the same steps as :func:`planners.theta_star`'s Python loop, in the same order, so it
+    gives the same path.
+    """
+    _load()
+    return _theta
+
+
+def _load() -> None:
+    global _loaded, _kernel, _theta
     if not _loaded:
         _loaded = True
-        _kernel = _compile()
-    return _kernel
+        _kernel = _compile(_search)
+        global _sees_jit
+        _sees_jit = _compile(_sees)  # called by the compiled Theta*, so compiled first
+        _theta = None if _sees_jit is None else _compile(_theta_search)
 
 
 @contextlib.contextmanager
 def disabled() -> Iterator[None]:
     """Within the block :func:`heap_search` gives None, as without numba: to compare the
     engines in one process (``benchmarks/planners.py``, the tests)."""
-    global _kernel
-    saved = heap_search()
-    _kernel = None
+    global _kernel, _theta
+    _load()
+    saved = _kernel, _theta
+    _kernel = _theta = None
     try:
         yield
     finally:
-        _kernel = saved
+        _kernel, _theta = saved
 
 
-def _compile() -> Callable[..., int] | None:
+def _compile(func: Callable[..., int]) -> Callable[..., int] | None:
     if os.environ.get("LINMPC_JIT", "1").strip() == "0":
         return None
     try:
@@ -70,8 +93,8 @@ def _compile() -> Callable[..., int] | None:
     except ImportError:
         return None
     try:
-        return numba.njit(cache=True, nogil=True)(_search)
-    except Exception:  # a numba that imports but cannot compile: the numpy engines serve
+        return numba.njit(cache=True, nogil=True)(func)
+    except Exception:  # a numba that imports but cannot compile: the Python code serves
         return None
 
 
@@ -232,3 +255,144 @@ def search(
     )
     expanded = int(kernel(*args))
     return g_cost, parent, expanded
+
+
+def _sees(blocked: NDArray[np.bool_], cols: int, a: int, b: int) -> bool:
+    """:func:`planners.line_of_sight` between flat cells ``a`` and ``b``, step for step."""
+    r0, c0 = a // cols, a % cols
+    r1, c1 = b // cols, b % cols
+    dr, dc = r1 - r0, c1 - c0
+    step_r = (dr > 0) - (dr < 0)
+    step_c = (dc > 0) - (dc < 0)
+    t_dr = 1.0 / abs(dr) if dr else np.inf
+    t_dc = 1.0 / abs(dc) if dc else np.inf
+    t_r = 0.5 * t_dr
+    t_c = 0.5 * t_dc
+    r, c = r0, c0
+    while True:
+        if blocked[r * cols + c]:
+            return False
+        if r == r1 and c == c1:
+            return True
+        if abs(t_r - t_c) < 1e-12:
+            if blocked[(r + step_r) * cols + c] or blocked[r * cols + c + step_c]:
+                return False
+            r += step_r
+            c += step_c
+            t_r += t_dr
+            t_c += t_dc
+        elif t_r < t_c:
+            r += step_r
+            t_r += t_dr
+        else:
+            c += step_c
+            t_c += t_dc
+
+
+def _theta_search(
+    blocked: NDArray[np.bool_],
+    rows: int,
+    cols: int,
+    start: int,
+    goal: int,
+    cost: NDArray[np.float64],
+    parent: NDArray[np.int64],
+) -> int:
+    """Lazy Theta* (see :func:`theta_search`); plain Python, numba compiles it. The heap orders
+    entries by (f, cell), as Python's heapq orders the tuples of the Python loop."""
+    closed = np.zeros(rows * cols, dtype=np.bool_)
+    cost[:] = np.inf
+    cost[start] = 0.0
+    parent[start] = start
+    cap = 1024
+    heap_f = np.empty(cap)
+    heap_i = np.empty(cap, dtype=np.int64)
+    gr, gc = goal // cols, goal % cols
+    heap_f[0] = np.sqrt(float((start // cols - gr) ** 2 + (start % cols - gc) ** 2))
+    heap_i[0] = start
+    size = 1
+    expanded = 0
+    nb = np.empty(8, dtype=np.int64)
+    nb_step = np.empty(8)
+    root2 = np.sqrt(2.0)
+    while size:
+        cur = heap_i[0]
+        size -= 1
+        if size:  # the last entry sifted down from the root
+            lf, li = heap_f[size], heap_i[size]
+            k = 0
+            while True:
+                child = 2 * k + 1
+                if child >= size:
+                    break
+                other = child + 1
+                if other < size and (
+                    heap_f[other] < heap_f[child]
+                    or (heap_f[other] == heap_f[child] and heap_i[other] < heap_i[child])
+                ):
+                    child = other
+                if heap_f[child] < lf or (heap_f[child] == lf and heap_i[child] < li):
+                    heap_f[k], heap_i[k] = heap_f[child], heap_i[child]
+                    k = child
+                else:
+                    break
+            heap_f[k], heap_i[k] = lf, li
+        if closed[cur]:
+            continue
+        r, c = cur // cols, cur % cols
+        count = 0
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                rr, cc = r + dr, c + dc
+                if (dr == 0 and dc == 0) or not (0 <= rr < rows and 0 <= cc < cols):
+                    continue
+                if blocked[rr * cols + cc]:
+                    continue
+                if dr and dc:
+                    if blocked[(r + dr) * cols + c] or blocked[r * cols + c + dc]:
+                        continue
+                    nb_step[count] = root2
+                else:
+                    nb_step[count] = 1.0
+                nb[count] = rr * cols + cc
+                count += 1
+        if not _sees_jit(blocked, cols, parent[cur], cur):
+            best, best_n = np.inf, -1
+            for j in range(count):
+                n = nb[j]
+                if closed[n]:
+                    value = cost[n] + nb_step[j]
+                    if value < best or (value == best and n < best_n):
+                        best, best_n = value, n
+            cost[cur], parent[cur] = best, best_n
+        closed[cur] = True
+        expanded += 1
+        if cur == goal:
+            return expanded
+        top = parent[cur]
+        tr, tc = top // cols, top % cols
+        for j in range(count):
+            n = nb[j]
+            if closed[n]:
+                continue
+            nr, nc = n // cols, n % cols
+            new = cost[top] + np.sqrt(float((tr - nr) ** 2 + (tc - nc) ** 2))
+            if new < cost[n]:
+                cost[n], parent[n] = new, top
+                fn = new + np.sqrt(float((nr - gr) ** 2 + (nc - gc) ** 2))
+                if size == cap:
+                    cap *= 2
+                    grown_f, grown_i = np.empty(cap), np.empty(cap, np.int64)
+                    grown_f[:size], grown_i[:size] = heap_f, heap_i
+                    heap_f, heap_i = grown_f, grown_i
+                k = size
+                size += 1
+                while k:
+                    up = (k - 1) // 2
+                    if heap_f[up] > fn or (heap_f[up] == fn and heap_i[up] > n):
+                        heap_f[k], heap_i[k] = heap_f[up], heap_i[up]
+                        k = up
+                    else:
+                        break
+                heap_f[k], heap_i[k] = fn, n
+    return -1

@@ -134,3 +134,26 @@ def test_drop_repeats_keeps_each_point_that_differs_from_the_one_before(points, 
         if p != expected[-1]:
             expected.append(p)
     np.testing.assert_allclose(drop_repeats(jittered), expected, atol=1e-11)
+
+
+@settings(max_examples=150, deadline=None)
+@given(cases())
+def test_the_compiled_theta_star_makes_the_python_loops_steps(case):
+    """With numba, theta_star runs compiled; it must take the same steps as the Python loop:
+    the same turning points, cost and expansions, or the same NoPathError."""
+    from planners import NoPathError, compiled
+
+    if compiled.theta_search() is None:
+        pytest.skip("no numba, or LINMPC_JIT=0")
+    occ, start, goal = case
+    grid = OccupancyGrid(occ, 0.5)
+    try:
+        fast = theta_star(grid, start, goal)
+    except NoPathError:
+        with compiled.disabled(), pytest.raises(NoPathError):
+            theta_star(grid, start, goal)
+        return
+    with compiled.disabled():
+        plain = theta_star(grid, start, goal)
+    np.testing.assert_array_equal(fast.cells, plain.cells)
+    assert fast.cost == plain.cost and fast.expanded == plain.expanded
