@@ -30,37 +30,10 @@ def line_of_sight(grid: OccupancyGrid, a: ArrayLike, b: ArrayLike) -> bool:
     a, b : (row, col)
         End cells, inside the grid.
     """
-    occ = grid.occupied
     r0, c0 = (int(v) for v in np.asarray(a).ravel()[:2])
     r1, c1 = (int(v) for v in np.asarray(b).ravel()[:2])
-    dr, dc = r1 - r0, c1 - c0
-    step_r = (dr > 0) - (dr < 0)
-    step_c = (dc > 0) - (dc < 0)
-    # Parametric distance (0..1) to the next row and column boundary, from the cell centre.
-    t_dr = 1.0 / abs(dr) if dr else math.inf
-    t_dc = 1.0 / abs(dc) if dc else math.inf
-    t_r = 0.5 * t_dr
-    t_c = 0.5 * t_dc
-    r, c = r0, c0
-    eps = 1e-12
-    while True:
-        if occ[r, c]:
-            return False
-        if r == r1 and c == c1:
-            return True
-        if abs(t_r - t_c) < eps:
-            if occ[r + step_r, c] or occ[r, c + step_c]:
-                return False
-            r += step_r
-            c += step_c
-            t_r += t_dr
-            t_c += t_dc
-        elif t_r < t_c:
-            r += step_r
-            t_r += t_dr
-        else:
-            c += step_c
-            t_c += t_dc
+    cols = grid.shape[1]
+    return compiled.sees(grid.occupied.ravel(), cols, r0 * cols + c0, r1 * cols + c1)
 
 
 def shortcut(

@@ -30,6 +30,8 @@ _loaded = False
 _kernel: Callable[..., int] | None = None
 _theta: Callable[..., int] | None = None
 _sees_jit: Any = None
+_pop: Any = None
+_push: Any = None
 
 
 def heap_search() -> Callable[..., int] | None:
@@ -62,13 +64,14 @@ def theta_search() -> Callable[..., int] | None:
 
 
 def _load() -> None:
-    global _loaded, _kernel, _theta
+    global _loaded, _kernel, _theta, _pop, _push, _sees_jit
     if not _loaded:
         _loaded = True
-        _kernel = _compile(_search)
-        global _sees_jit
-        _sees_jit = _compile(_sees)  # called by the compiled Theta*, so compiled first
-        _theta = None if _sees_jit is None else _compile(_theta_search)
+        # The helpers the searches call, compiled first: numba reads them as globals.
+        _pop, _push, _sees_jit = (_compile(f) for f in (heap_pop, heap_push, sees))
+        if _pop is None or _push is None or _sees_jit is None:
+            return
+        _kernel, _theta = _compile(_search), _compile(_theta_search)
 
 
 @contextlib.contextmanager
@@ -85,7 +88,7 @@ def disabled() -> Iterator[None]:
         _kernel, _theta = saved
 
 
-def _compile(func: Callable[..., int]) -> Callable[..., int] | None:
+def _compile(func: Callable[..., Any]) -> Callable[..., Any] | None:
     if os.environ.get("LINMPC_JIT", "1").strip() == "0":
         return None
     try:
@@ -96,6 +99,80 @@ def _compile(func: Callable[..., int]) -> Callable[..., int] | None:
         return numba.njit(cache=True, nogil=True)(func)
     except Exception:  # a numba that imports but cannot compile: the Python code serves
         return None
+
+
+def heap_pop(
+    heap_f: NDArray[np.float64], heap_k: NDArray[np.float64], heap_i: NDArray[np.int64], size: int
+) -> int:
+    """Remove the root of a binary heap of ``size`` entries ordered by (f, key); return the
+    new size. The searches' heap: (f, -g) for A*, (f, cell) for Theta*.
+
+    Parameters
+    ----------
+    heap_f, heap_k, heap_i : ndarray
+        The entries' f, key and item.
+    size : int
+        Entries in use.
+    """
+    size -= 1
+    if size:
+        lf, lk, li = heap_f[size], heap_k[size], heap_i[size]
+        k = 0
+        while True:
+            child = 2 * k + 1
+            if child >= size:
+                break
+            other = child + 1
+            if other < size and (
+                heap_f[other] < heap_f[child]
+                or (heap_f[other] == heap_f[child] and heap_k[other] < heap_k[child])
+            ):
+                child = other
+            if heap_f[child] < lf or (heap_f[child] == lf and heap_k[child] < lk):
+                heap_f[k], heap_k[k], heap_i[k] = heap_f[child], heap_k[child], heap_i[child]
+                k = child
+            else:
+                break
+        heap_f[k], heap_k[k], heap_i[k] = lf, lk, li
+    return size
+
+
+def heap_push(
+    heap_f: NDArray[np.float64],
+    heap_k: NDArray[np.float64],
+    heap_i: NDArray[np.int64],
+    size: int,
+    f: float,
+    key: float,
+    item: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], int]:
+    """Add the entry (``f``, ``key``, ``item``) to the heap (see :func:`heap_pop`), its arrays
+    doubled when full; return them and the new size.
+
+    Parameters
+    ----------
+    heap_f, heap_k, heap_i, size
+        The heap, as :func:`heap_pop` takes it.
+    f, key : float
+        The entry's order.
+    item : int
+        Its cell.
+    """
+    if size == heap_f.size:
+        cap = 2 * heap_f.size
+        grown_f, grown_k, grown_i = np.empty(cap), np.empty(cap), np.empty(cap, np.int64)
+        grown_f[:size], grown_k[:size], grown_i[:size] = heap_f, heap_k, heap_i
+        heap_f, heap_k, heap_i = grown_f, grown_k, grown_i
+    k = size
+    while k:
+        up = (k - 1) // 2
+        if heap_f[up] > f or (heap_f[up] == f and heap_k[up] > key):
+            heap_f[k], heap_k[k], heap_i[k] = heap_f[up], heap_k[up], heap_i[up]
+            k = up
+        else:
+            break
+    heap_f[k], heap_k[k], heap_i[k] = f, key, item
+    return heap_f, heap_k, heap_i, size + 1
 
 
 def _search(
@@ -117,43 +194,20 @@ def _search(
     """A* from ``start`` to ``goal`` (see :func:`heap_search`); plain Python, numba compiles it."""
     n = bits.size
     closed = np.zeros(n, dtype=np.bool_)
-    cap = 1024
-    heap_f = np.empty(cap)
-    heap_g = np.empty(cap)
-    heap_i = np.empty(cap, dtype=np.int64)
+    heap_f, heap_k = np.empty(1024), np.empty(1024)
+    heap_i = np.empty(1024, dtype=np.int64)
     g_cost[:] = np.inf
     g_cost[start] = 0.0
     parent[start] = start
     costed = half_cost.size > 0
     root2 = np.sqrt(2.0)
-    moves = offsets.size
-    # The start's entry; every push below is the same sift-up.
-    heap_f[0], heap_g[0], heap_i[0] = 0.0, 0.0, start
+    heap_f[0], heap_k[0], heap_i[0] = 0.0, 0.0, start
     size = 1
     expanded = 0
     while size:
-        # Pop the least f (ties: the larger g, the deeper node, first).
-        g, node = heap_g[0], heap_i[0]
-        size -= 1
-        if size:
-            lf, lg, li = heap_f[size], heap_g[size], heap_i[size]
-            k = 0
-            while True:
-                child = 2 * k + 1
-                if child >= size:
-                    break
-                other = child + 1
-                if other < size and (
-                    heap_f[other] < heap_f[child]
-                    or (heap_f[other] == heap_f[child] and heap_g[other] > heap_g[child])
-                ):
-                    child = other
-                if heap_f[child] < lf or (heap_f[child] == lf and heap_g[child] > lg):
-                    heap_f[k], heap_g[k], heap_i[k] = heap_f[child], heap_g[child], heap_i[child]
-                    k = child
-                else:
-                    break
-            heap_f[k], heap_g[k], heap_i[k] = lf, lg, li
+        # The least f; of equal ones the larger g (the deeper node): the key is -g.
+        g, node = -heap_k[0], heap_i[0]
+        size = _pop(heap_f, heap_k, heap_i, size)
         if closed[node] or g > g_cost[node]:
             continue  # a stale entry: the node was reached more cheaply since
         closed[node] = True
@@ -161,7 +215,7 @@ def _search(
         if node == goal:
             return expanded
         b = bits[node]
-        for m in range(moves):
+        for m in range(offsets.size):
             if not (b & masks[m]):
                 continue
             nxt = node + offsets[m]
@@ -185,22 +239,9 @@ def _search(
                 h = float(dr + dc)
             else:
                 h = 0.0
-            fn = cand + weight * h
-            if size == cap:
-                cap *= 2
-                grown_f, grown_g, grown_i = np.empty(cap), np.empty(cap), np.empty(cap, np.int64)
-                grown_f[:size], grown_g[:size], grown_i[:size] = heap_f, heap_g, heap_i
-                heap_f, heap_g, heap_i = grown_f, grown_g, grown_i
-            k = size
-            size += 1
-            while k:
-                up = (k - 1) // 2
-                if heap_f[up] > fn or (heap_f[up] == fn and heap_g[up] < cand):
-                    heap_f[k], heap_g[k], heap_i[k] = heap_f[up], heap_g[up], heap_i[up]
-                    k = up
-                else:
-                    break
-            heap_f[k], heap_g[k], heap_i[k] = fn, cand, nxt
+            heap_f, heap_k, heap_i, size = _push(
+                heap_f, heap_k, heap_i, size, cand + weight * h, -cand, nxt
+            )
     return -1
 
 
@@ -257,8 +298,20 @@ def search(
     return g_cost, parent, expanded
 
 
-def _sees(blocked: NDArray[np.bool_], cols: int, a: int, b: int) -> bool:
-    """:func:`planners.line_of_sight` between flat cells ``a`` and ``b``, step for step."""
+def sees(blocked: NDArray[np.bool_], cols: int, a: int, b: int) -> bool:
+    """Whether the segment between the centres of the flat cells ``a`` and ``b`` of a grid
+    ``cols`` wide crosses only free cells (every cell it passes through; through a corner,
+    both cells beside it): :func:`planners.line_of_sight`'s test, in Python or compiled.
+
+    Parameters
+    ----------
+    blocked : ndarray of bool (rows * cols,)
+        The grid's blocked cells, flat.
+    cols : int
+        The grid's width.
+    a, b : int
+        The end cells, flat.
+    """
     r0, c0 = a // cols, a % cols
     r1, c1 = b // cols, b % cols
     dr, dc = r1 - r0, c1 - c0
@@ -304,12 +357,11 @@ def _theta_search(
     cost[:] = np.inf
     cost[start] = 0.0
     parent[start] = start
-    cap = 1024
-    heap_f = np.empty(cap)
-    heap_i = np.empty(cap, dtype=np.int64)
+    heap_f, heap_k = np.empty(1024), np.empty(1024)
+    heap_i = np.empty(1024, dtype=np.int64)
     gr, gc = goal // cols, goal % cols
     heap_f[0] = np.sqrt(float((start // cols - gr) ** 2 + (start % cols - gc) ** 2))
-    heap_i[0] = start
+    heap_k[0], heap_i[0] = float(start), start
     size = 1
     expanded = 0
     nb = np.empty(8, dtype=np.int64)
@@ -317,26 +369,7 @@ def _theta_search(
     root2 = np.sqrt(2.0)
     while size:
         cur = heap_i[0]
-        size -= 1
-        if size:  # the last entry sifted down from the root
-            lf, li = heap_f[size], heap_i[size]
-            k = 0
-            while True:
-                child = 2 * k + 1
-                if child >= size:
-                    break
-                other = child + 1
-                if other < size and (
-                    heap_f[other] < heap_f[child]
-                    or (heap_f[other] == heap_f[child] and heap_i[other] < heap_i[child])
-                ):
-                    child = other
-                if heap_f[child] < lf or (heap_f[child] == lf and heap_i[child] < li):
-                    heap_f[k], heap_i[k] = heap_f[child], heap_i[child]
-                    k = child
-                else:
-                    break
-            heap_f[k], heap_i[k] = lf, li
+        size = _pop(heap_f, heap_k, heap_i, size)
         if closed[cur]:
             continue
         r, c = cur // cols, cur % cols
@@ -380,19 +413,5 @@ def _theta_search(
             if new < cost[n]:
                 cost[n], parent[n] = new, top
                 fn = new + np.sqrt(float((nr - gr) ** 2 + (nc - gc) ** 2))
-                if size == cap:
-                    cap *= 2
-                    grown_f, grown_i = np.empty(cap), np.empty(cap, np.int64)
-                    grown_f[:size], grown_i[:size] = heap_f, heap_i
-                    heap_f, heap_i = grown_f, grown_i
-                k = size
-                size += 1
-                while k:
-                    up = (k - 1) // 2
-                    if heap_f[up] > fn or (heap_f[up] == fn and heap_i[up] > n):
-                        heap_f[k], heap_i[k] = heap_f[up], heap_i[up]
-                        k = up
-                    else:
-                        break
-                heap_f[k], heap_i[k] = fn, n
+                heap_f, heap_k, heap_i, size = _push(heap_f, heap_k, heap_i, size, fn, float(n), n)
     return -1
