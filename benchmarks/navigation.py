@@ -31,6 +31,7 @@ from linmpc.runs import simulate
 from linmpc.scenario import load_scenario, parse_scenario, scenario_dir
 
 MODES = ("off", "blocked")
+NOTES = "## Large maps"  # hand-written, kept when the page is generated again
 MOVING = ("crossing", "crossing_pair", "along_path")  # the calm-passing targets' scenarios
 
 
@@ -188,7 +189,7 @@ def main() -> None:
             ),
         ]
     )
-    write_page(args.out, text)
+    write_page(args.out, text, keep_from=NOTES)
     print(text)
 
 
