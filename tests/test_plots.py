@@ -189,6 +189,7 @@ def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path
 def _robot_pixels(fig, anim, sim, k):
     """How many pixels across the robot is drawn in frame ``k``."""
     anim._func(k)
+    anim._draw_was_started = True  # drawn by hand: no "deleted without rendering" warning
     ax = fig.axes[0]
     x0, x1 = ax.get_xlim()
     return 2.0 * sim.plan.scenario.radius * ax.get_window_extent().width / (x1 - x0)
