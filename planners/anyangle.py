@@ -278,18 +278,6 @@ def _any_angle_path(
 
 def _moves(blocked: list[bool], rows: int, cols: int, r: int, c: int) -> list[tuple[int, float]]:
     """The allowed 8-connected moves from (r, c) as (flat index, length in cells)."""
-    out = []
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            rr, cc = r + dr, c + dc
-            if (dr == 0 and dc == 0) or not (0 <= rr < rows and 0 <= cc < cols):
-                continue
-            if blocked[rr * cols + cc]:
-                continue
-            if dr and dc:
-                if blocked[(r + dr) * cols + c] or blocked[r * cols + c + dc]:
-                    continue
-                out.append((rr * cols + cc, SQRT2))
-            else:
-                out.append((rr * cols + cc, 1.0))
-    return out
+    cells, lengths = [0] * 8, [0.0] * 8
+    count = compiled.neighbours(blocked, rows, cols, r * cols + c, cells, lengths)
+    return list(zip(cells[:count], lengths[:count], strict=True))

@@ -244,25 +244,61 @@ def _heap_search(
     cell_cost: NDArray[np.float64] | None,
 ) -> _Found | None:
     """The compiled heap A* (:mod:`planners.compiled`) on the padded grid, or None without it."""
-    W = grid.shape[1] + 2
-    offsets, steps, masks = _move_table(W, rule.diagonal)
-    half_cost = (
-        None if cell_cost is None else 0.5 * np.pad(cell_cost, 1, constant_values=1.0).ravel()
-    )
-    start_i = (s[0] + 1) * W + s[1] + 1
-    goal_i = (g[0] + 1) * W + g[1] + 1
-    off_r = np.abs(np.arange(grid.shape[0] + 2) - (g[0] + 1))
-    off_c = np.abs(np.arange(W) - (g[1] + 1))
+    p = _Padded.of(grid, s, g, rule, cell_cost)
     out = compiled.search(
-        _move_bits(grid, rule), offsets, steps, masks, half_cost, start_i, goal_i, W,
-        off_r, off_c, heuristic, w,
+        _move_bits(grid, rule), p.offsets, p.steps, p.masks, p.half_cost, p.start, p.goal, p.W,
+        p.off_r, p.off_c, heuristic, w,
     )  # fmt: skip
     if out is None:
         return None
     g_cost, parent, expanded = out
     if expanded < 0:
         raise NoPathError(f"no path from start {s} to goal {g}")
-    return _chain(parent, start_i, goal_i, W), float(g_cost[goal_i]), expanded
+    return _chain(parent, p.start, p.goal, p.W), float(g_cost[p.goal]), expanded
+
+
+@dataclass(frozen=True)
+class _Padded:
+    """A search's set-up on the grid padded by a ring of blocked cells (see _move_bits): its
+    width, the moves' flat offsets, lengths and bits, half of each cell's cost factor, the flat
+    start and goal, and the goal's offsets by padded row and column, so that a node's estimate
+    is two look-ups."""
+
+    W: int
+    offsets: NDArray[np.int64]
+    steps: NDArray[np.float64]
+    masks: NDArray[np.uint8]
+    half_cost: NDArray[np.float64] | None
+    start: int
+    goal: int
+    off_r: NDArray[np.int64]
+    off_c: NDArray[np.int64]
+
+    @classmethod
+    def of(
+        cls,
+        grid: OccupancyGrid,
+        s: tuple[int, int],
+        g: tuple[int, int],
+        rule: Rule,
+        cell_cost: NDArray[np.float64] | None,
+    ) -> _Padded:
+        W = grid.shape[1] + 2
+        offsets, steps, masks = _move_table(W, rule.diagonal)
+        half_cost = (
+            None if cell_cost is None else 0.5 * np.pad(cell_cost, 1, constant_values=1.0).ravel()
+        )
+        return cls(
+            W,
+            offsets,
+            steps,
+            masks,
+            half_cost,
+            (s[0] + 1) * W + s[1] + 1,
+            (g[0] + 1) * W + g[1] + 1,
+            np.abs(np.arange(grid.shape[0] + 2) - (g[0] + 1)),
+            np.abs(np.arange(W) - (g[1] + 1)),
+        )
 
 
 def _chain(parent: NDArray[np.int64], start_i: int, goal_i: int, W: int) -> NDArray[np.int64]:
@@ -287,19 +323,11 @@ def _frontier_search(
     probe: bool,
 ) -> _Found | None:
     """The bucketed A*; with ``probe``, None once the frontier proves thin (see ``engine``)."""
-    # Cells are indexed on the grid padded by a ring of blocked cells (see _move_bits).
-    W = grid.shape[1] + 2
+    p = _Padded.of(grid, s, g, rule, cell_cost)
+    W, offsets, steps, masks, half_cost = p.W, p.offsets, p.steps, p.masks, p.half_cost
+    start_i, goal_i, off_r, off_c = p.start, p.goal, p.off_r, p.off_c
     bits = _move_bits(grid, rule)
     n = bits.size
-    offsets, steps, masks = _move_table(W, rule.diagonal)
-    half_cost = (
-        None if cell_cost is None else 0.5 * np.pad(cell_cost, 1, constant_values=1.0).ravel()
-    )
-    start_i = (s[0] + 1) * W + s[1] + 1
-    goal_i = (g[0] + 1) * W + g[1] + 1
-    # Offsets to the goal by padded row and column, so a node's estimate is two look-ups.
-    off_r = np.abs(np.arange(grid.shape[0] + 2) - (g[0] + 1))
-    off_c = np.abs(np.arange(W) - (g[1] + 1))
 
     # Only g needs initialising: f and parent are read only where g has been set.
     g_cost = np.full(n, np.inf)

@@ -31,6 +31,7 @@ _kernel: Callable[..., int] | None = None
 _theta: Callable[..., int] | None = None
 _sees_jit: Any = None
 _pop: Any = None
+_neighbours_jit: Any = None
 _push: Any = None
 
 
@@ -64,12 +65,13 @@ def theta_search() -> Callable[..., int] | None:
 
 
 def _load() -> None:
-    global _loaded, _kernel, _theta, _pop, _push, _sees_jit
+    global _loaded, _kernel, _theta, _pop, _push, _sees_jit, _neighbours_jit
     if not _loaded:
         _loaded = True
         # The helpers the searches call, compiled first: numba reads them as globals.
-        _pop, _push, _sees_jit = (_compile(f) for f in (heap_pop, heap_push, sees))
-        if _pop is None or _push is None or _sees_jit is None:
+        helpers = [_compile(f) for f in (heap_pop, heap_push, sees, neighbours)]
+        _pop, _push, _sees_jit, _neighbours_jit = helpers
+        if any(f is None for f in helpers):
             return
         _kernel, _theta = _compile(_search), _compile(_theta_search)
 
@@ -342,6 +344,46 @@ def sees(blocked: NDArray[np.bool_], cols: int, a: int, b: int) -> bool:
             t_c += t_dc
 
 
+def neighbours(blocked: Any, rows: int, cols: int, cell: int, out: Any, lengths: Any) -> int:
+    """The allowed 8-connected moves from the flat ``cell`` of a ``rows`` x ``cols`` grid (no
+    corner cutting), in a fixed order: their cells written to ``out`` and their lengths (1 or
+    sqrt 2 cells) to ``lengths``; returns how many. Lazy Theta*'s moves, in Python (lists) or
+    compiled (arrays).
+
+    Parameters
+    ----------
+    blocked : sequence of bool (rows * cols,)
+        The grid's blocked cells, flat.
+    rows, cols : int
+        The grid's shape.
+    cell : int
+        The flat cell moved from.
+    out, lengths : mutable sequences of at least 8
+        Filled with the moves' cells and lengths.
+    """
+    r, c = cell // cols, cell % cols
+    count = 0
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            rr, cc = r + dr, c + dc
+            if (dr == 0 and dc == 0) or not (0 <= rr < rows and 0 <= cc < cols):
+                continue
+            if blocked[rr * cols + cc]:
+                continue
+            if dr and dc:
+                if blocked[(r + dr) * cols + c] or blocked[r * cols + c + dc]:
+                    continue
+                lengths[count] = SQRT2
+            else:
+                lengths[count] = 1.0
+            out[count] = rr * cols + cc
+            count += 1
+    return count
+
+
+SQRT2 = float(np.sqrt(2.0))
+
+
 def _theta_search(
     blocked: NDArray[np.bool_],
     rows: int,
@@ -366,29 +408,12 @@ def _theta_search(
     expanded = 0
     nb = np.empty(8, dtype=np.int64)
     nb_step = np.empty(8)
-    root2 = np.sqrt(2.0)
     while size:
         cur = heap_i[0]
         size = _pop(heap_f, heap_k, heap_i, size)
         if closed[cur]:
             continue
-        r, c = cur // cols, cur % cols
-        count = 0
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                rr, cc = r + dr, c + dc
-                if (dr == 0 and dc == 0) or not (0 <= rr < rows and 0 <= cc < cols):
-                    continue
-                if blocked[rr * cols + cc]:
-                    continue
-                if dr and dc:
-                    if blocked[(r + dr) * cols + c] or blocked[r * cols + c + dc]:
-                        continue
-                    nb_step[count] = root2
-                else:
-                    nb_step[count] = 1.0
-                nb[count] = rr * cols + cc
-                count += 1
+        count = _neighbours_jit(blocked, rows, cols, cur, nb, nb_step)
         if not _sees_jit(blocked, cols, parent[cur], cur):
             best, best_n = np.inf, -1
             for j in range(count):
