@@ -70,7 +70,7 @@ def animation(
     -------
     fig, anim : matplotlib Figure and FuncAnimation
     """
-    fig, anim, _ = _animation(sim, stride, dpi, width, follow)
+    fig, anim, _, _ = _animation(sim, stride, dpi, width, follow)
     return fig, anim
 
 
@@ -124,8 +124,8 @@ def view_half_width(sim: SimResult, dpi: int, width: int, follow: float | None) 
 
 def _animation(
     sim: SimResult, stride: int, dpi: int, width: int, follow: float | None
-) -> tuple[Any, Any, list[Any]]:
-    """:func:`animation`, and the artists its frames change."""
+) -> tuple[Any, Any, list[Any], bool]:
+    """:func:`animation`, the artists its frames change, and whether its view moves."""
     plt = _pyplot()
     from matplotlib import animation as mpl_animation
     from matplotlib.collections import LineCollection
@@ -208,7 +208,7 @@ def _animation(
     anim = mpl_animation.FuncAnimation(
         fig, draw, frames=frames, blit=False, interval=1e3 * plan.reference.dt * stride
     )
-    return fig, anim, moving
+    return fig, anim, moving, half > 0
 
 
 def _window(centre: float, half: float, bounds: tuple[float, float]) -> tuple[float, float]:
@@ -317,8 +317,8 @@ def animate(
 
     target = animation_target(path)
     suffix = target.suffix.lower()
-    fig, anim, moving = _animation(sim, stride, dpi, width, follow)
-    if not view_half_width(sim, dpi, width, follow):  # a moving view redraws the map
+    fig, anim, moving, follows = _animation(sim, stride, dpi, width, follow)
+    if not follows:  # a moving view redraws the map
         _paint_still_once(fig, moving)
     fps = max(1, round(1e3 / anim._interval))
     target.parent.mkdir(parents=True, exist_ok=True)

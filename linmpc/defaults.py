@@ -49,6 +49,8 @@ PROGRESS_WEIGHT = 1.0  # on the path speed's shortfall from the cruise speed, pe
 # Reference.
 REFERENCE_SPEED = 1.0  # m/s cruise speed
 REFERENCE_TURN_RATE = 0.6  # rad/s, below W_MAX to leave room for corrections
+REFERENCE_SPEED_SHARE = 0.9  # of v_max: the most a reference asks, room left to correct
+REFERENCE_TURN_SHARE = 0.8  # of w_max, likewise
 REFERENCE_ACCEL = 0.5  # m/s^2
 MAX_CORNER_DEVIATION = 0.2  # m between a rounded corner and its vertex
 

@@ -39,12 +39,11 @@ _BLOCK_MARGIN = 0.05  # m beyond the robot radius at which a new obstacle blocks
 @dataclass
 class _Pending:
     """A replan beside the loop: when it is due, what it plans round, and its outcome (a
-    simulation's, computed at once) or its future (a real loop's thread)."""
+    simulation's, done at once, or a real loop's thread's)."""
 
     due: float
     marked: list[Obstacle]
-    result: Plan | None = None
-    future: Future[Plan | None] | None = None
+    future: Future[Plan | None]
 
 
 _EXECUTOR: ThreadPoolExecutor | None = None
@@ -318,14 +317,14 @@ class Navigator(Wrapper):
             return
         delay = self.settings.replan_delay
         pose, speed = self._predicted(s, delay) if ahead else (s, 0.0)
-        pending = _Pending(t + delay, marked)
         if self.simulated:
             started = time.perf_counter()
-            pending.result = self._timed_plan(marked, pose, speed)
+            future: Future[Plan | None] = Future()
+            future.set_result(self._timed_plan(marked, pose, speed))
             self.beside_time_s += time.perf_counter() - started
         else:
-            pending.future = _executor().submit(self._timed_plan, marked, pose, speed)
-        self._pending = pending
+            future = _executor().submit(self._timed_plan, marked, pose, speed)
+        self._pending = _Pending(t + delay, marked, future)
 
     def _timed_plan(self, marked: list[Obstacle], s: Array, speed: float) -> Plan | None:
         """The plan from pose ``s`` at ``speed`` round the ``marked`` obstacles, or None when
@@ -357,16 +356,10 @@ class Navigator(Wrapper):
         """Switch to the path planned beside the loop once it is due (simulated) or done."""
         pending = self._pending
         assert pending is not None
-        if self.simulated:
-            if t < pending.due - 1e-9:
-                return
-            new = pending.result
-        else:
-            if pending.future is None or not pending.future.done():
-                return
-            new = pending.future.result()
-        self._pending = None
-        self._adopt(t, pending.marked, new)
+        ready = t >= pending.due - 1e-9 if self.simulated else pending.future.done()
+        if ready:
+            self._pending = None
+            self._adopt(t, pending.marked, pending.future.result())
 
     def _adopt(self, t: float, marked: list[Obstacle], new: Plan | None) -> None:
         """Hand the controller the new plan's reference from ``t`` on; no plan: unreachable."""

@@ -276,15 +276,26 @@ def reference_for(
         Speed at the start, m/s.
     """
     settings = scenario.mpc.reference
+    speed, turn_rate = _reference_limits(scenario)
     return Reference.from_path(
         path if len(path) > 1 else np.repeat(path, 2, axis=0),  # start on the goal: stay there
         scenario.mpc.dt,
-        speed=min(settings.speed, 0.9 * scenario.v_max),
-        turn_rate=min(settings.turn_rate, 0.8 * scenario.w_max),
+        speed=speed,
+        turn_rate=turn_rate,
         accel=settings.accel,
         max_corner_deviation=settings.max_corner_deviation,
         start_heading=start_heading,
         start_speed=start_speed,
+    )
+
+
+def _reference_limits(scenario: Scenario) -> tuple[float, float]:
+    """The reference's cruise speed and turn rate: the ``[mpc]`` settings, capped at
+    ``REFERENCE_SPEED_SHARE`` of ``v_max`` and ``REFERENCE_TURN_SHARE`` of ``w_max``."""
+    settings = scenario.mpc.reference
+    return (
+        min(settings.speed, defaults.REFERENCE_SPEED_SHARE * scenario.v_max),
+        min(settings.turn_rate, defaults.REFERENCE_TURN_SHARE * scenario.w_max),
     )
 
 
@@ -305,10 +316,8 @@ def _lead_in(
         return path, reference_for(scenario, path, start_heading=None, start_speed=speed)
     if turn > _LEAD_IN_SHARPEST:
         return path, None
-    settings = scenario.mpc.reference
-    radius = min(settings.speed, 0.9 * scenario.v_max) / min(
-        settings.turn_rate, 0.8 * scenario.w_max
-    )
+    speed_cap, turn_rate = _reference_limits(scenario)
+    radius = speed_cap / turn_rate
     stub = path[0] + h * (radius * math.tan(0.5 * turn) + inflated.resolution)
     cells = [inflated.cell_of(*pt) for pt in (path[0], stub, path[1])]
     if not all(inflated.contains(c) for c in cells) or inflated.occupied[cells[1]]:

@@ -543,20 +543,15 @@ def override(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     return replace(scenario, mpc=mpc, navigation=nav)
 
 
-REFERENCE_SHARE = 0.9
-"""The largest ``reference_speed`` as a share of ``v_max``: the tracker keeps the rest to correct
-with (see docs/scenario-format.md)."""
-
-
 def _check_speeds(r: _Reader, mpc: MPCSettings, v_max: float) -> None:
     """A speed the ``[mpc]`` table sets must be one the robot can drive: ``reference_speed`` at
     most 0.9 ``v_max`` and ``cruise_speed`` at most ``v_max``. (The default reference speed is
     capped instead, so that a slow robot needs no setting.)"""
-    speed = mpc.reference.speed
-    if "reference_speed" in r.table and speed > REFERENCE_SHARE * v_max:
+    share = defaults.REFERENCE_SPEED_SHARE  # the tracker keeps the rest to correct with
+    if "reference_speed" in r.table and mpc.reference.speed > share * v_max:
         raise r.error(
-            f"mpc.reference_speed must be at most {REFERENCE_SHARE:g} robot.v_max "
-            f"({REFERENCE_SHARE * v_max:g} m/s), got {r.table['reference_speed']!r}"
+            f"mpc.reference_speed must be at most {share:g} robot.v_max "
+            f"({share * v_max:g} m/s), got {r.table['reference_speed']!r}"
         )
     cruise = mpc.options.get("cruise_speed")
     if "cruise_speed" in r.table and cruise is not None and cruise > v_max:

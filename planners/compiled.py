@@ -1,16 +1,20 @@
-"""A* with a binary heap, compiled with numba (the ``fast`` extra of linmpc).
+"""The grid searches compiled with numba (the ``fast`` extra of linmpc): A* and Lazy Theta*,
+each one node at a time from a binary heap (:func:`heap_pop`, :func:`heap_push`).
 
-One node at a time from a heap, as the textbook has it: in compiled code the per-node cost is a
-few nanoseconds, so this beats the frontier search of :mod:`planners.astar` (numpy, a Python
-loop per round) on every map, broad or thin. It searches the same padded grid with the same
+The A* (:func:`heap_search`) searches the padded grid of :mod:`planners.astar` with the same
 move bits, lengths and cell costs, so it minimises the same cost; with a consistent heuristic
 (every one here at weight 1) a node is closed once, at its optimal cost, and the path is
 optimal, as the frontier search's and csgraph's Dijkstra's are (``tests/test_astar.py``). Ties
-between equally short paths may be broken differently.
+between equally short paths may be broken differently. It takes about 0.3 us an expansion:
+3 to 4 times faster than the numpy engines on a 512 x 512 map (:doc:`/benchmarks/planners`).
+The Theta* (:func:`theta_search`) takes the Python loop's steps in its order, so it gives
+its path exactly, some 40 times faster.
 
 Without numba, or with the environment variable ``LINMPC_JIT=0`` (the switch linmpc's own
-kernels read), :func:`heap_search` gives None and :func:`planners.astar` keeps its numpy and
-scipy engines. The kernel is compiled on first use, or read from numba's cache.
+kernels read), both give None and :mod:`planners.astar` and :mod:`planners.anyangle` keep their
+numpy, scipy and Python code. The kernels are compiled on first use, or read from numba's
+cache (about half a second a process, which is why ``astar``'s "auto" takes the compiled
+search only on large grids).
 """
 
 from __future__ import annotations
