@@ -124,6 +124,30 @@ def _uses_kernels(obstacles: Sequence[object]) -> bool:
     return len(obstacles) >= kernels.MANY or any(isinstance(ob, Box) for ob in obstacles)
 
 
+COMPILE_AFTER_STEPS = 2000
+"""Steps from which a run repays loading the compiled kernels (about 0.4 s, against some 0.2 ms
+saved a step on the suite: docs/benchmarks/realtime.md)."""
+
+
+def pays_to_compile(p: Plan, config: MPCConfig) -> bool:
+    """Whether the run of ``p`` repays loading the compiled kernels (:mod:`linmpc.kernels`):
+    they are loaded already, or it has boxes or many obstacles to cut, or its reference is
+    :data:`COMPILE_AFTER_STEPS` steps long or longer.
+
+    Parameters
+    ----------
+    p : Plan
+        The planned scenario.
+    config : MPCConfig
+        The tracker's settings.
+    """
+    if kernels.loaded():
+        return True
+    if config.obstacle_slots and _uses_kernels([*p.known, *p.surprises]):
+        return True
+    return p.reference.duration >= COMPILE_AFTER_STEPS * p.reference.dt
+
+
 def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
     """The LTV tracker for a planned scenario; ``overrides`` are MPCConfig fields.
 
@@ -135,10 +159,10 @@ def make_tracker(p: Plan, **overrides: Any) -> LTVTracker:
         MPCConfig fields that replace the scenario's (None values are ignored).
     """
     config = mpc_config(p.scenario, **overrides)
-    if config.obstacle_slots and _uses_kernels([*p.known, *p.surprises]):
-        kernels.load()  # now, so that no step pays for it
-    try:
-        return LTVTracker(p.reference, config)
+    try:  # the kernels, where they pay, are loaded now, so that no step pays for them
+        return LTVTracker(
+            p.reference, config, compiled=None if pays_to_compile(p, config) else False
+        )
     except ConfigError as exc:  # the solver refuses a setting: name the file it came from
         raise ScenarioError(f"{p.scenario.source}: [mpc] {exc}") from None
 

@@ -1,24 +1,31 @@
-"""Compiled kernels for the obstacle work of every step, with numba (the ``fast`` extra).
+"""Compiled kernels for the work of every step, with numba (the ``fast`` extra).
 
-On a map the tracker picks, at every step, the few boxes nearest to each stage of its horizon
-out of the hundred or so in reach, and cuts them. In numpy that is some thirty array operations
-on arrays of a few thousand numbers, and their cost per call, not the arithmetic, is what they
-take: about 50 to 65 us a step on generated building maps, a fifth of OSQP's whole step. One
-compiled loop does the same in a few microseconds (see :doc:`/benchmarks/maps`). Without numba,
-or with the environment variable ``LINMPC_JIT=0``, :func:`box_cuts` and :func:`in_window` give
-None and the callers keep their numpy code, which computes the same (see :doc:`/concepts/qp`).
+A tracker step is some hundred small array operations: the model's linearisation, the lines of
+each stage's convex region, the cut slots, the gather of the constraint values into the solver's
+order and the shift of the QP into deviations. In numpy each costs its call, about a microsecond,
+not its arithmetic; compiled, each of these parts is one loop (see :doc:`/benchmarks/realtime`).
+The loops are plain Python on arrays, beside the numpy code they stand in for, and give the
+same numbers to the last bit (``tests/test_kernels.py``):
 
-The window test of :meth:`~linmpc.obstacles.ObstacleSet.near` (:func:`in_window`) is compiled
-too: on a map it runs whenever the horizon leaves the window it was last given.
+* :func:`box_cuts`, the nearest boxes' cuts (:meth:`linmpc.obstacles.box.Boxes.nearest_cuts`);
+* :func:`in_window`, the window test of :meth:`~linmpc.obstacles.ObstacleSet.near`;
+* ``stages`` and ``region_rows``, each stage's piece of the path and its region's lines
+  (:mod:`linmpc.obstacles.regions`, :mod:`linmpc.obstacles.rows`);
+* ``assemble``, the cut slots, the Jacobians and the gather into the QP's values, and the
+  deviation shift (:mod:`linmpc.qp.assemble`);
+* each model's linearisation (:func:`model_kernel`): a model provides its loop as
+  :attr:`linmpc.models.Model.linearise_loop`.
+
+Without numba, or with the environment variable ``LINMPC_JIT=0``, every accessor gives None
+and the callers keep their numpy code.
 
 The kernels are compiled, or read from numba's cache when an earlier process compiled them,
-once per process: importing numba and reading the cache take about half a second, which a
-short run without boxes would pay for nothing. So they are loaded only where a step needs
-them: :func:`linmpc.make_tracker` loads them for a scenario with boxes (rectangles, a map) or
-many obstacles (:data:`MANY`), before its first step; otherwise the first box cut loads them
-(:func:`box_cuts`). Code that builds an :class:`~linmpc.LTVTracker` for boxes itself calls
-:func:`load` before its loop, so that no control step pays for it. The window test
-(:func:`in_window`) never loads them: it runs compiled once they are loaded, in numpy before.
+once per process, by :func:`load`: importing numba and reading the cache take about half a
+second, which a short run would pay for nothing. They are never loaded inside a step. An
+:class:`~linmpc.LTVTracker` loads them when it is built (unless told ``compiled=False``);
+:func:`linmpc.make_tracker` builds it so for a scenario where they repay their load (boxes, many
+obstacles, or a long run: :func:`linmpc.factory.pays_to_compile`). Code that calls the
+obstacles' methods outside a tracker runs numpy until something has loaded them.
 """
 
 from __future__ import annotations
@@ -27,29 +34,51 @@ import contextlib
 import os
 import warnings
 from collections.abc import Callable, Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from linmpc.errors import ConfigError
 
+if TYPE_CHECKING:
+    from linmpc.models import Model
+
+Kernel = Callable[..., Any]
 BoxCuts = Callable[..., bool]
 InWindow = Callable[..., int]
 
 _ENV = "LINMPC_JIT"
 _loaded = False
-_box_cuts: BoxCuts | None = None
-_in_window: InWindow | None = None
+_numba: Any = None  # the module, once load() found one that compiles
+_kernels: dict[str, Kernel] = {}
+_models: dict[type, Kernel | None] = {}  # each model class's compiled linearisation
+_off = False  # within disabled()
 
 
 def enabled() -> bool:
-    """Whether the compiled kernels are in use: numba is installed and ``LINMPC_JIT`` is not
-    ``0``."""
-    return box_cuts() is not None
+    """Whether the compiled kernels are in use: numba is installed, ``LINMPC_JIT`` is not
+    ``0``, and they are loaded (:func:`load`)."""
+    return get("box_cuts") is not None
+
+
+def loaded() -> bool:
+    """Whether :func:`load` has run in this process (whatever it found)."""
+    return _loaded
+
+
+def get(name: str) -> Kernel | None:
+    """The compiled kernel ``name``, or None (not loaded, no numba, or ``LINMPC_JIT=0``).
+
+    Parameters
+    ----------
+    name : str
+        One of ``box_cuts``, ``in_window``, ``stages``, ``region_rows``, ``assemble``.
+    """
+    return None if _off else _kernels.get(name)
 
 
 def box_cuts() -> BoxCuts | None:
-    """The compiled nearest-box cuts, or None (no numba, or ``LINMPC_JIT=0``).
+    """The compiled nearest-box cuts, or None (not loaded, no numba, or ``LINMPC_JIT=0``).
 
     The kernel is called as ``kernel(points, boxes, inflation, normal, offset, clearance,
     pick)``: ``points`` (P, 2) and ``boxes`` (n, 4) of rows (x0, y0, x1, y1), both C-ordered
@@ -59,23 +88,52 @@ def box_cuts() -> BoxCuts | None:
     nearest to the stage, ``offset`` including ``inflation``. It returns False, with the outputs
     part-filled, when a point lies inside a chosen box (its nearest point gives no normal).
     """
-    if not _loaded:
-        load()
-    return _box_cuts
+    return get("box_cuts")
 
 
 def in_window() -> InWindow | None:
-    """The compiled window test, or None (no numba, or ``LINMPC_JIT=0``).
+    """The compiled window test, or None (not loaded, no numba, or ``LINMPC_JIT=0``).
 
-    Compiled only once :func:`load` has run (it does not load them: for a few discs numpy's
-    test costs some 7 us a call, less than loading numba for a short run).
     Called as ``kernel(bbox, x0, y0, x1, y1, out)``: ``bbox`` (4, n) C-ordered float64, the
     rows x0, y0, x1, y1 of n bounding boxes, and the window from (x0, y0) to (x1, y1), metres;
     it writes the columns of the boxes that meet the window, in order, to the start of ``out``
     (n,) and returns how many. On a map's 6000 boxes, a few microseconds against some 25 for
     numpy's seven passes over them.
     """
-    return _in_window
+    return get("in_window")
+
+
+def model_kernel(model: Model) -> Kernel | None:
+    """The compiled :attr:`~linmpc.models.Model.linearise_loop` of ``model``'s class, or None
+    (no loop, not loaded, no numba, or ``LINMPC_JIT=0``). Compiled on the first call for a
+    class (a tracker's construction), with the signature of :meth:`Model.linearise` on
+    C-ordered float64 arrays.
+
+    Parameters
+    ----------
+    model : Model
+        The robot model.
+    """
+    loop = type(model).linearise_loop
+    if _off or _numba is None or loop is None:
+        return None
+    cls = type(model)
+    if cls not in _models:
+        numba = _numba
+        f8, f8_1d, f8_2d = numba.float64, numba.float64[::1], numba.float64[:, ::1]
+        try:
+            _models[cls] = _compile(
+                numba, loop, numba.void(f8_2d, f8_2d, f8, f8_1d, f8_2d, f8_2d, f8_2d)
+            )
+        except Exception as exc:  # a loop numba cannot compile: the model's numpy code serves
+            warnings.warn(
+                f"numba could not compile {cls.__name__}.linearise_loop "
+                f"({type(exc).__name__}: {exc}); its numpy linearise runs instead",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            _models[cls] = None
+    return _models[cls]
 
 
 MANY = 64
@@ -93,7 +151,7 @@ def load() -> None:
     ConfigError
         ``LINMPC_JIT`` is set to something other than ``0`` or ``1``.
     """
-    global _loaded, _box_cuts, _in_window
+    global _loaded, _numba
     if _loaded:
         return
     flag = os.environ.get(_ENV, "1").strip()
@@ -106,18 +164,10 @@ def load() -> None:
         import numba
     except ImportError:
         return
-    f8, f8_2d = numba.float64, numba.float64[:, ::1]
     try:
-        box_cuts = _compile(
-            numba,
-            _nearest_box_cuts,
-            numba.boolean(
-                f8_2d, f8_2d, f8, numba.float64[:, :, ::1], f8_2d, f8_2d, numba.intp[:, ::1]
-            ),
-        )
-        in_window = _compile(
-            numba, _boxes_in_window, numba.intp(f8_2d, f8, f8, f8, f8, numba.intp[::1])
-        )
+        compiled = {
+            name: _compile(numba, func, signature(numba)) for name, (func, signature) in _loops()
+        }
     except Exception as exc:  # a numba that imports but cannot compile: numpy serves
         warnings.warn(
             f"numba {getattr(numba, '__version__', '?')} could not compile linmpc's kernels "
@@ -126,21 +176,43 @@ def load() -> None:
             stacklevel=2,
         )
         return
-    _box_cuts, _in_window = box_cuts, in_window
+    _kernels.update(compiled)
+    _numba = numba
+
+
+def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
+    """Each kernel's name, its loop, and its signature (a function of the numba module)."""
+    from linmpc import loops
+
+    def box_sig(nb: Any) -> Any:
+        f8, f8_2d = nb.float64, nb.float64[:, ::1]
+        return nb.boolean(f8_2d, f8_2d, f8, nb.float64[:, :, ::1], f8_2d, f8_2d, nb.intp[:, ::1])
+
+    def window_sig(nb: Any) -> Any:
+        f8 = nb.float64
+        return nb.intp(nb.float64[:, ::1], f8, f8, f8, f8, nb.intp[::1])
+
+    return [
+        ("box_cuts", (_nearest_box_cuts, box_sig)),
+        ("in_window", (_boxes_in_window, window_sig)),
+        ("stages", (loops.stages_loop, loops.stages_signature)),
+        ("region_rows", (loops.region_rows_loop, loops.region_rows_signature)),
+        ("assemble", (loops.assemble_loop, loops.assemble_signature)),
+    ]
 
 
 @contextlib.contextmanager
 def disabled() -> Iterator[None]:
-    """Within the block the callers run their numpy code, as without numba: to compare both in
-    one process (``benchmarks/maps.py``, the tests)."""
-    global _box_cuts, _in_window
+    """Within the block the callers run their numpy code, as without numba, and trackers built
+    there keep it: to compare both in one process (``benchmarks/maps.py``, the tests)."""
+    global _off
     load()
-    saved = _box_cuts, _in_window
-    _box_cuts = _in_window = None
+    saved = _off
+    _off = True
     try:
         yield
     finally:
-        _box_cuts, _in_window = saved
+        _off = saved
 
 
 def _compile(numba: Any, func: Callable[..., Any], signature: Any) -> Any:

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
-from linmpc import defaults
+from linmpc import defaults, kernels
 from linmpc.config import MPCConfig, with_overrides
 from linmpc.controller import Attempt, RecedingHorizon
 from linmpc.errors import ConfigError
@@ -24,6 +24,7 @@ from linmpc.obstacles import ObstacleSet
 from linmpc.obstacles import rows as cut_rows
 from linmpc.obstacles.regions import PIECE
 from linmpc.progress import Window
+from linmpc.qp import assemble
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import SparseLayout, stage_scale
 from linmpc.reference import Reference
@@ -91,6 +92,11 @@ class LTVTracker(RecedingHorizon):
         What to track; its dt is the controller's (a ``dt`` given in the config must equal it).
     config : MPCConfig, optional
         Settings; defaults to ``MPCConfig()``.
+    compiled : bool, optional
+        Whether the step runs its compiled kernels (:mod:`linmpc.kernels`, the ``fast``
+        extra), loaded now if need be, so that no step pays for it. By default they are used
+        when numba is installed and ``LINMPC_JIT`` is not ``0``; False keeps the numpy code,
+        which gives the same QP to the last bit; True refuses to build without them.
     **overrides
         Fields of :class:`MPCConfig` to change, e.g. ``solver="piqp"`` or ``horizon=40``.
 
@@ -103,7 +109,13 @@ class LTVTracker(RecedingHorizon):
     kind = "ltv"
 
     def __init__(
-        self, reference: Reference, config: MPCConfig | None = None, /, **overrides: Any
+        self,
+        reference: Reference,
+        config: MPCConfig | None = None,
+        /,
+        *,
+        compiled: bool | None = None,
+        **overrides: Any,
     ) -> None:
         super().__init__(reference, with_overrides(config, overrides, "tracker"))
         cfg = self.config  # its dt is the reference's when it gave none
@@ -139,8 +151,6 @@ class LTVTracker(RecedingHorizon):
         self._l = np.zeros(lay.m)
         self._u = np.zeros(lay.m)
         self._a_data = np.empty(lay.A.nnz)
-        # A view of the current values as a matrix, for the deviation shift A @ zbar.
-        self._A_now = sparse.csc_matrix((self._a_data, lay.A.indices, lay.A.indptr), lay.A.shape)
         # The nominal trajectory lives in zbar; bar_s and bar_u are views of it.
         self._zbar = np.zeros(lay.n)
         self._bar_s, self._bar_u, _ = lay.split(self._zbar)
@@ -187,7 +197,40 @@ class LTVTracker(RecedingHorizon):
         # Pieces a stage may be matched to: as far as the robot can go over the horizon.
         self._window = int(np.ceil(cfg.reach / PIECE)) + 4
         self._set_box()
+        self._bind_kernels(compiled)
         self.reset()
+
+    def _bind_kernels(self, compiled: bool | None) -> None:
+        """Take the compiled kernels of the step (loading them now), or the numpy code."""
+        lay = self.layout
+        self._k_linearise, self._k_stages, self._k_rows, k_assemble = _step_kernels(
+            self.model, compiled
+        )
+        self._pieces = np.zeros(lay.N, dtype=np.intp)
+        cuts = assemble.Cuts(
+            self._cut_normal,
+            self._cut_offset,
+            self._slot_ids,
+            self._l_obs,
+            self._empty_bound,
+            self._steady,
+        )
+        dev = assemble.Deviations(
+            self._zbar,
+            self._q,
+            self._l,
+            self._u,
+            self._q_dev,
+            self._l_dev,
+            self._u_dev,
+            np.empty(lay.m),
+        )
+        self._assemble = assemble.Assembler(lay, cuts, dev, self._a_data, k_assemble)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the step runs compiled kernels (see the ``compiled`` parameter)."""
+        return self._assemble.kernel is not None
 
     def last_qp(self) -> QPSnapshot:
         """A copy of the QP the last :meth:`step` handed to the solver (sparse form, whatever
@@ -234,7 +277,7 @@ class LTVTracker(RecedingHorizon):
         self._fill_cost(ref_s, ref_u)
         if self._along is not None and lay.progress is not None:
             self._fill_progress(self._along)
-        lay.a_data(out=self._a_data)
+        self._assemble()
         warm = follows and self._d is not None  # what _solve starts from
         res, d, ready = self._solve(follows)
         plan, max_slack = None, 0.0
@@ -279,11 +322,6 @@ class LTVTracker(RecedingHorizon):
         Returns its result, the deviation d if usable (else None), and the time the QP was ready.
         """
         lay, cond = self.layout, self.condenser
-        zbar = self._zbar
-        np.add(self._q, lay.P @ zbar, out=self._q_dev)
-        shift = self._A_now @ zbar
-        np.subtract(self._l, shift, out=self._l_dev)
-        np.subtract(self._u, shift, out=self._u_dev)
         q, l, u = self._q_dev, self._l_dev, self._u_dev
         d0, y0 = (self._d, self._warm_duals(self._y)) if follows else (None, None)
         if cond is None:
@@ -318,49 +356,17 @@ class LTVTracker(RecedingHorizon):
         return res, (x if usable else None), ready
 
     def _warm_duals(self, y: Array | None) -> Array | None:
-        """The previous duals ``y`` with each cut's dual moved to where its obstacle is now.
-
-        A wall the plan presses against binds one stage earlier at each step (the nominal is
-        the previous plan shifted), and in whichever slot its obstacle now holds: left where it
-        was, its multiplier (hundreds, on a wall) would press on another obstacle, or on none,
-        and OSQP spends tens of iterations moving it. So the dual of a box's or a polygon's cut
-        goes to the slot of the same obstacle one stage earlier (at the last stage, the same
-        stage), and to none where that obstacle is no longer kept. A disc's cut is not taken at
-        the nominal's nearest point (it is turned to the tangent through the robot, or taken
-        where a moving disc will be), so it does not move down the horizon with the plan, and
-        its dual stays in its row: moved too, they had raised the 90th percentile of OSQP's
-        iterations on ``clutter`` from 30 to 90. On three generated building maps this took
-        OSQP's mean iterations per step from 37 to 29 and the 90th percentile from 90 to 40
-        (docs/benchmarks/maps.md). Only for a backend that asks for it (``follows_cuts``).
-        """
-        ids, prev = self._slot_ids, self._prev_ids
+        """The previous duals ``y`` with each cut's dual moved to where its obstacle is now
+        (:func:`linmpc.obstacles.rows.moved_duals`), for a backend that asks for it
+        (``follows_cuts``)."""
         if not self.backend.follows_cuts or y is None:
-            return y
-        lay = self.layout
-        old = y[lay.r_obs].reshape(ids.shape)
-        # No cut bound: nothing to move. (ADMM leaves round-off, 1e-22, on free rows; a binding
-        # cut's multiplier is 1 or more.)
-        if float(np.abs(old).max(initial=0.0)) <= 1e-6:
             return y
         now, before = self._ids_from, self._prev_from
         if now is None or before is None:
             return y
-        # An obstacle's column means the same obstacle in a set numbered alike; a region's line
-        # number, the same line of the same corridor.
-        same_set = now[0].numbered_like(before[0])
-        same_lines = now[1] is not None and now[1] is before[1]
-        if not (same_set or same_lines):
-            return y
-        y = y.copy()
-        later = self._later  # stage k takes what stage k + 1 had (the last stage, its own)
-        same = prev[later][:, None, :] == ids[:, :, None]  # (N, M now, M before)
-        line = ids >= cut_rows.LINE_IDS // 2
-        # A box's or a polygon's cut (columns after the discs), and a region's line, move.
-        moves = (line & same_lines) | (~line & (ids >= len(now[0].circles)) & same_set)
-        same &= moves[:, :, None]
-        moved = np.matmul(same, old[later][:, :, None])[..., 0]
-        y[lay.r_obs] = np.where(moves, moved, old).ravel()
-        return y
+        return cut_rows.moved_duals(
+            y, self.layout.r_obs, self._slot_ids, self._prev_ids, self._later, now, before
+        )
 
     # Steps of one control step ------------------------------------------------------------------
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
@@ -394,8 +400,8 @@ class LTVTracker(RecedingHorizon):
         ref_v = self.model.velocities(ref_s[:-1], ref_u)[:, 0]
         floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_v), catch_up))
         rhs = self._l[lay.r_dyn].reshape(-1, lay.nx)
-        self.model.linearise(self._bar_s[:-1], self._bar_u, dt, floor, lay.jac_A, lay.jac_B, rhs)
-        lay.store_jacobians()
+        linearise = self._k_linearise or self.model.linearise
+        linearise(self._bar_s[:-1], self._bar_u, dt, floor, lay.jac_A, lay.jac_B, rhs)
         self._u[lay.r_dyn] = self._l[lay.r_dyn]
         self._l[lay.r_init] = s
         self._u[lay.r_init] = s
@@ -409,9 +415,9 @@ class LTVTracker(RecedingHorizon):
         if cfg.obstacle_slots == 0:
             return
         M = cfg.obstacle_slots
-        vals, lo, ids = lay.obs_values, self._l_obs, self._prev_ids
+        ids = self._slot_ids
         # The slots' obstacles of the step before are kept, to move their duals (_warm_duals).
-        self._prev_ids, self._slot_ids = self._slot_ids, ids
+        self._prev_ids[:] = ids
         self._prev_from = self._ids_from
         corridor = None
         normal, offset = self._cut_normal, self._cut_offset
@@ -446,8 +452,14 @@ class LTVTracker(RecedingHorizon):
         if len(static):
             corridor = self._layers.corridor(self._in_use, static, inflation, cfg.arena)
             window = self._window
-            stages = corridor.assign(points, corridor.locate(s[:2], window), window)
-            cut_rows.region_rows(corridor, stages, points, free, normal, offset, ids)
+            stages = corridor.stages(s[:2], self._bar_s, window, self._k_stages, self._pieces)
+            if self._k_rows is not None:
+                lines = corridor.normals, corridor.offsets
+                self._k_rows(
+                    *lines, stages, self._bar_s, free, normal, offset, ids, cut_rows.LINE_IDS
+                )
+            else:
+                cut_rows.region_rows(corridor, stages, points, free, normal, offset, ids)
             box = corridor.boxes[stages]
             lo_box[:, 0] = np.maximum(self._arena_lo[:, 0], box[:, 0])
             hi_box[:, 1] = np.minimum(self._arena_hi[:, 1], box[:, 2])
@@ -477,12 +489,6 @@ class LTVTracker(RecedingHorizon):
         exact = bool(np.array_equal(self._bar_s[0], s))
         held = (ids[0] >= 0) & ~np.isin(ids[0], moving_cols)
         self._stage1_slacks[:] = np.where(held & exact, cut_rows.STAGE1_AIM, np.inf)
-        used = np.isfinite(offset)
-        vals[..., :2] = normal * used[..., None]
-        lo[:] = np.where(used, offset, self._empty_bound)
-        if self._steady:
-            vals[..., 2] = used
-        ids[~used] = -1
         self._ids_from = (obs, corridor)
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
@@ -516,12 +522,7 @@ class LTVTracker(RecedingHorizon):
         each stage's box is the arena's within its region's local box (:meth:`_fill_obstacles`).
         """
         cfg, lay = self.config, self.layout
-        lo = np.full((cfg.horizon, 4), -np.inf)
-        hi = np.full((cfg.horizon, 4), np.inf)
-        if cfg.arena is not None:
-            r = cfg.robot_radius
-            xmin, ymin, xmax, ymax = (float(v) for v in cfg.arena)
-            lo[:, 0], hi[:, 1], lo[:, 2], hi[:, 3] = xmin + r, xmax - r, ymin + r, ymax - r
+        lo, hi = _arena_rows(cfg)
         self._arena_lo, self._arena_hi = lo, hi
         self._box_lo, self._box_hi = lo.copy(), hi.copy()
         self._l[lay.r_pbox] = lo.ravel()
@@ -549,6 +550,34 @@ def held_steps(held: int, standing: bool, window: Window | None) -> int:
     """
     asked = window is not None and float(window.target[0]) > 2.0 * defaults.REST_SPEED
     return held + 1 if standing and asked else 0
+
+
+def _arena_rows(cfg: MPCConfig) -> tuple[Array, Array]:
+    """Each stage's arena rows' bounds (N, 4): x >= xmin, x <= xmax, y >= ymin, y <= ymax for
+    the robot's centre (infinite without an arena), metres."""
+    lo = np.full((cfg.horizon, 4), -np.inf)
+    hi = np.full((cfg.horizon, 4), np.inf)
+    if cfg.arena is not None:
+        r = cfg.robot_radius
+        xmin, ymin, xmax, ymax = (float(v) for v in cfg.arena)
+        lo[:, 0], hi[:, 1], lo[:, 2], hi[:, 3] = xmin + r, xmax - r, ymin + r, ymax - r
+    return lo, hi
+
+
+def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, Any, Any, Any]:
+    """The compiled linearisation of ``model``, piece finder, region rows and assembly
+    (:mod:`linmpc.kernels`, loaded now), or four None for the numpy code (see
+    :class:`LTVTracker`'s ``compiled``)."""
+    if compiled is not False:
+        kernels.load()
+    if compiled is False or not kernels.enabled():
+        if compiled:
+            raise ConfigError(
+                "compiled=True needs numba (pip install 'linmpc[fast]') and LINMPC_JIT unset or 1"
+            )
+        return None, None, None, None
+    stages, rows, assembly = (kernels.get(name) for name in ("stages", "region_rows", "assemble"))
+    return kernels.model_kernel(model), stages, rows, assembly
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:

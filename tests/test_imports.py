@@ -24,6 +24,7 @@ CORE = {
     "linmpc.defaults",
     "linmpc.weights",
     "linmpc.kernels",
+    "linmpc.loops",
     "linmpc.models",
     "linmpc.qp",
     "linmpc.solvers",

@@ -12,8 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc import ConfigError, ObstacleSet, kernels
+from linmpc import ConfigError, DiffDrive, LTVTracker, ObstacleSet, Unicycle, kernels
+from linmpc.factory import mpc_config
 from linmpc.obstacles import Box, Circle
+from linmpc.pipeline import plan
+from linmpc.runs import simulate
+from linmpc.scenario import load_scenario, shipped_scenarios
 
 
 def box_cuts(s: ObstacleSet, pts: np.ndarray, inflation: float, slots: int):  # type: ignore[no-untyped-def]
@@ -23,8 +27,13 @@ def box_cuts(s: ObstacleSet, pts: np.ndarray, inflation: float, slots: int):  # 
     return None if got is None else (*got[:3], s.source[got[3]])
 
 
+def _available() -> bool:
+    kernels.load()
+    return kernels.enabled()
+
+
 needs_kernels = pytest.mark.skipif(
-    not kernels.enabled(), reason="the kernels are off (no numba, or LINMPC_JIT=0)"
+    not _available(), reason="the kernels are off (no numba, or LINMPC_JIT=0)"
 )
 
 
@@ -130,9 +139,10 @@ def test_box_kernel_refuses_a_point_inside_a_box():
 def test_jit_switch(monkeypatch):
     """``LINMPC_JIT=0`` turns the kernels off; any value but 0 or 1 is refused by name."""
     monkeypatch.setattr(kernels, "_loaded", False)
-    monkeypatch.setattr(kernels, "_box_cuts", None)
-    monkeypatch.setattr(kernels, "_in_window", None)
+    monkeypatch.setattr(kernels, "_kernels", {})
+    monkeypatch.setattr(kernels, "_numba", None)
     monkeypatch.setenv("LINMPC_JIT", "0")
+    kernels.load()
     assert kernels.box_cuts() is None and not kernels.enabled()
     monkeypatch.setattr(kernels, "_loaded", False)
     monkeypatch.setenv("LINMPC_JIT", "yes")
@@ -147,13 +157,14 @@ def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(monkey
         raise TypeError("no such signature")
 
     monkeypatch.setattr(kernels, "_loaded", False)
-    monkeypatch.setattr(kernels, "_box_cuts", None)
-    monkeypatch.setattr(kernels, "_in_window", None)
+    monkeypatch.setattr(kernels, "_kernels", {})
+    monkeypatch.setattr(kernels, "_numba", None)
     monkeypatch.setenv("LINMPC_JIT", "1")
     monkeypatch.setattr(kernels, "_compile", broken)
     with pytest.warns(RuntimeWarning, match="could not compile.*no such signature"):
         kernels.load()
     assert kernels.box_cuts() is None and kernels.in_window() is None
+    assert kernels.get("assemble") is None and kernels.model_kernel(Unicycle()) is None
 
 
 def test_importing_linmpc_does_not_import_numba():
@@ -196,3 +207,131 @@ def test_a_test_run_keeps_numbas_cache_out_of_the_checkout():
     root = Path(kernels.__file__).resolve().parent.parent
     cache = Path(numba.config.CACHE_DIR).resolve()
     assert numba.config.CACHE_DIR and root not in cache.parents
+
+
+# The compiled step ----------------------------------------------------------------------------
+def _runs(p, **overrides):  # type: ignore[no-untyped-def]
+    """The closed loop of ``p`` with the compiled step and with the numpy one."""
+    cfg = mpc_config(p.scenario, **overrides)
+    out = []
+    for compiled in (True, False):
+        tracker = LTVTracker(p.reference, cfg, compiled=compiled)
+        assert tracker.compiled is compiled
+        out.append(simulate(p, tracker))
+    return out
+
+
+def _same_run(a, b) -> None:  # type: ignore[no-untyped-def]
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.controls, b.controls)
+    assert len(a.records) == len(b.records)
+    for x, y in zip(a.records, b.records, strict=True):
+        np.testing.assert_array_equal(x.states, y.states)
+        np.testing.assert_array_equal(x.inputs, y.inputs)
+        assert (x.status, x.iterations, x.warm_started) == (y.status, y.iterations, y.warm_started)
+
+
+@needs_kernels
+@pytest.mark.parametrize("name", shipped_scenarios())
+def test_the_compiled_step_runs_the_numpy_steps_closed_loop_to_the_last_bit(name):
+    """Every shipped scenario, the time reference and the progress one, every plan and every
+    input the same bits with the kernels and without (the QPs of each step below)."""
+    _same_run(*_runs(plan(load_scenario(name))))
+
+
+@needs_kernels
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [
+        ("warehouse", {"horizon": 40}),
+        ("clutter", {"horizon": 10, "reference": "time"}),
+        ("paper", {"horizon": 30, "formulation": "condensed", "solver": "daqp"}),
+        ("sealed_gap", {"horizon": 15, "solver": "piqp"}),
+    ],
+)
+def test_the_compiled_step_is_the_numpy_step_at_other_horizons_and_solvers(name, overrides):
+    pytest.importorskip(overrides.get("solver", "osqp"))
+    _same_run(*_runs(plan(load_scenario(name)), **overrides))
+
+
+@needs_kernels
+def test_the_compiled_step_is_the_numpy_step_for_the_diffdrive_model():
+    import dataclasses
+
+    p = plan(dataclasses.replace(load_scenario("polygons"), model=DiffDrive()))
+    _same_run(*_runs(p))
+
+
+@needs_kernels
+@pytest.mark.parametrize("name", ["corridor", "crossing", "polygons", "along_path"])
+def test_each_step_s_qp_is_the_same_with_the_kernels_and_without(name):
+    """Two trackers fed the same inputs step by step (scenarios with no replanning): the QP
+    handed to the solver, its values, bounds, cost and nominal, bit for bit."""
+    p = plan(load_scenario(name))
+    cfg = mpc_config(p.scenario)
+    fast = LTVTracker(p.reference, cfg, compiled=True)
+    slow = LTVTracker(p.reference, cfg, compiled=False)
+    own = fast.step
+    count = 0
+
+    def both(state, t, obstacles=()):  # type: ignore[no-untyped-def]
+        nonlocal count
+        u, record = own(state, t, obstacles)
+        v, _ = slow.step(state, t, obstacles)
+        a, b = fast.last_qp(), slow.last_qp()
+        for x, y in [(a.q, b.q), (a.l, b.l), (a.u, b.u), (a.A.data, b.A.data), (a.zbar, b.zbar)]:
+            np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(u, v)
+        count += 1
+        return u, record
+
+    fast.step = both  # type: ignore[method-assign]
+    sim = simulate(p, fast)
+    assert count == len(sim.records) > 100 and sim.replans == 0
+
+
+@needs_kernels
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.booleans())
+def test_every_model_s_loop_linearises_as_its_numpy_code(seed, N, diffdrive):
+    """Each model of linmpc.models has a compiled linearisation, the same to the last bit,
+    speeds near zero (the floor) and headings of many turns included."""
+    model = DiffDrive() if diffdrive else Unicycle()
+    kernel = kernels.model_kernel(model)
+    assert kernel is not None
+    rng = np.random.default_rng(seed)
+    states = rng.normal(0.0, 3.0, (N, model.nx)) * rng.choice([1e-3, 1.0, 30.0], (N, model.nx))
+    inputs = rng.normal(0.0, 0.5, (N, model.nu)) * rng.choice([0.0, 1e-6, 1.0], (N, model.nu))
+    floor = rng.uniform(0.0, 0.2, N)
+    dt = float(rng.uniform(0.01, 0.5))
+    got, want = [
+        [np.tile(a, (N, 1)) for a in model.jacobian_constants(dt)] + [np.full((N, model.nx), 7.0)]
+        for _ in range(2)
+    ]
+    kernel(states, inputs, dt, floor, *got)
+    model.linearise(states, inputs, dt, floor, *want)
+    for x, y in zip(got, want, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_a_tracker_keeps_its_numpy_step_when_told_and_refuses_compiled_without_kernels():
+    p = plan(load_scenario("uturn"))
+    assert not LTVTracker(p.reference, compiled=False).compiled
+    with kernels.disabled():
+        assert not LTVTracker(p.reference).compiled  # built without them: keeps numpy
+        with pytest.raises(ConfigError, match=r"compiled=True needs numba"):
+            LTVTracker(p.reference, compiled=True)
+
+
+def test_linmpc_jit_0_runs_the_numpy_step():
+    code = (
+        "import sys, linmpc\n"
+        "p = linmpc.plan(linmpc.load_scenario('corridor'))\n"
+        "t = linmpc.LTVTracker(p.reference)\n"
+        "sim = linmpc.simulate(p, t)\n"
+        "print(t.compiled, 'numba' in sys.modules, sim.reached_goal)\n"
+    )
+    env = {**os.environ, "LINMPC_JIT": "0"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "False", "True"]

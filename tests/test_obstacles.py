@@ -236,6 +236,7 @@ def test_nearest_cuts_are_those_of_the_nearest_obstacles(
     rows of the full cuts (the reference) of those columns, inside a box too, named by their
     columns in the set that ``near`` was called on. (Boxes alone, with no point inside one, take
     a path of their own: the compiled kernel, or its numpy twin.)"""
+    kernels.load()
     if compiled and not kernels.enabled():
         pytest.skip("the kernels are off (no numba, or LINMPC_JIT=0)")
     with contextlib.nullcontext() if compiled else kernels.disabled():

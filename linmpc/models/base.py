@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import fields
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -53,6 +54,12 @@ class Model(ABC):
     a_pattern, b_pattern : tuple of (row, col)
         Structural non-zeros of the step's Jacobians d s+/d s and d s+/d u. Their order is the
         order of the value arrays :meth:`linearise` fills.
+    linearise_loop : function or None
+        :meth:`linearise` as a plain loop over the stages, in numba's subset of Python, called
+        with the same arrays (C-ordered float64) and ``dt``: the tracker's compiled
+        linearisation (:func:`linmpc.kernels.model_kernel`). It must give the same numbers as
+        :meth:`linearise` to the last bit (``tests/test_kernels.py`` checks every model of
+        :mod:`linmpc.models`). None, for a new model: the tracker calls :meth:`linearise`.
     """
 
     name: ClassVar[str]
@@ -60,6 +67,7 @@ class Model(ABC):
     input_names: ClassVar[tuple[str, ...]]
     a_pattern: ClassVar[Pattern]
     b_pattern: ClassVar[Pattern]
+    linearise_loop: ClassVar[Callable[..., None] | None] = None
 
     def _check_positive(self, *names: str, optional: bool = False) -> None:
         """Refuse a parameter that is not a finite number > 0 (or None when ``optional``)."""

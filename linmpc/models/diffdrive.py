@@ -89,6 +89,37 @@ _GL_NODES = 0.5 * (_GL_NODES + 1.0)
 _GL_WEIGHTS = 0.5 * _GL_WEIGHTS
 
 
+def linearise_loop(
+    states: Array, inputs: Array, dt: float, min_speed: Array, A: Array, B: Array, c: Array
+) -> None:
+    """:meth:`DiffDrive.linearise` as a loop over the stages, for numba
+    (:attr:`~linmpc.models.Model.linearise_loop`); the same operations in the same order.
+
+    Parameters
+    ----------
+    states, inputs, dt, min_speed, A, B, c
+        As for :meth:`DiffDrive.linearise`.
+    """
+    half, sq_half, sq_eighth = 0.5 * dt, 0.5 * dt**2, 0.125 * dt**2
+    for k in range(states.shape[0]):
+        vm = states[k, 3] + half * inputs[k, 0]
+        thm = states[k, 2] + half * states[k, 4] + sq_eighth * inputs[k, 1]
+        floor = min_speed[k]
+        vj = math.copysign(floor, vm) if abs(vm) < floor else vm
+        cos, sin = math.cos(thm), math.sin(thm)
+        dx_dth = -dt * vj * sin
+        dy_dth = dt * vj * cos
+        A[k, 1], A[k, 3] = dx_dth, half * dx_dth
+        A[k, 5], A[k, 7] = dy_dth, half * dy_dth
+        A[k, 2], A[k, 6] = dt * cos, dt * sin
+        B[k, 0], B[k, 1] = sq_half * cos, sq_eighth * dx_dth
+        B[k, 2], B[k, 3] = sq_half * sin, sq_eighth * dy_dth
+        c[k, 0] = -dx_dth * thm
+        c[k, 1] = -dy_dth * thm
+        for i in range(2, c.shape[1]):
+            c[k, i] = 0.0
+
+
 @dataclass(frozen=True)
 class DiffDrive(Model):
     """A differential-drive robot with acceleration and wheel-speed limits.
@@ -121,6 +152,7 @@ class DiffDrive(Model):
         (4, 4),
     )  # fmt: skip
     b_pattern = ((0, 0), (0, 1), (1, 0), (1, 1), (2, 1), (3, 0), (4, 1))
+    linearise_loop = linearise_loop
 
     def __post_init__(self) -> None:
         self._check_positive("wheel_base", "wheel_speed_max", "accel_max", "angular_accel_max")

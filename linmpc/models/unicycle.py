@@ -77,6 +77,32 @@ def exact_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
     return np.asarray(s + np.stack([chord * np.cos(mid), chord * np.sin(mid), dth], axis=-1))
 
 
+def linearise_loop(
+    states: Array, inputs: Array, dt: float, min_speed: Array, A: Array, B: Array, c: Array
+) -> None:
+    """:meth:`Unicycle.linearise` as a loop over the stages, for numba
+    (:attr:`~linmpc.models.Model.linearise_loop`); the same operations in the same order.
+
+    Parameters
+    ----------
+    states, inputs, dt, min_speed, A, B, c
+        As for :meth:`Unicycle.linearise`.
+    """
+    for k in range(states.shape[0]):
+        th, v, floor = states[k, 2], inputs[k, 0], min_speed[k]
+        vj = math.copysign(floor, v) if abs(v) < floor else v
+        cos, sin = math.cos(th), math.sin(th)
+        a02 = -dt * vj * sin
+        a12 = dt * vj * cos
+        A[k, 1] = a02
+        A[k, 3] = a12
+        B[k, 0] = dt * cos
+        B[k, 1] = dt * sin
+        c[k, 0] = -a02 * th
+        c[k, 1] = -a12 * th
+        c[k, 2] = 0.0
+
+
 @dataclass(frozen=True)
 class Unicycle(Model):
     """The paper's unicycle; the default model.
@@ -99,6 +125,7 @@ class Unicycle(Model):
     # A = I plus the heading column; B has the heading's direction and dt.
     a_pattern = ((0, 0), (0, 2), (1, 1), (1, 2), (2, 2))
     b_pattern = ((0, 0), (1, 0), (2, 1))
+    linearise_loop = linearise_loop
 
     def __post_init__(self) -> None:
         self._check_positive("accel_max", "angular_accel_max", optional=True)

@@ -271,6 +271,47 @@ class Corridor:
         self.build(np.unique(out))
         return out
 
+    def stages(
+        self, position: Array, states: Array, window: int, kernel: Any = None, out: Any = None
+    ) -> IntArray:
+        """Each stage's piece (N,) for the robot at ``position``: :meth:`locate`, then
+        :meth:`assign` for the stages' positions ``states[1:, :2]``, in numpy or in the
+        compiled :func:`linmpc.loops.stages_loop`, which gives the same pieces.
+
+        Parameters
+        ----------
+        position : array (2,)
+            The robot's, metres.
+        states : array (N + 1, nx)
+            The nominal states, C-ordered; the position leads each.
+        window : int
+            Pieces to search.
+        kernel : function, optional
+            :func:`linmpc.loops.stages_loop` compiled (:func:`linmpc.kernels.get`).
+        out : array (N,) of intp, optional
+            Written with the pieces when ``kernel`` is given.
+        """
+        if kernel is None:
+            return self.assign(states[1:, :2], self.locate(position, window), window)
+        piece = kernel(
+            self.starts,
+            self.ends,
+            self.piece,
+            window,
+            position[0],
+            position[1],
+            states,
+            self._built,
+            out,
+            2.0 * LOCAL,
+            TIE,
+        )
+        if piece < 0:  # a piece whose region is not built yet
+            piece = -1 - piece
+            self.build(np.unique(out))
+        self.piece = piece
+        return out  # type: ignore[no-any-return]
+
     # Building -----------------------------------------------------------------------------
     def build(self, which: IntArray) -> None:
         """Build the regions of the pieces ``which`` not built yet.

@@ -1,0 +1,320 @@
+"""The loops :mod:`linmpc.kernels` compiles for a tracker step, in numba's subset of Python.
+
+Each stands in for numpy code elsewhere and does the same operations in the same order, so both
+give the same numbers to the last bit (``tests/test_kernels.py``): the stages' pieces of the path
+(:meth:`linmpc.obstacles.regions.Corridor.stages`), the lines of their regions
+(:func:`linmpc.obstacles.rows.region_rows`), and the cut slots, the gather into the QP's values
+and the deviation shift (:func:`linmpc.qp.assemble.assemble`). A model's linearisation loop
+lives with the model (:attr:`linmpc.models.Model.linearise_loop`). This module imports only
+numpy, so that the kernels can be compiled from it without importing what calls them.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+def stages_loop(
+    starts: Array,
+    ends: Array,
+    piece: int,
+    window: int,
+    x: float,
+    y: float,
+    states: Array,
+    built: Any,
+    out: IntArray,
+    lost: float,
+    tie: float,
+) -> int:
+    """:meth:`~linmpc.obstacles.regions.Corridor.locate` for the robot at ``(x, y)``, then
+    :meth:`~linmpc.obstacles.regions.Corridor.assign` for ``states[1:, :2]`` into ``out``, with
+    :func:`~linmpc.obstacles.regions.segment_distance`'s operations in its order. Returns the
+    robot's piece, or ``-1 - piece`` when a stage's piece is not ``built`` yet (the caller
+    builds them).
+
+    Parameters
+    ----------
+    starts, ends : arrays (S, 2)
+        The pieces' ends, metres (:class:`~linmpc.obstacles.regions.Corridor`).
+    piece : int
+        The robot's piece at the last step.
+    window : int
+        Pieces to search.
+    x, y : float
+        The robot's position, metres.
+    states : array (N + 1, nx)
+        The nominal states; the position leads each.
+    built : array (S,) of bool
+        Whether each piece's region is built.
+    out : array (N,) of intp
+        Written with each stage's piece.
+    lost : float
+        Metres from its pieces in the window beyond which the robot is searched for along the
+        whole path.
+    tie : float
+        Metres: pieces this much farther from a stage than its nearest count as tied.
+    """
+
+    def distance(px: float, py: float, j: int) -> float:
+        ax, ay = starts[j, 0], starts[j, 1]
+        dx, dy = ends[j, 0] - ax, ends[j, 1] - ay
+        length2 = max(dx * dx + dy * dy, 1e-18)
+        rx, ry = px - ax, py - ay
+        f = min(max((rx * dx + ry * dy) / length2, 0.0), 1.0)
+        return math.hypot(rx - f * dx, ry - f * dy)
+
+    count = starts.shape[0]
+    best, at = math.inf, piece
+    for j in range(piece, min(count, piece + window)):
+        d = distance(x, y, j)
+        if d < best:
+            best, at = d, j
+    if best > lost:  # lost: the nearest of all
+        best = math.inf
+        for j in range(count):
+            d = distance(x, y, j)
+            if d < best:
+                best, at = d, j
+    stop = min(count, at + window)
+    complete = True
+    j = 0
+    for k in range(out.shape[0]):
+        px, py = states[k + 1, 0], states[k + 1, 1]
+        last = min(j + 3, stop - at)
+        least = math.inf
+        for i in range(j, last):
+            least = min(least, distance(px, py, at + i))
+        step = 0
+        for i in range(j, last):
+            if distance(px, py, at + i) <= least + tie:
+                step = i - j
+        j += step
+        out[k] = at + j
+        complete = complete and bool(built[at + j])
+    return at if complete else -1 - at
+
+
+def stages_signature(nb: Any) -> Any:
+    """The numba signature :func:`stages_loop` is compiled for.
+
+    Parameters
+    ----------
+    nb : module
+        numba.
+    """
+    f8_2d = nb.float64[:, ::1]
+    return nb.intp(
+        f8_2d,
+        f8_2d,
+        nb.intp,
+        nb.intp,
+        nb.float64,
+        nb.float64,
+        f8_2d,
+        nb.boolean[::1],
+        nb.intp[::1],
+        nb.float64,
+        nb.float64,
+    )
+
+
+def region_rows_loop(
+    normals: Array,
+    offsets: Array,
+    stages: IntArray,
+    states: Array,
+    free: IntArray,
+    normal: Array,
+    offset: Array,
+    ids: IntArray,
+    first_line: int,
+) -> None:
+    """:func:`~linmpc.obstacles.rows.region_rows` as one loop, with the points
+    ``states[1:, :2]``; the same operations in the same order, ties in the margin to the lower
+    line as numpy's stable sort.
+
+    Parameters
+    ----------
+    normals, offsets : arrays (S, K, 2), (S, K)
+        The corridor's lines (:class:`~linmpc.obstacles.regions.Corridor`).
+    stages, states, free, normal, offset, ids : arrays
+        As for :func:`~linmpc.obstacles.rows.region_rows` (``states`` (N + 1, nx), C-ordered).
+    first_line : int
+        The number of the first line (:data:`~linmpc.obstacles.rows.LINE_IDS`).
+    """
+    M, K = normal.shape[1], normals.shape[1]
+    kept = min(M, K)
+    margin = np.empty(K)
+    order = np.empty(K, dtype=np.intp)
+    for i in range(stages.shape[0]):
+        piece = stages[i]
+        px, py = states[i + 1, 0], states[i + 1, 1]
+        for k in range(K):
+            margin[k] = normals[piece, k, 0] * px + normals[piece, k, 1] * py - offsets[piece, k]
+            at = k
+            while at > 0 and margin[order[at - 1]] > margin[k]:  # insertion: stable
+                order[at] = order[at - 1]
+                at -= 1
+            order[at] = k
+        used = M - free[i]
+        for slot in range(max(used, 0), min(M, used + kept)):
+            line = order[slot - used]
+            bound = offsets[piece, line]
+            if math.isfinite(bound):
+                normal[i, slot, 0] = normals[piece, line, 0]
+                normal[i, slot, 1] = normals[piece, line, 1]
+                offset[i, slot] = bound
+                ids[i, slot] = first_line + piece * K + line
+
+
+def region_rows_signature(nb: Any) -> Any:
+    """The numba signature :func:`region_rows_loop` is compiled for.
+
+    Parameters
+    ----------
+    nb : module
+        numba.
+    """
+    f8_2d, i8_1d = nb.float64[:, ::1], nb.intp[::1]
+    return nb.void(
+        nb.float64[:, :, ::1],
+        f8_2d,
+        i8_1d,
+        f8_2d,
+        i8_1d,
+        nb.float64[:, :, ::1],
+        f8_2d,
+        nb.intp[:, ::1],
+        nb.int64,
+    )
+
+
+def assemble_loop(
+    jac_A: Array,
+    jac_B: Array,
+    dyn_values: Array,
+    normal: Array,
+    offset: Array,
+    empty: float,
+    steady: bool,
+    obs_values: Array,
+    lower: Array,
+    ids: IntArray,
+    values: Array,
+    perm: IntArray,
+    a_data: Array,
+    p_data: Array,
+    p_indices: Any,
+    p_indptr: Any,
+    a_indices: Any,
+    a_indptr: Any,
+    zbar: Array,
+    q: Array,
+    l: Array,
+    u: Array,
+    q_dev: Array,
+    l_dev: Array,
+    u_dev: Array,
+    shift: Array,
+) -> None:
+    """:func:`~linmpc.qp.assemble.assemble` as one loop, on the arrays of
+    :func:`~linmpc.qp.assemble.arguments`; the same
+    operations in the same order (scipy's CSC product accumulates column by column).
+
+    Parameters
+    ----------
+    jac_A, jac_B, dyn_values : arrays
+        The Jacobians' values and the dynamics rows' (:class:`~linmpc.qp.layout.SparseLayout`).
+    normal, offset, empty, steady, obs_values, lower, ids
+        The cut slots (:class:`~linmpc.qp.assemble.Cuts`) and the cut rows' values.
+    values, perm, a_data : arrays
+        A's values in natural order, the permutation to CSC order, and A's values written.
+    p_data, p_indices, p_indptr : arrays
+        P in CSC form.
+    a_indices, a_indptr : arrays
+        A's pattern in CSC form.
+    zbar, q, l, u, q_dev, l_dev, u_dev, shift : arrays
+        As in :class:`~linmpc.qp.assemble.Deviations`.
+    """
+    n_a, nx = jac_A.shape[1], dyn_values.shape[1] - jac_A.shape[1] - jac_B.shape[1]
+    for k in range(jac_A.shape[0]):
+        for i in range(n_a):
+            dyn_values[k, i] = -jac_A[k, i]
+        for i in range(jac_B.shape[1]):
+            dyn_values[k, n_a + nx + i] = -jac_B[k, i]
+    for k in range(offset.shape[0]):
+        for j in range(offset.shape[1]):
+            bound = offset[k, j]
+            used = math.isfinite(bound)
+            on = 1.0 if used else 0.0
+            obs_values[k, j, 0] = normal[k, j, 0] * on
+            obs_values[k, j, 1] = normal[k, j, 1] * on
+            lower[k, j] = bound if used else empty
+            if steady:
+                obs_values[k, j, 2] = on
+            if not used:
+                ids[k, j] = -1
+    for i in range(perm.shape[0]):
+        a_data[i] = values[perm[i]]
+    q_dev[:] = 0.0
+    shift[:] = 0.0
+    for j in range(zbar.shape[0]):
+        x = zbar[j]
+        for i in range(p_indptr[j], p_indptr[j + 1]):
+            q_dev[p_indices[i]] += p_data[i] * x
+        for i in range(a_indptr[j], a_indptr[j + 1]):
+            shift[a_indices[i]] += a_data[i] * x
+    for i in range(q.shape[0]):
+        q_dev[i] = q[i] + q_dev[i]
+    for i in range(l.shape[0]):
+        l_dev[i] = l[i] - shift[i]
+        u_dev[i] = u[i] - shift[i]
+
+
+def assemble_signature(nb: Any) -> Any:
+    """The numba signature :func:`assemble_loop` is compiled for (scipy's index arrays are
+    int32).
+
+    Parameters
+    ----------
+    nb : module
+        numba.
+    """
+    f8, f8_1d, f8_2d, f8_3d = nb.float64, nb.float64[::1], nb.float64[:, ::1], nb.float64[:, :, ::1]
+    i4 = nb.int32[::1]
+    return nb.void(
+        f8_2d,
+        f8_2d,
+        f8_2d,
+        f8_3d,
+        f8_2d,
+        f8,
+        nb.boolean,
+        f8_3d,
+        f8_2d,
+        nb.intp[:, ::1],
+        f8_1d,
+        nb.int64[::1],
+        f8_1d,
+        f8_1d,
+        i4,
+        i4,
+        i4,
+        i4,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+    )
