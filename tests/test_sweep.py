@@ -136,10 +136,10 @@ def test_a_scheduler_and_a_worker_started_apart_give_the_same_results(tmp_path):
         __import__("pathlib").Path(sys.executable).with_name("dask")
     )
     info = tmp_path / "scheduler.json"
-    env = {
-        "PATH": str(Path(sys.executable).parent),
-        "OPENBLAS_NUM_THREADS": "1",
-    }
+    # OpenBLAS picks its kernels by OPENBLAS_CORETYPE where it is set, and a matrix-vector
+    # product's last bit with them: the worker runs with this process's.
+    blas = {k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}
+    env = {**blas, "PATH": str(Path(sys.executable).parent), "OPENBLAS_NUM_THREADS": "1"}
     scheduler = subprocess.Popen(
         [
             dask_cli,
