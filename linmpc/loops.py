@@ -129,26 +129,33 @@ def stages_signature(nb: Any) -> Any:
 def region_rows_loop(
     normals: Array,
     offsets: Array,
+    first_line: int,
     stages: IntArray,
     states: Array,
     free: IntArray,
     normal: Array,
     offset: Array,
     ids: IntArray,
-    first_line: int,
+    boxes: Array,
+    arena_lo: Array,
+    arena_hi: Array,
+    lo: Array,
+    hi: Array,
 ) -> None:
     """:func:`~linmpc.obstacles.rows.region_rows` as one loop, with the points
     ``states[1:, :2]``; the same operations in the same order, ties in the margin to the lower
-    line as numpy's stable sort.
+    line as numpy's stable sort; then :func:`~linmpc.obstacles.rows.region_boxes`.
 
     Parameters
     ----------
     normals, offsets : arrays (S, K, 2), (S, K)
         The corridor's lines (:class:`~linmpc.obstacles.regions.Corridor`).
-    stages, states, free, normal, offset, ids : arrays
-        As for :func:`~linmpc.obstacles.rows.region_rows` (``states`` (N + 1, nx), C-ordered).
     first_line : int
         The number of the first line (:data:`~linmpc.obstacles.rows.LINE_IDS`).
+    stages, states, free, normal, offset, ids : arrays
+        As for :func:`~linmpc.obstacles.rows.region_rows` (``states`` (N + 1, nx), C-ordered).
+    boxes, arena_lo, arena_hi, lo, hi : arrays
+        As for :func:`~linmpc.obstacles.rows.region_boxes`.
     """
     M, K = normal.shape[1], normals.shape[1]
     kept = min(M, K)
@@ -173,6 +180,11 @@ def region_rows_loop(
                 normal[i, slot, 1] = normals[piece, line, 1]
                 offset[i, slot] = bound
                 ids[i, slot] = first_line + piece * K + line
+        box = stages[i]
+        lo[i, 0] = max(arena_lo[i, 0], boxes[box, 0])
+        hi[i, 1] = min(arena_hi[i, 1], boxes[box, 2])
+        lo[i, 2] = max(arena_lo[i, 2], boxes[box, 1])
+        hi[i, 3] = min(arena_hi[i, 3], boxes[box, 3])
 
 
 def region_rows_signature(nb: Any) -> Any:
@@ -187,13 +199,18 @@ def region_rows_signature(nb: Any) -> Any:
     return nb.void(
         nb.float64[:, :, ::1],
         f8_2d,
+        nb.int64,
         i8_1d,
         f8_2d,
         i8_1d,
         nb.float64[:, :, ::1],
         f8_2d,
         nb.intp[:, ::1],
-        nb.int64,
+        f8_2d,
+        f8_2d,
+        f8_2d,
+        f8_2d,
+        f8_2d,
     )
 
 

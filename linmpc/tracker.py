@@ -196,6 +196,7 @@ class LTVTracker(RecedingHorizon):
         self._limits = cut_rows.Limits.of(model, cfg.step, cfg.v_max, cfg.w_max)
         # Pieces a stage may be matched to: as far as the robot can go over the horizon.
         self._window = int(np.ceil(cfg.reach / PIECE)) + 4
+        self._boxed = False  # whether the stages' boxes are a region's, or the arena's alone
         self._set_box()
         self._bind_kernels(compiled)
         self.reset()
@@ -411,7 +412,7 @@ class LTVTracker(RecedingHorizon):
         stage the moving discs' cuts at their predicted positions and the lines of the stage's
         convex region for the static obstacles (:mod:`linmpc.obstacles.regions`), nearest first.
         """
-        cfg, lay = self.config, self.layout
+        cfg = self.config
         if cfg.obstacle_slots == 0:
             return
         M = cfg.obstacle_slots
@@ -425,11 +426,12 @@ class LTVTracker(RecedingHorizon):
         offset.fill(-np.inf)  # an empty slot
         ids.fill(-1)
         points = self._bar_s[1:, :2]  # the pose leads every model's state
-        times = t + self._times
         static, moving, moving_cols = self._layers.split(obs)
-        free = np.full(cfg.horizon, M)
+        free = self._free
+        free.fill(M)
         inflation = cfg.robot_radius + cfg.obstacle_margin
-        near = moving.near(points, times, cfg.reach)
+        times = t + self._times if len(moving) else self._times
+        near = moving.near(points, times, cfg.reach) if len(moving) else moving
         if len(near):
             n_m, b_m, c_m, src = near.nearest_cuts(
                 points,
@@ -448,27 +450,22 @@ class LTVTracker(RecedingHorizon):
             ids[:, :k] = np.where(reach, moving_cols[src], -1)
             free -= reach.sum(axis=1)
         cut_rows.escape_rows(static, s, t, cfg.robot_radius, inflation, free, normal, offset, ids)
-        lo_box, hi_box = self._box_lo, self._box_hi
         if len(static):
             corridor = self._layers.corridor(self._in_use, static, inflation, cfg.arena)
             window = self._window
             stages = corridor.stages(s[:2], self._bar_s, window, self._k_stages, self._pieces)
+            slots = (free, normal, offset, ids)
+            arena = (corridor.boxes, self._arena_lo, self._arena_hi, self._box_lo, self._box_hi)
             if self._k_rows is not None:
-                lines = corridor.normals, corridor.offsets
-                self._k_rows(
-                    *lines, stages, self._bar_s, free, normal, offset, ids, cut_rows.LINE_IDS
-                )
+                lines = (corridor.normals, corridor.offsets, cut_rows.LINE_IDS)
+                self._k_rows(*lines, stages, self._bar_s, *slots, *arena)
             else:
-                cut_rows.region_rows(corridor, stages, points, free, normal, offset, ids)
-            box = corridor.boxes[stages]
-            lo_box[:, 0] = np.maximum(self._arena_lo[:, 0], box[:, 0])
-            hi_box[:, 1] = np.minimum(self._arena_hi[:, 1], box[:, 2])
-            lo_box[:, 2] = np.maximum(self._arena_lo[:, 2], box[:, 1])
-            hi_box[:, 3] = np.minimum(self._arena_hi[:, 3], box[:, 3])
-        else:
-            lo_box[:], hi_box[:] = self._arena_lo, self._arena_hi
-        self._l[lay.r_pbox] = lo_box.ravel()
-        self._u[lay.r_pbox] = hi_box.ravel()
+                cut_rows.region_rows(corridor, stages, points, *slots)
+                cut_rows.region_boxes(stages, *arena)
+        elif self._boxed:  # the arena's box alone, as _set_box left it
+            self._box_lo[:], self._box_hi[:] = self._arena_lo, self._arena_hi
+            self._boxed = False
+        self._boxed = corridor is not None
         self._hard = cut_rows.first_stage_rows(
             obs,
             s,
@@ -486,8 +483,10 @@ class LTVTracker(RecedingHorizon):
         # infeasible, and _safe keeps the cuts on its own.
         # Only a static obstacle's row: a moving disc's, hard, took OSQP to its iteration cap
         # while the robot overtook it (along_path), and _safe keeps it anyway.
-        exact = bool(np.array_equal(self._bar_s[0], s))
-        held = (ids[0] >= 0) & ~np.isin(ids[0], moving_cols)
+        exact = bool((self._bar_s[0] == s).all())
+        held = ids[0] >= 0
+        if len(moving_cols):
+            held &= ~np.isin(ids[0], moving_cols)
         self._stage1_slacks[:] = np.where(held & exact, cut_rows.STAGE1_AIM, np.inf)
         self._ids_from = (obs, corridor)
 
@@ -524,14 +523,16 @@ class LTVTracker(RecedingHorizon):
         cfg, lay = self.config, self.layout
         lo, hi = _arena_rows(cfg)
         self._arena_lo, self._arena_hi = lo, hi
-        self._box_lo, self._box_hi = lo.copy(), hi.copy()
-        self._l[lay.r_pbox] = lo.ravel()
-        self._u[lay.r_pbox] = hi.ravel()
+        # Each stage's box, as views of the rows' bounds.
+        self._box_lo = self._l[lay.r_pbox].reshape(lo.shape)
+        self._box_hi = self._u[lay.r_pbox].reshape(hi.shape)
+        self._box_lo[:], self._box_hi[:] = lo, hi
+        self._free: IntArray = np.empty(cfg.horizon, dtype=np.intp)
         # Stage 1's cut slacks, bounded by the aim at a step whose stage 1 the QP predicts
         # exactly (see linmpc.obstacles.rows.first_stage_rows).
-        self._stage1_slacks = self._u[lay.r_sbox].reshape(cfg.horizon, cfg.obstacle_slots + 1)[
-            0, : cfg.obstacle_slots
-        ]
+        self._stage1_slacks: Array = self._u[lay.r_sbox].reshape(
+            cfg.horizon, cfg.obstacle_slots + 1
+        )[0, : cfg.obstacle_slots]
 
 
 def held_steps(held: int, standing: bool, window: Window | None) -> int:

@@ -163,6 +163,29 @@ def region_rows(
     ids[ok] = line[ok]
 
 
+def region_boxes(
+    stages: IntArray, boxes: Array, arena_lo: Array, arena_hi: Array, lo: Array, hi: Array
+) -> None:
+    """Each stage's arena rows bounded by its region's local box as well.
+
+    Parameters
+    ----------
+    stages : array (N,) of int
+        Each stage's piece.
+    boxes : array (S, 4)
+        Each piece's local box (xmin, ymin, xmax, ymax), metres.
+    arena_lo, arena_hi : arrays (N, 4)
+        The arena rows' bounds (``x >= xmin``, ``x <= xmax``, ``y >= ymin``, ``y <= ymax``).
+    lo, hi : arrays (N, 4)
+        Written with the bounds within both.
+    """
+    box = boxes[stages]
+    lo[:, 0] = np.maximum(arena_lo[:, 0], box[:, 0])
+    hi[:, 1] = np.minimum(arena_hi[:, 1], box[:, 2])
+    lo[:, 2] = np.maximum(arena_lo[:, 2], box[:, 1])
+    hi[:, 3] = np.minimum(arena_hi[:, 3], box[:, 3])
+
+
 def first_stage_rows(
     obs: ObstacleSet,
     s: Array,
