@@ -78,7 +78,40 @@ class Deviations:
     shift: Array
 
 
-def assemble(lay: SparseLayout, cuts: Cuts, dev: Deviations, a_data: Array, A: Any) -> None:
+def csc_times(data: Array, indices: Any, columns: IntArray, x: Array, rows: int) -> Array:
+    """``M @ x`` for a CSC matrix M given by its values, row indices and each entry's column,
+    in scipy's order (column by column, each product rounded, then added into its row), so to
+    the last bit; without scipy's product, whose call keeps a block of memory every few
+    hundred calls (scipy 1.17: ``tests/test_allocation.py``).
+
+    Parameters
+    ----------
+    data, indices : arrays (nnz,)
+        The values and their rows.
+    columns : array (nnz,) of intp
+        Each entry's column.
+    x : array (n,)
+        The vector.
+    rows : int
+        M's rows.
+    """
+    return np.asarray(np.bincount(indices, weights=data * x[columns], minlength=rows), float)
+
+
+def entry_columns(M: sparse.csc_matrix) -> IntArray:
+    """Each stored entry's column (nnz,) of the CSC matrix ``M``.
+
+    Parameters
+    ----------
+    M : scipy.sparse.csc_matrix
+        The matrix.
+    """
+    return np.repeat(np.arange(M.shape[1]), np.diff(M.indptr))
+
+
+def assemble(
+    lay: SparseLayout, cuts: Cuts, dev: Deviations, a_data: Array, columns: tuple[Any, Any]
+) -> None:
     """Write the cut slots and the Jacobians into ``lay.values``, gather them into ``a_data``
     (CSC order), and fill the deviation form, in numpy and scipy.
 
@@ -93,8 +126,8 @@ def assemble(lay: SparseLayout, cuts: Cuts, dev: Deviations, a_data: Array, A: A
         Bounds, cost and their deviation form.
     a_data : array (nnz,)
         A's values in CSC order, written.
-    A : scipy.sparse.csc_matrix
-        A matrix over ``a_data`` (its data is ``a_data``).
+    columns : (array, array)
+        Each entry's column in P and in A (:func:`entry_columns`).
     """
     lay.store_jacobians()
     used = np.isfinite(cuts.offset)
@@ -105,8 +138,9 @@ def assemble(lay: SparseLayout, cuts: Cuts, dev: Deviations, a_data: Array, A: A
         vals[..., 2] = used
     cuts.ids[~used] = -1
     lay.a_data(out=a_data)
-    np.add(dev.q, lay.P @ dev.zbar, out=dev.q_dev)
-    shift = A @ dev.zbar
+    P, A = lay.P, lay.A
+    np.add(dev.q, csc_times(P.data, P.indices, columns[0], dev.zbar, lay.n), out=dev.q_dev)
+    shift = csc_times(a_data, A.indices, columns[1], dev.zbar, lay.m)
     np.subtract(dev.l, shift, out=dev.l_dev)
     np.subtract(dev.u, shift, out=dev.u_dev)
 
@@ -179,12 +213,11 @@ class Assembler:
         self._lay, self._cuts, self._dev, self._a_data = lay, cuts, dev, a_data
         self.kernel = kernel
         self._args = arguments(lay, cuts, dev, a_data)
-        # A view of the current values as a matrix, for the deviation shift A @ zbar.
-        self._A = sparse.csc_matrix((a_data, lay.A.indices, lay.A.indptr), lay.A.shape)
+        self._columns = entry_columns(lay.P), entry_columns(lay.A)
 
     def __call__(self) -> None:
         """Assemble this step's QP (see :func:`assemble`)."""
         if self.kernel is not None:
             self.kernel(*self._args)
         else:
-            assemble(self._lay, self._cuts, self._dev, self._a_data, self._A)
+            assemble(self._lay, self._cuts, self._dev, self._a_data, self._columns)

@@ -1,0 +1,78 @@
+"""The tracker's step keeps nothing: over 1000 steps after a warm-up, the blocks Python has
+allocated do not grow (tracemalloc), with the compiled step and with the numpy one."""
+
+from __future__ import annotations
+
+import gc
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from linmpc import LTVTracker
+from linmpc.factory import mpc_config
+from linmpc.obstacles import ObstacleSet
+from linmpc.pipeline import plan
+from linmpc.scenario import load_scenario
+
+STEPS = 1000
+
+
+def _blocks() -> int:
+    """Blocks allocated now, tracemalloc's own left out."""
+    gc.collect()
+    snap = tracemalloc.take_snapshot().filter_traces(
+        [tracemalloc.Filter(False, tracemalloc.__file__)]
+    )
+    return sum(stat.count for stat in snap.statistics("filename"))
+
+
+def _loop(tracker: LTVTracker, p, obstacles: ObstacleSet, keep: list | None = None):  # type: ignore[no-untyped-def]
+    """STEPS closed-loop steps from the start (the plant's exact step), records dropped
+    unless ``keep`` takes them; the last state."""
+    tracker.reset()
+    model, dt = tracker.model, p.reference.dt
+    s = model.initial_state(p.reference.states[0])
+    t = 0.0
+    for _ in range(STEPS):
+        u, record = tracker.step(s, t, obstacles)
+        if keep is not None:
+            keep.append(record)
+        s = model.plant_step(s, u, dt)
+        t += dt
+    return s
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("name", ["warehouse", "polygons"])
+def test_a_thousand_steps_after_a_warm_up_allocate_no_lasting_block(name, compiled):
+    """The second pass over the same closed loop (every cache warm, the same steps bit for
+    bit) leaves as many blocks as the first: the step keeps nothing of its own (its arrays are
+    the tracker's, made when it was built). Kept records do show as growth: the count sees
+    what a step leaves behind."""
+    from linmpc import kernels
+
+    kernels.load()
+    if compiled and not kernels.enabled():
+        pytest.skip("the kernels are off (no numba, or LINMPC_JIT=0)")
+    p = plan(load_scenario(name))
+    tracker = LTVTracker(p.reference, mpc_config(p.scenario), compiled=compiled)
+    obstacles = ObstacleSet(list(p.known))
+    first = _loop(tracker, p, obstacles)  # the warm-up: regions built, caches filled
+    tracemalloc.start()
+    try:
+        _blocks()  # tracemalloc's filter compiles its pattern once
+        _loop(tracker, p, obstacles)
+        before = _blocks()
+        again = _loop(tracker, p, obstacles)
+        after = _blocks()
+        kept: list = []
+        _loop(tracker, p, obstacles, keep=kept)
+        with_records = _blocks()
+    finally:
+        tracemalloc.stop()
+    np.testing.assert_array_equal(first, again)  # the same steps
+    # What is left: the state this test holds, and numpy's cache of small freed buffers
+    # (bounded); scipy's sparse product had kept 70 blocks a 1000 steps.
+    assert after - before <= 8, f"{after - before} blocks more after {STEPS} steps"
+    assert with_records - after >= STEPS  # a record a step is seen
