@@ -302,7 +302,9 @@ def test_ctrl_c_on_a_bench_with_workers_is_one_line_and_exit_130(tmp_path):
     pytest.importorskip("distributed")
     import signal
 
-    cmd = [sys.executable, "-m", "linmpc.cli", "bench", "paper", "uturn", "--workers", "2"]
+    # Enough runs that the bench is still going a second after its cluster is up.
+    names = ["paper", "uturn", "clutter", "diagonal", "warehouse", "polygons"]
+    cmd = [sys.executable, "-m", "linmpc.cli", "bench", *names, "--workers", "2"]
     proc = subprocess.Popen(
         [*cmd, "--no-plots"],
         stderr=subprocess.PIPE,
@@ -314,7 +316,7 @@ def test_ctrl_c_on_a_bench_with_workers_is_one_line_and_exit_130(tmp_path):
     assert proc.stderr is not None
     first = proc.stderr.readline()  # the dashboard's line: the cluster is up, the runs going
     assert "dask dashboard" in first, first
-    time.sleep(2.0)
+    time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGINT)
     err = proc.stderr.read()
     assert proc.wait(timeout=60) == 130, err

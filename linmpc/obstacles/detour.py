@@ -17,6 +17,7 @@ tracker's regions are built along the detour, and the NMPC starts from it.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 from typing import Any
@@ -81,6 +82,17 @@ class Detour:
     sides: dict[int, float] = field(default_factory=dict)
     stretches: list[tuple[Array, Array]] = field(default_factory=list)
 
+    @functools.cached_property
+    def _measures(self) -> list[tuple[Array, Array, Array, Array]]:
+        """Each stretch's bounding box (its corners) and the arc lengths along it and along
+        its way round, metres: what :meth:`around` needs of them at every step."""
+        out = []
+        for old, way in self.stretches:
+            along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(old, axis=0).T))]
+            ways = np.r_[0.0, np.cumsum(np.hypot(*np.diff(way, axis=0).T))]
+            out.append((old.min(axis=0), old.max(axis=0), along, ways))
+        return out
+
     def around(self, points: Array, tolerance: float = 2 * SPACING) -> Array:
         """``points`` that lie on a replaced stretch (within ``tolerance`` metres) moved to the
         same fraction of the way along its way round: a reference that ran through the
@@ -96,16 +108,21 @@ class Detour:
         if not self.stretches:
             return points
         out = points
-        for old, way in self.stretches:
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        for (old, way), (box_lo, box_hi, along, ways) in zip(
+            self.stretches, self._measures, strict=True
+        ):
+            # The boxes' gap is at most every point's distance: beyond the tolerance, none is on.
+            gap = np.maximum(np.maximum(box_lo - hi, lo - box_hi), 0.0)
+            if float(gap @ gap) > tolerance * tolerance:
+                continue
             d = np.hypot(*(points[:, None, :] - old[None]).transpose(2, 0, 1))  # (P, k)
             on = d.min(axis=1) <= tolerance
             if not on.any():
                 continue
             if out is points:
                 out = points.copy()
-            along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(old, axis=0).T))]
             frac = along[np.argmin(d[on], axis=1)] / max(float(along[-1]), 1e-12)
-            ways = np.r_[0.0, np.cumsum(np.hypot(*np.diff(way, axis=0).T))]
             at = frac * ways[-1]
             out[on, 0] = np.interp(at, ways, way[:, 0])
             out[on, 1] = np.interp(at, ways, way[:, 1])
