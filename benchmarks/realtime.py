@@ -1,10 +1,12 @@
 """Real-time behaviour of the LTV tracker on the whole suite: step-time tails, deadlines, quality.
 
 Every scenario of ``examples/scenarios`` runs in closed loop at each horizon N with each native
-solver and ``qpsolvers:<same solver>``, and with the CasADi/Ipopt NMPC (tuned, and with Ipopt's
+solver and ``qpsolvers:<same solver>``, OSQP's tracker also on its numpy step (the compiled
+kernels off, ``ltv:osqp (numpy)``), and with the CasADi/Ipopt NMPC (tuned, and with Ipopt's
 default barrier settings for comparison), one after another in the same process, so that the
-ratios compare runs made under the same conditions. The first step of a run (the solver's
-set-up) is left out of the timings. Writes ``docs/benchmarks/realtime.md``.
+ratios compare runs made under the same conditions. At N = 20 the OSQP tracker also runs on a
+clock with jitter (each step's time off by up to 10 us, then 2 ms). The first step of a run
+(the solver's set-up) is left out of the timings. Writes ``docs/benchmarks/realtime.md``.
 
     python benchmarks/realtime.py                      # N in {10, 20, 40, 80}
     python benchmarks/realtime.py --horizons 20 --quick
@@ -25,6 +27,7 @@ import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 import linmpc
+from linmpc import kernels
 from linmpc.errors import ConfigError
 from linmpc.factory import make_tracker, mpc_config
 from linmpc.metrics import tracking_errors
@@ -43,6 +46,10 @@ IPOPT_DEFAULTS = {
 }
 """Ipopt's own values of the settings the NMPC tunes: the "before" of the NMPC's speed-up."""
 NMPC_TUNED, NMPC_DEFAULTS = "nmpc:ipopt", "nmpc:ipopt (Ipopt defaults)"
+NUMPY = "ltv:osqp (numpy)"
+"""OSQP's tracker with its compiled kernels off."""
+JITTER = {"ltv:osqp (clock ±10 us)": 10e-6, "ltv:osqp (clock ±2 ms)": 2e-3}
+"""OSQP's tracker on a clock off by up to this many seconds at each step (uniform)."""
 REFUSED: dict[tuple[str, int], str] = {}
 """Controllers that refused a horizon, and why."""
 
@@ -55,7 +62,32 @@ def controller(p: Plan, label: str, N: int) -> Any:
     if label == NMPC_DEFAULTS:
         cfg = mpc_config(p.scenario, horizon=N, solver_options=IPOPT_DEFAULTS)
         return NMPC(p.reference, cfg, boxes=boxes)
-    return make_tracker(p, solver=label.removeprefix("ltv:"), horizon=N)
+    if label == NUMPY:
+        with kernels.disabled():  # a tracker built here keeps its numpy step
+            return make_tracker(p, solver="osqp", horizon=N)
+    if label in JITTER:
+        return Jittered(make_tracker(p, solver="osqp", horizon=N), JITTER[label])
+    tracker = make_tracker(p, solver=label.removeprefix("ltv:"), horizon=N)
+    assert tracker.compiled or not kernels.enabled()
+    return tracker
+
+
+class Jittered:
+    """A controller on a clock that is off by up to ``amplitude`` seconds at each step, as a
+    wall clock read at each period is (the same seed for every run)."""
+
+    def __init__(self, inner: Any, amplitude: float) -> None:
+        self.inner, self.amplitude = inner, amplitude
+        self._rng = np.random.default_rng(0)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def step(self, state: Any, t: float, obstacles: Any = ()) -> Any:
+        """The inner controller's step at ``t`` plus the jitter."""
+        return self.inner.step(
+            state, t + self._rng.uniform(-self.amplitude, self.amplitude), obstacles
+        )
 
 
 def run(p: Plan, label: str, N: int, budget_s: float) -> dict[str, Any] | None:
@@ -90,6 +122,7 @@ def run(p: Plan, label: str, N: int, budget_s: float) -> dict[str, Any] | None:
         "fill": np.array([r.fill_time_s for r in rec]) * ms,
         "solve": np.array([r.solve_time_s for r in rec]) * ms,
         "iterations": np.array([r.iterations or 0 for r in rec], dtype=float),
+        "warm": np.array([bool(r.warm_started) for r in rec]),
         "status": [r.status for r in rec],
         "errors": sum(r.error is not None for r in rec),
         "dt_ms": p.reference.dt * ms,
@@ -109,6 +142,12 @@ def pooled(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "fill": float(np.median(np.concatenate([r["fill"] for r in runs]))),
         "solve": float(np.median(np.concatenate([r["solve"] for r in runs]))),
         "iterations": float(np.median(np.concatenate([r["iterations"] for r in runs]))),
+        "mean_iterations": float(np.mean(np.concatenate([r["iterations"] for r in runs]))),
+        "warm": float(np.mean(np.concatenate([r["warm"] for r in runs]))),
+        "ratio": float(
+            np.median(np.concatenate([r["step"] for r in runs]))
+            / np.median(np.concatenate([r["solve"] for r in runs]))
+        ),
         "inaccurate": 100.0 * status.count("inaccurate") / n,
         "failed": 100.0 * sum(s in ("failed", "infeasible") for s in status) / n,
         "misses": int(sum(int((r["step"] > r["dt_ms"]).sum()) for r in runs)),
@@ -131,9 +170,14 @@ def main() -> None:
     horizons = [int(h) for h in args.horizons.split(",")]
     natives = [s for s in args.solvers.split(",") if s in linmpc.available_solvers()]
     labels = [f"ltv:{s}" for s in natives]
+    if "osqp" in natives:
+        labels.insert(1, NUMPY)
     if not args.quick:
         labels += [f"ltv:qpsolvers:{s}" for s in natives]
     labels += [NMPC_TUNED] + ([] if args.quick else [NMPC_DEFAULTS])
+    if "osqp" in natives:
+        labels += list(JITTER)
+    kernels.load()  # before any run: no step pays for it
     scenarios = sorted(scenario_dir().glob("*.toml"))
     if args.scenarios:
         scenarios = [f for f in scenarios if f.stem in args.scenarios.split(",")]
@@ -142,7 +186,7 @@ def main() -> None:
     for N in horizons:
         for name, p in plans.items():
             for label in labels:  # one after another: the ratios compare like conditions
-                if label == NMPC_DEFAULTS and N != 20:
+                if label in (NMPC_DEFAULTS, *JITTER) and N != 20:
                     continue  # the NMPC's before-and-after is measured at the default horizon
                 r = run(p, label, N, args.budget)
                 if r is None:
@@ -222,6 +266,7 @@ def report(
                 ]
             )
     targets = target_rows(summary, runs, speedups, horizons, natives, names)
+    compiled_rows, scenario_rows, jitter_rows = kernel_rows(summary, runs, horizons, names)
     return (
         "\n\n".join(
             [
@@ -241,6 +286,45 @@ def report(
                 ),
                 "## Targets",
                 markdown_table(["target", "measured", "met"], targets),
+                "## The compiled step and the numpy step",
+                "OSQP's tracker with its kernels (`linmpc.kernels`, numba) and on its numpy "
+                "step (`ltv:osqp (numpy)`), which gives the same QP to the last bit, so the same "
+                "closed loop. Pooled medians over the suite's steps, ms; *step / solve* is the "
+                "step's median over OSQP's own (update and solve) median.",
+                markdown_table(
+                    [
+                        "N",
+                        "fill, compiled",
+                        "fill, numpy",
+                        "numpy / compiled",
+                        "step, compiled",
+                        "step, numpy",
+                        "solve",
+                        "step / solve, compiled",
+                        "step / solve, numpy",
+                    ],
+                    compiled_rows,
+                ),
+                "Per scenario at N = 20 (medians over the run's steps):",
+                markdown_table(
+                    [
+                        "scenario",
+                        "fill, compiled",
+                        "fill, numpy",
+                        "step / solve, compiled",
+                        "step / solve, numpy",
+                        "NMPC / LTV step, compiled",
+                        "NMPC / LTV step, numpy",
+                    ],
+                    scenario_rows,
+                ),
+                "## A clock with jitter",
+                "The OSQP tracker at N = 20 with each step's time off by a uniform jitter (the "
+                "warm start is kept when a step is the last one's plus dt within dt / 2).",
+                markdown_table(
+                    ["clock", "median iters", "mean iters", "warm-started %", "reached"],
+                    jitter_rows,
+                ),
                 "## Every controller and horizon",
                 markdown_table(
                     [
@@ -300,6 +384,75 @@ def report(
     )
 
 
+def kernel_rows(
+    summary: dict[tuple[str, int], dict[str, Any]],
+    runs: dict[tuple[str, int], dict[str, dict[str, Any]]],
+    horizons: list[int],
+    names: list[str],
+) -> tuple[list[list[object]], list[list[object]], list[list[object]]]:
+    """The compiled step against the numpy one per N and per scenario, and the jittered clocks."""
+    per_n = []
+    for N in horizons:
+        fast, slow = summary.get(("ltv:osqp", N)), summary.get((NUMPY, N))
+        if fast is None or slow is None:
+            continue
+        per_n.append(
+            [
+                N,
+                fast["fill"],
+                slow["fill"],
+                f"{slow['fill'] / fast['fill']:.2f}",
+                fast["median"],
+                slow["median"],
+                fast["solve"],
+                f"{fast['ratio']:.2f}",
+                f"{slow['ratio']:.2f}",
+            ]
+        )
+    per_scenario = []
+    fast_runs, slow_runs = runs.get(("ltv:osqp", 20), {}), runs.get((NUMPY, 20), {})
+    nmpc = runs.get((NMPC_TUNED, 20), {})
+    for n in names:
+        if n not in fast_runs or n not in slow_runs:
+            continue
+        f, w = fast_runs[n], slow_runs[n]
+
+        def ratio(r: dict[str, Any]) -> str:
+            return f"{np.median(r['step']) / np.median(r['solve']):.2f}"
+
+        def versus(r: dict[str, Any], name: str = n) -> str:
+            if name not in nmpc:
+                return ""
+            return f"{np.median(nmpc[name]['step']) / np.median(r['step']):.1f}x"
+
+        per_scenario.append(
+            [
+                n,
+                float(np.median(f["fill"])),
+                float(np.median(w["fill"])),
+                ratio(f),
+                ratio(w),
+                versus(f),
+                versus(w),
+            ]
+        )
+    jitter = []
+    for label in ["ltv:osqp", *JITTER]:
+        s = summary.get((label, 20))
+        if s is not None:
+            clock = "exact" if label == "ltv:osqp" else label.split("(clock ")[1].rstrip(")")
+            jitter.append(
+                [
+                    clock,
+                    s["iterations"],
+                    f"{s['mean_iterations']:.1f}",
+                    f"{100 * s['warm']:.1f}",
+                    f"{s['reached']}/{len(names)}",
+                ]
+            )
+    return per_n, per_scenario, jitter
+
+
 def target_rows(
     summary: dict[tuple[str, int], dict[str, Any]],
     runs: dict[tuple[str, int], dict[str, dict[str, Any]]],
@@ -316,6 +469,39 @@ def target_rows(
 
     if 20 in horizons and "osqp" in natives:
         s = summary[("ltv:osqp", 20)]
+        add(
+            "step / OSQP's own time, with the kernels <= 1.5",
+            f"{s['ratio']:.2f}",
+            s["ratio"] <= 1.5,
+        )
+        if (NUMPY, 20) in summary:
+            r = summary[(NUMPY, 20)]["ratio"]
+            add("the same without numba <= 2.5", f"{r:.2f}", r <= 2.5)
+        sp = speedups("ltv:osqp", 20)
+        add(
+            "LTV (osqp) over the NMPC, every scenario >= 20x",
+            f"smallest {min(sp):.1f}x",
+            min(sp) >= 20,
+        )
+        add(
+            "p99 / max step <= 1.5 ms / <= 10 ms",
+            f"{s['p99']:.2f} / {s['max']:.2f} ms",
+            s["p99"] <= 1.5 and s["max"] <= 10.0,
+        )
+        for label, amplitude in JITTER.items():
+            if (label, 20) in summary:
+                g = summary[(label, 20)]["iterations"] / max(s["iterations"], 1.0)
+                add(
+                    f"median iterations, a clock off by up to {amplitude * 1e3:g} ms, "
+                    "over exact <= 1.2",
+                    f"{g:.2f} ({summary[(label, 20)]['iterations']:g} against {s['iterations']:g})",
+                    g <= 1.2,
+                )
+        add(
+            "step median at N = 20 <= 0.15 ms (informative)",
+            f"{s['median']:.3f} ms",
+            s["median"] <= 0.15,
+        )
         add("osqp N = 20: median <= 0.25 ms", f"{s['median']:.3f} ms", s["median"] <= 0.25)
         add("osqp N = 20: p99 <= 1.5 ms", f"{s['p99']:.2f} ms", s["p99"] <= 1.5)
         add("osqp N = 20: max <= 10 ms", f"{s['max']:.2f} ms", s["max"] <= 10.0)
