@@ -13,6 +13,8 @@ same numbers to the last bit (``tests/test_kernels.py``):
   (:mod:`linmpc.obstacles.regions`, :mod:`linmpc.obstacles.rows`);
 * ``assemble``, the cut slots, the Jacobians and the gather into the QP's values, and the
   deviation shift (:mod:`linmpc.qp.assemble`);
+* ``disc_nearest``, ``box_nearest``, ``polygon_nearest``: each obstacle's nearest point, normal
+  and clearance from given points (the groups' ``nearest``, :mod:`linmpc.obstacles`);
 * each model's linearisation (:func:`model_kernel`): a model provides its loop as
   :attr:`linmpc.models.Model.linearise_loop`.
 
@@ -192,7 +194,15 @@ def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
         f8 = nb.float64
         return nb.intp(nb.float64[:, ::1], f8, f8, f8, f8, nb.intp[::1])
 
-    return [
+    def nearest_sig(name: str) -> Callable[[Any], Any]:
+        return lambda nb: loops.nearest_signatures(nb)[name]
+
+    nearest: list[tuple[str, Kernel]] = [
+        ("disc_nearest", loops.disc_nearest_loop),
+        ("box_nearest", loops.box_nearest_loop),
+        ("polygon_nearest", loops.polygon_nearest_loop),
+    ]
+    return [(name, (func, nearest_sig(name))) for name, func in nearest] + [
         ("box_cuts", (_nearest_box_cuts, box_sig)),
         ("in_window", (_boxes_in_window, window_sig)),
         ("stages", (loops.stages_loop, loops.stages_signature)),

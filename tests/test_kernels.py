@@ -211,14 +211,17 @@ def test_a_test_run_keeps_numbas_cache_out_of_the_checkout():
 
 # The compiled step ----------------------------------------------------------------------------
 def _runs(p, **overrides):  # type: ignore[no-untyped-def]
-    """The closed loop of ``p`` with the compiled step and with the numpy one."""
+    """The closed loop of ``p`` with every kernel, and all in numpy (the obstacles' own kernels
+    off too)."""
     cfg = mpc_config(p.scenario, **overrides)
-    out = []
-    for compiled in (True, False):
-        tracker = LTVTracker(p.reference, cfg, compiled=compiled)
-        assert tracker.compiled is compiled
-        out.append(simulate(p, tracker))
-    return out
+    tracker = LTVTracker(p.reference, cfg, compiled=True)
+    assert tracker.compiled
+    fast = simulate(p, tracker)
+    with kernels.disabled():
+        tracker = LTVTracker(p.reference, cfg)
+        assert not tracker.compiled
+        slow = simulate(p, tracker)
+    return fast, slow
 
 
 def _same_run(a, b) -> None:  # type: ignore[no-untyped-def]
@@ -277,7 +280,8 @@ def test_each_step_s_qp_is_the_same_with_the_kernels_and_without(name):
     def both(state, t, obstacles=()):  # type: ignore[no-untyped-def]
         nonlocal count
         u, record = own(state, t, obstacles)
-        v, _ = slow.step(state, t, obstacles)
+        with kernels.disabled():
+            v, _ = slow.step(state, t, obstacles)
         a, b = fast.last_qp(), slow.last_qp()
         for x, y in [(a.q, b.q), (a.l, b.l), (a.u, b.u), (a.A.data, b.A.data), (a.zbar, b.zbar)]:
             np.testing.assert_array_equal(x, y)
@@ -335,3 +339,35 @@ def test_linmpc_jit_0_runs_the_numpy_step():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["False", "False", "True"]
+
+
+@needs_kernels
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 12), st.integers(1, 6), st.booleans())
+def test_each_group_s_nearest_loop_gives_the_numpy_nearest(seed, n, points, on_grid):
+    """Discs (moving ones, points at a centre), boxes and polygons (points inside, on an edge,
+    at a vertex): the compiled nearest point, normal and clearance are numpy's to the last bit."""
+    from linmpc.obstacles import Polygon
+
+    rng = np.random.default_rng(seed)
+    obs: list = _boxes(rng, n, grid=on_grid)
+    obs += [
+        Circle(*rng.uniform(0, 6, 2), float(rng.uniform(0.1, 1)), tuple(rng.normal(0, 1, 2)))
+        for _ in range(n)
+    ]
+    for _ in range(n):
+        centre, k = rng.uniform(1, 5, 2), int(rng.integers(3, 8))
+        angles = np.sort(rng.choice(64, k, replace=False)) * (2 * np.pi / 64)
+        ring = centre + rng.uniform(0.3, 1.0) * np.c_[np.cos(angles), np.sin(angles)]
+        obs.append(Polygon(ring.tolist()))
+    s = ObstacleSet(obs)
+    pts = rng.uniform(-1, 7, (points, 2))
+    if on_grid:  # on the boxes' edges and corners, and at the discs' starting centres
+        pts = np.vstack([pts, rng.integers(0, 120, (points, 2)) * 0.05])
+        pts = np.vstack([pts, [[c.x, c.y] for c in s.circles[:2]]])
+    times = np.zeros(len(pts)) if on_grid else rng.uniform(0, 2, len(pts))
+    got = s.nearest(pts, times)
+    with kernels.disabled():
+        want = s.nearest(pts, times)
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(a, b)

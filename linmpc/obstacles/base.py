@@ -344,3 +344,30 @@ class Shape:
 
     nearest.__doc__ = Obstacle.nearest.__doc__
     cut.__doc__ = Obstacle.cut.__doc__
+
+
+def nearest_outputs(points: int, obstacles: int) -> tuple[Array, Array, Array]:
+    """Empty arrays for a group's ``nearest`` from a compiled loop: surface (P, k, 2), normal
+    (P, k, 2), clearance (P, k).
+
+    Parameters
+    ----------
+    points, obstacles : int
+        P and k.
+    """
+    return (
+        np.empty((points, obstacles, 2)),
+        np.empty((points, obstacles, 2)),
+        np.empty((points, obstacles)),
+    )
+
+
+def contiguous(*arrays: Array) -> tuple[Array, ...]:
+    """``arrays`` as C-ordered float64 (copies only where they are not), for a compiled loop.
+
+    Parameters
+    ----------
+    *arrays : ndarray
+        Arrays of numbers.
+    """
+    return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)

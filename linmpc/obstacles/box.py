@@ -9,7 +9,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from linmpc import kernels
-from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Shape, finite
+from linmpc.obstacles.base import (
+    Array,
+    CutContext,
+    Group,
+    IntArray,
+    Shape,
+    contiguous,
+    finite,
+    nearest_outputs,
+)
 from linmpc.obstacles.cuts import box_tangents, smallest
 from linmpc.obstacles.nlp import FAR, softplus
 
@@ -146,6 +155,11 @@ class Boxes(Group):
         return self._bbox
 
     def nearest(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
+        kernel = kernels.get("box_nearest")
+        if kernel is not None:
+            out = nearest_outputs(len(p), len(self.b))
+            kernel(*contiguous(p, self.b), *out)
+            return out
         b = self.b
         lo, hi = b[None, :, 0:2], b[None, :, 2:4]
         q = np.clip(p[:, None, :], lo, hi)

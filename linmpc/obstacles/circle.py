@@ -8,8 +8,18 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc import kernels
 from linmpc.errors import ConfigError
-from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Shape, finite
+from linmpc.obstacles.base import (
+    Array,
+    CutContext,
+    Group,
+    IntArray,
+    Shape,
+    contiguous,
+    finite,
+    nearest_outputs,
+)
 from linmpc.obstacles.cuts import disc_normal_angles
 from linmpc.obstacles.nlp import FAR
 
@@ -184,6 +194,11 @@ class Discs(Group):
         return np.asarray(c[None, :, 0:2] + c[None, :, 2:4] * (t[:, None, None] - c[None, :, 4:5]))
 
     def nearest(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
+        kernel = kernels.get("disc_nearest")
+        if kernel is not None:
+            out = nearest_outputs(len(p), len(self.r))
+            kernel(*contiguous(p, t, fb, self.c, self.r), *out)
+            return out
         centre = self.centres(t)
         d = p[:, None, :] - centre
         dist = np.hypot(d[..., 0], d[..., 1])

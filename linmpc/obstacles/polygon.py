@@ -9,10 +9,10 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc import defaults
+from linmpc import defaults, kernels
 from linmpc.errors import ConfigError
 from linmpc.models import wrap_angle
-from linmpc.obstacles.base import Array, Group, IntArray, Shape
+from linmpc.obstacles.base import Array, Group, IntArray, Shape, contiguous, nearest_outputs
 from linmpc.obstacles.nlp import FAR, SHARPNESS
 
 if TYPE_CHECKING:
@@ -217,6 +217,11 @@ class Polygons(Group):
         return np.ascontiguousarray(np.hstack([v.min(axis=1), v.max(axis=1)]).T)
 
     def nearest(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
+        kernel = kernels.get("polygon_nearest")
+        if kernel is not None:
+            out = nearest_outputs(len(p), len(self.vertices))
+            kernel(*contiguous(p, self.vertices, self.planes), *out)
+            return out
         # Outside, the nearest point of the nearest edge; inside, leave through the edge with
         # the least depth.
         v, hp = self.vertices, self.planes  # (G, K, 2), (G, K, 3)
