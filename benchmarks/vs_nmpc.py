@@ -8,7 +8,9 @@ time). Writes ``docs/benchmarks/vs_nmpc.md``.
     python benchmarks/vs_nmpc.py [--horizon 20] [--controllers ltv:osqp,nmpc:ipopt] [--repeats 3]
 
 The step speed-up is the median over ``--repeats`` runs of the suite: on a shared machine one
-run's ratio moves by up to 2x from one run to the next (``corridor`` 12.0x then 6.8x).
+run's ratio moves by up to 2x from one run to the next (``corridor`` 12.0x then 6.8x). The LTV
+tracker runs with its compiled kernels (``linmpc.kernels``) and, in each repeat, once more on
+its numpy step (the same closed loop, to the last bit).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import argparse
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
+from linmpc import kernels
 from linmpc.bench import run_bench
 from linmpc.factory import parse_controllers
 from linmpc.io import write_json
@@ -37,17 +40,28 @@ def main() -> None:
     parser.add_argument("--out", default="docs/benchmarks/vs_nmpc.md")
     parser.add_argument("--json", default=None, help="also write the results here")
     parser.add_argument("--repeats", type=int, default=3, help="runs of the suite")
+    parser.add_argument("--scenarios", default="", help="comma-separated names (default: all)")
     args = parser.parse_args()
     specs = parse_controllers(args.controllers)
     scenarios = sorted(scenario_dir().glob("*.toml"))
-    runs = [
-        run_bench(scenarios, specs, horizon=args.horizon, progress=True)[0]
-        for _ in range(args.repeats)
-    ]
+    if args.scenarios:
+        scenarios = [f for f in scenarios if f.stem in args.scenarios.split(",")]
+    kernels.load()  # every LTV run compiled, unless within disabled()
+    ltv_spec = next(s for s in specs if s.kind == "ltv")
+    runs, numpy_runs = [], []
+    for _ in range(args.repeats):
+        runs.append(run_bench(scenarios, specs, horizon=args.horizon, progress=True)[0])
+        with kernels.disabled():
+            numpy_runs.append(run_bench(scenarios, [ltv_spec], horizon=args.horizon)[0])
     results = runs[0]  # the closed loops are deterministic: the runs differ only in time
     if args.json:
         write_json(args.json, results)
-    bys = [{(r["scenario"], f"{r['controller']}:{r['solver']}"): r for r in run} for run in runs]
+
+    def keyed(run: list[dict]) -> dict[tuple[str, str], dict]:
+        return {(r["scenario"], f"{r['controller']}:{r['solver']}"): r for r in run}
+
+    bys = [keyed(run) for run in runs]
+    numpy_bys = [keyed(run) for run in numpy_runs]
     by = bys[0]
     ltv_label = next(s.label for s in specs if s.kind == "ltv")
     rows = []
@@ -58,15 +72,20 @@ def main() -> None:
             continue
         rmse = ltv["tracking_rmse_m"] / max(nmpc["tracking_rmse_m"], 1e-12)
         energy = ltv["energy"] / max(nmpc["energy"], 1e-12)
-        speed = float(
-            np.median(
-                [
-                    b[(name, "nmpc:ipopt")]["step_time_ms"]["median"]
-                    / b[(name, ltv_label)]["step_time_ms"]["median"]
-                    for b in bys
-                ]
+
+        def speed_up(ltvs: list[dict], name: str = name) -> float:
+            return float(
+                np.median(
+                    [
+                        b[(name, "nmpc:ipopt")]["step_time_ms"]["median"]
+                        / lt[(name, ltv_label)]["step_time_ms"]["median"]
+                        for b, lt in zip(bys, ltvs, strict=True)
+                    ]
+                )
             )
-        )
+
+        speed, speed_numpy = speed_up(bys), speed_up(numpy_bys)
+        same = numpy_bys[0][(name, ltv_label)]["final_state"] == ltv["final_state"]
         safe = ltv["collisions"] == 0 and (ltv["min_clearance_m"] or 0.0) >= 0.0
         rows.append(
             [
@@ -75,6 +94,7 @@ def main() -> None:
                 f"{rmse:.2f}",
                 f"{energy:.3f}",
                 f"{speed:.1f}x",
+                f"{speed_numpy:.1f}x" + ("" if same else " (another run!)"),
                 "yes" if nmpc["reached_goal"] else "no",
             ]
         )
@@ -91,7 +111,8 @@ def main() -> None:
                 machine_note(("numpy", "scipy", "osqp", "casadi")),
                 "## Targets, LTV over NMPC",
                 "Targets: zero collisions and clearance >= 0 (safe); RMSE ratio <= 1.1; energy "
-                "ratio <= 1.05; NMPC step / LTV step >= 12. An NMPC that stalls or leaves its "
+                "ratio <= 1.05; NMPC step / LTV step >= 20 (the compiled step; the numpy one "
+                "beside it, measured in the same repeats). An NMPC that stalls or leaves its "
                 "path makes its own RMSE large, which flatters the LTV ratio: the last column "
                 "says whether it reached.",
                 markdown_table(
@@ -101,6 +122,7 @@ def main() -> None:
                         "RMSE ratio",
                         "energy ratio",
                         "step speed-up",
+                        "speed-up, numpy step",
                         "NMPC reached",
                     ],
                     rows,
