@@ -498,3 +498,103 @@ def nearest_signatures(nb: Any) -> dict[str, Any]:
         "box_nearest": nb.void(f8_2d, f8_2d, f8_3d, f8_3d, f8_2d),
         "polygon_nearest": nb.void(f8_2d, f8_3d, f8_3d, f8_3d, f8_3d, f8_2d),
     }
+
+
+def first_stage_loop(
+    n: Array,
+    surface: Array,
+    clear: Array,
+    source: IntArray,
+    s: Array,
+    x1: Array,
+    radius: float,
+    overlap: float,
+    stop_factor: float,
+    aim: float,
+    normal: Array,
+    offset: Array,
+    ids: IntArray,
+    n0: Array,
+    hard: Array,
+) -> int:
+    """:func:`~linmpc.obstacles.rows.first_stage_rows` from the obstacles' nearest points on:
+    the ``M`` of least clearance (ties to the lower column, as numpy's stable sort), their hard
+    cuts into stage 1's slots and into ``n0``, ``hard``. Returns how many, or -1 when the robot
+    overlaps one of them (the caller's numpy code takes that case).
+
+    Parameters
+    ----------
+    n, surface : arrays (1, c, 2)
+        The near obstacles' normals and nearest points from the robot.
+    clear : array (1, c)
+        Their clearances, metres.
+    source : array (c,) of intp
+        Their columns in the step's set.
+    s : array (nx,)
+        The measured state.
+    x1 : array (2,)
+        Where braking takes the robot in a step, metres.
+    radius, overlap, stop_factor, aim : float
+        As in :func:`~linmpc.obstacles.rows.first_stage_rows` (``aim``: its
+        :data:`~linmpc.obstacles.rows.STAGE1_AIM`).
+    normal, offset, ids : arrays (N, M, 2), (N, M), (N, M)
+        The slots; stage 1's row written.
+    n0 : array (M, 2)
+        Written with the cuts' normals.
+    hard : array (M,)
+        Written with their offsets.
+    """
+    c, M = clear.shape[1], normal.shape[1]
+    k = min(M, c)
+    pick = np.empty(max(k, 1), dtype=np.intp)
+    for j in range(c):  # the k least, in order; an equal one after those already kept
+        if j < k or clear[0, j] < clear[0, pick[k - 1]]:
+            at = min(j, k - 1)
+            while at > 0 and clear[0, pick[at - 1]] > clear[0, j]:
+                pick[at] = pick[at - 1]
+                at -= 1
+            pick[at] = j
+    for i in range(k):
+        j = pick[i]
+        nx, ny = n[0, j, 0], n[0, j, 1]
+        here = nx * s[0] + ny * s[1]
+        gap = (nx * surface[0, j, 0] + ny * surface[0, j, 1]) + radius - here
+        if gap > radius - overlap:
+            return -1
+        target = here + gap / stop_factor
+        step = nx * x1[0] + ny * x1[1]
+        bound = min(target, step)
+        n0[i, 0], n0[i, 1] = nx, ny
+        hard[i] = bound
+        normal[0, i, 0], normal[0, i, 1] = nx, ny
+        offset[0, i] = bound + aim
+        ids[0, i] = source[j]
+    return int(k)
+
+
+def first_stage_signature(nb: Any) -> Any:
+    """The numba signature :func:`first_stage_loop` is compiled for.
+
+    Parameters
+    ----------
+    nb : module
+        numba.
+    """
+    f8, f8_1d, f8_2d, f8_3d = nb.float64, nb.float64[::1], nb.float64[:, ::1], nb.float64[:, :, ::1]
+    return nb.intp(
+        f8_3d,
+        f8_3d,
+        f8_2d,
+        nb.intp[::1],
+        f8_1d,
+        f8_1d,
+        f8,
+        f8,
+        f8,
+        f8,
+        f8_3d,
+        f8_2d,
+        nb.intp[:, ::1],
+        f8_2d,
+        f8_1d,
+    )

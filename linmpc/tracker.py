@@ -485,8 +485,8 @@ class LTVTracker(RecedingHorizon):
         # while the robot overtook it (along_path), and _safe keeps it anyway.
         exact = bool((self._bar_s[0] == s).all())
         held = ids[0] >= 0
-        if len(moving_cols):
-            held &= ~np.isin(ids[0], moving_cols)
+        if len(moving_cols):  # (np.isin takes some 20 us on these few numbers)
+            held &= ~(ids[0][:, None] == moving_cols[None, :]).any(axis=1)
         self._stage1_slacks[:] = np.where(held & exact, cut_rows.STAGE1_AIM, np.inf)
         self._ids_from = (obs, corridor)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -370,4 +371,33 @@ def test_each_group_s_nearest_loop_gives_the_numpy_nearest(seed, n, points, on_g
     with kernels.disabled():
         want = s.nearest(pts, times)
     for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@needs_kernels
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 10), st.integers(1, 6), st.booleans())
+def test_stage_one_s_compiled_cuts_are_the_numpy_cuts(seed, n, slots, twins):
+    """Stage 1's hard cuts from the robot's position, compiled and in numpy: the same slots,
+    normals, offsets and columns, obstacles at the same clearance (twins) and a robot inside
+    one (the numpy code's case) included."""
+    from linmpc.obstacles import rows
+    from linmpc.obstacles.rows import Limits
+
+    rng = np.random.default_rng(seed)
+    obs: list = [Circle(*rng.uniform(0, 4, 2), float(rng.uniform(0.1, 0.8))) for _ in range(n)]
+    obs += _boxes(rng, n, grid=True)
+    if twins:  # the same disc twice, and one mirrored about the robot: equal clearances
+        obs += [obs[0], Circle(2 * 2.0 - obs[0].x, obs[0].y, obs[0].radius)]
+    s_set = ObstacleSet(obs)
+    state = np.array([2.0, float(rng.uniform(0, 4)), float(rng.uniform(-3, 3))])
+    limits = Limits.of(Unicycle(accel_max=1.0), 0.1, 1.0, 1.5)
+    u_prev = rng.uniform(-1, 1, 2)
+    out = []
+    for off in (False, True):
+        slots_ = (np.zeros((4, slots, 2)), np.full((4, slots), -np.inf), np.full((4, slots), -1))
+        with kernels.disabled() if off else contextlib.nullcontext():
+            cuts = rows.first_stage_rows(s_set, state, 0.0, 0.35, 0.3, limits, u_prev, *slots_)
+        out.append((*cuts, *slots_))
+    for a, b in zip(*out, strict=True):
         np.testing.assert_array_equal(a, b)

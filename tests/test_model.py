@@ -187,3 +187,16 @@ def test_the_registry_names_every_model_and_refuses_an_unknown_one():
         make_model("unicycle", wheel_base=0.5)
     with pytest.raises(ConfigError, match=r"robot\.accel_max"):
         DiffDrive(accel_max=-1.0)
+
+
+def test_one_state_s_euler_step_is_the_array_step_to_the_last_bit():
+    """The one-state path of the unicycle's step (floats, the C library's cos and sin) gives
+    what the array path gives for the same state in a batch."""
+    from linmpc.models.unicycle import euler_step
+
+    rng = np.random.default_rng(3)
+    states = rng.normal(0, 10, (5000, 3)) * rng.choice([1e-3, 1.0, 100.0], (5000, 1))
+    inputs = rng.normal(0, 1, (5000, 2))
+    batch = euler_step(states, inputs, np.full(5000, 0.1))
+    for s, u, want in zip(states, inputs, batch, strict=True):
+        np.testing.assert_array_equal(euler_step(s, u, 0.1), want)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from linmpc import kernels
 from linmpc.obstacles.base import Array, IntArray
 
 if TYPE_CHECKING:
@@ -247,15 +248,23 @@ def first_stage_rows(
     if not len(near):
         return np.zeros((0, 2)), np.zeros(0)
     surface, n, clear = near.nearest(s[None, :2], when)
-    k = min(M, clear.shape[1])
-    cols = np.argsort(clear[0])[:k]
-    n0, o0 = n[0, cols], surface[0, cols]
     x1 = model.step(s, limits.clip(s, model.brake(s, dt), u_prev), dt)[:2]
-    here = n0 @ s[:2]
-    gap = np.einsum("kd,kd->k", n0, o0) + radius - here  # negative outside the grown obstacle
+    kernel = kernels.get("first_stage")
+    if kernel is not None:
+        n0, hard = np.empty((M, 2)), np.empty(M)
+        geometry = (radius, overlap, limits.stop_factor, STAGE1_AIM)
+        k = kernel(n, surface, clear, near.source, s, x1, *geometry, normal, offset, ids, n0, hard)
+        if k >= 0:  # (else the robot overlaps an obstacle: the numpy code below)
+            return n0[:k], hard[:k]
+    k = min(M, clear.shape[1])
+    cols = np.argsort(clear[0], kind="stable")[:k]
+    n0, o0 = n[0, cols], surface[0, cols]
+    # Products written out, not n0 @ s: BLAS's kernel (and its last bit) depends on the CPU.
+    here = n0[:, 0] * s[0] + n0[:, 1] * s[1]
+    gap = (n0[:, 0] * o0[:, 0] + n0[:, 1] * o0[:, 1]) + radius - here  # < 0 outside it
     target = here + gap / limits.stop_factor
     # Braking's own step is met exactly; the solver's tolerance is the only room it needs.
-    hard = np.minimum(target, n0 @ x1)
+    hard = np.minimum(target, n0[:, 0] * x1[0] + n0[:, 1] * x1[1])
     inside = gap > radius - overlap  # the robot's own disc overlaps the obstacle
     if inside.any():
         drive = np.zeros(model.nu)
@@ -298,7 +307,7 @@ def safe_input(
 
     def shortfall(v: Array) -> float:
         x1 = model.step(s, v, dt)[:2]
-        return float((offsets - normals @ x1).max())
+        return float((offsets - (normals[:, 0] * x1[0] + normals[:, 1] * x1[1])).max())
 
     def keeps(v: Array, tolerance: float) -> bool:
         return shortfall(v) <= tolerance
