@@ -43,9 +43,13 @@ def euler_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
         # One state, as every control step predicts it: the same operations on floats, with
         # the C library's cos and sin (numpy's, element by element), without some ten array
         # calls (5 us against 1).
-        h, th, v = float(dt), float(s[2]), float(u[0])
+        h, angle, speed = float(np.asarray(dt)), float(s[2]), float(u[0])
         return np.array(
-            [s[0] + h * (v * math.cos(th)), s[1] + h * (v * math.sin(th)), s[2] + h * float(u[1])]
+            [
+                s[0] + h * (speed * math.cos(angle)),
+                s[1] + h * (speed * math.sin(angle)),
+                s[2] + h * float(u[1]),
+            ]
         )
     th = s[..., 2]
     v, w = u[..., 0], u[..., 1]
