@@ -316,13 +316,16 @@ class ObstacleSet:
         """
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         t = np.asarray(times, dtype=float).reshape(-1)
-        fb = (
-            np.tile([1.0, 0.0], (len(p), 1))
-            if fallback_normal is None
-            else np.asarray(fallback_normal, dtype=float).reshape(-1, 2)
-        )
-        empty = (np.zeros((len(p), 0, 2)), np.zeros((len(p), 0, 2)), np.zeros((len(p), 0)))
-        return _joined([g.nearest(p, t, fb) for g in self._groups], empty)
+        if not self._groups:
+            return np.zeros((len(p), 0, 2)), np.zeros((len(p), 0, 2)), np.zeros((len(p), 0))
+        if fallback_normal is not None:
+            fb = np.asarray(fallback_normal, dtype=float).reshape(-1, 2)
+        elif len(p) == 1:  # the robot's own position, at every step
+            fb = _PLUS_X
+        else:
+            fb = np.zeros((len(p), 2))
+            fb[:, 0] = 1.0
+        return _joined([g.nearest(p, t, fb) for g in self._groups])
 
     def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
         """Clearance (P, n) in metres of each obstacle from each point; negative inside.
@@ -392,8 +395,9 @@ class ObstacleSet:
             own = self._source[start : start + len(g)]
             ctx = CutContext(h, t, at, float(inflation), arena, turn, whole, own)
             parts.append(g.cuts(p, ctx))
-        empty = (np.zeros((len(p), 0, 2)), np.zeros((len(p), 0)), np.zeros((len(p), 0)))
-        return _joined(parts, empty)
+        if not parts:
+            return np.zeros((len(p), 0, 2)), np.zeros((len(p), 0)), np.zeros((len(p), 0))
+        return _joined(parts)
 
     def nearest_cuts(
         self,
@@ -543,15 +547,15 @@ def _kind_of(ob: object) -> type[Any] | None:
     return next((kind for kind in KINDS if isinstance(ob, kind)), None)
 
 
-def _joined(
-    parts: list[tuple[Array, Array, Array]], empty: tuple[Array, Array, Array]
-) -> tuple[Array, Array, Array]:
-    """Per-kind results (each with one column per member) as one, in column order; ``empty``
-    for a set without obstacles."""
+_PLUS_X = np.array([[1.0, 0.0]])
+"""The fallback normal of one point (+x), shared: nothing writes to it."""
+
+
+def _joined(parts: list[tuple[Array, Array, Array]]) -> tuple[Array, Array, Array]:
+    """Per-kind results (each with one column per member, at least one kind) as one, in column
+    order."""
     if len(parts) == 1:
         return parts[0]
-    if not parts:
-        return empty
     return (
         np.concatenate([a for a, _, _ in parts], axis=1),
         np.concatenate([b for _, b, _ in parts], axis=1),
