@@ -175,6 +175,13 @@ class Reference:
         i0 = math.floor(k + 1e-9)
         frac = k - i0
         last = len(self.states) - 1
+        if i0 + horizon + 1 <= last:  # inside the reference: slices (copies), as fancy indexing
+            states = self.states[i0 : i0 + horizon + 1].copy()
+            inputs = self.inputs[i0 : i0 + horizon].copy()
+            if frac > 1e-9:
+                states = states + frac * (self.states[i0 + 1 : i0 + horizon + 2] - states)
+                inputs = inputs + frac * (self.inputs[i0 + 1 : i0 + horizon + 1] - inputs)
+            return states, inputs
         idx = np.minimum(np.arange(i0, i0 + horizon + 1), last)
         states = self.states[idx]
         inputs = self.inputs[idx[:-1]]

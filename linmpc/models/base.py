@@ -27,7 +27,7 @@ Array = NDArray[np.float64]
 Pattern = tuple[tuple[int, int], ...]
 
 
-def wrap_angle(angle: ArrayLike) -> Array:
+def wrap_angle(angle: ArrayLike | float) -> Array:
     """Wrap angles in radians to [-pi, pi).
 
     Parameters
@@ -35,6 +35,8 @@ def wrap_angle(angle: ArrayLike) -> Array:
     angle : float or array
         Angles in radians.
     """
+    if isinstance(angle, float):  # one heading at every step: floats, the same operations
+        return np.asarray((angle + math.pi) % (2.0 * math.pi) - math.pi)
     a = np.asarray(angle, dtype=float)
     return np.asarray((a + np.pi) % (2.0 * np.pi) - np.pi)
 
