@@ -28,7 +28,7 @@ from _common import machine_note, markdown_table, write_page  # first: see _comm
 
 import linmpc
 from linmpc import kernels
-from linmpc.errors import ConfigError
+from linmpc.errors import ConfigError, ScenarioError
 from linmpc.factory import make_tracker, mpc_config
 from linmpc.metrics import tracking_errors
 from linmpc.nonlinear import NMPC
@@ -95,8 +95,8 @@ def run(p: Plan, label: str, N: int, budget_s: float) -> dict[str, Any] | None:
     when the controller refuses the horizon."""
     try:
         inner = controller(p, label, N)
-    except ConfigError as exc:
-        REFUSED[(label, N)] = str(exc)
+    except (ConfigError, ScenarioError) as exc:  # make_tracker names the scenario's file
+        REFUSED[(label, N)] = str(exc).split(": [mpc] ")[-1]
         return None
     ctrl = Deadline(inner, budget_s)
     complete = True
