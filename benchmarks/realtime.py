@@ -199,7 +199,7 @@ def main() -> None:
                     flush=True,
                 )
     text = report(runs, labels, horizons, list(plans), natives, args)
-    out = write_page(args.out, text)
+    out = write_page(args.out, text, keep_from="## Notes")
     print(f"wrote {out}")
 
 
