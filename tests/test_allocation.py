@@ -4,6 +4,7 @@ allocated do not grow (tracemalloc), with the compiled step and with the numpy o
 from __future__ import annotations
 
 import gc
+import itertools
 import tracemalloc
 
 import numpy as np
@@ -46,10 +47,10 @@ def _loop(tracker: LTVTracker, p, obstacles: ObstacleSet, keep: list | None = No
 @pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("name", ["warehouse", "polygons"])
 def test_a_thousand_steps_after_a_warm_up_allocate_no_lasting_block(name, compiled):
-    """The second pass over the same closed loop (every cache warm, the same steps bit for
-    bit) leaves as many blocks as the first: the step keeps nothing of its own (its arrays are
-    the tracker's, made when it was built). Kept records do show as growth: the count sees
-    what a step leaves behind."""
+    """Passes over the same closed loop after a warm-up (every cache warm, the same steps bit
+    for bit) leave as many blocks as the one before: the step keeps nothing of its own (its
+    arrays are the tracker's, made when it was built). Kept records do show as growth: the
+    count sees what a step leaves behind."""
     from linmpc import kernels
 
     kernels.load()
@@ -63,16 +64,19 @@ def test_a_thousand_steps_after_a_warm_up_allocate_no_lasting_block(name, compil
     try:
         _blocks()  # tracemalloc's filter compiles its pattern once
         _loop(tracker, p, obstacles)
-        before = _blocks()
-        again = _loop(tracker, p, obstacles)
-        after = _blocks()
+        counts = [_blocks()]
+        for _ in range(2):
+            again = _loop(tracker, p, obstacles)
+            counts.append(_blocks())
         kept: list = []
         _loop(tracker, p, obstacles, keep=kept)
         with_records = _blocks()
     finally:
         tracemalloc.stop()
     np.testing.assert_array_equal(first, again)  # the same steps
-    # What is left: the state this test holds, and numpy's cache of small freed buffers
-    # (bounded); scipy's sparse product had kept 70 blocks a 1000 steps.
-    assert after - before <= 8, f"{after - before} blocks more after {STEPS} steps"
-    assert with_records - after >= STEPS  # a record a step is seen
+    # A leak grows at every pass; what one pass may add once is the state this test holds and
+    # numpy's cache of small freed buffers (bounded). scipy's sparse product had kept 70
+    # blocks a 1000 steps, at every pass.
+    growth = [b - a for a, b in itertools.pairwise(counts)]
+    assert min(growth) <= 8, f"{growth} blocks more after each {STEPS} steps"
+    assert with_records - counts[-1] >= STEPS  # a record a step is seen
