@@ -13,6 +13,8 @@ same numbers to the last bit (``tests/test_kernels.py``):
   (:mod:`linmpc.obstacles.regions`, :mod:`linmpc.obstacles.rows`);
 * ``assemble``, the cut slots, the Jacobians and the gather into the QP's values, and the
   deviation shift (:mod:`linmpc.qp.assemble`);
+* ``progress_rows``, the progress reference's rows and nominal
+  (:meth:`~linmpc.qp.layout.SparseLayout.fill_progress`);
 * ``first_stage``, stage 1's hard cuts from the obstacles nearest to the robot
   (:func:`linmpc.obstacles.rows.first_stage_rows`);
 * ``disc_nearest``, ``box_nearest``, ``polygon_nearest``: each obstacle's nearest point, normal
@@ -211,6 +213,7 @@ def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
         ("region_rows", (loops.region_rows_loop, loops.region_rows_signature)),
         ("assemble", (loops.assemble_loop, loops.assemble_signature)),
         ("first_stage", (loops.first_stage_loop, loops.first_stage_signature)),
+        ("progress_rows", (loops.progress_rows_loop, loops.progress_rows_signature)),
     ]
 
 

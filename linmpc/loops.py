@@ -598,3 +598,88 @@ def first_stage_signature(nb: Any) -> Any:
         f8_2d,
         f8_1d,
     )
+
+
+def progress_rows_loop(
+    theta: Array,
+    points: Array,
+    tangents: Array,
+    target: Array,
+    length: float,
+    states: Array,
+    err_values: Array,
+    l: Array,
+    u: Array,
+    q: Array,
+    zbar: Array,
+    at: Any,
+    speed_weight: float,
+    dt: float,
+) -> None:
+    """:meth:`~linmpc.qp.layout.SparseLayout.fill_progress` as one loop, the same operations
+    in the same order.
+
+    Parameters
+    ----------
+    theta, points, tangents, target, length
+        As for :meth:`~linmpc.qp.layout.SparseLayout.fill_progress` (points and tangents of
+        stages 1..N).
+    states : array (N + 1, nx)
+        The nominal states; the position leads each.
+    err_values : array (N, 2, 2)
+        The error rows' varying values, written.
+    l, u, q, zbar : arrays
+        The row bounds, the linear cost and the nominal, written.
+    at : array (6,) of int64
+        The first index of the error rows, of the progress's initial row, of the progress's
+        upper bounds, and the columns of nu, theta and the errors.
+    speed_weight, dt : float
+        The path speed's weight, and the step in seconds.
+    """
+    r_err, r_pinit, r_top, c_nu, c_theta, c_err = at[0], at[1], at[2], at[3], at[4], at[5]
+    for k in range(points.shape[0]):
+        tx, ty = tangents[k, 0], tangents[k, 1]
+        nx, ny = -ty, tx
+        px, py = points[k, 0], points[k, 1]
+        err_values[k, 0, 0], err_values[k, 0, 1] = -nx, -ny
+        err_values[k, 1, 0], err_values[k, 1, 1] = -tx, -ty
+        contour = -(nx * px + ny * py)
+        lag = theta[k + 1] - (tx * px + ty * py)
+        l[r_err + 2 * k] = u[r_err + 2 * k] = contour
+        l[r_err + 2 * k + 1] = u[r_err + 2 * k + 1] = lag
+        u[r_top + k] = length
+        q[c_nu + k] = -2.0 * speed_weight * target[k]
+        zbar[c_nu + k] = (theta[k + 1] - theta[k]) / dt
+        ox, oy = states[k + 1, 0] - px, states[k + 1, 1] - py
+        zbar[c_err + 2 * k] = nx * ox + ny * oy
+        zbar[c_err + 2 * k + 1] = tx * ox + ty * oy
+    l[r_pinit] = u[r_pinit] = theta[0]
+    for k in range(theta.shape[0]):
+        zbar[c_theta + k] = theta[k]
+
+
+def progress_rows_signature(nb: Any) -> Any:
+    """The numba signature :func:`progress_rows_loop` is compiled for.
+
+    Parameters
+    ----------
+    nb : module
+        numba.
+    """
+    f8, f8_1d, f8_2d = nb.float64, nb.float64[::1], nb.float64[:, ::1]
+    return nb.void(
+        f8_1d,
+        f8_2d,
+        f8_2d,
+        f8_1d,
+        f8,
+        f8_2d,
+        nb.float64[:, :, ::1],
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        nb.int64[::1],
+        f8,
+        f8,
+    )

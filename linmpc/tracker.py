@@ -204,9 +204,8 @@ class LTVTracker(RecedingHorizon):
     def _bind_kernels(self, compiled: bool | None) -> None:
         """Take the compiled kernels of the step (loading them now), or the numpy code."""
         lay = self.layout
-        self._k_linearise, self._k_stages, self._k_rows, k_assemble = _step_kernels(
-            self.model, compiled
-        )
+        kernel = _step_kernels(self.model, compiled)
+        self._k_linearise, self._k_stages, self._k_rows, k_assemble, self._k_progress = kernel
         self._pieces = np.zeros(lay.N, dtype=np.intp)
         cuts = assemble.Cuts(
             self._cut_normal,
@@ -504,15 +503,15 @@ class LTVTracker(RecedingHorizon):
 
     def _fill_progress(self, window: Window) -> None:
         """The progress block of this step (:meth:`SparseLayout.fill_progress`)."""
-        assert self.layout.progress is not None
         self.layout.fill_progress(
             window.theta,
             window.points[1:],
             window.tangents[1:],
             window.target,
             window.length,
-            self._bar_s[1:, :2],
+            self._bar_s,
             (self._l, self._u, self._q, self._zbar),
+            self._k_progress,
         )
 
     def _set_box(self) -> None:
@@ -565,9 +564,9 @@ def _arena_rows(cfg: MPCConfig) -> tuple[Array, Array]:
     return lo, hi
 
 
-def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, Any, Any, Any]:
-    """The compiled linearisation of ``model``, piece finder, region rows and assembly
-    (:mod:`linmpc.kernels`, loaded now), or four None for the numpy code (see
+def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, Any, Any, Any, Any]:
+    """The compiled linearisation of ``model``, piece finder, region rows, assembly and
+    progress rows (:mod:`linmpc.kernels`, loaded now), or five None for the numpy code (see
     :class:`LTVTracker`'s ``compiled``)."""
     if compiled is not False:
         kernels.load()
@@ -576,9 +575,10 @@ def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, Any, Any, Any
             raise ConfigError(
                 "compiled=True needs numba (pip install 'linmpc[fast]') and LINMPC_JIT unset or 1"
             )
-        return None, None, None, None
-    stages, rows, assembly = (kernels.get(name) for name in ("stages", "region_rows", "assemble"))
-    return kernels.model_kernel(model), stages, rows, assembly
+        return None, None, None, None, None
+    names = ("stages", "region_rows", "assemble", "progress_rows")
+    stages, rows, assembly, progress = (kernels.get(name) for name in names)
+    return kernels.model_kernel(model), stages, rows, assembly, progress
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:

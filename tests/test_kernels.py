@@ -251,9 +251,15 @@ def test_the_compiled_step_runs_the_numpy_steps_closed_loop_to_the_last_bit(name
         ("clutter", {"horizon": 10, "reference": "time"}),
         ("paper", {"horizon": 30, "formulation": "condensed", "solver": "daqp"}),
         ("sealed_gap", {"horizon": 15, "solver": "piqp"}),
+        ("uturn", {"reference": "progress"}),
+        ("sealed_pocket", {"reference": "progress"}),
+        ("along_path", {"reference": "progress", "horizon": 25}),
+        ("warehouse", {"reference": "progress", "energy_weight": 0.5}),
     ],
 )
-def test_the_compiled_step_is_the_numpy_step_at_other_horizons_and_solvers(name, overrides):
+def test_the_compiled_step_is_the_numpy_step_at_other_horizons_solvers_and_references(
+    name, overrides
+):
     pytest.importorskip(overrides.get("solver", "osqp"))
     _same_run(*_runs(plan(load_scenario(name)), **overrides))
 

@@ -149,6 +149,10 @@ class SparseLayout:
         # Per stage: the contouring row's (-n_x, -n_y) and the lag row's (-t_x, -t_y).
         n_err = 0 if progress is None else N
         self.err_values = self.values[self._err_at : self._err_at + 4 * n_err].reshape(n_err, 2, 2)
+        # Where the progress block's varying rows and columns start, for its compiled fill.
+        starts = (self.r_err, self.r_pinit, self.r_pbnd, self.c_nu, self.c_theta, self.c_err)
+        self._progress_at = np.array([r.start for r in starts], dtype=np.int64)
+        self._progress_at[2] += N  # the progress's upper bounds follow the path speed's
 
     # Index maps ------------------------------------------------------------------------------
     def state(self, k: int | IntArray, i: int | IntArray) -> IntArray:
@@ -350,8 +354,9 @@ class SparseLayout:
         tangents: Array,
         target: Array,
         length: float,
-        nominal: Array,
+        states: Array,
         into: tuple[Array, Array, Array, Array],
+        kernel: Any = None,
     ) -> None:
         """Write one step's progress block: the robot's progress, the path's end, each
         stage's contouring and lag rows, the path speed's target, and the block's nominal.
@@ -366,14 +371,33 @@ class SparseLayout:
             The path speed's target, m/s.
         length : float
             The path's length, metres.
-        nominal : array (N, 2)
-            The nominal positions of stages 1..N, metres.
+        states : array (N + 1, nx)
+            The nominal states, C-ordered; the position leads each, metres.
         into : (l, u, q, zbar)
             The row bounds, the linear cost and the nominal decision vector, written in place.
+        kernel : function, optional
+            :func:`linmpc.loops.progress_rows_loop` compiled (:func:`linmpc.kernels.get`), to
+            write the same numbers in one call.
         """
         assert self.progress is not None
         l, u, q, zbar = into
         N = self.N
+        if kernel is not None:
+            kernel(
+                theta,
+                points,
+                tangents,
+                target,
+                length,
+                states,
+                self.err_values,
+                *into,
+                self._progress_at,
+                self.progress.speed,
+                self.dt,
+            )
+            return
+        nominal = states[1:, :2]
         t, p = tangents, points
         n = np.column_stack([-t[:, 1], t[:, 0]])
         self.err_values[:, 0] = -n
