@@ -13,8 +13,9 @@ same numbers to the last bit (``tests/test_kernels.py``):
   (:mod:`linmpc.obstacles.regions`, :mod:`linmpc.obstacles.rows`);
 * ``assemble``, the cut slots, the Jacobians and the gather into the QP's values, and the
   deviation shift (:mod:`linmpc.qp.assemble`);
-* ``progress_rows``, the progress reference's rows and nominal
-  (:meth:`~linmpc.qp.layout.SparseLayout.fill_progress`);
+* ``progress_window`` and ``progress_rows``, the progress reference's window of the path and
+  its rows in the QP (:meth:`linmpc.progress.Progress.window`,
+  :meth:`~linmpc.qp.layout.SparseLayout.fill_progress`);
 * ``first_stage``, stage 1's hard cuts from the obstacles nearest to the robot
   (:func:`linmpc.obstacles.rows.first_stage_rows`);
 * ``disc_nearest``, ``box_nearest``, ``polygon_nearest``: each obstacle's nearest point, normal
@@ -188,7 +189,7 @@ def load() -> None:
 
 def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
     """Each kernel's name, its loop, and its signature (a function of the numba module)."""
-    from linmpc import loops
+    from linmpc import loops, step_loops
 
     def box_sig(nb: Any) -> Any:
         f8, f8_2d = nb.float64, nb.float64[:, ::1]
@@ -211,9 +212,13 @@ def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
         ("in_window", (_boxes_in_window, window_sig)),
         ("stages", (loops.stages_loop, loops.stages_signature)),
         ("region_rows", (loops.region_rows_loop, loops.region_rows_signature)),
-        ("assemble", (loops.assemble_loop, loops.assemble_signature)),
+        ("assemble", (step_loops.assemble_loop, step_loops.assemble_signature)),
         ("first_stage", (loops.first_stage_loop, loops.first_stage_signature)),
-        ("progress_rows", (loops.progress_rows_loop, loops.progress_rows_signature)),
+        ("progress_rows", (step_loops.progress_rows_loop, step_loops.progress_rows_signature)),
+        (
+            "progress_window",
+            (step_loops.progress_window_loop, step_loops.progress_window_signature),
+        ),
     ]
 
 

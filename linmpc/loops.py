@@ -1,10 +1,12 @@
-"""The loops :mod:`linmpc.kernels` compiles for a tracker step, in numba's subset of Python.
+"""The obstacle loops :mod:`linmpc.kernels` compiles for a tracker step, in numba's subset of
+Python.
 
 Each stands in for numpy code elsewhere and does the same operations in the same order, so both
 give the same numbers to the last bit (``tests/test_kernels.py``): the stages' pieces of the path
 (:meth:`linmpc.obstacles.regions.Corridor.stages`), the lines of their regions
-(:func:`linmpc.obstacles.rows.region_rows`), and the cut slots, the gather into the QP's values
-and the deviation shift (:func:`linmpc.qp.assemble.assemble`). A model's linearisation loop
+(:func:`linmpc.obstacles.rows.region_rows`), stage 1's hard cuts
+(:func:`linmpc.obstacles.rows.first_stage_rows`) and each obstacle group's nearest points. The
+QP's and the reference's loops are in :mod:`linmpc.step_loops`; a model's linearisation loop
 lives with the model (:attr:`linmpc.models.Model.linearise_loop`). This module imports only
 numpy, so that the kernels can be compiled from it without importing what calls them.
 """
@@ -211,129 +213,6 @@ def region_rows_signature(nb: Any) -> Any:
         f8_2d,
         f8_2d,
         f8_2d,
-    )
-
-
-def assemble_loop(
-    jac_A: Array,
-    jac_B: Array,
-    dyn_values: Array,
-    normal: Array,
-    offset: Array,
-    empty: float,
-    steady: bool,
-    obs_values: Array,
-    lower: Array,
-    ids: IntArray,
-    values: Array,
-    perm: IntArray,
-    a_data: Array,
-    p_data: Array,
-    p_indices: Any,
-    p_indptr: Any,
-    a_indices: Any,
-    a_indptr: Any,
-    zbar: Array,
-    q: Array,
-    l: Array,
-    u: Array,
-    q_dev: Array,
-    l_dev: Array,
-    u_dev: Array,
-    shift: Array,
-) -> None:
-    """:func:`~linmpc.qp.assemble.assemble` as one loop, on the arrays of
-    :func:`~linmpc.qp.assemble.arguments`; the same
-    operations in the same order (scipy's CSC product accumulates column by column).
-
-    Parameters
-    ----------
-    jac_A, jac_B, dyn_values : arrays
-        The Jacobians' values and the dynamics rows' (:class:`~linmpc.qp.layout.SparseLayout`).
-    normal, offset, empty, steady, obs_values, lower, ids
-        The cut slots (:class:`~linmpc.qp.assemble.Cuts`) and the cut rows' values.
-    values, perm, a_data : arrays
-        A's values in natural order, the permutation to CSC order, and A's values written.
-    p_data, p_indices, p_indptr : arrays
-        P in CSC form.
-    a_indices, a_indptr : arrays
-        A's pattern in CSC form.
-    zbar, q, l, u, q_dev, l_dev, u_dev, shift : arrays
-        As in :class:`~linmpc.qp.assemble.Deviations`.
-    """
-    n_a, nx = jac_A.shape[1], dyn_values.shape[1] - jac_A.shape[1] - jac_B.shape[1]
-    for k in range(jac_A.shape[0]):
-        for i in range(n_a):
-            dyn_values[k, i] = -jac_A[k, i]
-        for i in range(jac_B.shape[1]):
-            dyn_values[k, n_a + nx + i] = -jac_B[k, i]
-    for k in range(offset.shape[0]):
-        for j in range(offset.shape[1]):
-            bound = offset[k, j]
-            used = math.isfinite(bound)
-            on = 1.0 if used else 0.0
-            obs_values[k, j, 0] = normal[k, j, 0] * on
-            obs_values[k, j, 1] = normal[k, j, 1] * on
-            lower[k, j] = bound if used else empty
-            if steady:
-                obs_values[k, j, 2] = on
-            if not used:
-                ids[k, j] = -1
-    for i in range(perm.shape[0]):
-        a_data[i] = values[perm[i]]
-    q_dev[:] = 0.0
-    shift[:] = 0.0
-    for j in range(zbar.shape[0]):
-        x = zbar[j]
-        for i in range(p_indptr[j], p_indptr[j + 1]):
-            q_dev[p_indices[i]] += p_data[i] * x
-        for i in range(a_indptr[j], a_indptr[j + 1]):
-            shift[a_indices[i]] += a_data[i] * x
-    for i in range(q.shape[0]):
-        q_dev[i] = q[i] + q_dev[i]
-    for i in range(l.shape[0]):
-        l_dev[i] = l[i] - shift[i]
-        u_dev[i] = u[i] - shift[i]
-
-
-def assemble_signature(nb: Any) -> Any:
-    """The numba signature :func:`assemble_loop` is compiled for (scipy's index arrays are
-    int32).
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, f8_1d, f8_2d, f8_3d = nb.float64, nb.float64[::1], nb.float64[:, ::1], nb.float64[:, :, ::1]
-    i4 = nb.int32[::1]
-    return nb.void(
-        f8_2d,
-        f8_2d,
-        f8_2d,
-        f8_3d,
-        f8_2d,
-        f8,
-        nb.boolean,
-        f8_3d,
-        f8_2d,
-        nb.intp[:, ::1],
-        f8_1d,
-        nb.int64[::1],
-        f8_1d,
-        f8_1d,
-        i4,
-        i4,
-        i4,
-        i4,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
     )
 
 
@@ -597,89 +476,4 @@ def first_stage_signature(nb: Any) -> Any:
         nb.intp[:, ::1],
         f8_2d,
         f8_1d,
-    )
-
-
-def progress_rows_loop(
-    theta: Array,
-    points: Array,
-    tangents: Array,
-    target: Array,
-    length: float,
-    states: Array,
-    err_values: Array,
-    l: Array,
-    u: Array,
-    q: Array,
-    zbar: Array,
-    at: Any,
-    speed_weight: float,
-    dt: float,
-) -> None:
-    """:meth:`~linmpc.qp.layout.SparseLayout.fill_progress` as one loop, the same operations
-    in the same order.
-
-    Parameters
-    ----------
-    theta, points, tangents, target, length
-        As for :meth:`~linmpc.qp.layout.SparseLayout.fill_progress` (points and tangents of
-        stages 1..N).
-    states : array (N + 1, nx)
-        The nominal states; the position leads each.
-    err_values : array (N, 2, 2)
-        The error rows' varying values, written.
-    l, u, q, zbar : arrays
-        The row bounds, the linear cost and the nominal, written.
-    at : array (6,) of int64
-        The first index of the error rows, of the progress's initial row, of the progress's
-        upper bounds, and the columns of nu, theta and the errors.
-    speed_weight, dt : float
-        The path speed's weight, and the step in seconds.
-    """
-    r_err, r_pinit, r_top, c_nu, c_theta, c_err = at[0], at[1], at[2], at[3], at[4], at[5]
-    for k in range(points.shape[0]):
-        tx, ty = tangents[k, 0], tangents[k, 1]
-        nx, ny = -ty, tx
-        px, py = points[k, 0], points[k, 1]
-        err_values[k, 0, 0], err_values[k, 0, 1] = -nx, -ny
-        err_values[k, 1, 0], err_values[k, 1, 1] = -tx, -ty
-        contour = -(nx * px + ny * py)
-        lag = theta[k + 1] - (tx * px + ty * py)
-        l[r_err + 2 * k] = u[r_err + 2 * k] = contour
-        l[r_err + 2 * k + 1] = u[r_err + 2 * k + 1] = lag
-        u[r_top + k] = length
-        q[c_nu + k] = -2.0 * speed_weight * target[k]
-        zbar[c_nu + k] = (theta[k + 1] - theta[k]) / dt
-        ox, oy = states[k + 1, 0] - px, states[k + 1, 1] - py
-        zbar[c_err + 2 * k] = nx * ox + ny * oy
-        zbar[c_err + 2 * k + 1] = tx * ox + ty * oy
-    l[r_pinit] = u[r_pinit] = theta[0]
-    for k in range(theta.shape[0]):
-        zbar[c_theta + k] = theta[k]
-
-
-def progress_rows_signature(nb: Any) -> Any:
-    """The numba signature :func:`progress_rows_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, f8_1d, f8_2d = nb.float64, nb.float64[::1], nb.float64[:, ::1]
-    return nb.void(
-        f8_1d,
-        f8_2d,
-        f8_2d,
-        f8_1d,
-        f8,
-        f8_2d,
-        nb.float64[:, :, ::1],
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        nb.int64[::1],
-        f8,
-        f8,
     )

@@ -100,7 +100,7 @@ class Path:
     """
 
     def __init__(self, points: Array, heading: float = 0.0) -> None:
-        self.points = pts = distinct(points)
+        self.points = pts = np.ascontiguousarray(distinct(points), dtype=np.float64)
         seg = np.diff(pts, axis=0)
         lengths = np.hypot(seg[:, 0], seg[:, 1])
         self.s = np.r_[0.0, np.cumsum(lengths)]
@@ -256,6 +256,9 @@ class Progress:
         self.horizon, self.dt = horizon, dt
         self.v_max, self.w_max = v_max, w_max
         self.path: Path | None = None
+        self.kernel: Callable[..., float] | None = None
+        """:func:`linmpc.step_loops.progress_window_loop` compiled, set by a tracker that runs its
+        kernels: :meth:`window` then computes the same window in one call."""
         self._key: object = None
         self._theta: float | None = None  # the last projection
         self._plan: Array | None = None  # the last plan's progress (N + 1,)
@@ -323,13 +326,18 @@ class Progress:
             raise ConfigError("no path in use: call Progress.use first")
         N, dt = self.horizon, self.dt
         reach = self.v_max * dt * N
-        if self._theta is None:
-            theta0 = path.project(position)
-        else:
-            theta0 = path.project(position, self._theta - BACK, self._theta + reach + BACK)
-        self._theta = theta0
+        lo, hi = (
+            (0.0, math.inf)
+            if self._theta is None
+            else (self._theta - BACK, self._theta + reach + BACK)
+        )
         plan = self._plan
-        if follows and plan is not None and len(plan) == N + 1:
+        follows = follows and plan is not None and len(plan) == N + 1
+        if self.kernel is not None and len(path.points) >= 2:
+            return self._compiled_window(path, position, heading, target, lo, hi, follows)
+        theta0 = path.project(position, lo, hi)
+        self._theta = theta0
+        if follows and plan is not None:
             theta = np.r_[theta0, plan[2:], plan[-1] + (plan[-1] - plan[-2])]
             theta = np.maximum.accumulate(np.clip(theta, theta0, path.length))
         else:
@@ -343,3 +351,48 @@ class Progress:
         facing = max(0.0, math.cos(heading - float(headings[0])))
         goal = np.minimum(facing * np.minimum(target, np.maximum(bend, BEND_FLOOR * target)), end)
         return Window(theta, points, tangents, headings, goal, path.length)
+
+    def _compiled_window(
+        self,
+        path: Path,
+        position: Array,
+        heading: float,
+        target: float,
+        lo: float,
+        hi: float,
+        follows: bool,
+    ) -> Window:
+        """:meth:`window` in one call of its compiled loop (the same numbers)."""
+        assert self.kernel is not None
+        N = self.horizon
+        theta, points, tangents = np.empty(N + 1), np.empty((N + 1, 2)), np.empty((N + 1, 2))
+        headings, goal = np.empty(N + 1), np.empty(N)
+        plan = self._plan if follows and self._plan is not None else _NO_PLAN
+        limits = np.array([self.dt, self.w_max, TURN_SHARE, BEND_FLOOR, BRAKE])
+        self._theta = self.kernel(
+            path.points,
+            path.s,
+            path._unit,
+            path._mid,
+            path._heading,
+            path._rate,
+            path.length,
+            float(position[0]),
+            float(position[1]),
+            float(heading),
+            float(target),
+            float(lo),
+            float(hi),
+            plan,
+            limits,
+            theta,
+            points,
+            tangents,
+            headings,
+            goal,
+        )
+        return Window(theta, points, tangents, headings, goal, path.length)
+
+
+_NO_PLAN = np.zeros(0)
+"""The compiled window's stand-in for no plan to shift."""

@@ -205,7 +205,8 @@ class LTVTracker(RecedingHorizon):
         """Take the compiled kernels of the step (loading them now), or the numpy code."""
         lay = self.layout
         kernel = _step_kernels(self.model, compiled)
-        self._k_linearise, self._k_stages, self._k_rows, k_assemble, self._k_progress = kernel
+        self._k_linearise, self._k_stages, self._k_rows, k_assemble, self._k_progress = kernel[:5]
+        self._progress.kernel = kernel[5]
         self._pieces = np.zeros(lay.N, dtype=np.intp)
         cuts = assemble.Cuts(
             self._cut_normal,
@@ -564,10 +565,10 @@ def _arena_rows(cfg: MPCConfig) -> tuple[Array, Array]:
     return lo, hi
 
 
-def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, Any, Any, Any, Any]:
-    """The compiled linearisation of ``model``, piece finder, region rows, assembly and
-    progress rows (:mod:`linmpc.kernels`, loaded now), or five None for the numpy code (see
-    :class:`LTVTracker`'s ``compiled``)."""
+def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, ...]:
+    """The compiled linearisation of ``model``, piece finder, region rows, assembly, progress
+    rows and progress window (:mod:`linmpc.kernels`, loaded now), or six None for the numpy
+    code (see :class:`LTVTracker`'s ``compiled``)."""
     if compiled is not False:
         kernels.load()
     if compiled is False or not kernels.enabled():
@@ -575,10 +576,9 @@ def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, Any, Any, Any
             raise ConfigError(
                 "compiled=True needs numba (pip install 'linmpc[fast]') and LINMPC_JIT unset or 1"
             )
-        return None, None, None, None, None
-    names = ("stages", "region_rows", "assemble", "progress_rows")
-    stages, rows, assembly, progress = (kernels.get(name) for name in names)
-    return kernels.model_kernel(model), stages, rows, assembly, progress
+        return (None,) * 6
+    names = ("stages", "region_rows", "assemble", "progress_rows", "progress_window")
+    return (kernels.model_kernel(model), *(kernels.get(name) for name in names))
 
 
 def _backend_options(cfg: MPCConfig) -> dict[str, Any]:

@@ -25,6 +25,7 @@ CORE = {
     "linmpc.weights",
     "linmpc.kernels",
     "linmpc.loops",
+    "linmpc.step_loops",
     "linmpc.models",
     "linmpc.qp",
     "linmpc.solvers",

@@ -407,3 +407,36 @@ def test_stage_one_s_compiled_cuts_are_the_numpy_cuts(seed, n, slots, twins):
         out.append((*cuts, *slots_))
     for a, b in zip(*out, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@needs_kernels
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(2, 12), st.booleans(), st.booleans())
+def test_the_progress_window_loop_gives_the_numpy_window(seed, n, follows, short):
+    """Random paths (segments shorter than the heading span among them: repeated knots in the
+    heading's interpolation), a robot anywhere near, a last plan to shift or none: the compiled
+    window is numpy's to the last bit, and so is the projection it leaves."""
+    from linmpc.progress import Progress
+
+    rng = np.random.default_rng(seed)
+    angles = rng.uniform(-3, 3, n - 1)
+    lengths = rng.uniform(0.01 if short else 0.3, 2.0, (n - 1, 1))
+    points = np.vstack([[0.0, 0.0], np.cumsum(lengths * np.c_[np.cos(angles), np.sin(angles)], 0)])
+    at = points[np.minimum(np.arange(4), n - 1)] + rng.normal(0, 0.3, (4, 2))
+    headings = rng.uniform(-10, 10, 4)
+    windows = []
+    for compiled in (True, False):
+        prog = Progress(15, 0.1, 1.0, 1.5)
+        prog.kernel = kernels.get("progress_window") if compiled else None
+        prog.use(points, lambda: points, 0.0)
+        out = []
+        for k in range(4):
+            window = prog.window(at[k], float(headings[k]), 0.8, follows and k > 0)
+            prog.adopt(window.theta + 0.05 * np.arange(16))
+            out.append((window, prog.theta))
+        windows.append(out)
+    for (a, ta), (b, tb) in zip(*windows, strict=True):
+        assert ta == tb
+        pairs = [(a.theta, b.theta), (a.points, b.points), (a.tangents, b.tangents)]
+        for x, y in [*pairs, (a.headings, b.headings), (a.target, b.target)]:
+            np.testing.assert_array_equal(x, y)

@@ -1,7 +1,7 @@
 """The last part of a tracker step before the solver: the cut slots and the Jacobians into the
 constraint values, the values gathered into CSC order, and the QP moved into deviations.
 
-:func:`assemble` does it with numpy and scipy, :func:`linmpc.loops.assemble_loop` in one loop
+:func:`assemble` does it with numpy and scipy, :func:`linmpc.step_loops.assemble_loop` in one loop
 (compiled by :mod:`linmpc.kernels`); both give the same numbers to the last bit.
 
 The QP in deviations ``d = z - zbar`` from the nominal has the linear cost ``q + P zbar`` and the
@@ -146,7 +146,7 @@ def assemble(
 
 
 def arguments(lay: SparseLayout, cuts: Cuts, dev: Deviations, a_data: Array) -> tuple[Any, ...]:
-    """The arguments of :func:`linmpc.loops.assemble_loop` for one tracker: views of its
+    """The arguments of :func:`linmpc.step_loops.assemble_loop` for one tracker: views of its
     arrays, made once.
 
     Parameters
@@ -204,7 +204,7 @@ class Assembler:
     a_data : array (nnz,)
         A's values in CSC order.
     kernel : function, optional
-        :func:`linmpc.loops.assemble_loop` compiled; None: numpy.
+        :func:`linmpc.step_loops.assemble_loop` compiled; None: numpy.
     """
 
     def __init__(

@@ -376,7 +376,7 @@ class SparseLayout:
         into : (l, u, q, zbar)
             The row bounds, the linear cost and the nominal decision vector, written in place.
         kernel : function, optional
-            :func:`linmpc.loops.progress_rows_loop` compiled (:func:`linmpc.kernels.get`), to
+            :func:`linmpc.step_loops.progress_rows_loop` compiled (:func:`linmpc.kernels.get`), to
             write the same numbers in one call.
         """
         assert self.progress is not None
