@@ -49,6 +49,8 @@ NMPC_TUNED, NMPC_DEFAULTS = "nmpc:ipopt", "nmpc:ipopt (Ipopt defaults)"
 NUMPY = "ltv:osqp (numpy)"
 """OSQP's tracker with its compiled kernels off."""
 JITTER = {"ltv:osqp (clock ±10 us)": 10e-6, "ltv:osqp (clock ±2 ms)": 2e-3}
+PROGRESS, PROGRESS_NUMPY = "ltv:osqp (progress reference)", "ltv:osqp (progress reference, numpy)"
+"""OSQP's tracker with the reference that waits (``reference = "progress"``), both ways."""
 """OSQP's tracker on a clock off by up to this many seconds at each step (uniform)."""
 REFUSED: dict[tuple[str, int], str] = {}
 """Controllers that refused a horizon, and why."""
@@ -67,6 +69,11 @@ def controller(p: Plan, label: str, N: int) -> Any:
             return make_tracker(p, solver="osqp", horizon=N)
     if label in JITTER:
         return Jittered(make_tracker(p, solver="osqp", horizon=N), JITTER[label])
+    if label == PROGRESS_NUMPY:
+        with kernels.disabled():
+            return make_tracker(p, solver="osqp", horizon=N, reference="progress")
+    if label == PROGRESS:
+        return make_tracker(p, solver="osqp", horizon=N, reference="progress")
     tracker = make_tracker(p, solver=label.removeprefix("ltv:"), horizon=N)
     assert tracker.compiled or not kernels.enabled()
     return tracker
@@ -176,7 +183,7 @@ def main() -> None:
         labels += [f"ltv:qpsolvers:{s}" for s in natives]
     labels += [NMPC_TUNED] + ([] if args.quick else [NMPC_DEFAULTS])
     if "osqp" in natives:
-        labels += list(JITTER)
+        labels += [*JITTER, PROGRESS, PROGRESS_NUMPY]
     kernels.load()  # before any run: no step pays for it
     scenarios = sorted(scenario_dir().glob("*.toml"))
     if args.scenarios:
@@ -186,7 +193,7 @@ def main() -> None:
     for N in horizons:
         for name, p in plans.items():
             for label in labels:  # one after another: the ratios compare like conditions
-                if label in (NMPC_DEFAULTS, *JITTER) and N != 20:
+                if label in (NMPC_DEFAULTS, *JITTER, PROGRESS, PROGRESS_NUMPY) and N != 20:
                     continue  # the NMPC's before-and-after is measured at the default horizon
                 r = run(p, label, N, args.budget)
                 if r is None:
@@ -290,7 +297,8 @@ def report(
                 "OSQP's tracker with its kernels (`linmpc.kernels`, numba) and on its numpy "
                 "step (`ltv:osqp (numpy)`), which gives the same QP to the last bit, so the same "
                 "closed loop. Pooled medians over the suite's steps, ms; *step / solve* is the "
-                "step's median over OSQP's own (update and solve) median.",
+                "step's median over OSQP's own (update and solve) median. The last row: the "
+                'reference that waits for the robot (`reference = "progress"`), both ways.',
                 markdown_table(
                     [
                         "N",
@@ -392,13 +400,14 @@ def kernel_rows(
 ) -> tuple[list[list[object]], list[list[object]], list[list[object]]]:
     """The compiled step against the numpy one per N and per scenario, and the jittered clocks."""
     per_n = []
-    for N in horizons:
-        fast, slow = summary.get(("ltv:osqp", N)), summary.get((NUMPY, N))
+    pairs = [(N, "ltv:osqp", NUMPY) for N in horizons] + [(20, PROGRESS, PROGRESS_NUMPY)]
+    for N, compiled, plain in pairs:
+        fast, slow = summary.get((compiled, N)), summary.get((plain, N))
         if fast is None or slow is None:
             continue
         per_n.append(
             [
-                N,
+                f"{N}" if compiled == "ltv:osqp" else f"{N}, progress reference",
                 fast["fill"],
                 slow["fill"],
                 f"{slow['fill'] / fast['fill']:.2f}",
