@@ -256,6 +256,7 @@ class Progress:
         self.horizon, self.dt = horizon, dt
         self.v_max, self.w_max = v_max, w_max
         self.path: Path | None = None
+        self._limits = np.array([dt, w_max, TURN_SHARE, BEND_FLOOR, BRAKE])  # for the kernel
         self.kernel: Callable[..., float] | None = None
         """:func:`linmpc.step_loops.progress_window_loop` compiled, set by a tracker that runs its
         kernels: :meth:`window` then computes the same window in one call."""
@@ -368,7 +369,6 @@ class Progress:
         theta, points, tangents = np.empty(N + 1), np.empty((N + 1, 2)), np.empty((N + 1, 2))
         headings, goal = np.empty(N + 1), np.empty(N)
         plan = self._plan if follows and self._plan is not None else _NO_PLAN
-        limits = np.array([self.dt, self.w_max, TURN_SHARE, BEND_FLOOR, BRAKE])
         self._theta = self.kernel(
             path.points,
             path.s,
@@ -384,7 +384,7 @@ class Progress:
             float(lo),
             float(hi),
             plan,
-            limits,
+            self._limits,
             theta,
             points,
             tangents,
