@@ -118,12 +118,6 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
         raise ScenarioError(f"{scenario.source}: [mpc] {exc}") from None
 
 
-def _uses_kernels(obstacles: Sequence[object]) -> bool:
-    """Whether a run among ``obstacles`` would use the compiled kernels: a box among them (its
-    cuts), or at least :data:`linmpc.kernels.MANY` of them (the window test)."""
-    return len(obstacles) >= kernels.MANY or any(isinstance(ob, Box) for ob in obstacles)
-
-
 COMPILE_AFTER_STEPS = 2000
 """Steps from which a run repays loading the compiled kernels (about 0.4 s, against some 0.2 ms
 saved a step on the suite: docs/benchmarks/realtime.md)."""
@@ -143,7 +137,9 @@ def pays_to_compile(p: Plan, config: MPCConfig) -> bool:
     """
     if kernels.loaded():
         return True
-    if config.obstacle_slots and _uses_kernels([*p.known, *p.surprises]):
+    obstacles = [*p.known, *p.surprises]
+    many = len(obstacles) >= kernels.MANY  # the window test, over many obstacles
+    if config.obstacle_slots and (many or any(isinstance(ob, Box) for ob in obstacles)):
         return True
     return p.reference.duration >= COMPILE_AFTER_STEPS * p.reference.dt
 

@@ -19,6 +19,7 @@ from linmpc.errors import ConfigError
 from linmpc.models.base import wrap_angle
 
 Array = NDArray[np.float64]
+IntArray = NDArray[np.intp]
 
 _MIN_ARC_RADIUS = 0.05  # m; a tighter corner is taken as a stop and a turn on the spot
 _DS = 0.05  # m; spacing of the dense geometric samples
@@ -175,20 +176,23 @@ class Reference:
         i0 = math.floor(k + 1e-9)
         frac = k - i0
         last = len(self.states) - 1
-        if i0 + horizon + 1 <= last:  # inside the reference: slices (copies), as fancy indexing
-            states = self.states[i0 : i0 + horizon + 1].copy()
-            inputs = self.inputs[i0 : i0 + horizon].copy()
-            if frac > 1e-9:
-                states = states + frac * (self.states[i0 + 1 : i0 + horizon + 2] - states)
-                inputs = inputs + frac * (self.inputs[i0 + 1 : i0 + horizon + 1] - inputs)
-            return states, inputs
-        idx = np.minimum(np.arange(i0, i0 + horizon + 1), last)
-        states = self.states[idx]
-        inputs = self.inputs[idx[:-1]]
+        here: slice | IntArray
+        u_here: slice | IntArray
+        u_ahead: slice | IntArray
+        ahead: slice | IntArray
+        if i0 + horizon + 1 <= last:  # inside the reference: slices, cheaper than an index array
+            here, ahead = slice(i0, i0 + horizon + 1), slice(i0 + 1, i0 + horizon + 2)
+            u_here, u_ahead = slice(i0, i0 + horizon), slice(i0 + 1, i0 + horizon + 1)
+        else:  # held at the goal past the end
+            here = np.minimum(np.arange(i0, i0 + horizon + 1), last)
+            ahead = np.minimum(here + 1, last)
+            u_here, u_ahead = here[:-1], ahead[:-1]
+        states, inputs = self.states[here], self.inputs[u_here]
         if frac > 1e-9:
-            nxt = np.minimum(idx + 1, last)
-            states = states + frac * (self.states[nxt] - states)
-            inputs = inputs + frac * (self.inputs[nxt[:-1]] - inputs)
+            states = states + frac * (self.states[ahead] - states)
+            inputs = inputs + frac * (self.inputs[u_ahead] - inputs)
+        elif isinstance(here, slice):  # the caller's own arrays, never views of the reference
+            states, inputs = states.copy(), inputs.copy()
         return states, inputs
 
     def state_at(self, t: float) -> Array:

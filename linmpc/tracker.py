@@ -464,7 +464,6 @@ class LTVTracker(RecedingHorizon):
                 cut_rows.region_boxes(stages, *arena)
         elif self._boxed:  # the arena's box alone, as _set_box left it
             self._box_lo[:], self._box_hi[:] = self._arena_lo, self._arena_hi
-            self._boxed = False
         self._boxed = corridor is not None
         self._hard = cut_rows.first_stage_rows(
             obs,

@@ -38,6 +38,14 @@ needs_kernels = pytest.mark.skipif(
 )
 
 
+def _fresh(code: str, jit: str = "1") -> list[str]:
+    """What ``code`` prints in a fresh Python with ``LINMPC_JIT=jit``, split into words."""
+    env = {**os.environ, "LINMPC_JIT": jit}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.split()
+
+
 def _boxes(rng: np.random.Generator, n: int, grid: bool) -> list[Box]:
     """Boxes anywhere, or on a 5 cm grid as a map's are (many exact ties in distance)."""
     if grid:
@@ -175,10 +183,8 @@ def test_importing_linmpc_does_not_import_numba():
         "from linmpc import kernels; kernels.load(); "
         "print(a, 'numba' in sys.modules, kernels.enabled())"
     )
-    env = {**os.environ, "LINMPC_JIT": "1"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
-    assert out.returncode == 0, out.stderr
-    before, after, enabled = out.stdout.split()
+    words = _fresh(code, "1")
+    before, after, enabled = words
     assert before == "False"
     assert after == enabled
 
@@ -197,10 +203,8 @@ def test_the_kernels_load_for_the_scenarios_that_use_them_before_the_first_step(
         "linmpc.make_tracker(q)\n"
         "print(kernels._loaded, kernels.enabled() == ('numba' in sys.modules))\n"
     )
-    env = {**os.environ, "LINMPC_JIT": "1"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["False", "False", "True", "True"]
+    words = _fresh(code, "1")
+    assert words == ["False", "False", "True", "True"]
 
 
 def test_a_test_run_keeps_numbas_cache_out_of_the_checkout():
@@ -342,10 +346,8 @@ def test_linmpc_jit_0_runs_the_numpy_step():
         "sim = linmpc.simulate(p, t)\n"
         "print(t.compiled, 'numba' in sys.modules, sim.reached_goal)\n"
     )
-    env = {**os.environ, "LINMPC_JIT": "0"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["False", "False", "True"]
+    words = _fresh(code, "0")
+    assert words == ["False", "False", "True"]
 
 
 @needs_kernels

@@ -86,3 +86,25 @@ def test_one_point_is_refused_and_the_same_point_twice_holds_the_pose():
     ref = Reference.from_path([[1.0, 2.0], [1.0, 2.0]], start_heading=0.7)
     np.testing.assert_allclose(ref.states, [[1.0, 2.0, 0.7]] * len(ref.states))
     np.testing.assert_allclose(ref.inputs, 0.0)
+
+
+def test_a_window_is_the_callers_own_and_matches_clamped_indexing():
+    """Inside the reference, on a whole step and between steps, and past its end: the window
+    is the reference's rows by clamped index (interpolated between steps), and writing into it
+    leaves the reference as it was."""
+    ref = Reference.from_path(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 2.0]]), 0.1)
+    states0 = ref.states.copy()
+    last = len(ref.states) - 1
+    for t in [0.0, 0.3, 0.35, ref.duration - 0.05, ref.duration + 2.0]:
+        s, u = ref.window(t, 8)
+        k = t / ref.dt
+        i0 = int(np.floor(k + 1e-9))
+        idx = np.minimum(np.arange(i0, i0 + 9), last)
+        want = ref.states[idx]
+        if k - i0 > 1e-9:
+            want = want + (k - i0) * (ref.states[np.minimum(idx + 1, last)] - want)
+        np.testing.assert_array_equal(s, want)
+        assert u.shape == (8, 2)
+        s += 1.0
+        u += 1.0
+    np.testing.assert_array_equal(ref.states, states0)
