@@ -20,6 +20,8 @@ same numbers to the last bit (``tests/test_kernels.py``):
   (:func:`linmpc.obstacles.rows.first_stage_rows`);
 * ``disc_nearest``, ``box_nearest``, ``polygon_nearest``: each obstacle's nearest point, normal
   and clearance from given points (the groups' ``nearest``, :mod:`linmpc.obstacles`);
+* ``disc_cuts``, the discs' cuts, turned to the passing side
+  (:meth:`linmpc.obstacles.circle.Discs.cuts`), the moving discs' at every step;
 * each model's linearisation (:func:`model_kernel`): a model provides its loop as
   :attr:`linmpc.models.Model.linearise_loop`.
 
@@ -214,6 +216,7 @@ def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
         ("region_rows", (loops.region_rows_loop, loops.region_rows_signature)),
         ("assemble", (step_loops.assemble_loop, step_loops.assemble_signature)),
         ("first_stage", (loops.first_stage_loop, loops.first_stage_signature)),
+        ("disc_cuts", (loops.disc_cuts_loop, loops.disc_cuts_signature)),
         ("progress_rows", (step_loops.progress_rows_loop, step_loops.progress_rows_signature)),
         (
             "progress_window",

@@ -477,3 +477,172 @@ def first_stage_signature(nb: Any) -> Any:
         f8_2d,
         f8_1d,
     )
+
+
+def disc_cuts_loop(
+    p: Array,
+    h: Array,
+    t: Array,
+    position: Array,
+    inflation: float,
+    turn: bool,
+    head_on: float,
+    c: Array,
+    r: Array,
+    moves: Any,
+    normal: Array,
+    offset: Array,
+    clearance: Array,
+) -> bool:
+    """:meth:`linmpc.obstacles.circle.Discs.cuts` as loops, with
+    :func:`~linmpc.obstacles.cuts.disc_normals`' operations in its order: each disc placed at
+    each stage's time, the passing sides, the groups of discs that share one, and the radial or
+    tangent cut. Returns False, with the outputs part-filled, where the nominal runs through a
+    disc's centre, whose side the room beside it decides (the caller's numpy code takes that).
+
+    Parameters
+    ----------
+    p : array (P, 2)
+        Nominal positions of the stages, metres.
+    h, t : arrays (P,)
+        Their headings, rad, and times, seconds.
+    position : array (2,)
+        The robot's position, metres.
+    inflation : float
+        Robot radius plus margin, metres.
+    turn : bool
+        Turn the cuts towards the passing side (else radial).
+    head_on : float
+        :data:`~linmpc.obstacles.cuts.HEAD_ON`.
+    c, r : arrays (k, 5), (k,)
+        The discs' rows (x, y, vx, vy, t0) and radii.
+    moves : array (k,) of bool
+        Which discs move.
+    normal : array (P, k, 2)
+        Written with the unit normals.
+    offset, clearance : arrays (P, k)
+        Written, metres.
+    """
+
+    def share_sides(
+        cx: Array, cy: Array, near: IntArray, r: Array, inflation: float, clear: Array, side: Array
+    ) -> None:
+        """:func:`~linmpc.obstacles.cuts.clusters` and the side each group takes: the discs
+        whose grown radii overlap (at the stages ``near``), in chains, take the side of the one
+        the nominal comes closest to (the first of ties)."""
+        k = side.shape[0]
+        root = np.arange(k)
+        for a in range(k):
+            for b in range(a + 1, k):
+                gap = math.hypot(cx[near[a], a] - cx[near[b], b], cy[near[a], a] - cy[near[b], b])
+                if gap < (r[a] + inflation) + (r[b] + inflation):
+                    ra, rb = a, b
+                    while root[ra] != ra:
+                        ra = root[ra]
+                    while root[rb] != rb:
+                        rb = root[rb]
+                    root[max(ra, rb)] = min(ra, rb)
+        for a in range(k):  # each member's root, which is its group's lowest member
+            while root[root[a]] != root[a]:
+                root[a] = root[root[a]]
+        best = np.arange(k)  # per root, the member the nominal comes closest to
+        size = np.zeros(k, dtype=np.intp)
+        for a in range(k):
+            g = root[a]
+            size[g] += 1
+            if clear[near[a], a] < clear[near[best[g]], best[g]]:
+                best[g] = a
+        taken = side.copy()
+        for a in range(k):
+            if size[root[a]] > 1:
+                side[a] = taken[best[root[a]]]
+
+    P, k = p.shape[0], c.shape[0]
+    still = not moves.any()  # then the centres are the rows' own, at every stage
+    cx, cy = np.empty((P, k)), np.empty((P, k))
+    for i in range(P):
+        for j in range(k):
+            if still:
+                cx[i, j], cy[i, j] = c[j, 0], c[j, 1]
+            else:
+                cx[i, j] = c[j, 0] + c[j, 2] * (t[i] - c[j, 4])
+                cy[i, j] = c[j, 1] + c[j, 3] * (t[i] - c[j, 4])
+            rx, ry = p[i, 0] - cx[i, j], p[i, 1] - cy[i, j]
+            dist = math.hypot(rx, ry)
+            clearance[i, j] = dist - r[j]
+            if dist < 1e-9:
+                normal[i, j, 0], normal[i, j, 1] = -math.sin(h[i]), math.cos(h[i])
+            else:
+                normal[i, j, 0], normal[i, j, 1] = rx / dist, ry / dist
+    if turn:
+        side = np.empty(k)
+        near = np.empty(k, dtype=np.intp)
+        for j in range(k):  # the passing side, where the nominal comes closest
+            at = 0
+            for i in range(1, P):
+                if clearance[i, j] < clearance[at, j]:
+                    at = i
+            near[j] = at
+            rx, ry = p[at, 0] - cx[at, j], p[at, 1] - cy[at, j]
+            cross = math.cos(h[at]) * ry - math.sin(h[at]) * rx
+            if abs(cross) < 1e-3 * max(math.hypot(rx, ry), 1e-9):
+                return False
+            side[j] = -1.0 if cross > 0.0 else 1.0
+        if k > 1:
+            share_sides(cx, cy, near, r, inflation, clearance, side)
+        ax, ay = math.cos(h[0]), math.sin(h[0])
+        for j in range(k):
+            grown = r[j] + inflation
+            oncoming = False
+            if moves[j]:
+                vx, vy = c[j, 2], c[j, 3]
+                least = math.inf
+                for i in range(P):
+                    least = min(least, math.hypot(position[0] - cx[i, j], position[1] - cy[i, j]))
+                oncoming = least < grown and vx * ax + vy * ay < -head_on * math.hypot(vx, vy)
+            for i in range(P):
+                ex, ey = position[0] - cx[i, j], position[1] - cy[i, j]
+                e = math.hypot(ex, ey)
+                wx, wy = (ex / e, ey / e) if e > 0.0 else (1.0, 0.0)
+                cos_reach = min(grown / max(e, 1e-12), 1.0)
+                sin_reach = math.sqrt((1.0 - cos_reach) * (1.0 + cos_reach))
+                ux, uy = normal[i, j, 0], normal[i, j, 1]
+                cross = wx * uy - wy * ux
+                dot = wx * ux + wy * uy
+                turned = side[j] * cross < 0.0 or dot > cos_reach or clearance[i, j] < inflation
+                if moves[j]:
+                    turned = clearance[i, j] < 0.0 or (turned and oncoming)
+                if turned:
+                    normal[i, j, 0] = wx * cos_reach - side[j] * (wy * sin_reach)
+                    normal[i, j, 1] = wy * cos_reach + side[j] * (wx * sin_reach)
+    for i in range(P):
+        for j in range(k):
+            nx, ny = normal[i, j, 0], normal[i, j, 1]
+            offset[i, j] = nx * cx[i, j] + ny * cy[i, j] + r[j] + inflation
+    return True
+
+
+def disc_cuts_signature(nb: Any) -> Any:
+    """The numba signature :func:`disc_cuts_loop` is compiled for.
+
+    Parameters
+    ----------
+    nb : module
+        numba.
+    """
+    f8, f8_1d, f8_2d = nb.float64, nb.float64[::1], nb.float64[:, ::1]
+    return nb.boolean(
+        f8_2d,
+        f8_1d,
+        f8_1d,
+        f8_1d,
+        f8,
+        nb.boolean,
+        f8,
+        f8_2d,
+        f8_1d,
+        nb.boolean[::1],
+        nb.float64[:, :, ::1],
+        f8_2d,
+        f8_2d,
+    )

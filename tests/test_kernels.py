@@ -442,3 +442,109 @@ def test_the_progress_window_loop_gives_the_numpy_window(seed, n, follows, short
         pairs = [(a.theta, b.theta), (a.points, b.points), (a.tangents, b.tangents)]
         for x, y in [*pairs, (a.headings, b.headings), (a.target, b.target)]:
             np.testing.assert_array_equal(x, y)
+
+
+def _discs(rng: np.random.Generator, n: int, moving: bool, chain: bool) -> list[Circle]:
+    """Discs, some moving; with ``chain``, in a row whose grown radii overlap (one group)."""
+    out = []
+    for i in range(n):
+        centre = (1.0 + 0.5 * i, 2.0) if chain else tuple(rng.uniform(0, 5, 2))
+        velocity = tuple(rng.normal(0, 1, 2)) if moving and rng.random() < 0.7 else (0.0, 0.0)
+        out.append(
+            Circle(*centre, float(rng.uniform(0.05, 0.6)), velocity, float(rng.uniform(0, 1)))
+        )
+    return out
+
+
+@needs_kernels
+@settings(max_examples=120, deadline=None)
+@given(
+    st.integers(0, 2**31 - 1),
+    st.integers(1, 6),
+    st.integers(1, 25),
+    st.booleans(),
+    st.booleans(),
+    st.sampled_from(["", "centre", "robot", "through"]),
+)
+def test_the_disc_cuts_loop_gives_the_numpy_cuts(seed, n, P, moving, chain, at):
+    """Discs still and moving, alone and in chains that share a side, with a nominal point at a
+    centre, the robot at a centre, or a nominal running through one (the numpy code's case):
+    the compiled cuts are numpy's to the last bit, turned and radial."""
+    rng = np.random.default_rng(seed)
+    discs = _discs(rng, n, moving, chain)
+    s = ObstacleSet(discs)
+    p = rng.uniform(0, 5, (P, 2))
+    h = rng.uniform(-4, 4, P)
+    position = rng.uniform(0, 5, 2)
+    if at == "centre":
+        p[-1] = discs[0].x, discs[0].y
+    elif at == "robot":
+        position = np.array([discs[0].x, discs[0].y])
+    elif at == "through":  # along the heading through disc 0's centre
+        p = np.array([discs[0].x, discs[0].y]) + np.outer(np.linspace(-1, 1, P), [1.0, 0.0])
+        h = np.zeros(P)
+    times = np.zeros(P) if at == "through" else np.sort(rng.uniform(0, 2, P))
+    for turn in (True, False):
+        args = (p, h, times, position, float(rng.uniform(0, 0.5)), (0.0, 0.0, 5.0, 5.0))
+        got = s.cuts(*args, turn=turn)
+        with kernels.disabled():
+            want = s.cuts(*args, turn=turn)
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 4), st.integers(1, 20), st.booleans())
+def test_the_disc_cuts_follow_the_rule_written_in_angles(seed, n, P, moving):
+    """The cuts, compared as unit vectors, against the rule written in angles (arctan2,
+    arccos): the radial cut, or the tangent through the robot turned to the passing side where
+    the radial direction has not yet turned past it. Wherever the decision is not within
+    rounding of its boundary, the normals agree to 1e-9 and every cut is tangent to the grown
+    disc."""
+    from linmpc.obstacles.cuts import HEAD_ON
+
+    rng = np.random.default_rng(seed)
+    discs = [
+        Circle(*rng.uniform(0, 5, 2), float(rng.uniform(0.1, 0.6)), tuple(rng.normal(0, 1, 2)))
+        if moving
+        else Circle(*rng.uniform(0, 5, 2), float(rng.uniform(0.1, 0.6)))
+        for _ in range(n)
+    ]
+    s = ObstacleSet(discs)
+    p, h = rng.uniform(0, 5, (P, 2)), rng.uniform(-4, 4, P)
+    times, position, inflation = np.sort(rng.uniform(0, 2, P)), rng.uniform(0, 5, 2), 0.3
+    groups = s.groups[0]
+    side = np.empty(n)
+    normal, offset, clear = s.cuts(p, h, times, position, inflation, None)
+    centre = s.centres(times)  # (P, n, 2)
+    r = s.radii
+    grown = r + inflation
+    d = p[:, None, :] - centre
+    np.testing.assert_allclose(clear, np.hypot(d[..., 0], d[..., 1]) - r, atol=1e-12)
+    e = position - centre
+    phi, phi0 = np.arctan2(d[..., 1], d[..., 0]), np.arctan2(e[..., 1], e[..., 0])
+    reach = np.arccos(np.minimum(grown / np.hypot(e[..., 0], e[..., 1]), 1.0))
+    k = np.argmin(clear, axis=0)
+    for j in range(n):  # the side, without the ties and the groups
+        cross = np.cos(h[k[j]]) * d[k[j], j, 1] - np.sin(h[k[j]]) * d[k[j], j, 0]
+        side[j] = -np.sign(cross)
+    touching = np.hypot(*(centre[k, range(n)][:, None] - centre[k, range(n)][None]).T)
+    if n > 1 and (touching < grown[:, None] + grown[None, :]).sum() > n:
+        return  # a group shares one side: the rule above has no groups
+    rel = side * ((phi - phi0 + np.pi) % (2 * np.pi) - np.pi)
+    turned = (rel < reach) | (clear < inflation)
+    if moving:
+        ahead = np.array([np.cos(h[0]), np.sin(h[0])])
+        v = groups.c[:, 2:4]
+        oncoming = (np.hypot(e[..., 0], e[..., 1]).min(axis=0) < grown) & (
+            v @ ahead < -HEAD_ON * np.hypot(v[:, 0], v[:, 1])
+        )
+        turned = (clear < 0.0) | (turned & oncoming)
+    angle = np.where(turned, phi0 + side * reach, phi)
+    clear_of_boundary = np.abs(rel - reach) > 1e-6
+    want = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+    np.testing.assert_allclose(normal[clear_of_boundary], want[clear_of_boundary], atol=1e-9)
+    np.testing.assert_allclose(np.hypot(normal[..., 0], normal[..., 1]), 1.0, atol=1e-12)
+    # Tangent to the grown disc: the centre is grown behind the line.
+    inside = np.einsum("pnd,pnd->pn", normal, centre) + grown
+    np.testing.assert_allclose(offset, inside, atol=1e-12)

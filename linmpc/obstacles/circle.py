@@ -20,7 +20,7 @@ from linmpc.obstacles.base import (
     finite,
     nearest_outputs,
 )
-from linmpc.obstacles.cuts import disc_normal_angles
+from linmpc.obstacles.cuts import HEAD_ON, disc_normals
 from linmpc.obstacles.nlp import FAR
 
 if TYPE_CHECKING:
@@ -154,7 +154,8 @@ class Discs(Group):
             c = np.array([[d.x, d.y, d.velocity[0], d.velocity[1], d.t0] for d in self.members])
             packed = c.reshape(-1, 5), np.array([d.radius for d in self.members], dtype=float)
         self.c, self.r = packed
-        self._moving = np.flatnonzero((self.c[:, 2] != 0.0) | (self.c[:, 3] != 0.0))
+        self._moves = np.ascontiguousarray((self.c[:, 2] != 0.0) | (self.c[:, 3] != 0.0))
+        self._moving = np.flatnonzero(self._moves)
         # Static discs: their centres at every time, once.
         self.static_centres = self.c[None, :, 0:2] if self._moving.size == 0 else None
         self.cluster_cache: dict[float, list[IntArray]] = {}
@@ -212,9 +213,16 @@ class Discs(Group):
         return surface, n, dist - self.r[None, :]
 
     def cuts(self, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
-        psi, clearance, centre = disc_normal_angles(self, p, ctx)
-        normal = np.empty((*psi.shape, 2))
-        nx, ny = np.cos(psi), np.sin(psi)
+        kernel = kernels.get("disc_cuts")
+        if kernel is not None:
+            P, k = len(p), len(self.r)
+            out = np.empty((P, k, 2)), np.empty((P, k)), np.empty((P, k))
+            rows = contiguous(p, ctx.headings, ctx.times, ctx.position)
+            geometry = (ctx.inflation, ctx.turn, HEAD_ON, self.c, self.r, self._moves)
+            if kernel(*rows, *geometry, *out):  # (else a nominal through a centre: numpy's)
+                return out
+        nx, ny, clearance, centre = disc_normals(self, p, ctx)
+        normal = np.empty((*nx.shape, 2))
         normal[..., 0], normal[..., 1] = nx, ny
         offset = nx * centre[..., 0] + ny * centre[..., 1] + self.r + ctx.inflation
         return normal, offset, clearance

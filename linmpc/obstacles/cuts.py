@@ -4,7 +4,7 @@ a stage keeps when it has fewer slots than obstacles in reach.
 
 Boxes and polygons are cut at the point nearest to the stage (their groups' own
 :meth:`~linmpc.obstacles.base.Group.cuts`). A disc's cut may be turned to the tangent through
-the robot's position, towards the side it passes the disc on (:func:`disc_normal_angles`).
+the robot's position, towards the side it passes the disc on (:func:`disc_normals`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from linmpc.models import wrap_angle
 from linmpc.obstacles.base import Array, CutContext, IntArray
 
 if TYPE_CHECKING:
@@ -21,15 +20,15 @@ if TYPE_CHECKING:
 
 HEAD_ON = 0.3
 """Cosine: a moving disc drives at the robot head-on when its velocity is within about 72
-degrees of the robot's heading reversed (:func:`disc_normal_angles`); a tighter cone lost the
+degrees of the robot's heading reversed (:func:`disc_normals`); a tighter cone lost the
 disc while the robot turned aside (0.7: 37 samples in contact on head_on_10 at N = 20)."""
 SELECT_BY_MIN = 32
 """Columns beyond which :func:`smallest` takes k argmins rather than argpartition."""
 
 
-def disc_normal_angles(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
-    """Angles (P, k) of the disc cuts' normals, the clearances (P, k) of the nominal points,
-    and the centres (P or 1, k, 2) the cuts were taken at.
+def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array, Array, Array]:
+    """The disc cuts' unit normals, as their x and y (P, k) each, the clearances (P, k) of the
+    nominal points, and the centres (P or 1, k, 2) the cuts were taken at.
 
     A cut is taken at the nominal point's radial direction, unless the nominal point is inside
     the grown disc or that direction has not yet turned round the disc, on the passing side
@@ -38,6 +37,11 @@ def disc_normal_angles(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, 
     nominal point, and a robot facing a disc slides past it along the tangent instead of
     stalling in front of it. A moving disc keeps the radial cut, taken at its position at each
     stage's time (the tangent only where the nominal point is inside the disc itself).
+
+    Directions are compared as unit vectors, not angles: products, square roots and divisions
+    alone, which every platform rounds alike, so that the compiled loop of
+    :func:`linmpc.loops.disc_cuts_loop` gives the same bits (numpy's ``arctan2`` and ``arccos``
+    use vendor code on some CPUs).
 
     Parameters
     ----------
@@ -54,24 +58,39 @@ def disc_normal_angles(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, 
     ry = p[:, 1:2] - centre[..., 1]
     dist = np.hypot(rx, ry)
     clear = dist - discs.r
-    phi = np.arctan2(ry, rx)
     at_centre = dist < 1e-9
     if at_centre.any():  # no radial direction: the normal to the nominal heading, leftwards
-        phi = np.where(at_centre, h[:, None] + 0.5 * np.pi, phi)
+        safe = np.where(at_centre, 1.0, dist)
+        ux = np.where(at_centre, -np.sin(h)[:, None], rx / safe)
+        uy = np.where(at_centre, np.cos(h)[:, None], ry / safe)
+    else:
+        ux, uy = rx / dist, ry / dist
     if not ctx.turn:
-        return phi, clear, centre
+        return ux, uy, clear, centre
     grown = discs.r + inflation
     side, k = passing_side(discs, p, centre, clear, grown, ctx)
-    ex = position[0] - centre[..., 0]
-    ey = position[1] - centre[..., 1]
-    phi0 = np.arctan2(ey, ex)
     if len(side) > 1:
         for members in clusters(discs, centre, k, grown):
             side[members] = side[members[np.argmin(clear[k[members], members])]]
-    reach = np.arccos(np.minimum(grown / np.maximum(np.hypot(ex, ey), 1e-12), 1.0))
-    rel = side * wrap_angle(phi - phi0)
+    # The robot's direction from each centre, w, and the tangents through the robot: w turned
+    # by the angle whose cosine is grown / |e| (none from inside the grown disc).
+    ex = position[0] - centre[..., 0]
+    ey = position[1] - centre[..., 1]
+    e = np.hypot(ex, ey)
+    if e.min() > 0.0:
+        wx, wy = ex / e, ey / e
+    else:  # the robot at a centre: any direction, +x
+        away = e > 0.0
+        wx = np.divide(ex, e, out=np.ones_like(e), where=away)
+        wy = np.divide(ey, e, out=np.zeros_like(e), where=away)
+    cos_reach = np.minimum(grown / np.maximum(e, 1e-12), 1.0)
+    sin_reach = np.sqrt((1.0 - cos_reach) * (1.0 + cos_reach))
+    # The nominal point's direction has not turned past the tangent on the passing side: it
+    # lies behind w on that side, or ahead of it by less than the tangent's angle.
+    cross = wx * uy - wy * ux
+    dot = wx * ux + wy * uy
     # A nominal point inside the grown disc says little about where to pass: use the tangent.
-    turned = (rel < reach) | (clear < inflation)
+    turned = (side * cross < 0.0) | (dot > cos_reach) | (clear < inflation)
     # A moving disc keeps the radial cut at its position at each stage's time: the robot may
     # then let it go by (slow down, pass behind it) as well as go round it, whichever the
     # cost prefers, and the nominal (the last plan) carries the choice from step to step.
@@ -88,12 +107,14 @@ def disc_normal_angles(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, 
     # standing robot, but the robot gets by in front of it or behind it: turned, its cuts made
     # the robot weave, 10 sign changes of w a second on crossing.)
     moving = discs.moving()
-    ahead = np.array([np.cos(h[0]), np.sin(h[0])])
-    speed = np.hypot(discs.c[:, 2], discs.c[:, 3])
-    against = discs.c[:, 2:4] @ ahead < -HEAD_ON * speed
-    oncoming = (np.hypot(ex, ey).min(axis=0) < grown) & against
-    turned[:, moving] = (clear < 0.0)[:, moving] | (turned & oncoming[None, :])[:, moving]
-    return np.where(turned, phi0 + side * reach, phi), clear, centre
+    if moving.size:
+        vx, vy = discs.c[:, 2], discs.c[:, 3]
+        against = vx * float(np.cos(h[0])) + vy * float(np.sin(h[0])) < -HEAD_ON * np.hypot(vx, vy)
+        oncoming = (e.min(axis=0) < grown) & against
+        turned[:, moving] = (clear < 0.0)[:, moving] | (turned & oncoming[None, :])[:, moving]
+    tx = wx * cos_reach - side * (wy * sin_reach)
+    ty = wy * cos_reach + side * (wx * sin_reach)
+    return np.where(turned, tx, ux), np.where(turned, ty, uy), clear, centre
 
 
 def passing_side(

@@ -355,7 +355,7 @@ class ObstacleSet:
         Each cut is tangent to the obstacle grown by ``inflation``. For a box or a polygon it is
         taken at the point nearest to the nominal point. For a disc it is taken at the nominal
         point's radial direction, or turned to the tangent through the robot's position towards
-        its passing side (:func:`linmpc.obstacles.cuts.disc_normal_angles`). A moving disc
+        its passing side (:func:`linmpc.obstacles.cuts.disc_normals`). A moving disc
         keeps the radial cut, taken at its position at each stage's time.
 
         Parameters
