@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc import defaults
+from linmpc.clock import LoopClock
 from linmpc.config import MPCConfig
 from linmpc.errors import ConfigError
 from linmpc.models import Model, wrap_angle
@@ -71,8 +72,9 @@ class StepRecord:
     warm_started : bool
         Whether the solver started from the previous step's solution (and duals). A step
         follows the previous one when its ``t`` is the previous ``t`` plus ``dt`` to within
-        ``dt / 2``, so a loop that passes a jittery wall clock keeps its warm start; after a
-        reset, a failure, a missed period or a clock that went back it is False.
+        ``dt / 2``, so a loop that passes a jittery wall clock keeps its warm start (and the
+        time reference is read on :class:`linmpc.clock.LoopClock`, without the jitter); after
+        a reset, a failure, a missed period or a clock that went back it is False.
     """
 
     t: float
@@ -305,6 +307,7 @@ class RecedingHorizon(ABC):
         self._detour: Corridor | None = None  # the corridor the last step's reference used
         # With the progress reference: the path in use by arc length, and this step's window.
         self._progress = Progress(self._N, self._dt, config.v_max, config.w_max)
+        self._clock = LoopClock(self._dt)
         self._along: Window | None = None
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
@@ -363,6 +366,7 @@ class RecedingHorizon(ABC):
         self._approach: tuple[Reference, float] | None = None
         self._rest_since: float | None = None  # at the path's end and at rest since then
         self._progress.forget()
+        self._clock.reset()
 
     def _begin(
         self, state: ArrayLike, t: float, obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike
@@ -389,7 +393,9 @@ class RecedingHorizon(ABC):
             window = self._along = self._progress_window(s, t, obs)
             ref_s, ref_u = model.lift(window.states(), window.inputs(self._dt), self._dt)
         else:
-            ref_s, ref_u = model.lift(*ref.window(t - t0, self._N), self._dt)
+            # Read on the loop's clock: the caller's t without its jitter (linmpc.clock).
+            read = self._clock.read(t, self._follows(t))
+            ref_s, ref_u = model.lift(*ref.window(read - t0, self._N), self._dt)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u
 

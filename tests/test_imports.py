@@ -31,6 +31,7 @@ CORE = {
     "linmpc.solvers",
     "linmpc.obstacles",
     "linmpc.reference",
+    "linmpc.clock",
     "linmpc.progress",
     "linmpc.config",
     "linmpc.controller",
