@@ -490,6 +490,8 @@ def disc_cuts_loop(
     c: Array,
     r: Array,
     moves: Any,
+    side: Array,
+    known: bool,
     normal: Array,
     offset: Array,
     clearance: Array,
@@ -498,7 +500,8 @@ def disc_cuts_loop(
     :func:`~linmpc.obstacles.cuts.disc_normals`' operations in its order: each disc placed at
     each stage's time, the passing sides, the groups of discs that share one, and the radial or
     tangent cut. Returns False, with the outputs part-filled, where the nominal runs through a
-    disc's centre, whose side the room beside it decides (the caller's numpy code takes that).
+    disc's centre and its side is not ``known``: the room beside it decides
+    (:func:`~linmpc.obstacles.cuts.room_side`), and the caller calls again with it.
 
     Parameters
     ----------
@@ -518,6 +521,11 @@ def disc_cuts_loop(
         The discs' rows (x, y, vx, vy, t0) and radii.
     moves : array (k,) of bool
         Which discs move.
+    side : array (k,)
+        Written with the passing sides: 0 where the nominal runs through the centre and the
+        side is not ``known``; read there when it is.
+    known : bool
+        Whether ``side`` holds the sides of the discs the nominal runs through.
     normal : array (P, k, 2)
         Written with the unit normals.
     offset, clearance : arrays (P, k)
@@ -575,8 +583,8 @@ def disc_cuts_loop(
             else:
                 normal[i, j, 0], normal[i, j, 1] = rx / dist, ry / dist
     if turn:
-        side = np.empty(k)
         near = np.empty(k, dtype=np.intp)
+        tied = False
         for j in range(k):  # the passing side, where the nominal comes closest
             at = 0
             for i in range(1, P):
@@ -585,9 +593,13 @@ def disc_cuts_loop(
             near[j] = at
             rx, ry = p[at, 0] - cx[at, j], p[at, 1] - cy[at, j]
             cross = math.cos(h[at]) * ry - math.sin(h[at]) * rx
-            if abs(cross) < 1e-3 * max(math.hypot(rx, ry), 1e-9):
-                return False
-            side[j] = -1.0 if cross > 0.0 else 1.0
+            if abs(cross) >= 1e-3 * max(math.hypot(rx, ry), 1e-9):
+                side[j] = -1.0 if cross > 0.0 else 1.0
+            elif not known:  # through the centre: the room beside it decides, the caller's
+                side[j] = 0.0
+                tied = True
+        if tied:
+            return False
         if k > 1:
             share_sides(cx, cy, near, r, inflation, clearance, side)
         ax, ay = math.cos(h[0]), math.sin(h[0])
@@ -642,6 +654,8 @@ def disc_cuts_signature(nb: Any) -> Any:
         f8_2d,
         f8_1d,
         nb.boolean[::1],
+        f8_1d,
+        nb.boolean,
         nb.float64[:, :, ::1],
         f8_2d,
         f8_2d,

@@ -20,7 +20,7 @@ from linmpc.obstacles.base import (
     finite,
     nearest_outputs,
 )
-from linmpc.obstacles.cuts import HEAD_ON, disc_normals
+from linmpc.obstacles.cuts import HEAD_ON, disc_normals, room_side
 from linmpc.obstacles.nlp import FAR
 
 if TYPE_CHECKING:
@@ -215,17 +215,34 @@ class Discs(Group):
     def cuts(self, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
         kernel = kernels.get("disc_cuts")
         if kernel is not None:
-            P, k = len(p), len(self.r)
-            out = np.empty((P, k, 2)), np.empty((P, k)), np.empty((P, k))
-            rows = contiguous(p, ctx.headings, ctx.times, ctx.position)
-            geometry = (ctx.inflation, ctx.turn, HEAD_ON, self.c, self.r, self._moves)
-            if kernel(*rows, *geometry, *out):  # (else a nominal through a centre: numpy's)
-                return out
+            return self._compiled_cuts(kernel, p, ctx)
         nx, ny, clearance, centre = disc_normals(self, p, ctx)
         normal = np.empty((*nx.shape, 2))
         normal[..., 0], normal[..., 1] = nx, ny
         offset = nx * centre[..., 0] + ny * centre[..., 1] + self.r + ctx.inflation
         return normal, offset, clearance
+
+    def _compiled_cuts(self, kernel: Any, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
+        """:meth:`cuts` by the ``disc_cuts`` loop; a second call where the nominal runs through
+        a centre, with the side the room beside it gives (as :func:`passing_side` does)."""
+        P, k = len(p), len(self.r)
+        out = np.empty((P, k, 2)), np.empty((P, k)), np.empty((P, k))
+        rows = contiguous(p, ctx.headings, ctx.times, ctx.position)
+        geometry = (ctx.inflation, ctx.turn, HEAD_ON, self.c, self.r, self._moves)
+        side = np.empty(k)
+        if kernel(*rows, *geometry, side, False, *out):
+            return out
+        h, t, clearance = rows[1], rows[2], out[2]
+        for j in np.flatnonzero(side == 0.0):
+            at = int(np.argmin(clearance[:, j]))
+            c = self.c[j]
+            centre = c[0:2] if self.static_centres is not None else c[0:2] + c[2:4] * (t[at] - c[4])
+            grown = float(self.r[j] + ctx.inflation)
+            side[j] = room_side(
+                centre, float(np.cos(h[at])), float(np.sin(h[at])), grown, t[at], ctx, int(j)
+            )
+        kernel(*rows, *geometry, side, True, *out)
+        return out
 
     def nlp_params(self, times: Array, size: int) -> Array:
         centres = self.centres(times)

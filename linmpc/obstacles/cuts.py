@@ -144,7 +144,7 @@ def passing_side(
     ctx : CutContext
         Headings, times, arena and the whole set.
     """
-    h, t, arena = ctx.headings, ctx.times, ctx.arena
+    h, t = ctx.headings, ctx.times
     nc = clearance.shape[1]
     k = np.argmin(clearance, axis=0)
     cols = np.arange(nc)
@@ -155,25 +155,51 @@ def passing_side(
     side = -np.sign(cross)
     tied = np.abs(cross) < 1e-3 * np.maximum(np.hypot(rx, ry), 1e-9)
     for j in np.flatnonzero(tied):
-        lft = np.array([-dy[j], dx[j]])
-        cand = c[j] + np.outer([1.0, -1.0], lft) * (grown[j] + 0.5)
-        then = np.full(2, t[k[j]])  # where the others are then
-        crowd = ctx.whole.near(cand, then, grown[j] + 0.5)
-        room = crowd.clearance(cand, then)
-        room[:, crowd.source == ctx.source[j]] = np.inf
-        free = room.min(axis=1, initial=np.inf)
-        if arena is not None:
-            walls = np.column_stack(
-                [
-                    cand[:, 0] - arena[0],
-                    arena[2] - cand[:, 0],
-                    cand[:, 1] - arena[1],
-                    arena[3] - cand[:, 1],
-                ]
-            )
-            free = np.minimum(free, walls.min(axis=1))
-        side[j] = -1.0 if free[0] >= free[1] else 1.0
+        side[j] = room_side(c[j], float(dx[j]), float(dy[j]), float(grown[j]), t[k[j]], ctx, int(j))
     return np.asarray(side, dtype=np.float64), k
+
+
+def room_side(
+    centre: Array, dx: float, dy: float, grown: float, when: float, ctx: CutContext, j: int
+) -> float:
+    """The passing side of disc ``j`` of a group whose nominal runs through its centre: -1 when
+    there is at least as much room on the left of the heading ``(dx, dy)`` as on the right,
+    else +1 (see :func:`passing_side`).
+
+    Parameters
+    ----------
+    centre : ndarray (2,)
+        The disc's centre when the nominal comes closest, metres.
+    dx, dy : float
+        The nominal's heading there, a unit vector.
+    grown : float
+        The disc's radius plus the inflation, metres.
+    when : float
+        That stage's time, seconds.
+    ctx : CutContext
+        The arena and the whole set.
+    j : int
+        The disc's position in its group.
+    """
+    lft = np.array([-dy, dx])
+    cand = centre + np.outer([1.0, -1.0], lft) * (grown + 0.5)
+    then = np.full(2, when)  # where the others are then
+    crowd = ctx.whole.near(cand, then, grown + 0.5)
+    room = crowd.clearance(cand, then)
+    room[:, crowd.source == ctx.source[j]] = np.inf
+    free = room.min(axis=1, initial=np.inf)
+    arena = ctx.arena
+    if arena is not None:
+        walls = np.column_stack(
+            [
+                cand[:, 0] - arena[0],
+                arena[2] - cand[:, 0],
+                cand[:, 1] - arena[1],
+                arena[3] - cand[:, 1],
+            ]
+        )
+        free = np.minimum(free, walls.min(axis=1))
+    return -1.0 if free[0] >= free[1] else 1.0
 
 
 def clusters(discs: Discs, centre: Array, k: IntArray, grown: Array) -> list[IntArray]:
