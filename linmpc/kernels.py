@@ -8,7 +8,8 @@ The loops are plain Python on arrays, beside the numpy code they stand in for, a
 same numbers to the last bit (``tests/test_kernels.py``):
 
 * :func:`box_cuts`, the nearest boxes' cuts (:meth:`linmpc.obstacles.box.Boxes.nearest_cuts`);
-* :func:`in_window`, the window test of :meth:`~linmpc.obstacles.ObstacleSet.near`;
+* :func:`in_window`, the window test of :meth:`~linmpc.obstacles.ObstacleSet.near`, and
+  ``swept_window``, the same with the moving discs swept over the horizon's times;
 * ``stages`` and ``region_rows``, each stage's piece of the path and its region's lines
   (:mod:`linmpc.obstacles.regions`, :mod:`linmpc.obstacles.rows`);
 * ``assemble``, the cut slots, the Jacobians and the gather into the QP's values, and the
@@ -217,6 +218,7 @@ def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
         ("assemble", (step_loops.assemble_loop, step_loops.assemble_signature)),
         ("first_stage", (loops.first_stage_loop, loops.first_stage_signature)),
         ("disc_cuts", (loops.disc_cuts_loop, loops.disc_cuts_signature)),
+        ("swept_window", (loops.swept_window_loop, loops.swept_window_signature)),
         ("progress_rows", (step_loops.progress_rows_loop, step_loops.progress_rows_signature)),
         (
             "progress_window",

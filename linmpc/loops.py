@@ -660,3 +660,79 @@ def disc_cuts_signature(nb: Any) -> Any:
         f8_2d,
         f8_2d,
     )
+
+
+def swept_window_loop(
+    bbox: Array,
+    rows: Array,
+    radii: Array,
+    slot: IntArray,
+    first: float,
+    last: float,
+    x0: float,
+    y0: float,
+    x1: float,
+    y1: float,
+    out: IntArray,
+) -> int:
+    """The window test of :meth:`~linmpc.obstacles.ObstacleSet.near` for a set with moving
+    discs: each moving disc's box swept from time ``first`` to ``last``
+    (:meth:`linmpc.obstacles.circle.Discs.swept`), the others' own; writes the columns whose
+    box meets the window from (x0, y0) to (x1, y1), in order, to the start of ``out`` and
+    returns how many.
+
+    Parameters
+    ----------
+    bbox : array (4, n)
+        The columns' boxes, rows x0, y0, x1, y1, metres.
+    rows, radii : arrays (k, 5), (k,)
+        The moving discs' rows (x, y, vx, vy, t0) and radii.
+    slot : array (n,) of intp
+        Each column's moving disc, or -1.
+    first, last : float
+        The times' span, seconds.
+    x0, y0, x1, y1 : float
+        The window, metres.
+    out : array (n,) of intp
+        Written.
+    """
+    count = 0
+    for j in range(bbox.shape[1]):
+        m = slot[j]
+        if m < 0:
+            bx0, by0, bx1, by1 = bbox[0, j], bbox[1, j], bbox[2, j], bbox[3, j]
+        else:
+            fx = rows[m, 0] + rows[m, 2] * (first - rows[m, 4])
+            fy = rows[m, 1] + rows[m, 3] * (first - rows[m, 4])
+            lx = rows[m, 0] + rows[m, 2] * (last - rows[m, 4])
+            ly = rows[m, 1] + rows[m, 3] * (last - rows[m, 4])
+            bx0, by0 = min(fx, lx) - radii[m], min(fy, ly) - radii[m]
+            bx1, by1 = max(fx, lx) + radii[m], max(fy, ly) + radii[m]
+        if bx1 >= x0 and bx0 <= x1 and by1 >= y0 and by0 <= y1:
+            out[count] = j
+            count += 1
+    return count
+
+
+def swept_window_signature(nb: Any) -> Any:
+    """The numba signature :func:`swept_window_loop` is compiled for.
+
+    Parameters
+    ----------
+    nb : module
+        numba.
+    """
+    f8, i8_1d = nb.float64, nb.intp[::1]
+    return nb.intp(
+        nb.float64[:, ::1],
+        nb.float64[:, ::1],
+        nb.float64[::1],
+        i8_1d,
+        f8,
+        f8,
+        f8,
+        f8,
+        f8,
+        f8,
+        i8_1d,
+    )

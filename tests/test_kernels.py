@@ -107,7 +107,12 @@ def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
     rng = np.random.default_rng(seed)
     obs: list = _boxes(rng, n, grid=bool(seed % 2))
     if discs:
-        obs += [Circle(*rng.uniform(0, 6, 2), 0.3, (float(rng.normal()), 0.0)) for _ in range(3)]
+        obs += [
+            Circle(
+                *rng.uniform(0, 6, 2), 0.3, tuple(rng.normal(0, 1, 2)), float(rng.uniform(-1, 1))
+            )
+            for _ in range(3)
+        ]
         obs += [Circle(*rng.uniform(0, 6, 2), float(rng.uniform(0.1, 1.0))) for _ in range(3)]
     s = ObstacleSet(obs)
     side = seed % 5

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from linmpc import kernels
 from linmpc.errors import ConfigError
 from linmpc.obstacles import distance, window
 from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Obstacle
@@ -105,6 +106,7 @@ class ObstacleSet:
             self._bbox = np.hstack([g.bbox() for g in groups] or [np.zeros((4, 0))]).copy()
         moving = [g.moving() + start for g, start in zip(groups, self._starts, strict=False)]
         self._moving = np.concatenate(moving) if moving else np.zeros(0, dtype=np.intp)
+        self._swept = _swept_rows(groups, self._starts, self._n)
         self._subsets: dict[bytes, ObstacleSet] = {}
         self._windows: dict[tuple[window.Corner, window.Corner], ObstacleSet] = {}
         self._last_window: tuple[window.Corner, window.Corner, ObstacleSet] | None = None
@@ -271,6 +273,14 @@ class ObstacleSet:
         meets the window from ``lo`` to ``hi``."""
         box = self._bbox
         if self._moving.size:
+            kernel = kernels.get("swept_window")
+            if kernel is not None and self._swept is not None:
+                t = np.asarray(times, dtype=float)
+                cols = np.empty(self._n, dtype=np.intp)
+                span = (float(t.min()), float(t.max()))
+                count = int(kernel(box, *self._swept, *span, *lo, *hi, cols))
+                found: IntArray = cols[:count].copy()
+                return found
             box = box.copy()
             for g, start in zip(self._groups, self._starts, strict=False):
                 if g.moving().size:
@@ -462,6 +472,22 @@ class ObstacleSet:
             counts; before it the obstacle is ignored (a surprise that has not appeared).
         """
         return distance.least(self, points, times, since)
+
+
+def _swept_rows(
+    groups: list[Group], starts: list[int], n: int
+) -> tuple[Array, Array, IntArray] | None:
+    """The moving discs' rows and radii, and each column's moving disc (or -1), for the
+    ``swept_window`` kernel; None when nothing moves or something other than a disc does."""
+    moving = [(g, start) for g, start in zip(groups, starts, strict=False) if g.moving().size]
+    if len(moving) != 1 or not isinstance(moving[0][0], Discs):
+        return None
+    discs, start = moving[0]
+    assert isinstance(discs, Discs)
+    slot = np.full(n, -1, dtype=np.intp)
+    slot[start + discs.moving()] = np.arange(discs.moving().size)
+    rows, radii = discs.moving_rows
+    return np.ascontiguousarray(rows), np.ascontiguousarray(radii.reshape(-1)), slot
 
 
 class Feed:
