@@ -45,7 +45,7 @@ def _loop(tracker: LTVTracker, p, obstacles: ObstacleSet, keep: list | None = No
 
 
 @pytest.mark.parametrize("compiled", [True, False])
-@pytest.mark.parametrize("name", ["warehouse", "polygons"])
+@pytest.mark.parametrize("name", ["warehouse", "polygons", "crossing_pair"])
 def test_a_thousand_steps_after_a_warm_up_allocate_no_lasting_block(name, compiled):
     """Passes over the same closed loop after a warm-up (every cache warm, the same steps bit
     for bit) leave as many blocks as the one before: the step keeps nothing of its own (its
@@ -58,7 +58,9 @@ def test_a_thousand_steps_after_a_warm_up_allocate_no_lasting_block(name, compil
         pytest.skip("the kernels are off (no numba, or LINMPC_JIT=0)")
     p = plan(load_scenario(name))
     tracker = LTVTracker(p.reference, mpc_config(p.scenario), compiled=compiled)
-    obstacles = ObstacleSet(list(p.known))
+    obstacles = ObstacleSet(
+        [*p.known, *p.surprises]
+    )  # crossing_pair's moving discs, seen from t = 0
     first = _loop(tracker, p, obstacles)  # the warm-up: regions built, caches filled
     tracemalloc.start()
     try:
