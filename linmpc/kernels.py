@@ -82,7 +82,7 @@ def get(name: str) -> Kernel | None:
     Parameters
     ----------
     name : str
-        One of ``box_cuts``, ``in_window``, ``stages``, ``region_rows``, ``assemble``.
+        A kernel's name, as in the list above (``box_cuts``, ``disc_cuts``, ``assemble``, ...).
     """
     return None if _off else _kernels.get(name)
 
