@@ -244,9 +244,11 @@ class Model(ABC):
         hi = self.input_bounds(v_max, w_max)
         out = np.where(np.isfinite(u), u, 0.0)
         rate = self.rate_bounds(dt)
+        # np.minimum of np.maximum is np.clip's own definition, without its wrapper (about a
+        # microsecond a call on these few numbers, three calls a step).
         if rate is not None:
-            out = np.clip(out, u_prev - rate, u_prev + rate)
-        return np.asarray(np.clip(out, -hi, hi), dtype=float)
+            out = np.minimum(np.maximum(out, u_prev - rate), u_prev + rate)
+        return np.asarray(np.minimum(np.maximum(out, -hi), hi), dtype=float)
 
     def brake(self, state: Array, dt: float) -> Array:
         """The input that stops the robot as fast as its limits allow (before :meth:`clip`).
