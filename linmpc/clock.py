@@ -18,6 +18,8 @@ is, to the last bit.
 
 from __future__ import annotations
 
+from linmpc.errors import ConfigError
+
 GAIN = 0.2
 """The share of the caller's clock's surprise (its time against the prediction) taken at each
 step. Against ±2 ms of uniform jitter, 0.2 left 0.24 ms (standard deviation) of jitter from one
@@ -36,12 +38,33 @@ class LoopClock:
         The loop's period, seconds (the tracker's ``dt``).
     gain : float
         :data:`GAIN`: in (0, 1]; 1 reads the caller's time as it is.
+
+    Raises
+    ------
+    ConfigError
+        A gain outside (0, 1].
     """
 
     def __init__(self, period: float, gain: float = GAIN) -> None:
-        self.period, self.gain = float(period), float(gain)
+        self.period = float(period)
+        self.gain = gain
         self._read: float | None = None
         self._learnt = self.period
+
+    @property
+    def gain(self) -> float:
+        """The share of each step's surprise taken, in (0, 1]; 1 reads the caller's time."""
+        return self._gain
+
+    @gain.setter
+    def gain(self, value: float) -> None:
+        try:
+            g = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"clock gain must be a number in (0, 1], got {value!r}") from None
+        if not 0.0 < g <= 1.0:
+            raise ConfigError(f"clock gain must be in (0, 1], got {value!r}")
+        self._gain = g
 
     def reset(self) -> None:
         """Forget the past steps: the next one is read at its own time."""
@@ -50,8 +73,9 @@ class LoopClock:
 
     def read(self, t: float, follows: bool) -> float:
         """The time to read the reference at for the step at ``t``, seconds: ``t`` itself at
-        the first step, after a gap (``follows`` False) and on an exact clock; otherwise the
-        prediction moved by :attr:`gain` of ``t``'s surprise, within half a period of ``t``.
+        the first step, after a gap (``follows`` False), on an exact clock and with a gain of 1;
+        otherwise the prediction moved by :attr:`gain` of ``t``'s surprise, within half a
+        period of ``t``.
 
         Parameters
         ----------
@@ -61,7 +85,7 @@ class LoopClock:
             Whether the step follows the last one by one period (to the nearest whole step).
         """
         last = self._read
-        if last is None or not follows:
+        if last is None or not follows or self._gain == 1.0:
             self.reset()
             self._read = t
             return t

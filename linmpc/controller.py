@@ -290,6 +290,12 @@ class RecedingHorizon(ABC):
         stop. A unicycle cannot be steered sideways by a controller linearised around
         standing still (Brockett's condition), so without this a robot pushed off its path near
         the end, by a surprise say, may stop short for good. ``inf`` turns it off.
+
+    Attributes
+    ----------
+    clock : linmpc.clock.LoopClock
+        The clock the time reference is read on: each step's ``t`` without its jitter. Its
+        ``gain = 1.0`` reads the reference at ``t`` itself.
     """
 
     def __init__(self, reference: Reference, config: MPCConfig) -> None:
@@ -307,7 +313,7 @@ class RecedingHorizon(ABC):
         self._detour: Corridor | None = None  # the corridor the last step's reference used
         # With the progress reference: the path in use by arc length, and this step's window.
         self._progress = Progress(self._N, self._dt, config.v_max, config.w_max)
-        self._clock = LoopClock(self._dt)
+        self.clock = LoopClock(self._dt)
         self._along: Window | None = None
         self._logged: set[str] = set()
         RecedingHorizon.reset(self)
@@ -366,7 +372,7 @@ class RecedingHorizon(ABC):
         self._approach: tuple[Reference, float] | None = None
         self._rest_since: float | None = None  # at the path's end and at rest since then
         self._progress.forget()
-        self._clock.reset()
+        self.clock.reset()
 
     def _begin(
         self, state: ArrayLike, t: float, obstacles: ObstacleSet | Iterable[Obstacle] | ArrayLike
@@ -394,7 +400,7 @@ class RecedingHorizon(ABC):
             ref_s, ref_u = model.lift(window.states(), window.inputs(self._dt), self._dt)
         else:
             # Read on the loop's clock: the caller's t without its jitter (linmpc.clock).
-            read = self._clock.read(t, self._follows(t))
+            read = self.clock.read(t, self._follows(t))
             ref_s, ref_u = model.lift(*ref.window(read - t0, self._N), self._dt)
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u

@@ -4,10 +4,12 @@ clock of another period followed, never far from the caller's time."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc.clock import LoopClock
+from linmpc import ConfigError, LTVTracker, Reference, exact_step
+from linmpc.clock import GAIN, LoopClock
 
 DT = 0.1
 
@@ -62,3 +64,36 @@ def test_the_reading_is_never_half_a_period_from_the_callers_time(offsets, follo
         assert abs(read - t) <= 0.5 * DT + 1e-12
         if not follows[k]:
             assert read == t
+
+
+def test_a_gain_of_one_reads_the_callers_time_and_a_bad_gain_is_refused():
+    rng = np.random.default_rng(2)
+    times = np.arange(100) * DT + rng.uniform(-2e-3, 2e-3, 100)
+    assert np.array_equal(_reads(times, LoopClock(DT, gain=1.0)), times)
+    for bad in (0.0, -0.1, 1.5, float("nan"), "fast", None):
+        with pytest.raises(ConfigError, match="clock gain"):
+            LoopClock(DT, gain=bad)  # type: ignore[arg-type]
+
+
+def test_the_tracker_reads_its_reference_on_its_clock_and_a_gain_of_one_undoes_it(monkeypatch):
+    """A jittered step reads the time reference at the clock's reading, not at ``t``; with
+    ``tracker.clock.gain = 1`` at ``t``; an exact clock at ``t`` either way."""
+    read: list[float] = []
+    window = Reference.window
+
+    def recorded(self, t, n):  # type: ignore[no-untyped-def]
+        read.append(t)
+        return window(self, t, n)
+
+    monkeypatch.setattr(Reference, "window", recorded)
+    ref = Reference.from_path([[0, 0], [8, 0]], DT, start_heading=0.0)
+    times = [0.0, 0.1, 0.2, 0.302, 0.4]
+    for gain, want in [(GAIN, [0.0, 0.1, 0.2, 0.3 + GAIN * 0.002]), (1.0, times[:4])]:
+        tracker = LTVTracker(ref, horizon=10)
+        tracker.clock.gain = gain
+        s = np.zeros(3)
+        read.clear()
+        for t in times[:4]:
+            u, _ = tracker.step(s, t)
+            s = exact_step(s, u, DT)
+        np.testing.assert_allclose(read, want, rtol=0, atol=1e-12)
