@@ -129,12 +129,8 @@ def model_kernel(model: Model) -> Kernel | None:
         return None
     cls = type(model)
     if cls not in _models:
-        numba = _numba
-        f8, f8_1d, f8_2d = numba.float64, numba.float64[::1], numba.float64[:, ::1]
         try:
-            _models[cls] = _compile(
-                numba, loop, numba.void(f8_2d, f8_2d, f8, f8_1d, f8_2d, f8_2d, f8_2d)
-            )
+            _models[cls] = _compile(_numba, loop, LINEARISE_SIGNATURE)
         except Exception as exc:  # a loop numba cannot compile: the model's numpy code serves
             warnings.warn(
                 f"numba could not compile {cls.__name__}.linearise_loop "
@@ -175,9 +171,7 @@ def load() -> None:
     except ImportError:
         return
     try:
-        compiled = {
-            name: _compile(numba, func, signature(numba)) for name, (func, signature) in _loops()
-        }
+        compiled = {name: _compile(numba, func, signature) for name, (func, signature) in _loops()}
     except Exception as exc:  # a numba that imports but cannot compile: numpy serves
         warnings.warn(
             f"numba {getattr(numba, '__version__', '?')} could not compile linmpc's kernels "
@@ -190,41 +184,43 @@ def load() -> None:
     _numba = numba
 
 
-def _loops() -> list[tuple[str, tuple[Kernel, Callable[[Any], Any]]]]:
-    """Each kernel's name, its loop, and its signature (a function of the numba module)."""
+def _loops() -> list[tuple[str, tuple[Kernel, str]]]:
+    """Each kernel's name, its loop, and its numba signature."""
     from linmpc import loops, step_loops
-
-    def box_sig(nb: Any) -> Any:
-        f8, f8_2d = nb.float64, nb.float64[:, ::1]
-        return nb.boolean(f8_2d, f8_2d, f8, nb.float64[:, :, ::1], f8_2d, f8_2d, nb.intp[:, ::1])
-
-    def window_sig(nb: Any) -> Any:
-        f8 = nb.float64
-        return nb.intp(nb.float64[:, ::1], f8, f8, f8, f8, nb.intp[::1])
-
-    def nearest_sig(name: str) -> Callable[[Any], Any]:
-        return lambda nb: loops.nearest_signatures(nb)[name]
 
     nearest: list[tuple[str, Kernel]] = [
         ("disc_nearest", loops.disc_nearest_loop),
         ("box_nearest", loops.box_nearest_loop),
         ("polygon_nearest", loops.polygon_nearest_loop),
     ]
-    return [(name, (func, nearest_sig(name))) for name, func in nearest] + [
-        ("box_cuts", (_nearest_box_cuts, box_sig)),
-        ("in_window", (_boxes_in_window, window_sig)),
-        ("stages", (loops.stages_loop, loops.stages_signature)),
-        ("region_rows", (loops.region_rows_loop, loops.region_rows_signature)),
-        ("assemble", (step_loops.assemble_loop, step_loops.assemble_signature)),
-        ("first_stage", (loops.first_stage_loop, loops.first_stage_signature)),
-        ("disc_cuts", (loops.disc_cuts_loop, loops.disc_cuts_signature)),
-        ("swept_window", (loops.swept_window_loop, loops.swept_window_signature)),
-        ("progress_rows", (step_loops.progress_rows_loop, step_loops.progress_rows_signature)),
+    return [(name, (func, loops.NEAREST_SIGNATURES[name])) for name, func in nearest] + [
+        ("box_cuts", (_nearest_box_cuts, BOX_CUTS_SIGNATURE)),
+        ("in_window", (_boxes_in_window, IN_WINDOW_SIGNATURE)),
+        ("stages", (loops.stages_loop, loops.STAGES_SIGNATURE)),
+        ("region_rows", (loops.region_rows_loop, loops.REGION_ROWS_SIGNATURE)),
+        ("assemble", (step_loops.assemble_loop, step_loops.ASSEMBLE_SIGNATURE)),
+        ("first_stage", (loops.first_stage_loop, loops.FIRST_STAGE_SIGNATURE)),
+        ("disc_cuts", (loops.disc_cuts_loop, loops.DISC_CUTS_SIGNATURE)),
+        ("swept_window", (loops.swept_window_loop, loops.SWEPT_WINDOW_SIGNATURE)),
+        ("progress_rows", (step_loops.progress_rows_loop, step_loops.PROGRESS_ROWS_SIGNATURE)),
         (
             "progress_window",
-            (step_loops.progress_window_loop, step_loops.progress_window_signature),
+            (step_loops.progress_window_loop, step_loops.PROGRESS_WINDOW_SIGNATURE),
         ),
     ]
+
+
+BOX_CUTS_SIGNATURE = (
+    "b1(f8[:, ::1], f8[:, ::1], f8, f8[:, :, ::1], f8[:, ::1], f8[:, ::1], intp[:, ::1])"
+)
+"""The numba signature :func:`box_cuts`' loop is compiled for."""
+IN_WINDOW_SIGNATURE = "intp(f8[:, ::1], f8, f8, f8, f8, intp[::1])"
+"""The numba signature :func:`in_window`'s loop is compiled for."""
+LINEARISE_SIGNATURE = (
+    "void(f8[:, ::1], f8[:, ::1], f8, f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1])"
+)
+"""The numba signature of a model's :attr:`~linmpc.models.Model.linearise_loop`: the arguments
+of :meth:`~linmpc.models.Model.linearise`, C-ordered float64."""
 
 
 @contextlib.contextmanager
@@ -241,7 +237,7 @@ def disabled() -> Iterator[None]:
         _off = saved
 
 
-def _compile(numba: Any, func: Callable[..., Any], signature: Any) -> Any:
+def _compile(numba: Any, func: Callable[..., Any], signature: str) -> Any:
     """``func`` compiled for ``signature``; cached on disk where numba can write."""
     try:
         return numba.njit(signature, cache=True, nogil=True)(func)

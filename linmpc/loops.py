@@ -104,28 +104,10 @@ def stages_loop(
     return at if complete else -1 - at
 
 
-def stages_signature(nb: Any) -> Any:
-    """The numba signature :func:`stages_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8_2d = nb.float64[:, ::1]
-    return nb.intp(
-        f8_2d,
-        f8_2d,
-        nb.intp,
-        nb.intp,
-        nb.float64,
-        nb.float64,
-        f8_2d,
-        nb.boolean[::1],
-        nb.intp[::1],
-        nb.float64,
-        nb.float64,
-    )
+STAGES_SIGNATURE = (
+    "intp(f8[:, ::1], f8[:, ::1], intp, intp, f8, f8, f8[:, ::1], b1[::1], intp[::1], f8, f8)"
+)
+"""The numba signature :func:`stages_loop` is compiled for."""
 
 
 def region_rows_loop(
@@ -189,31 +171,12 @@ def region_rows_loop(
         hi[i, 3] = min(arena_hi[i, 3], boxes[box, 3])
 
 
-def region_rows_signature(nb: Any) -> Any:
-    """The numba signature :func:`region_rows_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8_2d, i8_1d = nb.float64[:, ::1], nb.intp[::1]
-    return nb.void(
-        nb.float64[:, :, ::1],
-        f8_2d,
-        nb.int64,
-        i8_1d,
-        f8_2d,
-        i8_1d,
-        nb.float64[:, :, ::1],
-        f8_2d,
-        nb.intp[:, ::1],
-        f8_2d,
-        f8_2d,
-        f8_2d,
-        f8_2d,
-        f8_2d,
-    )
+REGION_ROWS_SIGNATURE = (
+    "void(f8[:, :, ::1], f8[:, ::1], intp, intp[::1], f8[:, ::1], intp[::1], "
+    "f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
+    "f8[:, ::1], f8[:, ::1])"
+)
+"""The numba signature :func:`region_rows_loop` is compiled for."""
 
 
 def disc_nearest_loop(
@@ -363,20 +326,17 @@ def polygon_nearest_loop(
                 clearance[i, g] = dist
 
 
-def nearest_signatures(nb: Any) -> dict[str, Any]:
-    """The numba signatures of the three nearest-point loops, by kernel name.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8_1d, f8_2d, f8_3d = nb.float64[::1], nb.float64[:, ::1], nb.float64[:, :, ::1]
-    return {
-        "disc_nearest": nb.void(f8_2d, f8_1d, f8_2d, f8_2d, f8_1d, f8_3d, f8_3d, f8_2d),
-        "box_nearest": nb.void(f8_2d, f8_2d, f8_3d, f8_3d, f8_2d),
-        "polygon_nearest": nb.void(f8_2d, f8_3d, f8_3d, f8_3d, f8_3d, f8_2d),
-    }
+NEAREST_SIGNATURES = {
+    "disc_nearest": (
+        "void(f8[:, ::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[:, :, ::1], "
+        "f8[:, :, ::1], f8[:, ::1])"
+    ),
+    "box_nearest": ("void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1])"),
+    "polygon_nearest": (
+        "void(f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1])"
+    ),
+}
+"""The numba signatures of the three nearest-point loops, by kernel name."""
 
 
 def first_stage_loop(
@@ -451,32 +411,11 @@ def first_stage_loop(
     return int(k)
 
 
-def first_stage_signature(nb: Any) -> Any:
-    """The numba signature :func:`first_stage_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, f8_1d, f8_2d, f8_3d = nb.float64, nb.float64[::1], nb.float64[:, ::1], nb.float64[:, :, ::1]
-    return nb.intp(
-        f8_3d,
-        f8_3d,
-        f8_2d,
-        nb.intp[::1],
-        f8_1d,
-        f8_1d,
-        f8,
-        f8,
-        f8,
-        f8,
-        f8_3d,
-        f8_2d,
-        nb.intp[:, ::1],
-        f8_2d,
-        f8_1d,
-    )
+FIRST_STAGE_SIGNATURE = (
+    "intp(f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], intp[::1], f8[::1], f8[::1], f8, f8, "
+    "f8, f8, f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[:, ::1], f8[::1])"
+)
+"""The numba signature :func:`first_stage_loop` is compiled for."""
 
 
 def disc_cuts_loop(
@@ -634,32 +573,11 @@ def disc_cuts_loop(
     return True
 
 
-def disc_cuts_signature(nb: Any) -> Any:
-    """The numba signature :func:`disc_cuts_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, f8_1d, f8_2d = nb.float64, nb.float64[::1], nb.float64[:, ::1]
-    return nb.boolean(
-        f8_2d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8,
-        nb.boolean,
-        f8,
-        f8_2d,
-        f8_1d,
-        nb.boolean[::1],
-        f8_1d,
-        nb.boolean,
-        nb.float64[:, :, ::1],
-        f8_2d,
-        f8_2d,
-    )
+DISC_CUTS_SIGNATURE = (
+    "b1(f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, b1, f8, f8[:, ::1], f8[::1], b1[::1], "
+    "f8[::1], b1, f8[:, :, ::1], f8[:, ::1], f8[:, ::1])"
+)
+"""The numba signature :func:`disc_cuts_loop` is compiled for."""
 
 
 def swept_window_loop(
@@ -714,25 +632,7 @@ def swept_window_loop(
     return count
 
 
-def swept_window_signature(nb: Any) -> Any:
-    """The numba signature :func:`swept_window_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, i8_1d = nb.float64, nb.intp[::1]
-    return nb.intp(
-        nb.float64[:, ::1],
-        nb.float64[:, ::1],
-        nb.float64[::1],
-        i8_1d,
-        f8,
-        f8,
-        f8,
-        f8,
-        f8,
-        f8,
-        i8_1d,
-    )
+SWEPT_WINDOW_SIGNATURE = (
+    "intp(f8[:, ::1], f8[:, ::1], f8[::1], intp[::1], f8, f8, f8, f8, f8, f8, intp[::1])"
+)
+"""The numba signature :func:`swept_window_loop` is compiled for."""

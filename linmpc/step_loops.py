@@ -102,45 +102,13 @@ def assemble_loop(
         u_dev[i] = u[i] - shift[i]
 
 
-def assemble_signature(nb: Any) -> Any:
-    """The numba signature :func:`assemble_loop` is compiled for (scipy's index arrays are
-    int32).
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, f8_1d, f8_2d, f8_3d = nb.float64, nb.float64[::1], nb.float64[:, ::1], nb.float64[:, :, ::1]
-    i4 = nb.int32[::1]
-    return nb.void(
-        f8_2d,
-        f8_2d,
-        f8_2d,
-        f8_3d,
-        f8_2d,
-        f8,
-        nb.boolean,
-        f8_3d,
-        f8_2d,
-        nb.intp[:, ::1],
-        f8_1d,
-        nb.int64[::1],
-        f8_1d,
-        f8_1d,
-        i4,
-        i4,
-        i4,
-        i4,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-    )
+ASSEMBLE_SIGNATURE = (
+    "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8, b1, "
+    "f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[::1], intp[::1], f8[::1], f8[::1], "
+    "i4[::1], i4[::1], i4[::1], i4[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], "
+    "f8[::1], f8[::1], f8[::1])"
+)
+"""The numba signature :func:`assemble_loop` is compiled for."""
 
 
 def progress_rows_loop(
@@ -201,31 +169,11 @@ def progress_rows_loop(
         zbar[c_theta + k] = theta[k]
 
 
-def progress_rows_signature(nb: Any) -> Any:
-    """The numba signature :func:`progress_rows_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, f8_1d, f8_2d = nb.float64, nb.float64[::1], nb.float64[:, ::1]
-    return nb.void(
-        f8_1d,
-        f8_2d,
-        f8_2d,
-        f8_1d,
-        f8,
-        f8_2d,
-        nb.float64[:, :, ::1],
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        nb.int64[::1],
-        f8,
-        f8,
-    )
+PROGRESS_ROWS_SIGNATURE = (
+    "void(f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8, f8[:, ::1], f8[:, :, ::1], "
+    "f8[::1], f8[::1], f8[::1], f8[::1], intp[::1], f8, f8)"
+)
+"""The numba signature :func:`progress_rows_loop` is compiled for."""
 
 
 def progress_window_loop(
@@ -345,34 +293,8 @@ def progress_window_loop(
     return theta0
 
 
-def progress_window_signature(nb: Any) -> Any:
-    """The numba signature :func:`progress_window_loop` is compiled for.
-
-    Parameters
-    ----------
-    nb : module
-        numba.
-    """
-    f8, f8_1d, f8_2d = nb.float64, nb.float64[::1], nb.float64[:, ::1]
-    return nb.float64(
-        f8_2d,
-        f8_1d,
-        f8_2d,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8,
-        f8,
-        f8,
-        f8,
-        f8,
-        f8,
-        f8,
-        f8_1d,
-        f8_1d,
-        f8_1d,
-        f8_2d,
-        f8_2d,
-        f8_1d,
-        f8_1d,
-    )
+PROGRESS_WINDOW_SIGNATURE = (
+    "f8(f8[:, ::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, f8, f8, f8, f8, "
+    "f8, f8, f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1])"
+)
+"""The numba signature :func:`progress_window_loop` is compiled for."""
