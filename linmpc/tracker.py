@@ -141,8 +141,8 @@ class LTVTracker(RecedingHorizon):
                 f"{self.backend.max_horizon_reason}"
             )
         w = cfg.weights()
-        self._q_state = np.vstack([np.tile(w.state, (N, 1)), w.terminal])
-        self._r_input = w.input
+        self._q_factor = -2.0 * np.vstack([np.tile(w.state, (N, 1)), w.terminal])
+        self._r_factor = -2.0 * w.input
         self._s_rate = w.rate
         self._q = np.zeros(lay.n)
         self._q[lay.s_start : lay.p_start] = w.slack_l1 * np.repeat(
@@ -482,20 +482,21 @@ class LTVTracker(RecedingHorizon):
         # infeasible, and _safe keeps the cuts on its own.
         # Only a static obstacle's row: a moving disc's, hard, took OSQP to its iteration cap
         # while the robot overtook it (along_path), and _safe keeps it anyway.
-        exact = bool((self._bar_s[0] == s).all())
-        held = ids[0] >= 0
-        if len(moving_cols):  # (np.isin takes some 20 us on these few numbers)
-            held &= ~(ids[0][:, None] == moving_cols[None, :]).any(axis=1)
-        self._stage1_slacks[:] = np.where(held & exact, cut_rows.STAGE1_AIM, np.inf)
+        self._stage1_slacks.fill(np.inf)
+        if self._bar_s[0].tolist() == s.tolist():  # (lists: a few numbers, compared at once)
+            held = ids[0] >= 0
+            if len(moving_cols):  # (np.isin takes some 20 us on these few numbers)
+                held &= ~(ids[0][:, None] == moving_cols[None, :]).any(axis=1)
+            self._stage1_slacks[held] = cut_rows.STAGE1_AIM
         self._ids_from = (obs, corridor)
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout
         q = self._q
-        q[: lay.n_states] = (-2.0 * self._q_state * ref_s).ravel()
-        qu = -2.0 * self._r_input * ref_u
+        np.multiply(self._q_factor, ref_s, out=q[: lay.n_states].reshape(ref_s.shape))
+        qu = q[lay.u_start : lay.s_start].reshape(ref_u.shape)  # -2 Q ref and -2 R ref, in q
+        np.multiply(self._r_factor, ref_u, out=qu)
         qu[0] -= 2.0 * self._s_rate * self._u_prev
-        q[lay.u_start : lay.s_start] = qu.ravel()
         if self._rate is not None:  # u_0 within the rate limit of the input applied last
             first = slice(lay.r_rate.start, lay.r_rate.start + lay.nu)
             self._l[first] = self._u_prev - self._rate
