@@ -355,3 +355,30 @@ def test_sets_built_alike_are_numbered_alike():
     assert not s.numbered_like(ObstacleSet([obs[1], obs[0], *obs[2:]]))  # the boxes swapped
     assert not s.numbered_like(ObstacleSet([*obs, Box(8, 8, 9, 9)]))
     assert not s.numbered_like(ObstacleSet([Box(0, 0, 1, 2), *obs[1:]]))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_per_point_arrays_of_the_wrong_length_are_refused_and_one_time_serves_all(compiled):
+    """A moving disc's nearest points and cuts read one time (and one heading) per point: one
+    for all is every point's, any other length a ConfigError naming the argument, compiled
+    (whose loops must never read past an array's end) and in numpy alike."""
+    kernels.load()
+    disc = Circle(1.0, 1.0, 0.5, (1.0, 0.0), 0.2)
+    s = ObstacleSet([disc, Box(4, 4, 5, 5)])
+    pts = [[0.0, 0.0], [3.0, 3.0], [5.0, 1.0]]
+    with contextlib.nullcontext() if compiled else kernels.disabled():
+        for got, want in zip(disc.nearest(pts, 0.7), disc.nearest(pts, [0.7] * 3), strict=True):
+            np.testing.assert_array_equal(got, want)
+        cuts = s.cuts(pts, 0.3, 0.7, [0.0, 0.0], 0.3)
+        for got, want in zip(cuts, s.cuts(pts, [0.3] * 3, [0.7] * 3, [0, 0], 0.3), strict=True):
+            np.testing.assert_array_equal(got, want)
+        bad = [
+            (lambda: disc.nearest(pts, [0.0, 1.0]), "times"),
+            (lambda: s.nearest(pts, [0.0, 1.0, 2.0, 3.0]), "times"),
+            (lambda: s.cuts(pts, [0.0, 0.0], [0.0] * 3, [0, 0], 0.3), "headings"),
+            (lambda: s.cuts(pts, [0.0] * 3, [0.0] * 3, [0, 0, 1], 0.3), "position"),
+            (lambda: s.nearest("abc", [0.0]), "points"),
+        ]
+        for call, name in bad:
+            with pytest.raises(ConfigError, match=name):
+                call()

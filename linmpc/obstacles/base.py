@@ -333,8 +333,7 @@ class Shape:
     group: ClassVar[type[Group]]
 
     def nearest(self, points: ArrayLike, times: ArrayLike) -> tuple[Array, Array, Array]:
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
-        t = np.asarray(times, dtype=float).reshape(-1)
+        p, t = as_shape(points, (-1, 2), "points"), as_shape(times, (-1,), "times")
         q, n, d = self.group((self,)).nearest(p, t, _plus_x(len(p)))
         return q[:, 0], n[:, 0], d[:, 0]
 
@@ -359,6 +358,49 @@ def nearest_outputs(points: int, obstacles: int) -> tuple[Array, Array, Array]:
         np.empty((points, obstacles, 2)),
         np.empty((points, obstacles, 2)),
         np.empty((points, obstacles)),
+    )
+
+
+def as_shape(values: ArrayLike, shape: tuple[int, ...], name: str) -> Array:
+    """``values`` reshaped to ``shape`` (-1 for any length) as float64, or a
+    :class:`~linmpc.errors.ConfigError` naming ``name`` and the value.
+
+    Parameters
+    ----------
+    values : array
+        Numbers.
+    shape : tuple of int
+        The shape, as for ``numpy.reshape``: ``(-1, 2)`` for points, ``(2,)`` for one.
+    name : str
+        The argument, for the message.
+    """
+    try:
+        return np.asarray(values, dtype=np.float64).reshape(shape)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be numbers of shape {shape}, got {values!r}") from None
+
+
+def per_point(values: ArrayLike, shape: tuple[int, ...], name: str) -> Array:
+    """``values`` as an array of ``shape`` (C-ordered float64): as it is, or one value (or one
+    row) for every point; a :class:`~linmpc.errors.ConfigError` naming ``name`` otherwise. The
+    compiled loops read one per point, and must not read past the end.
+
+    Parameters
+    ----------
+    values : array
+        Per point, or one for all.
+    shape : tuple of int
+        (P,) or (P, d).
+    name : str
+        The argument, for the message.
+    """
+    v = np.asarray(values, dtype=np.float64)
+    if v.shape == shape:
+        return np.ascontiguousarray(v)
+    if v.size == int(np.prod(shape[1:])):  # one for every point
+        return np.ascontiguousarray(np.broadcast_to(v.reshape(shape[1:]), shape))
+    raise ConfigError(
+        f"{name} must have shape {shape} (one per point) or one for all, got {v.shape}"
     )
 
 

@@ -19,6 +19,7 @@ from linmpc.obstacles.base import (
     contiguous,
     finite,
     nearest_outputs,
+    per_point,
 )
 from linmpc.obstacles.cuts import HEAD_ON, disc_normals, room_side
 from linmpc.obstacles.nlp import FAR
@@ -201,6 +202,7 @@ class Discs(Group):
         return np.asarray(c[None, :, 0:2] + c[None, :, 2:4] * (t[:, None, None] - c[None, :, 4:5]))
 
     def nearest(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
+        t, fb = per_point(t, (len(p),), "times"), per_point(fb, (len(p), 2), "fallback normal")
         kernel = kernels.get("disc_nearest")
         if kernel is not None:
             out = nearest_outputs(len(p), len(self.r))
@@ -219,6 +221,9 @@ class Discs(Group):
         return surface, n, dist - self.r[None, :]
 
     def cuts(self, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
+        P = len(p)
+        h, t = per_point(ctx.headings, (P,), "headings"), per_point(ctx.times, (P,), "times")
+        ctx = ctx._replace(headings=h, times=t)
         kernel = kernels.get("disc_cuts")
         if kernel is not None:
             return self._compiled_cuts(kernel, p, ctx)

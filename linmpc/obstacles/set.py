@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from linmpc import kernels
 from linmpc.errors import ConfigError
 from linmpc.obstacles import distance, window
-from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Obstacle
+from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Obstacle, as_shape
 from linmpc.obstacles.box import Box, Boxes
 from linmpc.obstacles.circle import Circle, Discs
 from linmpc.obstacles.cuts import keep_nearest
@@ -324,12 +324,11 @@ class ObstacleSet:
         clearance : ndarray (P, n)
             Distance from the point to the obstacle, negative inside, in metres.
         """
-        p = np.asarray(points, dtype=float).reshape(-1, 2)
-        t = np.asarray(times, dtype=float).reshape(-1)
+        p, t = as_shape(points, (-1, 2), "points"), as_shape(times, (-1,), "times")
         if not self._groups:
             return np.zeros((len(p), 0, 2)), np.zeros((len(p), 0, 2)), np.zeros((len(p), 0))
         if fallback_normal is not None:
-            fb = np.asarray(fallback_normal, dtype=float).reshape(-1, 2)
+            fb = as_shape(fallback_normal, (-1, 2), "fallback_normal")
         elif len(p) == 1:  # the robot's own position, at every step
             fb = _PLUS_X
         else:
@@ -395,10 +394,9 @@ class ObstacleSet:
         clearance : ndarray (P, n)
             Clearance of each nominal point from each obstacle, metres (negative inside).
         """
-        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
-        h = np.asarray(headings, dtype=float).reshape(-1)
-        t = np.asarray(times, dtype=float).reshape(-1)
-        at = np.asarray(position, dtype=float).reshape(2)
+        p = np.ascontiguousarray(as_shape(points, (-1, 2), "points"))
+        h, t = as_shape(headings, (-1,), "headings"), as_shape(times, (-1,), "times")
+        at = as_shape(position, (2,), "position")
         whole = self._whole if self._whole is not None else self
         parts = []
         for g, start in zip(self._groups, self._starts, strict=False):
