@@ -157,8 +157,6 @@ class Discs(Group):
         self.c, self.r = packed
         self._moves = np.ascontiguousarray((self.c[:, 2] != 0.0) | (self.c[:, 3] != 0.0))
         self._moving = np.flatnonzero(self._moves)
-        # The moving discs' rows (k, 5) and radii (k, 1), for their swept boxes.
-        self.moving_rows = self.c[self._moving], self.r[self._moving, None]
         # Static discs: their centres at every time, once.
         self.static_centres = self.c[None, :, 0:2] if self._moving.size == 0 else None
         self.cluster_cache: dict[float, list[IntArray]] = {}
@@ -182,13 +180,9 @@ class Discs(Group):
 
     def swept(self, times: Array) -> Array:
         t = np.asarray(times, dtype=float).reshape(-1)
-        c, r = self.moving_rows
-        first = c[:, 0:2] + c[:, 2:4] * (float(t.min()) - c[:, 4:5])
-        last = c[:, 0:2] + c[:, 2:4] * (float(t.max()) - c[:, 4:5])
-        box = np.empty((4, len(r)))
-        box[0:2] = (np.minimum(first, last) - r).T
-        box[2:4] = (np.maximum(first, last) + r).T
-        return box
+        ends = self.centres(np.array([t.min(), t.max()]))[:, self._moving]
+        r = self.r[self._moving, None]
+        return np.vstack([(ends.min(axis=0) - r).T, (ends.max(axis=0) + r).T])
 
     def centres(self, t: Array) -> Array:
         """The centres at each time, (T, k, 2), metres.
@@ -246,8 +240,8 @@ class Discs(Group):
         h, t, clearance = rows[1], rows[2], out[2]
         for j in np.flatnonzero(side == 0.0):
             at = int(np.argmin(clearance[:, j]))
-            c = self.c[j]
-            centre = c[0:2] if self.static_centres is not None else c[0:2] + c[2:4] * (t[at] - c[4])
+            still = self.static_centres
+            centre = (still if still is not None else self.centres(t[at : at + 1]))[0, j]
             grown = float(self.r[j] + ctx.inflation)
             side[j] = room_side(
                 centre, float(np.cos(h[at])), float(np.sin(h[at])), grown, t[at], ctx, int(j)

@@ -477,15 +477,15 @@ def _swept_rows(
 ) -> tuple[Array, Array, IntArray] | None:
     """The moving discs' rows and radii, and each column's moving disc (or -1), for the
     ``swept_window`` kernel; None when nothing moves or something other than a disc does."""
-    moving = [(g, start) for g, start in zip(groups, starts, strict=False) if g.moving().size]
-    if len(moving) != 1 or not isinstance(moving[0][0], Discs):
+    movers = [(g, start) for g, start in zip(groups, starts, strict=False) if g.moving().size]
+    if len(movers) != 1 or not isinstance(movers[0][0], Discs):
         return None
-    discs, start = moving[0]
+    discs, start = movers[0]
     assert isinstance(discs, Discs)
+    moving = discs.moving()
     slot = np.full(n, -1, dtype=np.intp)
-    slot[start + discs.moving()] = np.arange(discs.moving().size)
-    rows, radii = discs.moving_rows
-    return np.ascontiguousarray(rows), np.ascontiguousarray(radii.reshape(-1)), slot
+    slot[start + moving] = np.arange(moving.size)
+    return np.ascontiguousarray(discs.c[moving]), np.ascontiguousarray(discs.r[moving]), slot
 
 
 class Feed:
