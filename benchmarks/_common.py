@@ -1,5 +1,6 @@
 """Helpers shared by the benchmark scripts: the machine note, markdown tables (from
-:mod:`linmpc.report`) and the page writer (the wall-clock budget is :class:`linmpc.runs.Deadline`).
+:mod:`linmpc.experiments.report`) and the page writer (the wall-clock budget is
+:class:`linmpc.experiments.tasks.Deadline`).
 
 Importing this module also moves the benchmarks folder to the end of ``sys.path``. Python puts
 a script's own folder first, and ``benchmarks/planners.py`` would then shadow the ``planners``
@@ -19,8 +20,8 @@ from pathlib import Path
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
 
+from linmpc.experiments.report import markdown_table
 from linmpc.io import write_text
-from linmpc.report import markdown_table
 
 __all__ = ["machine_note", "markdown_table", "write_page"]
 

@@ -23,13 +23,13 @@ from typing import Any
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc.config import PlannerSettings
-from linmpc.factory import make_tracker
-from linmpc.metrics import result
 from linmpc.obstacles import ObstacleSet
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario, scenario_dir
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import load_scenario, scenario_dir
+from linmpc.scenarios.planning import plan
+from linmpc.scenarios.settings import PlannerSettings
+from linmpc.sim.metrics import result
+from linmpc.sim.run import simulate
 
 VARIANTS = {
     "8-connected A*": PlannerSettings(path="grid"),

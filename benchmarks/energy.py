@@ -5,13 +5,12 @@ time to goal that the energy weight, the cruise speed and the arrival time move 
     python benchmarks/energy.py [--scenarios a,b] [--workers 2]
         [--weights 0.01,0.03,0.1,0.3,1,3,10] [--out docs/benchmarks/energy.md]
 
-Per run: the energy sum(v^2) dt in m^2/s against the least energy that covers the same distance
-L in the same time T, L^2 / T (constant speed); the top speed against the cruise speed (the
-speed the settings ask for: the reference's with "time", the steady speed of
-:func:`linmpc.progress.steady_speed` with "progress"); the most sign changes of the turn rate
-within one second; the distance to the path; reached and collisions. Every run is listed,
-whether it reached its goal or not.
-"""
+Per run: the energy sum(v^2) dt in m^2/s against the least energy that covers the same distance L in
+the same time T, L^2 / T (constant speed); the top speed against the cruise speed (the speed the
+settings ask for: the reference's with "time", the steady speed of
+:func:`linmpc.reference.progress.steady_speed` with "progress"); the most sign changes of the turn
+rate within one second; the distance to the path; reached and collisions. Every run is listed,
+whether it reached its goal or not."""
 
 from __future__ import annotations
 
@@ -38,12 +37,12 @@ def run(task: dict[str, Any]) -> dict[str, Any]:
     import numpy as np
 
     from linmpc import defaults
-    from linmpc.factory import make_controller, parse_controllers
-    from linmpc.metrics import calmness, energy_bound, result
-    from linmpc.pipeline import plan
-    from linmpc.progress import steady_speed
-    from linmpc.runs import simulate
-    from linmpc.scenario import load_scenario, override
+    from linmpc.reference.progress import steady_speed
+    from linmpc.scenarios.factory import make_controller, parse_controllers
+    from linmpc.scenarios.files import load_scenario, override
+    from linmpc.scenarios.planning import plan
+    from linmpc.sim.metrics import calmness, energy_bound, result
+    from linmpc.sim.run import simulate
 
     sc = override(load_scenario(task["scenario"]), {f"mpc.{k}": v for k, v in task["mpc"].items()})
     planned = plan(sc)
@@ -243,7 +242,7 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 def main() -> None:
-    from linmpc.scenario import shipped_scenarios
+    from linmpc.scenarios.files import shipped_scenarios
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenarios", type=lambda s: s.split(","), default=shipped_scenarios())

@@ -18,11 +18,11 @@ import argparse
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc.factory import make_tracker
-from linmpc.metrics import result
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario, scenario_dir
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import load_scenario, scenario_dir
+from linmpc.scenarios.planning import plan
+from linmpc.sim.metrics import result
+from linmpc.sim.run import simulate
 
 VARIANTS: dict[str, dict[str, object]] = {
     "defaults": {},

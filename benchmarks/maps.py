@@ -40,11 +40,12 @@ from typing import Any
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc import ObstacleSet, kernels
-from linmpc.factory import make_tracker
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc import ObstacleSet
+from linmpc.compiled import kernels
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 from planners import OccupancyGrid, write_ros_map
 from planners.generate import connected_queries, slam_map
 

@@ -19,11 +19,11 @@ import dataclasses
 
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc.factory import ControllerSpec
+from linmpc.experiments.tasks import run_one
 from linmpc.models import MODELS
-from linmpc.pipeline import plan
-from linmpc.runs import run_one
-from linmpc.scenario import load_scenario, scenario_dir
+from linmpc.scenarios.factory import ControllerSpec
+from linmpc.scenarios.files import load_scenario, scenario_dir
+from linmpc.scenarios.planning import plan
 
 
 def main() -> None:

@@ -21,11 +21,12 @@ import dataclasses
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 from linmpc.errors import PlanningError
-from linmpc.factory import make_tracker
 from linmpc.obstacles import Box
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import Surprise, load_scenario
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
+from linmpc.scenarios.scenario import Surprise
+from linmpc.sim.run import simulate
 
 FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 

@@ -27,15 +27,16 @@ import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
 import linmpc
-from linmpc import kernels
+from linmpc.compiled import kernels
+from linmpc.control.nonlinear import NMPC
 from linmpc.errors import ConfigError, ScenarioError
-from linmpc.factory import make_tracker, mpc_config
-from linmpc.metrics import tracking_errors
-from linmpc.nonlinear import NMPC
+from linmpc.experiments.tasks import Deadline, OutOfTime
 from linmpc.obstacles import Box
-from linmpc.pipeline import Plan, plan
-from linmpc.runs import Deadline, OutOfTime, simulate
-from linmpc.scenario import load_scenario, scenario_dir
+from linmpc.scenarios.factory import make_tracker, mpc_config
+from linmpc.scenarios.files import load_scenario, scenario_dir
+from linmpc.scenarios.planning import Plan, plan
+from linmpc.sim.metrics import tracking_errors
+from linmpc.sim.run import simulate
 
 IPOPT_DEFAULTS = {
     "ipopt.mu_strategy": "adaptive",
@@ -294,10 +295,10 @@ def report(
                 "## Targets",
                 markdown_table(["target", "measured", "met"], targets),
                 "## The compiled step and the numpy step",
-                "OSQP's tracker with its kernels (`linmpc.kernels`, numba) and on its numpy "
-                "step (`ltv:osqp (numpy)`), which gives the same QP to the last bit, so the same "
-                "closed loop. Pooled medians over the suite's steps, ms; *step / solve* is the "
-                "step's median over OSQP's own (update and solve) median. The last row: the "
+                "OSQP's tracker with its kernels (`linmpc.compiled.kernels`, numba) and on its "
+                "numpy step (`ltv:osqp (numpy)`), which gives the same QP to the last bit, so the "
+                "same closed loop. Pooled medians over the suite's steps, ms; *step / solve* is "
+                "the step's median over OSQP's own (update and solve) median. The last row: the "
                 'reference that waits for the robot (`reference = "progress"`), both ways.',
                 markdown_table(
                     [

@@ -31,7 +31,7 @@ from _common import machine_note, markdown_table, write_page  # first: see _comm
 from maps import write_map, write_scenarios
 
 import linmpc
-from linmpc.scenario import load_scenario, override
+from linmpc.scenarios.files import load_scenario, override
 
 NOTES = "## What the numbers say"  # hand-written, kept when the page is generated again
 SURPRISE = "[[surprises]]\non_path = 0.4\nradius = 0.6\nappear_at = 4.0\n"
@@ -58,8 +58,8 @@ def replan_cost(scenario: Path, repeats: int = 5) -> tuple[float, float, float]:
     disc on the path ahead marked."""
     import dataclasses
 
-    from linmpc import pipeline
     from linmpc.obstacles import Circle
+    from linmpc.scenarios import planning as pipeline
 
     sc = load_scenario(scenario)
     first = pipeline.plan(sc)

@@ -1,6 +1,7 @@
-"""Safety everywhere: the shipped suite and the hard cases of :func:`linmpc.generate.hard_cases`
-across horizons, every native solver and the NMPC, replanning on and off; reached, collisions and
-least clearance per run, for this tree and a previous one side by side.
+"""Safety everywhere: the shipped suite and the hard cases of
+`benchmarks/cases.py` across horizons, every native solver and the NMPC,
+replanning on and off; reached, collisions and least clearance per run, for this tree and a previous
+one side by side.
 
     python benchmarks/safety.py [--old TREE] [--horizons 10,20,30,40,60,80]
         [--solvers osqp,piqp,proxsuite] [--nmpc-horizons 20,40] [--scenarios a,b]
@@ -65,8 +66,9 @@ KEEP = (
 def tasks(args: argparse.Namespace) -> list[dict[str, Any]]:
     """Every run asked for, as JSON-ready task fields (scenario, controller, horizon,
     overrides)."""
-    from linmpc.generate import hard_cases
-    from linmpc.scenario import shipped_scenarios
+    from cases import hard_cases
+
+    from linmpc.scenarios.files import shipped_scenarios
 
     hard = hard_cases()
     names = args.scenarios.split(",") if args.scenarios else shipped_scenarios() + list(hard)
@@ -103,7 +105,7 @@ def _setting(item: str) -> tuple[str, Any]:
 
 def run(task: dict[str, Any]) -> dict[str, Any]:
     """One task's row, with the linmpc this process imports."""
-    from linmpc.runs import Task, run_row
+    from linmpc.experiments.tasks import Task, run_row
 
     key = f"{task['name']}|{task['controller']}|{task['horizon']}|{task['replan']}"
     row = run_row(
@@ -506,7 +508,7 @@ def grid_figure(
     ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7)
     ax.set_title("solver, N, replanning (r: on, -: off)", fontsize=8)
     fig.tight_layout()
-    from linmpc.plots import save_figure
+    from linmpc.viz.plots import save_figure
 
     save_figure(fig, path)
     plt.close(fig)

@@ -1,11 +1,12 @@
 """Per-step time of the LTV tracker for every solver, formulation and horizon.
 
-Runs the paper's scenario in closed loop for each available solver, each formulation and
-N in {10, 20, 40, 80}. Next to each native backend it runs ``qpsolvers:<same solver>``,
-alternating the two, and reports the ratio of their median step times. The runs are a sweep
-(:mod:`linmpc.sweep`): one task per run, their rows in a results table (``--table``). They run
-in-process, one after the other, by default: a timing benchmark wants the machine to itself, and
-side-by-side ratios want the same conditions for both. Writes ``docs/benchmarks/solvers.md``.
+Runs the paper's scenario in closed loop for each available solver, each formulation and N in {10,
+20, 40, 80}. Next to each native backend it runs ``qpsolvers:<same solver>``, alternating the two,
+and reports the ratio of their median step times. The runs are a sweep
+(:mod:`linmpc.experiments.sweep`): one task per run, their rows in a results table (``--table``).
+They run in-process, one after the other, by default: a timing benchmark wants the machine to
+itself, and side-by-side ratios want the same conditions for both. Writes
+``docs/benchmarks/solvers.md``.
 
     python benchmarks/solvers.py              # the full table
     python benchmarks/solvers.py --quick      # N in {10, 20}, a shorter run
@@ -29,12 +30,12 @@ from _common import machine_note, markdown_table, write_page  # first: see _comm
 import linmpc
 from linmpc.cli import paper_scenario_path
 from linmpc.errors import ConfigError
-from linmpc.factory import make_tracker
-from linmpc.pipeline import plan
-from linmpc.runs import Task
-from linmpc.scenario import parse_scenario, read_toml
+from linmpc.experiments.sweep import run_sweep
+from linmpc.experiments.tasks import Task
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import parse_scenario, read_toml
+from linmpc.scenarios.planning import plan
 from linmpc.solvers import is_native
-from linmpc.sweep import run_sweep
 
 DENSE_ONLY = {"daqp", "quadprog"}
 

@@ -7,11 +7,10 @@ time). Writes ``docs/benchmarks/vs_nmpc.md``.
 
     python benchmarks/vs_nmpc.py [--horizon 20] [--controllers ltv:osqp,nmpc:ipopt] [--repeats 3]
 
-The step speed-up is the median over ``--repeats`` runs of the suite: on a shared machine one
-run's ratio moves by up to 2x from one run to the next (``corridor`` 12.0x then 6.8x). The LTV
-tracker runs with its compiled kernels (``linmpc.kernels``) and, in each repeat, once more on
-its numpy step (the same closed loop, to the last bit).
-"""
+The step speed-up is the median over ``--repeats`` runs of the suite: on a shared machine one run's
+ratio moves by up to 2x from one run to the next (``corridor`` 12.0x then 6.8x). The LTV tracker
+runs with its compiled kernels (``linmpc.compiled.kernels``) and, in each repeat, once more on its
+numpy step (the same closed loop, to the last bit)."""
 
 from __future__ import annotations
 
@@ -25,12 +24,12 @@ import argparse
 import numpy as np
 from _common import machine_note, markdown_table, write_page  # first: see _common
 
-from linmpc import kernels
-from linmpc.bench import run_bench
-from linmpc.factory import parse_controllers
+from linmpc.compiled import kernels
+from linmpc.experiments.bench import run_bench
+from linmpc.experiments.report import results_table
 from linmpc.io import write_json
-from linmpc.report import results_table
-from linmpc.scenario import scenario_dir
+from linmpc.scenarios.factory import parse_controllers
+from linmpc.scenarios.files import scenario_dir
 
 
 def main() -> None:

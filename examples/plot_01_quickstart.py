@@ -17,7 +17,7 @@ planning, which only the controller sees.
 import matplotlib.pyplot as plt
 
 import linmpc
-from linmpc.plots import draw_map
+from linmpc.viz.plots import draw_map
 
 scenario = linmpc.load_scenario("paper")
 planned = linmpc.plan(scenario)

@@ -2,7 +2,7 @@
 Embedding the tracker in your own control loop
 ==============================================
 
-No ``linmpc.sim``: your plant, your timer. The tracker is an object with one method,
+No ``linmpc.sim.loop``: your plant, your timer. The tracker is an object with one method,
 ``step(state, t, obstacles) -> (u, record)``, that always returns an input within its limits.
 Here the "robot" is a unicycle whose wheels lag the command and whose odometry is noisy, run by a
 fixed-rate loop.

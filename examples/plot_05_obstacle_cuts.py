@@ -16,8 +16,9 @@ import numpy as np
 
 import linmpc
 from linmpc import ObstacleSet
-from linmpc.plots import draw_map
-from linmpc.sim import visible_obstacles
+from linmpc.constraints.cuts import stage_cuts
+from linmpc.sim.loop import visible_obstacles
+from linmpc.viz.plots import draw_map
 
 planned = linmpc.plan(linmpc.load_scenario("corridor_surprise"))
 tracker = linmpc.make_tracker(planned, horizon=20)
@@ -33,15 +34,22 @@ print(f"step {k} at t = {t:.1f} s, status {record.status}, max slack {record.max
 # Rebuild that step's cuts
 # ------------------------
 # The tracker linearises around its previous plan shifted by one stage; the plan it returned at
-# this step is a close stand-in. ``ObstacleSet.cuts`` gives a normal and an offset per stage and
-# obstacle; the tracker keeps the nearest few (``obstacle_slots``) within reach.
+# this step is a close stand-in. ``linmpc.constraints.cuts.stage_cuts`` gives a normal and an
+# offset per stage and obstacle; the tracker keeps the nearest few (``obstacle_slots``) within
+# reach.
 cfg = tracker.config
 stages = record.states[1:]
 times = t + cfg.dt * np.arange(1, cfg.horizon + 1)
 obstacles = ObstacleSet(visible_obstacles(planned, t))
 near = obstacles.near(stages[:, :2], times, cfg.reach)
-normal, offset, clearance = near.cuts(
-    stages[:, :2], stages[:, 2], times, state[:2], cfg.robot_radius + cfg.obstacle_margin, cfg.arena
+normal, offset, clearance = stage_cuts(
+    near,
+    stages[:, :2],
+    stages[:, 2],
+    times,
+    state[:2],
+    cfg.robot_radius + cfg.obstacle_margin,
+    cfg.arena,
 )
 print(f"{len(near)} obstacles in reach, cuts array {normal.shape}")
 

@@ -2,10 +2,9 @@
 LTV MPC against the paper's CasADi/Ipopt NMPC
 =============================================
 
-The paper solves a nonlinear MPC with CasADi and Ipopt at every step. linmpc keeps that method as
-a reference (``linmpc.nonlinear.NMPC``, with the same cost, limits and obstacles) and tracks with
-a linear time-varying QP instead. Here both run the same scenario, side by side.
-"""
+The paper solves a nonlinear MPC with CasADi and Ipopt at every step. linmpc keeps that method as a
+reference (``linmpc.control.nonlinear.NMPC``, with the same cost, limits and obstacles) and tracks
+with a linear time-varying QP instead. Here both run the same scenario, side by side."""
 
 # %%
 import os
@@ -16,9 +15,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import linmpc
-from linmpc.factory import mpc_config
-from linmpc.nonlinear import NMPC
-from linmpc.plots import draw_map
+from linmpc.control.nonlinear import NMPC
+from linmpc.scenarios.factory import mpc_config
+from linmpc.viz.plots import draw_map
 
 planned = linmpc.plan(linmpc.load_scenario("uturn"))
 N = 15

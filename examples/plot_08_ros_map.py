@@ -17,7 +17,7 @@ import numpy as np
 
 import linmpc
 import planners
-from linmpc.scenario import scenario_dir
+from linmpc.scenarios.files import scenario_dir
 
 yaml_path = scenario_dir() / "maps" / "warehouse.yaml"
 print(yaml_path.read_text())

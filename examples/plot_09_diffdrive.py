@@ -24,7 +24,7 @@ import numpy as np
 
 import linmpc
 from linmpc import DiffDrive
-from linmpc.plots import draw_map
+from linmpc.viz.plots import draw_map
 
 scenario = linmpc.load_scenario("paper")
 robot = DiffDrive(wheel_base=0.8, wheel_speed_max=1.6, accel_max=0.8, angular_accel_max=1.5)

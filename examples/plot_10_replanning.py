@@ -21,7 +21,7 @@ import dataclasses
 import matplotlib.pyplot as plt
 
 import linmpc
-from linmpc.plots import draw_map
+from linmpc.viz.plots import draw_map
 
 scenario = linmpc.load_scenario("sealed_gap")  # [navigation] replan = "blocked"
 runs = {}

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from linmpc.report import sweep_report
-from linmpc.sweep import run_sweep, tasks_from
+from linmpc.experiments.report import sweep_report
+from linmpc.experiments.sweep import run_sweep, tasks_from
 
 tasks = tasks_from(
     {

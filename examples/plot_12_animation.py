@@ -2,15 +2,14 @@
 Watching the MPC: the predicted horizon, its cuts, and an animation
 ===================================================================
 
-A trajectory shows where the robot went; the MPC's own view shows why. At every step the
-tracker predicts its next ``N`` stages, and each obstacle within reach becomes a cut: a
-half-plane tangent to the obstacle grown by the robot's radius and a margin (see
-:doc:`/concepts/qp`). :func:`linmpc.plots.horizon_figure` draws the prediction and its cuts at
-the steps where the robot came nearest an obstacle, and :func:`linmpc.animation.animation` plays the
-whole run: the robot's footprint and heading, its trace, the reference point, the predicted
-horizon with its cuts, and the disc crossing the path as it moves. ``linmpc run SCENARIO
---animate run.gif`` writes the same animation to a file.
-"""
+A trajectory shows where the robot went; the MPC's own view shows why. At every step the tracker
+predicts its next ``N`` stages, and each obstacle within reach becomes a cut: a half-plane tangent
+to the obstacle grown by the robot's radius and a margin (see :doc:`/concepts/qp`).
+:func:`linmpc.viz.plots.horizon_figure` draws the prediction and its cuts at the steps where the
+robot came nearest an obstacle, and :func:`linmpc.viz.animation.animation` plays the whole run: the
+robot's footprint and heading, its trace, the reference point, the predicted horizon with its cuts,
+and the disc crossing the path as it moves. ``linmpc run SCENARIO --animate run.gif`` writes the
+same animation to a file."""
 
 # %%
 import os
@@ -20,8 +19,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import matplotlib.pyplot as plt
 
 import linmpc
-from linmpc.animation import animation
-from linmpc.plots import horizon_figure
+from linmpc.viz.animation import animation
+from linmpc.viz.plots import horizon_figure
 
 run = linmpc.simulate(linmpc.plan(linmpc.load_scenario("crossing")))
 print(run.summary())

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 import linmpc
-from linmpc.sim import SimResult
+from linmpc.sim.result import SimResult
 
 # Beside this script (the gallery runs it from its folder, where it has no __file__).
 HERE = Path(globals().get("__file__", "plot_14_mujoco.py")).resolve().parent

@@ -16,7 +16,7 @@ the paper's scenario, side by side.
 import matplotlib.pyplot as plt
 
 import linmpc
-from linmpc.scenario import override
+from linmpc.scenarios.files import override
 
 scenario = linmpc.load_scenario("paper")
 weights = (0.01, 0.1, 1.0)

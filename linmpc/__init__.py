@@ -17,9 +17,9 @@ The common path needs this one import::
     run.to_json("result.json")
 
 ``load_scenario``, ``plan``, ``make_tracker`` (a tracker with other settings, for
-``simulate(planned, tracker)``) and ``simulate`` are :func:`linmpc.scenario.load_scenario`,
-:func:`linmpc.pipeline.plan`, :func:`linmpc.factory.make_tracker` and
-:func:`linmpc.runs.simulate`, loaded when first used.
+``simulate(planned, tracker)``) and ``simulate`` are :func:`linmpc.scenarios.files.load_scenario`,
+:func:`linmpc.scenarios.planning.plan`, :func:`linmpc.scenarios.factory.make_tracker` and
+:func:`linmpc.sim.run.simulate`, loaded when first used.
 """
 
 from typing import TYPE_CHECKING, Any
@@ -35,9 +35,9 @@ from linmpc.errors import (
 )
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr__ below
-    from linmpc.config import MPCConfig
-    from linmpc.controller import StepRecord
-    from linmpc.factory import make_tracker
+    from linmpc.control.config import MPCConfig
+    from linmpc.control.controller import StepRecord
+    from linmpc.control.tracker import LTVTracker
     from linmpc.models import (
         DiffDrive,
         Model,
@@ -50,19 +50,19 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr_
         wrap_angle,
     )
     from linmpc.obstacles import Box, Circle, ObstacleSet, Polygon
-    from linmpc.pipeline import plan, plan_path
-    from linmpc.reference import Reference
-    from linmpc.runs import simulate
-    from linmpc.scenario import load_scenario
-    from linmpc.sim import from_log
+    from linmpc.reference.timed import Reference
+    from linmpc.scenarios.factory import make_tracker
+    from linmpc.scenarios.files import load_scenario
+    from linmpc.scenarios.planning import plan, plan_path
+    from linmpc.sim.log import from_log
+    from linmpc.sim.run import simulate
     from linmpc.solvers import available_solvers, register
-    from linmpc.tracker import LTVTracker
 
 __version__ = "0.1.0"
 
 _LAZY = {
-    "MPCConfig": "linmpc.config",
-    "StepRecord": "linmpc.controller",
+    "MPCConfig": "linmpc.control.config",
+    "StepRecord": "linmpc.control.controller",
     **dict.fromkeys(
         (
             "DiffDrive",
@@ -78,23 +78,23 @@ _LAZY = {
         "linmpc.models",
     ),
     **dict.fromkeys(("Box", "Circle", "ObstacleSet", "Polygon"), "linmpc.obstacles"),
-    "Reference": "linmpc.reference",
+    "Reference": "linmpc.reference.timed",
     "available_solvers": "linmpc.solvers",
     "register": "linmpc.solvers",
-    "LTVTracker": "linmpc.tracker",
+    "LTVTracker": "linmpc.control.tracker",
     # The front door.
-    "load_scenario": "linmpc.scenario",
-    "plan": "linmpc.pipeline",
-    "plan_path": "linmpc.pipeline",
-    "make_tracker": "linmpc.factory",
-    "simulate": "linmpc.runs",
-    "from_log": "linmpc.sim",
+    "load_scenario": "linmpc.scenarios.files",
+    "plan": "linmpc.scenarios.planning",
+    "plan_path": "linmpc.scenarios.planning",
+    "make_tracker": "linmpc.scenarios.factory",
+    "simulate": "linmpc.sim.run",
+    "from_log": "linmpc.sim.log",
 }
 """Each public name and the module that defines it, imported on first use."""
 
 
 def __getattr__(name: str) -> Any:
-    """A public name (:data:`_LAZY`), or a submodule (``linmpc.scenario``, ...), imported on
+    """A public name (:data:`_LAZY`), or a submodule (``linmpc.scenarios.files``, ...), imported on
     first use so that ``import linmpc`` stays light."""
     import importlib
 
@@ -102,7 +102,7 @@ def __getattr__(name: str) -> Any:
         value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value  # the next use is a plain attribute
         return value
-    if not name.startswith("_"):  # a submodule, as ``import linmpc.scenario`` would give it
+    if not name.startswith("_"):  # a submodule, as ``import linmpc.scenarios.files`` would give it
         try:
             return importlib.import_module(f"linmpc.{name}")
         except ModuleNotFoundError as exc:

@@ -167,7 +167,7 @@ def _engine_options(parser: argparse.ArgumentParser) -> None:
 
 def paper_scenario_path() -> Path:
     """Path of the paper's scenario file."""
-    from linmpc.scenario import scenario_dir
+    from linmpc.scenarios.files import scenario_dir
 
     return scenario_dir() / "paper.toml"
 
@@ -180,10 +180,10 @@ def run_scenario(
     horizon: int | None = None,
 ) -> tuple[Any, dict[str, Any]]:
     """Load, plan and simulate one scenario; return the simulation and its result JSON."""
-    from linmpc.factory import ControllerSpec, parse_controllers
-    from linmpc.pipeline import plan
-    from linmpc.runs import run_one
-    from linmpc.scenario import load_scenario
+    from linmpc.experiments.tasks import run_one
+    from linmpc.scenarios.factory import ControllerSpec, parse_controllers
+    from linmpc.scenarios.files import load_scenario
+    from linmpc.scenarios.planning import plan
 
     scenario = load_scenario(path)
     if controller == "nmpc":
@@ -194,10 +194,10 @@ def run_scenario(
 
 
 def _bench(args: argparse.Namespace) -> None:
-    from linmpc.bench import load_results, run_bench
-    from linmpc.factory import check_unique, parse_controllers
+    from linmpc.experiments.bench import load_results, run_bench
+    from linmpc.experiments.report import problems, results_table
     from linmpc.io import write_json
-    from linmpc.report import problems, results_table
+    from linmpc.scenarios.factory import check_unique, parse_controllers
 
     specs = parse_controllers(args.controllers or CONTROLLERS)
     if args.controllers is None:  # the default list: what is installed here
@@ -242,7 +242,7 @@ def _bench(args: argparse.Namespace) -> None:
             print(f"linmpc: {said}", file=sys.stderr)
     if args.out and not args.no_plots:
         try:
-            from linmpc.plots import save_comparison
+            from linmpc.viz.plots import save_comparison
 
             for name, by_label in sims.items():
                 save_comparison(by_label, args.out, name, fmt=args.format, dpi=args.dpi)
@@ -253,9 +253,9 @@ def _bench(args: argparse.Namespace) -> None:
 def _finish(
     sim: Any, res: dict[str, Any], out: str | None, json_path: str | None, args: argparse.Namespace
 ) -> None:
+    from linmpc.experiments.report import problems
     from linmpc.io import write_json
-    from linmpc.metrics import summary
-    from linmpc.report import problems
+    from linmpc.sim.metrics import summary
 
     print(summary(res))
     said = problems(res)
@@ -267,7 +267,7 @@ def _finish(
         write_json(Path(out) / "result.json", res)
         if not args.no_plots:
             try:
-                from linmpc.plots import save_figures
+                from linmpc.viz.plots import save_figures
 
                 files = save_figures(sim, out, fmt=args.format, dpi=args.dpi)
                 print(f"  figures: {', '.join(str(f) for f in files)}")
@@ -278,8 +278,8 @@ def _finish(
 def _plan(args: argparse.Namespace) -> None:
     """Plan only: print the path's length, its narrowest clearance and the time it took."""
     from linmpc.io import write_json
-    from linmpc.pipeline import plan
-    from linmpc.scenario import load_scenario
+    from linmpc.scenarios.files import load_scenario
+    from linmpc.scenarios.planning import plan
 
     planned = plan(load_scenario(args.scenario))
     sc = planned.scenario
@@ -302,7 +302,7 @@ def _plan(args: argparse.Namespace) -> None:
             },
         )
         try:
-            from linmpc.plots import save_plan
+            from linmpc.viz.plots import save_plan
 
             print(f"  figure: {save_plan(planned, out)}")
         except ImportError as exc:
@@ -310,9 +310,9 @@ def _plan(args: argparse.Namespace) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> None:
-    from linmpc import sweep
+    from linmpc.experiments import sweep
+    from linmpc.experiments.report import sweep_report
     from linmpc.io import read_table
-    from linmpc.report import sweep_report
 
     if args.report:
         if args.sweep:
@@ -326,7 +326,7 @@ def _sweep(args: argparse.Namespace) -> None:
             return
         _check_writable(args.out, "--out", directory=True)
         try:
-            from linmpc.plots import sweep_figures
+            from linmpc.viz.plots import sweep_figures
 
             files = sweep_figures(rows, args.out, fmt=args.format, dpi=args.dpi)
             print(f"figures: {', '.join(str(f) for f in files)}")
@@ -451,14 +451,14 @@ def _dispatch(args: argparse.Namespace) -> int:
         animate = getattr(args, "animate", None)
         _check_writable(animate, "--animate", directory=False)
         if animate:  # .gif, or .mp4 with ffmpeg: refused now, never after the run
-            from linmpc.animation import animation_target, check_frame
+            from linmpc.viz.animation import animation_target, check_frame
 
             animation_target(animate)
             check_frame(args.animate_width, args.animate_dpi)
         if args.command is None:  # plain ``linmpc``: what it can do
             build_parser().print_help()
         elif args.command == "scenarios":
-            from linmpc.scenario import describe_shipped
+            from linmpc.scenarios.files import describe_shipped
 
             for name, what in describe_shipped():
                 print(f"{name:<18} {what}".rstrip())
@@ -479,12 +479,12 @@ def _dispatch(args: argparse.Namespace) -> int:
             )
             out = args.out
             if out is None and not args.no_plots:  # like demo: the figures go somewhere
-                from linmpc.scenario import safe_name
+                from linmpc.scenarios.files import safe_name
 
                 out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
             _finish(sim, res, out, args.json, args)
             if animate:
-                from linmpc.animation import animate as write_animation
+                from linmpc.viz.animation import animate as write_animation
 
                 written = write_animation(
                     sim,

@@ -4,7 +4,7 @@ interrupted run never leaves a half-written file, and a reader never sees one.
 
 The result JSON (:func:`write_json`, see :doc:`/result-json`) and the sweep tables
 (:func:`write_table`, :func:`read_table`, see :doc:`/sweeps`) are written here; the figures and
-animations of :mod:`linmpc.plots` and the benchmark pages use :func:`atomic_write` too.
+animations of :mod:`linmpc.viz.plots` and the benchmark pages use :func:`atomic_write` too.
 """
 
 from __future__ import annotations

@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 import linmpc
-from linmpc.bench import run_bench
-from linmpc.controller import Wrapper
-from linmpc.factory import ControllerSpec, make_tracker
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario, scenario_dir
+from linmpc.control.controller import Wrapper
+from linmpc.experiments.bench import run_bench
+from linmpc.scenarios.factory import ControllerSpec, make_tracker
+from linmpc.scenarios.files import load_scenario, scenario_dir
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 from linmpc.solvers import Problem, make_backend
 
 SUITE = sorted(p.stem for p in scenario_dir().glob("*.toml"))

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from linmpc import LTVTracker
-from linmpc.factory import mpc_config
 from linmpc.obstacles import ObstacleSet
-from linmpc.pipeline import plan
-from linmpc.scenario import load_scenario
+from linmpc.scenarios.factory import mpc_config
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
 
 STEPS = 1000
 
@@ -51,7 +51,7 @@ def test_a_thousand_steps_after_a_warm_up_allocate_no_lasting_block(name, compil
     for bit) leave as many blocks as the one before: the step keeps nothing of its own (its
     arrays are the tracker's, made when it was built). Kept records do show as growth: the
     count sees what a step leaves behind."""
-    from linmpc import kernels
+    from linmpc.compiled import kernels
 
     kernels.load()
     if compiled and not kernels.enabled():

@@ -8,10 +8,10 @@ import pytest
 
 from linmpc.cli import main
 from linmpc.errors import ConfigError
-from linmpc.factory import ControllerSpec, parse_controllers
-from linmpc.metrics import RESULT_KEYS
-from linmpc.report import results_table
-from linmpc.scenario import scenario_dir
+from linmpc.experiments.report import results_table
+from linmpc.scenarios.factory import ControllerSpec, parse_controllers
+from linmpc.scenarios.files import scenario_dir
+from linmpc.sim.metrics import RESULT_KEYS
 
 
 def test_parse_controllers():
@@ -112,7 +112,7 @@ def test_table_speedup_column():
 def test_interrupted_bench_keeps_its_runs_and_resumes(tmp_path, monkeypatch, capsys):
     import importlib
 
-    runs = importlib.import_module("linmpc.runs")
+    runs = importlib.import_module("linmpc.experiments.tasks")
     real = runs.run_one
     calls = []
     interrupt_at = [3]  # the user presses Ctrl-C during the third run
@@ -172,7 +172,7 @@ def test_resume_needs_json(capsys):
 
 def test_the_bench_progress_bar_names_each_run_and_stays_as_a_summary(capsys):
     pytest.importorskip("tqdm")
-    from linmpc.bench import run_bench
+    from linmpc.experiments.bench import run_bench
 
     scen = [str(scenario_dir() / "uturn.toml")]
     run_bench(scen, parse_controllers("ltv:osqp,ltv:piqp"), horizon=8, progress=True)

@@ -55,8 +55,8 @@ def test_replayed_steps_make_the_same_qps_as_the_closed_loop(monkeypatch):
     import maps
 
     from linmpc import load_scenario, plan
-    from linmpc.factory import make_tracker
-    from linmpc.runs import simulate
+    from linmpc.scenarios.factory import make_tracker
+    from linmpc.sim.run import simulate
 
     p = plan(load_scenario("edge"))
     tracker = make_tracker(p, solver="osqp")

@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from linmpc.cli import main, paper_scenario_path
-from linmpc.metrics import RESULT_KEYS, TIMING_KEYS
-from linmpc.scenario import scenario_dir
+from linmpc.scenarios.files import scenario_dir
+from linmpc.sim.metrics import RESULT_KEYS, TIMING_KEYS
 
 GOOD = """
 name = "tiny"
@@ -216,7 +216,7 @@ def test_console_script_and_paper_file():
 def test_import_stays_light():
     code = (
         "import sys, linmpc; heavy = [m for m in ('qpsolvers', 'matplotlib', 'casadi', "
-        "'planners', 'linmpc.sim', 'piqp', 'proxsuite') if m in sys.modules]; print(heavy)"
+        "'planners', 'linmpc.sim.loop', 'piqp', 'proxsuite') if m in sys.modules]; print(heavy)"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
@@ -224,7 +224,7 @@ def test_import_stays_light():
 
 def test_run_nmpc_controller(tmp_path, capsys):
     pytest.importorskip("casadi")
-    from linmpc.scenario import scenario_dir
+    from linmpc.scenarios.files import scenario_dir
 
     out = tmp_path / "n.json"
     code, stdout, err = run_cli(
@@ -238,8 +238,8 @@ def test_run_nmpc_controller(tmp_path, capsys):
 
 
 def test_every_suite_scenario_loads_and_plans():
-    from linmpc.pipeline import plan
-    from linmpc.scenario import load_scenario, scenario_dir
+    from linmpc.scenarios.files import load_scenario, scenario_dir
+    from linmpc.scenarios.planning import plan
 
     files = sorted(scenario_dir().glob("*.toml"))
     assert len(files) >= 8
@@ -257,7 +257,7 @@ def test_version(capsys):
 
 def test_shipped_scenarios_load_by_name():
     from linmpc.errors import ScenarioError
-    from linmpc.scenario import load_scenario, scenario_dir, shipped_scenarios
+    from linmpc.scenarios.files import load_scenario, scenario_dir, shipped_scenarios
 
     names = shipped_scenarios()
     assert "paper" in names and names == sorted(p.stem for p in scenario_dir().glob("*.toml"))
@@ -354,7 +354,7 @@ def test_animate_refuses_a_format_before_the_run(tmp_path, capsys):
 
 def test_the_front_door_needs_one_import(tmp_path):
     import linmpc
-    from linmpc.metrics import RESULT_KEYS
+    from linmpc.sim.metrics import RESULT_KEYS
 
     run = linmpc.simulate(linmpc.plan(linmpc.load_scenario("uturn")))
     text = run.summary()
@@ -437,7 +437,7 @@ def test_plain_linmpc_prints_the_help_with_every_verb(capsys):
 
 
 def test_scenarios_lists_each_shipped_name_first_on_its_line(capsys):
-    from linmpc.scenario import load_scenario, shipped_scenarios
+    from linmpc.scenarios.files import load_scenario, shipped_scenarios
 
     assert main(["scenarios"]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -467,7 +467,7 @@ def test_a_scenario_name_never_decides_where_files_go(tmp_path, monkeypatch):
 @settings(max_examples=200, deadline=None)
 @given(st.text(max_size=60))
 def test_a_safe_name_is_one_plain_file_name(name):
-    from linmpc.scenario import safe_name
+    from linmpc.scenarios.files import safe_name
 
     safe = safe_name(name)
     assert safe and "/" not in safe and "\\" not in safe and not safe.startswith(".")
@@ -495,10 +495,10 @@ def test_an_mp4_without_ffmpeg_is_refused_before_the_run(tmp_path, monkeypatch, 
     from matplotlib import animation
 
     monkeypatch.setattr(animation.writers, "is_available", lambda name: False)
-    import linmpc.runs
+    import linmpc.experiments.tasks
 
     ran = []
-    monkeypatch.setattr(linmpc.runs, "run_one", lambda *a, **k: ran.append(a))
+    monkeypatch.setattr(linmpc.experiments.tasks, "run_one", lambda *a, **k: ran.append(a))
     code = main(["run", "uturn", "--no-plots", "--animate", str(tmp_path / "a.mp4")])
     assert code == 2 and ran == []
     assert "needs ffmpeg" in capsys.readouterr().err
@@ -541,7 +541,7 @@ def test_speeds_the_robot_cannot_drive_are_refused(tmp_path, capsys, extra, mess
     assert __import__("re").search(message, err), err
     key, value = extra.splitlines()[-1].split(" = ")
     from linmpc.errors import ScenarioError
-    from linmpc.scenario import load_scenario, override
+    from linmpc.scenarios.files import load_scenario, override
 
     given = {"mpc.reference": "progress", f"mpc.{key}": float(value)}  # a sweep's settings
     with pytest.raises(ScenarioError, match=key):
@@ -549,7 +549,7 @@ def test_speeds_the_robot_cannot_drive_are_refused(tmp_path, capsys, extra, mess
 
 
 def test_a_step_slower_than_its_period_is_a_warning():
-    from linmpc.report import problems
+    from linmpc.experiments.report import problems
 
     base = {k: 0 for k in RESULT_KEYS}
     slow = dict(base, scenario="s", controller="ltv", solver="osqp", dt=0.1, collisions=0)
@@ -567,10 +567,19 @@ def test_an_output_path_that_cannot_be_written_is_refused_before_the_run(capsys)
         assert "cannot write there" in err and len(err.strip().splitlines()) == 1
 
 
-def test_submodules_are_there_after_a_plain_import():
-    code = "import linmpc; print(len(linmpc.scenario.shipped_scenarios()))"
+def test_rooms_are_there_after_a_plain_import():
+    """``linmpc.sim`` and the other rooms load on first use (their modules import as usual), and
+    a name that is none of them is an AttributeError."""
+    code = (
+        "import linmpc\n"
+        "print(linmpc.scenarios.__name__, linmpc.control.__name__)\n"
+        "import linmpc.scenarios.files\n"
+        "print(len(linmpc.scenarios.files.shipped_scenarios()), hasattr(linmpc, 'nothing'))\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert int(out.stdout) >= 14
+    rooms, count = out.stdout.splitlines()
+    assert rooms == "linmpc.scenarios linmpc.control"
+    assert int(count.split()[0]) >= 14 and count.split()[1] == "False"
 
 
 def test_help_and_version_load_no_numerics():

@@ -1,4 +1,5 @@
-"""The loop's clock (:mod:`linmpc.clock`): exact clocks as they are, jitter filtered out, a
+"""The loop's clock (:mod:`linmpc.reference.clock`): exact clocks as they are, jitter filtered out,
+a
 clock of another period followed, never far from the caller's time."""
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from linmpc import ConfigError, LTVTracker, Reference, exact_step
-from linmpc.clock import GAIN, LoopClock
+from linmpc.reference.clock import GAIN, LoopClock
 
 DT = 0.1
 

@@ -10,8 +10,8 @@ import pytest
 from scipy import ndimage
 
 from linmpc.errors import ScenarioError
-from linmpc.pipeline import plan
-from linmpc.scenario import parse_scenario
+from linmpc.scenarios.files import parse_scenario
+from linmpc.scenarios.planning import plan
 from planners import OccupancyGrid, astar, inflation_costs, shortcut
 
 

@@ -104,7 +104,7 @@ def test_docs_build_with_warnings_as_errors(site: Path) -> None:
         assert page in pages
     # The API reference is one page per module, none of them huge.
     api = [p for p in pages if p.startswith("api/")]
-    assert {"api/linmpc.tracker.html", "api/planners.grid.html"} <= set(api)
+    assert {"api/linmpc.control.tracker.html", "api/planners.grid.html"} <= set(api)
     assert max((site / p).stat().st_size for p in api) < 250_000
     tutorials = sorted(p for p in pages if p.startswith("auto_examples/plot_"))
     assert len(tutorials) == 15, tutorials

@@ -99,7 +99,7 @@ CASES = sorted(public_objects(), key=lambda c: c[0])
 
 def test_the_meta_test_sees_the_api():
     names = {name for name, _ in CASES}
-    assert "linmpc.tracker.LTVTracker" in names and "planners.astar.astar" in names
+    assert "linmpc.control.tracker.LTVTracker" in names and "planners.astar.astar" in names
     assert len(CASES) > 80
 
 
@@ -113,7 +113,12 @@ def test_public_api_documents_its_parameters(name, obj):
     params = parameters(obj)
     if not params:
         return
-    missing = [p for p in params if p not in documented(doc)]
+    names = documented(doc)
+    if inspect.isclass(obj):  # a subclass that adds nothing is documented by its bases
+        for base in obj.__mro__[1:]:
+            if base.__module__.split(".")[0] in OURS:
+                names |= documented(inspect.getdoc(base) or "")
+    missing = [p for p in params if p not in names]
     assert not missing, f"{name} does not document {missing}"
 
 
@@ -139,6 +144,6 @@ def test_every_module_is_in_the_api_reference():
     api = Path(__file__).resolve().parent.parent / "docs" / "api"
     text = "".join(p.read_text() for p in api.glob("*.rst"))
     documented_modules = set(re.findall(r"automodule:: (\S+)", text))
-    packages_only = {"linmpc", "planners", "linmpc.qp"}  # re-exports, documented where defined
+    packages_only = {"linmpc", "planners"}  # re-exports, documented where defined
     missing = sorted(set(modules()) - documented_modules - packages_only - SKIP_MODULES)
     assert not missing, f"modules missing from docs/api: {missing}"

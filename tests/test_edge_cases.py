@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from linmpc import Box, Circle, LTVTracker, ObstacleSet, Reference, exact_step
-from linmpc.factory import make_tracker
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import parse_scenario
+from linmpc.constraints.cuts import stage_cuts
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import parse_scenario
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 
 V_MAX, W_MAX = 1.0, 1.2
 
@@ -70,7 +71,9 @@ def test_linearisation_point_exactly_at_an_obstacle_centre():
     # Every sample of the reference near x = 4 passes through this disc's centre exactly.
     centre = ref.states[np.argmin(np.abs(ref.states[:, 0] - 4.0)), :2]
     disc = Circle(float(centre[0]), float(centre[1]), 0.5)
-    normal, offset, _clearance = ObstacleSet([disc]).cuts([centre], [0.0], [0.0], [0.0, 0.0], 0.33)
+    normal, offset, _clearance = stage_cuts(
+        ObstacleSet([disc]), [centre], [0.0], [0.0], [0.0, 0.0], 0.33
+    )
     assert np.isfinite(normal).all() and np.isfinite(offset).all()
     assert np.linalg.norm(normal[0, 0]) == pytest.approx(1.0)
     for linearize in ("reference", "previous"):

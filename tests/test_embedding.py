@@ -262,7 +262,7 @@ def test_an_interrupt_during_a_solve_is_raised_when_the_solve_ends():
     import os
     import signal
 
-    from linmpc.nonlinear import _interrupt_after
+    from linmpc.control.nonlinear import _interrupt_after
 
     finished = []
     with pytest.raises(KeyboardInterrupt), _interrupt_after():
@@ -299,9 +299,9 @@ def test_after_a_replan_moving_discs_are_placed_on_the_controllers_clock():
     """The Navigator hands the controller the time since the new reference began; a disc that
     moves must be where it really is at that moment, not where it was that long ago."""
     import linmpc
-    from linmpc.controller import Wrapper
-    from linmpc.navigator import Navigator
-    from linmpc.scenario import parse_scenario
+    from linmpc.control.controller import Wrapper
+    from linmpc.scenarios.files import parse_scenario
+    from linmpc.sim.navigator import Navigator
 
     data = {
         "arena": {"width": 20.0, "height": 10.0},

@@ -92,11 +92,11 @@ def _shape_message():
 
 
 def test_fault_counts_reach_the_result_json(caplog):
-    from linmpc.factory import mpc_config
-    from linmpc.metrics import result
-    from linmpc.pipeline import plan
-    from linmpc.runs import simulate
-    from linmpc.scenario import parse_scenario
+    from linmpc.scenarios.factory import mpc_config
+    from linmpc.scenarios.files import parse_scenario
+    from linmpc.scenarios.planning import plan
+    from linmpc.sim.metrics import result
+    from linmpc.sim.run import simulate
 
     Faulty.kind, Faulty.bad = "raise", {3, 4}
     linmpc.register("faulty-test", Faulty, overwrite=True)

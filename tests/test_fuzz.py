@@ -28,8 +28,8 @@ from hypothesis import strategies as st
 
 from linmpc.cli import main
 from linmpc.errors import LinmpcError
-from linmpc.generate import random_scenario, to_toml
-from linmpc.scenario import KEYS
+from linmpc.scenarios.files import KEYS
+from linmpc.scenarios.generate import random_scenario, to_toml
 from planners import MapError, OccupancyGrid
 
 OWN = (LinmpcError, MapError)
@@ -174,8 +174,8 @@ def error_kind(exc: BaseException) -> str:
 
 
 def load_scenario_text(text: str) -> None:
-    from linmpc.pipeline import plan
-    from linmpc.scenario import load_scenario
+    from linmpc.scenarios.files import load_scenario
+    from linmpc.scenarios.planning import plan
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "s.toml"

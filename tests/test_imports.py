@@ -1,10 +1,13 @@
-"""The package structure, from the code's own imports: no import cycle anywhere in ``linmpc``
-and ``planners`` (between modules, or between rooms: a subpackage counts as one room), the
-layers of the docs' design kept (``planners`` imports nothing of ``linmpc``; the core never
-imports the composition layer), and no module or class too large to read.
+"""The package structure, from the code's own imports: the rooms of ``linmpc`` (its
+subpackages, and the few modules at its top) in layers, each importing only rooms of the
+layers below it, type-only imports included; no import cycle anywhere in ``linmpc`` and
+``planners``; ``planners`` imports nothing of ``linmpc`` and the core imports ``planners`` only
+for its types; no module, function or class too large to read (see
+docs/concepts/structure.md).
 
 The imports written inside functions count (a deferred import still ties the modules
-together); those under ``if TYPE_CHECKING:`` do not (they never run).
+together), and so do those under ``if TYPE_CHECKING:`` for the layers and the cycles: a type a
+module names is a module it depends on.
 """
 
 from __future__ import annotations
@@ -19,30 +22,38 @@ from scipy.sparse.csgraph import connected_components
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("linmpc", "planners")
 
-CORE = {
+LAYERS = (
+    "planners",
     "linmpc.errors",
     "linmpc.defaults",
-    "linmpc.weights",
-    "linmpc.kernels",
-    "linmpc.loops",
-    "linmpc.step_loops",
-    "linmpc.models",
-    "linmpc.qp",
+    "linmpc.io",
     "linmpc.solvers",
-    "linmpc.obstacles",
+    "linmpc.models",
+    "linmpc.compiled",
     "linmpc.reference",
-    "linmpc.clock",
-    "linmpc.progress",
-    "linmpc.config",
-    "linmpc.controller",
-    "linmpc.tracker",
-    "linmpc.nonlinear",
-}
-"""The rooms people embed: they never import a composition room (scenarios, planning, runs,
-plots, the command line) nor ``planners``."""
+    "linmpc.obstacles",
+    "linmpc.constraints",
+    "linmpc.qp",
+    "linmpc.control",
+    "linmpc.scenarios",
+    "linmpc.sim",
+    "linmpc.experiments",
+    "linmpc.viz",
+    "linmpc.cli",
+    "linmpc",
+)
+"""The rooms, bottom up: each imports only rooms before it (or its own modules)."""
+
+CORE = LAYERS[1 : LAYERS.index("linmpc.control") + 1]
+"""The rooms people embed, up to the controllers: they import no composition room (scenarios,
+simulation, experiments, figures, the command line) at all, and ``planners`` only for types."""
+
+TOP_LEVEL = {"__init__", "errors", "defaults", "io", "cli"}
+"""The modules at ``linmpc/``'s top; everything else lives in a room."""
 
 MAX_MODULE_LINES = 800
-MAX_CLASS_LINES = 450
+MAX_CLASS_LINES = 400
+MAX_FUNCTION_LINES = 80
 
 
 def modules() -> dict[str, Path]:
@@ -57,9 +68,10 @@ def modules() -> dict[str, Path]:
     return found
 
 
-def _runtime_imports(tree: ast.AST, mods: dict[str, Path]) -> set[str]:
-    """The modules of ``mods`` imported anywhere in ``tree`` but under ``if TYPE_CHECKING:``:
-    ``from x import y`` imports the module ``x.y`` if there is one, else ``x``."""
+def _imports(tree: ast.AST, mods: dict[str, Path], typing: bool) -> set[str]:
+    """The modules of ``mods`` imported anywhere in ``tree``, those under ``if TYPE_CHECKING:``
+    only with ``typing``: ``from x import y`` imports the module ``x.y`` if there is one, else
+    ``x``."""
 
     def resolve(name: str) -> str:
         while name and name not in mods:
@@ -69,7 +81,7 @@ def _runtime_imports(tree: ast.AST, mods: dict[str, Path]) -> set[str]:
     found: set[str] = set()
 
     def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+        if not typing and isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
             for child in node.orelse:
                 visit(child)
             return
@@ -86,14 +98,15 @@ def _runtime_imports(tree: ast.AST, mods: dict[str, Path]) -> set[str]:
     return found - {""}
 
 
-def import_graph() -> dict[str, set[str]]:
-    """Module -> the modules of the packages it imports at run time, anywhere in its body; a
-    module's own parent packages do not count (Python runs them first whatever it imports)."""
+def import_graph(typing: bool = True) -> dict[str, set[str]]:
+    """Module -> the modules of the packages it imports, anywhere in its body (with ``typing``,
+    those for type checkers too); a module's own parent packages do not count (Python runs them
+    first whatever it imports)."""
     mods = modules()
     return {
         name: {
             d
-            for d in _runtime_imports(ast.parse(path.read_text()), mods)
+            for d in _imports(ast.parse(path.read_text()), mods, typing)
             if d != name and not name.startswith(d + ".")
         }
         for name, path in mods.items()
@@ -101,8 +114,7 @@ def import_graph() -> dict[str, set[str]]:
 
 
 def room(module: str) -> str:
-    """The room of a module: its subpackage of ``linmpc`` (models, qp, solvers, obstacles),
-    ``planners``, or the module itself."""
+    """The room of a module: ``planners``, a subpackage of ``linmpc``, or a top-level module."""
     parts = module.split(".")
     if parts[0] == "planners":
         return "planners"
@@ -130,23 +142,44 @@ def room_graph(graph: dict[str, set[str]]) -> dict[str, set[str]]:
     return rooms
 
 
-def test_no_import_cycles_between_modules():
+def upward(graph: dict[str, set[str]]) -> set[tuple[str, str]]:
+    """The imports that go to a room of the same layer or above."""
+    return {
+        (a, b)
+        for a, deps in graph.items()
+        for b in deps
+        if room(a) != room(b) and LAYERS.index(room(b)) >= LAYERS.index(room(a))
+    }
+
+
+def test_every_room_has_its_layer():
+    assert set(room_graph(import_graph())) == set(LAYERS)
+
+
+def test_every_import_goes_down_the_layers():
+    assert upward(import_graph()) == set()
+
+
+def test_the_layers_can_be_broken():
+    # The checks must be able to fail: a model that named a controller, or a room that
+    # imported itself in a ring, would be found.
+    graph = import_graph()
+    assert "linmpc.qp.layout" in graph["linmpc.control.tracker"]
+    assert "linmpc.models" in graph["linmpc.control.config"]
+    broken = {**graph, "linmpc.models.base": {"linmpc.control.tracker"}}
+    assert ("linmpc.models.base", "linmpc.control.tracker") in upward(broken)
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_no_import_cycles_between_modules_type_only_ones_included():
     assert cycles(import_graph()) == []
 
 
-def test_no_import_cycles_between_rooms():
-    assert cycles(room_graph(import_graph())) == []
-
-
-def test_the_graph_sees_deferred_imports_and_skips_type_only_ones():
-    # The checks must be able to fail: grid imports maps at the top, and a deferred import back
-    # from maps to grid would close a cycle; metrics names SimResult for its types only.
-    graph = import_graph()
-    assert "planners.maps" in graph["planners.grid"]
-    assert "planners.astar" in graph["planners.generate"]
-    assert "linmpc.nonlinear" in graph["linmpc.factory"]  # inside make_controller
-    assert "linmpc.sim" not in graph["linmpc.metrics"]
-    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+def test_the_graph_sees_deferred_and_type_only_imports():
+    graph, run_time = import_graph(), import_graph(typing=False)
+    assert "linmpc.control.nonlinear" in graph["linmpc.scenarios.factory"]  # in make_controller
+    assert "linmpc.scenarios.planning" in graph["linmpc.sim.record"]  # for Plan's type only
+    assert "linmpc.scenarios.planning" not in run_time["linmpc.sim.record"]
 
 
 def test_planners_import_nothing_of_linmpc():
@@ -160,20 +193,41 @@ def test_planners_import_nothing_of_linmpc():
     } == set()
 
 
-def test_the_core_imports_no_composition_room():
-    rooms = room_graph(import_graph())
-    assert set(rooms) >= CORE
-    wrong = {(a, b) for a in CORE for b in rooms[a] if b not in CORE}
-    assert wrong == set()
+def test_the_core_imports_planners_only_for_types():
+    run_time = room_graph(import_graph(typing=False))
+    assert {(a, b) for a in CORE for b in run_time.get(a, ()) if b == "planners"} == set()
+
+
+def test_the_top_level_holds_the_rooms_and_a_few_modules():
+    top = {p.stem for p in (ROOT / "linmpc").glob("*.py")}
+    assert top == TOP_LEVEL
+
+
+def length(node: ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef) -> int:
+    """A function's or class's lines, its own docstring left out (the body within it counts,
+    comments, blank lines and its methods' docstrings included)."""
+    lines = node.end_lineno - node.lineno + 1  # type: ignore[operator]
+    first = node.body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+        if isinstance(first.value.value, str):
+            lines -= first.end_lineno - first.lineno + 1  # type: ignore[operator]
+    return lines
+
+
+def _long(path: Path, kinds: tuple[type, ...], limit: int) -> list[str]:
+    tree = ast.parse(path.read_text())
+    return [
+        f"{node.name} ({length(node)} lines)"
+        for node in ast.walk(tree)
+        if isinstance(node, kinds) and length(node) > limit  # type: ignore[arg-type]
+    ]
 
 
 @pytest.mark.parametrize("path", sorted(modules().values()), ids=lambda p: p.name)
-def test_modules_and_classes_stay_readable(path):
-    text = path.read_text()
-    assert len(text.splitlines()) <= MAX_MODULE_LINES
-    for node in ast.walk(ast.parse(text)):
-        if isinstance(node, ast.ClassDef):
-            assert node.end_lineno - node.lineno + 1 <= MAX_CLASS_LINES, node.name
+def test_modules_functions_and_classes_stay_readable(path):
+    assert len(path.read_text().splitlines()) <= MAX_MODULE_LINES
+    assert _long(path, (ast.ClassDef,), MAX_CLASS_LINES) == []
+    assert _long(path, (ast.FunctionDef, ast.AsyncFunctionDef), MAX_FUNCTION_LINES) == []
 
 
 def test_library_code_logs_and_never_prints():

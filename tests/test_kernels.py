@@ -13,18 +13,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc import ConfigError, DiffDrive, LTVTracker, ObstacleSet, Unicycle, kernels
-from linmpc.factory import mpc_config
+from linmpc import ConfigError, DiffDrive, LTVTracker, ObstacleSet, Unicycle
+from linmpc.compiled import kernels
+from linmpc.constraints.cuts import stage_cuts
 from linmpc.obstacles import Box, Circle
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario, shipped_scenarios
+from linmpc.scenarios.factory import mpc_config
+from linmpc.scenarios.files import load_scenario, shipped_scenarios
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 
 
 def box_cuts(s: ObstacleSet, pts: np.ndarray, inflation: float, slots: int):  # type: ignore[no-untyped-def]
-    """The boxes' own nearest cuts (:meth:`Boxes.nearest_cuts`), sources as the set's."""
+    """The boxes' own nearest cuts (:meth:`Boxes.nearest_tangents`), sources as the set's."""
     (boxes,) = s.groups
-    got = boxes.nearest_cuts(np.ascontiguousarray(pts, dtype=float), inflation, slots)
+    got = boxes.nearest_tangents(np.ascontiguousarray(pts, dtype=float), inflation, slots)
     return None if got is None else (*got[:3], s.source[got[3]])
 
 
@@ -87,7 +89,7 @@ def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
     np.testing.assert_array_equal(clear, np.sort(clear, axis=1))  # nearest first
     np.testing.assert_array_equal(clear, np.sort(want[2], axis=1))
     # The numpy cuts of every box (the general path), in the boxes' columns.
-    e_normal, e_offset, e_clear = s.cuts(pts, np.zeros(20), np.zeros(20), [0.0, 0.0], 0.23)
+    e_normal, e_offset, e_clear = stage_cuts(s, pts, np.zeros(20), np.zeros(20), [0.0, 0.0], 0.23)
     np.testing.assert_array_equal(clear, np.sort(e_clear, axis=1)[:, :slots])
     for i in range(20):
         assert len(set(source[i].tolist())) == slots
@@ -128,9 +130,9 @@ def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
             ((x0, y0 - size), (x1, y0)),
         ][side]
     times = np.array([0.0, 2.0])
-    got = s._within(lo, hi, times)
+    got = s.within(lo, hi, times)
     with kernels.disabled():
-        want = s._within(lo, hi, times)
+        want = s.within(lo, hi, times)
     assert got.dtype == want.dtype
     np.testing.assert_array_equal(got, want)
     # The reference: each obstacle's own bounding boxes at both ends (motion is straight).
@@ -157,7 +159,7 @@ def test_jit_switch(monkeypatch):
     monkeypatch.setattr(kernels, "_numba", None)
     monkeypatch.setenv("LINMPC_JIT", "0")
     kernels.load()
-    assert kernels.box_cuts() is None and not kernels.enabled()
+    assert kernels.get("box_cuts") is None and not kernels.enabled()
     monkeypatch.setattr(kernels, "_loaded", False)
     monkeypatch.setenv("LINMPC_JIT", "yes")
     with pytest.raises(ConfigError, match=r"LINMPC_JIT.*'yes'"):
@@ -177,7 +179,7 @@ def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(monkey
     monkeypatch.setattr(kernels, "_compile", broken)
     with pytest.warns(RuntimeWarning, match="could not compile.*no such signature"):
         kernels.load()
-    assert kernels.box_cuts() is None and kernels.in_window() is None
+    assert kernels.get("box_cuts") is None and kernels.get("in_window") is None
     assert kernels.get("assemble") is None and kernels.model_kernel(Unicycle()) is None
 
 
@@ -185,7 +187,7 @@ def test_importing_linmpc_does_not_import_numba():
     """numba is imported where it is used, not by ``import linmpc``."""
     code = (
         "import sys, linmpc; a = 'numba' in sys.modules; "
-        "from linmpc import kernels; kernels.load(); "
+        "from linmpc.compiled import kernels; kernels.load(); "
         "print(a, 'numba' in sys.modules, kernels.enabled())"
     )
     words = _fresh(code, "1")
@@ -200,7 +202,7 @@ def test_the_kernels_load_for_the_scenarios_that_use_them_before_the_first_step(
     code = (
         "import sys\n"
         "import linmpc\n"
-        "from linmpc import kernels\n"
+        "from linmpc.compiled import kernels\n"
         "p = linmpc.plan(linmpc.load_scenario('uturn'))\n"
         "linmpc.simulate(p, linmpc.make_tracker(p))\n"
         "print('numba' in sys.modules, kernels._loaded)\n"
@@ -394,8 +396,8 @@ def test_stage_one_s_compiled_cuts_are_the_numpy_cuts(seed, n, slots, twins):
     """Stage 1's hard cuts from the robot's position, compiled and in numpy: the same slots,
     normals, offsets and columns, obstacles at the same clearance (twins) and a robot inside
     one (the numpy code's case) included."""
-    from linmpc.obstacles import rows
-    from linmpc.obstacles.rows import Limits
+    from linmpc.constraints import rows
+    from linmpc.constraints.rows import Limits
 
     rng = np.random.default_rng(seed)
     obs: list = [Circle(*rng.uniform(0, 4, 2), float(rng.uniform(0.1, 0.8))) for _ in range(n)]
@@ -423,7 +425,7 @@ def test_the_progress_window_loop_gives_the_numpy_window(seed, n, follows, short
     """Random paths (segments shorter than the heading span among them: repeated knots in the
     heading's interpolation), a robot anywhere near, a last plan to shift or none: the compiled
     window is numpy's to the last bit, and so is the projection it leaves."""
-    from linmpc.progress import Progress
+    from linmpc.reference.progress import Progress
 
     rng = np.random.default_rng(seed)
     angles = rng.uniform(-3, 3, n - 1)
@@ -491,9 +493,9 @@ def test_the_disc_cuts_loop_gives_the_numpy_cuts(seed, n, P, moving, chain, at):
     times = np.zeros(P) if at == "through" else np.sort(rng.uniform(0, 2, P))
     for turn in (True, False):
         args = (p, h, times, position, float(rng.uniform(0, 0.5)), (0.0, 0.0, 5.0, 5.0))
-        got = s.cuts(*args, turn=turn)
+        got = stage_cuts(s, *args, turn=turn)
         with kernels.disabled():
-            want = s.cuts(*args, turn=turn)
+            want = stage_cuts(s, *args, turn=turn)
         for a, b in zip(got, want, strict=True):
             np.testing.assert_array_equal(a, b)
 
@@ -506,7 +508,7 @@ def test_the_disc_cuts_follow_the_rule_written_in_angles(seed, n, P, moving):
     the radial direction has not yet turned past it. Wherever the decision is not within
     rounding of its boundary, the normals agree to 1e-9 and every cut is tangent to the grown
     disc."""
-    from linmpc.obstacles.cuts import HEAD_ON
+    from linmpc.constraints.cuts import HEAD_ON
 
     rng = np.random.default_rng(seed)
     discs = [
@@ -520,7 +522,7 @@ def test_the_disc_cuts_follow_the_rule_written_in_angles(seed, n, P, moving):
     times, position, inflation = np.sort(rng.uniform(0, 2, P)), rng.uniform(0, 5, 2), 0.3
     groups = s.groups[0]
     side = np.empty(n)
-    normal, offset, clear = s.cuts(p, h, times, position, inflation, None)
+    normal, offset, clear = stage_cuts(s, p, h, times, position, inflation, None)
     centre = s.centres(times)  # (P, n, 2)
     r = s.radii
     grown = r + inflation

@@ -11,10 +11,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from linmpc.factory import make_tracker
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 from planners import OccupancyGrid, write_ros_map
 from planners.generate import connected_queries, slam_map
 
@@ -68,10 +68,10 @@ def test_a_generated_building_is_planned_and_tracked_without_collision(tmp_path)
 STUCK = textwrap.dedent(
     """
     import resource, sys
-    from linmpc.pipeline import plan
-    from linmpc.factory import make_tracker
-    from linmpc.scenario import load_scenario
-    from linmpc.runs import simulate
+    from linmpc.scenarios.planning import plan
+    from linmpc.scenarios.factory import make_tracker
+    from linmpc.scenarios.files import load_scenario
+    from linmpc.sim.run import simulate
 
     planned = plan(load_scenario(sys.argv[1]))
     limit = int(sys.argv[2])

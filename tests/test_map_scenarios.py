@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from linmpc.errors import PlanningError, ScenarioError, ScenarioWarning
 from linmpc.obstacles import ObstacleSet
-from linmpc.pipeline import plan
-from linmpc.scenario import load_scenario
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
 from planners import OccupancyGrid, write_ros_map
 
 pytest.importorskip("yaml")
@@ -73,8 +73,8 @@ def test_map_sets_the_arena_and_its_cells_are_known_obstacles(tmp_path):
 
 
 def test_map_scenario_runs_without_collision(tmp_path):
-    from linmpc.factory import make_tracker
-    from linmpc.runs import simulate
+    from linmpc.scenarios.factory import make_tracker
+    from linmpc.sim.run import simulate
 
     sc = load_scenario(write_scenario(tmp_path, ROBOT + ENDS + "[sim]\nmax_time = 40.0\n"))
     p = plan(sc)

@@ -11,11 +11,11 @@ import pytest
 
 from linmpc import ConfigError, DiffDrive, LTVTracker, Reference, ScenarioError, Unicycle
 from linmpc.cli import main
-from linmpc.controller import Wrapper
-from linmpc.factory import make_tracker, mpc_config
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario, shipped_scenarios
+from linmpc.control.controller import Wrapper
+from linmpc.scenarios.factory import make_tracker, mpc_config
+from linmpc.scenarios.files import load_scenario, shipped_scenarios
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 
 SCENARIO = """
 name = "dd"
@@ -135,7 +135,7 @@ def test_a_state_of_the_wrong_size_is_refused():
 
 def test_nmpc_tracks_with_the_diffdrive_model_within_its_limits():
     pytest.importorskip("casadi")
-    from linmpc.nonlinear import NMPC
+    from linmpc.control.nonlinear import NMPC
 
     model = DiffDrive(wheel_speed_max=1.5)
     p = plan(dataclasses.replace(load_scenario("uturn"), model=model))
@@ -172,7 +172,7 @@ def test_follow_swaps_the_reference_and_the_sim_reports_a_controllers_stop():
 
     sim = simulate(p, Quits(make_tracker(p)))
     assert sim.termination == "stalled" and len(sim.records) == 10 and sim.replans == 1
-    from linmpc.metrics import result
+    from linmpc.sim.metrics import result
 
     r = result(sim)
     assert r["termination"] == "stalled" and r["replans"] == 1 and not r["reached_goal"]

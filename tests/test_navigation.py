@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from linmpc import Circle, LTVTracker, Reference, ScenarioError, exact_step
-from linmpc.config import NavigationSettings
-from linmpc.controller import Wrapper
-from linmpc.factory import make_tracker, mpc_config
-from linmpc.metrics import calmness, result, summary
-from linmpc.navigator import Navigator
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc.control.controller import Wrapper
+from linmpc.scenarios.factory import make_tracker, mpc_config
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
+from linmpc.scenarios.settings import NavigationSettings
+from linmpc.sim.metrics import calmness, result, summary
+from linmpc.sim.navigator import Navigator
+from linmpc.sim.run import simulate
 
 # A wall across the arena at x = 14..15 with a near gap (y 3.5..6.5) and a far one (14.5..17.5).
 WALLS = """
@@ -182,7 +182,7 @@ def test_with_navigation_off_the_navigator_passes_everything_through():
 
 def test_the_nmpc_replans_round_a_sealed_gap(tmp_path):
     pytest.importorskip("casadi")
-    from linmpc.nonlinear import NMPC
+    from linmpc.control.nonlinear import NMPC
 
     sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked"))
     p = plan(sc)
@@ -226,7 +226,7 @@ def test_a_spliced_reference_starts_at_the_given_speed():
 @pytest.mark.parametrize("name", ["crossing", "crossing_pair", "along_path"])
 def test_moving_discs_are_passed_calmly_and_as_well_as_the_nmpc(name):
     pytest.importorskip("casadi")
-    from linmpc.nonlinear import NMPC
+    from linmpc.control.nonlinear import NMPC
 
     p = plan(load_scenario(name))
     ltv = simulate(p, make_tracker(p))
@@ -256,19 +256,19 @@ def test_a_run_says_what_its_replans_cost_and_the_periods_they_missed(tmp_path, 
     both, and in the summary; the same run without replanning has neither."""
     import time
 
-    import linmpc.navigator
+    import linmpc.sim.navigator
 
     _, parked = run(scenario(tmp_path, NEAR.format(t=0.0)))
     quiet = result(parked)
     assert quiet["replan_time_ms"] is None and quiet["missed_periods"] == 0
     assert "replan time" not in summary(quiet)
-    real = linmpc.navigator.make_plan
+    real = linmpc.sim.navigator.make_plan
 
     def slow(*args, **kwargs):
         time.sleep(0.25)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(linmpc.navigator, "make_plan", slow)
+    monkeypatch.setattr(linmpc.sim.navigator, "make_plan", slow)
     _p, sim = run(scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked")))
     r = result(sim)
     assert sim.replans >= 1 and len(sim.replan_times_s) == sim.replans
@@ -285,15 +285,15 @@ def _slowed(monkeypatch, seconds):
     """make_plan, as the Navigator calls it, made ``seconds`` slower."""
     import time
 
-    import linmpc.navigator
+    import linmpc.sim.navigator
 
-    real = linmpc.navigator.make_plan
+    real = linmpc.sim.navigator.make_plan
 
     def slow(*args, **kwargs):
         time.sleep(seconds)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(linmpc.navigator, "make_plan", slow)
+    monkeypatch.setattr(linmpc.sim.navigator, "make_plan", slow)
 
 
 def test_a_replan_beside_the_loop_misses_no_period_and_is_deterministic(tmp_path, monkeypatch):
@@ -323,19 +323,19 @@ def test_a_real_loop_keeps_stepping_while_the_thread_plans(tmp_path, monkeypatch
     waited for the planner would never get there."""
     import threading
 
-    import linmpc.navigator
+    import linmpc.sim.navigator
 
     sc = scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked", beside=True))
     p = plan(sc)
     nav = Navigator(p, make_tracker(p))
-    release, real = threading.Event(), linmpc.navigator.make_plan
+    release, real = threading.Event(), linmpc.sim.navigator.make_plan
 
     def held(*args, **kwargs):
         assert release.wait(30.0), "the loop stopped while the planner was held"
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(linmpc.navigator, "make_plan", held)
-    from linmpc.sim import visible_obstacles
+    monkeypatch.setattr(linmpc.sim.navigator, "make_plan", held)
+    from linmpc.sim.loop import visible_obstacles
 
     s = np.array(p.scenario.start, dtype=float)
     obstacles = linmpc.ObstacleSet(visible_obstacles(p, 0.0))
@@ -367,8 +367,8 @@ def test_the_beside_settings_are_checked(tmp_path, table, match):
 def test_a_replan_inflates_only_what_is_new_and_plans_the_full_replans_path(monkeypatch):
     """The pipeline inflates a replan's grid from the last one (the map plus the obstacles
     seen since): the same inflated grid and path as a replan that inflates the whole map."""
-    import linmpc.pipeline as pipeline
-    from linmpc.scenario import load_scenario
+    import linmpc.scenarios.planning as pipeline
+    from linmpc.scenarios.files import load_scenario
     from planners.grid import OccupancyGrid
 
     sc = load_scenario("warehouse")

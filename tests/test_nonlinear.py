@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("casadi")
 
 from linmpc import Circle, LTVTracker, Reference, exact_step
-from linmpc.nonlinear import NMPC
+from linmpc.control.nonlinear import NMPC
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from linmpc import Box, Circle, ConfigError, ObstacleSet, kernels
+from linmpc import Box, Circle, ConfigError, ObstacleSet
+from linmpc.compiled import kernels
+from linmpc.constraints.cuts import nearest_cuts, stage_cuts
 from linmpc.obstacles import Polygon
-from linmpc.obstacles.cuts import smallest
+from linmpc.obstacles.box import smallest
 
 coord = st.floats(-10, 10)
 
@@ -96,8 +98,8 @@ def test_cuts_are_tangent_and_keep_the_robot_feasible(discs, stages, position, i
     obs = ObstacleSet([Circle(x, y, r) for x, y, r in discs])
     pts = np.array([s[:2] for s in stages])
     heads = np.array([s[2] for s in stages])
-    normal, offset, _ = obs.cuts(
-        pts, heads, np.zeros(len(pts)), position, inflation, (-12, -12, 12, 12)
+    normal, offset, _ = stage_cuts(
+        obs, pts, heads, np.zeros(len(pts)), position, inflation, (-12, -12, 12, 12)
     )
     ang = np.linspace(0, 2 * np.pi, 361)
     ring = np.column_stack([np.cos(ang), np.sin(ang)])
@@ -126,7 +128,7 @@ def test_discs_too_close_to_pass_between_share_one_side():
     # robot (0.53 m grown radius): passing between them is impossible.
     obs = ObstacleSet([Circle(5.0, 0.7, 0.6), Circle(5.0, -0.7, 0.6)])
     pts = np.column_stack([np.linspace(1, 9, 17), np.zeros(17)])
-    normal, offset, _ = obs.cuts(pts, np.zeros(17), np.zeros(17), [0.5, 0.0], 0.53)
+    normal, offset, _ = stage_cuts(obs, pts, np.zeros(17), np.zeros(17), [0.5, 0.0], 0.53)
     k = 8  # the stage between the discs
     # Every point on one side, beyond both discs, meets both cuts; so does no point between them.
     above, below = np.array([5.0, 2.5]), np.array([5.0, -2.5])
@@ -136,7 +138,7 @@ def test_discs_too_close_to_pass_between_share_one_side():
     # The plain rule, one disc at a time, would pass each on its own side: no point meets both.
     for j in range(2):
         alone = ObstacleSet([obs.circles[j]])
-        n1, b1, _ = alone.cuts(pts, np.zeros(17), np.zeros(17), [0.5, 0.0], 0.53)
+        n1, b1, _ = stage_cuts(alone, pts, np.zeros(17), np.zeros(17), [0.5, 0.0], 0.53)
         assert not _side_of(n1[k, 0], b1[k, 0], above if j == 0 else below)
 
 
@@ -149,14 +151,14 @@ def test_the_side_to_pass_a_disc_head_on_counts_a_moving_disc_where_it_will_be()
     times = 4.0 + 0.1 * (np.arange(11) - 5)  # the stage at the disc, x = 5, at t = 4
     args = (pts, np.zeros(11), times, [0.0, 0.0], 0.3)
     moving = ObstacleSet([ahead, Circle(5.0, 2.0, 0.3, velocity=(0.0, -1.0))])  # (5, -2) at 4
-    normal, offset, _ = moving.cuts(*args)
+    normal, offset, _ = stage_cuts(moving, *args)
     still = ObstacleSet([ahead, Circle(5.0, -2.0, 0.3)])
-    normal_still, offset_still, _ = still.cuts(*args)
+    normal_still, offset_still, _ = stage_cuts(still, *args)
     np.testing.assert_allclose(normal[:, 0], normal_still[:, 0])
     np.testing.assert_allclose(offset[:, 0], offset_still[:, 0])
     # ... and not those of the disc where it was at t = 0.
     was = ObstacleSet([ahead, Circle(5.0, 2.0, 0.3)])
-    assert not np.allclose(was.cuts(*args)[0][:, 0], normal[:, 0])
+    assert not np.allclose(stage_cuts(was, *args)[0][:, 0], normal[:, 0])
 
 
 def test_the_side_to_pass_a_disc_head_on_counts_obstacles_out_of_the_horizons_reach():
@@ -169,11 +171,11 @@ def test_the_side_to_pass_a_disc_head_on_counts_obstacles_out_of_the_horizons_re
     whole = ObstacleSet([disc, box])
     sub = whole.near(pts, np.zeros(11), 1.0)
     assert sub.obstacles == (disc,)
-    np.testing.assert_allclose(sub.cuts(*args)[0][:, 0], whole.cuts(*args)[0][:, 0])
+    np.testing.assert_allclose(stage_cuts(sub, *args)[0][:, 0], stage_cuts(whole, *args)[0][:, 0])
     # The side is the one away from the box, whichever side the box is on: the cuts up to
     # the disc push the robot to y < 0 with the box above, to y > 0 with it below.
     for b in (box, Box(4.5, -1.5, 5.5, -1.2)):
-        normal = ObstacleSet([disc, b]).near(pts, np.zeros(11), 1.0).cuts(*args)[0][:6, 0]
+        normal = stage_cuts(ObstacleSet([disc, b]).near(pts, np.zeros(11), 1.0), *args)[0][:6, 0]
         assert (np.sign(normal[:, 1]) == -np.sign(b.y0)).all(), (b, normal)
 
 
@@ -186,7 +188,7 @@ def test_a_moving_disc_gets_the_radial_cut_at_each_stages_time():
     pts = np.column_stack([np.linspace(1, 9, 17), np.zeros(17)])
     times = np.linspace(0.0, 1.6, 17)
     obs = ObstacleSet([disc, still])
-    normal, offset, clear = obs.cuts(pts, np.zeros(17), times, [0.5, 0.0], 0.53)
+    normal, offset, clear = stage_cuts(obs, pts, np.zeros(17), times, [0.5, 0.0], 0.53)
     j = obs.obstacles.index(disc)
     centres = np.array([disc.center_at(t) for t in times])
     radial = pts - centres
@@ -258,8 +260,8 @@ def _check_nearest_cuts(seed: int, boxes: int, slots: int, mixed: bool, inside: 
         pts = np.vstack([pts, np.full((12 - len(pts), 2), -1.0)])  # (-1, -1): outside them all
     s = whole.near(pts, np.zeros(12), 1.0)
     args = (pts, np.zeros(12), np.zeros(12), [5.0, 5.0], 0.3)
-    normal, offset, clear = whole.cuts(*args)
-    n_k, b_k, c_k, source = s.nearest_cuts(*args, slots=slots)
+    normal, offset, clear = stage_cuts(whole, *args)
+    n_k, b_k, c_k, source = nearest_cuts(s, *args, slots=slots)
     k = min(slots, len(s))
     assert n_k.shape == (12, k, 2) and b_k.shape == c_k.shape == source.shape == (12, k)
     for i in range(12):
@@ -272,7 +274,7 @@ def _check_nearest_cuts(seed: int, boxes: int, slots: int, mixed: bool, inside: 
         np.testing.assert_allclose(offset[i, source[i]], b_k[i])
         np.testing.assert_allclose(normal[i, source[i]], n_k[i])
     with pytest.raises(ConfigError, match="slots"):
-        s.nearest_cuts(*args, slots=0)
+        nearest_cuts(s, *args, slots=0)
 
 
 @settings(max_examples=60, deadline=None)
@@ -336,7 +338,7 @@ def test_near_serves_the_last_window_while_it_holds_the_one_asked_for(monkeypatc
     def no_test(*args: object) -> None:
         raise AssertionError("a box was tested")
 
-    monkeypatch.setattr(ObstacleSet, "_within", no_test)
+    monkeypatch.setattr(ObstacleSet, "within", no_test)
     # Grown by 0.5 m: 9.5..10.9, inside 9..12, though rounded out on its own it is 9..11.
     pts = np.array([[10.0, 10.0], [10.4, 10.4]])
     assert whole.near(pts, [0.0, 0.0], 0.5) is first
@@ -369,14 +371,16 @@ def test_per_point_arrays_of_the_wrong_length_are_refused_and_one_time_serves_al
     with contextlib.nullcontext() if compiled else kernels.disabled():
         for got, want in zip(disc.nearest(pts, 0.7), disc.nearest(pts, [0.7] * 3), strict=True):
             np.testing.assert_array_equal(got, want)
-        cuts = s.cuts(pts, 0.3, 0.7, [0.0, 0.0], 0.3)
-        for got, want in zip(cuts, s.cuts(pts, [0.3] * 3, [0.7] * 3, [0, 0], 0.3), strict=True):
+        cuts = stage_cuts(s, pts, 0.3, 0.7, [0.0, 0.0], 0.3)
+        for got, want in zip(
+            cuts, stage_cuts(s, pts, [0.3] * 3, [0.7] * 3, [0, 0], 0.3), strict=True
+        ):
             np.testing.assert_array_equal(got, want)
         bad = [
             (lambda: disc.nearest(pts, [0.0, 1.0]), "times"),
             (lambda: s.nearest(pts, [0.0, 1.0, 2.0, 3.0]), "times"),
-            (lambda: s.cuts(pts, [0.0, 0.0], [0.0] * 3, [0, 0], 0.3), "headings"),
-            (lambda: s.cuts(pts, [0.0] * 3, [0.0] * 3, [0, 0, 1], 0.3), "position"),
+            (lambda: stage_cuts(s, pts, [0.0, 0.0], [0.0] * 3, [0, 0], 0.3), "headings"),
+            (lambda: stage_cuts(s, pts, [0.0] * 3, [0.0] * 3, [0, 0, 1], 0.3), "position"),
             (lambda: s.nearest("abc", [0.0]), "points"),
         ]
         for call, name in bad:

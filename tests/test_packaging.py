@@ -63,9 +63,9 @@ def test_the_wheel_holds_the_packages_scenarios_and_maps_and_installs(dist, tmp_
     for name in (
         "linmpc/py.typed",
         "planners/py.typed",
-        "linmpc/scenarios/paper.toml",
-        "linmpc/scenarios/maps/warehouse.yaml",
-        "linmpc/scenarios/maps/warehouse.pgm",
+        "linmpc/scenarios/suite/paper.toml",
+        "linmpc/scenarios/suite/maps/warehouse.yaml",
+        "linmpc/scenarios/suite/maps/warehouse.pgm",
     ):
         assert name in names, name
     assert not any(n.startswith(("tests/", "benchmarks/")) for n in names)

@@ -7,10 +7,10 @@ import dataclasses
 
 import pytest
 
-from linmpc.factory import make_tracker
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 
 pytest.importorskip("matplotlib")
 
@@ -18,7 +18,7 @@ pytest.importorskip("matplotlib")
 def test_map_figures_follow_the_arena_and_label_the_surprise():
     import matplotlib.pyplot as plt
 
-    from linmpc.plots import draw_map, map_figure
+    from linmpc.viz.plots import draw_map, map_figure
 
     p = plan(load_scenario("crossing_pair"))  # a 40 x 30 m arena with two moving discs
     fig, ax = map_figure(p)
@@ -70,7 +70,7 @@ def test_a_map_figure_is_cropped_to_the_mapped_area_and_shows_unknown_cells(tmp_
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from linmpc.plots import draw_map, legend_outside, map_figure, map_view
+    from linmpc.viz.plots import draw_map, legend_outside, map_figure, map_view
 
     p = _yard(tmp_path)
     # The yard spans x -4..4, y -3..3 (image rows 120-179 from the top); 1 m margin, one cell.
@@ -94,7 +94,7 @@ def test_a_map_figure_is_cropped_to_the_mapped_area_and_shows_unknown_cells(tmp_
 
 
 def test_save_figures_writes_the_papers_figures(tmp_path):
-    from linmpc.plots import save_figures
+    from linmpc.viz.plots import save_figures
 
     p = plan(load_scenario("uturn"))
     files = save_figures(simulate(p, make_tracker(p)), tmp_path)
@@ -106,7 +106,7 @@ def test_save_figures_writes_the_papers_figures(tmp_path):
 def test_cut_segments_are_the_trackers_cuts_at_the_nearest_stage():
     import numpy as np
 
-    from linmpc.plots import cut_segments
+    from linmpc.viz.plots import cut_segments
 
     p = plan(load_scenario("crossing"))
     sim = simulate(p, make_tracker(p))
@@ -137,8 +137,8 @@ def test_horizon_figure_and_animation_show_what_the_mpc_predicts(tmp_path):
     import numpy as np
     from PIL import Image
 
-    from linmpc.animation import animate
-    from linmpc.plots import horizon_figure
+    from linmpc.viz.animation import animate
+    from linmpc.viz.plots import horizon_figure
 
     p = plan(load_scenario("crossing"))
     sim = simulate(p, make_tracker(p))
@@ -168,7 +168,7 @@ def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path
     from matplotlib.animation import PillowWriter
     from PIL import Image
 
-    from linmpc.animation import animate, animation
+    from linmpc.viz.animation import animate, animation
 
     p = plan(load_scenario("corridor_surprise"))
     sim = simulate(p, make_tracker(p))
@@ -201,7 +201,7 @@ def test_the_paper_scenarios_animation_fits_a_slide_and_stays_small(tmp_path):
     import matplotlib.pyplot as plt
     from PIL import Image
 
-    from linmpc.animation import animate, animation
+    from linmpc.viz.animation import animate, animation
 
     p = plan(load_scenario("paper"))
     sim = simulate(p, make_tracker(p))
@@ -221,8 +221,8 @@ def test_the_paper_scenarios_animation_fits_a_slide_and_stays_small(tmp_path):
 
 
 def test_animation_frame_options_are_checked():
-    from linmpc.animation import check_frame
     from linmpc.errors import ConfigError
+    from linmpc.viz.animation import check_frame
 
     check_frame(1024, 100)
     for width, dpi, match in (
@@ -235,7 +235,7 @@ def test_animation_frame_options_are_checked():
 
 
 def test_comparison_runs_differ_in_colour_and_line_style():
-    from linmpc.plots import LINE_STYLES, _style
+    from linmpc.viz.plots import LINE_STYLES, _style
 
     looks = [_style(i) for i in range(len(LINE_STYLES))]
     assert len({s["color"] for s in looks}) == len({s["ls"] for s in looks}) == len(looks)
@@ -244,7 +244,7 @@ def test_comparison_runs_differ_in_colour_and_line_style():
 def test_sweep_figures_tell_controller_horizon_and_setting_apart(tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
 
-    from linmpc.plots import sweep_figures
+    from linmpc.viz.plots import sweep_figures
 
     rows = [
         {
@@ -279,7 +279,7 @@ def test_sweep_figures_tell_controller_horizon_and_setting_apart(tmp_path, monke
 def test_a_name_the_font_cannot_draw_gives_no_glyph_warnings(tmp_path):
     import warnings
 
-    from linmpc.plots import drawable, save_comparison
+    from linmpc.viz.plots import drawable, save_comparison
 
     assert drawable("paper") == "paper" and drawable("试验 ✓ é") == "?? ✓ é"
     p = plan(load_scenario("uturn"))

@@ -11,11 +11,12 @@ from scipy.spatial import ConvexHull
 
 from linmpc import Box, ConfigError, ObstacleSet, ScenarioError
 from linmpc.cli import main
-from linmpc.factory import make_tracker, mpc_config
+from linmpc.constraints.cuts import stage_cuts
 from linmpc.obstacles import Polygon
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario
+from linmpc.scenarios.factory import make_tracker, mpc_config
+from linmpc.scenarios.files import load_scenario
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 from planners import OccupancyGrid
 
 DIAMOND = Polygon(((14.0, 4.0), (16.5, 6.5), (14.0, 9.0), (11.5, 6.5)))
@@ -74,7 +75,7 @@ def test_a_rectangle_is_the_same_obstacle_as_a_box():
     for a, b in zip(box.nearest(p, np.zeros(500)), poly.nearest(p, np.zeros(500)), strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)
     s = ObstacleSet([box, poly])
-    normal, offset, _ = s.cuts(p[:5], np.zeros(5), np.zeros(5), p[0], 0.5)
+    normal, offset, _ = stage_cuts(s, p[:5], np.zeros(5), np.zeros(5), p[0], 0.5)
     np.testing.assert_allclose(normal[:, 0], normal[:, 1], atol=1e-12)
     np.testing.assert_allclose(offset[:, 0], offset[:, 1], atol=1e-12)
     grid = OccupancyGrid.from_shapes(6, 4, 0.1, origin=(0.0, -2.0))
@@ -187,7 +188,7 @@ def test_a_bad_polygon_in_a_scenario_names_the_field(tmp_path, points, match, ca
 
 def test_the_nmpc_keeps_clear_of_polygons():
     pytest.importorskip("casadi")
-    from linmpc.nonlinear import NMPC
+    from linmpc.control.nonlinear import NMPC
 
     p = plan(load_scenario("polygons"))
     nmpc = NMPC(p.reference, mpc_config(p.scenario, horizon=15))

@@ -1,6 +1,6 @@
-"""The progress reference (``[mpc] reference = "progress"``, linmpc.progress): the path by arc
-length against closed-form geometry, the steady speed against its closed form, the energy
-weight as a knob, the deadline, the same QP solved by two solvers, the NMPC beside the LTV
+"""The progress reference (``[mpc] reference = "progress"``, linmpc.reference.progress): the path by
+arc length against closed-form geometry, the steady speed against its closed form, the energy weight
+as a knob, the deadline, the same QP solved by two solvers, the NMPC beside the LTV
 tracker, and tracking measured without the clock."""
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import linmpc
-from linmpc.config import MPCConfig
+from linmpc.control.config import MPCConfig
 from linmpc.errors import ConfigError, ScenarioError
-from linmpc.metrics import energy_bound, path_errors, result, tracking_errors
+from linmpc.experiments.tasks import Task
 from linmpc.obstacles import Circle
-from linmpc.progress import Path, steady_speed
-from linmpc.runs import Task
+from linmpc.reference.progress import Path, steady_speed
+from linmpc.sim.metrics import energy_bound, path_errors, result, tracking_errors
 from linmpc.solvers import make_backend
 from linmpc.solvers.base import Problem
 
@@ -56,7 +56,7 @@ def test_path_geometry_in_closed_form() -> None:
     np.testing.assert_allclose(p, [[0.5, 0.0], [2.0, 1.0]])
     np.testing.assert_allclose(h, [0.0, math.pi / 2])
     # A right angle turned over the heading span: curvature (pi / 2) / span at the corner.
-    from linmpc.progress import HEADING_SPAN
+    from linmpc.reference.progress import HEADING_SPAN
 
     assert path.curvature(np.array([2.0]))[0] == pytest.approx((math.pi / 2) / HEADING_SPAN)
     assert path.curvature(np.array([0.5]))[0] == 0.0
@@ -194,7 +194,7 @@ def test_cruise_speed_and_arrival_time_together_are_refused() -> None:
 def test_a_disc_coming_head_on_is_not_waited_for(name: str) -> None:
     """A reference that waits costs nothing to wait: in front of a disc driving at the robot,
     the plan stood still until it was hit, before such a disc's cuts were turned."""
-    from linmpc.generate import hard_cases
+    from cases import hard_cases
 
     overrides = {"mpc.reference": "progress", "navigation.replan": "off"}
     res = Task(name, hard_cases()[name], "ltv:osqp", 20, overrides).run()[1]
@@ -205,7 +205,7 @@ def test_a_cruising_robot_is_not_held_whatever_its_model() -> None:
     """The held-at-rest count (after which the tracker linearises around the path) reads the
     model's speed: a differential drive's inputs are accelerations, and one cruising with no
     acceleration is not at rest."""
-    from linmpc.tracker import held_steps
+    from linmpc.control.tracker import held_steps
 
     planned = linmpc.plan_path(
         (2.0, 5.0, 0.0), (25.0, 6.0), arena=ARENA, model="diffdrive", reference="progress"

@@ -12,12 +12,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from linmpc.errors import PlanningError
-from linmpc.factory import make_tracker
-from linmpc.generate import random_scenario, to_toml
 from linmpc.obstacles import ObstacleSet
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import parse_scenario
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import parse_scenario
+from linmpc.scenarios.generate import random_scenario, to_toml
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 
 
 @settings(
@@ -50,7 +50,7 @@ def test_generated_scenarios_are_safe_and_reach_the_goal(seed, surprise):
 
 
 def test_generated_scenario_round_trips_through_toml(tmp_path):
-    from linmpc.scenario import load_scenario
+    from linmpc.scenarios.files import load_scenario
 
     data = random_scenario(np.random.default_rng(5))
     path = tmp_path / "g.toml"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from linmpc import LTVTracker, Reference
+from linmpc.models.weights import QPWeights
 from linmpc.qp.layout import SparseLayout, stage_scale
-from linmpc.weights import QPWeights
 
 ENERGY = 0.3
 W = QPWeights(

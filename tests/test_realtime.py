@@ -15,10 +15,10 @@ import pytest
 import linmpc
 from linmpc import Box, Circle, ConfigError, LTVTracker, Reference, exact_step
 from linmpc.errors import ScenarioError
-from linmpc.factory import make_tracker
-from linmpc.pipeline import plan
-from linmpc.runs import simulate
-from linmpc.scenario import load_scenario, scenario_dir
+from linmpc.scenarios.factory import make_tracker
+from linmpc.scenarios.files import load_scenario, scenario_dir
+from linmpc.scenarios.planning import plan
+from linmpc.sim.run import simulate
 
 NATIVE = [n for n in ("osqp", "piqp", "proxsuite") if n in linmpc.available_solvers()]
 

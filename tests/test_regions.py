@@ -1,5 +1,5 @@
-"""The convex free regions along the path (linmpc.obstacles.regions) and the detour round an
-obstacle the path runs into (linmpc.obstacles.detour): properties checked against the obstacles'
+"""The convex free regions along the path (linmpc.constraints.regions) and the detour round an
+obstacle the path runs into (linmpc.constraints.detour): properties checked against the obstacles'
 own clearances, not against the code that builds the regions."""
 
 from __future__ import annotations
@@ -11,9 +11,10 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from linmpc.constraints.detour import detour
+from linmpc.constraints.regions import MAX_PLANES, SIMPLIFY, Corridor, pieces
 from linmpc.obstacles import Box, Circle, ObstacleSet, Polygon
-from linmpc.obstacles.detour import detour
-from linmpc.obstacles.regions import MAX_PLANES, Corridor, pieces, simplify
+from linmpc.reference.polyline import simplify
 
 INFLATION = 0.53
 
@@ -146,8 +147,8 @@ def test_a_sealed_way_is_left_as_it_is() -> None:
 
 def test_simplify_and_pieces() -> None:
     pts = np.column_stack([np.linspace(0.0, 10.0, 101), np.zeros(101)])
-    assert len(simplify(pts)) == 2
-    starts, ends = pieces(simplify(pts), 1.0)
+    assert len(simplify(pts, SIMPLIFY)) == 2
+    starts, ends = pieces(simplify(pts, SIMPLIFY), 1.0)
     assert len(starts) == 10
     np.testing.assert_allclose(np.hypot(*(ends - starts).T), 1.0)
     np.testing.assert_allclose(starts[1:], ends[:-1])  # the pieces join up
@@ -155,8 +156,8 @@ def test_simplify_and_pieces() -> None:
 
 def test_the_safe_input_keeps_the_hard_cuts_or_comes_nearest_to_them() -> None:
     """Closed-form unicycle steps against one hard cut ``x <= 2.9`` (its normal (-1, 0))."""
+    from linmpc.control.safety import safe_input
     from linmpc.models import Unicycle
-    from linmpc.obstacles.rows import safe_input
 
     model, dt = Unicycle(), 0.1
     hard = (np.array([[-1.0, 0.0]]), np.array([-2.9]))
@@ -198,7 +199,7 @@ def test_the_detours_windowed_clearances_agree_with_every_obstacle(static, reach
     """The detour's local free cells (boxes by their grown blocks) and its path clearances (a
     chunk at a time, against the obstacles in reach) agree with every obstacle's distance to
     every point, at the thresholds the detour reads."""
-    from linmpc.obstacles.detour import GRID, _free_cells, _path_clearance
+    from linmpc.constraints.detour import GRID, _free_cells, _path_clearance
 
     corner, rows, cols = np.array([1.3, 0.7]), 60, 70
     gx, gy = np.meshgrid(corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows))

@@ -1,14 +1,14 @@
-"""Regression runs of the safety benchmark's hard cases (linmpc.generate.hard_cases), one or two
-of each kind, off the point the controllers were tuned at (docs/benchmarks/safety.md): each must
-reach its goal without touching an obstacle, park untouched in front of a sealed way, or back
+"""Regression runs of the safety benchmark's hard cases (benchmarks/cases.py), one
+or two of each kind, off the point the controllers were tuned at (docs/benchmarks/safety.md): each
+must reach its goal without touching an obstacle, park untouched in front of a sealed way, or back
 out of a surprise that appeared on it and then reach."""
 
 from __future__ import annotations
 
 import pytest
+from cases import HARD_KINDS, hard_cases
 
-from linmpc.generate import HARD_KINDS, hard_cases
-from linmpc.runs import Task
+from linmpc.experiments.tasks import Task
 
 CASES = hard_cases()
 

@@ -13,15 +13,15 @@ from pathlib import Path
 
 import pytest
 
-from linmpc.bench import run_bench
 from linmpc.cli import main
 from linmpc.errors import ScenarioError
-from linmpc.factory import parse_controllers
+from linmpc.experiments.bench import run_bench
+from linmpc.experiments.report import sweep_report
+from linmpc.experiments.sweep import load_sweep, run_sweep, tasks_from
 from linmpc.io import read_table
-from linmpc.metrics import TIMING_KEYS
-from linmpc.report import sweep_report
-from linmpc.scenario import scenario_dir
-from linmpc.sweep import load_sweep, run_sweep, tasks_from
+from linmpc.scenarios.factory import parse_controllers
+from linmpc.scenarios.files import scenario_dir
+from linmpc.sim.metrics import TIMING_KEYS
 
 SWEEP = """
 [sweep]
@@ -245,7 +245,7 @@ def test_a_report_without_out_writes_nothing(tmp_path, capsys, monkeypatch):
 
 def test_sweep_figures_draw_the_pareto_fronts_and_a_heat_map(tmp_path):
     pytest.importorskip("matplotlib")
-    from linmpc.plots import sweep_figures
+    from linmpc.viz.plots import sweep_figures
 
     rows = [
         {
@@ -274,7 +274,7 @@ def test_a_dead_worker_is_one_line_a_record_and_the_tasks_exception(caplog, capf
     distributed = pytest.importorskip("distributed")
     import dask
 
-    from linmpc.engine import engine
+    from linmpc.experiments.executor import engine
 
     with (
         dask.config.set({"distributed.scheduler.allowed-failures": 0}),
@@ -289,7 +289,7 @@ def test_a_dead_worker_is_one_line_a_record_and_the_tasks_exception(caplog, capf
 
 
 def test_a_single_run_on_workers_starts_no_cluster(caplog):
-    from linmpc.engine import engine
+    from linmpc.experiments.executor import engine
 
     with caplog.at_level("INFO", logger="linmpc"):
         assert list(engine([2], 4, None, lambda t: {"task": t})) == [{"task": 2}]  # no pickle

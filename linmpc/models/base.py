@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from linmpc.errors import ConfigError
 
 if TYPE_CHECKING:
-    from linmpc.weights import CostWeights, QPWeights
+    from linmpc.models.weights import CostWeights, QPWeights
 
 Array = NDArray[np.float64]
 Pattern = tuple[tuple[int, int], ...]
@@ -57,9 +57,9 @@ class Model(ABC):
         Structural non-zeros of the step's Jacobians d s+/d s and d s+/d u. Their order is the
         order of the value arrays :meth:`linearise` fills.
     linearise_loop : function or None
-        :meth:`linearise` as a plain loop over the stages, in numba's subset of Python, called
-        with the same arrays (C-ordered float64) and ``dt``: the tracker's compiled
-        linearisation (:func:`linmpc.kernels.model_kernel`). It must give the same numbers as
+        :meth:`linearise` as a plain loop over the stages, in numba's subset of Python, called with
+        the same arrays (C-ordered float64) and ``dt``: the tracker's compiled linearisation
+        (:func:`linmpc.compiled.kernels.model_kernel`). It must give the same numbers as
         :meth:`linearise` to the last bit (``tests/test_kernels.py`` checks every model of
         :mod:`linmpc.models`). None, for a new model: the tracker calls :meth:`linearise`.
     """

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models.base import Model
-from linmpc.weights import CostWeights, QPWeights
+from linmpc.models.weights import CostWeights, QPWeights
 
 Array = NDArray[np.float64]
 

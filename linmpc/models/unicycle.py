@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from linmpc.models.base import Model
-from linmpc.weights import CostWeights, QPWeights
+from linmpc.models.weights import CostWeights, QPWeights
 
 Array = NDArray[np.float64]
 

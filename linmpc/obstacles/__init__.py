@@ -15,7 +15,6 @@ The package, a module each:
   the NMPC and its cells for the planner;
 - :mod:`~linmpc.obstacles.set`: :class:`ObstacleSet`, the kinds' groups in one column order,
   and :mod:`~linmpc.obstacles.window`, the spatial window that skips what is out of reach;
-- :mod:`~linmpc.obstacles.cuts`: the cut rules and the choice of the nearest cuts;
 - :mod:`~linmpc.obstacles.distance`: least clearances in bounded memory;
 - :mod:`~linmpc.obstacles.nlp`: what the NMPC's smooth distances share;
 - :mod:`~linmpc.obstacles.raster`: the planner's raster.

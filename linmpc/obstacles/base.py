@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,7 +20,6 @@ from linmpc import defaults
 from linmpc.errors import ConfigError
 
 if TYPE_CHECKING:
-    from linmpc.obstacles.set import ObstacleSet
     from planners import OccupancyGrid
 
 Array = NDArray[np.float64]
@@ -159,41 +158,6 @@ class Obstacle(Protocol):
         ...
 
 
-class CutContext(NamedTuple):
-    """What a kind's cuts may read beyond the stages' positions (see
-    :meth:`~linmpc.obstacles.ObstacleSet.cuts`).
-
-    Attributes
-    ----------
-    headings : ndarray (P,)
-        Nominal headings of the stages, rad.
-    times : ndarray (P,)
-        Times of the stages, seconds.
-    position : ndarray (2,)
-        The robot's measured position, metres.
-    inflation : float
-        Robot radius plus margin, metres.
-    arena : (xmin, ymin, xmax, ymax) or None
-        The arena box, metres.
-    turn : bool
-        Turn static disc cuts towards the passing side.
-    whole : ObstacleSet
-        The set the obstacles were taken from (:meth:`~linmpc.obstacles.ObstacleSet.near`),
-        for the room beside an obstacle.
-    source : ndarray (k,) of int
-        The group's columns in ``whole``.
-    """
-
-    headings: Array
-    times: Array
-    position: Array
-    inflation: float
-    arena: tuple[float, float, float, float] | None
-    turn: bool
-    whole: ObstacleSet
-    source: IntArray
-
-
 class Group(ABC):
     """The obstacles of one kind, packed into arrays.
 
@@ -269,27 +233,29 @@ class Group(ABC):
             centre).
         """
 
-    def cuts(self, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
-        """Cuts ``n' p >= b`` that keep a disc of radius ``ctx.inflation`` off each member:
-        unit normals (P, k, 2), offsets (P, k) and the clearances (P, k) of the points. By
-        default the tangent at the nearest point.
+    def tangents(self, p: Array, t: Array, inflation: float) -> tuple[Array, Array, Array]:
+        """The half-planes ``n' p >= b`` tangent to each member grown by ``inflation``, at its
+        point nearest to each point: unit normals (P, k, 2), offsets (P, k) and the points'
+        clearances (P, k).
 
         Parameters
         ----------
         p : ndarray (P, 2)
-            Nominal positions of the stages, metres.
-        ctx : CutContext
-            The rest of what a cut may depend on.
+            Points, metres.
+        t : ndarray (P,)
+            Their times, seconds.
+        inflation : float
+            Robot radius plus margin, metres.
         """
-        surface, normal, clearance = self.nearest(p, ctx.times, _plus_x(len(p)))
-        offset = np.einsum("pnd,pnd->pn", normal, surface) + ctx.inflation
+        surface, normal, clearance = self.nearest(p, t, _plus_x(len(p)))
+        offset = np.einsum("pnd,pnd->pn", normal, surface) + inflation
         return normal, offset, clearance
 
-    def nearest_cuts(
+    def nearest_tangents(
         self, p: Array, inflation: float, slots: int
     ) -> tuple[Array, Array, Array, IntArray] | None:
-        """The tangent cuts of the ``slots`` members nearest to each point, when the kind has
-        a faster way to them than cutting every member (a map's boxes); None otherwise.
+        """The :meth:`tangents` of the ``slots`` members nearest to each point, when the kind has
+        a faster way to them than taking every member's (a map's boxes); None otherwise.
 
         Parameters
         ----------

@@ -8,10 +8,9 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc import kernels
+from linmpc.compiled import kernels
 from linmpc.obstacles.base import (
     Array,
-    CutContext,
     Group,
     IntArray,
     Shape,
@@ -19,7 +18,6 @@ from linmpc.obstacles.base import (
     finite,
     nearest_outputs,
 )
-from linmpc.obstacles.cuts import box_tangents, smallest
 from linmpc.obstacles.nlp import FAR, softplus
 
 if TYPE_CHECKING:
@@ -185,17 +183,17 @@ class Boxes(Group):
         surface = np.where(inside[..., None], q_in, q)
         return surface, n, np.where(inside, -depth, dist)
 
-    def cuts(self, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
-        cut = box_tangents(p[:, :, None], self.lo, self.hi, ctx.inflation)
+    def tangents(self, p: Array, t: Array, inflation: float) -> tuple[Array, Array, Array]:
+        cut = box_tangents(p[:, :, None], self.lo, self.hi, inflation)
         if cut is None:  # a point inside a box: leave through its nearest face
-            return super().cuts(p, ctx)
+            return super().tangents(p, t, inflation)
         return cut[0].transpose(0, 2, 1), cut[1], cut[2]
 
-    def nearest_cuts(
+    def nearest_tangents(
         self, p: Array, inflation: float, slots: int
     ) -> tuple[Array, Array, Array, IntArray] | None:
-        """The boxes are ranked on their squared distances, and only the chosen ones get a
-        tangent: in one compiled loop (:func:`linmpc.kernels.box_cuts`), or in a few array
+        """The boxes are ranked on their squared distances, and only the chosen ones get a tangent:
+        in one compiled loop (:func:`linmpc.compiled.cuts.box_cuts_loop`), or in a few array
         operations over every stage and box. None when a point is inside a chosen box.
 
         Parameters
@@ -207,7 +205,7 @@ class Boxes(Group):
         slots : int
             Cuts per point (fewer than the boxes).
         """
-        kernel = kernels.box_cuts()
+        kernel = kernels.get("box_cuts")
         if kernel is not None:
             P = len(p)
             normal, offset = np.empty((P, slots, 2)), np.empty((P, slots))
@@ -230,3 +228,67 @@ class Boxes(Group):
 
 
 Box.group = Boxes
+
+
+SELECT_BY_MIN = 32
+"""Columns beyond which :func:`smallest` takes k argmins rather than argpartition."""
+
+
+def box_tangents(
+    p: Array, lo: Array, hi: Array, inflation: float
+) -> tuple[Array, Array, Array] | None:
+    """Cuts tangent to boxes at their points nearest to ``p``: ``n' p >= n' q + inflation``.
+
+    Every array has x and y as its middle axis, so that broadcasting runs along the boxes
+    (the last axis), few operations over every stage and box at once.
+
+    Parameters
+    ----------
+    p : ndarray (P, 2, 1)
+        The points, metres.
+    lo, hi : ndarray (2, n) or (P, 2, n)
+        The boxes' lower and upper corners, metres.
+    inflation : float
+        Robot radius plus margin, metres.
+
+    Returns
+    -------
+    tuple or None
+        The unit normals (P, 2, n), the offsets and the clearances (P, n); None when a point is
+        inside a box, where the nearest point gives no normal.
+    """
+    q = np.minimum(np.maximum(p, lo), hi)
+    d = p - q
+    d2 = d * d
+    dist = np.sqrt(d2[:, 0] + d2[:, 1])
+    if not dist.min() >= 1e-12:
+        return None
+    d /= dist[:, None, :]
+    q *= d
+    return d, q[:, 0] + q[:, 1] + inflation, dist
+
+
+def smallest(values: Array, k: int) -> IntArray:
+    """Columns of the ``k`` smallest values in each row of ``values`` (P, n), n > k.
+
+    ``argpartition`` runs a selection per row, which on a map's window (a hundred boxes for each
+    of twenty stages) cost more than the distances themselves; ``k`` vectorised ``argmin`` over
+    the rows cost the same whatever n (12 us against 26 for n = 117, k = 4, and 11 against 13
+    for n = 50), so those take the rows beyond :data:`SELECT_BY_MIN` columns.
+
+    Parameters
+    ----------
+    values : ndarray (P, n)
+        The values.
+    k : int
+        How many per row.
+    """
+    if values.shape[1] <= SELECT_BY_MIN:
+        return np.argpartition(values, k - 1, axis=1)[:, :k]
+    left = values.copy()
+    rows = np.arange(len(values))
+    pick = np.empty((len(values), k), dtype=np.intp)
+    for j in range(k):
+        pick[:, j] = col = left.argmin(axis=1)
+        left[rows, col] = np.inf
+    return pick

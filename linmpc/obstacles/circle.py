@@ -8,11 +8,10 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc import kernels
+from linmpc.compiled import kernels
 from linmpc.errors import ConfigError
 from linmpc.obstacles.base import (
     Array,
-    CutContext,
     Group,
     IntArray,
     Shape,
@@ -21,7 +20,6 @@ from linmpc.obstacles.base import (
     nearest_outputs,
     per_point,
 )
-from linmpc.obstacles.cuts import HEAD_ON, disc_normals, room_side
 from linmpc.obstacles.nlp import FAR
 
 if TYPE_CHECKING:
@@ -155,8 +153,8 @@ class Discs(Group):
             c = np.array([[d.x, d.y, d.velocity[0], d.velocity[1], d.t0] for d in self.members])
             packed = c.reshape(-1, 5), np.array([d.radius for d in self.members], dtype=float)
         self.c, self.r = packed
-        self._moves = np.ascontiguousarray((self.c[:, 2] != 0.0) | (self.c[:, 3] != 0.0))
-        self._moving = np.flatnonzero(self._moves)
+        self.moves = np.ascontiguousarray((self.c[:, 2] != 0.0) | (self.c[:, 3] != 0.0))
+        self._moving = np.flatnonzero(self.moves)
         # Static discs: their centres at every time, once.
         self.static_centres = self.c[None, :, 0:2] if self._moving.size == 0 else None
         self.cluster_cache: dict[float, list[IntArray]] = {}
@@ -213,41 +211,6 @@ class Discs(Group):
             n = d / dist[..., None]
         surface = centre + n * self.r[None, :, None]
         return surface, n, dist - self.r[None, :]
-
-    def cuts(self, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
-        P = len(p)
-        h, t = per_point(ctx.headings, (P,), "headings"), per_point(ctx.times, (P,), "times")
-        ctx = ctx._replace(headings=h, times=t)
-        kernel = kernels.get("disc_cuts")
-        if kernel is not None:
-            return self._compiled_cuts(kernel, p, ctx)
-        nx, ny, clearance, centre = disc_normals(self, p, ctx)
-        normal = np.empty((*nx.shape, 2))
-        normal[..., 0], normal[..., 1] = nx, ny
-        offset = nx * centre[..., 0] + ny * centre[..., 1] + self.r + ctx.inflation
-        return normal, offset, clearance
-
-    def _compiled_cuts(self, kernel: Any, p: Array, ctx: CutContext) -> tuple[Array, Array, Array]:
-        """:meth:`cuts` by the ``disc_cuts`` loop; a second call where the nominal runs through
-        a centre, with the side the room beside it gives (as :func:`passing_side` does)."""
-        P, k = len(p), len(self.r)
-        out = np.empty((P, k, 2)), np.empty((P, k)), np.empty((P, k))
-        rows = contiguous(p, ctx.headings, ctx.times, ctx.position)
-        geometry = (ctx.inflation, ctx.turn, HEAD_ON, self.c, self.r, self._moves)
-        side = np.empty(k)
-        if kernel(*rows, *geometry, side, False, *out):
-            return out
-        h, t, clearance = rows[1], rows[2], out[2]
-        for j in np.flatnonzero(side == 0.0):
-            at = int(np.argmin(clearance[:, j]))
-            still = self.static_centres
-            centre = (still if still is not None else self.centres(t[at : at + 1]))[0, j]
-            grown = float(self.r[j] + ctx.inflation)
-            side[j] = room_side(
-                centre, float(np.cos(h[at])), float(np.sin(h[at])), grown, t[at], ctx, int(j)
-            )
-        kernel(*rows, *geometry, side, True, *out)
-        return out
 
     def nlp_params(self, times: Array, size: int) -> Array:
         centres = self.centres(times)

@@ -3,16 +3,13 @@ boxes), in bounded memory, in a time that grows with the obstacles near the poin
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from linmpc.obstacles import window
-from linmpc.obstacles.base import Array
-
-if TYPE_CHECKING:
-    from linmpc.obstacles.set import ObstacleSet
+from linmpc.obstacles.base import Array, IntArray
 
 BLOCK_PAIRS = 250_000
 """Point-obstacle pairs per block (about 40 MB)."""
@@ -22,8 +19,48 @@ LOCAL_REACH = 1.0
 """Metres: how near an obstacle's bounding box must first come to be a neighbour."""
 
 
+class Obstacles(Protocol):
+    """What :func:`least` asks of the obstacles (an :class:`~linmpc.obstacles.ObstacleSet`)."""
+
+    def __len__(self) -> int: ...
+
+    def within(self, lo: window.Corner, hi: window.Corner, times: ArrayLike) -> IntArray:
+        """The columns whose bounding boxes meet the window from ``lo`` to ``hi``.
+
+        Parameters
+        ----------
+        lo, hi : (float, float)
+            The window's corners, metres.
+        times : array
+            Seconds.
+        """
+        ...
+
+    def subset(self, keep: IntArray) -> Obstacles:
+        """The obstacles of the columns ``keep``.
+
+        Parameters
+        ----------
+        keep : ndarray of int
+            Columns, increasing.
+        """
+        ...
+
+    def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
+        """Clearances (P, n) from each point, metres.
+
+        Parameters
+        ----------
+        points : array (P, 2)
+            Metres.
+        times : array (P,)
+            Seconds.
+        """
+        ...
+
+
 def least(
-    obstacles: ObstacleSet, points: ArrayLike, times: ArrayLike, since: ArrayLike | None = None
+    obstacles: Obstacles, points: ArrayLike, times: ArrayLike, since: ArrayLike | None = None
 ) -> Array:
     """Clearance (P,) in metres from each point to the nearest of ``obstacles``; inf with none.
 
@@ -35,8 +72,8 @@ def least(
 
     Parameters
     ----------
-    obstacles : ObstacleSet
-        The obstacles.
+    obstacles : Obstacles
+        The obstacles (an ObstacleSet).
     points : array (P, 2)
         Positions in metres.
     times : array (P,)
@@ -56,14 +93,14 @@ def least(
         reach = LOCAL_REACH
         while todo.size:
             lo, hi = window.round_out(*window.window(p[todo], reach))
-            cols = obstacles._within(lo, hi, t[todo])
+            cols = obstacles.within(lo, hi, t[todo])
             if cols.size == len(obstacles):
                 out[todo] = _blocked(obstacles, p[todo], t[todo], since_all)
                 break
             got = np.full(todo.size, np.inf)
             if cols.size:
                 part = None if since_all is None else since_all[cols]
-                got = _blocked(obstacles._subset(cols), p[todo], t[todo], part)
+                got = _blocked(obstacles.subset(cols), p[todo], t[todo], part)
             # Every obstacle left out is farther than ``reach`` from all these points.
             found = got <= reach
             out[todo[found]] = got[found]
@@ -72,7 +109,7 @@ def least(
     return out
 
 
-def _blocked(obstacles: ObstacleSet, p: Array, t: Array, since: Array | None) -> Array:
+def _blocked(obstacles: Obstacles, p: Array, t: Array, since: Array | None) -> Array:
     """The least clearance over every obstacle of the set, in blocks of bounded size."""
     out = np.empty(len(p))
     block = max(1, BLOCK_PAIRS // len(obstacles))

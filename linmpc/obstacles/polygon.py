@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc import defaults, kernels
+from linmpc import defaults
+from linmpc.compiled import kernels
 from linmpc.errors import ConfigError
 from linmpc.models import wrap_angle
 from linmpc.obstacles.base import Array, Group, IntArray, Shape, contiguous, nearest_outputs

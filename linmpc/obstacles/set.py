@@ -10,13 +10,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from linmpc import kernels
+from linmpc.compiled import kernels
 from linmpc.errors import ConfigError
 from linmpc.obstacles import distance, window
-from linmpc.obstacles.base import Array, CutContext, Group, IntArray, Obstacle, as_shape
+from linmpc.obstacles.base import Array, Group, IntArray, Obstacle, as_shape
 from linmpc.obstacles.box import Box, Boxes
 from linmpc.obstacles.circle import Circle, Discs
-from linmpc.obstacles.cuts import keep_nearest
 from linmpc.obstacles.polygon import Polygon
 
 KINDS: tuple[type[Any], ...] = (Circle, Box, Polygon)
@@ -143,6 +142,19 @@ class ObstacleSet:
         return tuple(self._groups)
 
     @property
+    def whole(self) -> ObstacleSet:
+        """The set this one was taken from by :meth:`near` (itself when it was not)."""
+        return self._whole if self._whole is not None else self
+
+    def parts(self) -> list[tuple[Group, IntArray]]:
+        """Each kind's group with its columns in :attr:`whole` (its part of :attr:`source`), in
+        column order."""
+        return [
+            (g, self._source[start : start + len(g)])
+            for g, start in zip(self._groups, self._starts, strict=False)
+        ]
+
+    @property
     def source(self) -> IntArray:
         """Each column's obstacle as its column in the set this one was taken from by
         :meth:`near` (its own column when it was not)."""
@@ -252,13 +264,13 @@ class ObstacleSet:
         if sub is not None:
             self._last_window = (lo, hi, sub)
             return sub
-        cols = self._within(lo, hi, times)
+        cols = self.within(lo, hi, times)
         key = cols.tobytes()
         sub = self._subsets.get(key)
         if sub is None:
             if len(self._subsets) >= _SUBSET_CACHE:
                 self._subsets.clear()
-            sub = self._subset(cols)
+            sub = self.subset(cols)
             self._subsets[key] = sub
         if coarse:
             # Many windows hold the same obstacles: they share one subset (and its caches).
@@ -268,9 +280,17 @@ class ObstacleSet:
             self._last_window = (lo, hi, sub)
         return sub
 
-    def _within(self, lo: window.Corner, hi: window.Corner, times: ArrayLike) -> IntArray:
+    def within(self, lo: window.Corner, hi: window.Corner, times: ArrayLike) -> IntArray:
         """The columns, in order, whose bounding box (a moving disc's swept over ``times``)
-        meets the window from ``lo`` to ``hi``."""
+        meets the window from ``lo`` to ``hi``.
+
+        Parameters
+        ----------
+        lo, hi : (float, float)
+            The window's lower and upper corners, metres.
+        times : array
+            The times the moving discs are swept over, seconds.
+        """
         box = self._bbox
         if self._moving.size:
             kernel = kernels.get("swept_window")
@@ -287,7 +307,14 @@ class ObstacleSet:
                     box[:, g.moving() + start] = g.swept(np.asarray(times, dtype=float))
         return window.within(box, lo, hi)
 
-    def _subset(self, keep: IntArray) -> ObstacleSet:
+    def subset(self, keep: IntArray) -> ObstacleSet:
+        """The set of the columns ``keep``, numbered (its :attr:`source`) as in :attr:`whole`.
+
+        Parameters
+        ----------
+        keep : ndarray of int
+            Columns, increasing.
+        """
         if keep.size == self._n:
             return self
         whole = self._whole if self._whole is not None else self
@@ -334,7 +361,7 @@ class ObstacleSet:
         else:
             fb = np.zeros((len(p), 2))
             fb[:, 0] = 1.0
-        return _joined([g.nearest(p, t, fb) for g in self._groups])
+        return joined([g.nearest(p, t, fb) for g in self._groups])
 
     def clearance(self, points: ArrayLike, times: ArrayLike) -> Array:
         """Clearance (P, n) in metres of each obstacle from each point; negative inside.
@@ -347,109 +374,6 @@ class ObstacleSet:
             Their times in seconds (for moving discs).
         """
         return self.nearest(points, times)[2]
-
-    def cuts(
-        self,
-        points: ArrayLike,
-        headings: ArrayLike,
-        times: ArrayLike,
-        position: ArrayLike,
-        inflation: float,
-        arena: tuple[float, float, float, float] | None = None,
-        *,
-        turn: bool = True,
-    ) -> tuple[Array, Array, Array]:
-        """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
-
-        Each cut is tangent to the obstacle grown by ``inflation``. For a box or a polygon it is
-        taken at the point nearest to the nominal point. For a disc it is taken at the nominal
-        point's radial direction, or turned to the tangent through the robot's position towards
-        its passing side (:func:`linmpc.obstacles.cuts.disc_normals`). A moving disc
-        keeps the radial cut, taken at its position at each stage's time.
-
-        Parameters
-        ----------
-        points : array (P, 2)
-            Nominal positions of the stages, metres.
-        headings : array (P,)
-            Nominal headings of the stages, rad (travel direction).
-        times : array (P,)
-            Times of the stages, seconds.
-        position : array (2,)
-            The robot's measured position, metres.
-        inflation : float
-            Robot radius plus safety margin, metres.
-        arena : (xmin, ymin, xmax, ymax), optional
-            Used to choose the side with more room when the nominal runs through a disc's centre.
-        turn : bool
-            Turn static disc cuts towards the passing side as described; False keeps the radial
-            cuts.
-
-        Returns
-        -------
-        normal : ndarray (P, n, 2)
-            Unit normals pointing away from the obstacles.
-        offset : ndarray (P, n)
-            Right-hand sides b, metres.
-        clearance : ndarray (P, n)
-            Clearance of each nominal point from each obstacle, metres (negative inside).
-        """
-        p = np.ascontiguousarray(as_shape(points, (-1, 2), "points"))
-        h, t = as_shape(headings, (-1,), "headings"), as_shape(times, (-1,), "times")
-        at = as_shape(position, (2,), "position")
-        whole = self._whole if self._whole is not None else self
-        parts = []
-        for g, start in zip(self._groups, self._starts, strict=False):
-            own = self._source[start : start + len(g)]
-            ctx = CutContext(h, t, at, float(inflation), arena, turn, whole, own)
-            parts.append(g.cuts(p, ctx))
-        if not parts:
-            return np.zeros((len(p), 0, 2)), np.zeros((len(p), 0)), np.zeros((len(p), 0))
-        return _joined(parts)
-
-    def nearest_cuts(
-        self,
-        points: ArrayLike,
-        headings: ArrayLike,
-        times: ArrayLike,
-        position: ArrayLike,
-        inflation: float,
-        slots: int,
-        arena: tuple[float, float, float, float] | None = None,
-        *,
-        turn: bool = True,
-    ) -> tuple[Array, Array, Array, IntArray]:
-        """The cuts of :meth:`cuts` of the ``slots`` obstacles nearest to each point.
-
-        Parameters
-        ----------
-        points, headings, times, position, inflation, arena, turn
-            As for :meth:`cuts`.
-        slots : int
-            How many cuts to keep per point (>= 1); all of them when there are no more.
-
-        Returns
-        -------
-        normal : ndarray (P, k, 2)
-            Unit normals, ``k = min(slots, n)`` per point, in no particular order.
-        offset, clearance : ndarray (P, k)
-            Right-hand sides and clearances, metres.
-        source : ndarray (P, k) of int
-            The obstacle behind each cut, as its column in the set this one was taken from by
-            :meth:`near` (its own column when it was not): the same obstacle has the same
-            number at every step.
-        """
-        if slots < 1:
-            raise ConfigError(f"slots must be >= 1, got {slots}")
-        if len(self._groups) == 1 and self._n > slots:
-            p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
-            chosen = self._groups[0].nearest_cuts(p, float(inflation), slots)
-            if chosen is not None:
-                return chosen[0], chosen[1], chosen[2], self._source[chosen[3]]
-        normal, offset, clearance = self.cuts(
-            points, headings, times, position, inflation, arena, turn=turn
-        )
-        return keep_nearest(normal, offset, clearance, self._source, slots)
 
     def least_clearance(
         self, points: ArrayLike, times: ArrayLike, since: ArrayLike | None = None
@@ -575,9 +499,15 @@ _PLUS_X = np.array([[1.0, 0.0]])
 """The fallback normal of one point (+x), shared: nothing writes to it."""
 
 
-def _joined(parts: list[tuple[Array, Array, Array]]) -> tuple[Array, Array, Array]:
+def joined(parts: list[tuple[Array, Array, Array]]) -> tuple[Array, Array, Array]:
     """Per-kind results (each with one column per member, at least one kind) as one, in column
-    order."""
+    order.
+
+    Parameters
+    ----------
+    parts : list of (ndarray (P, k, 2), ndarray (P, k), ndarray (P, k))
+        Each kind's three arrays, in column order.
+    """
     if len(parts) == 1:
         return parts[0]
     return (

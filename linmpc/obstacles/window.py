@@ -1,6 +1,6 @@
 """The spatial window of :meth:`~linmpc.obstacles.ObstacleSet.near`: a box round the points of a
-horizon, rounded out to whole cells so that nearby queries share one, and the test of which
-bounding boxes meet it (compiled with the ``fast`` extra, :func:`linmpc.kernels.in_window`)."""
+horizon, rounded out to whole cells so that nearby queries share one, and the test of which bounding
+boxes meet it (compiled with the ``fast`` extra, :func:`linmpc.compiled.window.in_window_loop`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from linmpc import kernels
+from linmpc.compiled import kernels
 from linmpc.obstacles.base import Array, IntArray
 
 Corner = tuple[float, float]
@@ -79,7 +79,7 @@ def within(box: Array, lo: Corner, hi: Corner) -> IntArray:
     lo, hi : (float, float)
         The window's corners, metres.
     """
-    kernel = kernels.in_window()
+    kernel = kernels.get("in_window")
     if kernel is None:
         return np.flatnonzero(
             (box[2] >= lo[0]) & (box[0] <= hi[0]) & (box[3] >= lo[1]) & (box[1] <= hi[1])

@@ -1,2 +1,2 @@
 """The tracker's QP: its index maps and fixed sparsity pattern (:mod:`~linmpc.qp.layout`) and
-the condensed form (:mod:`~linmpc.qp.condensed`); its weights are :mod:`linmpc.weights`."""
+the condensed form (:mod:`~linmpc.qp.condensed`); its weights are :mod:`linmpc.models.weights`."""

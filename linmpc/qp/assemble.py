@@ -1,8 +1,8 @@
 """The last part of a tracker step before the solver: the cut slots and the Jacobians into the
 constraint values, the values gathered into CSC order, and the QP moved into deviations.
 
-:func:`assemble` does it with numpy and scipy, :func:`linmpc.step_loops.assemble_loop` in one loop
-(compiled by :mod:`linmpc.kernels`); both give the same numbers to the last bit.
+:func:`assemble` does it with numpy and scipy, :func:`linmpc.compiled.assembly.assemble_loop` in one
+loop (compiled by :mod:`linmpc.compiled.kernels`); both give the same numbers to the last bit.
 
 The QP in deviations ``d = z - zbar`` from the nominal has the linear cost ``q + P zbar`` and the
 row bounds ``l - A zbar``, ``u - A zbar`` (see :doc:`/concepts/qp`).
@@ -146,7 +146,7 @@ def assemble(
 
 
 def arguments(lay: SparseLayout, cuts: Cuts, dev: Deviations, a_data: Array) -> tuple[Any, ...]:
-    """The arguments of :func:`linmpc.step_loops.assemble_loop` for one tracker: views of its
+    """The arguments of :func:`linmpc.compiled.assembly.assemble_loop` for one tracker: views of its
     arrays, made once.
 
     Parameters
@@ -190,8 +190,8 @@ def arguments(lay: SparseLayout, cuts: Cuts, dev: Deviations, a_data: Array) -> 
 
 
 class Assembler:
-    """One tracker's :func:`assemble`: compiled (``kernel``, :func:`linmpc.kernels.get`) or in
-    numpy, over the same arrays.
+    """One tracker's :func:`assemble`: compiled (``kernel``, :func:`linmpc.compiled.kernels.get`) or
+    in numpy, over the same arrays.
 
     Parameters
     ----------
@@ -204,7 +204,7 @@ class Assembler:
     a_data : array (nnz,)
         A's values in CSC order.
     kernel : function, optional
-        :func:`linmpc.step_loops.assemble_loop` compiled; None: numpy.
+        :func:`linmpc.compiled.assembly.assemble_loop` compiled; None: numpy.
     """
 
     def __init__(

@@ -15,7 +15,7 @@ Rows of ``l <= A z <= u``, in order:
 * ``sbox``  (N(M+1)): ``sigma >= 0``
 * ``obs``   (NM): ``n' p_k + sigma_kj >= b_kj``
 
-With the progress reference (:mod:`linmpc.progress`) the vector goes on with the progress
+With the progress reference (:mod:`linmpc.reference.progress`) the vector goes on with the progress
 block ``(theta_0 .. theta_N, nu_0 .. nu_{N-1}, e_1 .. e_N)``: the path parameter in metres, its
 speed in m/s, and each stage's contouring and lag errors ``e_k = (c_k, l_k)`` in metres; and the
 rows go on with
@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from scipy import sparse
 
 from linmpc.models import Model, Unicycle
-from linmpc.weights import ProgressWeights, QPWeights
+from linmpc.models.weights import ProgressWeights, QPWeights
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -376,8 +376,8 @@ class SparseLayout:
         into : (l, u, q, zbar)
             The row bounds, the linear cost and the nominal decision vector, written in place.
         kernel : function, optional
-            :func:`linmpc.step_loops.progress_rows_loop` compiled (:func:`linmpc.kernels.get`), to
-            write the same numbers in one call.
+            :func:`linmpc.compiled.progress.progress_rows_loop` compiled
+            (:func:`linmpc.compiled.kernels.get`), to write the same numbers in one call.
         """
         assert self.progress is not None
         l, u, q, zbar = into

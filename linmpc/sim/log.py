@@ -1,0 +1,136 @@
+"""A run made elsewhere (another simulator, a real robot) scored as linmpc scores its own
+(:func:`from_log`)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from linmpc import defaults
+from linmpc.errors import ConfigError
+from linmpc.models import Model
+from linmpc.obstacles import Obstacle
+from linmpc.sim.loop import clearances
+from linmpc.sim.result import SimResult
+
+if TYPE_CHECKING:
+    from linmpc.scenarios.planning import Plan
+Array = NDArray[np.float64]
+
+
+def from_log(
+    plan: Plan,
+    times: ArrayLike,
+    states: ArrayLike,
+    controls: ArrayLike,
+    *,
+    records: Sequence[Any] = (),
+    model: Model | None = None,
+    samples: ArrayLike | None = None,
+    sample_times: ArrayLike | None = None,
+    obstacles: Sequence[Obstacle] = (),
+    controller: str = "external",
+    solver: str = "",
+    horizon: int = 0,
+) -> SimResult:
+    """A run made elsewhere (another simulator, a real robot), scored as linmpc scores its
+    own: the same :class:`SimResult`, so the same metrics, summary and result JSON
+    (:meth:`SimResult.result`, :meth:`SimResult.to_json`) as ``linmpc run`` gives.
+
+    The goal counts as reached at the first logged time the robot is within the scenario's
+    goal tolerance and at rest; the tracking error is against the plan's reference on the
+    log's clock.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario the run tracked (:func:`linmpc.plan_path`, :func:`linmpc.plan`).
+    times : array (K + 1,)
+        Seconds of each logged state, from 0, one control period apart.
+    states : array (K + 1, nx)
+        The measured states of the model ((x, y, theta) for the unicycle), metres, radians.
+    controls : array (K, nu)
+        The input applied after each state but the last ((v, w) for the unicycle).
+    records : sequence of StepRecord, optional
+        The controller's step records, for the step times and statuses.
+    model : Model, optional
+        The model of ``states`` and ``controls``; the scenario's by default.
+    samples : array (S, >= 2), optional
+        Denser positions for the collision check (a physics engine's states, say), metres;
+        ``states`` by default.
+    sample_times : array (S,), optional
+        Their times in seconds (needed with ``samples``).
+    obstacles : sequence of Obstacle, optional
+        Obstacles of the other simulator beyond the plan's known ones and surprises (each
+        counted from its ``t0``, if it has one).
+    controller, solver : str
+        What ran, for the result ("external" by default).
+    horizon : int
+        Its horizon N, if it has one.
+
+    Raises
+    ------
+    ConfigError
+        Arrays of the wrong shape, of non-finite values, or times that are not one control
+        period apart.
+    """
+    model = plan.scenario.model if model is None else model
+    t = _checked("times", times, (-1,))
+    x = _checked("states", states, (len(t), model.nx))
+    u = _checked("controls", controls, (len(t) - 1, model.nu))
+    dt = plan.reference.dt
+    if not np.allclose(np.diff(t), dt, atol=1e-6 * max(1.0, dt)):
+        raise ConfigError(f"times must be one control period ({dt:g} s) apart")
+    if samples is None:
+        pts, pts_t = x[:, :2], t
+    else:
+        pts = _checked("samples", samples, (-1, -1))[:, :2]
+        if sample_times is None:
+            raise ConfigError("samples need their sample_times")
+        pts_t = _checked("sample_times", sample_times, (len(pts),))
+    collisions, min_clear, min_known = clearances(plan, pts, pts_t, obstacles)
+    sc = plan.scenario
+    near = np.hypot(*(x[1:, :2] - np.asarray(sc.goal)).T) <= sc.goal_tolerance
+    velocities = np.asarray(model.velocities(x[1:], u), dtype=float).reshape(-1, 2)
+    done = np.flatnonzero(near & (np.abs(velocities[:, 0]) <= defaults.REST_SPEED))
+    reached = bool(done.size)
+    return SimResult(
+        plan,
+        t,
+        x,
+        u,
+        list(records),
+        reached,
+        float(t[done[0] + 1]) if reached else None,
+        collisions,
+        min_clear,
+        x if samples is None else np.asarray(samples, dtype=float),
+        min_known,
+        model,
+        velocities,
+        controller,
+        solver,
+        int(horizon),
+        "reached" if reached else "timeout",
+        0,
+        [(0.0, plan.reference)],
+    )
+
+
+def _checked(name: str, values: ArrayLike, shape: tuple[int, ...]) -> Array:
+    """``values`` as a float array of ``shape`` (-1: any), finite, or a ConfigError."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be an array of numbers") from None
+    if arr.ndim != len(shape) or any(
+        w not in (-1, g) for w, g in zip(shape, arr.shape, strict=True)
+    ):
+        want = " x ".join("n" if w == -1 else str(w) for w in shape)
+        raise ConfigError(f"{name} must have shape ({want}), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ConfigError(f"{name} must be finite")
+    return arr

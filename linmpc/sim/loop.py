@@ -1,0 +1,173 @@
+"""Closed-loop simulation on the robot model's plant (the exact unicycle by default), with
+surprises and sub-sampled collision checks.
+
+:func:`closed_loop` drives the controller it is handed; the front door
+:func:`linmpc.simulate` builds the scenario's tracker and its Navigator first. A run's result
+JSON and summary come from :mod:`linmpc.sim.metrics`, which never imports this module back.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from linmpc import defaults
+from linmpc.control.controller import Controller
+from linmpc.models import Model
+from linmpc.obstacles import Obstacle, ObstacleSet
+from linmpc.sim.result import SimResult
+
+if TYPE_CHECKING:
+    from linmpc.scenarios.planning import Plan
+
+Array = NDArray[np.float64]
+
+
+def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
+    """Obstacles the controller sees at time ``t``: the known ones and the surprises so far.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    t : float
+        Time in seconds.
+    """
+    return [*plan.known, *(s for s in plan.surprises if s.t0 <= t + 1e-9)]
+
+
+def closed_loop(
+    plan: Plan,
+    controller: Controller,
+    *,
+    substeps: int = defaults.COLLISION_SUBSTEPS,
+    max_time: float | None = None,
+    model: Model | None = None,
+) -> SimResult:
+    """Run ``controller`` in closed loop on the model's plant until the goal, ``max_time``, or
+    the controller's own stop (its ``termination``).
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    controller : Controller
+        Called once per control step with the measured state and the visible obstacles (the
+        known ones and the surprises that have appeared). Wrap it in a
+        :class:`~linmpc.sim.navigator.Navigator` for the scenario's sensing and replanning, as
+        :func:`linmpc.simulate` does.
+    substeps : int
+        Plant samples per control step used for collision and clearance checks.
+    max_time : float, optional
+        Seconds; defaults to the scenario's ``sim.max_time``.
+    model : Model, optional
+        The plant; by default the controller's ``model``.
+    """
+    if model is None:
+        model = controller.model
+    sc = plan.scenario
+    dt = plan.reference.dt
+    horizon_t = sc.max_time if max_time is None else float(max_time)
+    n_steps = int(np.ceil(horizon_t / dt - 1e-9))
+    fractions = np.arange(1, substeps + 1) / substeps
+
+    state = model.initial_state(sc.start)
+    nx, nu = model.nx, model.nu
+    times, states, controls, records, samples = [0.0], [state.copy()], [], [], [state.copy()]
+    loop_times: list[float] = []
+    cache: dict[tuple[bool, ...], ObstacleSet] = {}
+    reached, t_goal, termination = False, None, "timeout"
+    goal = np.asarray(sc.goal)
+    for k in range(n_steps):
+        t = k * dt
+        key = tuple(s.t0 <= t + 1e-9 for s in plan.surprises)
+        if key not in cache:
+            cache[key] = ObstacleSet(visible_obstacles(plan, t))
+        started = time.perf_counter()
+        beside = getattr(controller, "beside_time_s", 0.0)
+        u, rec = controller.step(state, t, cache[key])
+        # What a real loop runs beside the step (a replan, simulated in it) is not its time.
+        beside = getattr(controller, "beside_time_s", 0.0) - beside
+        loop_times.append(time.perf_counter() - started - beside)
+        u = np.asarray(u, dtype=float)
+        sub = model.plant_step(
+            np.broadcast_to(state, (substeps, nx)),
+            np.broadcast_to(u, (substeps, nu)),
+            fractions * dt,
+        )
+        samples.extend(sub)
+        state = sub[-1].copy()
+        times.append(t + dt)
+        states.append(state.copy())
+        controls.append(u.copy())
+        records.append(rec)
+        speed = model.velocities(state, u)[0]
+        if np.hypot(*(state[:2] - goal)) <= sc.goal_tolerance and abs(speed) <= defaults.REST_SPEED:
+            reached, t_goal, termination = True, t + dt, "reached"
+            break
+        stop = controller.termination
+        if stop:
+            termination = str(stop)
+            break
+    sample_arr = np.asarray(samples)
+    sample_t = np.concatenate(
+        [[0.0], (np.arange(len(controls))[:, None] * dt + fractions[None, :] * dt).ravel()]
+    )
+    collisions, min_clear, min_known = clearances(plan, sample_arr[:, :2], sample_t)
+    state_arr = np.asarray(states)
+    control_arr = np.asarray(controls).reshape(-1, nu)
+    return SimResult(
+        plan,
+        np.asarray(times),
+        state_arr,
+        control_arr,
+        records,
+        reached,
+        t_goal,
+        collisions,
+        min_clear,
+        sample_arr,
+        min_known,
+        model,
+        np.asarray(model.velocities(state_arr[1:], control_arr), dtype=float).reshape(-1, 2),
+        controller.kind,
+        controller.solver_name,
+        int(controller.config.horizon),
+        termination,
+        int(controller.replans),
+        list(controller.references),
+        np.asarray(loop_times),
+        [float(v) for v in getattr(controller, "replan_times_s", ())],
+    )
+
+
+def clearances(
+    plan: Plan, points: Array, times: Array, extra: Sequence[Obstacle] = ()
+) -> tuple[int, float, float]:
+    """The samples that overlap an obstacle, the least clearance to any, and the least to the
+    known ones: the known obstacles, the surprises once they have appeared, and ``extra``
+    (each from its ``t0`` if it has one). In bounded memory however long the run and however
+    many boxes a map has.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario (its known obstacles, its surprises and the robot's radius).
+    points : array (S, 2)
+        The robot's positions, metres.
+    times : array (S,)
+        Their times, seconds.
+    extra : sequence of Obstacle
+        Further obstacles (another simulator's).
+    """
+    radius = plan.scenario.radius
+    to_known = ObstacleSet(plan.known).least_clearance(points, times) - radius
+    seen = ObstacleSet([*plan.surprises, *extra])
+    since = [getattr(ob, "t0", 0.0) for ob in seen.obstacles]  # a box is there from 0
+    to_all = np.minimum(to_known, seen.least_clearance(points, times, since) - radius)
+    collisions = int(np.count_nonzero(to_all < 0))
+    return collisions, float(to_all.min(initial=np.inf)), float(to_known.min(initial=np.inf))

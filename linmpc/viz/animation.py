@@ -1,0 +1,333 @@
+"""Animations of a run (extra ``plot``: matplotlib; ``.mp4`` needs ffmpeg): the robot, its
+trace, the horizon the MPC predicts with its cuts, and the obstacles as they move and appear.
+It draws with :mod:`linmpc.viz.plots`, which never imports it back."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from linmpc.errors import ConfigError, MissingDependency
+from linmpc.io import atomic_write
+from linmpc.sim.result import SimResult
+from linmpc.viz.plots import (
+    _pyplot,
+    cut_segments,
+    draw_map,
+    drawable,
+    legend_outside,
+    map_figure,
+    map_view,
+)
+
+WIDTH = 1024
+"""Default frame width, pixels: wide enough for a slide."""
+
+DPI = 100
+"""Default frame resolution: sets the size of the text and lines against the frame's pixels."""
+
+ROBOT_PIXELS = 20
+"""The smallest the robot may be drawn, pixels across; below it the default view follows it."""
+
+FOLLOW_PIXELS = 40
+"""How wide the robot is drawn, pixels, when the default view follows it."""
+
+LEGEND_INCHES = 2.2
+"""The strip right of the map that holds the legend."""
+
+
+def animation(
+    sim: SimResult,
+    *,
+    stride: int = 0,
+    dpi: int = DPI,
+    width: int = WIDTH,
+    follow: float | None = None,
+) -> tuple[Any, Any]:
+    """The run as a matplotlib animation: the robot's footprint and heading, its trace, the
+    reference point it tracks, the horizon the MPC predicts at each step with its obstacle
+    cuts (:func:`cut_segments`), and the obstacles as they move and appear.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    stride : int
+        Control steps per frame; 0 picks one that gives at most 150 frames.
+    dpi : int
+        Dots per inch of the frames: with ``width`` it sets how large text and lines are.
+    width : int
+        Width of a frame in pixels (the legend's strip included).
+    follow : float or None
+        Half the width, in metres, of a square view centred on the robot, which follows it;
+        0 shows the whole map. None (the default) shows the whole map when the robot is at
+        least 20 pixels across there, and otherwise follows it, drawn 40 pixels across.
+
+    Returns
+    -------
+    fig, anim : matplotlib Figure and FuncAnimation
+    """
+    fig, anim, _, _ = _animation(sim, stride, dpi, width, follow)
+    return fig, anim
+
+
+def check_frame(width: int, dpi: int) -> None:
+    """Refuse a frame too small to hold the map beside its legend.
+
+    Parameters
+    ----------
+    width : int
+        Frame width, pixels; at least 400 and 3 inches beyond the legend's strip.
+    dpi : int
+        Dots per inch, at least 10.
+
+    Raises
+    ------
+    ConfigError
+        Either out of range; the message names it and its value.
+    """
+    for name, value, low in (("dpi", dpi, 10), ("width", width, 400)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"animation {name} must be a whole number >= {low}, got {value!r}")
+    if width < (LEGEND_INCHES + 3.0) * dpi:
+        raise ConfigError(
+            f"animation width {width} px leaves the map under 3 inches at {dpi} dpi (the "
+            f"legend takes {LEGEND_INCHES:g}): give at least {(LEGEND_INCHES + 3) * dpi:.0f} px"
+        )
+
+
+def view_half_width(sim: SimResult, dpi: int, width: int, follow: float | None) -> float:
+    """The half-width in metres of the view that follows the robot, or 0 for the whole map
+    (see :func:`animation`).
+
+    Parameters
+    ----------
+    sim : SimResult
+        The run.
+    dpi, width, follow
+        As :func:`animation` takes them.
+    """
+    if follow is not None:
+        if not (isinstance(follow, int | float) and math.isfinite(follow) and follow >= 0):
+            raise ConfigError(f"follow must be metres >= 0 (0: the whole map), got {follow!r}")
+        return float(follow)
+    x0, _, x1, _ = map_view(sim.plan)
+    map_pixels = width - LEGEND_INCHES * dpi
+    radius = sim.plan.scenario.radius
+    if 2.0 * radius * map_pixels / (x1 - x0) >= ROBOT_PIXELS:
+        return 0.0
+    return radius * map_pixels / FOLLOW_PIXELS
+
+
+def _animation(
+    sim: SimResult, stride: int, dpi: int, width: int, follow: float | None
+) -> tuple[Any, Any, list[Any], bool]:
+    """:func:`animation`, the artists its frames change, and whether its view moves."""
+    plt = _pyplot()
+    from matplotlib import animation as mpl_animation
+    from matplotlib.collections import LineCollection
+
+    check_frame(width, dpi)
+    half = view_half_width(sim, dpi, width, follow)
+    steps = len(sim.records)
+    stride = stride or max(1, math.ceil(steps / 150))
+    frames = list(range(0, steps, stride)) + ([steps - 1] if (steps - 1) % stride else [])
+    plan = sim.plan
+    inches = width / dpi
+    if half > 0:
+        fig, ax = plt.subplots(figsize=(inches, inches - LEGEND_INCHES + 0.6))
+    else:
+        fig, ax = map_figure(plan, inches - LEGEND_INCHES)
+    fig.set_dpi(dpi)
+    fig.set_size_inches(inches, fig.get_size_inches()[1])
+    draw_map(ax, plan, surprises=False)
+    full = (ax.get_xlim(), ax.get_ylim())
+    ax.plot(*plan.path.T, "k--", lw=0.8, label="planned path")
+    (trace,) = ax.plot([], [], "r-", lw=1.5, label="trajectory")
+    (horizon,) = ax.plot([], [], "b.-", lw=0.8, ms=2, label="predicted horizon")
+    cuts = LineCollection([], colors="m", linewidths=1.6, zorder=4, label="obstacle cuts")
+    ax.add_collection(cuts)
+    (target_pt,) = ax.plot([], [], "kx", ms=6, label="reference")
+    (heading,) = ax.plot([], [], "k-", lw=1.5)
+    # What moves draws over everything that does not (zorder 3 > the path's 2), the order
+    # in which `animate` paints them.
+    body = plt.Circle(
+        (0, 0), plan.scenario.radius, color="tab:red", alpha=0.4, zorder=3, label="robot"
+    )
+    ax.add_patch(body)
+    movers = [
+        plt.Polygon(
+            s.outline(s.t0),
+            closed=True,
+            color="tab:blue",
+            alpha=0.7,
+            zorder=3,
+            label="surprise" if i == 0 else None,
+        )
+        for i, s in enumerate(plan.surprises)
+    ]
+    for patch in movers:
+        ax.add_patch(patch)
+    refs = sim.references or [(0.0, plan.reference)]
+    name = drawable(plan.scenario.name)
+    # The longest title the frames get, so that the layout leaves room for it.
+    title = ax.set_title(f"{name}: t = {sim.times[-1]:.1f} s")
+    legend_outside(ax, fontsize=9)
+    for patch in movers:
+        patch.set_visible(False)  # after the legend, which would copy a hidden swatch
+    fig.tight_layout()
+    r = plan.scenario.radius
+
+    def draw(k: int) -> list[Any]:
+        t = sim.times[k]
+        pose = sim.states[k]
+        trace.set_data(sim.states[: k + 1, 0], sim.states[: k + 1, 1])
+        predicted = sim.records[k].states
+        horizon.set_data(predicted[:, 0], predicted[:, 1])
+        cuts.set_segments(list(cut_segments(sim, k)))
+        t0, ref = [item for item in refs if item[0] <= t + 1e-9][-1]
+        rx, ry = ref.state_at(t - t0)[:2]
+        target_pt.set_data([rx], [ry])
+        body.center = (pose[0], pose[1])
+        heading.set_data(
+            [pose[0], pose[0] + r * math.cos(pose[2])], [pose[1], pose[1] + r * math.sin(pose[2])]
+        )
+        for s, patch in zip(plan.surprises, movers, strict=True):
+            patch.set_visible(t + 1e-9 >= s.t0)
+            patch.set_xy(s.outline(t))
+        title.set_text(f"{name}: t = {t:.1f} s")
+        if half > 0:
+            ax.set_xlim(*_window(pose[0], half, full[0]))
+            ax.set_ylim(*_window(pose[1], half, full[1]))
+        return moving
+
+    moving = [trace, horizon, cuts, target_pt, heading, body, title, *movers]
+    anim = mpl_animation.FuncAnimation(
+        fig, draw, frames=frames, blit=False, interval=1e3 * plan.reference.dt * stride
+    )
+    return fig, anim, moving, half > 0
+
+
+def _window(centre: float, half: float, bounds: tuple[float, float]) -> tuple[float, float]:
+    """The interval ``centre +- half`` moved inside ``bounds`` (the whole map's view) where it
+    fits, so the view never shows much beyond the map."""
+    lo, hi = bounds
+    if 2.0 * half >= hi - lo:
+        return 0.5 * (lo + hi) - half, 0.5 * (lo + hi) + half
+    start = min(max(centre - half, lo), hi - 2.0 * half)
+    return start, start + 2.0 * half
+
+
+def _paint_still_once(fig: Any, moving: list[Any]) -> None:
+    """Turn everything but the ``moving`` artists into one picture behind them, at the
+    figure's resolution, so that a frame draws only what changes. Drawing the map, its axes
+    and the legend again for every frame took ~0.25 s a frame (three full draws: the
+    animation's own and the writer's two); a frame now takes ~0.06 s with its GIF encoding."""
+    from matplotlib.artist import Artist
+    from matplotlib.text import Text
+
+    for artist in moving:
+        artist.set_animated(True)  # left out of the draw below
+    fig.canvas.draw()
+    # Agg takes its rows bottom up; pasted as they are, with no resampling (an image artist
+    # resamples even at scale 1: 10 ms a draw).
+    still = np.asarray(fig.canvas.buffer_rgba())[::-1].copy()
+    for artist in moving:
+        artist.set_animated(False)
+    keep = {id(artist) for artist in moving}
+    for ax in fig.axes:
+        for artist in ax.get_children():
+            # An empty text draws nothing; hiding the axes' empty side titles would move
+            # the centre one, which matplotlib places clear of them.
+            empty = isinstance(artist, Text) and not artist.get_text()
+            if id(artist) not in keep and not empty:
+                artist.set_visible(False)
+    fig.patch.set_visible(False)
+
+    class Still(Artist):
+        def draw(self, renderer: Any) -> None:
+            gc = renderer.new_gc()
+            renderer.draw_image(gc, 0, 0, still)
+            gc.restore()
+
+    painted = Still()
+    painted.set_zorder(-1)
+    fig.add_artist(painted)
+
+
+def animation_target(path: str | Path) -> Path:
+    """``path`` if an animation can be written there with what is installed: a ``.gif``, or an
+    ``.mp4`` where ffmpeg is; checked before a run, so that it never fails after one.
+
+    Parameters
+    ----------
+    path : str or Path
+        The animation's file.
+
+    Raises
+    ------
+    ConfigError
+        Another suffix.
+    MissingDependency
+        An ``.mp4`` without ffmpeg.
+    """
+    _pyplot()
+    from matplotlib import animation as mpl_animation
+
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ConfigError(f"--animate {target}: an animation is a .gif or an .mp4")
+    if suffix == ".mp4" and not mpl_animation.writers.is_available("ffmpeg"):
+        raise MissingDependency(f"{target.name}: writing .mp4 needs ffmpeg; write a .gif instead")
+    return target
+
+
+def animate(
+    sim: SimResult,
+    path: str | Path,
+    *,
+    stride: int = 0,
+    dpi: int = DPI,
+    width: int = WIDTH,
+    follow: float | None = None,
+) -> Path:
+    """Write the run's :func:`animation` to a file: ``.gif`` through Pillow; ``.mp4`` through
+    ffmpeg, where it is installed.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A closed-loop run.
+    path : str or Path
+        The file to write, ``.gif`` or ``.mp4``.
+    stride, dpi, width, follow
+        As :func:`animation` takes them.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    plt = _pyplot()
+    from matplotlib import animation as mpl_animation
+
+    target = animation_target(path)
+    suffix = target.suffix.lower()
+    fig, anim, moving, follows = _animation(sim, stride, dpi, width, follow)
+    if not follows:  # a moving view redraws the map
+        _paint_still_once(fig, moving)
+    fps = max(1, round(1e3 / anim._interval))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    writer = (
+        mpl_animation.PillowWriter(fps=fps)
+        if suffix == ".gif"
+        else mpl_animation.FFMpegWriter(fps=fps)
+    )
+    with atomic_write(target) as tmp:
+        anim.save(tmp, writer=writer, dpi=dpi)
+    plt.close(fig)
+    return target
