@@ -208,9 +208,9 @@ def length(node: ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef) -> int:
     comments, blank lines and its methods' docstrings included)."""
     lines = node.end_lineno - node.lineno + 1  # type: ignore[operator]
     first = node.body[0]
-    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
-        if isinstance(first.value.value, str):
-            lines -= first.end_lineno - first.lineno + 1  # type: ignore[operator]
+    doc = isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
+    if doc and isinstance(first.value.value, str):  # type: ignore[attr-defined]
+        lines -= first.end_lineno - first.lineno + 1  # type: ignore[operator]
     return lines
 
 

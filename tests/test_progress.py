@@ -214,7 +214,7 @@ def test_a_cruising_robot_is_not_held_whatever_its_model() -> None:
     cruising, standing = np.array([5.0, 5.0, 0.0, 1.0, 0.0]), np.array([5.0, 5.0, 0.0, 0.0, 0.0])
     assert not tracker.at_rest(cruising, np.zeros(2)) and tracker.at_rest(standing, np.zeros(2))
     _, record = tracker.step(cruising, 0.0)
-    window = tracker._along
+    window = tracker.guide.along
     assert window is not None and window.target[0] > 0.5
     assert held_steps(3, tracker.at_rest(cruising, record.control), window) == 0
     assert held_steps(3, True, window) == 4 and held_steps(3, True, None) == 0

@@ -70,7 +70,7 @@ def test_hessian_and_linear_term_match_hand_cost(N):
     )
     # Use the hand weights' terminal (not a multiple of Q) through a layout of our own.
     tr._q_factor[-1] = -2.0 * W.terminal  # the linear cost's factor, -2 Q
-    tr._u_prev = u_prev
+    tr._applied = u_prev
     tr._fill_cost(ref_s, ref_u)  # the absolute form, before the shift to deviations
     q = tr._q
     P = lay.P.toarray()

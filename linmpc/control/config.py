@@ -116,10 +116,10 @@ class MPCConfig:
     goal_reapproach : float
         Metres. A robot that has settled farther than this from the reference's end gets a
         fresh approach reference from where it stands (``inf`` turns this off); see
-        :class:`linmpc.control.controller.RecedingHorizon`.
+        :class:`linmpc.control.receding.RecedingHorizon`.
     goal_tolerance : float
         Metres: how near the reference's end the robot must be to have reached it
-        (:meth:`~linmpc.control.controller.RecedingHorizon.reached`); a scenario's ``[goal]
+        (:meth:`~linmpc.control.receding.RecedingHorizon.reached`); a scenario's ``[goal]
         tolerance``.
     time_limit : float or None
         Per-step budget for the solver in seconds. A solve that runs past it counts as failed

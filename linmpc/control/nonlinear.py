@@ -24,7 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from linmpc.control.config import MPCConfig, with_overrides
-from linmpc.control.controller import Attempt, RecedingHorizon
+from linmpc.control.controller import Attempt
+from linmpc.control.receding import RecedingHorizon
 from linmpc.errors import MissingDependency, install_line
 from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.reference.timed import Reference
@@ -260,7 +261,7 @@ class NMPC(RecedingHorizon):
 
     def _path_values(self) -> Array:
         """This step's values of the progress parameters (empty with the time reference)."""
-        window = self._along
+        window = self.guide.along
         if window is None or not self.config.progress:
             return np.zeros(0)
         line = np.vstack([window.points[1:].T, window.tangents[1:].T, window.theta[1:]])
@@ -279,9 +280,7 @@ class NMPC(RecedingHorizon):
         :meth:`RecedingHorizon.step`)."""
         cfg = self.config
         N, nx, nu = cfg.horizon, self.model.nx, self.model.nu
-        before = self._detour
-        ref_s = self._detoured(s, ref_s, obs)
-        if self._detour is not before and self._detour is not None and self._detour.sides:
+        if self.guide.new_way_round:
             # A new way round an obstacle on the path: start from it, not from the last plan,
             # which ran into the obstacle; the smooth distance alone picks no side and parks.
             self._warm = None
@@ -289,19 +288,20 @@ class NMPC(RecedingHorizon):
         # A plant in a start outside the box must not make the NLP infeasible from the outset.
         lbx, ubx = self._lbx.copy(), self._ubx.copy()
         lbx[:nx], ubx[:nx] = s, s
-        if self._along is not None and cfg.progress:
-            ubx[self._n_z : self._n_z + N + 1] = self._along.length
+        along = self.guide.along
+        if along is not None and cfg.progress:
+            ubx[self._n_z : self._n_z + N + 1] = along.length
         params = np.concatenate(
             [
                 ref_s.T.ravel(order="F"),
                 ref_u.T.ravel(order="F"),
                 s,
-                self._u_prev,
+                self.applied,
                 *(params.ravel(order="F") for params in obstacle_params),
                 self._path_values(),
             ]
         )
-        warm = self._warm is not None and self._follows(t)  # what _initial_guess starts from
+        warm = self._warm is not None and self.follows(t)  # what _initial_guess starts from
         x0, lam_x, lam_g = self._initial_guess(s, ref_s, ref_u, t)
         ready = time.perf_counter()
         error: str | None = None
@@ -333,7 +333,7 @@ class NMPC(RecedingHorizon):
                 inputs = z[self._n_states : self._n_z].reshape(N, nu)
                 plan = (states.copy(), inputs.copy())
                 if cfg.progress:
-                    self._progress.adopt(z[self._n_z : self._n_z + N + 1])
+                    self.guide.progress.adopt(z[self._n_z : self._n_z + N + 1])
                 self._warm = {
                     "x": z,
                     "lam_x": np.asarray(sol["lam_x"]).ravel(),
@@ -347,8 +347,9 @@ class NMPC(RecedingHorizon):
         cfg = self.config
         N, M = cfg.horizon, cfg.obstacle_slots
         nominal = ref_s[1:, :2]
-        if self._follows(t) and self._plan is not None:
-            nominal = np.vstack([self._plan[0][2:, :2], self._plan[0][-1:, :2]])
+        plan = self.plan
+        if self.follows(t) and plan is not None:
+            nominal = np.vstack([plan[0][2:, :2], plan[0][-1:, :2]])
         times = np.asarray(t + cfg.step * np.arange(1, N + 1), dtype=np.float64)
         near = obs.near(nominal, times, cfg.reach)
         needed = dict(self._sizes)
@@ -378,11 +379,11 @@ class NMPC(RecedingHorizon):
     ) -> tuple[Array, Array | float, Array | float]:
         """The previous solution shifted by one stage, or the reference for a cold start."""
         N, nx, nu = self.config.horizon, self.model.nx, self.model.nu
-        window = self._along if self.config.progress else None
+        window = self.guide.along if self.config.progress else None
         path = np.zeros(0)
         if window is not None:  # the window's progress is the last plan's, shifted
             path = np.r_[window.theta, np.diff(window.theta) / self.config.step]
-        if self._warm is not None and self._follows(t):
+        if self._warm is not None and self.follows(t):
             z = self._warm["x"]
             states = z[: self._n_states].reshape(N + 1, nx)
             inputs = z[self._n_states : self._n_z].reshape(N, nu)

@@ -1,5 +1,8 @@
-"""The safety filter on the input a controller returns: within the model's limits, and keeping
-the hard stage-1 cuts of the step (:func:`safe_input`)."""
+"""The safety filter on the input a receding-horizon controller returns (:class:`SafetyFilter`):
+the plan's first input, or the previous plan shifted by a step when a solve fails, or braking
+after too many failures in a row; always clipped to the model's limits, and kept to the step's
+hard stage-1 cuts (:func:`safe_input`), so that no input takes the robot nearer an obstacle
+than they allow."""
 
 from __future__ import annotations
 
@@ -12,13 +15,94 @@ if TYPE_CHECKING:
     from linmpc.models import Model
 
 Array = NDArray[np.float64]
+Plan = tuple[Array, Array]
 
+FALLBACK_SHIFTED = "shifted"
+"""The fallback that serves the previous plan shifted by one step."""
+FALLBACK_BRAKE = "brake"
+"""The fallback that stops the robot."""
 SAFE_TOLERANCE = 1e-4
 """Metres by which an input may break a stage-1 cut before it is replaced (solver round-off)."""
-
-
 SAFE_STEPS = 12
 """Bisection steps for the share of the input that keeps the stage-1 cuts."""
+
+
+class SafetyFilter:
+    """What a controller returns of a step: never NaN, never over its limits, never into a hard
+    cut.
+
+    Parameters
+    ----------
+    model : Model
+        The robot model (its limits, its braking input and its step).
+    dt : float
+        The control step, seconds.
+    v_max, w_max : float
+        Speed (m/s) and turn-rate (rad/s) limits.
+    max_fallbacks : int
+        Failed solves in a row served from the shifted previous plan before braking.
+
+    Attributes
+    ----------
+    failures : int
+        Failed solves in a row.
+    """
+
+    def __init__(
+        self, model: Model, dt: float, v_max: float, w_max: float, max_fallbacks: int
+    ) -> None:
+        self.model, self.dt = model, dt
+        self.v_max, self.w_max = v_max, w_max
+        self.max_fallbacks = max_fallbacks
+        self.failures = 0
+
+    def reset(self) -> None:
+        """Forget the failures."""
+        self.failures = 0
+
+    def fall_back(self, plan: Plan | None) -> tuple[Plan | None, str]:
+        """The plan to serve after a failed solve and the fallback's name: the previous
+        ``plan`` shifted by one step, or, without one or after more than ``max_fallbacks``
+        failures in a row, ``plan`` itself and :data:`FALLBACK_BRAKE`.
+
+        Parameters
+        ----------
+        plan : (states (N + 1, nx), inputs (N, nu)) or None
+            The plan in use.
+        """
+        self.failures += 1
+        if plan is None or self.failures > self.max_fallbacks:
+            return plan, FALLBACK_BRAKE
+        prev_s, prev_u = plan
+        shifted = (
+            np.vstack([prev_s[1:], prev_s[-1:]]),
+            np.vstack([prev_u[1:], np.zeros((1, self.model.nu))]),
+        )
+        return shifted, FALLBACK_SHIFTED
+
+    def control(self, s: Array, planned: Array | None, applied: Array, hard: Plan | None) -> Array:
+        """The input to apply in state ``s``: ``planned`` (the plan's first input; None brakes)
+        clipped to the limits (:meth:`Model.clip`), then, with ``hard`` cuts, the blend of it
+        and the hardest braking input nearest it that keeps them (:func:`safe_input`).
+
+        Parameters
+        ----------
+        s : array (nx,)
+            The measured state.
+        planned : array (nu,) or None
+            The plan's first input, or None to brake.
+        applied : array (nu,)
+            The input applied at the step before (for the rate limits).
+        hard : (normals (k, 2), offsets (k,)) or None
+            The step's hard stage-1 cuts ``n' p_1 >= b``, or None when the controller has none.
+        """
+        model, dt = self.model, self.dt
+        chosen = model.brake(s, dt) if planned is None else planned
+        u = model.clip(s, chosen, applied, dt, self.v_max, self.w_max)
+        if hard is None:
+            return u
+        brake = model.clip(s, model.brake(s, dt), applied, dt, self.v_max, self.w_max)
+        return safe_input(model, dt, hard, s, u, brake)
 
 
 def safe_input(

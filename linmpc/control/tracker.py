@@ -22,8 +22,8 @@ from linmpc.constraints import rows as cut_rows
 from linmpc.constraints.cuts import nearest_cuts
 from linmpc.constraints.regions import PIECE
 from linmpc.control.config import MPCConfig, with_overrides
-from linmpc.control.controller import Attempt, RecedingHorizon
-from linmpc.control.safety import safe_input
+from linmpc.control.controller import Attempt
+from linmpc.control.receding import RecedingHorizon
 from linmpc.errors import ConfigError
 from linmpc.obstacles import ObstacleSet
 from linmpc.qp import assemble
@@ -152,8 +152,8 @@ class LTVTracker(RecedingHorizon):
         self._q[lay.s_start : lay.p_start] = w.slack_l1 * np.repeat(
             stage_scale(N, w.first_stage), M + 1
         )
-        self._l = np.zeros(lay.m)
-        self._u = np.zeros(lay.m)
+        self._lower = np.zeros(lay.m)
+        self._upper = np.zeros(lay.m)
         self._a_data = np.empty(lay.A.nnz)
         # The nominal trajectory lives in zbar; bar_s and bar_u are views of it.
         self._zbar = np.zeros(lay.n)
@@ -165,26 +165,26 @@ class LTVTracker(RecedingHorizon):
         self._problem = Problem(self._q_dev, self._a_data, self._l_dev, self._u_dev)
         self._times = cfg.step * np.arange(1, N + 1)
         lim = np.tile(model.input_bounds(cfg.v_max, cfg.w_max), N)
-        self._l[lay.r_ubox], self._u[lay.r_ubox] = -lim, lim
+        self._lower[lay.r_ubox], self._upper[lay.r_ubox] = -lim, lim
         rows = np.tile(lay.row_bounds, N)
-        self._l[lay.r_srow], self._u[lay.r_srow] = -rows, rows
+        self._lower[lay.r_srow], self._upper[lay.r_srow] = -rows, rows
         self._rate = model.rate_bounds(cfg.step)
         if self._rate is not None:
             rate = np.tile(self._rate, N)
-            self._l[lay.r_rate], self._u[lay.r_rate] = -rate, rate
-        self._l[lay.r_sbox], self._u[lay.r_sbox] = 0.0, np.inf
+            self._lower[lay.r_rate], self._upper[lay.r_rate] = -rate, rate
+        self._lower[lay.r_sbox], self._upper[lay.r_sbox] = 0.0, np.inf
         # OSQP gives each row a step size by whether its bounds are finite, and refactors its
         # system whenever a row changes between free and bounded (a slot filled or emptied).
         # For such a backend an empty slot is the zero row 0 >= -1, which every z meets.
         self._steady = steady = self.backend.steady_rows
         self._empty_bound = -1.0 if steady else -np.inf
         self._emptied = slice(0, 3 if steady else 2)  # what an empty slot zeroes: n (and slack)
-        self._l[lay.r_obs], self._u[lay.r_obs] = self._empty_bound, np.inf
+        self._lower[lay.r_obs], self._upper[lay.r_obs] = self._empty_bound, np.inf
         if lay.progress is not None:  # the path speed within [0, v_max]
-            self._l[lay.r_pbnd] = np.r_[np.zeros(N), np.full(N, -np.inf)]
-            self._u[lay.r_pbnd.start : lay.r_pbnd.start + N] = cfg.v_max
+            self._lower[lay.r_pbnd] = np.r_[np.zeros(N), np.full(N, -np.inf)]
+            self._upper[lay.r_pbnd.start : lay.r_pbnd.start + N] = cfg.v_max
         lay.obs_values[..., self._emptied] = 0.0
-        self._l_obs = self._l[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
+        self._l_obs = self._lower[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
         # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
         # and at the step before, and the sets they were numbered in (see _warm_duals).
         self._slot_ids = np.full((N, M), -1, dtype=np.intp)
@@ -210,7 +210,7 @@ class LTVTracker(RecedingHorizon):
         lay = self.layout
         kernel = _step_kernels(self.model, compiled)
         self._k_linearise, self._k_stages, self._k_rows, k_assemble, self._k_progress = kernel[:5]
-        self._progress.kernel = kernel[5]
+        self.guide.progress.kernel = kernel[5]
         self._pieces = np.zeros(lay.N, dtype=np.intp)
         cuts = assemble.Cuts(
             self._cut_normal,
@@ -223,8 +223,8 @@ class LTVTracker(RecedingHorizon):
         dev = assemble.Deviations(
             self._zbar,
             self._q,
-            self._l,
-            self._u,
+            self._lower,
+            self._upper,
             self._q_dev,
             self._l_dev,
             self._u_dev,
@@ -264,24 +264,19 @@ class LTVTracker(RecedingHorizon):
         self._d = None
         self._y = None
 
-    def _safe(self, s: Array, u: Array, brake: Array) -> Array:
-        """``u``, or the blend of it and ``brake`` nearest it that keeps this step's hard
-        stage-1 cuts (:func:`linmpc.control.safety.safe_input`)."""
-        return safe_input(self.model, self.config.step, self._hard, s, u, brake)
-
     # ------------------------------------------------------------------------------------------
     def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
         """Linearise, fill the QP's values and solve it (see :meth:`RecedingHorizon.step`)."""
         lay = self.layout
-        follows = self._follows(t)
-        ref_s = self._detoured(s, ref_s, obs)
-        self._held = held_steps(self._held, self.at_rest(s, self._u_prev), self._along)
+        follows = self.follows(t)
+        along = self.guide.along
+        self._held = held_steps(self._held, self.at_rest(s, self._applied), along)
         self._nominal(s, ref_s, ref_u, follows)
         self._fill_dynamics(s, ref_s, ref_u)
         self._fill_obstacles(obs, s, t)
         self._fill_cost(ref_s, ref_u)
-        if self._along is not None and lay.progress is not None:
-            self._fill_progress(self._along)
+        if along is not None and lay.progress is not None:
+            self._fill_progress(along)
         self._assemble()
         warm = follows and self._d is not None  # what _solve starts from
         res, d, ready = self._solve(follows)
@@ -295,7 +290,7 @@ class LTVTracker(RecedingHorizon):
             self._y = res.y if y_ok else None
             max_slack = float(slacks.max(initial=0.0))
             if lay.progress is not None:
-                self._progress.adopt(z[lay.c_theta])
+                self.guide.progress.adopt(z[lay.c_theta])
         return Attempt(
             res.status,
             plan,
@@ -305,6 +300,7 @@ class LTVTracker(RecedingHorizon):
             max_slack,
             res.error,
             warm_started=warm,
+            hard=self._hard,
         )
 
     def _solve(self, follows: bool) -> tuple[QPResult, Array | None, float]:
@@ -388,8 +384,9 @@ class LTVTracker(RecedingHorizon):
             if stuck:  # from where it stands: stage 1's hard cuts then hold in the QP
                 bar_s[0] = s
             return
-        assert self._plan is not None
-        prev_s, prev_u = self._plan
+        plan = self.plan
+        assert plan is not None
+        prev_s, prev_u = plan
         bar_s[:-1] = prev_s[1:]
         bar_s[-1] = ref_s[-1]
         bar_s[0] = s
@@ -404,12 +401,12 @@ class LTVTracker(RecedingHorizon):
         catch_up = math.hypot(s[0] - ref_s[0, 0], s[1] - ref_s[0, 1]) / (cfg.horizon * dt)
         ref_v = self.model.velocities(ref_s[:-1], ref_u)[:, 0]
         floor = np.minimum(cfg.jacobian_min_speed, np.maximum(np.abs(ref_v), catch_up))
-        rhs = self._l[lay.r_dyn].reshape(-1, lay.nx)
+        rhs = self._lower[lay.r_dyn].reshape(-1, lay.nx)
         linearise = self._k_linearise or self.model.linearise
         linearise(self._bar_s[:-1], self._bar_u, dt, floor, lay.jac_A, lay.jac_B, rhs)
-        self._u[lay.r_dyn] = self._l[lay.r_dyn]
-        self._l[lay.r_init] = s
-        self._u[lay.r_init] = s
+        self._upper[lay.r_dyn] = self._lower[lay.r_dyn]
+        self._lower[lay.r_init] = s
+        self._upper[lay.r_init] = s
 
     def _fill_obstacles(self, obs: ObstacleSet, s: Array, t: float) -> None:
         """The cut slots: at stage 1 hard cuts at the robot's own position, then at every later
@@ -430,7 +427,8 @@ class LTVTracker(RecedingHorizon):
         offset.fill(-np.inf)  # an empty slot
         ids.fill(-1)
         points = self._bar_s[1:, :2]  # the pose leads every model's state
-        static, moving, moving_cols = self._layers.split(obs)
+        layers = self.guide.layers
+        static, moving, moving_cols = layers.split(obs)
         free = self._free
         free.fill(M)
         inflation = cfg.robot_radius + cfg.obstacle_margin
@@ -456,7 +454,7 @@ class LTVTracker(RecedingHorizon):
             free -= reach.sum(axis=1)
         cut_rows.escape_rows(static, s, t, cfg.robot_radius, inflation, free, normal, offset, ids)
         if len(static):
-            corridor = self._layers.corridor(self._in_use, static, inflation, cfg.arena)
+            corridor = layers.corridor(self.guide.in_use, static, inflation, cfg.arena)
             window = self._window
             stages = corridor.stages(s[:2], self._bar_s, window, self._k_stages, self._pieces)
             slots = (free, normal, offset, ids)
@@ -477,7 +475,7 @@ class LTVTracker(RecedingHorizon):
             cfg.robot_radius + 0.5 * cfg.obstacle_margin,
             cfg.robot_radius,
             self._limits,
-            self._u_prev,
+            self._applied,
             normal,
             offset,
             ids,
@@ -501,11 +499,11 @@ class LTVTracker(RecedingHorizon):
         np.multiply(self._q_factor, ref_s, out=q[: lay.n_states].reshape(ref_s.shape))
         qu = q[lay.u_start : lay.s_start].reshape(ref_u.shape)  # -2 Q ref and -2 R ref, in q
         np.multiply(self._r_factor, ref_u, out=qu)
-        qu[0] -= 2.0 * self._s_rate * self._u_prev
+        qu[0] -= 2.0 * self._s_rate * self._applied
         if self._rate is not None:  # u_0 within the rate limit of the input applied last
             first = slice(lay.r_rate.start, lay.r_rate.start + lay.nu)
-            self._l[first] = self._u_prev - self._rate
-            self._u[first] = self._u_prev + self._rate
+            self._lower[first] = self._applied - self._rate
+            self._upper[first] = self._applied + self._rate
 
     def _fill_progress(self, window: Window) -> None:
         """The progress block of this step (:meth:`SparseLayout.fill_progress`)."""
@@ -516,7 +514,7 @@ class LTVTracker(RecedingHorizon):
             window.target,
             window.length,
             self._bar_s,
-            (self._l, self._u, self._q, self._zbar),
+            (self._lower, self._upper, self._q, self._zbar),
             self._k_progress,
         )
 
@@ -529,13 +527,13 @@ class LTVTracker(RecedingHorizon):
         lo, hi = _arena_rows(cfg)
         self._arena_lo, self._arena_hi = lo, hi
         # Each stage's box, as views of the rows' bounds.
-        self._box_lo = self._l[lay.r_pbox].reshape(lo.shape)
-        self._box_hi = self._u[lay.r_pbox].reshape(hi.shape)
+        self._box_lo = self._lower[lay.r_pbox].reshape(lo.shape)
+        self._box_hi = self._upper[lay.r_pbox].reshape(hi.shape)
         self._box_lo[:], self._box_hi[:] = lo, hi
         self._free: IntArray = np.empty(cfg.horizon, dtype=np.intp)
         # Stage 1's cut slacks, bounded by the aim at a step whose stage 1 the QP predicts
         # exactly (see linmpc.constraints.rows.first_stage_rows).
-        self._stage1_slacks: Array = self._u[lay.r_sbox].reshape(
+        self._stage1_slacks: Array = self._upper[lay.r_sbox].reshape(
             cfg.horizon, cfg.obstacle_slots + 1
         )[0, : cfg.obstacle_slots]
 
@@ -550,7 +548,7 @@ def held_steps(held: int, standing: bool, window: Window | None) -> int:
     held : int
         The count before this step.
     standing : bool
-        Whether the robot is at rest (:meth:`~linmpc.control.controller.RecedingHorizon.at_rest`).
+        Whether the robot is at rest (:meth:`~linmpc.control.receding.RecedingHorizon.at_rest`).
     window : Window or None
         This step's window of the path (its ``target`` in m/s); None with the time reference.
     """

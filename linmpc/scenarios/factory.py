@@ -21,7 +21,7 @@ from linmpc.errors import ConfigError, ScenarioError
 from linmpc.obstacles import Box
 
 if TYPE_CHECKING:
-    from linmpc.control.controller import RecedingHorizon
+    from linmpc.control.receding import RecedingHorizon
     from linmpc.scenarios.planning import Plan
     from linmpc.scenarios.scenario import Scenario
 

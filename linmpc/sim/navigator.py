@@ -4,7 +4,7 @@ It sits in the composition layer, beside :mod:`linmpc.scenarios.planning`: the c
 nothing of grids or planners. At every step it filters the obstacles to those within the sensor
 range, watches for a blocked path, and, when the settings ask for it, plans again from where the
 robot is, with the static obstacles it has seen marked on the map, and hands the controller the new
-reference (:meth:`linmpc.control.controller.RecedingHorizon.follow`). See
+reference (:meth:`linmpc.control.receding.RecedingHorizon.follow`). See
 :doc:`/concepts/navigation`."""
 
 from __future__ import annotations
