@@ -57,20 +57,38 @@ def _figure_options(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``linmpc`` command."""
+    """The argument parser of the ``linmpc`` command; each verb's sub-parser names its handler
+    (``args.handler``)."""
     p = _Parser(prog="linmpc", description="A* + linear time-varying MPC path tracking.")
     from linmpc import __version__
 
     p.add_argument("--version", action="version", version=f"linmpc {__version__}")
     p.add_argument("--debug", action="store_true", help="print the traceback of an internal error")
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
+    for verb in (_demo_parser, _run_parser, _plan_parser, _bench_parser, _sweep_parser):
+        verb(sub)
+    sub.add_parser("solvers", help="list the QP solvers available here").set_defaults(
+        handler=_solvers
+    )
+    sub.add_parser(
+        "scenarios", help="list the shipped scenarios (names that run and bench take)"
+    ).set_defaults(handler=_scenarios)
+    return p
 
+
+Verbs = Any  # argparse's _SubParsersAction
+
+
+def _demo_parser(sub: Verbs) -> None:
     demo = sub.add_parser("demo", help="the paper's scenario, end to end")
     demo.add_argument("--out", default=DEFAULT_OUT, help="directory for figures and result")
     demo.add_argument("--solver", default=None, help="QP solver name (default: the scenario's)")
     demo.add_argument("--no-plots", action="store_true", help="skip the figures")
     _figure_options(demo)
+    demo.set_defaults(handler=_demo)
 
+
+def _run_parser(sub: Verbs) -> None:
     run = sub.add_parser("run", help="one closed-loop run of a scenario file")
     run.add_argument(
         "scenario", help="scenario TOML file, or a shipped scenario's name (linmpc scenarios)"
@@ -109,11 +127,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="half-width in metres of a view that follows the robot; 0 for the whole map "
         "(default: follow when the robot would be under 20 px across on the whole map)",
     )
+    run.set_defaults(handler=_run)
 
+
+def _plan_parser(sub: Verbs) -> None:
     plan = sub.add_parser("plan", help="plan a scenario only: its path, clearance and time")
     plan.add_argument("scenario", help="scenario TOML file")
     plan.add_argument("--out", default=None, help="directory for plan.json and the path figure")
+    plan.set_defaults(handler=_plan)
 
+
+def _bench_parser(sub: Verbs) -> None:
     bench = sub.add_parser("bench", help="every controller on every scenario")
     bench.add_argument("scenarios", nargs="+", help="scenario TOML files or shipped names")
     bench.add_argument(
@@ -132,7 +156,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep the finished runs already in --json and run only the others",
     )
     _engine_options(bench)
+    bench.set_defaults(handler=_bench)
 
+
+def _sweep_parser(sub: Verbs) -> None:
     sweep = sub.add_parser("sweep", help="the product of scenarios, controllers and settings")
     sweep.add_argument("sweep", nargs="?", default=None, help="sweep TOML file")
     sweep.add_argument(
@@ -149,10 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _figure_options(sweep)
     _engine_options(sweep)
-
-    sub.add_parser("solvers", help="list the QP solvers available here")
-    sub.add_parser("scenarios", help="list the shipped scenarios (names that run and bench take)")
-    return p
+    sweep.set_defaults(handler=_sweep)
 
 
 def _engine_options(parser: argparse.ArgumentParser) -> None:
@@ -355,7 +379,43 @@ def _sweep(args: argparse.Namespace) -> None:
     print(sweep_report(rows))
 
 
-def _solvers() -> None:
+def _demo(args: argparse.Namespace) -> None:
+    sim, res = run_scenario(paper_scenario_path(), solver=args.solver)
+    _finish(sim, res, args.out, None, args)
+
+
+def _run(args: argparse.Namespace) -> None:
+    sim, res = run_scenario(
+        args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon
+    )
+    out = args.out
+    if out is None and not args.no_plots:  # like demo: the figures go somewhere
+        from linmpc.scenarios.files import safe_name
+
+        out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
+    _finish(sim, res, out, args.json, args)
+    if args.animate:
+        from linmpc.viz.animation import animate as write_animation
+
+        written = write_animation(
+            sim,
+            args.animate,
+            stride=args.animate_stride or 0,
+            dpi=args.animate_dpi,
+            width=args.animate_width,
+            follow=args.animate_follow,
+        )
+        print(f"  animation: {written}")
+
+
+def _scenarios(args: argparse.Namespace) -> None:
+    from linmpc.scenarios.files import describe_shipped
+
+    for name, what in describe_shipped():
+        print(f"{name:<18} {what}".rstrip())
+
+
+def _solvers(args: argparse.Namespace) -> None:
     from linmpc.solvers import EXTRAS, available_solvers, install_hint, is_native
 
     avail = available_solvers()
@@ -388,6 +448,22 @@ def _check_writable(path: str | None, flag: str, *, directory: bool) -> None:
             pass
     except OSError as exc:
         raise ConfigError(f"{flag} {path}: cannot write there ({exc})") from None
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Refuse, before any work, the output paths the run could not write at its end."""
+    if args.command == "run" and args.out is None and not args.no_plots:
+        _check_writable(DEFAULT_OUT, "--out", directory=True)  # where the figures go
+    if args.command != "sweep":  # a sweep's --out is a file
+        _check_writable(getattr(args, "out", None), "--out", directory=True)
+    _check_writable(getattr(args, "json", None), "--json", directory=False)
+    animate = getattr(args, "animate", None)
+    _check_writable(animate, "--animate", directory=False)
+    if animate:  # .gif, or .mp4 with ffmpeg: refused now, never after the run
+        from linmpc.viz.animation import animation_target, check_frame
+
+        animation_target(animate)
+        check_frame(args.animate_width, args.animate_dpi)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -443,58 +519,12 @@ def _one_line_warning(
 
 def _dispatch(args: argparse.Namespace) -> int:
     try:
-        if args.command == "run" and args.out is None and not args.no_plots:
-            _check_writable(DEFAULT_OUT, "--out", directory=True)  # where the figures go
-        if args.command != "sweep":  # a sweep's --out is a file
-            _check_writable(getattr(args, "out", None), "--out", directory=True)
-        _check_writable(getattr(args, "json", None), "--json", directory=False)
-        animate = getattr(args, "animate", None)
-        _check_writable(animate, "--animate", directory=False)
-        if animate:  # .gif, or .mp4 with ffmpeg: refused now, never after the run
-            from linmpc.viz.animation import animation_target, check_frame
-
-            animation_target(animate)
-            check_frame(args.animate_width, args.animate_dpi)
-        if args.command is None:  # plain ``linmpc``: what it can do
+        _check_outputs(args)
+        handler = getattr(args, "handler", None)
+        if handler is None:  # plain ``linmpc``: what it can do
             build_parser().print_help()
-        elif args.command == "scenarios":
-            from linmpc.scenarios.files import describe_shipped
-
-            for name, what in describe_shipped():
-                print(f"{name:<18} {what}".rstrip())
-        elif args.command == "solvers":
-            _solvers()
-        elif args.command == "demo":
-            sim, res = run_scenario(paper_scenario_path(), solver=args.solver)
-            _finish(sim, res, args.out, None, args)
-        elif args.command == "bench":
-            _bench(args)
-        elif args.command == "plan":
-            _plan(args)
-        elif args.command == "sweep":
-            _sweep(args)
-        elif args.command == "run":
-            sim, res = run_scenario(
-                args.scenario, solver=args.solver, controller=args.controller, horizon=args.horizon
-            )
-            out = args.out
-            if out is None and not args.no_plots:  # like demo: the figures go somewhere
-                from linmpc.scenarios.files import safe_name
-
-                out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
-            _finish(sim, res, out, args.json, args)
-            if animate:
-                from linmpc.viz.animation import animate as write_animation
-
-                written = write_animation(
-                    sim,
-                    animate,
-                    stride=args.animate_stride or 0,
-                    dpi=args.animate_dpi,
-                    width=args.animate_width,
-                    follow=args.animate_follow,
-                )
-                print(f"  animation: {written}")
+        else:
+            handler(args)
     except LinmpcError as exc:
         # One line, whatever a library's message holds (a parser's may draw a caret below).
         print(f"linmpc: error: {' '.join(str(exc).split())}", file=sys.stderr)

@@ -7,6 +7,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(
@@ -22,3 +23,27 @@ os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(tempfile.gettempdir()) / "linm
 # The benchmarks' hard cases (benchmarks/cases.py) are run by the tests too. Appended, not
 # prepended: benchmarks/planners.py must not shadow the planners package.
 sys.path.append(str(Path(__file__).resolve().parent.parent / "benchmarks"))
+
+
+REQUIRE_KERNELS = os.environ.get("LINMPC_REQUIRE_KERNELS") == "1"
+"""Set by ``.ci/run``: a test marked ``kernels`` fails, rather than skips, without them."""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", "kernels: needs the compiled twins (numba); LINMPC_REQUIRE_KERNELS=1 fails it"
+    )
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if item.get_closest_marker("kernels") is None:
+        return
+    from linmpc.compiled import kernels
+
+    kernels.load()
+    if kernels.enabled():
+        return
+    why = "the compiled twins are off (no numba, numba cannot compile them, or LINMPC_JIT=0)"
+    if REQUIRE_KERNELS:
+        pytest.fail(f"{why}; LINMPC_REQUIRE_KERNELS=1 asks for them")
+    pytest.skip(why)

@@ -156,6 +156,23 @@ def test_every_room_has_its_layer():
     assert set(room_graph(import_graph())) == set(LAYERS)
 
 
+def test_the_structure_page_names_every_room_in_its_layer():
+    """docs/concepts/structure.md's picture lists the rooms top down, in the layers' order."""
+    page = (ROOT / "docs" / "concepts" / "structure.md").read_text()
+    picture = page.split("```")[1]
+    rooms = [name.removeprefix("linmpc.") for name in LAYERS if name != "linmpc"]
+    found = []
+    for line in picture.splitlines():
+        for word in line.replace(",", " ").split():
+            if word.rstrip("/") in rooms and word.rstrip("/") not in found:
+                found.append(word.rstrip("/"))
+    foundation = {"errors", "defaults", "io"}  # one line of the picture: they import nothing
+    assert set(found) == set(rooms)
+    assert [r for r in found[::-1] if r not in foundation] == [
+        r for r in rooms if r not in foundation
+    ]
+
+
 def test_every_import_goes_down_the_layers():
     assert upward(import_graph()) == set()
 

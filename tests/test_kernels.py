@@ -1,8 +1,8 @@
-"""The compiled kernels (numba, the ``fast`` extra) against the numpy code they stand in for."""
+"""The compiled kernels (numba, the ``fast`` extra): how they load, and the closed loop with them
+against the numpy step, to the last bit; each twin on its own is ``tests/test_twins.py``."""
 
 from __future__ import annotations
 
-import contextlib
 import os
 import subprocess
 import sys
@@ -30,16 +30,6 @@ def box_cuts(s: ObstacleSet, pts: np.ndarray, inflation: float, slots: int):  # 
     return None if got is None else (*got[:3], s.source[got[3]])
 
 
-def _available() -> bool:
-    kernels.load()
-    return kernels.enabled()
-
-
-needs_kernels = pytest.mark.skipif(
-    not _available(), reason="the kernels are off (no numba, or LINMPC_JIT=0)"
-)
-
-
 def _fresh(code: str, jit: str = "1") -> list[str]:
     """What ``code`` prints in a fresh Python with ``LINMPC_JIT=jit``, split into words."""
     env = {**os.environ, "LINMPC_JIT": jit}
@@ -59,7 +49,7 @@ def _boxes(rng: np.random.Generator, n: int, grid: bool) -> list[Box]:
     return [Box(x, y, x + w, y + h) for (x, y), (w, h) in zip(lo, size, strict=True)]
 
 
-@needs_kernels
+@pytest.mark.kernels
 @settings(max_examples=80, deadline=None)
 @given(
     st.integers(0, 2**31 - 1),
@@ -98,7 +88,7 @@ def test_box_kernel_gives_the_numpy_cuts(seed, n, slots, grid, on_grid_points):
         np.testing.assert_array_equal(e_normal[i, source[i]], normal[i])
 
 
-@needs_kernels
+@pytest.mark.kernels
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(0, 300), st.booleans(), st.floats(0.0, 3.0))
 def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
@@ -145,7 +135,7 @@ def test_window_kernel_keeps_the_numpy_columns(seed, n, discs, size):
     np.testing.assert_array_equal(got, meets)
 
 
-@needs_kernels
+@pytest.mark.kernels
 def test_box_kernel_refuses_a_point_inside_a_box():
     s = ObstacleSet([Box(0, 0, 1, 1), Box(3, 3, 4, 4), Box(5, 0, 6, 1)])
     assert box_cuts(s, np.array([[0.5, 0.5], [2.0, 2.0]]), 0.2, 2) is None
@@ -181,6 +171,27 @@ def test_a_numba_that_cannot_compile_leaves_the_numpy_path_with_a_warning(monkey
         kernels.load()
     assert kernels.get("box_cuts") is None and kernels.get("in_window") is None
     assert kernels.get("assemble") is None and kernels.model_kernel(Unicycle()) is None
+
+
+def test_without_the_kernels_their_tests_skip_or_fail_when_they_are_required():
+    """LINMPC_REQUIRE_KERNELS=1 (.ci/run) turns the skip of a test marked ``kernels`` into a
+    failure: a numba that cannot compile them (here: LINMPC_JIT=0) is seen, not passed over."""
+    root = Path(__file__).resolve().parent.parent
+    test = "tests/test_twins.py::test_every_twin_gives_its_numpy_code_s_bits[assemble]"
+    outcomes = []
+    for required in ("0", "1"):
+        env = {**os.environ, "LINMPC_JIT": "0", "LINMPC_REQUIRE_KERNELS": required}
+        out = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=root,
+        )
+        outcomes.append((out.returncode, out.stdout))
+    (skip_code, skipped), (fail_code, failed) = outcomes
+    assert skip_code == 0 and "1 skipped" in skipped
+    assert fail_code == 1 and "LINMPC_REQUIRE_KERNELS=1 asks for them" in failed
 
 
 def test_importing_linmpc_does_not_import_numba():
@@ -246,7 +257,7 @@ def _same_run(a, b) -> None:  # type: ignore[no-untyped-def]
         assert (x.status, x.iterations, x.warm_started) == (y.status, y.iterations, y.warm_started)
 
 
-@needs_kernels
+@pytest.mark.kernels
 @pytest.mark.parametrize("name", shipped_scenarios())
 def test_the_compiled_step_runs_the_numpy_steps_closed_loop_to_the_last_bit(name):
     """Every shipped scenario, the time reference and the progress one, every plan and every
@@ -254,7 +265,7 @@ def test_the_compiled_step_runs_the_numpy_steps_closed_loop_to_the_last_bit(name
     _same_run(*_runs(plan(load_scenario(name))))
 
 
-@needs_kernels
+@pytest.mark.kernels
 @pytest.mark.parametrize(
     ("name", "overrides"),
     [
@@ -275,7 +286,7 @@ def test_the_compiled_step_is_the_numpy_step_at_other_horizons_solvers_and_refer
     _same_run(*_runs(plan(load_scenario(name)), **overrides))
 
 
-@needs_kernels
+@pytest.mark.kernels
 def test_the_compiled_step_is_the_numpy_step_for_the_diffdrive_model():
     import dataclasses
 
@@ -283,7 +294,7 @@ def test_the_compiled_step_is_the_numpy_step_for_the_diffdrive_model():
     _same_run(*_runs(p))
 
 
-@needs_kernels
+@pytest.mark.kernels
 @pytest.mark.parametrize("name", ["corridor", "crossing", "polygons", "along_path"])
 def test_each_step_s_qp_is_the_same_with_the_kernels_and_without(name):
     """Two trackers fed the same inputs step by step (scenarios with no replanning): the QP
@@ -312,30 +323,6 @@ def test_each_step_s_qp_is_the_same_with_the_kernels_and_without(name):
     assert count == len(sim.records) > 100 and sim.replans == 0
 
 
-@needs_kernels
-@settings(max_examples=60, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.integers(1, 40), st.booleans())
-def test_every_model_s_loop_linearises_as_its_numpy_code(seed, N, diffdrive):
-    """Each model of linmpc.models has a compiled linearisation, the same to the last bit,
-    speeds near zero (the floor) and headings of many turns included."""
-    model = DiffDrive() if diffdrive else Unicycle()
-    kernel = kernels.model_kernel(model)
-    assert kernel is not None
-    rng = np.random.default_rng(seed)
-    states = rng.normal(0.0, 3.0, (N, model.nx)) * rng.choice([1e-3, 1.0, 30.0], (N, model.nx))
-    inputs = rng.normal(0.0, 0.5, (N, model.nu)) * rng.choice([0.0, 1e-6, 1.0], (N, model.nu))
-    floor = rng.uniform(0.0, 0.2, N)
-    dt = float(rng.uniform(0.01, 0.5))
-    got, want = [
-        [np.tile(a, (N, 1)) for a in model.jacobian_constants(dt)] + [np.full((N, model.nx), 7.0)]
-        for _ in range(2)
-    ]
-    kernel(states, inputs, dt, floor, *got)
-    model.linearise(states, inputs, dt, floor, *want)
-    for x, y in zip(got, want, strict=True):
-        np.testing.assert_array_equal(x, y)
-
-
 def test_a_tracker_keeps_its_numpy_step_when_told_and_refuses_compiled_without_kernels():
     p = plan(load_scenario("uturn"))
     assert not LTVTracker(p.reference, compiled=False).compiled
@@ -355,149 +342,6 @@ def test_linmpc_jit_0_runs_the_numpy_step():
     )
     words = _fresh(code, "0")
     assert words == ["False", "False", "True"]
-
-
-@needs_kernels
-@settings(max_examples=80, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.integers(1, 12), st.integers(1, 6), st.booleans())
-def test_each_group_s_nearest_loop_gives_the_numpy_nearest(seed, n, points, on_grid):
-    """Discs (moving ones, points at a centre), boxes and polygons (points inside, on an edge,
-    at a vertex): the compiled nearest point, normal and clearance are numpy's to the last bit."""
-    from linmpc.obstacles import Polygon
-
-    rng = np.random.default_rng(seed)
-    obs: list = _boxes(rng, n, grid=on_grid)
-    obs += [
-        Circle(*rng.uniform(0, 6, 2), float(rng.uniform(0.1, 1)), tuple(rng.normal(0, 1, 2)))
-        for _ in range(n)
-    ]
-    for _ in range(n):
-        centre, k = rng.uniform(1, 5, 2), int(rng.integers(3, 8))
-        angles = np.sort(rng.choice(64, k, replace=False)) * (2 * np.pi / 64)
-        ring = centre + rng.uniform(0.3, 1.0) * np.c_[np.cos(angles), np.sin(angles)]
-        obs.append(Polygon(ring.tolist()))
-    s = ObstacleSet(obs)
-    pts = rng.uniform(-1, 7, (points, 2))
-    if on_grid:  # on the boxes' edges and corners, and at the discs' starting centres
-        pts = np.vstack([pts, rng.integers(0, 120, (points, 2)) * 0.05])
-        pts = np.vstack([pts, [[c.x, c.y] for c in s.circles[:2]]])
-    times = np.zeros(len(pts)) if on_grid else rng.uniform(0, 2, len(pts))
-    got = s.nearest(pts, times)
-    with kernels.disabled():
-        want = s.nearest(pts, times)
-    for a, b in zip(got, want, strict=True):
-        np.testing.assert_array_equal(a, b)
-
-
-@needs_kernels
-@settings(max_examples=80, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.integers(1, 10), st.integers(1, 6), st.booleans())
-def test_stage_one_s_compiled_cuts_are_the_numpy_cuts(seed, n, slots, twins):
-    """Stage 1's hard cuts from the robot's position, compiled and in numpy: the same slots,
-    normals, offsets and columns, obstacles at the same clearance (twins) and a robot inside
-    one (the numpy code's case) included."""
-    from linmpc.constraints import rows
-    from linmpc.constraints.rows import Limits
-
-    rng = np.random.default_rng(seed)
-    obs: list = [Circle(*rng.uniform(0, 4, 2), float(rng.uniform(0.1, 0.8))) for _ in range(n)]
-    obs += _boxes(rng, n, grid=True)
-    if twins:  # the same disc twice, and one mirrored about the robot: equal clearances
-        obs += [obs[0], Circle(2 * 2.0 - obs[0].x, obs[0].y, obs[0].radius)]
-    s_set = ObstacleSet(obs)
-    state = np.array([2.0, float(rng.uniform(0, 4)), float(rng.uniform(-3, 3))])
-    limits = Limits.of(Unicycle(accel_max=1.0), 0.1, 1.0, 1.5)
-    u_prev = rng.uniform(-1, 1, 2)
-    out = []
-    for off in (False, True):
-        slots_ = (np.zeros((4, slots, 2)), np.full((4, slots), -np.inf), np.full((4, slots), -1))
-        with kernels.disabled() if off else contextlib.nullcontext():
-            cuts = rows.first_stage_rows(s_set, state, 0.0, 0.35, 0.3, limits, u_prev, *slots_)
-        out.append((*cuts, *slots_))
-    for a, b in zip(*out, strict=True):
-        np.testing.assert_array_equal(a, b)
-
-
-@needs_kernels
-@settings(max_examples=80, deadline=None)
-@given(st.integers(0, 2**31 - 1), st.integers(2, 12), st.booleans(), st.booleans())
-def test_the_progress_window_loop_gives_the_numpy_window(seed, n, follows, short):
-    """Random paths (segments shorter than the heading span among them: repeated knots in the
-    heading's interpolation), a robot anywhere near, a last plan to shift or none: the compiled
-    window is numpy's to the last bit, and so is the projection it leaves."""
-    from linmpc.reference.progress import Progress
-
-    rng = np.random.default_rng(seed)
-    angles = rng.uniform(-3, 3, n - 1)
-    lengths = rng.uniform(0.01 if short else 0.3, 2.0, (n - 1, 1))
-    points = np.vstack([[0.0, 0.0], np.cumsum(lengths * np.c_[np.cos(angles), np.sin(angles)], 0)])
-    at = points[np.minimum(np.arange(4), n - 1)] + rng.normal(0, 0.3, (4, 2))
-    headings = rng.uniform(-10, 10, 4)
-    windows = []
-    for compiled in (True, False):
-        prog = Progress(15, 0.1, 1.0, 1.5)
-        prog.kernel = kernels.get("progress_window") if compiled else None
-        prog.use(points, lambda: points, 0.0)
-        out = []
-        for k in range(4):
-            window = prog.window(at[k], float(headings[k]), 0.8, follows and k > 0)
-            prog.adopt(window.theta + 0.05 * np.arange(16))
-            out.append((window, prog.theta))
-        windows.append(out)
-    for (a, ta), (b, tb) in zip(*windows, strict=True):
-        assert ta == tb
-        pairs = [(a.theta, b.theta), (a.points, b.points), (a.tangents, b.tangents)]
-        for x, y in [*pairs, (a.headings, b.headings), (a.target, b.target)]:
-            np.testing.assert_array_equal(x, y)
-
-
-def _discs(rng: np.random.Generator, n: int, moving: bool, chain: bool) -> list[Circle]:
-    """Discs, some moving; with ``chain``, in a row whose grown radii overlap (one group)."""
-    out = []
-    for i in range(n):
-        centre = (1.0 + 0.5 * i, 2.0) if chain else tuple(rng.uniform(0, 5, 2))
-        velocity = tuple(rng.normal(0, 1, 2)) if moving and rng.random() < 0.7 else (0.0, 0.0)
-        out.append(
-            Circle(*centre, float(rng.uniform(0.05, 0.6)), velocity, float(rng.uniform(0, 1)))
-        )
-    return out
-
-
-@needs_kernels
-@settings(max_examples=120, deadline=None)
-@given(
-    st.integers(0, 2**31 - 1),
-    st.integers(1, 6),
-    st.integers(1, 25),
-    st.booleans(),
-    st.booleans(),
-    st.sampled_from(["", "centre", "robot", "through"]),
-)
-def test_the_disc_cuts_loop_gives_the_numpy_cuts(seed, n, P, moving, chain, at):
-    """Discs still and moving, alone and in chains that share a side, with a nominal point at a
-    centre, the robot at a centre, or a nominal running through one (the numpy code's case):
-    the compiled cuts are numpy's to the last bit, turned and radial."""
-    rng = np.random.default_rng(seed)
-    discs = _discs(rng, n, moving, chain)
-    s = ObstacleSet(discs)
-    p = rng.uniform(0, 5, (P, 2))
-    h = rng.uniform(-4, 4, P)
-    position = rng.uniform(0, 5, 2)
-    if at == "centre":
-        p[-1] = discs[0].x, discs[0].y
-    elif at == "robot":
-        position = np.array([discs[0].x, discs[0].y])
-    elif at == "through":  # along the heading through disc 0's centre
-        p = np.array([discs[0].x, discs[0].y]) + np.outer(np.linspace(-1, 1, P), [1.0, 0.0])
-        h = np.zeros(P)
-    times = np.zeros(P) if at == "through" else np.sort(rng.uniform(0, 2, P))
-    for turn in (True, False):
-        args = (p, h, times, position, float(rng.uniform(0, 0.5)), (0.0, 0.0, 5.0, 5.0))
-        got = stage_cuts(s, *args, turn=turn)
-        with kernels.disabled():
-            want = stage_cuts(s, *args, turn=turn)
-        for a, b in zip(got, want, strict=True):
-            np.testing.assert_array_equal(a, b)
 
 
 @settings(max_examples=150, deadline=None)

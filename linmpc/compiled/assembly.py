@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc.compiled.twin import Twin
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
@@ -99,10 +101,15 @@ def assemble_loop(
         u_dev[i] = u[i] - shift[i]
 
 
-ASSEMBLE_SIGNATURE = (
-    "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8, b1, "
-    "f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[::1], intp[::1], f8[::1], f8[::1], "
-    "i4[::1], i4[::1], i4[::1], i4[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], "
-    "f8[::1], f8[::1], f8[::1])"
+ASSEMBLE = Twin(
+    "assemble",
+    assemble_loop,
+    signature=(
+        "void(f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8, b1, "
+        "f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[::1], intp[::1], f8[::1], f8[::1], "
+        "i4[::1], i4[::1], i4[::1], i4[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], "
+        "f8[::1], f8[::1], f8[::1])"
+    ),
+    numpy="linmpc.qp.assemble:assemble",
 )
-"""The numba signature :func:`assemble_loop` is compiled for."""
+"""The ``assemble`` kernel."""

@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc.compiled.twin import Twin
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
@@ -90,11 +92,16 @@ def first_stage_loop(
     return int(k)
 
 
-FIRST_STAGE_SIGNATURE = (
-    "intp(f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], intp[::1], f8[::1], f8[::1], f8, f8, "
-    "f8, f8, f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[:, ::1], f8[::1])"
+FIRST_STAGE = Twin(
+    "first_stage",
+    first_stage_loop,
+    signature=(
+        "intp(f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], intp[::1], f8[::1], f8[::1], f8, f8, "
+        "f8, f8, f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[:, ::1], f8[::1])"
+    ),
+    numpy="linmpc.constraints.rows:first_stage_rows",
 )
-"""The numba signature :func:`first_stage_loop` is compiled for."""
+"""The ``first_stage`` kernel."""
 
 
 def disc_cuts_loop(
@@ -149,40 +156,6 @@ def disc_cuts_loop(
     offset, clearance : arrays (P, k)
         Written, metres.
     """
-
-    def share_sides(
-        cx: Array, cy: Array, near: IntArray, r: Array, inflation: float, clear: Array, side: Array
-    ) -> None:
-        """:func:`~linmpc.constraints.cuts.clusters` and the side each group takes: the discs
-        whose grown radii overlap (at the stages ``near``), in chains, take the side of the one
-        the nominal comes closest to (the first of ties)."""
-        k = side.shape[0]
-        root = np.arange(k)
-        for a in range(k):
-            for b in range(a + 1, k):
-                gap = math.hypot(cx[near[a], a] - cx[near[b], b], cy[near[a], a] - cy[near[b], b])
-                if gap < (r[a] + inflation) + (r[b] + inflation):
-                    ra, rb = a, b
-                    while root[ra] != ra:
-                        ra = root[ra]
-                    while root[rb] != rb:
-                        rb = root[rb]
-                    root[max(ra, rb)] = min(ra, rb)
-        for a in range(k):  # each member's root, which is its group's lowest member
-            while root[root[a]] != root[a]:
-                root[a] = root[root[a]]
-        best = np.arange(k)  # per root, the member the nominal comes closest to
-        size = np.zeros(k, dtype=np.intp)
-        for a in range(k):
-            g = root[a]
-            size[g] += 1
-            if clear[near[a], a] < clear[near[best[g]], best[g]]:
-                best[g] = a
-        taken = side.copy()
-        for a in range(k):
-            if size[root[a]] > 1:
-                side[a] = taken[best[root[a]]]
-
     P, k = p.shape[0], c.shape[0]
     still = not moves.any()  # then the centres are the rows' own, at every stage
     cx, cy = np.empty((P, k)), np.empty((P, k))
@@ -220,31 +193,7 @@ def disc_cuts_loop(
             return False
         if k > 1:
             share_sides(cx, cy, near, r, inflation, clearance, side)
-        ax, ay = math.cos(h[0]), math.sin(h[0])
-        for j in range(k):
-            grown = r[j] + inflation
-            oncoming = False
-            if moves[j]:
-                vx, vy = c[j, 2], c[j, 3]
-                least = math.inf
-                for i in range(P):
-                    least = min(least, math.hypot(position[0] - cx[i, j], position[1] - cy[i, j]))
-                oncoming = least < grown and vx * ax + vy * ay < -head_on * math.hypot(vx, vy)
-            for i in range(P):
-                ex, ey = position[0] - cx[i, j], position[1] - cy[i, j]
-                e = math.hypot(ex, ey)
-                wx, wy = (ex / e, ey / e) if e > 0.0 else (1.0, 0.0)
-                cos_reach = min(grown / max(e, 1e-12), 1.0)
-                sin_reach = math.sqrt((1.0 - cos_reach) * (1.0 + cos_reach))
-                ux, uy = normal[i, j, 0], normal[i, j, 1]
-                cross = wx * uy - wy * ux
-                dot = wx * ux + wy * uy
-                turned = side[j] * cross < 0.0 or dot > cos_reach or clearance[i, j] < inflation
-                if moves[j]:
-                    turned = clearance[i, j] < 0.0 or (turned and oncoming)
-                if turned:
-                    normal[i, j, 0] = wx * cos_reach - side[j] * (wy * sin_reach)
-                    normal[i, j, 1] = wy * cos_reach + side[j] * (wx * sin_reach)
+        turn_cuts(p, h, position, inflation, head_on, c, r, moves, side, normal, clearance, cx, cy)
     for i in range(P):
         for j in range(k):
             nx, ny = normal[i, j, 0], normal[i, j, 1]
@@ -252,17 +201,132 @@ def disc_cuts_loop(
     return True
 
 
-DISC_CUTS_SIGNATURE = (
-    "b1(f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, b1, f8, f8[:, ::1], f8[::1], b1[::1], "
-    "f8[::1], b1, f8[:, :, ::1], f8[:, ::1], f8[:, ::1])"
-)
-"""The numba signature :func:`disc_cuts_loop` is compiled for."""
+def share_sides(
+    cx: Array, cy: Array, near: IntArray, r: Array, inflation: float, clear: Array, side: Array
+) -> None:
+    """:func:`~linmpc.constraints.cuts.clusters` and the side each group takes: the discs
+    whose grown radii overlap (at the stages ``near``), in chains, take the side of the one
+    the nominal comes closest to (the first of ties).
+
+    Parameters
+    ----------
+    cx, cy : arrays (P, k)
+        The discs' centres at the stages, metres.
+    near : array (k,) of intp
+        The stage at which the nominal comes closest to each disc.
+    r : array (k,)
+        The discs' radii, metres.
+    inflation : float
+        The robot's radius plus margin, metres.
+    clear : array (P, k)
+        The nominal points' clearances, metres.
+    side : array (k,)
+        The passing sides, shared in place.
+    """
+    k = side.shape[0]
+    root = np.arange(k)
+    for a in range(k):
+        for b in range(a + 1, k):
+            gap = math.hypot(cx[near[a], a] - cx[near[b], b], cy[near[a], a] - cy[near[b], b])
+            if gap < (r[a] + inflation) + (r[b] + inflation):
+                ra, rb = a, b
+                while root[ra] != ra:
+                    ra = root[ra]
+                while root[rb] != rb:
+                    rb = root[rb]
+                root[max(ra, rb)] = min(ra, rb)
+    for a in range(k):  # each member's root, which is its group's lowest member
+        while root[root[a]] != root[a]:
+            root[a] = root[root[a]]
+    best = np.arange(k)  # per root, the member the nominal comes closest to
+    size = np.zeros(k, dtype=np.intp)
+    for a in range(k):
+        g = root[a]
+        size[g] += 1
+        if clear[near[a], a] < clear[near[best[g]], best[g]]:
+            best[g] = a
+    taken = side.copy()
+    for a in range(k):
+        if size[root[a]] > 1:
+            side[a] = taken[best[root[a]]]
 
 
-BOX_CUTS_SIGNATURE = (
-    "b1(f8[:, ::1], f8[:, ::1], f8, f8[:, :, ::1], f8[:, ::1], f8[:, ::1], intp[:, ::1])"
+def turn_cuts(
+    p: Array,
+    h: Array,
+    position: Array,
+    inflation: float,
+    head_on: float,
+    c: Array,
+    r: Array,
+    moves: Any,
+    side: Array,
+    normal: Array,
+    clearance: Array,
+    cx: Array,
+    cy: Array,
+) -> None:
+    """The radial normals of :func:`disc_cuts_loop` turned to the tangent through the robot on
+    the passing side, where :func:`~linmpc.constraints.cuts.disc_normals` turns them: a static
+    disc's where the nominal has not yet turned round it, a moving disc's only where it comes at
+    the robot head-on.
+
+    Parameters
+    ----------
+    p, h : arrays (P, 2), (P,)
+        The stages' nominal positions, metres, and headings, rad.
+    position : array (2,)
+        The robot's position, metres.
+    inflation, head_on : float
+        The robot's radius plus margin, metres, and :data:`~linmpc.constraints.cuts.HEAD_ON`.
+    c, r, moves : arrays (k, 5), (k,), (k,)
+        The discs' rows, radii and whether each moves.
+    side : array (k,)
+        The passing sides.
+    normal : array (P, k, 2)
+        The radial normals, turned in place.
+    clearance, cx, cy : arrays (P, k)
+        The nominal points' clearances and the discs' centres at the stages, metres.
+    """
+    P, k = p.shape[0], c.shape[0]
+    ax, ay = math.cos(h[0]), math.sin(h[0])
+    for j in range(k):
+        grown = r[j] + inflation
+        oncoming = False
+        if moves[j]:
+            vx, vy = c[j, 2], c[j, 3]
+            least = math.inf
+            for i in range(P):
+                least = min(least, math.hypot(position[0] - cx[i, j], position[1] - cy[i, j]))
+            oncoming = least < grown and vx * ax + vy * ay < -head_on * math.hypot(vx, vy)
+        for i in range(P):
+            ex, ey = position[0] - cx[i, j], position[1] - cy[i, j]
+            e = math.hypot(ex, ey)
+            wx, wy = (ex / e, ey / e) if e > 0.0 else (1.0, 0.0)
+            cos_reach = min(grown / max(e, 1e-12), 1.0)
+            sin_reach = math.sqrt((1.0 - cos_reach) * (1.0 + cos_reach))
+            ux, uy = normal[i, j, 0], normal[i, j, 1]
+            cross = wx * uy - wy * ux
+            dot = wx * ux + wy * uy
+            turned = side[j] * cross < 0.0 or dot > cos_reach or clearance[i, j] < inflation
+            if moves[j]:
+                turned = clearance[i, j] < 0.0 or (turned and oncoming)
+            if turned:
+                normal[i, j, 0] = wx * cos_reach - side[j] * (wy * sin_reach)
+                normal[i, j, 1] = wy * cos_reach + side[j] * (wx * sin_reach)
+
+
+DISC_CUTS = Twin(
+    "disc_cuts",
+    disc_cuts_loop,
+    signature=(
+        "b1(f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, b1, f8, f8[:, ::1], f8[::1], b1[::1], "
+        "f8[::1], b1, f8[:, :, ::1], f8[:, ::1], f8[:, ::1])"
+    ),
+    numpy="linmpc.constraints.cuts:disc_cuts",
+    helpers=(share_sides, turn_cuts),
 )
-"""The numba signature :func:`box_cuts`' loop is compiled for."""
+"""The ``disc_cuts`` kernel."""
 
 
 def box_cuts_loop(
@@ -326,3 +390,14 @@ def box_cuts_loop(
             offset[i, s] = qx * nx + qy * ny + inflation
             clearance[i, s] = d
     return True
+
+
+BOX_CUTS = Twin(
+    "box_cuts",
+    box_cuts_loop,
+    signature=(
+        "b1(f8[:, ::1], f8[:, ::1], f8, f8[:, :, ::1], f8[:, ::1], f8[:, ::1], intp[:, ::1])"
+    ),
+    numpy="linmpc.obstacles.box:Boxes.nearest_tangents",
+)
+"""The ``box_cuts`` kernel."""

@@ -1,30 +1,28 @@
-"""Compiled kernels for the work of every step, with numba (the ``fast`` extra).
+"""The registry of the compiled twins, with numba (the ``fast`` extra): it gathers every
+:class:`~linmpc.compiled.twin.Twin` the loops' modules declare (:func:`twins`), compiles them
+once per process (:func:`load`) and hands them out by name (:func:`get`).
 
 A tracker step is some hundred small array operations: the model's linearisation, the lines of
 each stage's convex region, the cut slots, the gather of the constraint values into the solver's
-order and the shift of the QP into deviations. In numpy each costs its call, about a microsecond,
-not its arithmetic; compiled, each of these parts is one loop (see :doc:`/benchmarks/realtime`).
-The loops are plain Python on arrays, beside the numpy code they stand in for, and give the
-same numbers to the last bit (``tests/test_kernels.py``):
+order and the shift of the QP into deviations. In numpy each costs its call, not its
+arithmetic; compiled, each of these parts is one loop (see :doc:`/benchmarks/realtime`). Each
+loop is declared beside itself with its signature and the numpy code it stands in for, and gives
+the same numbers to the last bit (``tests/test_twins.py`` checks every one, on generated inputs):
 
-* :func:`box_cuts`, the nearest boxes' cuts (:meth:`linmpc.obstacles.box.Boxes.nearest_tangents`);
-* :func:`in_window`, the window test of :meth:`~linmpc.obstacles.ObstacleSet.near`, and
-  ``swept_window``, the same with the moving discs swept over the horizon's times;
-* ``stages`` and ``region_rows``, each stage's piece of the path and its region's lines
-  (:mod:`linmpc.constraints.regions`, :mod:`linmpc.constraints.rows`);
-* ``assemble``, the cut slots, the Jacobians and the gather into the QP's values, and the
-  deviation shift (:mod:`linmpc.qp.assemble`);
-* ``progress_window`` and ``progress_rows``, the progress reference's window of the path and
-  its rows in the QP (:meth:`linmpc.reference.progress.Progress.window`,
-  :meth:`~linmpc.qp.layout.SparseLayout.fill_progress`);
-* ``first_stage``, stage 1's hard cuts from the obstacles nearest to the robot
-  (:func:`linmpc.constraints.rows.first_stage_rows`);
-* ``disc_nearest``, ``box_nearest``, ``polygon_nearest``: each obstacle's nearest point, normal
-  and clearance from given points (the groups' ``nearest``, :mod:`linmpc.obstacles`);
-* ``disc_cuts``, the discs' cuts, turned to the passing side
-  (:func:`linmpc.constraints.cuts.disc_cuts`), the moving discs' at every step;
+* :mod:`~linmpc.compiled.nearest`: each obstacle kind's nearest points (``disc_nearest``,
+  ``box_nearest``, ``polygon_nearest``);
+* :mod:`~linmpc.compiled.window`: the window tests of
+  :meth:`~linmpc.obstacles.ObstacleSet.near` (``in_window``, ``swept_window``);
+* :mod:`~linmpc.compiled.cuts`: the nearest boxes' tangents (``box_cuts``), stage 1's hard cuts
+  (``first_stage``) and the discs' cuts (``disc_cuts``);
+* :mod:`~linmpc.compiled.regions`: each stage's piece of the path and its region's lines
+  (``stages``, ``region_rows``);
+* :mod:`~linmpc.compiled.assembly`: the gather into the QP's values and the deviation shift
+  (``assemble``);
+* :mod:`~linmpc.compiled.progress`: the progress reference's window and rows
+  (``progress_window``, ``progress_rows``);
 * each model's linearisation (:func:`model_kernel`): a model provides its loop as
-  :attr:`linmpc.models.Model.linearise_loop`.
+  :attr:`linmpc.models.Model.linearise_loop`, beside its numpy ``linearise``.
 
 Without numba, or with the environment variable ``LINMPC_JIT=0``, every accessor gives None
 and the callers keep their numpy code.
@@ -42,10 +40,12 @@ from __future__ import annotations
 
 import contextlib
 import os
+import types
 import warnings
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, Any
 
+from linmpc.compiled.twin import Twin
 from linmpc.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -78,7 +78,8 @@ def get(name: str) -> Kernel | None:
     Parameters
     ----------
     name : str
-        A kernel's name, as in the list above (``box_cuts``, ``disc_cuts``, ``assemble``, ...).
+        A twin's name (:attr:`Twin.name <linmpc.compiled.twin.Twin.name>`: ``box_cuts``,
+        ``disc_cuts``, ``assemble``, ...; see :func:`twins`).
     """
     return None if _off else _kernels.get(name)
 
@@ -100,7 +101,7 @@ def model_kernel(model: Model) -> Kernel | None:
     cls = type(model)
     if cls not in _models:
         try:
-            _models[cls] = _compile(_numba, loop, LINEARISE_SIGNATURE)
+            _models[cls] = _jit(_numba, loop, LINEARISE_SIGNATURE)
         except Exception as exc:  # a loop numba cannot compile: the model's numpy code serves
             warnings.warn(
                 f"numba could not compile {cls.__name__}.linearise_loop "
@@ -141,7 +142,7 @@ def load() -> None:
     except ImportError:
         return
     try:
-        compiled = {name: _compile(numba, func, signature) for name, (func, signature) in _loops()}
+        compiled = {twin.name: _compile(numba, twin) for twin in twins()}
     except Exception as exc:  # a numba that imports but cannot compile: numpy serves
         warnings.warn(
             f"numba {getattr(numba, '__version__', '?')} could not compile linmpc's kernels "
@@ -154,27 +155,12 @@ def load() -> None:
     _numba = numba
 
 
-def _loops() -> list[tuple[str, tuple[Kernel, str]]]:
-    """Each kernel's name, its loop, and its numba signature."""
+def twins() -> tuple[Twin, ...]:
+    """Every twin the loops' modules declare, module by module in their order."""
     from linmpc.compiled import assembly, cuts, nearest, progress, regions, window
 
-    found: list[tuple[str, Kernel]] = [
-        ("disc_nearest", nearest.disc_nearest_loop),
-        ("box_nearest", nearest.box_nearest_loop),
-        ("polygon_nearest", nearest.polygon_nearest_loop),
-    ]
-    return [(name, (func, nearest.NEAREST_SIGNATURES[name])) for name, func in found] + [
-        ("box_cuts", (cuts.box_cuts_loop, cuts.BOX_CUTS_SIGNATURE)),
-        ("in_window", (window.in_window_loop, window.IN_WINDOW_SIGNATURE)),
-        ("stages", (regions.stages_loop, regions.STAGES_SIGNATURE)),
-        ("region_rows", (regions.region_rows_loop, regions.REGION_ROWS_SIGNATURE)),
-        ("assemble", (assembly.assemble_loop, assembly.ASSEMBLE_SIGNATURE)),
-        ("first_stage", (cuts.first_stage_loop, cuts.FIRST_STAGE_SIGNATURE)),
-        ("disc_cuts", (cuts.disc_cuts_loop, cuts.DISC_CUTS_SIGNATURE)),
-        ("swept_window", (window.swept_window_loop, window.SWEPT_WINDOW_SIGNATURE)),
-        ("progress_rows", (progress.progress_rows_loop, progress.PROGRESS_ROWS_SIGNATURE)),
-        ("progress_window", (progress.progress_window_loop, progress.PROGRESS_WINDOW_SIGNATURE)),
-    ]
+    modules = (nearest, window, cuts, regions, assembly, progress)
+    return tuple(v for m in modules for v in vars(m).values() if isinstance(v, Twin))
 
 
 LINEARISE_SIGNATURE = (
@@ -198,9 +184,24 @@ def disabled() -> Iterator[None]:
         _off = saved
 
 
-def _compile(numba: Any, func: Callable[..., Any], signature: str) -> Any:
-    """``func`` compiled for ``signature``; cached on disk where numba can write."""
+def _compile(numba: Any, twin: Twin) -> Any:
+    """``twin``'s loop compiled for its signature, its helpers compiled with it: bound, for the
+    compiled loop alone, to the names its module's plain Python calls them by."""
+    loop = twin.loop
+    if twin.helpers:
+        space = dict(loop.__globals__)
+        space.update({h.__name__: _jit(numba, h) for h in twin.helpers})
+        copy = types.FunctionType(loop.__code__, space, loop.__name__, loop.__defaults__)
+        copy.__qualname__, copy.__module__ = loop.__qualname__, loop.__module__
+        loop = copy
+    return _jit(numba, loop, twin.signature)
+
+
+def _jit(numba: Any, func: Callable[..., Any], signature: str | None = None) -> Any:
+    """``func`` compiled for ``signature`` (or for the types it is first called with); cached on
+    disk where numba can write."""
+    args = () if signature is None else (signature,)
     try:
-        return numba.njit(signature, cache=True, nogil=True)(func)
+        return numba.njit(*args, cache=True, nogil=True)(func)
     except RuntimeError:  # no cache directory numba may write to: compile in memory
-        return numba.njit(signature, nogil=True)(func)
+        return numba.njit(*args, nogil=True)(func)

@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc.compiled.twin import Twin
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
@@ -164,14 +166,29 @@ def polygon_nearest_loop(
                 clearance[i, g] = dist
 
 
-NEAREST_SIGNATURES = {
-    "disc_nearest": (
+DISC_NEAREST = Twin(
+    "disc_nearest",
+    disc_nearest_loop,
+    signature=(
         "void(f8[:, ::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[:, :, ::1], "
         "f8[:, :, ::1], f8[:, ::1])"
     ),
-    "box_nearest": ("void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1])"),
-    "polygon_nearest": (
+    numpy="linmpc.obstacles.circle:Discs.nearest",
+)
+"""The ``disc_nearest`` kernel."""
+BOX_NEAREST = Twin(
+    "box_nearest",
+    box_nearest_loop,
+    signature="void(f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1])",
+    numpy="linmpc.obstacles.box:Boxes.nearest",
+)
+"""The ``box_nearest`` kernel."""
+POLYGON_NEAREST = Twin(
+    "polygon_nearest",
+    polygon_nearest_loop,
+    signature=(
         "void(f8[:, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1])"
     ),
-}
-"""The numba signatures of the three nearest-point loops, by kernel name."""
+    numpy="linmpc.obstacles.polygon:Polygons.nearest",
+)
+"""The ``polygon_nearest`` kernel."""

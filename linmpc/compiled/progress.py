@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc.compiled.twin import Twin
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
@@ -75,11 +77,16 @@ def progress_rows_loop(
         zbar[c_theta + k] = theta[k]
 
 
-PROGRESS_ROWS_SIGNATURE = (
-    "void(f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8, f8[:, ::1], f8[:, :, ::1], "
-    "f8[::1], f8[::1], f8[::1], f8[::1], intp[::1], f8, f8)"
+PROGRESS_ROWS = Twin(
+    "progress_rows",
+    progress_rows_loop,
+    signature=(
+        "void(f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8, f8[:, ::1], f8[:, :, ::1], "
+        "f8[::1], f8[::1], f8[::1], f8[::1], intp[::1], f8, f8)"
+    ),
+    numpy="linmpc.qp.layout:SparseLayout.fill_progress",
 )
-"""The numba signature :func:`progress_rows_loop` is compiled for."""
+"""The ``progress_rows`` kernel."""
 
 
 def progress_window_loop(
@@ -134,22 +141,7 @@ def progress_window_loop(
     dt, w_max, turn_share, bend_floor, brake = limits[0], limits[1], limits[2], limits[3], limits[4]
     N = theta.shape[0] - 1
     segments = unit.shape[0]
-    # The projection (Path.nearest): the segments that meet [lo, hi], each clipped to it.
-    i0 = max(0, int(np.searchsorted(s, lo, side="right")) - 1)
-    i1 = min(segments, int(np.searchsorted(s, hi, side="left")) + 1)
-    if i1 <= i0:
-        i0, i1 = 0, segments
-    best, at = math.inf, 0.0
-    for j in range(i0, i1):
-        first = max(lo - s[j], 0.0)
-        last = max(first, min(s[j + 1], hi) - s[j])
-        rx, ry = x - points[j, 0], y - points[j, 1]
-        along = min(max(rx * unit[j, 0] + ry * unit[j, 1], first), last)
-        dx, dy = rx - along * unit[j, 0], ry - along * unit[j, 1]
-        square = dx * dx + dy * dy
-        if square < best:
-            best, at = square, s[j] + along
-    theta0 = min(max(at, lo), min(hi, length))
+    theta0 = min(max(project(points, s, unit, x, y, lo, hi), lo), min(hi, length))
     if plan.shape[0] == N + 1:  # the last plan shifted by a stage, never backwards
         theta[0] = theta0
         for k in range(1, N):
@@ -164,23 +156,9 @@ def progress_window_loop(
         for k in range(N + 1):
             theta[k] = min(theta0 + step * k, length)
     # The path there (Path.at) and its curvature (Path.curvature).
-    knots = mid.shape[0]
     for k in range(N + 1):
         th = min(max(theta[k], 0.0), length)
-        j = int(np.searchsorted(mid, th, side="right")) - 1
-        if j < 0:
-            h = heading_at[0]
-        elif j >= knots - 1:
-            h = heading_at[knots - 1]
-        elif mid[j] == th:
-            h = heading_at[j]
-        else:
-            slope = (heading_at[j + 1] - heading_at[j]) / (mid[j + 1] - mid[j])
-            h = slope * (th - mid[j]) + heading_at[j]
-            if math.isnan(h):
-                h = slope * (th - mid[j + 1]) + heading_at[j + 1]
-                if math.isnan(h) and heading_at[j] == heading_at[j + 1]:
-                    h = heading_at[j]
+        h = interpolated(mid, heading_at, th)
         headings[k] = h
         tangents[k, 0], tangents[k, 1] = math.cos(h), math.sin(h)
         i = min(max(int(np.searchsorted(s, th, side="right")) - 1, 0), segments - 1)
@@ -199,8 +177,77 @@ def progress_window_loop(
     return theta0
 
 
-PROGRESS_WINDOW_SIGNATURE = (
-    "f8(f8[:, ::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, f8, f8, f8, f8, "
-    "f8, f8, f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1])"
+def project(
+    points: Array, s: Array, unit: Array, x: float, y: float, lo: float, hi: float
+) -> float:
+    """The projection of :meth:`~linmpc.reference.progress.Path.nearest`: the arc length of the
+    point nearest to ``(x, y)`` on the segments that meet ``[lo, hi]``, each clipped to it (the
+    first of ties).
+
+    Parameters
+    ----------
+    points, s, unit : arrays (n, 2), (n,), (n - 1, 2)
+        The path's points, their arc lengths and the segments' unit vectors.
+    x, y : float
+        The point, metres.
+    lo, hi : float
+        The stretch searched, metres along the path.
+    """
+    segments = unit.shape[0]
+    i0 = max(0, int(np.searchsorted(s, lo, side="right")) - 1)
+    i1 = min(segments, int(np.searchsorted(s, hi, side="left")) + 1)
+    if i1 <= i0:
+        i0, i1 = 0, segments
+    best, at = math.inf, 0.0
+    for j in range(i0, i1):
+        first = max(lo - s[j], 0.0)
+        last = max(first, min(s[j + 1], hi) - s[j])
+        rx, ry = x - points[j, 0], y - points[j, 1]
+        along = min(max(rx * unit[j, 0] + ry * unit[j, 1], first), last)
+        dx, dy = rx - along * unit[j, 0], ry - along * unit[j, 1]
+        square = dx * dx + dy * dy
+        if square < best:
+            best, at = square, s[j] + along
+    return at
+
+
+def interpolated(knots: Array, values: Array, x: float) -> float:
+    """``np.interp(x, knots, values)`` as numpy computes it, the ends held.
+
+    Parameters
+    ----------
+    knots : array (n,)
+        Increasing.
+    values : array (n,)
+        The values at the knots.
+    x : float
+        Where to read.
+    """
+    n = knots.shape[0]
+    j = int(np.searchsorted(knots, x, side="right")) - 1
+    if j < 0:
+        return float(values[0])
+    if j >= n - 1:
+        return float(values[n - 1])
+    if knots[j] == x:
+        return float(values[j])
+    slope = (values[j + 1] - values[j]) / (knots[j + 1] - knots[j])
+    h = slope * (x - knots[j]) + values[j]
+    if math.isnan(h):
+        h = slope * (x - knots[j + 1]) + values[j + 1]
+        if math.isnan(h) and values[j] == values[j + 1]:
+            h = values[j]
+    return float(h)
+
+
+PROGRESS_WINDOW = Twin(
+    "progress_window",
+    progress_window_loop,
+    signature=(
+        "f8(f8[:, ::1], f8[::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, f8, f8, f8, f8, "
+        "f8, f8, f8[::1], f8[::1], f8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1])"
+    ),
+    numpy="linmpc.reference.progress:Progress.window",
+    helpers=(project, interpolated),
 )
-"""The numba signature :func:`progress_window_loop` is compiled for."""
+"""The ``progress_window`` kernel."""

@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc.compiled.twin import Twin
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
@@ -98,10 +100,15 @@ def stages_loop(
     return at if complete else -1 - at
 
 
-STAGES_SIGNATURE = (
-    "intp(f8[:, ::1], f8[:, ::1], intp, intp, f8, f8, f8[:, ::1], b1[::1], intp[::1], f8, f8)"
+STAGES = Twin(
+    "stages",
+    stages_loop,
+    signature=(
+        "intp(f8[:, ::1], f8[:, ::1], intp, intp, f8, f8, f8[:, ::1], b1[::1], intp[::1], f8, f8)"
+    ),
+    numpy="linmpc.constraints.regions:Corridor.stages",
 )
-"""The numba signature :func:`stages_loop` is compiled for."""
+"""The ``stages`` kernel."""
 
 
 def region_rows_loop(
@@ -165,9 +172,14 @@ def region_rows_loop(
         hi[i, 3] = min(arena_hi[i, 3], boxes[box, 3])
 
 
-REGION_ROWS_SIGNATURE = (
-    "void(f8[:, :, ::1], f8[:, ::1], intp, intp[::1], f8[:, ::1], intp[::1], "
-    "f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
-    "f8[:, ::1], f8[:, ::1])"
+REGION_ROWS = Twin(
+    "region_rows",
+    region_rows_loop,
+    signature=(
+        "void(f8[:, :, ::1], f8[:, ::1], intp, intp[::1], f8[:, ::1], intp[::1], "
+        "f8[:, :, ::1], f8[:, ::1], intp[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
+        "f8[:, ::1], f8[:, ::1])"
+    ),
+    numpy="linmpc.constraints.rows:region_rows",
 )
-"""The numba signature :func:`region_rows_loop` is compiled for."""
+"""The ``region_rows`` kernel."""

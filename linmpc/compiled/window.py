@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc.compiled.twin import Twin
+
 Array = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
@@ -66,14 +68,15 @@ def swept_window_loop(
     return count
 
 
-SWEPT_WINDOW_SIGNATURE = (
-    "intp(f8[:, ::1], f8[:, ::1], f8[::1], intp[::1], f8, f8, f8, f8, f8, f8, intp[::1])"
+SWEPT_WINDOW = Twin(
+    "swept_window",
+    swept_window_loop,
+    signature=(
+        "intp(f8[:, ::1], f8[:, ::1], f8[::1], intp[::1], f8, f8, f8, f8, f8, f8, intp[::1])"
+    ),
+    numpy="linmpc.obstacles.set:ObstacleSet.within",
 )
-"""The numba signature :func:`swept_window_loop` is compiled for."""
-
-
-IN_WINDOW_SIGNATURE = "intp(f8[:, ::1], f8, f8, f8, f8, intp[::1])"
-"""The numba signature :func:`in_window`'s loop is compiled for."""
+"""The ``swept_window`` kernel."""
 
 
 def in_window_loop(bbox: Array, x0: float, y0: float, x1: float, y1: float, out: IntArray) -> int:
@@ -95,3 +98,12 @@ def in_window_loop(bbox: Array, x0: float, y0: float, x1: float, y1: float, out:
             out[count] = j
             count += 1
     return count
+
+
+IN_WINDOW = Twin(
+    "in_window",
+    in_window_loop,
+    signature="intp(f8[:, ::1], f8, f8, f8, f8, intp[::1])",
+    numpy="linmpc.obstacles.window:within",
+)
+"""The ``in_window`` kernel."""

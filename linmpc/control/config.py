@@ -171,6 +171,13 @@ class MPCConfig:
     model: Model = field(default_factory=Unicycle)
 
     def __post_init__(self) -> None:
+        self._check_sizes()
+        self._check_numbers()
+        self._check_times()
+        self._check_reference()
+        self._check_choices()
+
+    def _check_sizes(self) -> None:
         for name in ("horizon", "obstacle_slots", "max_fallbacks"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | np.integer):
@@ -184,6 +191,8 @@ class MPCConfig:
             )
         if self.obstacle_slots < 0 or self.max_fallbacks < 0:
             raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
+
+    def _check_numbers(self) -> None:
         if self.dt is not None:
             check_number("dt", self.dt, strict=True)
         positive = ("v_max", "w_max", "goal_tolerance")
@@ -214,6 +223,8 @@ class MPCConfig:
                 raise ConfigError(f"{name} must be {size} finite numbers >= 0, got {w!r}")
         if min(self.input_weights) + min(self.rate_weights) <= 0 and self.energy_weight <= 0:
             raise ConfigError("input_weights must be > 0 to keep the QP strictly convex")
+
+    def _check_times(self) -> None:
         g = self.goal_reapproach
         if isinstance(g, bool) or not isinstance(g, int | float) or not g >= 0:
             raise ConfigError(f"goal_reapproach must be metres >= 0 (inf: off), got {g!r}")
@@ -232,6 +243,8 @@ class MPCConfig:
                 raise ConfigError(f"{name} must be None or a finite number > 0, got {v!r}")
             if v is not None and v <= 0:
                 raise ConfigError(f"{name} must be None or a finite number > 0, got {v!r}")
+
+    def _check_reference(self) -> None:
         if self.reference not in REFERENCES:
             raise ConfigError(f"reference must be one of {REFERENCES}, got {self.reference!r}")
         if self.cruise_speed is not None and self.arrival_time is not None:
@@ -250,6 +263,8 @@ class MPCConfig:
                 f"progress_weight must be > 0 with reference 'progress', got "
                 f"{self.progress_weight!r}"
             )
+
+    def _check_choices(self) -> None:
         if not isinstance(self.turn_cuts, bool):
             raise ConfigError(f"turn_cuts must be True or False, got {self.turn_cuts!r}")
         if self.formulation not in FORMULATIONS:

@@ -201,8 +201,19 @@ class NMPC(RecedingHorizon):
         self._solver = ca.nlpsol(
             "nmpc", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g), "p": p}, options
         )
+        self._set_bounds(bound, len(sizes))
+        self._sizes = dict(sizes)
+        self._warm: dict[str, Array] | None = None
+
+    def _set_bounds(self, bound: Array, kinds: int) -> None:
+        """The NLP's bounds: its equality rows, ``kinds`` obstacle kinds' distances >= 0, the
+        state rows' and input rates' ``bound``, and on the variables the arena (shrunk by the
+        robot's radius), the inputs' limits and the path speed's."""
+        cfg, model = self.config, self.model
+        N, M = cfg.horizon, cfg.obstacle_slots
+        nx, nu = model.nx, model.nu
         n_eq = nx * (N + 1) + (N + 1 if cfg.progress else 0)
-        n_obs = N * M * len(sizes)
+        n_obs = N * M * kinds
         self._lbg = np.r_[np.zeros(n_eq), np.zeros(n_obs), -bound]
         self._ubg = np.r_[np.zeros(n_eq), np.full(n_obs, np.inf), bound]
         n_path = 2 * N + 1 if cfg.progress else 0
@@ -223,8 +234,6 @@ class NMPC(RecedingHorizon):
         self._n_z = n_z
         self._lbx, self._ubx = lbx, ubx
         self._n_states = nu0
-        self._sizes = dict(sizes)
-        self._warm: dict[str, Array] | None = None
 
     def _progress_terms(self, X: Any) -> tuple[Any, list[Any]]:
         """With the progress reference, the path parameter ``theta`` (N + 1) and its speed

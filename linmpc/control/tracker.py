@@ -19,8 +19,7 @@ from scipy import sparse
 from linmpc import defaults
 from linmpc.compiled import kernels
 from linmpc.constraints import rows as cut_rows
-from linmpc.constraints.cuts import nearest_cuts
-from linmpc.constraints.regions import PIECE
+from linmpc.constraints.slots import CutSlots
 from linmpc.control.config import MPCConfig, with_overrides
 from linmpc.control.controller import Attempt
 from linmpc.control.receding import RecedingHorizon
@@ -29,7 +28,6 @@ from linmpc.obstacles import ObstacleSet
 from linmpc.qp import assemble
 from linmpc.qp.condensed import Condenser
 from linmpc.qp.layout import SparseLayout, stage_scale
-from linmpc.qp.warmstart import moved_duals
 from linmpc.reference.progress import Window
 from linmpc.reference.timed import Reference
 from linmpc.solvers import make_backend
@@ -163,7 +161,26 @@ class LTVTracker(RecedingHorizon):
         self._l_dev = np.empty(lay.m)
         self._u_dev = np.empty(lay.m)
         self._problem = Problem(self._q_dev, self._a_data, self._l_dev, self._u_dev)
-        self._times = cfg.step * np.arange(1, N + 1)
+        self._fixed_rows()
+        self._l_obs = self._lower[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
+        # Each step's cuts, slot by slot, before they are written into the QP's values; the
+        # arena rows are soft (a penalty), so that the QP stays feasible when linearisation
+        # error or a disturbance puts a predicted stage outside the box.
+        self.slots = CutSlots(
+            cfg,
+            cut_rows.Limits.of(model, cfg.step, cfg.v_max, cfg.w_max),
+            self._lower[lay.r_pbox].reshape(N, 4),
+            self._upper[lay.r_pbox].reshape(N, 4),
+            self._upper[lay.r_sbox].reshape(N, M + 1)[0, :M],
+        )
+        self._bind_kernels(compiled)
+        self.reset()
+
+    def _fixed_rows(self) -> None:
+        """The row bounds no step changes: the input box, the model's state rows and input-rate
+        limits, the slacks' signs, the empty cut slots and the path speed's bounds."""
+        cfg, lay, model = self.config, self.layout, self.model
+        N = cfg.horizon
         lim = np.tile(model.input_bounds(cfg.v_max, cfg.w_max), N)
         self._lower[lay.r_ubox], self._upper[lay.r_ubox] = -lim, lim
         rows = np.tile(lay.row_bounds, N)
@@ -184,38 +201,19 @@ class LTVTracker(RecedingHorizon):
             self._lower[lay.r_pbnd] = np.r_[np.zeros(N), np.full(N, -np.inf)]
             self._upper[lay.r_pbnd.start : lay.r_pbnd.start + N] = cfg.v_max
         lay.obs_values[..., self._emptied] = 0.0
-        self._l_obs = self._lower[lay.r_obs].reshape(N, M)  # a view: the cuts' lower bounds
-        # The obstacle in each cut slot (its column in the set passed to step; -1: empty), now
-        # and at the step before, and the sets they were numbered in (see _warm_duals).
-        self._slot_ids = np.full((N, M), -1, dtype=np.intp)
-        # Each step's cuts, slot by slot, before they are written into the QP's values.
-        self._cut_normal = np.zeros((N, M, 2))
-        self._cut_offset = np.full((N, M), -np.inf)
-        self._later = np.r_[1:N, N - 1]
-        self._prev_ids = self._slot_ids.copy()
-        self._ids_from: tuple[ObstacleSet, object] | None = None  # the set and the corridor
-        self._prev_from: tuple[ObstacleSet, object] | None = None
-        # Stage 1's hard cuts (normals, offsets) at this step, for _safe.
-        self._hard: tuple[Array, Array] = (np.zeros((0, 2)), np.zeros(0))
-        self._limits = cut_rows.Limits.of(model, cfg.step, cfg.v_max, cfg.w_max)
-        # Pieces a stage may be matched to: as far as the robot can go over the horizon.
-        self._window = int(np.ceil(cfg.reach / PIECE)) + 4
-        self._boxed = False  # whether the stages' boxes are a region's, or the arena's alone
-        self._set_box()
-        self._bind_kernels(compiled)
-        self.reset()
 
     def _bind_kernels(self, compiled: bool | None) -> None:
         """Take the compiled kernels of the step (loading them now), or the numpy code."""
         lay = self.layout
         kernel = _step_kernels(self.model, compiled)
-        self._k_linearise, self._k_stages, self._k_rows, k_assemble, self._k_progress = kernel[:5]
+        self._k_linearise, stages, rows, k_assemble, self._k_progress = kernel[:5]
+        self.slots.stages_kernel, self.slots.rows_kernel = stages, rows
         self.guide.progress.kernel = kernel[5]
-        self._pieces = np.zeros(lay.N, dtype=np.intp)
+        slots = self.slots
         cuts = assemble.Cuts(
-            self._cut_normal,
-            self._cut_offset,
-            self._slot_ids,
+            slots.normal,
+            slots.offset,
+            slots.ids,
             self._l_obs,
             self._empty_bound,
             self._steady,
@@ -300,7 +298,7 @@ class LTVTracker(RecedingHorizon):
             max_slack,
             res.error,
             warm_started=warm,
-            hard=self._hard,
+            hard=self.slots.hard,
         )
 
     def _solve(self, follows: bool) -> tuple[QPResult, Array | None, float]:
@@ -358,16 +356,11 @@ class LTVTracker(RecedingHorizon):
 
     def _warm_duals(self, y: Array | None) -> Array | None:
         """The previous duals ``y`` with each cut's dual moved to where its obstacle is now
-        (:func:`linmpc.qp.warmstart.moved_duals`), for a backend that asks for it
+        (:meth:`linmpc.constraints.slots.CutSlots.moved`), for a backend that asks for it
         (``follows_cuts``)."""
         if not self.backend.follows_cuts or y is None:
             return y
-        now, before = self._ids_from, self._prev_from
-        if now is None or before is None:
-            return y
-        return moved_duals(
-            y, self.layout.r_obs, self._slot_ids, self._prev_ids, self._later, now, before
-        )
+        return self.slots.moved(y, self.layout.r_obs)
 
     # Steps of one control step ------------------------------------------------------------------
     def _nominal(self, s: Array, ref_s: Array, ref_u: Array, follows: bool) -> None:
@@ -409,89 +402,10 @@ class LTVTracker(RecedingHorizon):
         self._upper[lay.r_init] = s
 
     def _fill_obstacles(self, obs: ObstacleSet, s: Array, t: float) -> None:
-        """The cut slots: at stage 1 hard cuts at the robot's own position, then at every later
-        stage the moving discs' cuts at their predicted positions and the lines of the stage's
-        convex region for the static obstacles (:mod:`linmpc.constraints.regions`), nearest first.
-        """
-        cfg = self.config
-        if cfg.obstacle_slots == 0:
-            return
-        M = cfg.obstacle_slots
-        ids = self._slot_ids
-        # The slots' obstacles of the step before are kept, to move their duals (_warm_duals).
-        self._prev_ids[:] = ids
-        self._prev_from = self._ids_from
-        corridor = None
-        normal, offset = self._cut_normal, self._cut_offset
-        normal.fill(0.0)
-        offset.fill(-np.inf)  # an empty slot
-        ids.fill(-1)
-        points = self._bar_s[1:, :2]  # the pose leads every model's state
-        layers = self.guide.layers
-        static, moving, moving_cols = layers.split(obs)
-        free = self._free
-        free.fill(M)
-        inflation = cfg.robot_radius + cfg.obstacle_margin
-        times = t + self._times if len(moving) else self._times
-        near = moving.near(points, times, cfg.reach) if len(moving) else moving
-        if len(near):
-            n_m, b_m, c_m, src = nearest_cuts(
-                near,
-                points,
-                self._bar_s[1:, 2],
-                times,
-                s[:2],
-                inflation,
-                M,
-                cfg.arena,
-                turn=cfg.turn_cuts,
-            )
-            k = n_m.shape[1]
-            reach = c_m < cfg.reach
-            normal[:, :k] = n_m * reach[..., None]
-            offset[:, :k] = np.where(reach, b_m, -np.inf)
-            ids[:, :k] = np.where(reach, moving_cols[src], -1)
-            free -= reach.sum(axis=1)
-        cut_rows.escape_rows(static, s, t, cfg.robot_radius, inflation, free, normal, offset, ids)
-        if len(static):
-            corridor = layers.corridor(self.guide.in_use, static, inflation, cfg.arena)
-            window = self._window
-            stages = corridor.stages(s[:2], self._bar_s, window, self._k_stages, self._pieces)
-            slots = (free, normal, offset, ids)
-            arena = (corridor.boxes, self._arena_lo, self._arena_hi, self._box_lo, self._box_hi)
-            if self._k_rows is not None:
-                lines = (corridor.normals, corridor.offsets, cut_rows.LINE_IDS)
-                self._k_rows(*lines, stages, self._bar_s, *slots, *arena)
-            else:
-                cut_rows.region_rows(corridor, stages, points, *slots)
-                cut_rows.region_boxes(stages, *arena)
-        elif self._boxed:  # the arena's box alone, as _set_box left it
-            self._box_lo[:], self._box_hi[:] = self._arena_lo, self._arena_hi
-        self._boxed = corridor is not None
-        self._hard = cut_rows.first_stage_rows(
-            obs,
-            s,
-            t,
-            cfg.robot_radius + 0.5 * cfg.obstacle_margin,
-            cfg.robot_radius,
-            self._limits,
-            self._applied,
-            normal,
-            offset,
-            ids,
-        )
-        # Held hard by the slack bound where the QP's stage 1 is the model's own step from the
-        # measured state (a nominal that starts there); elsewhere a hard row could make the QP
-        # infeasible, and _safe keeps the cuts on its own.
-        # Only a static obstacle's row: a moving disc's, hard, took OSQP to its iteration cap
-        # while the robot overtook it (along_path), and _safe keeps it anyway.
-        self._stage1_slacks.fill(np.inf)
-        if self._bar_s[0].tolist() == s.tolist():  # (lists: a few numbers, compared at once)
-            held = ids[0] >= 0
-            if len(moving_cols):  # (np.isin takes some 20 us on these few numbers)
-                held &= ~(ids[0][:, None] == moving_cols[None, :]).any(axis=1)
-            self._stage1_slacks[held] = cut_rows.STAGE1_AIM
-        self._ids_from = (obs, corridor)
+        """The cut slots of this step (:meth:`linmpc.constraints.slots.CutSlots.fill`)."""
+        if self.config.obstacle_slots:
+            guide = self.guide
+            self.slots.fill(obs, guide.layers, guide.in_use, s, t, self._bar_s, self._applied)
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout
@@ -518,25 +432,6 @@ class LTVTracker(RecedingHorizon):
             self._k_progress,
         )
 
-    def _set_box(self) -> None:
-        """Arena rows: the box is soft (a penalty) so the QP stays feasible when linearisation
-        error or a disturbance puts a predicted stage outside it. With static obstacles about,
-        each stage's box is the arena's within its region's local box (:meth:`_fill_obstacles`).
-        """
-        cfg, lay = self.config, self.layout
-        lo, hi = _arena_rows(cfg)
-        self._arena_lo, self._arena_hi = lo, hi
-        # Each stage's box, as views of the rows' bounds.
-        self._box_lo = self._lower[lay.r_pbox].reshape(lo.shape)
-        self._box_hi = self._upper[lay.r_pbox].reshape(hi.shape)
-        self._box_lo[:], self._box_hi[:] = lo, hi
-        self._free: IntArray = np.empty(cfg.horizon, dtype=np.intp)
-        # Stage 1's cut slacks, bounded by the aim at a step whose stage 1 the QP predicts
-        # exactly (see linmpc.constraints.rows.first_stage_rows).
-        self._stage1_slacks: Array = self._upper[lay.r_sbox].reshape(
-            cfg.horizon, cfg.obstacle_slots + 1
-        )[0, : cfg.obstacle_slots]
-
 
 def held_steps(held: int, standing: bool, window: Window | None) -> int:
     """The steps in a row at which the robot stood while the progress reference's path speed
@@ -554,18 +449,6 @@ def held_steps(held: int, standing: bool, window: Window | None) -> int:
     """
     asked = window is not None and float(window.target[0]) > 2.0 * defaults.REST_SPEED
     return held + 1 if standing and asked else 0
-
-
-def _arena_rows(cfg: MPCConfig) -> tuple[Array, Array]:
-    """Each stage's arena rows' bounds (N, 4): x >= xmin, x <= xmax, y >= ymin, y <= ymax for
-    the robot's centre (infinite without an arena), metres."""
-    lo = np.full((cfg.horizon, 4), -np.inf)
-    hi = np.full((cfg.horizon, 4), np.inf)
-    if cfg.arena is not None:
-        r = cfg.robot_radius
-        xmin, ymin, xmax, ymax = (float(v) for v in cfg.arena)
-        lo[:, 0], hi[:, 1], lo[:, 2], hi[:, 3] = xmin + r, xmax - r, ymin + r, ymax - r
-    return lo, hi
 
 
 def _step_kernels(model: Any, compiled: bool | None) -> tuple[Any, ...]:

@@ -268,60 +268,17 @@ def parse_scenario(
         return _Reader(source, data.get(key, {}), key, KEYS[key])
 
     name = top.string("name", Path(source).stem or "scenario") or "scenario"
-    arena = table("arena")
-    width = arena.number("width", defaults.ARENA_WIDTH, low=0, strict=True)
-    height = arena.number("height", defaults.ARENA_HEIGHT, low=0, strict=True)
-    resolution = arena.number("resolution", defaults.GRID_RESOLUTION, low=0, strict=True)
-    cells = math.ceil(width / resolution) * math.ceil(height / resolution)
-    if cells > MAX_CELLS:
-        raise arena.error(
-            f"arena.width {width:g} x arena.height {height:g} m at arena.resolution "
-            f"{resolution:g} m needs {cells} planner cells, above the cap of {MAX_CELLS}"
-        )
-    ox, oy = arena.vector("origin", 2, (0.0, 0.0))
-    origin = (ox, oy)
-    map_grid = _map(arena, source) if grid is None else _given(arena, grid)
-    if map_grid is not None:
-        rows, cols = map_grid.shape
-        resolution = map_grid.resolution
-        width, height = cols * resolution, rows * resolution
-        origin = map_grid.origin
-    robot = table("robot")
-    radius = robot.number("radius", defaults.ROBOT_RADIUS, low=0, strict=True)
-    if map_grid is not None and "radius" not in robot.table:
-        warnings.warn(
-            f"{source}: a map scenario without [robot] radius: the paper's "
-            f"{defaults.ROBOT_RADIUS:g} m robot is assumed; give your robot's radius",
-            ScenarioWarning,
-            stacklevel=2,
-        )
-    v_max = robot.number("v_max", defaults.V_MAX, low=0, strict=True)
-    w_max = robot.number("w_max", defaults.W_MAX, low=0, strict=True)
-    mass = robot.number("mass", defaults.MASS, low=0, strict=True)
-    model = _model(robot)
-    if "start" not in data:
-        raise top.error("missing [start] table")
-    if "goal" not in data:
-        raise top.error("missing [goal] table")
-    st = table("start")
+    width, height, resolution, origin, map_grid = _arena(table("arena"), source, grid)
+    radius, v_max, w_max, mass, model = _robot(table("robot"), source, map_grid is not None)
+    for key in ("start", "goal"):
+        if key not in data:
+            raise top.error(f"missing [{key}] table")
+    st, gl = table("start"), table("goal")
     start = (st.number("x"), st.number("y"), st.number("theta", 0.0))
-    gl = table("goal")
     goal = (gl.number("x"), gl.number("y"))
-    tol = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
-
-    obstacles = tuple(
-        _shape(r, Circle, r.number("x"), r.number("y"), r.number("radius", low=0, strict=True))
-        for r in _array(source, data, "obstacles")
-    )
-    rectangles = []
-    for r in _array(source, data, "rectangles"):
-        x0, y0, x1, y1 = (r.number(k) for k in ("x0", "y0", "x1", "y1"))
-        if x0 == x1 or y0 == y1:
-            raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
-        rectangles.append(_shape(r, Box, x0, y0, x1, y1))
-    polygons = tuple(_polygon(r) for r in _array(source, data, "polygons"))
+    tolerance = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
+    obstacles, rectangles, polygons = _known(source, data)
     surprises = tuple(_surprise(r) for r in _array(source, data, "surprises"))
-
     mpc = _mpc(table("mpc"))
     _check_speeds(table("mpc"), mpc, v_max)
     planner = _planner(table("planner"))
@@ -339,9 +296,9 @@ def parse_scenario(
         mass=mass,
         start=start,
         goal=goal,
-        goal_tolerance=tol,
+        goal_tolerance=tolerance,
         obstacles=obstacles,
-        rectangles=tuple(rectangles),
+        rectangles=rectangles,
         surprises=surprises,
         mpc=mpc,
         max_time=max_time,
@@ -359,6 +316,65 @@ def parse_scenario(
     )
     check_placement(scenario)
     return replace(scenario, load_time_s=time.perf_counter() - started)
+
+
+def _arena(
+    arena: _Reader, source: str, grid: OccupancyGrid | None
+) -> tuple[float, float, float, tuple[float, float], OccupancyGrid | None]:
+    """The ``[arena]`` table: its size, resolution and origin, and its map, if any (which sets
+    all three)."""
+    width = arena.number("width", defaults.ARENA_WIDTH, low=0, strict=True)
+    height = arena.number("height", defaults.ARENA_HEIGHT, low=0, strict=True)
+    resolution = arena.number("resolution", defaults.GRID_RESOLUTION, low=0, strict=True)
+    cells = math.ceil(width / resolution) * math.ceil(height / resolution)
+    if cells > MAX_CELLS:
+        raise arena.error(
+            f"arena.width {width:g} x arena.height {height:g} m at arena.resolution "
+            f"{resolution:g} m needs {cells} planner cells, above the cap of {MAX_CELLS}"
+        )
+    ox, oy = arena.vector("origin", 2, (0.0, 0.0))
+    origin = (ox, oy)
+    map_grid = _map(arena, source) if grid is None else _given(arena, grid)
+    if map_grid is not None:
+        rows, cols = map_grid.shape
+        resolution = map_grid.resolution
+        width, height = cols * resolution, rows * resolution
+        origin = map_grid.origin
+    return width, height, resolution, origin, map_grid
+
+
+def _robot(robot: _Reader, source: str, on_map: bool) -> tuple[float, float, float, float, Model]:
+    """The ``[robot]`` table: its radius, limits, mass and model."""
+    radius = robot.number("radius", defaults.ROBOT_RADIUS, low=0, strict=True)
+    if on_map and "radius" not in robot.table:
+        warnings.warn(
+            f"{source}: a map scenario without [robot] radius: the paper's "
+            f"{defaults.ROBOT_RADIUS:g} m robot is assumed; give your robot's radius",
+            ScenarioWarning,
+            stacklevel=3,
+        )
+    v_max = robot.number("v_max", defaults.V_MAX, low=0, strict=True)
+    w_max = robot.number("w_max", defaults.W_MAX, low=0, strict=True)
+    mass = robot.number("mass", defaults.MASS, low=0, strict=True)
+    return radius, v_max, w_max, mass, _model(robot)
+
+
+def _known(
+    source: str, data: Mapping[str, Any]
+) -> tuple[tuple[Circle, ...], tuple[Box, ...], tuple[Polygon, ...]]:
+    """The obstacles the planner knows: ``[[obstacles]]``, ``[[rectangles]]``, ``[[polygons]]``."""
+    obstacles = tuple(
+        _shape(r, Circle, r.number("x"), r.number("y"), r.number("radius", low=0, strict=True))
+        for r in _array(source, data, "obstacles")
+    )
+    rectangles = []
+    for r in _array(source, data, "rectangles"):
+        x0, y0, x1, y1 = (r.number(k) for k in ("x0", "y0", "x1", "y1"))
+        if x0 == x1 or y0 == y1:
+            raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
+        rectangles.append(_shape(r, Box, x0, y0, x1, y1))
+    polygons = tuple(_polygon(r) for r in _array(source, data, "polygons"))
+    return obstacles, tuple(rectangles), polygons
 
 
 SECTIONS = ("mpc", "navigation")

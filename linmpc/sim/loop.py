@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -113,13 +113,30 @@ def closed_loop(
         if stop:
             termination = str(stop)
             break
+    logged = (times, states, controls, records, samples, loop_times)
+    return _result(plan, controller, model, logged, (reached, t_goal, termination), fractions)
+
+
+def _result(
+    plan: Plan,
+    controller: Controller,
+    model: Model,
+    logged: tuple[list[Any], ...],
+    outcome: tuple[bool, float | None, str],
+    fractions: Array,
+) -> SimResult:
+    """The run of :func:`closed_loop` from what its loop logged: the collisions and clearances
+    checked at the plant's samples, and the controller's own account."""
+    times, states, controls, records, samples, loop_times = logged
+    reached, t_goal, termination = outcome
+    dt = plan.reference.dt
     sample_arr = np.asarray(samples)
     sample_t = np.concatenate(
         [[0.0], (np.arange(len(controls))[:, None] * dt + fractions[None, :] * dt).ravel()]
     )
     collisions, min_clear, min_known = clearances(plan, sample_arr[:, :2], sample_t)
     state_arr = np.asarray(states)
-    control_arr = np.asarray(controls).reshape(-1, nu)
+    control_arr = np.asarray(controls).reshape(-1, model.nu)
     return SimResult(
         plan,
         np.asarray(times),

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from linmpc.viz.plots import (
     map_figure,
     map_view,
 )
+
+if TYPE_CHECKING:
+    from linmpc.scenarios.planning import Plan
 
 WIDTH = 1024
 """Default frame width, pixels: wide enough for a slide."""
@@ -136,14 +139,7 @@ def _animation(
     stride = stride or max(1, math.ceil(steps / 150))
     frames = list(range(0, steps, stride)) + ([steps - 1] if (steps - 1) % stride else [])
     plan = sim.plan
-    inches = width / dpi
-    if half > 0:
-        fig, ax = plt.subplots(figsize=(inches, inches - LEGEND_INCHES + 0.6))
-    else:
-        fig, ax = map_figure(plan, inches - LEGEND_INCHES)
-    fig.set_dpi(dpi)
-    fig.set_size_inches(inches, fig.get_size_inches()[1])
-    draw_map(ax, plan, surprises=False)
+    fig, ax = _canvas(plan, plt, half > 0, dpi, width)
     full = (ax.get_xlim(), ax.get_ylim())
     ax.plot(*plan.path.T, "k--", lw=0.8, label="planned path")
     (trace,) = ax.plot([], [], "r-", lw=1.5, label="trajectory")
@@ -158,19 +154,7 @@ def _animation(
         (0, 0), plan.scenario.radius, color="tab:red", alpha=0.4, zorder=3, label="robot"
     )
     ax.add_patch(body)
-    movers = [
-        plt.Polygon(
-            s.outline(s.t0),
-            closed=True,
-            color="tab:blue",
-            alpha=0.7,
-            zorder=3,
-            label="surprise" if i == 0 else None,
-        )
-        for i, s in enumerate(plan.surprises)
-    ]
-    for patch in movers:
-        ax.add_patch(patch)
+    movers = _surprises(plt, ax, plan)
     refs = sim.references or [(0.0, plan.reference)]
     name = drawable(plan.scenario.name)
     # The longest title the frames get, so that the layout leaves room for it.
@@ -209,6 +193,38 @@ def _animation(
         fig, draw, frames=frames, blit=False, interval=1e3 * plan.reference.dt * stride
     )
     return fig, anim, moving, half > 0
+
+
+def _canvas(plan: Plan, plt: Any, follows: bool, dpi: int, width: int) -> tuple[Any, Any]:
+    """The animation's figure and axes, the map drawn: square where the view follows the
+    robot, else the map's shape, ``width`` pixels wide at ``dpi``."""
+    inches = width / dpi
+    if follows:
+        fig, ax = plt.subplots(figsize=(inches, inches - LEGEND_INCHES + 0.6))
+    else:
+        fig, ax = map_figure(plan, inches - LEGEND_INCHES)
+    fig.set_dpi(dpi)
+    fig.set_size_inches(inches, fig.get_size_inches()[1])
+    draw_map(ax, plan, surprises=False)
+    return fig, ax
+
+
+def _surprises(plt: Any, ax: Any, plan: Plan) -> list[Any]:
+    """A patch for each surprise, drawn over what does not move (zorder 3)."""
+    movers = [
+        plt.Polygon(
+            s.outline(s.t0),
+            closed=True,
+            color="tab:blue",
+            alpha=0.7,
+            zorder=3,
+            label="surprise" if i == 0 else None,
+        )
+        for i, s in enumerate(plan.surprises)
+    ]
+    for patch in movers:
+        ax.add_patch(patch)
+    return movers
 
 
 def _window(centre: float, half: float, bounds: tuple[float, float]) -> tuple[float, float]:
