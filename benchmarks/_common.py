@@ -23,7 +23,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(
 from linmpc.experiments.report import markdown_table
 from linmpc.io import write_text
 
-__all__ = ["machine_note", "markdown_table", "write_page"]
+__all__ = ["energy_bound", "machine_note", "markdown_table", "write_page"]
 
 
 def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
@@ -67,3 +67,17 @@ def write_page(path: str | Path, text: str, keep_from: str | None = None) -> Pat
             text = text.rstrip("\n") + "\n\n" + old[at:]
     write_text(out, text.rstrip("\n") + "\n")
     return out
+
+
+def energy_bound(distance: float, duration: float) -> float:
+    """The least ``energy`` (m^2/s) that covers ``distance`` metres in ``duration`` seconds:
+    ``distance^2 / duration``, at constant speed (Cauchy-Schwarz on ``sum(v_k) dt``).
+
+    Parameters
+    ----------
+    distance : float
+        Metres driven.
+    duration : float
+        Seconds taken (> 0).
+    """
+    return float(distance) ** 2 / float(duration)

@@ -35,13 +35,14 @@ FRONT_SCENARIO = "paper"
 def run(task: dict[str, Any]) -> dict[str, Any]:
     """One run: its scenario with the task's ``[mpc]`` settings, its controller."""
     import numpy as np
+    from _common import energy_bound
 
     from linmpc import defaults
     from linmpc.reference.progress import steady_speed
     from linmpc.scenarios.factory import make_controller, parse_controllers
     from linmpc.scenarios.files import load_scenario, override
     from linmpc.scenarios.planning import plan
-    from linmpc.sim.metrics import calmness, energy_bound, result
+    from linmpc.sim.metrics import calmness, result
     from linmpc.sim.run import simulate
 
     sc = override(load_scenario(task["scenario"]), {f"mpc.{k}": v for k, v in task["mpc"].items()})

@@ -235,6 +235,7 @@ def test_moving_discs_are_passed_calmly_and_as_well_as_the_nmpc(name):
     assert ltv.reached_goal and ltv.collisions == 0
     assert backwards == 0 and flips <= 2
     a, b = result(ltv), result(nmpc)
+    assert (a["reversals"], a["w_sign_changes_max"]) == (backwards, flips)
     assert a["tracking_rmse_m"] <= 1.5 * b["tracking_rmse_m"], (a["tracking_rmse_m"], b)
     assert a["energy"] <= 1.1 * b["energy"]
 

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from _common import energy_bound  # benchmarks/, at the end of sys.path (conftest)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -19,7 +20,7 @@ from linmpc.errors import ConfigError, ScenarioError
 from linmpc.experiments.tasks import Task
 from linmpc.obstacles import Circle
 from linmpc.reference.progress import Path, steady_speed
-from linmpc.sim.metrics import energy_bound, path_errors, result, tracking_errors
+from linmpc.sim.metrics import path_errors, result, tracking_errors
 from linmpc.solvers import make_backend
 from linmpc.solvers.base import Problem
 

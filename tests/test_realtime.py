@@ -38,7 +38,7 @@ def _warm_starts(monkeypatch, solver: str):
 
     def spy(problem):
         res = solve(problem)
-        ids = tracker._slot_ids.copy(), tracker._prev_ids.copy()
+        ids = tracker.slots.ids.copy(), tracker.slots.prev_ids.copy()
         guess = [None if g is None else g.copy() for g in (problem.x0, problem.y0)]
         seen.append((*guess, res, ids))
         return res
@@ -101,7 +101,7 @@ def test_an_empty_slot_is_a_free_row_or_for_osqp_a_zero_row_that_stays_bounded(s
         u, _rec = tracker.step(s, t, seen)
         s, t = exact_step(s, u, 0.1), t + 0.1
         qp = tracker.last_qp()
-        empty = (tracker._slot_ids == -1).ravel()
+        empty = (tracker.slots.ids == -1).ravel()
         counts.add(int(empty.sum()))
         lower = qp.l[lay.r_obs]
         rows = abs(qp.A.tocsr()[lay.r_obs]).max(axis=1).toarray().ravel()

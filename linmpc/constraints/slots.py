@@ -94,6 +94,9 @@ class CutSlots:
     ids : ndarray (N, M) of intp
         The obstacle in each slot, as its column in the set given to :meth:`fill`, or a region's
         line numbered from :data:`~linmpc.constraints.rows.LINE_IDS`; -1 where empty.
+    prev_ids : ndarray (N, M) of intp
+        ``ids`` at the step before (their duals are moved to where their obstacles are now:
+        :meth:`moved`).
     hard : (normals (k, 2), offsets (k,))
         Stage 1's hard cuts of the last step, which the input must keep.
     stages_kernel, rows_kernel : callable or None
@@ -124,7 +127,7 @@ class CutSlots:
         self._window = int(np.ceil(s.reach / PIECE)) + 4
         # The slots' obstacles at the step before, and the sets both were numbered in.
         self._later = np.r_[1:N, N - 1]
-        self._prev_ids = self.ids.copy()
+        self.prev_ids = self.ids.copy()
         self._ids_from: tuple[ObstacleSet, object] | None = None  # the set and the corridor
         self._prev_from: tuple[ObstacleSet, object] | None = None
         self._arena_lo, self._arena_hi = arena_rows(N, s.arena, s.robot_radius)
@@ -166,7 +169,7 @@ class CutSlots:
         M = cfg.obstacle_slots
         ids = self.ids
         # The slots' obstacles of the step before are kept, to move their duals (moved).
-        self._prev_ids[:] = ids
+        self.prev_ids[:] = ids
         self._prev_from = self._ids_from
         corridor = None
         normal, offset = self.normal, self.offset
@@ -217,7 +220,7 @@ class CutSlots:
         now, before = self._ids_from, self._prev_from
         if now is None or before is None:
             return y
-        return moved_duals(y, rows, self.ids, self._prev_ids, self._later, now, before)
+        return moved_duals(y, rows, self.ids, self.prev_ids, self._later, now, before)
 
     def _region_rows(self, corridor: Corridor, s: Array, nominal: Array) -> None:
         """The lines of each stage's region into its free slots, and each stage's box."""

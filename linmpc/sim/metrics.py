@@ -40,6 +40,8 @@ RESULT_KEYS = (
     "path_length_m",
     "max_abs_v",
     "max_abs_w",
+    "reversals",
+    "w_sign_changes_max",
     "limit_violation",
     "step_time_ms",
     "solve_time_ms",
@@ -131,7 +133,7 @@ def energy(v: Any, dt: float) -> float:
     ``kE = v^2``, summed over the run, ``sum(v_k^2) dt``. This is what the MPC's energy weight
     penalises, so runs compare whatever robot mass a scenario gives. At constant speed over a
     distance L in a time T it is ``L^2 / T``, and no speed profile does better
-    (:func:`energy_bound`).
+    (``distance ** 2 / duration`` at constant speed).
 
     Parameters
     ----------
@@ -141,20 +143,6 @@ def energy(v: Any, dt: float) -> float:
         Control step in seconds.
     """
     return float(np.sum(kinetic_energy(np.asarray(v, dtype=float))) * dt)
-
-
-def energy_bound(distance: float, duration: float) -> float:
-    """The least ``energy`` (m^2/s) that covers ``distance`` metres in ``duration`` seconds:
-    ``distance^2 / duration``, at constant speed (Cauchy-Schwarz on ``sum(v_k) dt``).
-
-    Parameters
-    ----------
-    distance : float
-        Metres driven.
-    duration : float
-        Seconds taken (> 0).
-    """
-    return float(distance) ** 2 / float(duration)
 
 
 def _reference_in_force(sim: RunRecord) -> tuple[list[Any], np.ndarray]:
@@ -270,6 +258,7 @@ def result(
     for rec in sim.records:
         if rec.fallback is not None:
             counts[rec.fallback] += 1
+    reversals, flips = calmness(sim)
     return {
         "scenario": sc.name,
         "controller": sim.controller if controller is None else controller,
@@ -291,6 +280,8 @@ def result(
         "path_length_m": sim.plan.path_length,
         "max_abs_v": max_v,
         "max_abs_w": max_w,
+        "reversals": reversals,
+        "w_sign_changes_max": flips,
         "limit_violation": violation if violation > _TOLERANCE else 0.0,
         "step_time_ms": _stats_ms([rec.step_time_s for rec in sim.records]),
         "solve_time_ms": _stats_ms([rec.solve_time_s for rec in sim.records]),
