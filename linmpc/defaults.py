@@ -78,8 +78,8 @@ MAX_STALLED_REPLANS = 3  # replans for a stall, with no progress between them, b
 
 # Bounds on sizes that cost memory or time (see docs/scenario-format.md, "Limits").
 MAX_HORIZON = 1000
-"""Largest horizon N: the QP grows linearly with N (at N = 1000 a step takes tens of ms, and
-N = 10000 took 225 ms, over twice the default period)."""
+"""Largest horizon N: the QP grows linearly with N, and at N = 1000 a step takes tens of ms
+(docs/benchmarks/tuning.md)."""
 MAX_COORDINATE = 1e6
 """Metres: the largest coordinate or size of an obstacle (a 1e308 vertex overflowed)."""
 MAX_POLYGON_VERTICES = 1000

@@ -45,7 +45,7 @@ ENGINES = ("auto", "heap", "frontier", "compiled")
 HEAP_MIN_CELLS = 1 << 20
 """Smallest grid (cells) on which ``engine="auto"`` takes the compiled heap search: loading numba
 and the kernel takes about half a second, once per process, which a search on a smaller grid
-does not win back (a 512 x 512 query: 23 against 6 ms)."""
+does not win back (docs/benchmarks/planners.md)."""
 
 
 class NoPathError(Exception):

@@ -5,10 +5,9 @@ The A* (:func:`heap_search`) searches the padded grid of :mod:`planners.astar` w
 move bits, lengths and cell costs, so it minimises the same cost; with a consistent heuristic
 (every one here at weight 1) a node is closed once, at its optimal cost, and the path is
 optimal, as the frontier search's and csgraph's Dijkstra's are (``tests/test_astar.py``). Ties
-between equally short paths may be broken differently. It takes about 0.3 us an expansion:
-3 to 4 times faster than the numpy engines on a 512 x 512 map (:doc:`/benchmarks/planners`).
-The Theta* (:func:`theta_search`) takes the Python loop's steps in its order, so it gives
-its path exactly, some 40 times faster.
+between equally short paths may be broken differently. The Theta* (:func:`theta_search`) takes
+the Python loop's steps in its order, so it gives its path exactly. How much faster both are:
+:doc:`/benchmarks/planners`.
 
 Without numba, or with the environment variable ``LINMPC_JIT=0`` (the switch linmpc's own
 kernels read), both give None and :mod:`planners.astar` and :mod:`planners.anyangle` keep their

@@ -61,8 +61,8 @@ class CutContext(NamedTuple):
 
 HEAD_ON = 0.3
 """Cosine: a moving disc drives at the robot head-on when its velocity is within about 72
-degrees of the robot's heading reversed (:func:`disc_normals`); a tighter cone lost the
-disc while the robot turned aside (0.7: 37 samples in contact on head_on_10 at N = 20)."""
+degrees of the robot's heading reversed (:func:`disc_normals`); a tighter cone loses the disc
+while the robot turns aside (docs/benchmarks/tuning.md)."""
 
 
 def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array, Array, Array]:
@@ -134,17 +134,15 @@ def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array,
     # then let it go by (slow down, pass behind it) as well as go round it, whichever the
     # cost prefers, and the nominal (the last plan) carries the choice from step to step.
     # Only a nominal point inside the disc itself, whose radial direction is arbitrary, gets
-    # the tangent. (Turned as a static disc's are, the cuts made the robot swerve round a
-    # crossing disc: RMSE 0.79 m against the NMPC's 0.15 on crossing, reversing on
-    # crossing_pair and along_path.)
+    # the tangent. (Turned as a static disc's are, the cuts make the robot swerve round a
+    # crossing disc, and reverse.)
     # Unless the disc comes at the robot head-on: where it would hit the robot standing where
     # it is now, driving against the robot's heading, letting it go by is no way out, and a
     # plan that waits in front of it (a reference that waits for the robot costs nothing to
-    # wait) is pushed back until it is hit (head-on discs with reference = "progress": 133
-    # samples in contact on head_on_10). Such a disc's cuts are turned as a static disc's are,
-    # to the tangent on the passing side. (A disc crossing the robot's way also hits a
-    # standing robot, but the robot gets by in front of it or behind it: turned, its cuts made
-    # the robot weave, 10 sign changes of w a second on crossing.)
+    # wait) is pushed back until it is hit. Such a disc's cuts are turned as a static disc's
+    # are, to the tangent on the passing side. (A disc crossing the robot's way also hits a
+    # standing robot, but the robot gets by in front of it or behind it: turned, its cuts make
+    # the robot weave. The measurements: docs/benchmarks/tuning.md.)
     moving = discs.moving()
     if moving.size:
         vx, vy = discs.c[:, 2], discs.c[:, 3]

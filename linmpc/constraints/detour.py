@@ -29,20 +29,19 @@ from scipy.sparse.csgraph import dijkstra
 
 from linmpc.obstacles.base import Array
 
-SPACING = 0.1
-"""Metres between the samples of the path the detour is worked out on."""
 ROOM = 0.2
 """Metres the detour clears the grown obstacles by."""
 REACH = 4.0
 """Metres: how far round the stretch the local search looks."""
 GRID = 0.1
-"""Metres: the local search's cell size."""
+"""Metres: the local search's cell size, and the spacing of the path's samples it is worked out
+on, so that a stretch and its way round are measured alike."""
 LEAD = 1.0
 """Metres of clear path before and after a stretch that its way round may also replace: room
 to leave the path gently, not in a hook at the obstacle."""
 
 
-def resample(points: Array, spacing: float = SPACING) -> Array:
+def resample(points: Array, spacing: float = GRID) -> Array:
     """The polyline with samples at most ``spacing`` metres apart, its vertices kept.
 
     Parameters
@@ -70,7 +69,7 @@ class Detour:
     Attributes
     ----------
     path : ndarray (m, 2)
-        The detoured path, sampled every :data:`SPACING` metres, metres.
+        The detoured path, sampled every :data:`GRID` metres, metres.
     sides : dict
         Column of each obstacle run into (in the static set) -> its passing side, +1 where the
         way round leaves it on the right; an obstacle with no way round is left out.
@@ -93,7 +92,7 @@ class Detour:
             out.append((old.min(axis=0), old.max(axis=0), along, ways))
         return out
 
-    def around(self, points: Array, tolerance: float = 2 * SPACING) -> Array:
+    def around(self, points: Array, tolerance: float = 2 * GRID) -> Array:
         """``points`` that lie on a replaced stretch (within ``tolerance`` metres) moved to the
         same fraction of the way along its way round: a reference that ran through the
         obstacle runs round it, at the same time.
@@ -167,7 +166,7 @@ def detour(
     # Each stretch widened to where the path is clear again on both ends, overlapping ones
     # merged, then replaced from the last back, so that the indices before stay valid.
     spans: list[list[int]] = []
-    lead = round(LEAD / SPACING)
+    lead = round(LEAD / GRID)
     for i0, i1 in _stretches(into):
         lo = int(np.flatnonzero(free[: i0 + 1])[-1]) if free[: i0 + 1].any() else 0
         after = np.flatnonzero(free[i1:])
@@ -192,7 +191,7 @@ CHUNK = 40
 def _path_clearance(static: Any, pts: Array, reach: float) -> Array:
     """Each sample's least clearance to the static obstacles where it is below ``reach``, and
     some value of at least ``reach`` elsewhere: a chunk of the path at a time, against the
-    obstacles in reach of that chunk (a map's whole set took 50 ms a path)."""
+    obstacles in reach of that chunk, not a map's whole set."""
     clear = np.full(len(pts), np.inf)
     for start in range(0, len(pts), CHUNK):
         chunk = pts[start : start + CHUNK]

@@ -95,7 +95,7 @@ class _Hull:
     @classmethod
     def of(cls, shapes: tuple[Any, ...]) -> _Hull:
         """The hulls of static discs, boxes and polygons. The boxes, a map's thousands, are
-        packed in one go (one small array each took 50 ms a path on a 2000 x 2000 map)."""
+        packed in one go, not one small array each."""
         kinds = (Circle, Box, Polygon)
         for ob in shapes:
             if not isinstance(ob, kinds):

@@ -294,10 +294,8 @@ def moved_duals(
     stage), and to none where that obstacle is no longer kept. A disc's cut is not taken at
     the nominal's nearest point (it is turned to the tangent through the robot, or taken
     where a moving disc will be), so it does not move down the horizon with the plan, and
-    its dual stays in its row: moved too, they had raised the 90th percentile of OSQP's
-    iterations on ``clutter`` from 30 to 90. On three generated building maps this took
-    OSQP's mean iterations per step from 37 to 29 and the 90th percentile from 90 to 40
-    (docs/benchmarks/maps.md). Only for a backend that asks for it (``follows_cuts``).
+    its dual stays in its row (moved too, they cost OSQP iterations). Only for a backend that
+    asks for it (``follows_cuts``); the measurements: docs/benchmarks/tuning.md.
 
     Parameters
     ----------

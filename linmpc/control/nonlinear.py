@@ -41,9 +41,8 @@ IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.tol": 1e-6,
     "ipopt.warm_start_init_point": "yes",
     # Started from the previous solution, the barrier need not start far from the boundary:
-    # a small fixed barrier and tight bound pushes keep the warm start where it is. Measured on
-    # the suite: 3 iterations a step instead of 6, the same closed-loop results
-    # (docs/benchmarks/realtime.md).
+    # a small fixed barrier and tight bound pushes keep the warm start where it is, in half the
+    # iterations and with the same closed-loop results (docs/benchmarks/tuning.md).
     "ipopt.mu_strategy": "monotone",
     "ipopt.mu_init": 1e-3,
     "ipopt.warm_start_bound_push": 1e-6,

@@ -42,7 +42,7 @@ def euler_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
     if s.shape == (3,) and u.shape == (2,) and np.ndim(dt) == 0:
         # One state, as every control step predicts it: the same operations on floats, with
         # the C library's cos and sin (numpy's, element by element), without some ten array
-        # calls (5 us against 1).
+        # calls.
         h, angle, speed = float(np.asarray(dt)), float(s[2]), float(u[0])
         return np.array(
             [

@@ -273,8 +273,8 @@ def smallest(values: Array, k: int) -> IntArray:
 
     ``argpartition`` runs a selection per row, which on a map's window (a hundred boxes for each
     of twenty stages) cost more than the distances themselves; ``k`` vectorised ``argmin`` over
-    the rows cost the same whatever n (12 us against 26 for n = 117, k = 4, and 11 against 13
-    for n = 50), so those take the rows beyond :data:`SELECT_BY_MIN` columns.
+    the rows cost the same whatever n, so those take the rows beyond :data:`SELECT_BY_MIN`
+    columns (docs/benchmarks/tuning.md).
 
     Parameters
     ----------

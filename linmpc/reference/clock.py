@@ -22,9 +22,8 @@ from linmpc.errors import ConfigError
 
 GAIN = 0.2
 """The share of the caller's clock's surprise (its time against the prediction) taken at each
-step. Against ±2 ms of uniform jitter, 0.2 left 0.24 ms (standard deviation) of jitter from one
-step to the next and 0.1 left 0.12; a clock 2 % slow was followed to within 0.6 ms after 50
-steps at 0.2, 7 ms at 0.1."""
+step: less filters more of a wall clock's jitter, and follows a clock of another period more
+slowly (the measurements: docs/benchmarks/tuning.md)."""
 EXACT = 1e-9
 """Seconds: a ``t`` this near its prediction is the caller's exact clock, taken as it is."""
 

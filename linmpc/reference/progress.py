@@ -37,8 +37,8 @@ cap on its turn rate): the path speed's target is at most this times ``w_max`` o
 curvature there."""
 BEND_FLOOR = 0.3
 """The least share of the target a bend leaves: at a kink (a turn on the spot of the
-reference) the bend's cap goes to nothing, and a path speed's target of nothing parks the robot
-there for good (measured on ``warehouse``)."""
+reference) the bend's cap goes to nothing, and a path speed's target of nothing would plan the
+robot to stand there."""
 BRAKE = defaults.REFERENCE_ACCEL
 """m/s^2: the path speed's target brakes at this rate towards the end of the path."""
 HEADING_SPAN = 0.3
@@ -50,7 +50,7 @@ END = 0.05
 """Metres from the path's end within which the robot's progress counts as at the end."""
 SMOOTHING = 0.1
 """Metres: a way round is simplified to this before its corners are rounded, so that a hook of
-a few centimetres left by the grid search goes (one parked the robot on ``warehouse``)."""
+a few centimetres left by the grid search goes (such a hook parks the robot)."""
 
 
 def steady_speed(target: float, progress_weight: float, energy_weight: float) -> float:

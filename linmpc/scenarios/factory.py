@@ -120,8 +120,8 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
 
 
 COMPILE_AFTER_STEPS = 2000
-"""Steps from which a run repays loading the compiled kernels (about 0.4 s, against some 0.2 ms
-saved a step on the suite: docs/benchmarks/realtime.md)."""
+"""Steps from which a run repays loading the compiled kernels (a fraction of a second, against
+the step time they save: docs/benchmarks/tuning.md)."""
 
 
 def pays_to_compile(p: Plan, config: MPCConfig) -> bool:

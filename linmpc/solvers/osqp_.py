@@ -25,25 +25,22 @@ DEFAULTS: dict[str, Any] = {
     # update of A's values (OSQP unscales and rescales the whole problem there), about half of
     # OSQP's time on a warm-started step; without it an update touches only the KKT values.
     "scaling": 0,
-    # The unknowns are deviations of centimetres from the nominal, so 1e-3 is a millimetre (and
-    # a mm/s). On the suite, 1e-4 changed no closed-loop result and tripled the steps that need
-    # more than 200 iterations (docs/benchmarks/realtime.md).
+    # The unknowns are deviations of centimetres from the nominal, so 1e-3 is a millimetre (and a
+    # mm/s); tighter changed no closed-loop result and cost iterations (docs/benchmarks/tuning.md).
     "eps_abs": 1e-3,
     "eps_rel": 1e-3,
-    # Polishing cost about a third of a warm-started step, failed on one step in ten near
-    # obstacles, and changed no closed-loop result.
+    # Polishing cost a good share of a warm-started step, failed near obstacles, and changed no
+    # closed-loop result.
     "polishing": False,
     "check_termination": 5,
     # Rho adapts on a fixed count of iterations, never on elapsed time, so that the same inputs
-    # give the same iterates however loaded the machine is. Every 25 iterations, with rho set
-    # back after a hard step (OSQPBackend): on the suite, mean iterations 27.5 -> 26.3 and 0
-    # collisions, against 50 without the reset; every 10 made the suite collide (44 samples).
+    # give the same iterates however loaded the machine is; every 25 iterations, with rho set
+    # back after a hard step (OSQPBackend): more often made the suite collide.
     "adaptive_rho": 1,
     "adaptive_rho_interval": 25,
     # A warm-started step takes 10 to 20 iterations; one in two hundred on the suite needs more
     # than this (a new obstacle, a changed active set), and then its last iterate, used when it
-    # meets its rows within 1e-2, or the fallback serves better than a late answer. Each 100
-    # iterations cost about 0.6 ms at N = 20.
+    # meets its rows within 1e-2, or the fallback serves better than a late answer.
     "max_iter": 400,
     "warm_starting": True,
     "verbose": False,
@@ -72,7 +69,7 @@ class OSQPBackend(QPBackend):
 
     Rho is set back after a hard step. OSQP keeps the rho it adapted to in a hard step (a new
     obstacle, a changed active set), and a warm-started easy step at that rho takes twice the
-    iterations it takes at the initial one (on generated building maps, median 20 against 10).
+    iterations it takes at the initial one (docs/benchmarks/tuning.md).
     So the first solve that needs no adaptation at an adapted rho is followed by ``update_rho``
     back to the initial value; while the steps stay hard, rho stays where they took it (see
     :doc:`/concepts/solvers`).
@@ -88,8 +85,8 @@ class OSQPBackend(QPBackend):
 
     name = "osqp"
     warm_start = True
-    # On three generated building maps: mean iterations per step 37 -> 29, p90 90 -> 40 (ProxQP,
-    # whose warm start is a proximal point, lost: mean 7 -> 15, 105 steps not solved, not 15).
+    # The duals of a wall's cuts follow the wall down the horizon (ProxQP, whose warm start is a
+    # proximal point, does not gain from it: docs/benchmarks/tuning.md).
     follows_cuts = True
     # A row changing between free and bounded changes its rho, and OSQP refactors for it: on
     # a building map in most steps, a third of OSQP's update time.

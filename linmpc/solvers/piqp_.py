@@ -28,8 +28,7 @@ DEFAULTS: dict[str, Any] = {
     "eps_abs": 1e-6,
     "eps_rel": 1e-6,
     # The tracker's QP is in deviations from its nominal and scaled well as it stands; PIQP's
-    # Ruiz preconditioner, redone at every update, cost it 25 iterations a step instead of 16
-    # on the suite (docs/benchmarks/realtime.md).
+    # Ruiz preconditioner, redone at every update, costs it iterations (docs/benchmarks/tuning.md).
     "preconditioner_iter": 0,
     "max_iter": 100,
     "verbose": False,
@@ -37,7 +36,7 @@ DEFAULTS: dict[str, Any] = {
 }
 # Stands in for +-inf on rows free on both sides (empty obstacle slots), which PIQP would zero
 # but announces on stdout at every update. The QP is in deviations from the nominal, so a row's
-# value never comes near 1e3; a far bound (1e6) costs PIQP about 40 % more iterations.
+# value never comes near 1e3; a farther bound costs PIQP iterations (docs/benchmarks/tuning.md).
 _FREE = 1e3
 
 _STATUS = {

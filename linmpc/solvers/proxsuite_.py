@@ -15,11 +15,10 @@ DEFAULTS: dict[str, Any] = {
     "eps_abs": 1e-6,
     "eps_rel": 0.0,
     # ProxQP's warm-started solves usually take tens of iterations; a cap keeps a hard step from
-    # running for hundreds of milliseconds (seen at 1000).
+    # running for hundreds of milliseconds (docs/benchmarks/tuning.md).
     "max_iter": 100,
     # ... and max_iter bounds only the outer loop: each outer iteration may run up to 1500 inner
-    # ones by default. On a generated building map one step ran 127 534 of them, for 23.5 s;
-    # with 200 that step took 43 ms and no other step of the maps or the suite changed.
+    # ones by default, which on a building map took one step to seconds.
     "max_iter_in": 200,
     "verbose": False,
     "compute_timings": True,

@@ -249,7 +249,7 @@ def _paint_still_once(fig: Any, moving: list[Any]) -> None:
         artist.set_animated(True)  # left out of the draw below
     fig.canvas.draw()
     # Agg takes its rows bottom up; pasted as they are, with no resampling (an image artist
-    # resamples even at scale 1: 10 ms a draw).
+    # resamples even at scale 1).
     still = np.asarray(fig.canvas.buffer_rgba())[::-1].copy()
     for artist in moving:
         artist.set_animated(False)
