@@ -268,7 +268,7 @@ class LTVTracker(RecedingHorizon):
         lay = self.layout
         follows = self.follows(t)
         along = self.guide.along
-        self._held = held_steps(self._held, self.at_rest(s, self._applied), along)
+        self._held = held_steps(self._held, self.at_rest(s, self.applied), along)
         self._nominal(s, ref_s, ref_u, follows)
         self._fill_dynamics(s, ref_s, ref_u)
         self._fill_obstacles(obs, s, t)
@@ -405,7 +405,7 @@ class LTVTracker(RecedingHorizon):
         """The cut slots of this step (:meth:`linmpc.constraints.slots.CutSlots.fill`)."""
         if self.config.obstacle_slots:
             guide = self.guide
-            self.slots.fill(obs, guide.layers, guide.in_use, s, t, self._bar_s, self._applied)
+            self.slots.fill(obs, guide.layers, guide.in_use, s, t, self._bar_s, self.applied)
 
     def _fill_cost(self, ref_s: Array, ref_u: Array) -> None:
         lay = self.layout
@@ -413,11 +413,11 @@ class LTVTracker(RecedingHorizon):
         np.multiply(self._q_factor, ref_s, out=q[: lay.n_states].reshape(ref_s.shape))
         qu = q[lay.u_start : lay.s_start].reshape(ref_u.shape)  # -2 Q ref and -2 R ref, in q
         np.multiply(self._r_factor, ref_u, out=qu)
-        qu[0] -= 2.0 * self._s_rate * self._applied
+        qu[0] -= 2.0 * self._s_rate * self.applied
         if self._rate is not None:  # u_0 within the rate limit of the input applied last
             first = slice(lay.r_rate.start, lay.r_rate.start + lay.nu)
-            self._lower[first] = self._applied - self._rate
-            self._upper[first] = self._applied + self._rate
+            self._lower[first] = self.applied - self._rate
+            self._upper[first] = self.applied + self._rate
 
     def _fill_progress(self, window: Window) -> None:
         """The progress block of this step (:meth:`SparseLayout.fill_progress`)."""
