@@ -69,4 +69,4 @@ def test_replayed_steps_make_the_same_qps_as_the_closed_loop(monkeypatch):
         assert rec2.iterations == rec.iterations
         assert np.array_equal(u2, u)
     times = maps.replay_steps({"edge": p}, {"edge": calls}, "osqp", 2)
-    assert 0.0 < times["edge"] < 0.1
+    assert times["edge"] > 0.0  # a time: its size is the machine's (benchmarks/maps.py)

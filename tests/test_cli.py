@@ -68,7 +68,9 @@ def test_run_writes_complete_deterministic_json(tmp_path, capsys):
         results.append(json.loads(out.read_text()))
     a, b = results
     assert list(a) == list(RESULT_KEYS)
-    assert a["replan_time_ms"] is None and a["missed_periods"] == 0  # no replans, tiny steps
+    assert a["replan_time_ms"] is None  # no replans
+    # A wall-clock count (a step that took longer than dt): its value is the machine's load.
+    assert isinstance(a["missed_periods"], int) and a["missed_periods"] >= 0
     for key in TIMING_KEYS:
         if key.endswith("_ms") and key != "replan_time_ms":
             assert set(a[key]) == {"median", "p95", "max"}

@@ -261,8 +261,10 @@ def test_a_run_says_what_its_replans_cost_and_the_periods_they_missed(tmp_path, 
 
     _, parked = run(scenario(tmp_path, NEAR.format(t=0.0)))
     quiet = result(parked)
-    assert quiet["replan_time_ms"] is None and quiet["missed_periods"] == 0
-    assert "replan time" not in summary(quiet)
+    assert quiet["replan_time_ms"] is None and "replan time" not in summary(quiet)
+    # Periods missed, if the machine is loaded, are the steps' own: counted as for the replans.
+    own = parked.loop_times_s[parked.loop_times_s > 0.1]
+    assert quiet["missed_periods"] == int(sum(np.ceil(own / 0.1) - 1))
     real = linmpc.sim.navigator.make_plan
 
     def slow(*args, **kwargs):
@@ -278,7 +280,9 @@ def test_a_run_says_what_its_replans_cost_and_the_periods_they_missed(tmp_path, 
     late = np.flatnonzero(sim.loop_times_s > 0.1)
     assert len(late) >= sim.replans
     assert r["missed_periods"] == int(sum(np.ceil(sim.loop_times_s[late] / 0.1) - 1))
-    assert all(sim.records[k].step_time_s < 0.25 for k in late)  # the replan, not the QP
+    # The replans' steps ran late by the replan, not the QP: the loop's time beyond the step's.
+    beyond = sim.loop_times_s - np.array([rec.step_time_s for rec in sim.records])
+    assert int(np.sum(beyond >= 0.24)) >= sim.replans
     assert "control periods missed" in summary(r)
 
 
@@ -310,7 +314,10 @@ def test_a_replan_beside_the_loop_misses_no_period_and_is_deterministic(tmp_path
     assert np.array_equal(fast.states, slow.states) and np.array_equal(fast.controls, slow.controls)
     r = result(slow)
     assert slow.reached_goal and slow.collisions == 0 and slow.replans >= 1
-    assert r["missed_periods"] <= 1 and r["replan_time_ms"]["median"] >= 300.0  # 1: a spike
+    assert r["replan_time_ms"]["median"] >= 300.0
+    # No 0.3 s replan inside a step: the loop's time is the step's, and what it missed is its own.
+    beyond = slow.loop_times_s - np.array([rec.step_time_s for rec in slow.records])
+    assert beyond.max() < 0.2
     (t_seen, _), (t_new, _) = slow.references[:2]
     assert t_new == pytest.approx(t_seen + sc.navigation.replan_delay)  # adopted on time
     inline = run(scenario(tmp_path, NEAR.format(t=0.0) + navigation(replan="blocked")))[1]
