@@ -1,10 +1,11 @@
-"""Obstacles seen by the controller, and the half-plane cuts tangent to them.
+"""Obstacles seen by the controller: their geometry (what the MPC asks of them is
+:mod:`linmpc.constraints`).
 
 Three kinds: a disc (:class:`Circle`), which may move at constant velocity; an axis-aligned box
 (:class:`Box`); a convex polygon (:class:`Polygon`). For a point p, each obstacle gives its
 nearest surface point q, the unit normal n from q towards p and the clearance ``|p - q|``
-(negative inside). The MPC keeps the robot on the far side of the tangent line through q:
-``n' p >= n' q + r_robot + margin``.
+(negative inside), and the half-plane tangent there, grown by the robot's radius and margin:
+``n' p >= n' q + r_robot + margin`` (each group's ``tangents``).
 
 The package, a module each:
 
