@@ -289,3 +289,21 @@ def hard_cases() -> dict[str, dict[str, Any]]:
 def _box(x0: float, y0: float, x1: float, y1: float) -> dict[str, float]:
     """A ``[[rectangles]]`` row."""
     return {"x0": x0, "y0": y0, "x1": x1, "y1": y1}
+
+
+def overtaking() -> dict[str, Any]:
+    """A disc of 0.8 m at 3.5 m/s coming from behind on the robot's line, faster than the robot
+    can drive (2 m/s, cruising at 1 m/s) down a straight 34 m walk: it cannot be outrun, only
+    stepped aside from."""
+    return {
+        "name": "overtaking",
+        "arena": {"width": 40.0, "height": 16.0, "resolution": 0.2},
+        "robot": {"radius": 0.3, "v_max": 2.0},
+        "start": {"x": 3.0, "y": 8.0, "theta": 0.0},
+        "goal": {"x": 37.0, "y": 8.0, "tolerance": 0.3},
+        "surprises": [
+            {"x": -6.0, "y": 8.0, "radius": 0.8, "velocity": [3.5, 0.0], "appear_at": 0.0}
+        ],
+        "mpc": {"reference_speed": 1.0},
+        "sim": {"max_time": 102.0},
+    }

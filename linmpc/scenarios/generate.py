@@ -120,3 +120,91 @@ def to_toml(data: dict[str, Any]) -> str:
                 lines.append(f"\n[[{key}]]")
                 lines += [f"{k} = {value(v)}" for k, v in item.items()]
     return "\n".join(lines) + "\n"
+
+
+CROWD_KINDS = ("crossing", "head_on", "behind", "standing")
+"""The people of :func:`random_crowd`: crossing the robot's way, coming at it along it, coming
+from behind faster than it, and standing on it."""
+
+
+def random_crowd(
+    rng: np.random.Generator,
+    *,
+    people: tuple[int, int] = (4, 16),
+    length: float = 34.0,
+    horizon: int = 20,
+    shares: tuple[float, float, float, float] = (0.6, 0.15, 0.15, 0.1),
+) -> dict[str, Any]:
+    """A straight walk through a crowd of moving discs the planner does not know: a robot from
+    (3, 8) to (3 + ``length``, 8) in a ``length + 6`` by 16 m arena, and people of each kind of
+    :data:`CROWD_KINDS` by ``shares``: walkers that cross its way about when the robot gets
+    there, people coming at it along its way, faster people from behind (up to 1.5 times the
+    robot's top speed), and people standing on it. Speeds are m/s, constant; every person keeps
+    a metre off the robot's start.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of randomness.
+    people : (low, high)
+        Range (inclusive) of the number of people.
+    length : float
+        Metres from start to goal.
+    horizon : int
+        The MPC horizon N.
+    shares : 4 floats
+        The chance of each kind of :data:`CROWD_KINDS` (summing to 1).
+
+    Returns
+    -------
+    dict
+        A scenario mapping for :func:`linmpc.scenarios.files.parse_scenario`.
+    """
+    radius, v_max, cruise = 0.3, 2.0, 1.0
+    start, lane = np.array([3.0, 8.0]), 8.0
+    goal_x = start[0] + length
+    surprises: list[dict[str, Any]] = []
+    while len(surprises) < int(rng.integers(people[0], people[1] + 1)):
+        kind = CROWD_KINDS[int(rng.choice(len(CROWD_KINDS), p=shares))]
+        r = float(rng.uniform(0.25, 0.6))
+        if kind == "crossing":
+            at = float(rng.uniform(start[0] + 5.0, goal_x - 2.0))
+            when = (at - start[0]) / cruise + float(rng.uniform(-3.0, 3.0))
+            side = rng.choice([-1.0, 1.0])
+            heading = side * (math.pi / 2 + float(rng.uniform(-0.7, 0.7)))
+            speed = float(rng.uniform(0.4, 1.5))
+            v = speed * np.array([math.cos(heading), math.sin(heading)])
+            c = np.array([at, lane]) - v * max(when, 0.0)
+        elif kind == "head_on":
+            c = np.array([float(rng.uniform(start[0] + 10.0, goal_x + 3.0)), lane])
+            c[1] += float(rng.uniform(-0.6, 0.6))
+            v = np.array([-float(rng.uniform(0.4, 1.5)), float(rng.normal(0.0, 0.05))])
+        elif kind == "behind":
+            c = np.array([float(rng.uniform(start[0] - 8.0, start[0] - 2.0)), lane])
+            c[1] += float(rng.uniform(-0.5, 0.5))
+            v = np.array([float(rng.uniform(1.2 * cruise, 1.5 * v_max)), 0.0])
+        else:  # standing on the way
+            c = np.array([float(rng.uniform(start[0] + 6.0, goal_x - 3.0)), lane])
+            c[1] += float(rng.uniform(-1.0, 1.0))
+            v = np.zeros(2)
+        if np.hypot(*(c - start)) - r < radius + 1.0:
+            continue
+        surprises.append(
+            {
+                "x": float(c[0]),
+                "y": float(c[1]),
+                "radius": r,
+                "velocity": [float(v[0]), float(v[1])],
+                "appear_at": 0.0,
+            }
+        )
+    return {
+        "name": "crowd",
+        "arena": {"width": length + 6.0, "height": 16.0, "resolution": 0.2},
+        "robot": {"radius": radius, "v_max": v_max},
+        "start": {"x": float(start[0]), "y": lane, "theta": 0.0},
+        "goal": {"x": goal_x, "y": lane, "tolerance": 0.3},
+        "surprises": surprises,
+        "mpc": {"horizon": horizon, "reference_speed": cruise},
+        "sim": {"max_time": float(3.0 * length / cruise)},
+    }

@@ -13,7 +13,7 @@ from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models import Model
 from linmpc.obstacles import Obstacle
-from linmpc.sim.loop import clearances
+from linmpc.sim.loop import clearances, collisions_at_fault
 from linmpc.sim.result import SimResult
 
 if TYPE_CHECKING:
@@ -92,6 +92,7 @@ def from_log(
             raise ConfigError("samples need their sample_times")
         pts_t = _checked("sample_times", sample_times, (len(pts),))
     collisions, min_clear, min_known = clearances(plan, pts, pts_t, obstacles)
+    at_fault = collisions_at_fault(plan, pts, pts_t, obstacles) if collisions else 0
     sc = plan.scenario
     near = np.hypot(*(x[1:, :2] - np.asarray(sc.goal)).T) <= sc.goal_tolerance
     velocities = np.asarray(model.velocities(x[1:], u), dtype=float).reshape(-1, 2)
@@ -117,6 +118,7 @@ def from_log(
         "reached" if reached else "timeout",
         0,
         [(0.0, plan.reference)],
+        collisions_at_fault=at_fault,
     )
 
 

@@ -135,6 +135,7 @@ def _result(
         [[0.0], (np.arange(len(controls))[:, None] * dt + fractions[None, :] * dt).ravel()]
     )
     collisions, min_clear, min_known = clearances(plan, sample_arr[:, :2], sample_t)
+    at_fault = collisions_at_fault(plan, sample_arr[:, :2], sample_t) if collisions else 0
     state_arr = np.asarray(states)
     control_arr = np.asarray(controls).reshape(-1, model.nu)
     return SimResult(
@@ -159,6 +160,7 @@ def _result(
         list(controller.references),
         np.asarray(loop_times),
         [float(v) for v in getattr(controller, "replan_times_s", ())],
+        at_fault,
     )
 
 
@@ -188,3 +190,52 @@ def clearances(
     to_all = np.minimum(to_known, seen.least_clearance(points, times, since) - radius)
     collisions = int(np.count_nonzero(to_all < 0))
     return collisions, float(to_all.min(initial=np.inf)), float(to_known.min(initial=np.inf))
+
+
+FAULT_CHUNK = 256
+"""Colliding samples whose obstacles are found at once (bounded memory on a map's boxes)."""
+
+
+def collisions_at_fault(
+    plan: Plan, points: Array, times: Array, extra: Sequence[Obstacle] = ()
+) -> int:
+    """The colliding samples at which the robot moved towards the obstacle it touched: its
+    motion into the sample (from the sample before) has a component of more than
+    :data:`linmpc.defaults.REST_SPEED` towards the nearest point of the obstacle it overlaps
+    most, and it closes on the obstacle (it comes on faster than the obstacle, if that moves,
+    goes away). A contact taken at rest, or moving away, or by something faster that overtakes
+    the robot, is not the robot's fault.
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario (its known obstacles, its surprises and the robot's radius).
+    points : array (S, 2)
+        The robot's positions, metres, in time order.
+    times : array (S,)
+        Their times, seconds.
+    extra : sequence of Obstacle
+        Further obstacles (another simulator's), each from its ``t0`` if it has one.
+    """
+    radius = plan.scenario.radius
+    every = ObstacleSet([*plan.known, *plan.surprises, *extra])
+    since = np.array([getattr(ob, "t0", 0.0) for ob in every.obstacles])
+    step = np.diff(points, axis=0, prepend=points[:1])
+    span = np.diff(times, prepend=times[:1])
+    motion = step / np.where(span > 0.0, span, np.inf)[:, None]  # m/s into each sample
+    clear = every.least_clearance(points, times, since) - radius
+    count = 0
+    hits = np.flatnonzero(clear < 0.0)
+    for a in range(0, len(hits), FAULT_CHUNK):
+        k = hits[a : a + FAULT_CHUNK]
+        near = every.near(points[k], times[k], radius)
+        _, normal, gap = near.nearest(points[k], times[k])
+        seen = times[k, None] + 1e-9 >= since[near.source][None, :]
+        touched = np.argmin(np.where(seen, gap, np.inf), axis=1)
+        away = normal[np.arange(len(k)), touched]  # unit, from the obstacle to the robot
+        towards = -np.einsum("pd,pd->p", motion[k], away)
+        members = near.obstacles
+        moves = np.array([getattr(members[j], "velocity", (0.0, 0.0)) for j in touched])
+        closing = towards + np.einsum("pd,pd->p", moves.reshape(-1, 2), away)
+        count += int(np.count_nonzero((towards > defaults.REST_SPEED) & (closing > 0.0)))
+    return count

@@ -29,6 +29,7 @@ RESULT_KEYS = (
     "time_to_goal_s",
     "steps",
     "collisions",
+    "collisions_at_fault",
     "min_clearance_m",
     "min_known_clearance_m",
     "tracking_rmse_m",
@@ -269,6 +270,7 @@ def result(
         "time_to_goal_s": sim.time_to_goal_s,
         "steps": len(sim.records),
         "collisions": int(sim.collisions),
+        "collisions_at_fault": int(sim.collisions_at_fault),
         "min_clearance_m": _finite_or_none(sim.min_clearance_m),
         "min_known_clearance_m": _finite_or_none(sim.min_known_clearance_m),
         "tracking_rmse_m": float(np.sqrt(np.mean(err**2))),
@@ -367,7 +369,8 @@ def summary(res: dict[str, Any]) -> str:
     lines = [
         f"{res['scenario']}: {res['controller']}:{res['solver']} N={res['horizon']} {reached} "
         f"({res['steps']} steps)",
-        f"  collisions {res['collisions']}, min clearance {clear_text}, "
+        f"  collisions {res['collisions']} ({res.get('collisions_at_fault', 0)} at fault), "
+        f"min clearance {clear_text}, "
         f"limit violation {res['limit_violation']:.2g}",
         f"  tracking RMSE {res['tracking_rmse_m']:.3f} m "
         f"(max {res['max_tracking_error_m']:.3f} m); to the path RMSE "

@@ -67,6 +67,10 @@ class RunRecord:
     replan_times_s : list of float
         Wall time of each replan, seconds (the controller's ``replan_times_s``; empty when it
         has none).
+    collisions_at_fault : int
+        The colliding sub-samples at which the robot moved towards the obstacle it touched
+        (:func:`~linmpc.sim.loop.collisions_at_fault`); the rest of ``collisions`` were taken at
+        rest or moving away.
     """
 
     plan: Plan
@@ -90,3 +94,4 @@ class RunRecord:
     references: list[tuple[float, Reference]] = field(default_factory=list, repr=False)
     loop_times_s: Array = field(default_factory=lambda: np.zeros(0), repr=False)
     replan_times_s: list[float] = field(default_factory=list, repr=False)
+    collisions_at_fault: int = 0
