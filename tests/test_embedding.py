@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import linmpc
 from linmpc import Box, Circle, ConfigError, LTVTracker, ObstacleSet, Reference, exact_step
 
 REF = Reference.from_path([[0, 0], [10, 0], [10, 8]], dt=0.1, start_heading=0.0)
@@ -373,3 +374,32 @@ def test_messages_for_common_mistakes_name_the_fix():
     assert "install" not in str(err.value)
     with pytest.raises(ConfigError, match=r"points\[1\] must be finite, got \[1.0, nan\]"):
         Reference.from_path([[0.0, 0.0], [1.0, np.nan]], dt=0.1)
+
+
+def test_a_controller_takes_a_plan_and_keeps_its_settings():
+    """``LTVTracker(plan)`` and ``NMPC(plan)`` (DESIGN 11b): the plan's reference and the
+    settings of its robot, arena, goal tolerance and [mpc] table, as make_tracker gives them;
+    overrides on top; an explicit config wins; a bare reference keeps MPCConfig's defaults."""
+    planned = linmpc.plan_path(
+        (1.0, 1.0, 0.0), (8.0, 4.0), arena=(0, 0, 10, 6), robot_radius=0.3, v_max=1.0, horizon=12
+    )
+    tracker = LTVTracker(planned)
+    made = linmpc.make_tracker(planned)
+    assert tracker.config == made.config and tracker.reference is planned.reference
+    assert tracker.config.robot_radius == 0.3 and tracker.config.v_max == 1.0
+    assert tracker.config.horizon == 12 and tracker.config.arena == (0.0, 0.0, 10.0, 6.0)
+    assert LTVTracker(planned, horizon=8).config.horizon == 8
+    assert LTVTracker(planned, linmpc.MPCConfig()).config.v_max == 2.0  # given: it wins
+    assert LTVTracker(planned.reference).config.v_max == 2.0  # a bare reference: the defaults
+    u, record = tracker.step(planned.reference.states[0], 0.0)
+    assert record.status == "solved" and abs(u[0]) <= 1.0
+    with pytest.raises(ConfigError, match=r"Reference or a Plan.*make_tracker"):
+        LTVTracker(planned.path)  # type: ignore[arg-type]
+
+
+def test_the_nmpc_takes_a_plan_too():
+    pytest.importorskip("casadi")
+    from linmpc.control.nonlinear import NMPC
+
+    planned = linmpc.plan_path((1.0, 1.0, 0.0), (8.0, 4.0), arena=(0, 0, 10, 6), v_max=1.0)
+    assert NMPC(planned).config == linmpc.make_tracker(planned).config

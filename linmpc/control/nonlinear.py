@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from linmpc.control.config import MPCConfig, with_overrides
 from linmpc.control.controller import Attempt
-from linmpc.control.receding import RecedingHorizon
+from linmpc.control.receding import Planned, RecedingHorizon, planned
 from linmpc.errors import MissingDependency, install_line
 from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.reference.timed import Reference
@@ -101,8 +101,11 @@ class NMPC(RecedingHorizon):
 
     Parameters
     ----------
-    reference : Reference
+    reference : Reference or Plan
         What to track; its dt is the controller's (a ``dt`` given in the config must equal it).
+        A plan (:func:`linmpc.plan_path`, :func:`linmpc.plan`) gives its reference and the
+        settings of its robot, arena, goal tolerance and ``[mpc]`` table, unless ``config`` is
+        given.
     config : MPCConfig, optional
         The same settings as the LTV tracker's (``linearize``, ``formulation`` and ``solver`` do
         not apply; ``solver_options`` are Ipopt/nlpsol options).
@@ -120,7 +123,7 @@ class NMPC(RecedingHorizon):
 
     def __init__(
         self,
-        reference: Reference,
+        reference: Reference | Planned,
         config: MPCConfig | None = None,
         /,
         *,
@@ -128,6 +131,7 @@ class NMPC(RecedingHorizon):
         **overrides: Any,
     ) -> None:
         ca = _casadi()
+        reference, config = planned(reference, config)
         super().__init__(reference, with_overrides(config, overrides, "NMPC"))
         self._ca = ca
         self._sizes: dict[Any, int] = {Circle: Circle.nlp_size}

@@ -12,6 +12,7 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -30,6 +31,51 @@ from linmpc.reference.timed import Reference
 Array = NDArray[np.float64]
 
 log = logging.getLogger("linmpc")
+
+
+@runtime_checkable
+class Planned(Protocol):
+    """What a controller takes of a plan (a :class:`~linmpc.scenarios.planning.Plan`, from
+    :func:`linmpc.plan` or :func:`linmpc.plan_path`): its reference, and the settings of its
+    robot, arena and ``[mpc]`` table."""
+
+    @property
+    def reference(self) -> Reference:
+        """The time-parameterised path."""
+        ...
+
+    def tracker_config(self) -> MPCConfig:
+        """The controllers' settings of the planned scenario."""
+        ...
+
+
+def planned(
+    source: Reference | Planned, config: MPCConfig | None
+) -> tuple[Reference, MPCConfig | None]:
+    """The reference a controller tracks and its settings: a plan's own (unless ``config`` is
+    given), or ``config`` beside a bare reference.
+
+    Parameters
+    ----------
+    source : Reference or Plan
+        What to track.
+    config : MPCConfig or None
+        Settings given explicitly; they win over a plan's.
+
+    Raises
+    ------
+    ConfigError
+        ``source`` is neither.
+    """
+    if isinstance(source, Reference):
+        return source, config
+    if isinstance(source, Planned):
+        return source.reference, source.tracker_config() if config is None else config
+    raise ConfigError(
+        f"a controller tracks a linmpc.Reference or a Plan (linmpc.plan_path, linmpc.plan, whose "
+        f"robot and [mpc] settings it keeps), got {type(source).__name__}: pass plan or "
+        "plan.reference, or use linmpc.make_tracker(plan)"
+    )
 
 
 class RecedingHorizon(ABC):

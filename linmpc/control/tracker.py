@@ -22,7 +22,7 @@ from linmpc.constraints import rows as cut_rows
 from linmpc.constraints.slots import CutSlots
 from linmpc.control.config import MPCConfig, with_overrides
 from linmpc.control.controller import Attempt
-from linmpc.control.receding import RecedingHorizon
+from linmpc.control.receding import Planned, RecedingHorizon, planned
 from linmpc.errors import ConfigError
 from linmpc.obstacles import ObstacleSet
 from linmpc.qp import assemble
@@ -90,10 +90,13 @@ class LTVTracker(RecedingHorizon):
 
     Parameters
     ----------
-    reference : Reference
+    reference : Reference or Plan
         What to track; its dt is the controller's (a ``dt`` given in the config must equal it).
+        A plan (:func:`linmpc.plan_path`, :func:`linmpc.plan`) gives its reference and the
+        settings of its robot, arena, goal tolerance and ``[mpc]`` table, unless ``config`` is
+        given.
     config : MPCConfig, optional
-        Settings; defaults to ``MPCConfig()``.
+        Settings; defaults to the plan's, or to ``MPCConfig()`` beside a bare reference.
     compiled : bool, optional
         Whether the step runs its compiled kernels (:mod:`linmpc.compiled.kernels`, the ``fast``
         extra), loaded now if need be, so that no step pays for it. By default they are used
@@ -112,13 +115,14 @@ class LTVTracker(RecedingHorizon):
 
     def __init__(
         self,
-        reference: Reference,
+        reference: Reference | Planned,
         config: MPCConfig | None = None,
         /,
         *,
         compiled: bool | None = None,
         **overrides: Any,
     ) -> None:
+        reference, config = planned(reference, config)
         super().__init__(reference, with_overrides(config, overrides, "tracker"))
         cfg = self.config  # its dt is the reference's when it gave none
         N, M = cfg.horizon, cfg.obstacle_slots

@@ -104,19 +104,7 @@ def mpc_config(scenario: Scenario, **overrides: Any) -> MPCConfig:
     **overrides
         MPCConfig fields that replace them (None values are ignored).
     """
-    changes = {k: v for k, v in overrides.items() if v is not None}
-    try:
-        return scenario.mpc.config(
-            v_max=scenario.v_max,
-            w_max=scenario.w_max,
-            robot_radius=scenario.radius,
-            arena=scenario.bounds,
-            model=scenario.model,
-            goal_tolerance=scenario.goal_tolerance,
-            **changes,
-        )
-    except ConfigError as exc:
-        raise ScenarioError(f"{scenario.source}: [mpc] {exc}") from None
+    return scenario.tracker_config(**overrides)
 
 
 COMPILE_AFTER_STEPS = 2000

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 import planners
 from linmpc import defaults
+from linmpc.control.config import MPCConfig
 from linmpc.errors import PlanningError
 from linmpc.obstacles import Circle, Obstacle
 from linmpc.obstacles.raster import rasterise
@@ -59,6 +60,18 @@ class Plan:
     known: tuple[Obstacle, ...]
     surprises: tuple[Circle, ...]
     plan_time_s: float = 0.0
+
+    def tracker_config(self, **overrides: Any) -> MPCConfig:
+        """The controllers' settings of the planned scenario (its robot, arena, goal tolerance and
+        ``[mpc]`` table, then ``overrides``): what ``LTVTracker(plan)`` and ``NMPC(plan)``
+        take (:meth:`Scenario.tracker_config <linmpc.scenarios.scenario.Scenario.tracker_config>`).
+
+        Parameters
+        ----------
+        **overrides
+            MPCConfig fields that replace the scenario's (None values are ignored).
+        """
+        return self.scenario.tracker_config(**overrides)
 
     @property
     def path_length(self) -> float:

@@ -6,8 +6,11 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from linmpc import defaults
+from linmpc.control.config import MPCConfig
+from linmpc.errors import ConfigError, ScenarioError
 from linmpc.models import Model, Unicycle
 from linmpc.obstacles import Box, Circle, Obstacle, Polygon
 from linmpc.scenarios.settings import (
@@ -163,3 +166,31 @@ class Scenario:
         """The arena as (xmin, ymin, xmax, ymax) in metres."""
         x0, y0 = self.origin
         return x0, y0, x0 + self.width, y0 + self.height
+
+    def tracker_config(self, **overrides: Any) -> MPCConfig:
+        """The controllers' settings this scenario gives: its robot, its arena, its goal
+        tolerance and its ``[mpc]`` table, then ``overrides``.
+
+        Parameters
+        ----------
+        **overrides
+            MPCConfig fields that replace the scenario's (None values are ignored).
+
+        Raises
+        ------
+        ScenarioError
+            A setting MPCConfig refuses, named with the scenario's file.
+        """
+        changes = {k: v for k, v in overrides.items() if v is not None}
+        try:
+            return self.mpc.config(
+                v_max=self.v_max,
+                w_max=self.w_max,
+                robot_radius=self.radius,
+                arena=self.bounds,
+                model=self.model,
+                goal_tolerance=self.goal_tolerance,
+                **changes,
+            )
+        except ConfigError as exc:
+            raise ScenarioError(f"{self.source}: [mpc] {exc}") from None
