@@ -450,8 +450,66 @@ def _check_writable(path: str | None, flag: str, *, directory: bool) -> None:
         raise ConfigError(f"{flag} {path}: cannot write there ({exc})") from None
 
 
+def _inputs(args: argparse.Namespace) -> list[Path]:
+    """The files a verb reads: its scenario files (a shipped name's too), the maps they name
+    and the maps' images, the sweep file and the results table to report on."""
+    names = [getattr(args, "scenario", None), *(getattr(args, "scenarios", None) or [])]
+    found = []
+    for name in (n for n in names if n):
+        p = Path(name)
+        if not p.exists():  # a shipped scenario's name (the only verbs that import numpy)
+            from linmpc.scenarios.files import scenario_dir
+
+            p = scenario_dir() / f"{p.name}.toml"
+        found.append(p)
+    found += [Path(f) for f in (getattr(args, "sweep", None), getattr(args, "report", None)) if f]
+    for scenario in list(found):
+        if scenario.suffix == ".toml" and scenario.is_file():
+            found += _maps(scenario)
+    return found
+
+
+def _maps(scenario: Path) -> list[Path]:
+    """The map a scenario file names and the map's image (none where it cannot be read)."""
+    from linmpc.scenarios.files import read_toml
+
+    try:
+        name = read_toml(scenario, "scenario").get("arena", {}).get("map")
+    except (LinmpcError, AttributeError):  # the run itself says what is wrong with the file
+        return []
+    if not isinstance(name, str):
+        return []
+    yaml_path = scenario.parent / name
+    out = [yaml_path]
+    try:
+        import yaml
+
+        image = yaml.safe_load(yaml_path.read_text()).get("image")
+        if isinstance(image, str):
+            out.append(yaml_path.parent / image)
+    except Exception:  # no PyYAML, or a map the run itself will refuse with its reason
+        pass
+    return out
+
+
+def _not_an_input(path: str | None, flag: str, inputs: list[Path]) -> None:
+    """Refuse an output file that is one of the verb's inputs (``--json s.toml``)."""
+    if path is None:
+        return
+    target = Path(path).resolve()
+    for source in inputs:
+        if source.exists() and source.resolve() == target:
+            raise ConfigError(f"{flag} {path}: that is the input file {source}; write elsewhere")
+
+
 def _check_outputs(args: argparse.Namespace) -> None:
-    """Refuse, before any work, the output paths the run could not write at its end."""
+    """Refuse, before any work, the output paths the run could not write at its end, or that
+    would overwrite what it reads."""
+    inputs = _inputs(args)
+    for flag in ("json", "animate"):
+        _not_an_input(getattr(args, flag, None), f"--{flag}", inputs)
+    if args.command == "sweep":
+        _not_an_input(args.out, "--out", inputs)
     if args.command == "run" and args.out is None and not args.no_plots:
         _check_writable(DEFAULT_OUT, "--out", directory=True)  # where the figures go
     if args.command != "sweep":  # a sweep's --out is a file

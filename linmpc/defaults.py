@@ -84,3 +84,10 @@ MAX_COORDINATE = 1e6
 """Metres: the largest coordinate or size of an obstacle (a 1e308 vertex overflowed)."""
 MAX_POLYGON_VERTICES = 1000
 """Vertices of one convex polygon (each is a column of every distance it enters)."""
+MAX_OBSTACLE_SLOTS = 256
+"""Cut rows a stage may have (each is a row and a slack of every stage of the QP)."""
+MAX_STEPS = 200_000
+"""Control steps a run may take, ``sim.max_time / mpc.dt`` (each keeps its record and ten
+plant samples)."""
+MAX_REFERENCE_SAMPLES = 1_000_000
+"""Samples of a reference, its duration over ``dt`` (each is a state and an input)."""

@@ -191,6 +191,11 @@ class MPCConfig:
             )
         if self.obstacle_slots < 0 or self.max_fallbacks < 0:
             raise ConfigError("obstacle_slots and max_fallbacks must be >= 0")
+        if self.obstacle_slots > defaults.MAX_OBSTACLE_SLOTS:
+            raise ConfigError(
+                f"obstacle_slots must be <= {defaults.MAX_OBSTACLE_SLOTS} (each is a row of every "
+                f"stage), got {self.obstacle_slots}"
+            )
 
     def _check_numbers(self) -> None:
         if self.dt is not None:

@@ -141,6 +141,12 @@ class Reference:
         if not math.isfinite(v0) or v0 < 0:
             raise ConfigError(f"start_speed must be a finite number >= 0, got {start_speed!r}")
         pts = distinct(pts)
+        length = float(np.hypot(*np.diff(pts, axis=0).T).sum())
+        if length / _DS > defaults.MAX_REFERENCE_SAMPLES:
+            raise ConfigError(
+                f"the path is {length:.3g} m long, more than the {defaults.MAX_REFERENCE_SAMPLES} "
+                f"samples of {_DS:g} m a reference holds"
+            )
         xy, th, ds = _dense_geometry(pts, speed / turn_rate, max_dev, start_heading)
         times = _time_law(ds, np.diff(th), speed, turn_rate, accel, min(v0, speed))
         return cls._sample(xy, th, times, dt)
@@ -148,6 +154,11 @@ class Reference:
     @classmethod
     def _sample(cls, xy: Array, th: Array, times: Array, dt: float) -> Reference:
         n = max(1, math.ceil(times[-1] / dt - 1e-9))
+        if n > defaults.MAX_REFERENCE_SAMPLES:
+            raise ConfigError(
+                f"the reference takes {times[-1]:.3g} s, {n} steps of dt = {dt:g} s, above the "
+                f"cap of {defaults.MAX_REFERENCE_SAMPLES}"
+            )
         t = np.minimum(np.arange(n + 1) * dt, times[-1])
         states = np.column_stack(
             [np.interp(t, times, xy[:, 0]), np.interp(t, times, xy[:, 1]), np.interp(t, times, th)]

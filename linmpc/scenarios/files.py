@@ -19,7 +19,7 @@ from typing import Any
 
 from linmpc import defaults
 from linmpc.errors import LinmpcError, ScenarioError, ScenarioWarning, install_line
-from linmpc.models import MODELS, Model, make_model
+from linmpc.models import MODELS, Model, make_model, wrap_angle
 from linmpc.obstacles import Box, Circle, Polygon
 from linmpc.scenarios.placement import check_placement
 from linmpc.scenarios.scenario import Scenario, Surprise
@@ -235,6 +235,8 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         What the file is ("scenario", "sweep"), for the message.
     """
     p = Path(path)
+    if p.exists() and not p.is_file():  # a FIFO or a device would block, a folder fail late
+        raise ScenarioError(f"{p}: cannot read {what} file: not a regular file")
     try:
         text = p.read_bytes().decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -274,7 +276,9 @@ def parse_scenario(
         if key not in data:
             raise top.error(f"missing [{key}] table")
     st, gl = table("start"), table("goal")
-    start = (st.number("x"), st.number("y"), st.number("theta", 0.0))
+    # A heading is an angle: taken on (-pi, pi], so that turning changes it (at 1e300 rad,
+    # adding w dt changes nothing).
+    start = (st.number("x"), st.number("y"), float(wrap_angle(st.number("theta", 0.0))))
     goal = (gl.number("x"), gl.number("y"))
     tolerance = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
     obstacles, rectangles, polygons = _known(source, data)
@@ -284,6 +288,12 @@ def parse_scenario(
     planner = _planner(table("planner"))
     sim = table("sim")
     max_time = sim.number("max_time", defaults.MAX_TIME, low=0, strict=True)
+    steps = max_time / mpc.dt
+    if steps > defaults.MAX_STEPS:
+        raise sim.error(
+            f"sim.max_time {max_time:g} s at mpc.dt {mpc.dt:g} s is {steps:.3g} control steps, "
+            f"above the cap of {defaults.MAX_STEPS}"
+        )
     seed = sim.integer("seed", 0, low=0)
     scenario = Scenario(
         name=name,
@@ -340,6 +350,11 @@ def _arena(
         resolution = map_grid.resolution
         width, height = cols * resolution, rows * resolution
         origin = map_grid.origin
+    if max(width, height, *map(abs, origin)) > defaults.MAX_COORDINATE:
+        raise arena.error(
+            f"the arena, {width:g} x {height:g} m from ({origin[0]:g}, {origin[1]:g}), reaches "
+            f"beyond {defaults.MAX_COORDINATE:g} m of 0"
+        )
     return width, height, resolution, origin, map_grid
 
 
