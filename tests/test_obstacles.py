@@ -60,6 +60,7 @@ def test_circle_clearance_and_cut(px, py, cx, cy, r, vx, vy, t):
 def test_box_clearance_matches_boundary_sampling(px, py, x0, y0, x1, y1):
     if abs(x1 - x0) < 0.05 or abs(y1 - y0) < 0.05:
         return
+    (x0, x1), (y0, y1) = sorted((x0, x1)), sorted((y0, y1))
     b = Box(x0, y0, x1, y1)
     q, n, d = ObstacleSet([b]).nearest([[px, py]], [0.0])
     bd = np.linalg.norm(_box_boundary(b) - [px, py], axis=1).min()

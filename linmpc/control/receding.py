@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
@@ -115,6 +116,7 @@ class RecedingHorizon(ABC):
         )
         self._feed = Feed()
         self._logged: set[str] = set()
+        self._stepping = threading.Lock()
         RecedingHorizon.reset(self)
 
     kind = "receding-horizon"
@@ -241,7 +243,9 @@ class RecedingHorizon(ABC):
         state : array (nx,)
             The measured state of the model, (x, y, theta) in m, m, rad for the unicycle.
         t : float
-            Time in seconds on the reference's clock.
+            Time in seconds on the reference's clock, at least 0. A ``t`` earlier than the
+            last step's (by more than ``dt / 2``) starts over: the controller is reset, as by
+            :meth:`reset`, and says so once, as a warning on the ``linmpc`` logger.
         obstacles : ObstacleSet, iterable of Circle/Box/Polygon, array, or None
             What the robot sees now; discs may move. An array is (n, 3) discs (x, y, r), (n, 5)
             moving discs (x, y, r, vx, vy) placed at ``t``, or (n, 4) boxes (xmin, ymin, xmax,
@@ -253,9 +257,25 @@ class RecedingHorizon(ABC):
             The input, (v, w) in m/s and rad/s for the unicycle; always finite and within the
             limits.
         record : StepRecord
+
+        Raises
+        ------
+        ConfigError
+            A state that is not ``nx`` finite numbers, a ``t`` that is not finite or is
+            negative, obstacles of no known form, or a call while another thread is in
+            ``step`` (a controller serves one loop).
         """
-        start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
-        return self._conclude(start, t, s, self._attempt(s, t, obs, ref_s, ref_u))
+        if not self._stepping.acquire(blocking=False):
+            raise ConfigError(
+                f"{type(self).__name__}.step was called while another thread was in it: a "
+                "controller holds one warm start and one plan, so give each thread its own "
+                "controller (or hold a lock around step)"
+            )
+        try:
+            start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
+            return self._conclude(start, t, s, self._attempt(s, t, obs, ref_s, ref_u))
+        finally:
+            self._stepping.release()
 
     @abstractmethod
     def _attempt(self, s: Array, t: float, obs: ObstacleSet, ref_s: Array, ref_u: Array) -> Attempt:
@@ -283,15 +303,37 @@ class RecedingHorizon(ABC):
                 f"state must be {model.nx} finite numbers ({', '.join(model.state_names)}) "
                 f"for the {model.name} model, got {state!r}"
             )
-        t = float(t)
-        if not math.isfinite(t):
-            raise ConfigError(f"t must be finite, got {t!r}")
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise ConfigError(f"t must be a number of seconds, got {t!r}") from None
+        if not math.isfinite(t) or t < 0:
+            raise ConfigError(
+                f"t must be finite and at least 0 (seconds on the reference's clock), got {t!r}"
+            )
+        if self._t_prev is not None and t < self._t_prev - 0.5 * self._dt:
+            self._went_back(t)
         obs = self._feed(obstacles, t)
         if self.guide.choose(s, t):
             self._plan = None  # the old plan was made for the old reference
         ref_s, ref_u = self.guide.window(s, t, obs, self.follows(t))
         s[2] = ref_s[0, 2] + float(wrap_angle(s[2] - ref_s[0, 2]))
         return start, s, t, obs, ref_s, ref_u
+
+    def _went_back(self, t: float) -> None:
+        """Start over at ``t``, earlier than the last step's time (a restarted run, a reset
+        clock): the plan, the warm start and the guide's progress belong to the later time.
+        Said once per controller, on the ``linmpc`` logger."""
+        if "went back" not in self._logged:
+            self._logged.add("went back")
+            log.warning(
+                "%s: t went back from %.3f s to %.3f s; the plan, the warm start and the "
+                "progress are reset (call reset() first to say so)",
+                type(self).__name__,
+                self._t_prev,
+                t,
+            )
+        self.reset()
 
     def _conclude(
         self, start: float, t: float, s: Array, attempt: Attempt

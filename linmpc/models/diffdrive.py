@@ -46,9 +46,14 @@ def wheel_speeds(
     -------
     left, right : float or ndarray
         rad/s; a robot at 1 m/s on 0.1 m wheels turns both at 10 rad/s.
+
+    Raises
+    ------
+    ConfigError
+        A speed that is not a finite number, or a size that is not a positive length.
     """
     b, r = _positive("track_width", track_width), _positive("wheel_radius", wheel_radius)
-    v, w = np.asarray(v, dtype=float), np.asarray(w, dtype=float)
+    v, w = _speeds("v", v, "m/s"), _speeds("w", w, "rad/s")
     return (v - 0.5 * b * w) / r, (v + 0.5 * b * w) / r
 
 
@@ -66,11 +71,27 @@ def body_velocity(
         Distance b between the wheels' contact points, metres (> 0).
     wheel_radius : float
         Wheel radius, metres (> 0).
+
+    Raises
+    ------
+    ConfigError
+        A speed that is not a finite number, or a size that is not a positive length.
     """
     b, r = _positive("track_width", track_width), _positive("wheel_radius", wheel_radius)
-    rim_l = np.asarray(left, dtype=float) * r
-    rim_r = np.asarray(right, dtype=float) * r
+    rim_l = _speeds("left", left, "rad/s") * r
+    rim_r = _speeds("right", right, "rad/s") * r
     return 0.5 * (rim_l + rim_r), (rim_r - rim_l) / b
+
+
+def _speeds(name: str, value: ArrayLike, unit: str) -> Array:
+    """``value`` as a float array, refused unless every entry is a finite number."""
+    try:
+        speeds = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be numbers ({unit}), got {value!r}") from None
+    if not np.isfinite(speeds).all():
+        raise ConfigError(f"{name} must be finite ({unit}), got {value!r}")
+    return speeds
 
 
 def _positive(name: str, value: float) -> float:

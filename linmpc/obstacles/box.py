@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from linmpc.compiled import kernels
+from linmpc.errors import ConfigError
 from linmpc.obstacles.base import (
     Array,
     Group,
@@ -23,10 +24,17 @@ from linmpc.obstacles.nlp import FAR, softplus
 if TYPE_CHECKING:
     from planners import OccupancyGrid
 
+_FIELDS = ("x0", "y0", "x1", "y1")
+
 
 @dataclass(frozen=True)
 class Box(Shape):
     """An axis-aligned box [x0, x1] x [y0, y1] in metres.
+
+    Raises
+    ------
+    ConfigError
+        A corner that is not finite, or ``x0 > x1`` or ``y0 > y1``.
 
     Attributes
     ----------
@@ -46,10 +54,15 @@ class Box(Shape):
     parked: ClassVar[tuple[float, ...]] = (FAR, FAR, 1.0, 1.0)
 
     def __post_init__(self) -> None:
-        vals = [finite(f"box {n}", getattr(self, n)) for n in ("x0", "y0", "x1", "y1")]
-        x0, x1 = sorted((vals[0], vals[2]))
-        y0, y1 = sorted((vals[1], vals[3]))
-        for name, v in zip(("x0", "y0", "x1", "y1"), (x0, y0, x1, y1), strict=True):
+        vals = [finite(f"box {n}", getattr(self, n)) for n in _FIELDS]
+        x0, y0, x1, y1 = vals
+        for low, a, high, b in (("x0", x0, "x1", x1), ("y0", y0, "y1", y1)):
+            if a > b:
+                raise ConfigError(
+                    f"Box takes (xmin, ymin, xmax, ymax), but {low} = {a:g} > {high} = {b:g}; "
+                    "give the lower-left corner first"
+                )
+        for name, v in zip(_FIELDS, vals, strict=True):
             object.__setattr__(self, name, v)
 
     def bounds(self, t: float = 0.0) -> tuple[float, float, float, float]:

@@ -112,7 +112,15 @@ def _known_set(obstacles: Any) -> ObstacleSet:
         return ObstacleSet()
     rows = _plain(obstacles) if hasattr(obstacles, "tolist") else obstacles
     if isinstance(rows, list) and rows and all(isinstance(r, list | tuple) for r in rows):
-        return ObstacleSet(np.asarray(rows, dtype=float))
+        try:
+            table = np.asarray(rows, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                "obstacles as rows must be numbers, every row of one length: (x, y, r) discs, "
+                "(x, y, r, vx, vy) moving discs or (xmin, ymin, xmax, ymax) boxes; "
+                f"got {obstacles!r}"
+            ) from None
+        return ObstacleSet(table)
     return ObstacleSet(obstacles)
 
 

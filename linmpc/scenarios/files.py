@@ -387,6 +387,8 @@ def _known(
         x0, y0, x1, y1 = (r.number(k) for k in ("x0", "y0", "x1", "y1"))
         if x0 == x1 or y0 == y1:
             raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
+        # Two opposite corners, in either order (docs/scenario-format.md).
+        (x0, x1), (y0, y1) = sorted((x0, x1)), sorted((y0, y1))
         rectangles.append(_shape(r, Box, x0, y0, x1, y1))
     polygons = tuple(_polygon(r) for r in _array(source, data, "polygons"))
     return obstacles, tuple(rectangles), polygons

@@ -7,6 +7,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,11 +16,12 @@ from numpy.typing import NDArray
 import planners
 from linmpc import defaults
 from linmpc.control.config import MPCConfig
-from linmpc.errors import PlanningError
+from linmpc.errors import ConfigError, PlanningError
 from linmpc.obstacles import Circle, Obstacle
 from linmpc.obstacles.raster import rasterise
 from linmpc.reference.timed import Reference
 from linmpc.scenarios.arguments import scenario_from
+from linmpc.scenarios.files import load_scenario
 from linmpc.scenarios.placement import blocked_point
 from linmpc.scenarios.scenario import Scenario
 
@@ -107,7 +109,7 @@ def inflation_radius(scenario: Scenario) -> float:
     return scenario.radius + 0.5 * math.sqrt(2.0) * scenario.resolution
 
 
-def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
+def plan(scenario: Scenario | str | Path, *, start_speed: float = 0.0) -> Plan:
     """Plan the scenario: rasterise, inflate, search, smooth (the scenario's ``[planner]``).
 
     By default: A* with the paper's Euclidean heuristic, then line-of-sight shortcutting, and
@@ -115,8 +117,9 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
 
     Parameters
     ----------
-    scenario : Scenario
-        A validated scenario.
+    scenario : Scenario, or str or Path
+        A validated scenario, or a scenario file or shipped scenario's name, read by
+        :func:`~linmpc.scenarios.files.load_scenario`.
     start_speed : float
         Speed in m/s at which the reference starts (a replan under a moving robot); at rest by
         default.
@@ -125,8 +128,13 @@ def plan(scenario: Scenario, *, start_speed: float = 0.0) -> Plan:
     ------
     PlanningError
         No path joins the start and the goal.
+    ScenarioError
+        A file or name that :func:`~linmpc.scenarios.files.load_scenario` refuses.
+    ConfigError
+        ``scenario`` is none of these, or ``start_speed`` is not a finite speed of at least 0.
     """
     started = time.perf_counter()
+    scenario = _scenario(scenario, start_speed)
     empty = planners.OccupancyGrid.from_shapes(
         scenario.width, scenario.height, scenario.resolution, origin=scenario.origin
     )
@@ -245,6 +253,22 @@ def plan_path(
 _LAST_INFLATION: list[tuple[tuple[Any, ...], NDArray[np.bool_], planners.OccupancyGrid]] = []
 """The last grid inflated in full: its key (shape, resolution, origin, radius), its blocked
 cells and its inflation. One, for a map of 16 million cells holds 32 MB here."""
+
+
+def _scenario(given: Scenario | str | Path, start_speed: float) -> Scenario:
+    """The scenario :func:`plan` was given, read when a file or a name; its arguments
+    checked."""
+    scenario = load_scenario(given) if isinstance(given, str | Path) else given
+    if not isinstance(scenario, Scenario):
+        raise ConfigError(
+            f"plan takes a Scenario, a scenario file or a shipped scenario's name, got "
+            f"{type(given).__name__}; from Python values, use linmpc.plan_path"
+        )
+    if not (isinstance(start_speed, int | float) and math.isfinite(start_speed)) or start_speed < 0:
+        raise ConfigError(
+            f"start_speed must be a finite speed of at least 0 m/s, got {start_speed!r}"
+        )
+    return scenario
 
 
 def _inflated(grid: planners.OccupancyGrid, radius: float) -> planners.OccupancyGrid:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from linmpc import defaults
-from linmpc.control.config import MPCConfig, check_number
+from linmpc.control.config import MPCConfig, check_number, with_overrides
 from linmpc.errors import ConfigError
 
 REPLAN = ("off", "blocked", "always")
@@ -236,7 +236,4 @@ class MPCSettings:
         **others
             Further MPCConfig fields, or fields of the table to change.
         """
-        try:
-            return MPCConfig(**{**self.options, **others})
-        except TypeError as exc:
-            raise ConfigError(f"unknown setting: {exc}") from None
+        return with_overrides(None, {**self.options, **others}, "MPCConfig")

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from linmpc import defaults
 from linmpc.control.controller import Controller
+from linmpc.errors import ConfigError
 from linmpc.models import Model
 from linmpc.obstacles import Obstacle, ObstacleSet
 from linmpc.sim.result import SimResult
@@ -38,6 +39,24 @@ def visible_obstacles(plan: Plan, t: float) -> list[Obstacle]:
         Time in seconds.
     """
     return [*plan.known, *(s for s in plan.surprises if s.t0 <= t + 1e-9)]
+
+
+def _steps(max_time: Any, dt: float) -> int:
+    """The control steps of a run of ``max_time`` seconds, refused when not a finite, positive
+    time or when above :data:`linmpc.defaults.MAX_STEPS` (the same cap a scenario file has)."""
+    try:
+        seconds = float(max_time)
+    except (TypeError, ValueError):
+        raise ConfigError(f"max_time must be a number of seconds, got {max_time!r}") from None
+    if not np.isfinite(seconds) or seconds <= 0:
+        raise ConfigError(f"max_time must be finite and positive (seconds), got {max_time!r}")
+    steps = int(np.ceil(seconds / dt - 1e-9))
+    if steps > defaults.MAX_STEPS:
+        raise ConfigError(
+            f"max_time {seconds:g} s at dt {dt:g} s is {steps} control steps, above the cap of "
+            f"{defaults.MAX_STEPS}; give a shorter max_time"
+        )
+    return steps
 
 
 def closed_loop(
@@ -71,8 +90,9 @@ def closed_loop(
         model = controller.model
     sc = plan.scenario
     dt = plan.reference.dt
-    horizon_t = sc.max_time if max_time is None else float(max_time)
-    n_steps = int(np.ceil(horizon_t / dt - 1e-9))
+    n_steps = _steps(sc.max_time if max_time is None else max_time, dt)
+    if isinstance(substeps, bool) or not isinstance(substeps, int | np.integer) or substeps < 1:
+        raise ConfigError(f"substeps must be a whole number of at least 1, got {substeps!r}")
     fractions = np.arange(1, substeps + 1) / substeps
 
     state = model.initial_state(sc.start)

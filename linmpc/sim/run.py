@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from linmpc import defaults
 from linmpc.control.controller import Controller
+from linmpc.errors import ConfigError
 from linmpc.models import Model
 from linmpc.scenarios.factory import (
     make_tracker,
@@ -40,7 +41,24 @@ def simulate(
         Seconds; defaults to the scenario's ``sim.max_time``.
     model : Model, optional
         The plant; by default the controller's ``model``.
+
+    Raises
+    ------
+    ConfigError
+        ``planned`` is no Plan, ``controller`` no Controller, or ``max_time`` or ``substeps``
+        out of range (``max_time`` finite, positive and within
+        :data:`linmpc.defaults.MAX_STEPS` control steps; ``substeps`` at least 1).
     """
+    if not isinstance(planned, Plan):
+        raise ConfigError(
+            f"simulate takes a Plan (from linmpc.plan or linmpc.plan_path), got "
+            f"{type(planned).__name__}"
+        )
+    if controller is not None and not isinstance(controller, Controller):
+        raise ConfigError(
+            f"controller must be a linmpc Controller (LTVTracker, NMPC, or a class with step(), "
+            f"model and config), got {type(controller).__name__}"
+        )
     if controller is None:
         controller = make_tracker(planned)
     if not isinstance(controller, Navigator):

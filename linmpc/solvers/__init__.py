@@ -11,6 +11,7 @@ a plugin from the entry-point group ``linmpc.solvers``, then any solver qpsolver
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import os
 import warnings
@@ -282,7 +283,19 @@ def _check_options(
     text = describe(exc)
     if len(text) > _SHORT:
         text = text[: _SHORT - 3].rstrip() + "..."
-    raise ConfigError(f"solver {name!r} rejects {what}: {text}") from None
+    raise ConfigError(f"solver {name!r} rejects {what}: {text}{_nearest(culprit, probe)}") from None
+
+
+def _nearest(culprit: str | None, probe: Callable[[dict[str, Any]], QPBackend]) -> str:
+    """ "; did you mean 'max_iter'?" when ``culprit`` is no setting of the solver's and one is
+    spelt like it; empty otherwise."""
+    if culprit is None:
+        return ""
+    names = probe({}).option_names()
+    if culprit in names:
+        return ""
+    close = difflib.get_close_matches(culprit, names, n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 __all__ = [

@@ -84,6 +84,11 @@ class QPBackend(abc.ABC):
     one is refused when the tracker is built, with :attr:`max_horizon_reason`."""
     max_horizon_reason: str = ""
 
+    def option_names(self) -> tuple[str, ...]:
+        """The names of the settings the solver knows, for a did-you-mean when one is misspelt
+        (empty when the solver cannot list them)."""
+        return ()
+
     def __init__(self, P: sparse.csc_matrix, A: sparse.csc_matrix, **options: Any) -> None:
         self.P = P
         self.A = A
@@ -195,3 +200,20 @@ def upper_map(P: sparse.csc_matrix) -> tuple[sparse.csc_matrix, NDArray[np.int64
     up.sort_indices()
     pos = np.rint(up.data).astype(np.int64) - 1
     return sparse.csc_matrix((P.data[pos], up.indices, up.indptr), shape=P.shape), pos
+
+
+def settings_names(settings: Any) -> tuple[str, ...]:
+    """The public data attributes of a solver's settings object, sorted.
+
+    Parameters
+    ----------
+    settings : object
+        A binding's settings (PIQP's ``solver.settings``, OSQP's ``get_settings()``, ...).
+    """
+    return tuple(
+        sorted(
+            name
+            for name in dir(settings)
+            if not name.startswith("_") and not callable(getattr(settings, name))
+        )
+    )

@@ -16,6 +16,7 @@ from linmpc.solvers.base import (
     Outcome,
     Problem,
     QPBackend,
+    settings_names,
     upper_map,
 )
 
@@ -104,6 +105,13 @@ class OSQPBackend(QPBackend):
         self._rho0 = 0.0
         self._rho_adapted = False  # rho is not the initial one
         self._rho_reset = False  # set it back before the next solve
+
+    def option_names(self) -> tuple[str, ...]:
+        """OSQP's settings, read off a one-variable workspace."""
+        one = sparse.csc_matrix(np.ones((1, 1)))
+        solver = osqp.OSQP()
+        solver.setup(one, np.zeros(1), one, -np.ones(1), np.ones(1), verbose=False)
+        return settings_names(solver._solver.get_settings())
 
     def _solve(self, problem: Problem) -> Outcome:
         lo = np.maximum(problem.l, -_INFTY, out=self._l)

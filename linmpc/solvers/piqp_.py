@@ -20,6 +20,7 @@ from linmpc.solvers.base import (
     Outcome,
     Problem,
     QPBackend,
+    settings_names,
     upper_map,
 )
 from linmpc.solvers.split import RowSplit
@@ -73,6 +74,10 @@ class PIQPBackend(QPBackend):
         self._P_upper, self._P_pos = upper_map(P)
         self._split: RowSplit | None = None
         self._solver: Any = None
+
+    def option_names(self) -> tuple[str, ...]:
+        """PIQP's settings."""
+        return settings_names(piqp.SparseSolver().settings)
 
     def _solve(self, problem: Problem) -> Outcome:
         l, u, P_data = problem.l, problem.u, problem.P_data

@@ -8,7 +8,16 @@ import numpy as np
 from proxsuite import proxqp
 from scipy import sparse
 
-from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, Outcome, Problem, QPBackend
+from linmpc.solvers.base import (
+    FAILED,
+    INACCURATE,
+    INFEASIBLE,
+    SOLVED,
+    Outcome,
+    Problem,
+    QPBackend,
+    settings_names,
+)
 from linmpc.solvers.split import RowSplit
 
 DEFAULTS: dict[str, Any] = {
@@ -65,6 +74,10 @@ class ProxsuiteBackend(QPBackend):
         super().__init__(P, A, **{**DEFAULTS, **options})
         self._split: RowSplit | None = None
         self._qp: Any = None
+
+    def option_names(self) -> tuple[str, ...]:
+        """ProxQP's settings."""
+        return settings_names(proxqp.sparse.QP(1, 0, 0).settings)
 
     def _solve(self, problem: Problem) -> Outcome:
         l, u, P_data = problem.l, problem.u, problem.P_data
