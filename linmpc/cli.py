@@ -38,6 +38,15 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _named(text: str) -> str:
+    """A name given on the command line: empty is refused (it would run the defaults)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            "give a name, not an empty string (linmpc solvers lists them)"
+        )
+    return text.strip()
+
+
 def _metres(text: str) -> float:
     try:
         value = float(text)
@@ -82,7 +91,9 @@ Verbs = Any  # argparse's _SubParsersAction
 def _demo_parser(sub: Verbs) -> None:
     demo = sub.add_parser("demo", help="the paper's scenario, end to end")
     demo.add_argument("--out", default=DEFAULT_OUT, help="directory for figures and result")
-    demo.add_argument("--solver", default=None, help="QP solver name (default: the scenario's)")
+    demo.add_argument(
+        "--solver", type=_named, default=None, help="QP solver name (default: the scenario's)"
+    )
     demo.add_argument("--no-plots", action="store_true", help="skip the figures")
     _figure_options(demo)
     demo.set_defaults(handler=_demo)
@@ -93,7 +104,12 @@ def _run_parser(sub: Verbs) -> None:
     run.add_argument(
         "scenario", help="scenario TOML file, or a shipped scenario's name (linmpc scenarios)"
     )
-    run.add_argument("--solver", default=None, help="QP solver name")
+    run.add_argument(
+        "--solver",
+        type=_named,
+        default=None,
+        help="QP solver name for the LTV tracker (default: the scenario's); the NMPC's is ipopt",
+    )
     run.add_argument("--controller", choices=("ltv", "nmpc"), default="ltv")
     run.add_argument("--horizon", type=_positive_int, default=None, help="MPC horizon N")
     run.add_argument(
@@ -132,7 +148,9 @@ def _run_parser(sub: Verbs) -> None:
 
 def _plan_parser(sub: Verbs) -> None:
     plan = sub.add_parser("plan", help="plan a scenario only: its path, clearance and time")
-    plan.add_argument("scenario", help="scenario TOML file")
+    plan.add_argument(
+        "scenario", help="scenario TOML file, or a shipped scenario's name (linmpc scenarios)"
+    )
     plan.add_argument("--out", default=None, help="directory for plan.json and the path figure")
     plan.set_defaults(handler=_plan)
 
@@ -142,6 +160,7 @@ def _bench_parser(sub: Verbs) -> None:
     bench.add_argument("scenarios", nargs="+", help="scenario TOML files or shipped names")
     bench.add_argument(
         "--controllers",
+        type=_named,
         default=None,
         help=f"comma-separated KIND:SOLVER list (default: {CONTROLLERS})",
     )
@@ -211,7 +230,12 @@ def run_scenario(
 
     scenario = load_scenario(path)
     if controller == "nmpc":
-        spec = parse_controllers(f"nmpc:{solver or 'ipopt'}")[0]
+        if solver not in (None, "ipopt"):
+            raise ConfigError(
+                f"--controller nmpc solves with Ipopt only, not --solver {solver}: drop --solver "
+                "(or give --solver ipopt); --solver names the LTV tracker's QP solver"
+            )
+        spec = parse_controllers("nmpc:ipopt")[0]
     else:
         spec = ControllerSpec("ltv", solver or scenario.mpc.solver)
     return run_one(plan(scenario), spec, horizon)

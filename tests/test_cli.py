@@ -207,6 +207,31 @@ def test_usage_errors_exit_2(tmp_path, capsys):
     assert run_cli(["frobnicate"], capsys)[0] == 2
 
 
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["run", "paper", "--solver", ""], "--solver: give a name, not an empty string"),
+        (["run", "paper", "--solver", "  "], "--solver: give a name, not an empty string"),
+        (["bench", "paper", "--controllers", ""], "--controllers: give a name"),
+        (["demo", "--solver", ""], "--solver: give a name"),
+        (["run", "paper", "--controller", "nmpc", "--solver", "osqp"], "drop --solver"),
+    ],
+)
+def test_an_empty_or_mismatched_name_is_refused_not_the_default_run(tmp_path, capsys, args, words):
+    code, _, err = run_cli([*args, "--out", tmp_path / "out"], capsys)
+    assert code == 2 and words in err and "Traceback" not in err
+    assert not (tmp_path / "out" / "result.json").exists()
+
+
+@pytest.mark.parametrize("table", ["a,b\n1,2\n", ""])
+def test_a_report_on_a_table_no_sweep_wrote_is_refused(tmp_path, capsys, table):
+    path = tmp_path / "other.csv"
+    path.write_text(table)
+    code, out, err = run_cli(["sweep", "--report", path, "--out", tmp_path / "figs"], capsys)
+    assert code == 2 and ("no rows" in err or "lacks the columns" in err)
+    assert out == "" and not (tmp_path / "figs").exists()
+
+
 def test_console_script_and_paper_file():
     assert paper_scenario_path().is_file()
     proc = subprocess.run(

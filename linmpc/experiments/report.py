@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from linmpc.errors import ConfigError
 from linmpc.scenarios.files import SECTIONS
 
 
@@ -133,6 +134,10 @@ def problems(result: Mapping[str, Any]) -> str | None:
     return f"warning: {who}: {', '.join(said)}"
 
 
+SWEEP_COLUMNS = ("task", "scenario", "controller", "solver", "horizon", "error")
+"""The columns of every row of a sweep's table, finished or failed."""
+
+
 def sweep_report(rows: Sequence[Mapping[str, Any]]) -> str:
     """A markdown summary per controller and setting: runs, reached, failed, collisions, median
     RMSE and energy, and the median and 95th percentile of the runs' median step times.
@@ -141,7 +146,21 @@ def sweep_report(rows: Sequence[Mapping[str, Any]]) -> str:
     ----------
     rows : sequence of mapping
         A sweep's rows (:func:`linmpc.io.read_table`).
+
+    Raises
+    ------
+    ConfigError
+        No rows, or rows without the columns every sweep row has (:data:`SWEEP_COLUMNS`): a
+        table that is not a sweep's.
     """
+    if not rows:
+        raise ConfigError("the results table has no rows: no sweep to report on")
+    missing = [c for c in SWEEP_COLUMNS if c not in rows[0]]
+    if missing:
+        raise ConfigError(
+            f"the results table lacks the columns every sweep row has ({', '.join(missing)}): "
+            "is it a table `linmpc sweep` wrote?"
+        )
     groups: dict[tuple[str, ...], list[Mapping[str, Any]]] = {}
     setting_cols = sorted(
         {k for r in rows for k in r if k.split(".")[0] in SECTIONS and k != "task"}
