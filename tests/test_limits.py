@@ -76,10 +76,18 @@ def test_a_fifo_is_no_scenario_file(tmp_path):
 
 
 def test_a_heading_is_taken_as_an_angle(tmp_path):
-    """``start.theta = 1e300`` is an angle like any other: wrapped on (-pi, pi], the robot turns
-    and arrives within its limits (before, adding w dt changed nothing, and it left the arena)."""
+    """``start.theta = 1e300`` is an angle like any other: wrapped into [-pi, pi], the robot
+    turns and arrives within its limits (before, adding w dt changed nothing, and it left the
+    arena). A heading within [-pi, pi] is kept as given, pi included."""
+    for given, kept in (
+        ("1e300", None),
+        ("-7.0", -7.0 + 2 * math.pi),
+        ("3.141592653589793", math.pi),
+    ):
+        sc = linmpc.load_scenario(_write(tmp_path, start=f"theta = {given}"))
+        assert -math.pi <= sc.start[2] <= math.pi
+        assert kept is None or sc.start[2] == pytest.approx(kept, abs=1e-12)
     sc = linmpc.load_scenario(_write(tmp_path, start="theta = 1e300"))
-    assert -math.pi < sc.start[2] <= math.pi
     res = linmpc.simulate(linmpc.plan(sc)).result()
     assert res["reached_goal"] and res["limit_violation"] == 0.0
 

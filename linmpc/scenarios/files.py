@@ -276,9 +276,12 @@ def parse_scenario(
         if key not in data:
             raise top.error(f"missing [{key}] table")
     st, gl = table("start"), table("goal")
-    # A heading is an angle: taken on (-pi, pi], so that turning changes it (at 1e300 rad,
-    # adding w dt changes nothing).
-    start = (st.number("x"), st.number("y"), float(wrap_angle(st.number("theta", 0.0))))
+    # A heading is an angle: one beyond [-pi, pi] is wrapped into it, so that turning changes
+    # it (at 1e300 rad, adding w dt changes nothing); pi itself is kept as given.
+    theta = st.number("theta", 0.0)
+    if abs(theta) > math.pi:
+        theta = float(wrap_angle(theta))
+    start = (st.number("x"), st.number("y"), theta)
     goal = (gl.number("x"), gl.number("y"))
     tolerance = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
     obstacles, rectangles, polygons = _known(source, data)
