@@ -89,5 +89,8 @@ MAX_OBSTACLE_SLOTS = 256
 MAX_STEPS = 200_000
 """Control steps a run may take, ``sim.max_time / mpc.dt`` (each keeps its record and ten
 plant samples)."""
+MAX_SUBSTEPS = 1000
+"""Plant samples per control step a run's collision check may take (each is a state of every
+step, kept for the clearances)."""
 MAX_REFERENCE_SAMPLES = 1_000_000
 """Samples of a reference, its duration over ``dt`` (each is a state and an input)."""

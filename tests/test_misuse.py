@@ -31,8 +31,9 @@ def paper() -> linmpc.Plan:
         ({"max_time": -1.0}, "max_time must be finite and positive"),
         ({"max_time": "soon"}, "max_time must be a number of seconds"),
         ({"max_time": 1e9}, "above the cap of 200000"),
-        ({"substeps": 0}, "substeps must be a whole number of at least 1"),
-        ({"substeps": 2.5}, "substeps must be a whole number of at least 1"),
+        ({"substeps": 0}, "substeps must be a whole number from 1 to 1000"),
+        ({"substeps": 2.5}, "substeps must be a whole number from 1 to 1000"),
+        ({"substeps": 10**9}, "substeps must be a whole number from 1 to 1000"),
     ],
 )
 def test_a_run_out_of_range_is_refused_before_any_step(paper, options, words):
@@ -181,3 +182,25 @@ def test_wheel_conversions_refuse_speeds_that_are_no_numbers(convert, speed):
         convert(speed, 0.0, 0.4, 0.1)
     with pytest.raises(LinmpcError):
         convert(0.0, speed, 0.4, 0.1)
+
+
+@pytest.mark.parametrize(
+    ("arrays", "words"),
+    [
+        (([], np.zeros((0, 3)), np.zeros((0, 2))), "at least two logged states"),
+        (([0.0], np.zeros((1, 3)), np.zeros((5, 2))), "at least two logged states"),
+        (([0.0, 0.1], np.zeros((2, 3)), np.zeros((3, 2))), r"controls must have shape \(1 x 2\)"),
+        (([0.0, 0.1], np.zeros((2, 2)), np.zeros((1, 2))), r"states must have shape \(2 x 3\)"),
+        (([0.0, 0.3], np.zeros((2, 3)), np.zeros((1, 2))), "one control period"),
+    ],
+)
+def test_a_log_that_is_no_run_is_refused(paper, arrays, words):
+    with pytest.raises(ConfigError, match=words):
+        linmpc.from_log(paper, *arrays)
+
+
+def test_from_log_names_what_it_scores_against(paper):
+    with pytest.raises(ConfigError, match="from_log scores a run against a Plan"):
+        linmpc.from_log(paper.scenario, [0.0, 0.1], np.zeros((2, 3)), np.zeros((1, 2)))
+    with pytest.raises(ConfigError, match="model must be a linmpc Model"):
+        linmpc.from_log(paper, [0.0, 0.1], np.zeros((2, 3)), np.zeros((1, 2)), model="unicycle")

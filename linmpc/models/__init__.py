@@ -35,7 +35,7 @@ def make_model(name: str = defaults.MODEL, **parameters: Any) -> Model:
     ConfigError
         An unknown name or parameter, or a bad value.
     """
-    if name not in MODELS:
+    if not isinstance(name, str) or name not in MODELS:
         raise ConfigError(f"robot.model {name!r} is unknown; allowed: {', '.join(sorted(MODELS))}")
     cls = MODELS[name]
     unknown = sorted(set(parameters) - set(cls.parameters()))

@@ -358,9 +358,20 @@ class Model(ABC):
         ----------
         pose : array (3,)
             Position in metres and heading in radians.
+
+        Raises
+        ------
+        ConfigError
+            ``pose`` is not three finite numbers.
         """
+        try:
+            given = np.asarray(pose, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            given = np.zeros(0)
+        if given.shape != (3,) or not np.isfinite(given).all():
+            raise ConfigError(f"pose must be three finite numbers (x, y, theta), got {pose!r}")
         s = np.zeros(self.nx)
-        s[:3] = np.asarray(pose, dtype=float)[:3]
+        s[:3] = given
         return s
 
     @abstractmethod

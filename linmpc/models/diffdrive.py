@@ -50,11 +50,13 @@ def wheel_speeds(
     Raises
     ------
     ConfigError
-        A speed that is not a finite number, or a size that is not a positive length.
+        A speed that is not a finite number, a size that is not a positive length, or a
+        result beyond the floating-point range.
     """
     b, r = _positive("track_width", track_width), _positive("wheel_radius", wheel_radius)
-    v, w = _speeds("v", v, "m/s"), _speeds("w", w, "rad/s")
-    return (v - 0.5 * b * w) / r, (v + 0.5 * b * w) / r
+    v, w = _pair(_speeds("v", v, "m/s"), _speeds("w", w, "rad/s"), "v and w")
+    with np.errstate(over="ignore"):
+        return _in_range((v - 0.5 * b * w) / r, (v + 0.5 * b * w) / r)
 
 
 def body_velocity(
@@ -75,12 +77,16 @@ def body_velocity(
     Raises
     ------
     ConfigError
-        A speed that is not a finite number, or a size that is not a positive length.
+        A speed that is not a finite number, a size that is not a positive length, or a
+        result beyond the floating-point range.
     """
     b, r = _positive("track_width", track_width), _positive("wheel_radius", wheel_radius)
-    rim_l = _speeds("left", left, "rad/s") * r
-    rim_r = _speeds("right", right, "rad/s") * r
-    return 0.5 * (rim_l + rim_r), (rim_r - rim_l) / b
+    left, right = _pair(
+        _speeds("left", left, "rad/s"), _speeds("right", right, "rad/s"), "left and right"
+    )
+    with np.errstate(over="ignore"):
+        rim_l, rim_r = left * r, right * r
+        return _in_range(0.5 * (rim_l + rim_r), (rim_r - rim_l) / b)
 
 
 def _speeds(name: str, value: ArrayLike, unit: str) -> Array:
@@ -92,6 +98,25 @@ def _speeds(name: str, value: ArrayLike, unit: str) -> Array:
     if not np.isfinite(speeds).all():
         raise ConfigError(f"{name} must be finite ({unit}), got {value!r}")
     return speeds
+
+
+def _pair(first: Array, second: Array, names: str) -> tuple[Array, Array]:
+    """The two speeds broadcast against each other, or a ConfigError naming them."""
+    try:
+        a, b = np.broadcast_arrays(first, second)
+    except ValueError:
+        raise ConfigError(
+            f"{names} must have shapes that broadcast together, got {first.shape} and "
+            f"{second.shape}"
+        ) from None
+    return a, b
+
+
+def _in_range(first: Array, second: Array) -> tuple[Array, Array]:
+    """The pair, refused when the sizes made a speed overflow to infinity."""
+    if not (np.isfinite(first).all() and np.isfinite(second).all()):
+        raise ConfigError("speeds beyond the floating-point range: check the sizes and speeds")
+    return first, second
 
 
 def _positive(name: str, value: float) -> float:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from linmpc.errors import ConfigError
 from linmpc.models.base import Model
 from linmpc.models.weights import CostWeights, QPWeights
 
@@ -22,6 +23,11 @@ Array = NDArray[np.float64]
 
 def euler_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
     """One explicit Euler step of the unicycle, as in the paper.
+
+    Raises
+    ------
+    ConfigError
+        Inputs that are not finite numbers of these shapes (broadcast against each other).
 
     Parameters
     ----------
@@ -37,8 +43,11 @@ def euler_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
     ndarray (..., 3)
         The next state.
     """
-    s = np.asarray(state, dtype=float)
-    u = np.asarray(control, dtype=float)
+    return _euler(*_motion(state, control, dt))
+
+
+def _euler(s: Array, u: Array, dt: ArrayLike) -> Array:
+    """:func:`euler_step` on arrays already checked (the models' own predictions)."""
     if s.shape == (3,) and u.shape == (2,) and np.ndim(dt) == 0:
         # One state, as every control step predicts it: the same operations on floats, with
         # the C library's cos and sin (numpy's, element by element), without some ten array
@@ -62,6 +71,11 @@ def exact_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
 
     The robot moves on a circular arc of radius v / w (a straight line when w = 0).
 
+    Raises
+    ------
+    ConfigError
+        Inputs that are not finite numbers of these shapes (broadcast against each other).
+
     Parameters
     ----------
     state : array (..., 3)
@@ -76,8 +90,11 @@ def exact_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
     ndarray (..., 3)
         The state after ``dt``.
     """
-    s = np.asarray(state, dtype=float)
-    u = np.asarray(control, dtype=float)
+    return _exact(*_motion(state, control, dt))
+
+
+def _exact(s: Array, u: Array, dt: ArrayLike) -> Array:
+    """:func:`exact_step` on arrays already checked (the plant of the closed loop)."""
     th = s[..., 2]
     v, w = u[..., 0], u[..., 1]
     dt = np.asarray(dt, dtype=float)
@@ -87,6 +104,28 @@ def exact_step(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
     chord = v * dt * np.sinc(half / np.pi)
     mid = th + half
     return np.asarray(s + np.stack([chord * np.cos(mid), chord * np.sin(mid), dth], axis=-1))
+
+
+def _motion(state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> tuple[Array, Array, Array]:
+    """The state, control and step of a motion as float arrays, refused unless finite
+    numbers with a last axis of 3 and 2 that broadcast against each other and ``dt``."""
+    try:
+        s, u = np.asarray(state, dtype=float), np.asarray(control, dtype=float)
+        h = np.asarray(dt, dtype=float)
+        np.broadcast_shapes(s.shape[:-1], u.shape[:-1], h.shape)
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"a unicycle motion takes numbers: state (..., 3), control (..., 2) and dt that "
+            f"broadcast together; got {state!r}, {control!r}, {dt!r}"
+        ) from None
+    if s.shape[-1:] != (3,) or u.shape[-1:] != (2,):
+        raise ConfigError(
+            f"state must be (..., 3) (x, y, theta) and control (..., 2) (v, w); got shapes "
+            f"{s.shape} and {u.shape}"
+        )
+    if not (np.isfinite(s).all() and np.isfinite(u).all() and np.isfinite(h).all()):
+        raise ConfigError("state, control and dt must be finite")
+    return s, u, h
 
 
 def linearise_loop(
@@ -154,7 +193,7 @@ class Unicycle(Model):
         dt : float or array (...)
             Step in seconds.
         """
-        return euler_step(state, control, dt)
+        return _euler(np.asarray(state, dtype=float), np.asarray(control, dtype=float), dt)
 
     def plant_step(self, state: ArrayLike, control: ArrayLike, dt: ArrayLike) -> Array:
         """The exact arc (:func:`exact_step`).
@@ -168,7 +207,7 @@ class Unicycle(Model):
         dt : float or array (...)
             Duration in seconds.
         """
-        return exact_step(state, control, dt)
+        return _exact(np.asarray(state, dtype=float), np.asarray(control, dtype=float), dt)
 
     def casadi_step(self, ca: Any, x: Any, u: Any, dt: float) -> Any:
         """Euler as a CasADi expression.

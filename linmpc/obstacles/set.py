@@ -42,8 +42,13 @@ class ObstacleSet:
         by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
         if isinstance(obstacles, np.ndarray):
             by_kind.update(_from_rows(obstacles, 0.0))
+        elif not isinstance(obstacles, Iterable):
+            raise ConfigError(
+                "obstacles must be obstacles (Circle, Box, Polygon), (x, y, r) rows or an array, "
+                f"got {type(obstacles).__name__}: {obstacles!r}"
+            )
         else:
-            for i, ob in enumerate(obstacles):  # type: ignore[arg-type]
+            for i, ob in enumerate(obstacles):
                 kind = type(ob) if type(ob) in by_kind else _kind_of(ob)
                 if kind is not None:
                     by_kind[kind].append(ob)

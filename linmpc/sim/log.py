@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -13,11 +13,10 @@ from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models import Model
 from linmpc.obstacles import Obstacle
+from linmpc.scenarios.planning import Plan
 from linmpc.sim.loop import clearances, collisions_at_fault
 from linmpc.sim.result import SimResult
 
-if TYPE_CHECKING:
-    from linmpc.scenarios.planning import Plan
 Array = NDArray[np.float64]
 
 
@@ -74,11 +73,22 @@ def from_log(
     Raises
     ------
     ConfigError
-        Arrays of the wrong shape, of non-finite values, or times that are not one control
-        period apart.
+        ``plan`` is no Plan, ``model`` no Model; arrays of the wrong shape or of non-finite
+        values; fewer than two logged states; or times that are not one control period apart.
     """
+    if not isinstance(plan, Plan):
+        raise ConfigError(
+            f"from_log scores a run against a Plan (linmpc.plan, linmpc.plan_path), got "
+            f"{type(plan).__name__}"
+        )
     model = plan.scenario.model if model is None else model
+    if not isinstance(model, Model):
+        raise ConfigError(f"model must be a linmpc Model, got {type(model).__name__}")
     t = _checked("times", times, (-1,))
+    if len(t) < 2:
+        raise ConfigError(
+            f"times must hold at least two logged states (one control step), got {len(t)}"
+        )
     x = _checked("states", states, (len(t), model.nx))
     u = _checked("controls", controls, (len(t) - 1, model.nu))
     dt = plan.reference.dt

@@ -91,8 +91,14 @@ def closed_loop(
     sc = plan.scenario
     dt = plan.reference.dt
     n_steps = _steps(sc.max_time if max_time is None else max_time, dt)
-    if isinstance(substeps, bool) or not isinstance(substeps, int | np.integer) or substeps < 1:
-        raise ConfigError(f"substeps must be a whole number of at least 1, got {substeps!r}")
+    if (
+        isinstance(substeps, bool)
+        or not isinstance(substeps, int | np.integer)
+        or not 1 <= substeps <= defaults.MAX_SUBSTEPS
+    ):
+        raise ConfigError(
+            f"substeps must be a whole number from 1 to {defaults.MAX_SUBSTEPS}, got {substeps!r}"
+        )
     fractions = np.arange(1, substeps + 1) / substeps
 
     state = model.initial_state(sc.start)

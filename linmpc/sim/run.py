@@ -47,7 +47,8 @@ def simulate(
     ConfigError
         ``planned`` is no Plan, ``controller`` no Controller, or ``max_time`` or ``substeps``
         out of range (``max_time`` finite, positive and within
-        :data:`linmpc.defaults.MAX_STEPS` control steps; ``substeps`` at least 1).
+        :data:`linmpc.defaults.MAX_STEPS` control steps; ``substeps`` from 1 to
+        :data:`linmpc.defaults.MAX_SUBSTEPS`).
     """
     if not isinstance(planned, Plan):
         raise ConfigError(
