@@ -63,7 +63,7 @@ def main() -> None:
     numpy_bys = [keyed(run) for run in numpy_runs]
     by = bys[0]
     ltv_label = next(s.label for s in specs if s.kind == "ltv")
-    rows = []
+    rows, checks = [], []
     for path in scenarios:
         name = path.stem
         ltv, nmpc = by.get((name, ltv_label)), by.get((name, "nmpc:ipopt"))
@@ -86,6 +86,7 @@ def main() -> None:
         speed, speed_numpy = speed_up(bys), speed_up(numpy_bys)
         same = numpy_bys[0][(name, ltv_label)]["final_state"] == ltv["final_state"]
         safe = ltv["collisions"] == 0 and (ltv["min_clearance_m"] or 0.0) >= 0.0
+        checks.append((name, safe, rmse, energy, speed))
         rows.append(
             [
                 name,
@@ -126,6 +127,7 @@ def main() -> None:
                     ],
                     rows,
                 ),
+                missed_targets(checks),
                 "## Every run",
                 results_table(results),
             ]
@@ -134,6 +136,30 @@ def main() -> None:
     )
     write_page(args.out, text)
     print(text)
+
+
+def missed_targets(checks: list[tuple[str, bool, float, float, float]]) -> str:
+    """The targets as a table: on how many scenarios each is met, and where it is missed.
+
+    ``checks`` holds, per scenario, its name, whether the LTV run was safe, and the RMSE
+    ratio, the energy ratio and the step speed-up as the table above prints them."""
+    targets = [
+        ("safe (0 collisions, clearance >= 0)", lambda c: c[1]),
+        ("RMSE ratio <= 1.1", lambda c: round(c[2], 2) <= 1.1),
+        ("energy ratio <= 1.05", lambda c: round(c[3], 3) <= 1.05),
+        ("step speed-up >= 20x", lambda c: round(c[4], 1) >= 20.0),
+    ]
+    rows = []
+    for label, met in targets:
+        missed = [c[0] for c in checks if not met(c)]
+        rows.append(
+            [
+                label,
+                f"{len(checks) - len(missed)} of {len(checks)}",
+                "yes" if not missed else "**no**: " + ", ".join(missed),
+            ]
+        )
+    return markdown_table(["target", "scenarios meeting it", "met"], rows)
 
 
 if __name__ == "__main__":

@@ -14,13 +14,16 @@ import tempfile
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from linmpc.defaults import CONTROLLERS
 from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning, install_line
 
+if TYPE_CHECKING:
+    from linmpc.sim.result import SimResult
+
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
-DEFAULT_OUT = "linmpc-out"  # where demo, and run without --out, write their figures
+DEFAULT_OUT = "linmpc-out"  # demo, and run without --out, write to DEFAULT_OUT/SCENARIO_NAME
 
 
 class _Parser(argparse.ArgumentParser):
@@ -90,7 +93,11 @@ Verbs = Any  # argparse's _SubParsersAction
 
 def _demo_parser(sub: Verbs) -> None:
     demo = sub.add_parser("demo", help="the paper's scenario, end to end")
-    demo.add_argument("--out", default=DEFAULT_OUT, help="directory for figures and result")
+    demo.add_argument(
+        "--out",
+        default=None,
+        help="directory for the figures and result.json (default: linmpc-out/paper, as run)",
+    )
     demo.add_argument(
         "--solver", type=_named, default=None, help="QP solver name (default: the scenario's)"
     )
@@ -403,9 +410,16 @@ def _sweep(args: argparse.Namespace) -> None:
     print(sweep_report(rows))
 
 
+def _default_out(sim: SimResult) -> str:
+    """Where a run without ``--out`` writes: ``linmpc-out/SCENARIO_NAME``, for demo as for run."""
+    from linmpc.scenarios.files import safe_name
+
+    return str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
+
+
 def _demo(args: argparse.Namespace) -> None:
     sim, res = run_scenario(paper_scenario_path(), solver=args.solver)
-    _finish(sim, res, args.out, None, args)
+    _finish(sim, res, args.out or _default_out(sim), None, args)
 
 
 def _run(args: argparse.Namespace) -> None:
@@ -414,9 +428,7 @@ def _run(args: argparse.Namespace) -> None:
     )
     out = args.out
     if out is None and not args.no_plots:  # like demo: the figures go somewhere
-        from linmpc.scenarios.files import safe_name
-
-        out = str(Path(DEFAULT_OUT) / safe_name(sim.plan.scenario.name))
+        out = _default_out(sim)
     _finish(sim, res, out, args.json, args)
     if args.animate:
         from linmpc.viz.animation import animate as write_animation
@@ -534,7 +546,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         _not_an_input(getattr(args, flag, None), f"--{flag}", inputs)
     if args.command == "sweep":
         _not_an_input(args.out, "--out", inputs)
-    if args.command == "run" and args.out is None and not args.no_plots:
+    figures_by_default = args.command == "demo" or (args.command == "run" and not args.no_plots)
+    if figures_by_default and args.out is None:
         _check_writable(DEFAULT_OUT, "--out", directory=True)  # where the figures go
     if args.command != "sweep":  # a sweep's --out is a file
         _check_writable(getattr(args, "out", None), "--out", directory=True)

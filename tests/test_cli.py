@@ -140,10 +140,12 @@ def test_run_options(tmp_path, capsys):
         assert (tmp_path / "figs" / name).stat().st_size > 0
 
 
-def test_demo_reaches_the_goal(tmp_path, capsys):
-    code, out, err = run_cli(["demo", "--out", tmp_path, "--no-plots"], capsys)
+def test_demo_reaches_the_goal(tmp_path, capsys, monkeypatch):
+    """Without --out, demo writes where ``run paper`` would: linmpc-out/paper."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(["demo", "--no-plots"], capsys)
     assert code == 0, err
-    res = json.loads((tmp_path / "result.json").read_text())
+    res = json.loads((tmp_path / "linmpc-out" / "paper" / "result.json").read_text())
     assert res["scenario"] == "paper" and res["reached_goal"] and res["collisions"] == 0
     assert "tracking RMSE" in out
 
@@ -472,6 +474,11 @@ def test_scenarios_lists_each_shipped_name_first_on_its_line(capsys):
     assert names == shipped_scenarios() and len(names) >= 14
     assert all(len(line.split(maxsplit=1)) == 2 for line in lines)  # each says what it is
     assert load_scenario(names[0]).name == names[0]
+    # A scenario that reads a map file says it needs the maps extra; the others need nothing.
+    for line in lines:
+        name = line.split()[0]
+        on_map = load_scenario(name).map_grid is not None
+        assert ("[maps] extra:" in line) == on_map, line
 
 
 def test_a_scenario_name_never_decides_where_files_go(tmp_path, monkeypatch):

@@ -152,6 +152,30 @@ def test_a_box_with_its_corners_swapped_is_refused_but_a_file_may_swap_them():
     assert parse_scenario(data, source="swapped").rectangles == (Box(4, 3, 6, 5),)
 
 
+def test_a_rectangle_takes_the_names_box_takes_too():
+    """``[[rectangles]]`` takes ``xmin, ymin, xmax, ymax`` (Box's and the arrays' order) beside
+    its corners; mixing the two, or bounds inside out, is refused naming the entry."""
+
+    def rectangles(*entries: dict[str, float]) -> object:
+        data = {
+            "arena": {"width": 10, "height": 10},
+            "start": {"x": 1, "y": 1},
+            "goal": {"x": 9, "y": 9},
+            "rectangles": list(entries),
+        }
+        return parse_scenario(data, source="s.toml").rectangles
+
+    bounds = {"xmin": 4, "ymin": 3, "xmax": 6, "ymax": 5}
+    corners = {"x0": 4, "y0": 3, "x1": 6, "y1": 5}
+    assert rectangles(bounds, corners) == (Box(4, 3, 6, 5), Box(4, 3, 6, 5))
+    with pytest.raises(ScenarioError, match=r"rectangles\[0\]: give x0, .* not both"):
+        rectangles({**corners, "xmax": 6})
+    with pytest.raises(ScenarioError, match=r"rectangles\[0\] is empty or inside out"):
+        rectangles({**bounds, "xmin": 7})
+    with pytest.raises(ScenarioError, match=r"missing rectangles\[0\]\.ymax"):
+        rectangles({"xmin": 4, "ymin": 3, "xmax": 6})
+
+
 def test_a_misspelt_tracker_setting_gets_the_nearest_name(paper):
     with pytest.raises(ScenarioError, match="did you mean 'horizon'"):
         linmpc.make_tracker(paper, horizn=3)

@@ -58,7 +58,7 @@ KEYS: dict[str, frozenset[str]] = {
     "start": frozenset({"x", "y", "theta"}),
     "goal": frozenset({"x", "y", "tolerance"}),
     "obstacles": frozenset({"x", "y", "radius"}),
-    "rectangles": frozenset({"x0", "y0", "x1", "y1"}),
+    "rectangles": frozenset({"x0", "y0", "x1", "y1", "xmin", "ymin", "xmax", "ymax"}),
     "polygons": frozenset({"points"}),
     "surprises": frozenset({"on_path", "x", "y", "radius", "appear_at", "velocity"}),
     "mpc": frozenset(MPC_KEYS),
@@ -169,10 +169,13 @@ def shipped_scenarios() -> list[str]:
 
 def describe_shipped() -> list[tuple[str, str]]:
     """Each shipped scenario's name and what it is: the first sentence of the comment that
-    opens its file (empty when there is none)."""
+    opens its file (empty when there is none), after "[maps] extra:" where it reads a map
+    file (which needs PyYAML and Pillow)."""
     found = []
     for name in shipped_scenarios():
         text = (scenario_dir() / f"{name}.toml").read_text(encoding="utf-8")
+        arena = tomllib.loads(text).get("arena", {})
+        needs = "[maps] extra: " if isinstance(arena, dict) and "map" in arena else ""
         comment = []
         for line in text.splitlines():
             if not line.startswith("#"):
@@ -180,7 +183,7 @@ def describe_shipped() -> list[tuple[str, str]]:
             comment.append(line.lstrip("#").strip())
         words = " ".join(comment)
         end = re.search(r"\.\s+(?=[A-Z])", words)  # a sentence's end, not "Fig. 6"
-        found.append((name, words if end is None else words[: end.start() + 1]))
+        found.append((name, needs + (words if end is None else words[: end.start() + 1])))
     return found
 
 
@@ -385,16 +388,34 @@ def _known(
         _shape(r, Circle, r.number("x"), r.number("y"), r.number("radius", low=0, strict=True))
         for r in _array(source, data, "obstacles")
     )
-    rectangles = []
-    for r in _array(source, data, "rectangles"):
-        x0, y0, x1, y1 = (r.number(k) for k in ("x0", "y0", "x1", "y1"))
-        if x0 == x1 or y0 == y1:
-            raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
-        # Two opposite corners, in either order (docs/scenario-format.md).
-        (x0, x1), (y0, y1) = sorted((x0, x1)), sorted((y0, y1))
-        rectangles.append(_shape(r, Box, x0, y0, x1, y1))
+    rectangles = tuple(_rectangle(r) for r in _array(source, data, "rectangles"))
     polygons = tuple(_polygon(r) for r in _array(source, data, "polygons"))
-    return obstacles, tuple(rectangles), polygons
+    return obstacles, rectangles, polygons
+
+
+CORNERS = ("x0", "y0", "x1", "y1")
+BOUNDS = ("xmin", "ymin", "xmax", "ymax")
+
+
+def _rectangle(r: _Reader) -> Box:
+    """A ``[[rectangles]]`` entry: two opposite corners ``x0, y0, x1, y1`` in either order, or
+    ``xmin, ymin, xmax, ymax`` as :class:`Box` and the (n, 4) arrays take them."""
+    named = [names for names in (CORNERS, BOUNDS) if set(names) & set(r.table)]
+    if len(named) > 1:
+        raise r.error(f"{r.where}: give {', '.join(CORNERS)} or {', '.join(BOUNDS)}, not both")
+    names = named[0] if named else CORNERS
+    x0, y0, x1, y1 = (r.number(k) for k in names)
+    if names == BOUNDS and (x0 >= x1 or y0 >= y1):
+        raise r.error(
+            f"{r.where} is empty or inside out: xmin < xmax and ymin < ymax, got "
+            f"xmin {x0:g}, xmax {x1:g}, ymin {y0:g}, ymax {y1:g}"
+        )
+    if x0 == x1 or y0 == y1:
+        raise r.error(f"{r.where} is empty: x0 == x1 or y0 == y1")
+    # Two opposite corners, in either order (docs/scenario-format.md).
+    (x0, x1), (y0, y1) = sorted((x0, x1)), sorted((y0, y1))
+    box: Box = _shape(r, Box, x0, y0, x1, y1)
+    return box
 
 
 SECTIONS = ("mpc", "navigation")
