@@ -135,7 +135,10 @@ def _run_parser(sub: Verbs) -> None:
         "--animate-width", type=_positive_int, default=1024, help="the frames' width, pixels"
     )
     run.add_argument(
-        "--animate-dpi", type=_positive_int, default=100, help="the frames' dots per inch"
+        "--animate-dpi",
+        type=_positive_int,
+        default=None,
+        help="the frames' dots per inch (default: 100, less in a frame too narrow for it)",
     )
     run.add_argument(
         "--animate-stride",
@@ -440,6 +443,7 @@ def _run(args: argparse.Namespace) -> None:
             dpi=args.animate_dpi,
             width=args.animate_width,
             follow=args.animate_follow,
+            progress=sys.stderr.isatty(),
         )
         print(f"  animation: {written}")
 

@@ -374,7 +374,8 @@ def test_animate_refuses_a_format_before_the_run(tmp_path, capsys):
     assert code == 2 and out == "" and "a .gif or an .mp4" in err
     gif = tmp_path / "a.gif"
     for extra, message in (
-        (["--animate-width", "500"], "leaves the map under 3 inches"),
+        (["--animate-width", "400", "--animate-dpi", "100"], "leaves the map under 3 inches"),
+        (["--animate-width", "300"], "width must be a whole number >= 320"),
         (["--animate-follow", "-1"], "must be metres >= 0"),
     ):
         code, out, err = run_cli(["run", scen, "--animate", gif, *extra], capsys)

@@ -165,25 +165,26 @@ def test_painting_the_still_part_once_changes_no_pixel_of_the_animation(tmp_path
     them; the frames must be those of the plain animation, every frame drawn in full."""
     import matplotlib.pyplot as plt
     import numpy as np
-    from matplotlib.animation import PillowWriter
     from PIL import Image
 
-    from linmpc.viz.animation import animate, animation
+    from linmpc.viz.animation import animate, animation, gif_writer
 
     p = plan(load_scenario("corridor_surprise"))
     sim = simulate(p, make_tracker(p))
-    fast = animate(sim, tmp_path / "fast.gif", stride=60, dpi=40, follow=0)
-    fig, anim = animation(sim, stride=60, dpi=40, follow=0)
-    legend = fig.axes[0].get_legend()
-    assert all(h.get_visible() for h in legend.legend_handles)  # the surprise's swatch too
-    anim.save(tmp_path / "plain.gif", writer=PillowWriter(fps=2), dpi=40)
-    plt.close(fig)
-    with Image.open(fast) as a, Image.open(tmp_path / "plain.gif") as b:
-        assert a.n_frames == b.n_frames > 5
-        for i in range(a.n_frames):
-            a.seek(i)
-            b.seek(i)
-            assert np.array_equal(np.asarray(a.convert("RGB")), np.asarray(b.convert("RGB"))), i
+    for follow in (0, 3.0):  # the whole map still; a view that follows, the legend still
+        fast = animate(sim, tmp_path / "fast.gif", stride=60, dpi=40, width=400, follow=follow)
+        fig, anim = animation(sim, stride=60, dpi=40, width=400, follow=follow)
+        legend = fig.axes[0].get_legend()
+        assert all(h.get_visible() for h in legend.legend_handles)  # the surprise's swatch
+        anim.save(tmp_path / "plain.gif", writer=gif_writer(fps=2), dpi=40)
+        plt.close(fig)
+        with Image.open(fast) as a, Image.open(tmp_path / "plain.gif") as b:
+            assert a.n_frames == b.n_frames > 5
+            for i in range(a.n_frames):
+                a.seek(i)
+                b.seek(i)
+                same = np.array_equal(np.asarray(a.convert("RGB")), np.asarray(b.convert("RGB")))
+                assert same, (follow, i)
 
 
 def _robot_pixels(fig, anim, sim, k):
@@ -220,13 +221,32 @@ def test_the_paper_scenarios_animation_fits_a_slide_and_stays_small(tmp_path):
         plt.close(f)
 
 
+def test_a_narrow_animation_is_written_with_text_to_scale_and_a_progress_bar(tmp_path, capsys):
+    """A 320 px GIF (the default dpi made 61 to fit it), and the progress bar on stderr."""
+    from PIL import Image
+
+    from linmpc.viz.animation import animate, frame_dpi
+
+    assert frame_dpi(320, None) == 61 and frame_dpi(1024, None) == 100
+    assert frame_dpi(320, 40) == 40
+    p = plan(load_scenario("crossing"))
+    sim = simulate(p, make_tracker(p))
+    gif = animate(sim, tmp_path / "narrow.gif", width=320, stride=30, progress=True)
+    with Image.open(gif) as im:
+        assert im.size[0] == 320 and im.n_frames > 5
+    err = capsys.readouterr().err
+    assert "narrow.gif" in err and "frame" in err  # tqdm's bar, named for the file
+
+
 def test_animation_frame_options_are_checked():
     from linmpc.errors import ConfigError
     from linmpc.viz.animation import check_frame
 
     check_frame(1024, 100)
+    check_frame(320, None)  # the default dpi fits the frame: 61 at 320 px
     for width, dpi, match in (
         (300, 100, "width must be"),
+        (319, None, "width must be"),
         (500, 100, "under 3 inches"),
         (1024, 5, "dpi must be"),
     ):

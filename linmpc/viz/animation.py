@@ -5,12 +5,14 @@ It draws with :mod:`linmpc.viz.plots`, which never imports it back."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from linmpc.errors import ConfigError, MissingDependency
+from linmpc.errors import ConfigError, MissingDependency, install_line
 from linmpc.io import atomic_write
 from linmpc.sim.result import SimResult
 from linmpc.viz.plots import (
@@ -30,7 +32,11 @@ WIDTH = 1024
 """Default frame width, pixels: wide enough for a slide."""
 
 DPI = 100
-"""Default frame resolution: sets the size of the text and lines against the frame's pixels."""
+"""Default frame resolution: sets the size of the text and lines against the frame's pixels;
+a frame too narrow for it at 100 dpi gets less (:func:`frame_dpi`)."""
+
+MIN_WIDTH = 320
+"""The narrowest frame, pixels."""
 
 ROBOT_PIXELS = 20
 """The smallest the robot may be drawn, pixels across; below it the default view follows it."""
@@ -46,7 +52,7 @@ def animation(
     sim: SimResult,
     *,
     stride: int = 0,
-    dpi: int = DPI,
+    dpi: int | None = None,
     width: int = WIDTH,
     follow: float | None = None,
 ) -> tuple[Any, Any]:
@@ -60,8 +66,9 @@ def animation(
         A closed-loop run.
     stride : int
         Control steps per frame; 0 picks one that gives at most 150 frames.
-    dpi : int
+    dpi : int or None
         Dots per inch of the frames: with ``width`` it sets how large text and lines are.
+        None: :data:`DPI`, or less where the frame is too narrow for it (:func:`frame_dpi`).
     width : int
         Width of a frame in pixels (the legend's strip included).
     follow : float or None
@@ -73,36 +80,61 @@ def animation(
     -------
     fig, anim : matplotlib Figure and FuncAnimation
     """
-    fig, anim, _, _ = _animation(sim, stride, dpi, width, follow)
-    return fig, anim
+    from matplotlib import animation as mpl_animation
+
+    film = _film(sim, stride, dpi, width, follow)
+    anim = mpl_animation.FuncAnimation(
+        film.fig, film.draw, frames=film.frames, blit=False, interval=film.interval_ms
+    )
+    return film.fig, anim
 
 
-def check_frame(width: int, dpi: int) -> None:
+def frame_dpi(width: int, dpi: int | None) -> int:
+    """``dpi``, or where it is None the default: :data:`DPI`, or the most that leaves a frame
+    ``width`` pixels wide 3 inches of map beside the legend's strip (61 dpi at 320 px).
+
+    Parameters
+    ----------
+    width : int
+        Frame width, pixels.
+    dpi : int or None
+        Dots per inch asked for.
+    """
+    if dpi is not None:
+        return dpi
+    if isinstance(width, bool) or not isinstance(width, int):
+        return DPI  # check_frame refuses it, naming it
+    return max(10, min(DPI, math.floor(width / (LEGEND_INCHES + 3.0))))
+
+
+def check_frame(width: int, dpi: int | None) -> None:
     """Refuse a frame too small to hold the map beside its legend.
 
     Parameters
     ----------
     width : int
-        Frame width, pixels; at least 400 and 3 inches beyond the legend's strip.
-    dpi : int
-        Dots per inch, at least 10.
+        Frame width, pixels; at least :data:`MIN_WIDTH` and 3 inches beyond the legend's strip.
+    dpi : int or None
+        Dots per inch, at least 10; None as :func:`frame_dpi` picks it.
 
     Raises
     ------
     ConfigError
         Either out of range; the message names it and its value.
     """
-    for name, value, low in (("dpi", dpi, 10), ("width", width, 400)):
+    dpi = frame_dpi(width, dpi)
+    for name, value, low in (("dpi", dpi, 10), ("width", width, MIN_WIDTH)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ConfigError(f"animation {name} must be a whole number >= {low}, got {value!r}")
     if width < (LEGEND_INCHES + 3.0) * dpi:
         raise ConfigError(
             f"animation width {width} px leaves the map under 3 inches at {dpi} dpi (the "
-            f"legend takes {LEGEND_INCHES:g}): give at least {(LEGEND_INCHES + 3) * dpi:.0f} px"
+            f"legend takes {LEGEND_INCHES:g}): give at least {(LEGEND_INCHES + 3) * dpi:.0f} px, "
+            "or a lower dpi"
         )
 
 
-def view_half_width(sim: SimResult, dpi: int, width: int, follow: float | None) -> float:
+def view_half_width(sim: SimResult, dpi: int | None, width: int, follow: float | None) -> float:
     """The half-width in metres of the view that follows the robot, or 0 for the whole map
     (see :func:`animation`).
 
@@ -118,22 +150,35 @@ def view_half_width(sim: SimResult, dpi: int, width: int, follow: float | None) 
             raise ConfigError(f"follow must be metres >= 0 (0: the whole map), got {follow!r}")
         return float(follow)
     x0, _, x1, _ = map_view(sim.plan)
-    map_pixels = width - LEGEND_INCHES * dpi
+    map_pixels = width - LEGEND_INCHES * frame_dpi(width, dpi)
     radius = sim.plan.scenario.radius
     if 2.0 * radius * map_pixels / (x1 - x0) >= ROBOT_PIXELS:
         return 0.0
     return radius * map_pixels / FOLLOW_PIXELS
 
 
-def _animation(
-    sim: SimResult, stride: int, dpi: int, width: int, follow: float | None
-) -> tuple[Any, Any, list[Any], bool]:
-    """:func:`animation`, the artists its frames change, and whether its view moves."""
+@dataclass
+class _Film:
+    """An animation's figure, the function that draws frame ``k`` into it (a control step),
+    the frames, the time between two, the artists the frames change, and whether the view
+    moves."""
+
+    fig: Any
+    draw: Callable[[int], list[Any]]
+    frames: list[int]
+    interval_ms: float
+    moving: list[Any]
+    follows: bool
+    dpi: int
+
+
+def _film(sim: SimResult, stride: int, dpi: int | None, width: int, follow: float | None) -> _Film:
+    """What :func:`animation` plays and :func:`animate` writes."""
     plt = _pyplot()
-    from matplotlib import animation as mpl_animation
     from matplotlib.collections import LineCollection
 
     check_frame(width, dpi)
+    dpi = frame_dpi(width, dpi)
     half = view_half_width(sim, dpi, width, follow)
     steps = len(sim.records)
     stride = stride or max(1, math.ceil(steps / 150))
@@ -163,6 +208,9 @@ def _animation(
     for patch in movers:
         patch.set_visible(False)  # after the legend, which would copy a hidden swatch
     fig.tight_layout()
+    # The layout is settled: left in place, every saved frame would lay the figure out
+    # again with a draw of its own.
+    fig.set_layout_engine("none")
     r = plan.scenario.radius
 
     def draw(k: int) -> list[Any]:
@@ -189,10 +237,7 @@ def _animation(
         return moving
 
     moving = [trace, horizon, cuts, target_pt, heading, body, title, *movers]
-    anim = mpl_animation.FuncAnimation(
-        fig, draw, frames=frames, blit=False, interval=1e3 * plan.reference.dt * stride
-    )
-    return fig, anim, moving, half > 0
+    return _Film(fig, draw, frames, 1e3 * plan.reference.dt * stride, moving, half > 0, dpi)
 
 
 def _canvas(plan: Plan, plt: Any, follows: bool, dpi: int, width: int) -> tuple[Any, Any]:
@@ -241,18 +286,21 @@ def _paint_still_once(fig: Any, moving: list[Any]) -> None:
     """Turn everything but the ``moving`` artists into one picture behind them, at the
     figure's resolution, so that a frame draws only what changes. Drawing the map, its axes
     and the legend again for every frame took ~0.25 s a frame (three full draws: the
-    animation's own and the writer's two); a frame now takes ~0.06 s with its GIF encoding."""
+    animation's own and the writer's two); a frame now takes ~0.06 s with its GIF encoding.
+    Where the view follows the robot, the whole axes move (the map, the ticks) and the legend
+    beside them is what stays."""
     from matplotlib.artist import Artist
     from matplotlib.text import Text
 
-    for artist in moving:
-        artist.set_animated(True)  # left out of the draw below
+    shown = [(artist, artist.get_visible()) for artist in moving]
+    for artist, _ in shown:
+        artist.set_visible(False)
     fig.canvas.draw()
     # Agg takes its rows bottom up; pasted as they are, with no resampling (an image artist
     # resamples even at scale 1).
     still = np.asarray(fig.canvas.buffer_rgba())[::-1].copy()
-    for artist in moving:
-        artist.set_animated(False)
+    for artist, visible in shown:
+        artist.set_visible(visible)
     keep = {id(artist) for artist in moving}
     for ax in fig.axes:
         for artist in ax.get_children():
@@ -307,9 +355,10 @@ def animate(
     path: str | Path,
     *,
     stride: int = 0,
-    dpi: int = DPI,
+    dpi: int | None = None,
     width: int = WIDTH,
     follow: float | None = None,
+    progress: bool = False,
 ) -> Path:
     """Write the run's :func:`animation` to a file: ``.gif`` through Pillow; ``.mp4`` through
     ffmpeg, where it is installed.
@@ -322,6 +371,8 @@ def animate(
         The file to write, ``.gif`` or ``.mp4``.
     stride, dpi, width, follow
         As :func:`animation` takes them.
+    progress : bool
+        Show a progress bar over the frames on stderr (tqdm, with the ``plot`` extra).
 
     Returns
     -------
@@ -333,17 +384,79 @@ def animate(
 
     target = animation_target(path)
     suffix = target.suffix.lower()
-    fig, anim, moving, follows = _animation(sim, stride, dpi, width, follow)
-    if not follows:  # a moving view redraws the map
-        _paint_still_once(fig, moving)
-    fps = max(1, round(1e3 / anim._interval))
+    film = _film(sim, stride, dpi, width, follow)
+    moving = film.moving
+    if film.follows:  # the view moves: all the axes hold but the legend beside them
+        ax = film.fig.axes[0]
+        moving = [a for a in ax.get_children() if a is not ax.get_legend()]
+        # The first frame's square view, not the whole map's: the axes keep their aspect by
+        # shrinking their box, and the legend is placed beside the box.
+        film.draw(film.frames[0])
+    _paint_still_once(film.fig, moving)
+    fps = max(1, round(1e3 / film.interval_ms))
     target.parent.mkdir(parents=True, exist_ok=True)
-    writer = (
-        mpl_animation.PillowWriter(fps=fps)
-        if suffix == ".gif"
-        else mpl_animation.FFMpegWriter(fps=fps)
-    )
-    with atomic_write(target) as tmp:
-        anim.save(tmp, writer=writer, dpi=dpi)
-    plt.close(fig)
+    writer = gif_writer(fps) if suffix == ".gif" else mpl_animation.FFMpegWriter(fps=fps)
+    # Each frame drawn once, by the writer's grab: matplotlib's Animation.save draws it twice
+    # more (its own draw, and the canvas's draw_idle after it) to the same pixels.
+    with atomic_write(target) as tmp, writer.saving(film.fig, tmp, film.dpi):
+        for k in _progress(film.frames, progress, target.name):
+            film.draw(k)
+            writer.grab_frame()
+    plt.close(film.fig)
     return target
+
+
+def gif_writer(fps: int) -> Any:
+    """A matplotlib movie writer of GIFs through Pillow that makes each frame a 256-colour
+    picture as it is grabbed, with Pillow's fast octree: matplotlib's Pillow writer leaves it
+    to Pillow's default (median cut, when the GIF is saved), which took 46 ms a frame of
+    1024 px, 6 of a paper run's 18 s; the octree takes 9 ms.
+
+    Parameters
+    ----------
+    fps : int
+        Frames per second.
+    """
+    import io
+
+    from matplotlib.animation import AbstractMovieWriter
+    from PIL import Image
+
+    class OctreeWriter(AbstractMovieWriter):
+        frames: list[Any]
+
+        def setup(self, fig: Any, outfile: Any, dpi: float | None = None) -> None:
+            super().setup(fig, outfile, dpi=dpi)
+            self.frames = []
+
+        def grab_frame(self, **savefig_kwargs: Any) -> None:
+            buf = io.BytesIO()
+            self.fig.savefig(buf, **{**savefig_kwargs, "format": "rgba", "dpi": self.dpi})
+            rgba = Image.frombuffer("RGBA", self.frame_size, buf.getvalue(), "raw", "RGBA", 0, 1)
+            picture = rgba.convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE)
+            self.frames.append(picture)
+
+        def finish(self) -> None:
+            first, *rest = self.frames
+            first.save(
+                self.outfile,
+                format="GIF",
+                save_all=True,
+                append_images=rest,
+                duration=round(1000 / self.fps),
+                loop=0,
+            )
+
+    return OctreeWriter(fps=fps)
+
+
+def _progress(frames: list[int], show: bool, name: str) -> Iterable[int]:
+    """``frames``, with a progress bar on stderr (tqdm) when ``show``."""
+    if not show:
+        return frames
+    try:
+        from tqdm import tqdm
+    except ImportError as exc:
+        hint = install_line("tqdm", "plot")
+        raise MissingDependency(f"a progress bar needs tqdm: {hint}") from exc
+    return cast(Iterable[int], tqdm(frames, desc=name, unit="frame", leave=False))
