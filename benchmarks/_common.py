@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import os
 import platform
+import subprocess
 import sys
+import time
 from collections.abc import Sequence
 from datetime import date
 from importlib import metadata
@@ -23,7 +25,18 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(
 from linmpc.experiments.report import markdown_table
 from linmpc.io import write_text
 
-__all__ = ["energy_bound", "machine_note", "markdown_table", "write_page"]
+__all__ = ["CLI", "energy_bound", "machine_note", "markdown_table", "timed", "write_page"]
+
+CLI = "import sys; from linmpc.cli import main; sys.exit(main(sys.argv[1:]))"
+"""``python -c CLI ARGS`` is ``linmpc ARGS`` with the linmpc that PYTHONPATH finds first."""
+
+
+def timed(tree: Path, args: list[str], cwd: Path) -> float:
+    """Seconds of one fresh process running ``args`` against ``tree``'s linmpc."""
+    env = {**os.environ, "PYTHONPATH": str(tree), "OPENBLAS_NUM_THREADS": "1"}
+    started = time.perf_counter()
+    subprocess.run(args, env=env, cwd=cwd, capture_output=True, check=True)
+    return time.perf_counter() - started
 
 
 def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:

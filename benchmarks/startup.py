@@ -8,28 +8,17 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-from _common import machine_note, markdown_table, write_page  # first: see _common
+from _common import CLI, machine_note, markdown_table, timed, write_page  # first: see _common
 
 HERE = Path(__file__).resolve().parents[1]
-CLI = "import sys; from linmpc.cli import main; sys.exit(main(sys.argv[1:]))"
 TINY = (
     "[arena]\nwidth = 6.0\nheight = 4.0\n[start]\nx = 1.0\ny = 2.0\n[goal]\nx = 5.0\ny = 2.0\n"
     "[sim]\nmax_time = 10.0\n"
 )
-
-
-def timed(tree: Path, args: list[str], cwd: Path) -> float:
-    """Seconds of one fresh process running ``args`` against ``tree``'s linmpc."""
-    env = {**os.environ, "PYTHONPATH": str(tree), "OPENBLAS_NUM_THREADS": "1"}
-    started = time.perf_counter()
-    subprocess.run(args, env=env, cwd=cwd, capture_output=True, check=True)
-    return time.perf_counter() - started
 
 
 def main() -> None:

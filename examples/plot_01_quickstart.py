@@ -14,6 +14,9 @@ planning, which only the controller sees.
 # runs A* and smooths the path into a time-stamped reference; ``simulate`` builds the LTV tracker
 # with the scenario's limits and ``[mpc]`` settings and closes the loop on the exact unicycle.
 # One import is enough.
+# The times printed here are measured while this page is built, on the machine that builds
+# it, which may be busy: read them as this build's, and the side-by-side ratios of
+# :doc:`/benchmarks/realtime` as the measurement.
 import matplotlib.pyplot as plt
 
 import linmpc

@@ -29,6 +29,9 @@ print(available_solvers())
 # -----------------------------
 # Only the name changes. ``qpsolvers:osqp`` is the same OSQP reached through the generic
 # qpsolvers path (new matrices every step), the baseline the native backend is measured against.
+# The times printed here are measured while this page is built, on the machine that builds
+# it, which may be busy: read them as this build's, and the side-by-side ratios of
+# :doc:`/benchmarks/solvers` as the measurement.
 planned = linmpc.plan(linmpc.load_scenario("corridor_surprise"))
 wanted = ["osqp", "piqp", "proxsuite", "clarabel", "qpsolvers:osqp"]
 names = [n for n in wanted if n.removeprefix("qpsolvers:") in available_solvers()]

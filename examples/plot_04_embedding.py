@@ -50,6 +50,9 @@ robot = LaggyRobot()
 # A real loop would sleep until the next tick; the budget check shows where to look. The
 # tracker's ``reached`` and ``at_rest`` say when the robot has arrived: within a tolerance of the
 # reference's last point, and slower than 5 cm/s.
+# The times printed here are measured while this page is built, on the machine that builds
+# it, which may be busy: read them as this build's, and the side-by-side ratios of
+# :doc:`/benchmarks/realtime` as the measurement.
 log = []
 t = 0.0
 while t < ref.duration + 5.0:

@@ -4,7 +4,9 @@ LTV MPC against the paper's CasADi/Ipopt NMPC
 
 The paper solves a nonlinear MPC with CasADi and Ipopt at every step. linmpc keeps that method as a
 reference (``linmpc.control.nonlinear.NMPC``, with the same cost, limits and obstacles) and tracks
-with a linear time-varying QP instead. Here both run the same scenario, side by side."""
+with a linear time-varying QP instead. Here both run the same scenario, side by side. The step
+times printed are measured while this page is built, on the machine that builds it, which may be
+busy; :doc:`/benchmarks/vs_nmpc` measures the ratio over the whole suite."""
 
 # %%
 import os

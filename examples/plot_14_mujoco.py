@@ -6,7 +6,7 @@ A physics engine, not linmpc's kinematic plant: `MuJoCo <https://mujoco.org>`_ s
 chassis on two velocity-controlled wheels and a caster ball (``examples/robots/diffbot.xml``),
 at 500 Hz, with friction, inertia and wheel slip. The tracker runs at 10 Hz on the measured
 pose; its (v, w) become wheel speeds with :func:`linmpc.wheel_speeds`. One run on a good floor,
-one on a slippery one. Needs ``pip install mujoco`` (the ``mujoco`` extra).
+one on a slippery one. Needs MuJoCo's bindings: the ``mujoco`` extra (``mujoco-core``).
 """
 
 # %%

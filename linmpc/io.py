@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from linmpc.errors import MissingDependency, install_line
+
 
 @contextlib.contextmanager
 def atomic_write(path: str | Path) -> Iterator[Path]:
@@ -86,7 +88,7 @@ def write_json(path: str | Path, data: Any) -> None:
 
 
 def write_table(path: str | Path, rows: Sequence[Mapping[str, Any]]) -> None:
-    """Write ``rows`` atomically: Parquet (pandas and pyarrow) for a ``.parquet`` name, else CSV.
+    """Write ``rows`` atomically: Parquet (pyarrow) for a ``.parquet`` name, else CSV.
 
     Parameters
     ----------
@@ -98,8 +100,9 @@ def write_table(path: str | Path, rows: Sequence[Mapping[str, Any]]) -> None:
     columns = _columns(rows)
     with atomic_write(path) as tmp:
         if Path(path).suffix == ".parquet":
-            pd: Any = importlib.import_module("pandas")
-            pd.DataFrame(list(rows), columns=columns).to_parquet(tmp, index=False)
+            parquet = check_table(path)
+            cells = [{k: row.get(k) for k in columns} for row in rows]
+            parquet.write_table(importlib.import_module("pyarrow").Table.from_pylist(cells), tmp)
             return
         buf = io.StringIO()
         writer = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore")
@@ -120,11 +123,33 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
     """
     p = Path(path)
     if p.suffix == ".parquet":
-        pd: Any = importlib.import_module("pandas")
-        records = pd.read_parquet(p).to_dict(orient="records")
+        records = check_table(p).read_table(p).to_pylist()
         return [{k: _plain(v) for k, v in r.items()} for r in records]
     with open(p, encoding="utf-8", newline="") as fh:
         return [{k: _parse(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def check_table(path: str | Path) -> Any:
+    """pyarrow's Parquet module where ``path`` is a ``.parquet`` table (None for a CSV one),
+    so that a sweep is refused before its runs when it could not write its table.
+
+    Parameters
+    ----------
+    path : str or Path
+        A results table.
+
+    Raises
+    ------
+    MissingDependency
+        A ``.parquet`` table without pyarrow (the ``parquet`` extra).
+    """
+    if Path(path).suffix != ".parquet":
+        return None
+    try:
+        return importlib.import_module("pyarrow.parquet")
+    except ImportError as exc:
+        hint = install_line("pyarrow", "parquet")
+        raise MissingDependency(f"{path}: a .parquet table needs pyarrow: {hint}") from exc
 
 
 def _columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:

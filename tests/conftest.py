@@ -33,6 +33,11 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", "kernels: needs the compiled twins (numba); LINMPC_REQUIRE_KERNELS=1 fails it"
     )
+    config.addinivalue_line(
+        "markers",
+        "slow: left out of the quick subset, pytest -m 'not slow' (README): builds, long runs, "
+        "whole suites of scenarios",
+    )
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:

@@ -26,6 +26,8 @@ from linmpc.scenarios.planning import plan
 from linmpc.sim.run import simulate
 from linmpc.solvers import Problem, make_backend
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 SUITE = sorted(p.stem for p in scenario_dir().glob("*.toml"))
 AVAILABLE = linmpc.available_solvers()
 EVERY = 25  # record one step in this many

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import gc
 import itertools
+import queue
+import threading
 import tracemalloc
 
 import numpy as np
@@ -16,14 +18,28 @@ from linmpc.scenarios.factory import mpc_config
 from linmpc.scenarios.files import load_scenario
 from linmpc.scenarios.planning import plan
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 STEPS = 1000
 
 
+# tracemalloc counts every thread's blocks: under pytest-xdist the worker's messaging thread
+# (execnet, through queue and threading) takes in the next tests' messages while a test runs,
+# and those were counted as the step's (11 to 14 blocks a pass, once in a full run).
+NOT_THE_STEP = [
+    tracemalloc.__file__,
+    queue.__file__,
+    threading.__file__,
+    "*/execnet/*",
+    "*/xdist/*",
+]
+
+
 def _blocks() -> int:
-    """Blocks allocated now, tracemalloc's own left out."""
+    """Blocks allocated now, tracemalloc's own and the test harness's threads' left out."""
     gc.collect()
     snap = tracemalloc.take_snapshot().filter_traces(
-        [tracemalloc.Filter(False, tracemalloc.__file__)]
+        [tracemalloc.Filter(False, pattern) for pattern in NOT_THE_STEP]
     )
     return sum(stat.count for stat in snap.statistics("filename"))
 

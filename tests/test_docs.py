@@ -1,17 +1,21 @@
 """The documentation site: it builds offline with -W, and its pages show their figures.
 
 The build runs every tutorial again through sphinx-gallery. The browser test serves the built
-site on 127.0.0.1, opens pages in headless Chromium (Debian's ``chromium``), takes screenshots,
-and checks that every image on the page loaded with a natural width above 0 and that MathJax
-(a local copy) typeset the formulas. Without Sphinx or Chromium these tests skip, unless
-LINMPC_REQUIRE_DOCS=1 (set by ``.ci/run``), which turns a skip into a failure.
+site on 127.0.0.1, opens pages in headless Chromium (Debian's ``chromium``, from its command
+line), takes screenshots, and checks that every image on the page loaded with a natural width
+above 0 and that MathJax (a local copy) typeset the formulas. Without Sphinx or Chromium these
+tests skip, unless LINMPC_REQUIRE_DOCS=1 (set by ``.ci/run``), which turns a skip into a
+failure.
 """
 
 from __future__ import annotations
 
 import functools
+import html
 import http.server
+import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -19,8 +23,11 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
+
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
 
 ROOT = Path(__file__).resolve().parent.parent
 REQUIRED = os.environ.get("LINMPC_REQUIRE_DOCS") == "1"
@@ -98,6 +105,8 @@ def test_docs_build_with_warnings_as_errors(site: Path) -> None:
         "scenario-format.html",
         "result-json.html",
         "cli.html",
+        "install.html",
+        "reference.html",
         "api/linmpc.html",
         "api/planners.html",
     ):
@@ -106,6 +115,10 @@ def test_docs_build_with_warnings_as_errors(site: Path) -> None:
     api = [p for p in pages if p.startswith("api/")]
     assert {"api/linmpc.control.tracker.html", "api/planners.grid.html"} <= set(api)
     assert max((site / p).stat().st_size for p in api) < 250_000
+    # "What you call" links each name to its own documentation.
+    calls = (site / "reference.html").read_text()
+    for name in ("linmpc.scenarios.planning.plan", "linmpc.control.tracker.LTVTracker"):
+        assert f'href="api/{name.rsplit(".", 1)[0]}.html#{name}"' in calls, name
     tutorials = sorted(p for p in pages if p.startswith("auto_examples/plot_"))
     assert len(tutorials) == 15, tutorials
     # Nothing is fetched from the network: MathJax is the local copy.
@@ -127,19 +140,64 @@ def server(site: Path) -> Iterator[str]:
     httpd.shutdown()
 
 
+class Browser:
+    """Headless Chromium from its command line, on pages of the served site. A probe page
+    beside them loads one into a frame of the size asked for, runs a script on it once the
+    script's condition holds (or after ``wait_ms``), and writes the answer into its own DOM,
+    which ``--dump-dom`` prints when the page settles."""
+
+    def __init__(self, server: str, site: Path) -> None:
+        self.server, self.site = server, site
+
+    def _chromium(self, *args: str) -> str:
+        proc = subprocess.run(
+            [CHROMIUM, *CHROMIUM_ARGS, "--virtual-time-budget=30000", *args],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return proc.stdout
+
+    def evaluate(
+        self, page: str, script: str, until: str = "true", size: tuple[int, int] = (1200, 1600)
+    ) -> Any:
+        """The JSON value of ``script`` (an expression of ``doc``, the page's document) once
+        ``until`` holds of it (checked every 100 ms, for up to 30 s of the page's time)."""
+        probe = f"probe-{abs(hash((page, script, until)))}.html"
+        (self.site / probe).write_text(
+            f"""<!doctype html><html><body>
+<iframe id="page" src="{page}" width="{size[0]}" height="{size[1]}"></iframe>
+<pre id="answer">no answer</pre>
+<script>
+const frame = document.getElementById("page");
+frame.onload = () => {{
+  const doc = frame.contentDocument;
+  const answer = () => {{
+    document.getElementById("answer").textContent = JSON.stringify({script});
+  }};
+  const poll = setInterval(() => {{ if ({until}) {{ clearInterval(poll); answer(); }} }}, 100);
+}};
+</script></body></html>"""
+        )
+        dom = self._chromium("--dump-dom", f"{self.server}/{probe}")
+        found = re.search(r'<pre id="answer">(.*?)</pre>', dom, re.S)
+        assert found and found.group(1) != "no answer", dom[-2000:]
+        return json.loads(html.unescape(found.group(1)))
+
+    def screenshot(self, page: str, path: Path, size: tuple[int, int]) -> None:
+        self._chromium(
+            f"--screenshot={path}", f"--window-size={size[0]},{size[1]}", f"{self.server}/{page}"
+        )
+
+
 @pytest.fixture(scope="session")
-def browser(server: str) -> Iterator[object]:
-    need("playwright")
+def browser(server: str, site: Path) -> Browser:
     if not Path(CHROMIUM).exists():
         if REQUIRED:
             pytest.fail(f"Chromium not found at {CHROMIUM} (LINMPC_REQUIRE_DOCS=1)")
         pytest.skip("Chromium is not installed")
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
+    return Browser(server, site)
 
 
 @pytest.mark.parametrize(
@@ -150,19 +208,18 @@ def browser(server: str) -> Iterator[object]:
         ("auto_examples/plot_05_obstacle_cuts.html", 1),
     ],
 )
-def test_tutorial_page_shows_its_figures(browser, server, tmp_path, page, figures) -> None:
-    tab = browser.new_page(viewport={"width": 1200, "height": 1600})
-    tab.goto(f"{server}/{page}", wait_until="load")
-    images = tab.evaluate(
-        "Array.from(document.images).map(i => [i.getAttribute('src'), i.complete, i.naturalWidth])"
+def test_tutorial_page_shows_its_figures(browser, tmp_path, page, figures) -> None:
+    images = browser.evaluate(
+        page,
+        "Array.from(doc.images).map(i => [i.getAttribute('src'), i.complete, i.naturalWidth])",
+        until="Array.from(doc.images).every(i => i.complete)",
     )
-    shot = tmp_path / (Path(page).stem + ".png")
-    tab.screenshot(path=str(shot), full_page=True)
-    tab.close()
     plots = [src for src, _, _ in images if "sphx_glr_" in src and "thumb" not in src]
     assert len(plots) >= figures, images
     broken = [src for src, complete, width in images if not (complete and width > 0)]
     assert not broken, f"images not loaded on {page}: {broken}"
+    shot = tmp_path / (Path(page).stem + ".png")
+    browser.screenshot(page, shot, (1200, 1600))
     from PIL import Image
 
     with Image.open(shot) as im:
@@ -175,27 +232,28 @@ def test_the_docs_list_the_solvers_a_user_has_not_the_test_plugin(site: Path) ->
     assert "osqp" in page and "testplugin" not in page
 
 
-def test_the_gallery_plays_the_animation(site: Path, browser, server) -> None:
+def test_the_gallery_plays_the_animation(site: Path, browser) -> None:
     page = site / "auto_examples" / "plot_12_animation.html"
-    html = page.read_text()
-    assert 'class="animation"' in html  # matplotlib's JavaScript player, frames embedded
+    html_text = page.read_text()
+    assert 'class="animation"' in html_text  # matplotlib's JavaScript player, frames embedded
     assert page.stat().st_size < 20e6
-    tab = browser.new_page()
-    tab.goto(f"{server}/auto_examples/plot_12_animation.html", wait_until="load")
-    width = tab.evaluate("document.querySelector('.animation img').naturalWidth")
-    frames = tab.evaluate("document.querySelector('.animation input[type=range]').max")
-    tab.close()
+    width, frames = browser.evaluate(
+        "auto_examples/plot_12_animation.html",
+        "[doc.querySelector('.animation img').naturalWidth,"
+        " doc.querySelector('.animation input[type=range]').max]",
+        until="doc.querySelector('.animation img') && "
+        "doc.querySelector('.animation img').naturalWidth > 0",
+    )
     assert width > 0 and int(frames) > 10
 
 
-def test_math_is_typeset_offline(browser, server) -> None:
-    tab = browser.new_page()
-    tab.goto(f"{server}/concepts/qp.html", wait_until="networkidle")
-    tab.wait_for_function(
-        "document.querySelectorAll('mjx-container svg').length > 10",
-        timeout=30_000,
+def test_math_is_typeset_offline(browser) -> None:
+    count = browser.evaluate(
+        "concepts/qp.html",
+        "doc.querySelectorAll('mjx-container svg').length",
+        until="doc.querySelectorAll('mjx-container svg').length > 10",
     )
-    tab.close()
+    assert count > 10
 
 
 def test_every_module_has_its_api_page_in_the_index() -> None:

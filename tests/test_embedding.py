@@ -8,6 +8,8 @@ import pytest
 import linmpc
 from linmpc import Box, Circle, ConfigError, LTVTracker, ObstacleSet, Reference, exact_step
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 REF = Reference.from_path([[0, 0], [10, 0], [10, 8]], dt=0.1, start_heading=0.0)
 
 

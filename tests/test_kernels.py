@@ -22,6 +22,8 @@ from linmpc.scenarios.files import load_scenario, shipped_scenarios
 from linmpc.scenarios.planning import plan
 from linmpc.sim.run import simulate
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 
 def box_cuts(s: ObstacleSet, pts: np.ndarray, inflation: float, slots: int):  # type: ignore[no-untyped-def]
     """The boxes' own nearest cuts (:meth:`Boxes.nearest_tangents`), sources as the set's."""

@@ -9,8 +9,11 @@ import gc
 import tracemalloc
 
 import numpy as np
+import pytest
 
 from linmpc import Circle, LTVTracker, Reference, exact_step
+
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
 
 LAP = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 5.0], [0.0, 5.0]])
 

@@ -18,6 +18,8 @@ from linmpc.sim.run import simulate
 from planners import OccupancyGrid, write_ros_map
 from planners.generate import connected_queries, slam_map
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 pytest.importorskip("yaml")
 pytest.importorskip("PIL")
 

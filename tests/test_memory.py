@@ -9,6 +9,8 @@ import textwrap
 
 import pytest
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 resource = pytest.importorskip("resource")
 
 SCRIPT = textwrap.dedent(

@@ -17,6 +17,8 @@ from linmpc.scenarios.files import load_scenario, shipped_scenarios
 from linmpc.scenarios.planning import plan
 from linmpc.sim.run import simulate
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 SCENARIO = """
 name = "dd"
 [arena]

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 ROOT = Path(__file__).resolve().parent.parent
 CHECK = (
     "import linmpc, planners, sys; from pathlib import Path; "

@@ -23,6 +23,8 @@ from linmpc.scenarios.factory import parse_controllers
 from linmpc.scenarios.files import scenario_dir
 from linmpc.sim.metrics import TIMING_KEYS
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 SWEEP = """
 [sweep]
 scenarios = ["uturn", "corridor"]
@@ -104,7 +106,6 @@ def test_rows_resume_and_failures(tmp_path):
 
 
 def test_parquet_tables_round_trip_and_resume(tmp_path):
-    pytest.importorskip("pandas")
     pytest.importorskip("pyarrow")
     tasks = load_sweep(sweep_file(tmp_path))[:3]
     csv = run_sweep(tasks, tmp_path / "r.csv")
@@ -119,6 +120,17 @@ def test_parquet_tables_round_trip_and_resume(tmp_path):
         load_sweep(sweep_file(tmp_path))[:4], tmp_path / "r.parquet", resume=True, on_row=ran.append
     )
     assert [r["task"] for r in ran] == [load_sweep(sweep_file(tmp_path))[3].key]
+
+
+def test_a_parquet_table_without_pyarrow_is_refused_before_the_runs(tmp_path, monkeypatch):
+    from linmpc.errors import MissingDependency
+
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)  # as if not installed
+    ran = []
+    tasks = load_sweep(sweep_file(tmp_path))[:2]
+    with pytest.raises(MissingDependency, match=r"r\.parquet: a \.parquet table needs pyarrow"):
+        run_sweep(tasks, tmp_path / "r.parquet", on_row=ran.append)
+    assert ran == [] and not (tmp_path / "r.parquet").exists()
 
 
 def test_a_local_cluster_gives_the_same_results_as_in_process(tmp_path):

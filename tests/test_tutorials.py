@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # left out of the quick subset (README)
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 TUTORIALS = sorted(EXAMPLES.glob("plot_*.py"))
 

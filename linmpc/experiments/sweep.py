@@ -30,7 +30,7 @@ import numpy as np
 from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.experiments.executor import engine, progress_bar
 from linmpc.experiments.tasks import Task, run_row
-from linmpc.io import read_table, write_table
+from linmpc.io import check_table, read_table, write_table
 from linmpc.scenarios.factory import parse_controllers
 from linmpc.scenarios.files import KEYS, SECTIONS, read_toml, shipped_scenarios
 from linmpc.scenarios.generate import random_scenario
@@ -219,6 +219,7 @@ def run_sweep(
     list of dict
         The rows, in task order.
     """
+    check_table(out)
     order = {t.key: i for i, t in enumerate(tasks)}
     done: dict[str, dict[str, Any]] = {}
     if resume and Path(out).exists():
