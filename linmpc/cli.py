@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from linmpc import defaults
 from linmpc.defaults import CONTROLLERS
 from linmpc.errors import ConfigError, LinmpcError, ScenarioWarning, install_line
 
@@ -39,6 +40,21 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
+
+
+def _at_most(high: int, bound: str) -> Any:
+    """An argparse type: a whole number from 1 to ``high``, the bound named ``bound``."""
+
+    def parse(text: str) -> int:
+        value = _positive_int(text)
+        if value > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high} ({bound}), got {value}")
+        return value
+
+    return parse
+
+
+_FIGURE_DPI = _at_most(defaults.MAX_FIGURE_DPI, "linmpc.defaults.MAX_FIGURE_DPI")
 
 
 def _named(text: str) -> str:
@@ -65,7 +81,9 @@ def _figure_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--format", choices=("png", "svg", "pdf"), default="png", help="the figures' format"
     )
-    parser.add_argument("--dpi", type=_positive_int, default=110, help="the figures' dots per inch")
+    parser.add_argument(
+        "--dpi", type=_FIGURE_DPI, default=110, help="the figures' dots per inch (at most 600)"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -132,11 +150,14 @@ def _run_parser(sub: Verbs) -> None:
         "--animate", default=None, help="write an animation of the run here (.gif, or .mp4)"
     )
     run.add_argument(
-        "--animate-width", type=_positive_int, default=1024, help="the frames' width, pixels"
+        "--animate-width",
+        type=_at_most(defaults.MAX_ANIMATION_WIDTH, "linmpc.defaults.MAX_ANIMATION_WIDTH"),
+        default=1024,
+        help="the frames' width, pixels (320 to 3840)",
     )
     run.add_argument(
         "--animate-dpi",
-        type=_positive_int,
+        type=_FIGURE_DPI,
         default=None,
         help="the frames' dots per inch (default: 100, less in a frame too narrow for it)",
     )

@@ -94,3 +94,19 @@ MAX_SUBSTEPS = 1000
 step, kept for the clearances)."""
 MAX_REFERENCE_SAMPLES = 1_000_000
 """Samples of a reference, its duration over ``dt`` (each is a state and an input)."""
+
+
+MAX_SWEEP_RUNS = 100_000
+"""Runs a sweep may name (scenarios x controllers x horizons x settings, generated scenarios
+among them): each is a row of the table and a task kept in memory."""
+
+MAX_FIGURE_DPI = 600
+"""Dots per inch of a figure or an animation frame: a figure of 11 inches at 600 dpi is 6600
+pixels across (at 100 000 dpi drawing ran out of memory)."""
+
+MAX_ANIMATION_WIDTH = 3840
+"""Pixels across an animation frame: a 4K frame."""
+
+MAX_STEP_OBSTACLES = 10_000
+"""Obstacles one tracker step takes (discs, boxes and polygons together): each is ranked by
+its distance at every stage before the nearest fill the slots."""

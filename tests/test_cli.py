@@ -375,7 +375,7 @@ def test_animate_refuses_a_format_before_the_run(tmp_path, capsys):
     gif = tmp_path / "a.gif"
     for extra, message in (
         (["--animate-width", "400", "--animate-dpi", "100"], "leaves the map under 3 inches"),
-        (["--animate-width", "300"], "width must be a whole number >= 320"),
+        (["--animate-width", "300"], "width must be a whole number from 320 to 3840"),
         (["--animate-follow", "-1"], "must be metres >= 0"),
     ):
         code, out, err = run_cli(["run", scen, "--animate", gif, *extra], capsys)

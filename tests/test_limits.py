@@ -135,3 +135,81 @@ def test_a_reference_too_long_for_its_samples_is_refused():
         Reference.from_path([[0.0, 0.0], [10.0, 0.0]], 1e-7)
     with pytest.raises(ConfigError, match=r"m long, more than the 1000000 samples"):
         Reference.from_path([[0.0, 0.0], [1e5, 0.0]], 0.1)
+
+
+def test_figure_and_frame_sizes_are_bounded_before_the_run(tmp_path):
+    """``--dpi 100000`` ran out of memory after result.json was written; now it, a huge
+    animation width or dpi, and the Python API's, are refused before any work."""
+    scenario = _write(tmp_path)
+    for args in (
+        ["--dpi", "100000"],
+        ["--no-plots", "--animate", "a.gif", "--animate-width", "100000"],
+        ["--no-plots", "--animate", "a.gif", "--animate-dpi", "601"],
+    ):
+        out = _cli("run", scenario, "--json", "r.json", *args, cwd=tmp_path)
+        assert out.returncode == 2 and "must be at most" in out.stderr, out.stderr
+        assert not (tmp_path / "r.json").exists()
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+
+    from linmpc.viz.animation import check_frame
+    from linmpc.viz.plots import save_figure
+
+    with pytest.raises(ConfigError, match="width must be a whole number from 320 to 3840"):
+        check_frame(100_000, 100)
+    with pytest.raises(ConfigError, match="dpi must be a whole number from 10 to 600"):
+        check_frame(1024, 100_000)
+    fig = plt.figure()
+    with pytest.raises(ConfigError, match="figure dpi must be a whole number from 1 to 600"):
+        save_figure(fig, tmp_path / "f.png", dpi=100_000)
+    plt.close(fig)
+    assert not (tmp_path / "f.png").exists()
+
+
+def test_a_sweep_of_too_many_runs_is_refused_before_any_is_made(tmp_path):
+    """10^8 generated scenarios, a grid of 10^6 settings, or a product beyond 100 000 runs:
+    refused in well under a second (a sweep of 10^8 runs ran out of memory)."""
+    import time
+
+    from linmpc.experiments.sweep import tasks_from
+
+    cases = {
+        "sweep.generated.count": {"sweep": {"generated": {"count": 10**8}}},
+        "the [grid]'s product": {
+            "sweep": {"scenarios": ["uturn"]},
+            "grid": {"mpc.horizon": list(range(1, 1001)), "mpc.energy_weight": [0.1] * 1000},
+        },
+        "the runs": {
+            "sweep": {"scenarios": ["uturn"], "horizons": list(range(1, 1001))},
+            "grid": {"mpc.energy_weight": [float(i) for i in range(101)]},
+        },
+    }
+    for what, data in cases.items():
+        started = time.perf_counter()
+        with pytest.raises(ScenarioError, match=rf"s\.toml: {re.escape(what)}.* at most 100000"):
+            tasks_from(data, source="s.toml")
+        assert time.perf_counter() - started < 5.0  # refused, not built
+    assert len(tasks_from({"sweep": {"scenarios": ["uturn"], "horizons": [10, 20]}})) == 2
+
+
+def test_one_step_takes_a_bounded_number_of_obstacles():
+    """10^6 discs handed to one step ran past 120 s; more than 10 000 (as an array, a list or
+    an endless iterator) are refused, and a prebuilt ObstacleSet (a map's boxes) is not."""
+    import itertools
+
+    from linmpc import Circle, LTVTracker, ObstacleSet, Reference
+
+    ref = Reference.from_path([[0, 0], [10, 0]], dt=0.1, start_heading=0.0)
+    tracker = LTVTracker(ref)
+    far = [50.0, 50.0, 0.3]
+    for obstacles in (
+        np.tile(far, (10_001, 1)),
+        [Circle(*far)] * 10_001,
+        itertools.repeat(Circle(*far)),
+    ):
+        with pytest.raises(ConfigError, match="more than 10000 given to one step"):
+            tracker.step(np.zeros(3), 0.0, obstacles)
+    _, record = tracker.step(np.zeros(3), 0.0, np.tile(far, (10_000, 1)))
+    assert record.status == "solved"
+    _, record = tracker.step(np.zeros(3), 0.1, ObstacleSet(np.tile(far, (20_000, 1))))
+    assert record.status == "solved"

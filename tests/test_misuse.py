@@ -228,3 +228,14 @@ def test_from_log_names_what_it_scores_against(paper):
         linmpc.from_log(paper.scenario, [0.0, 0.1], np.zeros((2, 3)), np.zeros((1, 2)))
     with pytest.raises(ConfigError, match="model must be a linmpc Model"):
         linmpc.from_log(paper, [0.0, 0.1], np.zeros((2, 3)), np.zeros((1, 2)), model="unicycle")
+
+
+def test_a_misspelt_field_of_mpcconfig_itself_gets_the_nearest_name():
+    """``MPCConfig(horizn=3)`` was Python's "unexpected keyword argument"."""
+    from linmpc import MPCConfig
+
+    with pytest.raises(
+        ConfigError, match="unknown MPCConfig option 'horizn'; did you mean 'horizon'"
+    ):
+        MPCConfig(horizn=3)
+    assert MPCConfig(horizon=3).horizon == 3

@@ -170,6 +170,11 @@ class MPCConfig:
     solver_options: Mapping[str, Any] = field(default_factory=dict)
     model: Model = field(default_factory=Unicycle)
 
+    def __new__(cls, *args: Any, **kwargs: Any) -> MPCConfig:
+        # A misspelt field would be the generated __init__'s TypeError, with no nearest name.
+        check_field_names(kwargs, "MPCConfig")
+        return super().__new__(cls)
+
     def __post_init__(self) -> None:
         self._check_sizes()
         self._check_numbers()
@@ -349,8 +354,27 @@ def with_overrides(config: MPCConfig | None, overrides: Mapping[str, Any], who: 
     who : str
         What is being built ("tracker", "NMPC"), for the message.
     """
+    check_field_names(overrides, who)
+    return replace(config or MPCConfig(), **overrides)
+
+
+def check_field_names(given: Mapping[str, Any], who: str) -> None:
+    """Refuse a name in ``given`` that is no MPCConfig field, naming the nearest one.
+
+    Parameters
+    ----------
+    given : mapping
+        Settings by name.
+    who : str
+        What is being built ("tracker", "NMPC", "MPCConfig"), for the message.
+
+    Raises
+    ------
+    ConfigError
+        An unknown name, with a did-you-mean where one is close.
+    """
     names = [f.name for f in fields(MPCConfig)]
-    unknown = sorted(set(overrides) - set(names))
+    unknown = sorted(set(given) - set(names))
     if unknown:
         import difflib
 
@@ -360,4 +384,3 @@ def with_overrides(config: MPCConfig | None, overrides: Mapping[str, Any], who: 
             f"unknown {who} option {unknown[0]!r}{hint} (the options are MPCConfig's fields: "
             f"{', '.join(names)})"
         )
-    return replace(config or MPCConfig(), **overrides)

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from linmpc import defaults
 from linmpc.errors import LinmpcError, ScenarioError
 from linmpc.experiments.executor import engine, progress_bar
 from linmpc.experiments.tasks import Task, run_row
@@ -96,6 +97,7 @@ def tasks_from(
             isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in (count, seed)
         ):
             raise error(f"sweep.generated count and seed must be integers >= 0, got {gen!r}")
+        _within_runs(count, "sweep.generated.count", error)
         rng = np.random.default_rng(seed)
         for i in range(count):
             scenario = random_scenario(rng)
@@ -118,6 +120,8 @@ def tasks_from(
     if isinstance(limit, bool) or not isinstance(limit, int | float) or not limit > 0:
         raise error(f"sweep.run_time_limit must be seconds > 0, got {limit!r}")
     settings = _settings(data, error)
+    runs = len(scenarios) * len(controllers) * len(horizons) * len(settings)
+    _within_runs(runs, "the runs (scenarios x controllers x horizons x settings)", error)
     tasks = []
     for scenario, controller, horizon, overrides in itertools.product(
         scenarios, controllers, horizons, settings
@@ -159,6 +163,7 @@ def _settings(
             raise error(f"grid.{key} must be a non-empty list of values, got {values!r}")
     if grid:
         names = list(grid)
+        _within_runs(math.prod(len(v) for v in grid.values()), "the [grid]'s product", error)
         sets += [
             dict(zip(names, combo, strict=True)) for combo in itertools.product(*grid.values())
         ]
@@ -169,6 +174,15 @@ def _settings(
             _check_key(key, error)
         sets.append(dict(entry))
     return sets or [{}]
+
+
+def _within_runs(count: int, what: str, error: Callable[[str], ScenarioError]) -> None:
+    """Refuse, before any is made, more runs than :data:`linmpc.defaults.MAX_SWEEP_RUNS`."""
+    if count > defaults.MAX_SWEEP_RUNS:
+        raise error(
+            f"{what}: {count} runs, at most {defaults.MAX_SWEEP_RUNS} "
+            "(linmpc.defaults.MAX_SWEEP_RUNS); split the sweep"
+        )
 
 
 def _check_key(key: str, error: Callable[[str], ScenarioError]) -> None:

@@ -4,12 +4,14 @@ controller skip every obstacle out of reach of its horizon (:meth:`ObstacleSet.n
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from linmpc import defaults
 from linmpc.compiled import kernels
 from linmpc.errors import ConfigError
 from linmpc.obstacles import distance, window
@@ -445,6 +447,7 @@ class Feed:
         if obstacles is None:
             return self._empty
         if isinstance(obstacles, np.ndarray):
+            _within_cap(len(obstacles) if obstacles.ndim else 0)
             last = self._last
             moving = obstacles.ndim == 2 and obstacles.shape[1] == 5
             if (
@@ -457,12 +460,16 @@ class Feed:
             obs = ObstacleSet.from_array(obstacles, t)
             self._last = (obstacles.copy(), t, obs)
             return obs
+        iterator = isinstance(obstacles, Iterator)
+        if isinstance(obstacles, Iterator):  # read no further than the cap
+            obstacles = list(itertools.islice(obstacles, defaults.MAX_STEP_OBSTACLES + 1))
         try:
-            some = len(obstacles) > 0  # type: ignore[arg-type]
+            count = len(obstacles)  # type: ignore[arg-type]
         except TypeError:
-            some = True  # an iterator: the set reads it
-        if not some:
+            count = 1  # no collection: the set refuses it
+        if count == 0:
             return self._empty
+        _within_cap(count, read_to_the_cap=iterator)
         try:
             return ObstacleSet(obstacles)  # type: ignore[arg-type]
         except TypeError:
@@ -470,6 +477,19 @@ class Feed:
                 "obstacles must be an ObstacleSet, obstacle objects, an (n, 3), (n, 4) or (n, 5) "
                 f"array, or None; got {type(obstacles).__name__}"
             ) from None
+
+
+def _within_cap(count: int, read_to_the_cap: bool = False) -> None:
+    """Refuse more obstacles in one step than :data:`linmpc.defaults.MAX_STEP_OBSTACLES`: each
+    is ranked at every stage, and 10 000 moving discs already take about 70 ms a step. A map's
+    many boxes are built into an :class:`ObstacleSet` once, which the cap leaves alone."""
+    cap = defaults.MAX_STEP_OBSTACLES
+    if count > cap:
+        raise ConfigError(
+            f"obstacles: more than {cap} given to one step (linmpc.defaults.MAX_STEP_OBSTACLES,"
+            f" got {count}{' or more' if read_to_the_cap else ''}); build an ObstacleSet once "
+            "for more"
+        )
 
 
 def _from_rows(rows: ArrayLike, t: float) -> dict[type[Any], list[Any]]:

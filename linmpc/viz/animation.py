@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from linmpc import defaults
 from linmpc.errors import ConfigError, MissingDependency, install_line
 from linmpc.io import atomic_write
 from linmpc.sim.result import SimResult
@@ -113,9 +114,11 @@ def check_frame(width: int, dpi: int | None) -> None:
     Parameters
     ----------
     width : int
-        Frame width, pixels; at least :data:`MIN_WIDTH` and 3 inches beyond the legend's strip.
+        Frame width, pixels; from :data:`MIN_WIDTH` to
+        :data:`linmpc.defaults.MAX_ANIMATION_WIDTH`, and 3 inches beyond the legend's strip.
     dpi : int or None
-        Dots per inch, at least 10; None as :func:`frame_dpi` picks it.
+        Dots per inch, from 10 to :data:`linmpc.defaults.MAX_FIGURE_DPI`; None as
+        :func:`frame_dpi` picks it.
 
     Raises
     ------
@@ -123,9 +126,14 @@ def check_frame(width: int, dpi: int | None) -> None:
         Either out of range; the message names it and its value.
     """
     dpi = frame_dpi(width, dpi)
-    for name, value, low in (("dpi", dpi, 10), ("width", width, MIN_WIDTH)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"animation {name} must be a whole number >= {low}, got {value!r}")
+    for name, value, low, high in (
+        ("dpi", dpi, 10, defaults.MAX_FIGURE_DPI),
+        ("width", width, MIN_WIDTH, defaults.MAX_ANIMATION_WIDTH),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ConfigError(
+                f"animation {name} must be a whole number from {low} to {high}, got {value!r}"
+            )
     if width < (LEGEND_INCHES + 3.0) * dpi:
         raise ConfigError(
             f"animation width {width} px leaves the map under 3 inches at {dpi} dpi (the "

@@ -12,7 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from linmpc.constraints.cuts import stage_cuts
-from linmpc.errors import MissingDependency, install_line
+from linmpc.defaults import MAX_FIGURE_DPI
+from linmpc.errors import ConfigError, MissingDependency, install_line
 from linmpc.io import atomic_write
 from linmpc.scenarios.files import safe_name
 from linmpc.scenarios.planning import Plan
@@ -41,10 +42,15 @@ def save_figure(fig: Any, path: Path, *, fmt: str = "png", dpi: int = DPI) -> Pa
     fmt : {"png", "svg", "pdf"}
         The format.
     dpi : int
-        Dots per inch (of a PNG, and of what a vector figure rasterises).
+        Dots per inch (of a PNG, and of what a vector figure rasterises), at most
+        :data:`linmpc.defaults.MAX_FIGURE_DPI`.
     """
     if fmt not in FORMATS:
         raise MissingDependency(f"figure format {fmt!r}: use one of {', '.join(FORMATS)}")
+    if isinstance(dpi, bool) or not isinstance(dpi, int) or not 1 <= dpi <= MAX_FIGURE_DPI:
+        raise ConfigError(
+            f"figure dpi must be a whole number from 1 to {MAX_FIGURE_DPI}, got {dpi!r}"
+        )
     target = path.with_suffix("." + fmt)
     with atomic_write(target) as tmp:
         fig.savefig(tmp, dpi=dpi, format=fmt)
