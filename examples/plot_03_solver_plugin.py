@@ -3,7 +3,9 @@ Writing and registering your own solver
 =======================================
 
 A solver is a name that maps to a backend factory. The quickest plugin is a plain function;
-the durable one is a package with an entry point, which linmpc finds by itself.
+the durable one is a package with an entry point, which linmpc finds by itself. The step times
+drawn below are measured while this page is built, on the machine that builds it, which may be
+busy; :doc:`/benchmarks/solvers` compares the solvers side by side.
 """
 
 # %%

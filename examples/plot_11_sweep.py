@@ -5,7 +5,9 @@ Sweeping settings on a Dask cluster
 A sweep runs the product of scenarios, controllers, horizons and setting overrides, one task per
 run (see :doc:`/sweeps`). Here two settings of the tracker, the horizon and the energy weight,
 are swept over generated scenarios on a Dask ``LocalCluster`` of two workers on this machine.
-The same tasks run in-process when ``workers`` is left out, with the same results.
+The same tasks run in-process when ``workers`` is left out, with the same results. The step
+times drawn are this build's, on the machine that builds these docs; :doc:`/benchmarks/sweep`
+holds the measured ones.
 """
 
 # %%
