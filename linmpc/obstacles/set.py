@@ -5,6 +5,7 @@ controller skip every obstacle out of reach of its horizon (:meth:`ObstacleSet.n
 from __future__ import annotations
 
 import itertools
+import weakref
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
@@ -104,7 +105,9 @@ class ObstacleSet:
         self._n = sum(sizes)
         self._starts = np.cumsum([0, *sizes]).tolist()
         self._source = np.arange(self._n) if source is None else source
-        self._whole = whole  # the set near() took this one from
+        # The set near() took this one from, which caches this one: held weakly, so that the
+        # two are no cycle and a step's set and its subsets go when its array does.
+        self._whole = None if whole is None else weakref.ref(whole)
         # (4, n): x0, y0, x1, y1 of every column, each a contiguous row for the window test.
         if len(groups) == 1:
             self._bbox = groups[0].bbox()
@@ -151,7 +154,8 @@ class ObstacleSet:
     @property
     def whole(self) -> ObstacleSet:
         """The set this one was taken from by :meth:`near` (itself when it was not)."""
-        return self._whole if self._whole is not None else self
+        whole = None if self._whole is None else self._whole()
+        return self if whole is None else whole
 
     def parts(self) -> list[tuple[Group, IntArray]]:
         """Each kind's group with its columns in :attr:`whole` (its part of :attr:`source`), in
@@ -272,6 +276,11 @@ class ObstacleSet:
             self._last_window = (lo, hi, sub)
             return sub
         cols = self.within(lo, hi, times)
+        if cols.size == n:
+            # Every obstacle is near: the set itself, which its own caches never hold (a set
+            # that held itself would be a cycle, left for the garbage collector when a step's
+            # array is dropped).
+            return self
         key = cols.tobytes()
         sub = self._subsets.get(key)
         if sub is None:
@@ -324,7 +333,7 @@ class ObstacleSet:
         """
         if keep.size == self._n:
             return self
-        whole = self._whole if self._whole is not None else self
+        whole = self.whole
         if len(self._groups) == 1:  # a map's boxes, at every new window: no split by kind
             groups = [self._groups[0].take(keep)] if keep.size else []
             return ObstacleSet._of(groups, self._source[keep], whole)
