@@ -25,7 +25,7 @@ def _inputs() -> dict[str, Callable[[int, np.random.Generator], object]]:
     """Obstacles as a sensor would give them, new at every step (they move a little)."""
 
     def discs(k: int, rng: np.random.Generator) -> np.ndarray:
-        return ROWS + [0.01 * k, 0.0, 0.0] + rng.normal(0.0, 1e-3, ROWS.shape)
+        return ROWS + np.array([0.01 * k, 0.0, 0.0]) + rng.normal(0.0, 1e-3, ROWS.shape)
 
     return {
         "(n, 3) discs": discs,

@@ -18,7 +18,6 @@ tracker's regions are built along the detour, and the NMPC starts from it.
 from __future__ import annotations
 
 import functools
-import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -54,12 +53,17 @@ def resample(points: Array, spacing: float = GRID) -> Array:
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts) < 2:
         return np.array(pts, dtype=np.float64)
-    out = [pts[:1]]
-    for a, b in itertools.pairwise(pts):
-        n = max(1, int(np.ceil(float(np.hypot(*(b - a))) / spacing)))
-        f = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        out.append(a + f * (b - a))
-    return np.vstack(out)
+    # All segments at once (a loop of np.linspace took 0.1 s on a 1.5 km path, rebuilt at
+    # every step that brings new static obstacles), with linspace's own arithmetic: the
+    # fraction j * (1 / n) of a segment of n samples, and exactly 1 at its end.
+    delta = np.diff(pts, axis=0)
+    counts = np.maximum(1, np.ceil(np.hypot(delta[:, 0], delta[:, 1]) / spacing)).astype(np.intp)
+    seg = np.repeat(np.arange(len(counts)), counts)
+    j = np.arange(1, int(counts.sum()) + 1) - np.repeat(np.cumsum(counts) - counts, counts)
+    n = counts[seg]
+    f = j * (1.0 / n)
+    f[j == n] = 1.0
+    return np.vstack([pts[:1], pts[seg] + f[:, None] * delta[seg]])
 
 
 @dataclass(frozen=True)
