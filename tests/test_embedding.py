@@ -260,6 +260,56 @@ def test_a_logged_run_through_a_disc_counts_its_collisions():
         linmpc.from_log(planned, t, x, u[:-1])
 
 
+def test_a_step_takes_a_list_of_arrays_of_several_kinds():
+    """``step(s, t, [discs, boxes])``, a sensor's discs and a costmap's boxes, as the same
+    obstacles given as objects (it was refused)."""
+    ref = Reference.from_path([[0, 0], [10, 0]], dt=0.1, start_heading=0.0)
+    discs = np.array([[3.0, 0.4, 0.3], [6.0, -0.5, 0.2]])
+    boxes = np.array([[4.5, 0.6, 5.0, 1.2]])
+    objects = [
+        Circle(3.0, 0.4, 0.3),
+        Circle(6.0, -0.5, 0.2),
+        Circle(8.0, 1.0, 0.3, (0.0, -0.2), 0.0),
+        Box(4.5, 0.6, 5.0, 1.2),
+    ]
+    as_list, as_objects = LTVTracker(ref), LTVTracker(ref)
+    s = np.zeros(3)
+    for k in range(30):
+        moving = np.array([[8.0, 1.0 - 0.2 * 0.1 * k, 0.3, 0.0, -0.2]])  # where it is now
+        u, rec = as_list.step(s, 0.1 * k, [discs, boxes, moving])
+        v, _ = as_objects.step(s, 0.1 * k, objects)
+        np.testing.assert_allclose(u, v, rtol=1e-9, atol=1e-12)  # the disc placed alike
+        s = exact_step(s, u, 0.1)
+    assert rec.status == "solved"
+    with pytest.raises(ConfigError, match="got shape"):
+        as_list.step(s, 3.0, [discs, np.zeros((2, 2))])
+
+
+def test_a_log_with_jittered_times_and_column_states_is_scored_on_the_times_given():
+    """A real robot's timestamps jitter by milliseconds (``step`` takes them): the log is
+    scored, its tracking errors at the times given; its states may come as (3, 1) columns, as
+    ``step`` takes one. Times that do not start at 0, or a period off by more than a quarter,
+    are refused."""
+    import linmpc
+
+    planned = linmpc.plan_path((1, 4, 0), (9, 4), [], arena=(0, 0, 10, 8))
+    rng = np.random.default_rng(0)
+    t = np.arange(0.0, 8.01, 0.1)
+    jittered = t + np.r_[0.0, rng.uniform(-0.002, 0.002, len(t) - 1)]
+    x = np.column_stack([1.0 + jittered, np.full(len(t), 4.0), np.zeros(len(t))])
+    u = np.column_stack([np.full(len(t) - 1, 1.0), np.zeros(len(t) - 1)])
+    exact = linmpc.from_log(planned, t, x, u).result()
+    shaken = linmpc.from_log(planned, jittered, list(x[:, :, None]), u).result()
+    assert shaken["energy"] == exact["energy"] and shaken["collisions"] == 0
+    # The same positions, read at the times they were logged: the errors differ from the
+    # exact clock's by the jitter's share of a 1 m/s reference (2 mm at most).
+    assert shaken["tracking_rmse_m"] != exact["tracking_rmse_m"]
+    assert abs(shaken["max_tracking_error_m"] - exact["max_tracking_error_m"]) <= 0.0025
+    for times, words in ((t + 0.05, "start at 0"), (t * 1.3, "a period of 0.13")):
+        with pytest.raises(ConfigError, match=words):
+            linmpc.from_log(planned, times, x, u)
+
+
 # Ctrl-C stops every controller ---------------------------------------------------------------
 def test_an_interrupt_during_a_solve_is_raised_when_the_solve_ends():
     import os

@@ -353,7 +353,11 @@ class Layers:
         static = ObstacleSet(still + list(obs.boxes) + list(obs.polygons))
         if last is not None and last[1].numbered_like(static):
             static = last[1]
+        elif last is not None:
+            last[1].forget()  # a set of the step before: no cycle with its subsets is left
         moving = ObstacleSet([discs[i] for i in moving_cols])
+        if last is not None:
+            last[2].forget()
         self._split = (obs, static, moving, moving_cols)
         return static, moving, moving_cols
 

@@ -5,7 +5,6 @@ controller skip every obstacle out of reach of its horizon (:meth:`ObstacleSet.n
 from __future__ import annotations
 
 import itertools
-import weakref
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
@@ -83,8 +82,30 @@ class ObstacleSet:
         ConfigError
             Another shape, or a value that is not a finite number.
         """
+        return cls.from_arrays([rows], t)
+
+    @classmethod
+    def from_arrays(cls, arrays: Sequence[ArrayLike], t: float = 0.0) -> ObstacleSet:
+        """The obstacles of several arrays, each as :meth:`from_array` reads it: a sensor's
+        discs and a costmap's boxes at once, say.
+
+        Parameters
+        ----------
+        arrays : sequence of arrays (n, 3), (n, 4) or (n, 5)
+            The obstacles, one per row.
+        t : float
+            Seconds: the time of the moving discs' positions.
+
+        Raises
+        ------
+        ConfigError
+            An array of another shape, or a value that is not a finite number.
+        """
+        by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
+        for rows in arrays:
+            for kind, members in _from_rows(rows, t).items():
+                by_kind[kind] += members
         sub = cls.__new__(cls)
-        by_kind = _from_rows(rows, t)
         sub._build(
             [kind.group(members) for kind, members in by_kind.items() if members], None, None
         )
@@ -105,9 +126,7 @@ class ObstacleSet:
         self._n = sum(sizes)
         self._starts = np.cumsum([0, *sizes]).tolist()
         self._source = np.arange(self._n) if source is None else source
-        # The set near() took this one from, which caches this one: held weakly, so that the
-        # two are no cycle and a step's set and its subsets go when its array does.
-        self._whole = None if whole is None else weakref.ref(whole)
+        self._whole = whole  # the set near() took this one from
         # (4, n): x0, y0, x1, y1 of every column, each a contiguous row for the window test.
         if len(groups) == 1:
             self._bbox = groups[0].bbox()
@@ -154,8 +173,7 @@ class ObstacleSet:
     @property
     def whole(self) -> ObstacleSet:
         """The set this one was taken from by :meth:`near` (itself when it was not)."""
-        whole = None if self._whole is None else self._whole()
-        return self if whole is None else whole
+        return self._whole if self._whole is not None else self
 
     def parts(self) -> list[tuple[Group, IntArray]]:
         """Each kind's group with its columns in :attr:`whole` (its part of :attr:`source`), in
@@ -296,6 +314,15 @@ class ObstacleSet:
             self._last_window = (lo, hi, sub)
         return sub
 
+    def forget(self) -> None:
+        """Drop the subsets :meth:`near` keeps. A subset holds the set it was taken from, so
+        the two are a reference cycle while the set keeps it: whoever makes a set for one step
+        (a sensor's array, say) calls this when the next one replaces it, and the two go by
+        reference counting, never left for the garbage collector."""
+        self._subsets.clear()
+        self._windows.clear()
+        self._last_window = None
+
     def within(self, lo: window.Corner, hi: window.Corner, times: ArrayLike) -> IntArray:
         """The columns, in order, whose bounding box (a moving disc's swept over ``times``)
         meets the window from ``lo`` to ``hi``.
@@ -431,8 +458,9 @@ def _swept_rows(
 class Feed:
     """What a control loop hands over at each step, as an :class:`ObstacleSet`.
 
-    A set as it is; None or nothing as the empty set; obstacle objects; or an array
-    (:meth:`ObstacleSet.from_array`, moving discs placed at the step's time). The same array
+    A set as it is; None or nothing as the empty set; obstacle objects; an array
+    (:meth:`ObstacleSet.from_array`, moving discs placed at the step's time), or a list of
+    arrays of several kinds (:meth:`ObstacleSet.from_arrays`). The same array
     as at the last step gives the same set (static rows), so its window and caches carry over
     from step to step, as a set's do.
     """
@@ -440,6 +468,15 @@ class Feed:
     def __init__(self) -> None:
         self._empty = ObstacleSet()
         self._last: tuple[Array, float, ObstacleSet] | None = None
+        self._made: ObstacleSet | None = None  # the last set built here, for one step
+
+    def _new(self, obs: ObstacleSet) -> ObstacleSet:
+        """``obs``, built for this step: the one built for the step before lets go of its
+        subsets (:meth:`ObstacleSet.forget`), so that it goes when nothing else holds it."""
+        if self._made is not None and self._made is not obs:
+            self._made.forget()
+        self._made = obs
+        return obs
 
     def __call__(self, obstacles: object, t: float) -> ObstacleSet:
         """The set of ``obstacles`` at time ``t``.
@@ -466,9 +503,16 @@ class Feed:
                 and np.array_equal(last[0], obstacles)
             ):
                 return last[2]
-            obs = ObstacleSet.from_array(obstacles, t)
+            obs = self._new(ObstacleSet.from_array(obstacles, t))
             self._last = (obstacles.copy(), t, obs)
             return obs
+        if (
+            isinstance(obstacles, list | tuple)
+            and obstacles
+            and all(isinstance(rows, np.ndarray) and rows.ndim == 2 for rows in obstacles)
+        ):  # arrays of several kinds: discs and boxes, say
+            _within_cap(sum(len(rows) for rows in obstacles))
+            return self._new(ObstacleSet.from_arrays(obstacles, t))
         iterator = isinstance(obstacles, Iterator)
         if isinstance(obstacles, Iterator):  # read no further than the cap
             obstacles = list(itertools.islice(obstacles, defaults.MAX_STEP_OBSTACLES + 1))
@@ -480,7 +524,7 @@ class Feed:
             return self._empty
         _within_cap(count, read_to_the_cap=iterator)
         try:
-            return ObstacleSet(obstacles)  # type: ignore[arg-type]
+            return self._new(ObstacleSet(obstacles))  # type: ignore[arg-type]
         except TypeError:
             raise ConfigError(
                 "obstacles must be an ObstacleSet, obstacle objects, an (n, 3), (n, 4) or (n, 5) "

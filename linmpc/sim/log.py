@@ -19,6 +19,10 @@ from linmpc.sim.result import SimResult
 
 Array = NDArray[np.float64]
 
+JITTER = 0.25
+"""How far a logged period may be from the plan's control period, as a share of it: a real
+robot's timestamps jitter by a few milliseconds (as :meth:`linmpc.LTVTracker.step` allows)."""
+
 
 def from_log(
     plan: Plan,
@@ -48,9 +52,12 @@ def from_log(
     plan : Plan
         The planned scenario the run tracked (:func:`linmpc.plan_path`, :func:`linmpc.plan`).
     times : array (K + 1,)
-        Seconds of each logged state, from 0, one control period apart.
+        Seconds of each logged state, from 0, one control period apart within
+        :data:`JITTER` of it. The tracking errors are measured at these times; the energy
+        sums ``v^2`` over the plan's control period.
     states : array (K + 1, nx)
-        The measured states of the model ((x, y, theta) for the unicycle), metres, radians.
+        The measured states of the model ((x, y, theta) for the unicycle), metres, radians;
+        (K + 1, nx, 1), states as column vectors, is taken too.
     controls : array (K, nu)
         The input applied after each state but the last ((v, w) for the unicycle).
     records : sequence of StepRecord, optional
@@ -74,7 +81,8 @@ def from_log(
     ------
     ConfigError
         ``plan`` is no Plan, ``model`` no Model; arrays of the wrong shape or of non-finite
-        values; fewer than two logged states; or times that are not one control period apart.
+        values; fewer than two logged states; or times that do not start at 0 or are further
+        than :data:`JITTER` from one control period apart.
     """
     if not isinstance(plan, Plan):
         raise ConfigError(
@@ -89,11 +97,17 @@ def from_log(
         raise ConfigError(
             f"times must hold at least two logged states (one control step), got {len(t)}"
         )
-    x = _checked("states", states, (len(t), model.nx))
+    x = _checked("states", _columns_as_rows(states), (len(t), model.nx))
     u = _checked("controls", controls, (len(t) - 1, model.nu))
     dt = plan.reference.dt
-    if not np.allclose(np.diff(t), dt, atol=1e-6 * max(1.0, dt)):
-        raise ConfigError(f"times must be one control period ({dt:g} s) apart")
+    periods = np.diff(t)
+    if t[0] != 0.0 or np.abs(periods - dt).max() > JITTER * dt:
+        worst = float(periods[np.argmax(np.abs(periods - dt))])
+        raise ConfigError(
+            f"times must start at 0 and be one control period ({dt:g} s) apart, within "
+            f"{JITTER:.0%} of it (a clock's jitter); got {t[0]:g} s first and a period of "
+            f"{worst:g} s"
+        )
     if samples is None:
         pts, pts_t = x[:, :2], t
     else:
@@ -130,6 +144,15 @@ def from_log(
         [(0.0, plan.reference)],
         collisions_at_fault=at_fault,
     )
+
+
+def _columns_as_rows(states: ArrayLike) -> ArrayLike:
+    """States logged as column vectors, (K + 1, nx, 1), as rows (K + 1, nx); else as given."""
+    try:
+        arr = np.asarray(states, dtype=float)
+    except (TypeError, ValueError):
+        return states  # _checked names what is wrong
+    return arr[:, :, 0] if arr.ndim == 3 and arr.shape[2] == 1 else arr
 
 
 def _checked(name: str, values: ArrayLike, shape: tuple[int, ...]) -> Array:
