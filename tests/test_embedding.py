@@ -260,6 +260,20 @@ def test_a_logged_run_through_a_disc_counts_its_collisions():
         linmpc.from_log(planned, t, x, u[:-1])
 
 
+def test_plan_path_takes_a_goal_pose_as_simulators_give_it():
+    """A goal (x, y, theta) is planned to (x, y) (it was refused); its heading must still be
+    a finite number."""
+    import linmpc
+
+    pose = linmpc.plan_path((1, 1, 0), (8, 8, 1.57), [], arena=(0, 0, 10, 10))
+    point = linmpc.plan_path((1, 1, 0), (8, 8), [], arena=(0, 0, 10, 10))
+    assert pose.scenario.goal == point.scenario.goal == (8.0, 8.0)
+    np.testing.assert_array_equal(pose.path, point.path)
+    for goal in ((8, 8, float("nan")), (8, 8, "east")):
+        with pytest.raises(linmpc.ScenarioError, match="goal's heading must be a finite number"):
+            linmpc.plan_path((1, 1, 0), goal, [], arena=(0, 0, 10, 10))
+
+
 def test_a_step_takes_a_list_of_arrays_of_several_kinds():
     """``step(s, t, [discs, boxes])``, a sensor's discs and a costmap's boxes, as the same
     obstacles given as objects (it was refused)."""

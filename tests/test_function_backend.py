@@ -56,3 +56,21 @@ def test_a_bad_function_fails_softly(bad):
     assert set(statuses) == {"failed"}
     for u in controls:
         assert np.isfinite(u).all() and abs(u[0]) <= 2.0 + 1e-12
+
+
+def test_a_record_tells_the_steps_cpu_time_from_its_wall_time():
+    """A solver that waits (for a lock, a device, another process) shows in the wall time,
+    not in the CPU time the step's thread spent: ``step_cpu_s`` beside ``step_time_s``."""
+    import time
+
+    def waits_then_solves(P, q, A, l, u, x0):
+        time.sleep(0.02)
+        return osqp_once(P, q, A, l, u, x0)
+
+    register("test-waiting-function", from_function(waits_then_solves), overwrite=True)
+    ref = Reference.from_path([[0.0, 0.0], [6.0, 0.0]], dt=0.1)
+    tracker = LTVTracker(ref, solver="test-waiting-function", horizon=10)
+    for k in range(3):
+        _, rec = tracker.step(np.zeros(3), 0.1 * k)
+        assert rec.status == "solved"
+        assert rec.step_time_s >= 0.02 > rec.step_cpu_s > 0.0

@@ -45,6 +45,9 @@ class StepRecord:
         The solver's own time in seconds.
     step_time_s : float
         Wall time of the whole step in seconds.
+    step_cpu_s : float
+        The CPU time the step's thread spent in it, seconds: on a busy machine, what the step
+        cost apart from the time it waited for a core.
     iterations : int or None
         Solver iterations, if reported.
     max_slack : float
@@ -74,6 +77,7 @@ class StepRecord:
     max_slack: float
     error: str | None = None
     warm_started: bool = False
+    step_cpu_s: float = 0.0
 
 
 @dataclass

@@ -117,6 +117,7 @@ class RecedingHorizon(ABC):
         self._feed = Feed()
         self._logged: set[str] = set()
         self._stepping = threading.Lock()
+        self._cpu_start = 0.0  # time.thread_time() when the step began
         RecedingHorizon.reset(self)
 
     kind = "receding-horizon"
@@ -272,6 +273,7 @@ class RecedingHorizon(ABC):
                 "controller (or hold a lock around step)"
             )
         try:
+            self._cpu_start = time.thread_time()
             start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
             return self._conclude(start, t, s, self._attempt(s, t, obs, ref_s, ref_u))
         finally:
@@ -376,6 +378,7 @@ class RecedingHorizon(ABC):
             fill_time_s=attempt.ready - start,
             solve_time_s=attempt.solve_time_s,
             step_time_s=time.perf_counter() - start,
+            step_cpu_s=time.thread_time() - self._cpu_start,
             iterations=attempt.iterations,
             max_slack=max_slack,
             error=error,

@@ -6,6 +6,7 @@ with the same messages."""
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -36,8 +37,9 @@ def scenario_from(
     ----------
     start : (x, y, theta) or (x, y)
         Start pose, metres and radians (heading 0 if not given).
-    goal : (x, y)
-        Goal position, metres.
+    goal : (x, y) or (x, y, theta)
+        Goal position, metres. A pose, as simulators give one, is taken too; its heading is
+        not planned for: the path ends at (x, y), at whatever heading it arrives.
     obstacles : iterable of Circle, Box or Polygon, an ObstacleSet, or an array
         Known to the planner: (n, 3) discs, (n, 4) boxes (see
         :meth:`~linmpc.obstacles.ObstacleSet.from_array`). A moving disc ((n, 5) rows, or a
@@ -79,9 +81,16 @@ def scenario_from(
         raise ScenarioError(f"{source}: start must be (x, y, theta) or (x, y), got {start!r}")
     data["start"] = dict(zip(("x", "y", "theta"), pose, strict=False))
     end = _plain(goal)
-    if not isinstance(end, list) or len(end) != 2:
-        raise ScenarioError(f"{source}: goal must be (x, y), got {goal!r}")
-    data["goal"] = dict(zip(("x", "y"), end, strict=True))
+    if not isinstance(end, list) or len(end) not in (2, 3):
+        raise ScenarioError(f"{source}: goal must be (x, y) or (x, y, theta), got {goal!r}")
+    heading = end[2:]
+    if heading and not (
+        isinstance(heading[0], int | float)
+        and not isinstance(heading[0], bool)
+        and math.isfinite(heading[0])
+    ):
+        raise ScenarioError(f"{source}: goal's heading must be a finite number, got {goal!r}")
+    data["goal"] = dict(zip(("x", "y"), end[:2], strict=True))  # the heading is no target
     where = {"robot_radius": ("robot", "radius"), "goal_tolerance": ("goal", "tolerance")}
     where["resolution"] = ("arena", "resolution")
     for table in SETTING_TABLES:

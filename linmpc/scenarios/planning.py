@@ -222,8 +222,9 @@ def plan_path(
     ----------
     start : (x, y, theta) or (x, y)
         Start pose, metres and radians.
-    goal : (x, y)
-        Goal, metres.
+    goal : (x, y) or (x, y, theta)
+        Goal, metres; a pose's heading is not planned for (see
+        :func:`linmpc.scenarios.arguments.scenario_from`).
     obstacles : iterable of Circle, Box or Polygon, or an array
         Known to the planner; see :func:`linmpc.scenarios.arguments.scenario_from`.
     arena : (xmin, ymin, xmax, ymax) or planners.OccupancyGrid
