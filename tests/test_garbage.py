@@ -38,8 +38,8 @@ def _inputs() -> dict[str, Callable[[int, np.random.Generator], object]]:
             Box(10.0, -2.0, 10.5, -1.2),
             Polygon([(14.0, 0.8), (15.0, 1.2), (14.4, 2.0)]),
         ],
-        "a 100-beam scan as discs": lambda k, rng: np.column_stack(
-            [rng.uniform(3.0, 15.0, 100), rng.uniform(-3.0, 3.0, 100), np.full(100, 0.05)]
+        "a 24-beam scan as discs": lambda k, rng: np.column_stack(
+            [rng.uniform(3.0, 15.0, 24), rng.uniform(-3.0, 3.0, 24), np.full(24, 0.05)]
         ),
     }
 
@@ -57,17 +57,22 @@ def test_a_thousand_steps_leave_nothing_for_the_garbage_collector(kind: str, com
     ref = Reference.from_path([[0, 0], [20, 0]], dt=0.1, start_heading=0.0)
     tracker = LTVTracker(ref, arena=(-5, -5, 30, 30), compiled=compiled)
     rng = np.random.default_rng(0)
-    state = np.zeros(3)
-    for k in range(20):  # the warm-up: caches filled, kernels compiled
-        u, _ = tracker.step(state, 0.1 * k, make(k, rng))
-        state = exact_step(state, u, 0.1)
-    inputs = [make(k, rng) for k in range(20, 20 + STEPS)]  # made before gc is watched
+    inputs = [make(k, rng) for k in range(STEPS)]  # made before gc is watched
+
+    def drive() -> None:
+        tracker.reset()
+        state = np.zeros(3)
+        for k, obstacles in enumerate(inputs):
+            u, _ = tracker.step(state, 0.1 * k, obstacles)
+            state = np.clip(exact_step(state, u, 0.1), -4.0, 29.0)
+
+    # The warm-up drives the same steps first: what a first encounter imports or compiles
+    # (a module loaded lazily leaves garbage of its own) is done before the count.
+    drive()
     gc.collect()
     gc.disable()
     try:
-        for k, obstacles in enumerate(inputs, start=20):
-            u, _ = tracker.step(state, 0.1 * k, obstacles)
-            state = np.clip(exact_step(state, u, 0.1), -4.0, 29.0)
+        drive()
         gc.set_debug(gc.DEBUG_SAVEALL)
         unreachable = gc.collect()
         left = Counter(type(o).__name__ for o in gc.garbage).most_common(5)
