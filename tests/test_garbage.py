@@ -6,6 +6,9 @@ lands inside a step on its account (a step's sets and their cached subsets had b
 from __future__ import annotations
 
 import gc
+import json
+import subprocess
+import sys
 from collections import Counter
 from collections.abc import Callable
 
@@ -44,15 +47,14 @@ def _inputs() -> dict[str, Callable[[int, np.random.Generator], object]]:
     }
 
 
-@pytest.mark.parametrize("compiled", [False, True])
-@pytest.mark.parametrize("kind", list(_inputs()))
-def test_a_thousand_steps_leave_nothing_for_the_garbage_collector(kind: str, compiled: bool):
+def count_cycles(kind: str, compiled: bool) -> dict[str, object]:
+    """Objects left in reference cycles by ``STEPS`` steps with the obstacles ``kind``: the
+    count, and the commonest types among them. The same steps are driven once before they are
+    counted, so that what a first encounter imports or compiles is done."""
     from linmpc.compiled import kernels
 
     if compiled:
         kernels.load()
-        if not kernels.enabled():
-            pytest.skip("the kernels are off (no numba, or LINMPC_JIT=0)")
     make = _inputs()[kind]
     ref = Reference.from_path([[0, 0], [20, 0]], dt=0.1, start_heading=0.0)
     tracker = LTVTracker(ref, arena=(-5, -5, 30, 30), compiled=compiled)
@@ -66,8 +68,6 @@ def test_a_thousand_steps_leave_nothing_for_the_garbage_collector(kind: str, com
             u, _ = tracker.step(state, 0.1 * k, obstacles)
             state = np.clip(exact_step(state, u, 0.1), -4.0, 29.0)
 
-    # The warm-up drives the same steps first: what a first encounter imports or compiles
-    # (a module loaded lazily leaves garbage of its own) is done before the count.
     drive()
     gc.collect()
     gc.disable()
@@ -80,4 +80,35 @@ def test_a_thousand_steps_leave_nothing_for_the_garbage_collector(kind: str, com
         gc.set_debug(0)
         gc.garbage.clear()
         gc.enable()
-    assert unreachable == 0, f"{unreachable} objects in cycles after {STEPS} steps: {left}"
+    return {"unreachable": unreachable, "left": left}
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+@pytest.mark.parametrize("kind", list(_inputs()))
+def test_a_thousand_steps_leave_nothing_for_the_garbage_collector(kind: str, compiled: bool):
+    """Counted in a fresh interpreter: the collector counts every thread's cycles, and a test
+    run's own threads (a Dask cluster's loop, the docs' server, pytest-xdist's messaging) left
+    13 000 of theirs in the count of a CI worker."""
+    from linmpc.compiled import kernels
+
+    if compiled:
+        kernels.load()
+        if not kernels.enabled():
+            pytest.skip("the kernels are off (no numba, or LINMPC_JIT=0)")
+    code = (
+        "import json, runpy, sys; "
+        "count = runpy.run_path(sys.argv[1])['count_cycles']; "
+        "print(json.dumps(count(sys.argv[2], sys.argv[3] == '1')))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code, __file__, kind, "1" if compiled else "0"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    found = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert found["unreachable"] == 0, (
+        f"{found['unreachable']} objects in cycles after {STEPS} steps: {found['left']}"
+    )
