@@ -25,17 +25,29 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(
 from linmpc.experiments.report import markdown_table
 from linmpc.io import write_text
 
-__all__ = ["CLI", "energy_bound", "machine_note", "markdown_table", "timed", "write_page"]
+__all__ = [
+    "CLI",
+    "energy_bound",
+    "machine_note",
+    "markdown_table",
+    "timed",
+    "tree_env",
+    "write_page",
+]
 
 CLI = "import sys; from linmpc.cli import main; sys.exit(main(sys.argv[1:]))"
 """``python -c CLI ARGS`` is ``linmpc ARGS`` with the linmpc that PYTHONPATH finds first."""
 
 
+def tree_env(tree: Path) -> dict[str, str]:
+    """The environment of a fresh process that imports ``tree``'s linmpc, on one BLAS thread."""
+    return {**os.environ, "PYTHONPATH": str(tree), "OPENBLAS_NUM_THREADS": "1"}
+
+
 def timed(tree: Path, args: list[str], cwd: Path) -> float:
     """Seconds of one fresh process running ``args`` against ``tree``'s linmpc."""
-    env = {**os.environ, "PYTHONPATH": str(tree), "OPENBLAS_NUM_THREADS": "1"}
     started = time.perf_counter()
-    subprocess.run(args, env=env, cwd=cwd, capture_output=True, check=True)
+    subprocess.run(args, env=tree_env(tree), cwd=cwd, capture_output=True, check=True)
     return time.perf_counter() - started
 
 

@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from _common import machine_note, markdown_table, write_page  # first: see _common
+from _common import machine_note, markdown_table, tree_env, write_page  # first: see _common
 
 HERE = Path(__file__).resolve().parents[1]
 
@@ -64,9 +64,10 @@ print(json.dumps({
 
 
 def measure(tree: Path, laps: int, steps: int, fresh: bool, cwd: Path) -> dict[str, float]:
-    env = {**os.environ, "PYTHONPATH": str(tree), "OPENBLAS_NUM_THREADS": "1"}
     args = [sys.executable, "-c", WORKER, str(laps), str(steps), "fresh" if fresh else "same"]
-    out = subprocess.run(args, env=env, cwd=cwd, capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        args, env=tree_env(tree), cwd=cwd, capture_output=True, text=True, check=True
+    )
     return dict(json.loads(out.stdout))
 
 
