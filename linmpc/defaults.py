@@ -32,6 +32,8 @@ RATE_WEIGHTS = (1.0, 1.0)  # S on the change of (v, w) between stages
 TERMINAL_FACTOR = 5.0  # P = TERMINAL_FACTOR * Q
 OBSTACLE_SLOTS = 4  # obstacle rows per stage (the nearest obstacles fill them)
 OBSTACLE_MARGIN = 0.03  # m, added to r_robot + r_obstacle in the cuts
+PREDICTION_GROWTH = 0.1  # m per s of lead time a moving obstacle's predicted disc grows by
+PREDICTION_GROWTH_MAX = 0.3  # m, the most it grows by
 SLACK_L1 = 0.0  # exact (L1) penalty weight on each obstacle slack; 0: quadratic penalty only
 SLACK_L2 = 3e4  # quadratic penalty weight on each obstacle slack, per m^2
 FIRST_STAGE_WEIGHT = 10.0  # factor on the slack penalties at stage 1, halving down to 1

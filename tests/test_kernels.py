@@ -351,11 +351,11 @@ def test_linmpc_jit_0_runs_the_numpy_step():
 def test_the_disc_cuts_follow_the_rule_written_in_angles(seed, n, P, moving):
     """The cuts, compared as unit vectors, against the rule written in angles (arctan2,
     arccos): the radial cut, or the tangent through the robot turned to the passing side where
-    the radial direction has not yet turned past it. Wherever the decision is not within
-    rounding of its boundary, the normals agree to 1e-9 and every cut is tangent to the grown
-    disc."""
-    from linmpc.constraints.cuts import HEAD_ON
-
+    the radial direction has not yet turned past it. A moving disc by the same rule in its own
+    frame: the robot where it is relative to the disc now, the nominal relative to the disc at
+    each stage, the side from the relative motion, the disc grown by the prediction. Wherever
+    the decision is not within rounding of its boundary, the normals agree to 1e-9 and every
+    cut is tangent to the (grown) disc."""
     rng = np.random.default_rng(seed)
     discs = [
         Circle(*rng.uniform(0, 5, 2), float(rng.uniform(0.1, 0.6)), tuple(rng.normal(0, 1, 2)))
@@ -366,33 +366,36 @@ def test_the_disc_cuts_follow_the_rule_written_in_angles(seed, n, P, moving):
     s = ObstacleSet(discs)
     p, h = rng.uniform(0, 5, (P, 2)), rng.uniform(-4, 4, P)
     times, position, inflation = np.sort(rng.uniform(0, 2, P)), rng.uniform(0, 5, 2), 0.3
-    groups = s.groups[0]
+    now = float(times[0]) - 0.1
+    grow = np.minimum(0.1 * (times - now), 0.3) if moving else np.zeros(P)
     side = np.empty(n)
-    normal, offset, clear = stage_cuts(s, p, h, times, position, inflation, None)
+    normal, offset, clear = stage_cuts(
+        s, p, h, times, position, inflation, None, now=now, grow=grow
+    )
     centre = s.centres(times)  # (P, n, 2)
     r = s.radii
-    grown = r + inflation
+    grown = r + inflation + grow[:, None]  # (P, n)
     d = p[:, None, :] - centre
     np.testing.assert_allclose(clear, np.hypot(d[..., 0], d[..., 1]) - r, atol=1e-12)
-    e = position - centre
+    e = position - s.centres(np.array([now])) if moving else position - centre
     phi, phi0 = np.arctan2(d[..., 1], d[..., 0]), np.arctan2(e[..., 1], e[..., 0])
     reach = np.arccos(np.minimum(grown / np.hypot(e[..., 0], e[..., 1]), 1.0))
-    k = np.argmin(clear, axis=0)
+    k = np.argmin(clear[:-1] if moving and P > 1 else clear, axis=0)  # (not the reseeded last)
+    velocity = np.array([c.velocity for c in discs])
     for j in range(n):  # the side, without the ties and the groups
-        cross = np.cos(h[k[j]]) * d[k[j], j, 1] - np.sin(h[k[j]]) * d[k[j], j, 0]
+        a = h[k[j]]
+        if moving:  # the direction of the nominal's motion relative to the disc, from now
+            m = p[k[j]] - position - velocity[j] * (times[k[j]] - now)
+            a = np.arctan2(m[1], m[0])
+        cross = np.cos(a) * d[k[j], j, 1] - np.sin(a) * d[k[j], j, 0]
         side[j] = -np.sign(cross)
-    touching = np.hypot(*(centre[k, range(n)][:, None] - centre[k, range(n)][None]).T)
-    if n > 1 and (touching < grown[:, None] + grown[None, :]).sum() > n:
+    centres_k = centre[k, range(n)]
+    touching = np.hypot(*(centres_k[:, None] - centres_k[None]).T)
+    plain = r + inflation
+    if n > 1 and (touching < plain[:, None] + plain[None, :]).sum() > n:
         return  # a group shares one side: the rule above has no groups
     rel = side * ((phi - phi0 + np.pi) % (2 * np.pi) - np.pi)
-    turned = (rel < reach) | (clear < inflation)
-    if moving:
-        ahead = np.array([np.cos(h[0]), np.sin(h[0])])
-        v = groups.c[:, 2:4]
-        oncoming = (np.hypot(e[..., 0], e[..., 1]).min(axis=0) < grown) & (
-            v @ ahead < -HEAD_ON * np.hypot(v[:, 0], v[:, 1])
-        )
-        turned = (clear < 0.0) | (turned & oncoming)
+    turned = (rel < reach) | (clear - grow[:, None] < inflation)
     angle = np.where(turned, phi0 + side * reach, phi)
     clear_of_boundary = np.abs(rel - reach) > 1e-6
     want = np.stack([np.cos(angle), np.sin(angle)], axis=-1)

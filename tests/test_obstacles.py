@@ -180,33 +180,34 @@ def test_the_side_to_pass_a_disc_head_on_counts_obstacles_out_of_the_horizons_re
         assert (np.sign(normal[:, 1]) == -np.sign(b.y0)).all(), (b, normal)
 
 
-def test_a_moving_disc_gets_the_radial_cut_at_each_stages_time():
-    # Moving up (+y) across a nominal heading +x, next to a static disc that is turned. The
-    # moving disc's cut at stage k is tangent to it where it is at that stage's time, normal to
-    # the line from that centre to the nominal point: so the robot may slow down and let it by.
-    disc = Circle(5.0, -1.0, 0.5, velocity=(0.0, 0.8))
-    still = Circle(2.0, 0.3, 0.4)
-    pts = np.column_stack([np.linspace(1, 9, 17), np.zeros(17)])
-    times = np.linspace(0.0, 1.6, 17)
-    obs = ObstacleSet([disc, still])
-    normal, offset, clear = stage_cuts(obs, pts, np.zeros(17), times, [0.5, 0.0], 0.53)
-    j = obs.obstacles.index(disc)
+def test_a_moving_disc_is_cut_in_its_own_frame_and_never_asks_to_be_outrun():
+    """A disc overtaking from behind at 3.5 m/s on the robot's line (the robot's top speed is
+    2 m/s): the cuts are the edge of its velocity obstacle, tangent to it where it is at each
+    stage's time, grown by the prediction; the robot's place relative to the disc now lies on
+    every edge. Driving on at top speed or standing still breaks them; stepping aside at 1 m/s
+    on the chosen side keeps them all."""
+    disc = Circle(-4.0, 0.0, 0.8, velocity=(3.5, 0.0))
+    times = 0.1 * np.arange(1, 21)
+    pts = np.column_stack([times, np.zeros(20)])  # the nominal: on at 1 m/s
+    grow = np.minimum(0.1 * times, 0.3)
+    args = (pts, np.zeros(20), times, [0.0, 0.0], 0.28)
+    normal, offset, clear = stage_cuts(ObstacleSet([disc]), *args, now=0.0, grow=grow)
     centres = np.array([disc.center_at(t) for t in times])
-    radial = pts - centres
-    dist = np.linalg.norm(radial, axis=1)
-    np.testing.assert_allclose(clear[:, j], dist - 0.5)
-    np.testing.assert_allclose(offset[:, j], np.sum(normal[:, j] * centres, axis=1) + 1.03)
-    out = dist >= 0.5
-    assert out.sum() >= 12 and (~out).any()
-    np.testing.assert_allclose(normal[out, j], radial[out] / dist[out, None], atol=1e-12)
-    # A nominal point inside the disc itself gets the tangent through the robot's position,
-    # which the robot (outside the grown disc) meets.
-    robot = np.array([0.5, 0.0])
-    assert (normal[~out, j] @ robot >= offset[~out, j] - 1e-9).all()
-    # The static disc next to the robot is still turned to the tangent through the robot.
-    s = obs.obstacles.index(still)
-    radial_still = (pts[0] - [2.0, 0.3]) / np.linalg.norm(pts[0] - [2.0, 0.3])
-    assert not np.allclose(normal[0, s], radial_still)
+    np.testing.assert_allclose(clear[:, 0], np.linalg.norm(pts - centres, axis=1) - 0.8)
+    grown = 0.8 + 0.28 + grow
+    np.testing.assert_allclose(offset[:, 0], np.sum(normal[:, 0] * centres, axis=1) + grown)
+    # The robot where it is now, carried along with the disc, is on each stage's edge.
+    along = np.array([0.0, 0.0]) + np.outer(times, disc.velocity)
+    np.testing.assert_allclose(np.sum(normal[:, 0] * along, axis=1), offset[:, 0], atol=1e-12)
+
+    def worst(path):
+        return float((np.sum(normal[:, 0] * path, axis=1) - offset[:, 0]).min())
+
+    assert worst(np.column_stack([2.0 * times, 0 * times])) < -0.5  # outrunning it: no
+    assert worst(0 * pts) < -0.5  # standing still: no
+    aside = np.sign(normal[0, 0, 1])  # the normals point to the side it is passed on
+    assert worst(np.column_stack([times, aside * 1.0 * times])) > 0.0
+    assert worst(np.column_stack([times, -aside * 1.0 * times])) < -0.5
 
 
 @settings(max_examples=40, deadline=None)

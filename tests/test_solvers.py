@@ -8,6 +8,7 @@ from scipy import sparse
 
 import linmpc
 from linmpc import Circle, LTVTracker, Reference
+from linmpc.obstacles import ObstacleSet
 from linmpc.solvers import base, make_backend
 from linmpc.solvers.base import Outcome, Problem, QPBackend
 
@@ -142,12 +143,24 @@ class Infeasible(QPBackend):
 
 
 def test_infeasible_status_triggers_fallback():
+    """With no plan the robot brakes; a robot that overlaps an obstacle, which braking leaves
+    where it is, backs out instead (never deeper in)."""
     linmpc.register("always-infeasible", Infeasible, overwrite=True)
-    ref, t, state, obs, N = CASES[1]
-    tr = LTVTracker(ref, solver="always-infeasible", horizon=N)
-    u, rec = tr.step(state, t, obs)
-    assert rec.status == "infeasible" and rec.fallback == "brake"
-    np.testing.assert_array_equal(u, [0.0, 0.0])
+    kinds = set()
+    for ref, t, state, obs, N in CASES[:8]:
+        tr = LTVTracker(ref, solver="always-infeasible", horizon=N)
+        u, rec = tr.step(state, t, obs)
+        assert rec.status == "infeasible" and rec.fallback == "brake"
+        radius = tr.config.robot_radius
+        before = ObstacleSet(obs).clearance(state[None, :2], [t]).min(initial=np.inf) - radius
+        if before > 0.0:
+            np.testing.assert_array_equal(u, [0.0, 0.0])
+        else:
+            after = tr.model.step(state, u, tr.config.step)[:2]
+            assert ObstacleSet(obs).clearance(after[None], [t]).min() - radius > before
+            assert u[0] != 0.0
+        kinds.add(before > 0.0)
+    assert kinds == {True, False}  # both cases were met
 
 
 def test_entry_point_plugin_is_found_by_name():

@@ -52,12 +52,14 @@ def test_the_step_drives_corridors_bends_and_a_depot_to_their_goals(name, overri
     assert res["reached_goal"] and res["collisions"] == 0, res["termination"]
 
 
-def test_a_disc_coming_head_on_is_passed_at_the_horizon_its_cone_was_tuned_at():
-    """``HEAD_ON``: the cone of headings in which a moving disc counts as coming at the robot,
-    which then passes it as a static one (0.7, a narrower cone: the disc is lost while the robot
-    turns aside, and hits it)."""
-    res = Task("head_on_10", hard_cases()["head_on_10"], "ltv:osqp", 20).run()[1]
-    assert res["reached_goal"] and res["collisions"] == 0
+def test_a_disc_coming_head_on_is_passed_with_the_prediction_grown():
+    """``PREDICTION_GROWTH``: a disc coming head-on is passed, wider for the growth of its
+    predicted radius (docs/benchmarks/tuning.md gives the crowds that set it)."""
+    task = Task("head_on_10", hard_cases()["head_on_10"], "ltv:osqp", 20)
+    grown = task.run()[1]
+    plain = Task(task.key, task.scenario, "ltv:osqp", 20, {"mpc.prediction_growth": 0.0}).run()[1]
+    assert grown["reached_goal"] and grown["collisions"] == 0
+    assert grown["min_clearance_m"] > plain["min_clearance_m"]
 
 
 @settings(max_examples=25, deadline=None)

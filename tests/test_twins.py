@@ -221,7 +221,10 @@ def disc_cuts_case(fn: Callable[..., Any], kernel: Counted, rng: Rng) -> tuple[A
         h, times = np.zeros(P), np.zeros(P)
     ((group, own),) = s.parts()
     turn = bool(rng.random() < 0.8)
-    ctx = CutContext(h, times, position, float(rng.uniform(0, 0.5)), (0, 0, 5, 5), turn, s, own)
+    now = float(times[0] - rng.uniform(0, 0.2)) if P else 0.0
+    grow = np.minimum(rng.uniform(0, 0.1) * (times - now), 0.3)  # as prediction_growth's
+    inflation = float(rng.uniform(0, 0.5))
+    ctx = CutContext(h, times, position, inflation, (0, 0, 5, 5), turn, s, own, now, grow)
     return both("disc_cuts", kernel, lambda: fn(group, p, ctx))
 
 

@@ -111,10 +111,11 @@ def disc_cuts_loop(
     position: Array,
     inflation: float,
     turn: bool,
-    head_on: float,
     c: Array,
     r: Array,
     moves: Any,
+    now: float,
+    grow: Array,
     side: Array,
     known: bool,
     normal: Array,
@@ -124,9 +125,10 @@ def disc_cuts_loop(
     """:func:`linmpc.constraints.cuts.disc_cuts` as loops, with
     :func:`~linmpc.constraints.cuts.disc_normals`' operations in its order: each disc placed at
     each stage's time, the passing sides, the groups of discs that share one, and the radial or
-    tangent cut. Returns False, with the outputs part-filled, where the nominal runs through a
-    disc's centre and its side is not ``known``: the room beside it decides
-    (:func:`~linmpc.constraints.cuts.room_side`), and the caller calls again with it.
+    tangent cut (a moving disc's in its own frame). Returns False, with the outputs part-filled,
+    where the nominal runs through a disc's centre and its side is not ``known``: the room
+    beside it decides (:func:`~linmpc.constraints.cuts.room_side`), and the caller calls again
+    with it.
 
     Parameters
     ----------
@@ -140,12 +142,14 @@ def disc_cuts_loop(
         Robot radius plus margin, metres.
     turn : bool
         Turn the cuts towards the passing side (else radial).
-    head_on : float
-        :data:`~linmpc.constraints.cuts.HEAD_ON`.
     c, r : arrays (k, 5), (k,)
         The discs' rows (x, y, vx, vy, t0) and radii.
     moves : array (k,) of bool
         Which discs move.
+    now : float
+        The time of ``position``, seconds.
+    grow : array (P,)
+        Metres a moving disc's radius grows by at each stage.
     side : array (k,)
         Written with the passing sides: 0 where the nominal runs through the centre and the
         side is not ``known``; read there when it is.
@@ -178,12 +182,16 @@ def disc_cuts_loop(
         tied = False
         for j in range(k):  # the passing side, where the nominal comes closest
             at = 0
-            for i in range(1, P):
+            last = P - 1 if moves[j] and P > 1 else P  # (a moving disc's: not the last stage)
+            for i in range(1, last):
                 if clearance[i, j] < clearance[at, j]:
                     at = i
             near[j] = at
             rx, ry = p[at, 0] - cx[at, j], p[at, 1] - cy[at, j]
-            cross = math.cos(h[at]) * ry - math.sin(h[at]) * rx
+            dx, dy = math.cos(h[at]), math.sin(h[at])
+            if moves[j]:
+                dx, dy = relative_direction(p, h, t, position, now, c, j, at)
+            cross = dx * ry - dy * rx
             if abs(cross) >= 1e-3 * max(math.hypot(rx, ry), 1e-9):
                 side[j] = -1.0 if cross > 0.0 else 1.0
             elif not known:  # through the centre: the room beside it decides, the caller's
@@ -193,12 +201,42 @@ def disc_cuts_loop(
             return False
         if k > 1:
             share_sides(cx, cy, near, r, inflation, clearance, side)
-        turn_cuts(p, h, position, inflation, head_on, c, r, moves, side, normal, clearance, cx, cy)
+        turn_cuts(p, position, inflation, c, r, moves, still, now, grow, side, normal, clearance)
     for i in range(P):
         for j in range(k):
             nx, ny = normal[i, j, 0], normal[i, j, 1]
             offset[i, j] = nx * cx[i, j] + ny * cy[i, j] + r[j] + inflation
+            offset[i, j] += grow[i] if moves[j] else 0.0
     return True
+
+
+def relative_direction(
+    p: Array, h: Array, t: Array, position: Array, now: float, c: Array, j: int, at: int
+) -> tuple[float, float]:
+    """:func:`~linmpc.constraints.cuts.relative_direction`: the unit direction of the nominal's
+    motion relative to disc ``j`` from the robot at ``now`` to stage ``at``, or the stage's
+    heading where both move alike.
+
+    Parameters
+    ----------
+    p, h, t : arrays (P, 2), (P,), (P,)
+        The stages' nominal positions, headings and times.
+    position : array (2,)
+        The robot's position at ``now``, metres.
+    now : float
+        Seconds.
+    c : array (k, 5)
+        The discs' rows.
+    j, at : int
+        The disc and the stage.
+    """
+    span = t[at] - now
+    mx = (p[at, 0] - position[0]) - c[j, 2] * span
+    my = (p[at, 1] - position[1]) - c[j, 3] * span
+    m = math.hypot(mx, my)
+    if m < 1e-9:
+        return math.cos(h[at]), math.sin(h[at])
+    return mx / m, my / m
 
 
 def share_sides(
@@ -253,64 +291,64 @@ def share_sides(
 
 def turn_cuts(
     p: Array,
-    h: Array,
     position: Array,
     inflation: float,
-    head_on: float,
     c: Array,
     r: Array,
     moves: Any,
+    still: bool,
+    now: float,
+    grow: Array,
     side: Array,
     normal: Array,
     clearance: Array,
-    cx: Array,
-    cy: Array,
 ) -> None:
     """The radial normals of :func:`disc_cuts_loop` turned to the tangent through the robot on
-    the passing side, where :func:`~linmpc.constraints.cuts.disc_normals` turns them: a static
-    disc's where the nominal has not yet turned round it, a moving disc's only where it comes at
-    the robot head-on.
+    the passing side, where :func:`~linmpc.constraints.cuts.disc_normals` turns them: where the
+    nominal has not yet turned round the disc (a moving disc's in its own frame, from where it
+    is ``now``, grown by ``grow``).
 
     Parameters
     ----------
-    p, h : arrays (P, 2), (P,)
-        The stages' nominal positions, metres, and headings, rad.
+    p : array (P, 2)
+        The stages' nominal positions, metres.
     position : array (2,)
         The robot's position, metres.
-    inflation, head_on : float
-        The robot's radius plus margin, metres, and :data:`~linmpc.constraints.cuts.HEAD_ON`.
+    inflation : float
+        The robot's radius plus margin, metres.
     c, r, moves : arrays (k, 5), (k,), (k,)
         The discs' rows, radii and whether each moves.
+    still : bool
+        No disc moves.
+    now : float
+        The time of ``position``, seconds.
+    grow : array (P,)
+        Metres a moving disc grows by at each stage.
     side : array (k,)
         The passing sides.
     normal : array (P, k, 2)
         The radial normals, turned in place.
-    clearance, cx, cy : arrays (P, k)
-        The nominal points' clearances and the discs' centres at the stages, metres.
+    clearance : array (P, k)
+        The nominal points' clearances, metres.
     """
     P, k = p.shape[0], c.shape[0]
-    ax, ay = math.cos(h[0]), math.sin(h[0])
     for j in range(k):
         grown = r[j] + inflation
-        oncoming = False
-        if moves[j]:
-            vx, vy = c[j, 2], c[j, 3]
-            least = math.inf
-            for i in range(P):
-                least = min(least, math.hypot(position[0] - cx[i, j], position[1] - cy[i, j]))
-            oncoming = least < grown and vx * ax + vy * ay < -head_on * math.hypot(vx, vy)
+        ox, oy = c[j, 0], c[j, 1]
+        if not still:
+            ox = c[j, 0] + c[j, 2] * (now - c[j, 4])
+            oy = c[j, 1] + c[j, 3] * (now - c[j, 4])
+        ex, ey = position[0] - ox, position[1] - oy
+        e = math.hypot(ex, ey)
+        wx, wy = (ex / e, ey / e) if e > 0.0 else (1.0, 0.0)
         for i in range(P):
-            ex, ey = position[0] - cx[i, j], position[1] - cy[i, j]
-            e = math.hypot(ex, ey)
-            wx, wy = (ex / e, ey / e) if e > 0.0 else (1.0, 0.0)
-            cos_reach = min(grown / max(e, 1e-12), 1.0)
+            g = grow[i] if moves[j] else 0.0
+            cos_reach = min((grown + g) / max(e, 1e-12), 1.0)
             sin_reach = math.sqrt((1.0 - cos_reach) * (1.0 + cos_reach))
             ux, uy = normal[i, j, 0], normal[i, j, 1]
             cross = wx * uy - wy * ux
             dot = wx * ux + wy * uy
-            turned = side[j] * cross < 0.0 or dot > cos_reach or clearance[i, j] < inflation
-            if moves[j]:
-                turned = clearance[i, j] < 0.0 or (turned and oncoming)
+            turned = side[j] * cross < 0.0 or dot > cos_reach or clearance[i, j] - g < inflation
             if turned:
                 normal[i, j, 0] = wx * cos_reach - side[j] * (wy * sin_reach)
                 normal[i, j, 1] = wy * cos_reach + side[j] * (wx * sin_reach)
@@ -320,11 +358,11 @@ DISC_CUTS = Twin(
     "disc_cuts",
     disc_cuts_loop,
     signature=(
-        "b1(f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, b1, f8, f8[:, ::1], f8[::1], b1[::1], "
-        "f8[::1], b1, f8[:, :, ::1], f8[:, ::1], f8[:, ::1])"
+        "b1(f8[:, ::1], f8[::1], f8[::1], f8[::1], f8, b1, f8[:, ::1], f8[::1], b1[::1], f8, "
+        "f8[::1], f8[::1], b1, f8[:, :, ::1], f8[:, ::1], f8[:, ::1])"
     ),
     numpy="linmpc.constraints.cuts:disc_cuts",
-    helpers=(share_sides, turn_cuts),
+    helpers=(relative_direction, share_sides, turn_cuts),
 )
 """The ``disc_cuts`` kernel."""
 

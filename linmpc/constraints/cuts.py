@@ -10,6 +10,7 @@ cut is not the tangent at its nearest point has its rule in :data:`RULES`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -47,6 +48,12 @@ class CutContext(NamedTuple):
         for the room beside an obstacle.
     source : ndarray (k,) of int
         The group's columns in ``whole``.
+    now : float
+        The time of ``position``, seconds: where a moving disc is then is the robot's place in
+        the disc's own frame.
+    grow : ndarray (P,)
+        Metres a moving disc's radius grows by at each stage, the prediction's uncertainty
+        (:func:`prediction_growth`).
     """
 
     headings: Array
@@ -57,12 +64,25 @@ class CutContext(NamedTuple):
     turn: bool
     whole: ObstacleSet
     source: IntArray
+    now: float
+    grow: Array
 
 
-HEAD_ON = 0.3
-"""Cosine: a moving disc drives at the robot head-on when its velocity is within about 72
-degrees of the robot's heading reversed (:func:`disc_normals`); a tighter cone loses the disc
-while the robot turns aside (docs/benchmarks/tuning.md)."""
+def prediction_growth(lead: ArrayLike, rate: float, cap: float) -> Array:
+    """Metres a moving obstacle's predicted disc grows by at each lead time: ``rate`` m/s of
+    lead, at most ``cap`` m (a person who turns, or walks at another speed, is still inside
+    it; see :doc:`/concepts/people`).
+
+    Parameters
+    ----------
+    lead : array (P,)
+        Seconds from now to each stage.
+    rate : float
+        m/s.
+    cap : float
+        Metres.
+    """
+    return np.asarray(np.minimum(rate * np.asarray(lead, dtype=float), cap))
 
 
 def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array, Array, Array]:
@@ -74,8 +94,16 @@ def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array,
     (:func:`passing_side`), past the tangent through the robot's own position; then that
     tangent is used. So a cut never excludes both the robot (outside the grown disc) and its
     nominal point, and a robot facing a disc slides past it along the tangent instead of
-    stalling in front of it. A moving disc keeps the radial cut, taken at its position at each
-    stage's time (the tangent only where the nominal point is inside the disc itself).
+    stalling in front of it.
+
+    A moving disc gets the same rule in its own frame, where it stands still: the nominal
+    point relative to the disc at each stage's time, the robot relative to where the disc is
+    now (``ctx.now``), the disc grown by the prediction's uncertainty at each stage
+    (``ctx.grow``), and the passing side from the relative motion. The tangent through the
+    robot is then an edge of the disc's velocity obstacle: the relative motion may not enter
+    it, on one side chosen once over the horizon, so the robot passes in front of the disc,
+    behind it, or steps aside, and is never asked to outrun a faster one (see
+    :doc:`/concepts/people`).
 
     Directions are compared as unit vectors, not angles: products, square roots and divisions alone,
     which every platform rounds alike, so that the compiled loop of
@@ -107,14 +135,17 @@ def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array,
     if not ctx.turn:
         return ux, uy, clear, centre
     grown = discs.r + inflation
+    extra = growth_of(discs, ctx.grow)  # (P, k): 0 for a static disc
     side, k = passing_side(discs, p, centre, clear, grown, ctx)
     if len(side) > 1:
         for members in clusters(discs, centre, k, grown):
             side[members] = side[members[np.argmin(clear[k[members], members])]]
     # The robot's direction from each centre, w, and the tangents through the robot: w turned
-    # by the angle whose cosine is grown / |e| (none from inside the grown disc).
-    ex = position[0] - centre[..., 0]
-    ey = position[1] - centre[..., 1]
+    # by the angle whose cosine is grown / |e| (none from inside the grown disc). A moving
+    # disc's centre is where it is now.
+    origin = centre if discs.static_centres is not None else frame_origins(discs, ctx.now)
+    ex = position[0] - origin[..., 0]
+    ey = position[1] - origin[..., 1]
     e = np.hypot(ex, ey)
     if e.min() > 0.0:
         wx, wy = ex / e, ey / e
@@ -122,36 +153,44 @@ def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array,
         away = e > 0.0
         wx = np.divide(ex, e, out=np.ones_like(e), where=away)
         wy = np.divide(ey, e, out=np.zeros_like(e), where=away)
-    cos_reach = np.minimum(grown / np.maximum(e, 1e-12), 1.0)
+    cos_reach = np.minimum((grown + extra) / np.maximum(e, 1e-12), 1.0)
     sin_reach = np.sqrt((1.0 - cos_reach) * (1.0 + cos_reach))
     # The nominal point's direction has not turned past the tangent on the passing side: it
     # lies behind w on that side, or ahead of it by less than the tangent's angle.
     cross = wx * uy - wy * ux
     dot = wx * ux + wy * uy
     # A nominal point inside the grown disc says little about where to pass: use the tangent.
-    turned = (side * cross < 0.0) | (dot > cos_reach) | (clear < inflation)
-    # A moving disc keeps the radial cut at its position at each stage's time: the robot may
-    # then let it go by (slow down, pass behind it) as well as go round it, whichever the
-    # cost prefers, and the nominal (the last plan) carries the choice from step to step.
-    # Only a nominal point inside the disc itself, whose radial direction is arbitrary, gets
-    # the tangent. (Turned as a static disc's are, the cuts make the robot swerve round a
-    # crossing disc, and reverse.)
-    # Unless the disc comes at the robot head-on: where it would hit the robot standing where
-    # it is now, driving against the robot's heading, letting it go by is no way out, and a
-    # plan that waits in front of it (a reference that waits for the robot costs nothing to
-    # wait) is pushed back until it is hit. Such a disc's cuts are turned as a static disc's
-    # are, to the tangent on the passing side. (A disc crossing the robot's way also hits a
-    # standing robot, but the robot gets by in front of it or behind it: turned, its cuts make
-    # the robot weave. The measurements: docs/benchmarks/tuning.md.)
-    moving = discs.moving()
-    if moving.size:
-        vx, vy = discs.c[:, 2], discs.c[:, 3]
-        against = vx * float(np.cos(h[0])) + vy * float(np.sin(h[0])) < -HEAD_ON * np.hypot(vx, vy)
-        oncoming = (e.min(axis=0) < grown) & against
-        turned[:, moving] = (clear < 0.0)[:, moving] | (turned & oncoming[None, :])[:, moving]
+    turned = (side * cross < 0.0) | (dot > cos_reach) | (clear - extra < inflation)
     tx = wx * cos_reach - side * (wy * sin_reach)
     ty = wy * cos_reach + side * (wx * sin_reach)
     return np.where(turned, tx, ux), np.where(turned, ty, uy), clear, centre
+
+
+def growth_of(discs: Discs, grow: Array) -> Array:
+    """The prediction's growth of each disc's radius at each stage (P, k), metres: ``grow``
+    for a moving disc, 0 for a static one.
+
+    Parameters
+    ----------
+    discs : Discs
+        The discs.
+    grow : ndarray (P,)
+        Metres, per stage (:func:`prediction_growth`).
+    """
+    return np.asarray(grow[:, None] * discs.moves[None, :])
+
+
+def frame_origins(discs: Discs, now: float) -> Array:
+    """The discs' centres at ``now`` (1, k, 2), metres: the origins of their own frames.
+
+    Parameters
+    ----------
+    discs : Discs
+        The discs.
+    now : float
+        Seconds.
+    """
+    return discs.centres(np.array([now]))
 
 
 def passing_side(
@@ -160,11 +199,13 @@ def passing_side(
     """+1 to pass a disc turning counter-clockwise round it (on its right), -1 clockwise,
     and the stage at which the nominal comes closest to each disc.
 
-    Read off the nominal trajectory where it comes closest; where it runs through the centre,
-    take the side with more room from the other obstacles and the arena walls. The room is
-    measured at a point beside the disc on either side, against the obstacles of the whole
-    set the discs were taken from (``ctx.whole``) that come as near to it as it is to the
-    disc's centre: an obstacle out of the horizon's reach may still crowd one side.
+    Read off the nominal trajectory where it comes closest, against its direction of travel
+    there: the heading for a static disc, the motion relative to the disc for a moving one
+    (:func:`relative_direction`, at a stage before the last). Where it runs through the
+    centre, take the side with more room from the other obstacles and the arena walls. The
+    room is measured at a point beside the disc on either side, against the obstacles of the
+    whole set the discs were taken from (``ctx.whole``) that come as near to it as it is to
+    the disc's centre: an obstacle out of the horizon's reach may still crowd one side.
 
     Parameters
     ----------
@@ -184,9 +225,16 @@ def passing_side(
     h, t = ctx.headings, ctx.times
     nc = clearance.shape[1]
     k = np.argmin(clearance, axis=0)
+    moving = discs.moving()
+    if moving.size and len(clearance) > 1:
+        # Not the last stage: the nominal's is the reference's, reseeded, not the last plan's
+        # (the plan kept the side it was given; the reference says nothing of it).
+        k[moving] = np.argmin(clearance[:-1, moving], axis=0)
     cols = np.arange(nc)
     c = centre[0] if centre.shape[0] == 1 else centre[k, cols]
     dx, dy = np.cos(h[k]), np.sin(h[k])
+    for j in moving:
+        dx[j], dy[j] = relative_direction(discs, p, ctx, int(j), int(k[j]))
     rx, ry = p[k, 0] - c[:, 0], p[k, 1] - c[:, 1]
     cross = dx * ry - dy * rx
     side = -np.sign(cross)
@@ -194,6 +242,31 @@ def passing_side(
     for j in np.flatnonzero(tied):
         side[j] = room_side(c[j], float(dx[j]), float(dy[j]), float(grown[j]), t[k[j]], ctx, int(j))
     return np.asarray(side, dtype=np.float64), k
+
+
+def relative_direction(
+    discs: Discs, p: Array, ctx: CutContext, j: int, at: int
+) -> tuple[float, float]:
+    """The unit direction in which the nominal moves relative to moving disc ``j`` from the
+    robot at ``ctx.now`` to stage ``at`` (the chord of the relative motion, which says on which
+    side of the disc's centre the robot's relative line passes, as a velocity obstacle does;
+    one stage's step, the last one reseeded from the reference, says little); the stage's
+    heading where the two move alike.
+
+    Parameters
+    ----------
+    discs, p, ctx
+        As for :func:`passing_side` (``ctx`` gives the robot's position and ``now``).
+    j, at : int
+        The disc's column and the stage.
+    """
+    span = ctx.times[at] - ctx.now
+    mx = (p[at, 0] - ctx.position[0]) - discs.c[j, 2] * span
+    my = (p[at, 1] - ctx.position[1]) - discs.c[j, 3] * span
+    m = math.hypot(mx, my)
+    if m < 1e-9:
+        return math.cos(ctx.headings[at]), math.sin(ctx.headings[at])
+    return mx / m, my / m
 
 
 def room_side(
@@ -315,14 +388,16 @@ def stage_cuts(
     arena: tuple[float, float, float, float] | None = None,
     *,
     turn: bool = True,
+    now: float | None = None,
+    grow: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array]:
     """Half-planes ``n' p >= b`` that keep a disc of radius ``inflation`` off each obstacle.
 
     Each cut is tangent to the obstacle grown by ``inflation``. For a box or a polygon it is
     taken at the point nearest to the nominal point. For a disc it is taken at the nominal
     point's radial direction, or turned to the tangent through the robot's position towards
-    its passing side (:func:`disc_normals`). A moving disc keeps the radial cut, taken at its
-    position at each stage's time.
+    its passing side (:func:`disc_normals`); a moving disc's by the same rule in its own frame,
+    at its position at each stage's time, grown by ``grow``.
 
     Parameters
     ----------
@@ -341,8 +416,12 @@ def stage_cuts(
     arena : (xmin, ymin, xmax, ymax), optional
         Used to choose the side with more room when the nominal runs through a disc's centre.
     turn : bool
-        Turn static disc cuts towards the passing side as described; False keeps the radial
-        cuts.
+        Turn disc cuts towards the passing side as described; False keeps the radial cuts.
+    now : float, optional
+        The time of ``position``, seconds (default: the first stage's time).
+    grow : array (P,), optional
+        Metres a moving disc's radius grows by at each stage (default none:
+        :func:`prediction_growth`).
 
     Returns
     -------
@@ -356,6 +435,9 @@ def stage_cuts(
     p = np.ascontiguousarray(as_shape(points, (-1, 2), "points"))
     h, t = as_shape(headings, (-1,), "headings"), as_shape(times, (-1,), "times")
     at = as_shape(position, (2,), "position")
+    first = float(t[0]) if len(t) else 0.0
+    start = first if now is None else float(now)
+    g = np.zeros(len(p)) if grow is None else per_point(grow, (len(p),), "grow")
     whole = obstacles.whole
     parts = []
     for group, own in obstacles.parts():
@@ -363,9 +445,8 @@ def stage_cuts(
         if rule is None:
             parts.append(group.tangents(p, t, float(inflation)))
         else:
-            parts.append(
-                rule(group, p, CutContext(h, t, at, float(inflation), arena, turn, whole, own))
-            )
+            ctx = CutContext(h, t, at, float(inflation), arena, turn, whole, own, start, g)
+            parts.append(rule(group, p, ctx))
     if not parts:
         return np.zeros((len(p), 0, 2)), np.zeros((len(p), 0)), np.zeros((len(p), 0))
     return joined(parts)
@@ -382,12 +463,14 @@ def nearest_cuts(
     arena: tuple[float, float, float, float] | None = None,
     *,
     turn: bool = True,
+    now: float | None = None,
+    grow: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array, IntArray]:
     """The cuts of :func:`stage_cuts` of the ``slots`` obstacles nearest to each point.
 
     Parameters
     ----------
-    obstacles, points, headings, times, position, inflation, arena, turn
+    obstacles, points, headings, times, position, inflation, arena, turn, now, grow
         As for :func:`stage_cuts`.
     slots : int
         How many cuts to keep per point (>= 1); all of them when there are no more.
@@ -412,7 +495,16 @@ def nearest_cuts(
         if chosen is not None:
             return chosen[0], chosen[1], chosen[2], obstacles.source[chosen[3]]
     normal, offset, clearance = stage_cuts(
-        obstacles, points, headings, times, position, inflation, arena, turn=turn
+        obstacles,
+        points,
+        headings,
+        times,
+        position,
+        inflation,
+        arena,
+        turn=turn,
+        now=now,
+        grow=grow,
     )
     return keep_nearest(normal, offset, clearance, obstacles.source, slots)
 
@@ -433,7 +525,7 @@ def disc_cuts(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array, Ar
     """
     P = len(p)
     h, t = per_point(ctx.headings, (P,), "headings"), per_point(ctx.times, (P,), "times")
-    ctx = ctx._replace(headings=h, times=t)
+    ctx = ctx._replace(headings=h, times=t, grow=per_point(ctx.grow, (P,), "grow"))
     kernel = kernels.get("disc_cuts")
     if kernel is not None:
         return _compiled_disc_cuts(kernel, discs, p, ctx)
@@ -441,7 +533,7 @@ def disc_cuts(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array, Ar
     normal = np.empty((*nx.shape, 2))
     normal[..., 0], normal[..., 1] = nx, ny
     offset = nx * centre[..., 0] + ny * centre[..., 1] + discs.r + ctx.inflation
-    return normal, offset, clearance
+    return normal, offset + growth_of(discs, ctx.grow), clearance
 
 
 def _compiled_disc_cuts(
@@ -452,7 +544,7 @@ def _compiled_disc_cuts(
     P, k = len(p), len(discs.r)
     out = np.empty((P, k, 2)), np.empty((P, k)), np.empty((P, k))
     rows = contiguous(p, ctx.headings, ctx.times, ctx.position)
-    geometry = (ctx.inflation, ctx.turn, HEAD_ON, discs.c, discs.r, discs.moves)
+    geometry = (ctx.inflation, ctx.turn, discs.c, discs.r, discs.moves, ctx.now, ctx.grow)
     side = np.empty(k)
     if kernel(*rows, *geometry, side, False, *out):
         return out
@@ -462,9 +554,11 @@ def _compiled_disc_cuts(
         still = discs.static_centres
         centre = (still if still is not None else discs.centres(t[at : at + 1]))[0, j]
         grown = float(discs.r[j] + ctx.inflation)
-        side[j] = room_side(
-            centre, float(np.cos(h[at])), float(np.sin(h[at])), grown, t[at], ctx, int(j)
-        )
+        if discs.moves[j]:
+            dx, dy = relative_direction(discs, p, ctx, int(j), at)
+        else:
+            dx, dy = float(np.cos(h[at])), float(np.sin(h[at]))
+        side[j] = room_side(centre, dx, dy, grown, t[at], ctx, int(j))
     kernel(*rows, *geometry, side, True, *out)
     return out
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from linmpc.compiled import kernels
 from linmpc.obstacles.base import Array, IntArray
+from linmpc.obstacles.circle import Discs
 
 if TYPE_CHECKING:
     from linmpc.constraints.regions import Corridor
@@ -183,6 +184,39 @@ def region_boxes(
     hi[:, 3] = np.minimum(arena_hi[:, 3], box[:, 3])
 
 
+def moving_columns(obs: ObstacleSet) -> IntArray:
+    """The columns of the discs of ``obs`` that move (the discs lead the columns).
+
+    Parameters
+    ----------
+    obs : ObstacleSet
+        A set.
+    """
+    discs = next((g for g in obs.groups if isinstance(g, Discs)), None)
+    return np.zeros(0, dtype=np.intp) if discs is None else discs.moving()
+
+
+def escape_inputs(s: Array, limits: Limits, u_prev: Array) -> list[Array]:
+    """The inputs within the limits from state ``s`` after ``u_prev`` that a robot escapes by:
+    braking, and each corner and edge of the input box (full speed ahead or back, turning
+    either way or not), clipped to the limits (:meth:`Limits.clip`).
+
+    Parameters
+    ----------
+    s : array (nx,)
+        The state.
+    limits : Limits
+        The robot's.
+    u_prev : array (nu,)
+        The input applied last.
+    """
+    model = limits.model
+    bound = model.input_bounds(limits.v_max, limits.w_max)
+    corners = np.array(np.meshgrid(*([(-1.0, 0.0, 1.0)] * model.nu), indexing="ij"))
+    inputs = [model.brake(s, limits.dt), *(corners.reshape(model.nu, -1).T * bound)]
+    return [limits.clip(s, u, u_prev) for u in inputs]
+
+
 def first_stage_rows(
     obs: ObstacleSet,
     s: Array,
@@ -208,6 +242,12 @@ def first_stage_rows(
     where braking takes it, so the QP stays feasible; inside an obstacle, to where half of what
     the limits allow along the way out takes it, so that the robot backs out. Tangential motion
     is not slowed at all.
+
+    A moving disc does not wait for the robot to stop: braking is no safer than driving when it
+    comes on. Its cut asks that the robot's grown disc be clear of where the disc is after the
+    step, or, where no input within the limits gets there, that the robot moves away from it
+    as far as the limits allow (:func:`escape_inputs`), so that a contact it cannot avoid finds
+    it moving away.
 
     Parameters
     ----------
@@ -246,7 +286,7 @@ def first_stage_rows(
     surface, n, clear = near.nearest(s[None, :2], when)
     x1 = model.step(s, limits.clip(s, model.brake(s, dt), u_prev), dt)[:2]
     kernel = kernels.get("first_stage")
-    if kernel is not None:
+    if kernel is not None and not near.moving:
         n0, hard = np.empty((M, 2)), np.empty(M)
         geometry = (radius, overlap, limits.stop_factor, STAGE1_AIM)
         k = kernel(n, surface, clear, near.source, s, x1, *geometry, normal, offset, ids, n0, hard)
@@ -261,7 +301,12 @@ def first_stage_rows(
     target = here + gap / limits.stop_factor
     # Braking's own step is met exactly; the solver's tolerance is the only room it needs.
     hard = np.minimum(target, n0[:, 0] * x1[0] + n0[:, 1] * x1[1])
-    inside = gap > radius - overlap  # the robot's own disc overlaps the obstacle
+    moves = np.isin(cols, moving_columns(near))
+    if moves.any():
+        ends = np.array([model.step(s, u, dt)[:2] for u in escape_inputs(s, limits, u_prev)])
+        best = (n0[moves] @ ends.T).max(axis=1)  # the farthest any input gets from each
+        hard[moves] = np.minimum(here[moves] + gap[moves], best)
+    inside = (gap > radius - overlap) & ~moves  # the robot's own disc overlaps the obstacle
     if inside.any():
         drive = np.zeros(model.nu)
         drive[0] = 1.0  # the first input alone (the speed, for the unicycle)

@@ -16,10 +16,11 @@ from typing import Any, Protocol
 import numpy as np
 
 from linmpc.constraints import rows as cut_rows
-from linmpc.constraints.cuts import nearest_cuts
+from linmpc.constraints.cuts import nearest_cuts, prediction_growth
 from linmpc.constraints.regions import PIECE, Corridor, Layers
 from linmpc.obstacles import ObstacleSet
 from linmpc.obstacles.base import Array, IntArray
+from linmpc.obstacles.circle import Discs
 
 Arena = tuple[float, float, float, float]
 
@@ -56,6 +57,16 @@ class Settings(Protocol):
     @property
     def reach(self) -> float:
         """Metres within which an obstacle counts for the horizon."""
+        ...
+
+    @property
+    def prediction_growth(self) -> float:
+        """m/s of lead time a moving disc grows by."""
+        ...
+
+    @property
+    def prediction_growth_max(self) -> float:
+        """Metres: the most it grows by."""
         ...
 
     @property
@@ -121,6 +132,7 @@ class CutSlots:
         self.stages_kernel: Any = None
         self.rows_kernel: Any = None
         self._times = s.step * np.arange(1, N + 1)
+        self._grow = prediction_growth(self._times, s.prediction_growth, s.prediction_growth_max)
         self._free: IntArray = np.empty(N, dtype=np.intp)
         self._pieces = np.zeros(N, dtype=np.intp)
         # Pieces a stage may be matched to: as far as the robot can go over the horizon.
@@ -181,17 +193,8 @@ class CutSlots:
         free = self._free
         free.fill(M)
         inflation = cfg.robot_radius + cfg.obstacle_margin
-        times = t + self._times if len(moving) else self._times
-        near = moving.near(points, times, cfg.reach) if len(moving) else moving
-        if len(near):
-            args = (points, nominal[1:, 2], times, s[:2], inflation, M, cfg.arena)
-            n_m, b_m, c_m, src = nearest_cuts(near, *args, turn=cfg.turn_cuts)
-            k = n_m.shape[1]
-            reach = c_m < cfg.reach
-            normal[:, :k] = n_m * reach[..., None]
-            offset[:, :k] = np.where(reach, b_m, -np.inf)
-            ids[:, :k] = np.where(reach, moving_cols[src], -1)
-            free -= reach.sum(axis=1)
+        if len(moving):
+            self._moving_cuts(moving, moving_cols, s, t, points, nominal)
         cut_rows.escape_rows(static, s, t, cfg.robot_radius, inflation, free, normal, offset, ids)
         if len(static):
             corridor = layers.corridor(path, static, inflation, cfg.arena)
@@ -205,6 +208,38 @@ class CutSlots:
         )
         self._hold_stage_one(s, nominal, moving_cols)
         self._ids_from = (obs, corridor)
+
+    def _moving_cuts(
+        self,
+        moving: ObstacleSet,
+        moving_cols: IntArray,
+        s: Array,
+        t: float,
+        points: Array,
+        nominal: Array,
+    ) -> None:
+        """The moving discs' cuts into the first slots of every stage
+        (:func:`~linmpc.constraints.cuts.nearest_cuts`, in each disc's own frame). A disc counts
+        within the robot's reach plus its own travel over the horizon: one that closes fast
+        enters the QP while there is still time to step aside."""
+        cfg = self.settings
+        times = t + self._times
+        lookahead = float(self._times[-1])
+        (discs,) = moving.groups
+        assert isinstance(discs, Discs)  # (what moves is a disc)
+        speed = np.hypot(discs.c[:, 2], discs.c[:, 3])
+        near = moving.near(points, times, cfg.reach + float(speed.max()) * lookahead)
+        if not len(near):
+            return
+        inflation = cfg.robot_radius + cfg.obstacle_margin
+        args = (points, nominal[1:, 2], times, s[:2], inflation, cfg.obstacle_slots, cfg.arena)
+        n_m, b_m, c_m, src = nearest_cuts(near, *args, turn=cfg.turn_cuts, now=t, grow=self._grow)
+        k = n_m.shape[1]
+        reach = c_m < cfg.reach + speed[src] * lookahead
+        self.normal[:, :k] = n_m * reach[..., None]
+        self.offset[:, :k] = np.where(reach, b_m, -np.inf)
+        self.ids[:, :k] = np.where(reach, moving_cols[src], -1)
+        self._free -= reach.sum(axis=1)
 
     def moved(self, y: Array, rows: slice) -> Array:
         """The previous step's duals ``y`` with each cut's dual moved to the slot its obstacle

@@ -95,6 +95,11 @@ class MPCConfig:
         Obstacle rows per stage (the nearest obstacles fill them).
     obstacle_margin : float
         Extra clearance in metres in the cuts.
+    prediction_growth : float
+        m/s: a moving obstacle's predicted disc grows by this much per second of lead time
+        (the uncertainty of a constant-velocity prediction; see :doc:`/concepts/people`).
+    prediction_growth_max : float
+        Metres: the most it grows by.
     slack_l1, slack_l2 : float
         Exact (L1, per m) and quadratic (per m^2) penalty on the obstacle and arena slacks. The
         default is quadratic only: an L1 term makes the QP ill-conditioned for OSQP (see
@@ -155,6 +160,8 @@ class MPCConfig:
     arrival_time: float | None = None
     obstacle_slots: int = defaults.OBSTACLE_SLOTS
     obstacle_margin: float = defaults.OBSTACLE_MARGIN
+    prediction_growth: float = defaults.PREDICTION_GROWTH
+    prediction_growth_max: float = defaults.PREDICTION_GROWTH_MAX
     slack_l1: float = defaults.SLACK_L1
     slack_l2: float = defaults.SLACK_L2
     first_stage_weight: float = defaults.FIRST_STAGE_WEIGHT
@@ -211,6 +218,8 @@ class MPCConfig:
             "terminal_factor",
             "energy_weight",
             "obstacle_margin",
+            "prediction_growth",
+            "prediction_growth_max",
             "slack_l1",
             "slack_l2",
             "first_stage_weight",

@@ -23,11 +23,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from linmpc.constraints.cuts import growth_of, prediction_growth
 from linmpc.control.config import MPCConfig, with_overrides
 from linmpc.control.controller import Attempt
 from linmpc.control.receding import Planned, RecedingHorizon, planned
 from linmpc.errors import MissingDependency, install_line
 from linmpc.obstacles import Box, Circle, ObstacleSet
+from linmpc.obstacles.circle import Discs
 from linmpc.reference.timed import Reference
 from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
 
@@ -380,6 +382,13 @@ class NMPC(RecedingHorizon):
             if clear is not None and cols.stop > cols.start:
                 order = np.argsort(clear[:, cols], axis=1)[:, :M]
                 params = groups[kind].nlp_params(times, size)  # (N or 1, count, size)
+                group = groups[kind]
+                if isinstance(group, Discs) and params.shape[0] > 1:  # moving: grown
+                    lead = prediction_growth(
+                        times - t, cfg.prediction_growth, cfg.prediction_growth_max
+                    )
+                    params = params.copy()
+                    params[:, :, 2] += growth_of(group, lead)
                 k = order.shape[1]
                 rows = np.arange(N)[:, None] if params.shape[0] > 1 else np.zeros((N, 1), int)
                 slots[:, :, :k] = params[rows, order].transpose(2, 0, 1)

@@ -2,14 +2,17 @@
 the plan's first input, or the previous plan shifted by a step when a solve fails, or braking
 after too many failures in a row; always clipped to the model's limits, and kept to the step's
 hard stage-1 cuts (:func:`safe_input`), so that no input takes the robot nearer an obstacle
-than they allow."""
+than they allow, and a robot that cannot keep them moves away as far as its limits allow."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
+
+from linmpc.constraints.rows import Limits, escape_inputs
 
 if TYPE_CHECKING:
     from linmpc.models import Model
@@ -54,6 +57,7 @@ class SafetyFilter:
         self.model, self.dt = model, dt
         self.v_max, self.w_max = v_max, w_max
         self.max_fallbacks = max_fallbacks
+        self.limits = Limits.of(model, dt, v_max, w_max)
         self.failures = 0
 
     def reset(self) -> None:
@@ -102,16 +106,26 @@ class SafetyFilter:
         if hard is None:
             return u
         brake = model.clip(s, model.brake(s, dt), applied, dt, self.v_max, self.w_max)
-        return safe_input(model, dt, hard, s, u, brake)
+        return safe_input(
+            model, dt, hard, s, u, brake, lambda: escape_inputs(s, self.limits, applied)
+        )
 
 
 def safe_input(
-    model: Model, dt: float, hard: tuple[Array, Array], s: Array, u: Array, brake: Array
+    model: Model,
+    dt: float,
+    hard: tuple[Array, Array],
+    s: Array,
+    u: Array,
+    brake: Array,
+    escapes: Callable[[], list[Array]] = list,
 ) -> Array:
-    """``u``, or the blend of ``u`` and ``brake`` nearest ``u`` that keeps the hard stage-1 cuts
-    ``hard``, found by bisection: a solver's tolerance, or the shifted plan served after a
-    failed solve, must not take the robot nearer an obstacle. Braking itself keeps them (they
-    were moved back to where it takes the robot).
+    """``u``, or the blend of ``u`` and a safe input nearest ``u`` that keeps the hard stage-1
+    cuts ``hard``, found by bisection: a solver's tolerance, or the shifted plan served after a
+    failed solve, must not take the robot nearer an obstacle. The safe input is braking, which
+    keeps a static obstacle's cuts (they were moved back to where it takes the robot); where
+    braking does not (a moving disc that comes on, a robot that must back out), the one of the
+    ``escapes`` that comes nearest to keeping them.
 
     Parameters
     ----------
@@ -125,6 +139,9 @@ def safe_input(
         The measured state.
     u, brake : array (nu,)
         The input to check and the hardest braking input, both within the limits.
+    escapes : callable
+        Gives the inputs within the limits to escape by (:func:`escape_inputs`); called only
+        where braking breaks a cut.
     """
     normals, offsets = hard
 
@@ -137,16 +154,19 @@ def safe_input(
 
     if not len(offsets) or keeps(u, SAFE_TOLERANCE):
         return u
+    safe = brake
     if not keeps(brake, SAFE_TOLERANCE):
-        # The leave rule (a robot overlapping an obstacle backs out) asks for a motion that
-        # braking does not make: of the two, the one that comes nearer to the cuts. (Braking
-        # always, a robot that started inside a surprise stayed there: on_robot_start.)
-        return u if shortfall(u) <= shortfall(brake) else brake
+        # A moving disc that comes on, or the leave rule (a robot overlapping an obstacle backs
+        # out), asks for a motion that braking does not make. (Braking always, a robot that
+        # started inside a surprise stayed there, and one that a disc walked into stood still.)
+        safe = min([brake, *escapes()], key=shortfall)
+        if not keeps(safe, SAFE_TOLERANCE):  # none keeps them: the one that comes nearest
+            return u if shortfall(u) <= shortfall(safe) else safe
     lo, hi = 0.0, 1.0  # the share of u: lo keeps the cuts, hi does not
     for _ in range(SAFE_STEPS):
         mid = 0.5 * (lo + hi)
-        if keeps(brake + mid * (u - brake), 0.0):
+        if keeps(safe + mid * (u - safe), 0.0):
             lo = mid
         else:
             hi = mid
-    return np.asarray(brake + lo * (u - brake))
+    return np.asarray(safe + lo * (u - safe))
