@@ -5,7 +5,10 @@ over the same walk without the crowd, runs that never arrive, and step times.
 
     python benchmarks/people.py [--crowds 200] [--seed 0] [--horizons 10,20,40]
         [--controllers ltv:osqp,ltv:piqp,nmpc:ipopt] [--references time,progress]
-        [--workers 2] [--rows FILE] [--out docs/benchmarks/people.md]
+        [--workers 2] [--rows FILE] [--before ROWS] [--out docs/benchmarks/people.md]
+
+``--before`` takes the rows (``--rows``) of the same command run on the tree before a change,
+and puts its runs without a collision and colliding samples beside each row.
 
 Reactive crowds (people who see the robot, from a crowd model) are not run yet: see the page's
 notes.
@@ -110,26 +113,23 @@ def run(task: dict[str, Any]) -> dict[str, Any]:
     return {"key": key, **{k: row.get(k) for k in KEEP}}
 
 
-def page(rows: dict[str, dict[str, Any]], args: argparse.Namespace, minutes: float) -> str:
-    """The markdown page of the rows."""
+def page(
+    rows: dict[str, dict[str, Any]],
+    args: argparse.Namespace,
+    minutes: float,
+    before: dict[str, dict[str, Any]] | None = None,
+) -> str:
+    """The markdown page of the rows (and of the tree before's, beside them)."""
     alone = {}  # each crowd's walk without its people, by crowd and reference
     for key, row in rows.items():
         name, _, _, reference = key.split("|")
         if name.endswith("_alone"):
             alone[f"{name[: -len('_alone')]}|{reference}"] = row
-    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
-    for key, row in rows.items():
-        name, controller, horizon, reference = key.split("|")
-        if name.endswith("_alone"):
-            continue
-        family = "crowds" if name.startswith("crowd") else name
-        row = dict(row, name=name, reference=reference)
-        groups.setdefault((family, controller, horizon, reference), []).append(row)
+    groups = _families(rows)
+    earlier = _families(before or {})
     table = []
     for (family, controller, horizon, reference), runs in sorted(groups.items()):
-        hit = [r for r in runs if (r.get("collisions") or 0) > 0]
-        fault = sum(int(r.get("collisions_at_fault") or 0) for r in runs)
-        samples = sum(int(r.get("collisions") or 0) for r in runs)
+        hit, samples, fault = _contacts(runs)
         clear = [r["min_clearance_m"] for r in runs if r.get("min_clearance_m") is not None]
         missed = sum(1 for r in runs if not r.get("reached_goal"))
         ratios = []
@@ -139,14 +139,20 @@ def page(rows: dict[str, dict[str, Any]], args: argparse.Namespace, minutes: flo
                 ratios.append(r["time_to_goal_s"] / base["time_to_goal_s"])
         steps = [r["step_time_ms.median"] for r in runs if r.get("step_time_ms.median")]
         peak = [r["step_time_ms.max"] for r in runs if r.get("step_time_ms.max")]
+        then = earlier.get((family, controller, horizon, reference))
+        was = "-"
+        if then:
+            hit_then, samples_then, fault_then = _contacts(then)
+            was = f"{len(then) - hit_then}/{len(then)}, {samples_then} ({fault_then})"
         table.append(
             [
                 family,
                 controller,
                 horizon,
                 reference,
-                f"{len(runs) - len(hit)}/{len(runs)}",
+                f"{len(runs) - hit}/{len(runs)}",
                 f"{samples} ({fault})",
+                was,
                 f"{min(clear):+.3f}" if clear else "-",
                 f"{np.median(ratios):.2f}" if ratios else "-",
                 str(missed),
@@ -160,6 +166,7 @@ def page(rows: dict[str, dict[str, Any]], args: argparse.Namespace, minutes: flo
         "reference",
         "runs without a collision",
         "colliding samples (at fault)",
+        "before: runs without, samples (at fault)",
         "least clearance m",
         "time / alone, median",
         "not reached",
@@ -189,6 +196,27 @@ def page(rows: dict[str, dict[str, Any]], args: argparse.Namespace, minutes: flo
     return "\n".join(text)
 
 
+def _families(rows: dict[str, dict[str, Any]]) -> dict[tuple[str, str, str, str], list[Any]]:
+    """The rows of each case (the crowds as one), controller, horizon and reference."""
+    groups: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+    for key, row in rows.items():
+        name, controller, horizon, reference = key.split("|")
+        if name.endswith("_alone"):
+            continue
+        family = "crowds" if name.startswith("crowd") else name
+        row = dict(row, name=name, reference=reference)
+        groups.setdefault((family, controller, horizon, reference), []).append(row)
+    return groups
+
+
+def _contacts(runs: list[dict[str, Any]]) -> tuple[int, int, int]:
+    """Runs with a collision, colliding samples, and samples at fault."""
+    hit = sum(1 for r in runs if (r.get("collisions") or 0) > 0)
+    samples = sum(int(r.get("collisions") or 0) for r in runs)
+    fault = sum(int(r.get("collisions_at_fault") or 0) for r in runs)
+    return hit, samples, fault
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--crowds", type=int, default=200)
@@ -198,6 +226,7 @@ def main() -> None:
     parser.add_argument("--references", default="time,progress")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--rows", default=None, help="also keep the rows here (JSON)")
+    parser.add_argument("--before", default=None, help="rows of the tree before (JSON)")
     parser.add_argument("--out", default=None, help="the page to write (markdown)")
     args = parser.parse_args()
     todo = tasks(args)
@@ -209,7 +238,8 @@ def main() -> None:
             print(f"{k + 1}/{len(todo)} {row['key']}", flush=True)
     if args.rows:
         Path(args.rows).write_text(json.dumps(rows, indent=1))
-    text = page(rows, args, (time.perf_counter() - started) / 60.0)
+    before = json.loads(Path(args.before).read_text()) if args.before else None
+    text = page(rows, args, (time.perf_counter() - started) / 60.0, before)
     print(text)
     if args.out:
         write_page(args.out, text, keep_from=NOTES)

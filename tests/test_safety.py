@@ -72,3 +72,19 @@ def test_the_nmpc_passes_the_papers_surprise_without_replanning() -> None:
     res = _run("paper", "nmpc:ipopt", 20, "off")
     assert res["termination"] == "reached" and res["collisions"] == 0
     assert res["tracking_rmse_m"] < 2.0
+
+
+@pytest.mark.parametrize("radius", [30.0, 1e6])
+def test_a_surprise_that_covers_the_arena_never_takes_the_robot_out_of_it(radius: float) -> None:
+    """The arena is a hard limit: a surprise of 30 m (or 1e6 m) over a 20 x 12 m arena, which
+    the robot cannot leave, does not push it out of the arena (it drove 21 m, and 117 m, out
+    while the arena's rows were only soft)."""
+    scenario = dict(CASES["on_robot_open"], name="covered", sim={"max_time": 15.0})
+    scenario["surprises"] = [{"x": 10.0, "y": 6.0, "radius": radius, "appear_at": 2.0}]
+    scenario["navigation"] = {"replan": "off"}
+    sim, res = Task("covered", scenario, "ltv:osqp", 20).run()
+    r = sim.plan.scenario.radius
+    x, y = sim.samples[:, 0], sim.samples[:, 1]
+    outside = max((r - x).max(), (x - (20.0 - r)).max(), (r - y).max(), (y - (12.0 - r)).max())
+    assert outside <= 1e-3, outside
+    assert res["limit_violation"] <= 1e-3

@@ -9,6 +9,7 @@ the first free one being ``M - free``.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -196,6 +197,56 @@ def moving_columns(obs: ObstacleSet) -> IntArray:
     return np.zeros(0, dtype=np.intp) if discs is None else discs.moving()
 
 
+WALLS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+"""The arena's walls' inward normals: x >= xmin, x <= xmax, y >= ymin, y <= ymax."""
+
+
+def wall_cuts(
+    arena: tuple[float, float, float, float],
+    s: Array,
+    radius: float,
+    limits: Limits,
+    u_prev: Array,
+) -> tuple[Array, Array]:
+    """Stage 1's hard cuts for the arena's walls, as for a static obstacle's
+    (:func:`first_stage_rows`): a step covers at most ``1 / c`` of the gap to each wall, moved
+    back to where braking takes the robot; outside a wall, the farthest the limits take it back
+    in. The arena is a hard limit of the robot's world, whatever covers it.
+
+    Parameters
+    ----------
+    arena : (xmin, ymin, xmax, ymax)
+        Metres.
+    s : array (nx,)
+        The measured state.
+    radius : float
+        The robot's radius, metres: its centre keeps this far inside.
+    limits : Limits
+        The robot's.
+    u_prev : array (nu,)
+        The input applied last.
+
+    Returns
+    -------
+    normals : ndarray (4, 2)
+    offsets : ndarray (4,)
+    """
+    model, dt = limits.model, limits.dt
+    x0, y0, x1, y1 = arena
+    bound = np.array([x0 + radius, -(x1 - radius), y0 + radius, -(y1 - radius)])
+    here = WALLS @ s[:2]
+    gap = bound - here  # < 0 inside
+    if (gap < -limits.stop_factor * limits.v_max * dt).all():  # no step within the limits
+        return np.zeros((0, 2)), np.zeros(0)  # comes near any: nothing to keep
+    braked = WALLS @ model.step(s, limits.clip(s, model.brake(s, dt), u_prev), dt)[:2]
+    hard = np.minimum(here + gap / limits.stop_factor, braked)
+    out = gap > 0.0
+    if out.any():
+        ends = np.array([model.step(s, u, dt)[:2] for u in escape_inputs(s, limits, u_prev)])
+        hard[out] = np.minimum(bound[out], (WALLS[out] @ ends.T).max(axis=1))
+    return WALLS.copy(), hard
+
+
 def escape_inputs(s: Array, limits: Limits, u_prev: Array) -> list[Array]:
     """The inputs within the limits from state ``s`` after ``u_prev`` that a robot escapes by:
     braking, and each corner and edge of the input box (full speed ahead or back, turning
@@ -212,8 +263,8 @@ def escape_inputs(s: Array, limits: Limits, u_prev: Array) -> list[Array]:
     """
     model = limits.model
     bound = model.input_bounds(limits.v_max, limits.w_max)
-    corners = np.array(np.meshgrid(*([(-1.0, 0.0, 1.0)] * model.nu), indexing="ij"))
-    inputs = [model.brake(s, limits.dt), *(corners.reshape(model.nu, -1).T * bound)]
+    corners = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=model.nu)))
+    inputs = [model.brake(s, limits.dt), *(corners * bound)]
     return [limits.clip(s, u, u_prev) for u in inputs]
 
 

@@ -114,6 +114,8 @@ class RecedingHorizon(ABC):
         self.safety = SafetyFilter(
             config.model, self._dt, config.v_max, config.w_max, config.max_fallbacks
         )
+        if config.arena is not None:
+            self.safety.arena = (config.arena, config.robot_radius)
         self._feed = Feed()
         self._logged: set[str] = set()
         self._stepping = threading.Lock()

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from linmpc.constraints.rows import Limits, escape_inputs
+from linmpc.constraints.rows import Limits, escape_inputs, wall_cuts
 
 if TYPE_CHECKING:
     from linmpc.models import Model
@@ -49,6 +49,9 @@ class SafetyFilter:
     ----------
     failures : int
         Failed solves in a row.
+    arena : ((xmin, ymin, xmax, ymax), radius) or None
+        The arena the robot's centre keeps ``radius`` metres inside, whatever else the input
+        must keep (:func:`~linmpc.constraints.rows.wall_cuts`), or None.
     """
 
     def __init__(
@@ -58,6 +61,7 @@ class SafetyFilter:
         self.v_max, self.w_max = v_max, w_max
         self.max_fallbacks = max_fallbacks
         self.limits = Limits.of(model, dt, v_max, w_max)
+        self.arena: tuple[tuple[float, float, float, float], float] | None = None
         self.failures = 0
 
     def reset(self) -> None:
@@ -87,7 +91,8 @@ class SafetyFilter:
     def control(self, s: Array, planned: Array | None, applied: Array, hard: Plan | None) -> Array:
         """The input to apply in state ``s``: ``planned`` (the plan's first input; None brakes)
         clipped to the limits (:meth:`Model.clip`), then, with ``hard`` cuts, the blend of it
-        and the hardest braking input nearest it that keeps them (:func:`safe_input`).
+        and the hardest braking input nearest it that keeps them (:func:`safe_input`), and
+        last the same for the arena's walls alone (:attr:`arena`).
 
         Parameters
         ----------
@@ -103,12 +108,19 @@ class SafetyFilter:
         model, dt = self.model, self.dt
         chosen = model.brake(s, dt) if planned is None else planned
         u = model.clip(s, chosen, applied, dt, self.v_max, self.w_max)
-        if hard is None:
+        if hard is None and self.arena is None:
             return u
         brake = model.clip(s, model.brake(s, dt), applied, dt, self.v_max, self.w_max)
-        return safe_input(
-            model, dt, hard, s, u, brake, lambda: escape_inputs(s, self.limits, applied)
-        )
+
+        def escapes() -> list[Array]:
+            return escape_inputs(s, self.limits, applied)
+
+        if hard is not None:
+            u = safe_input(model, dt, hard, s, u, brake, escapes)
+        if self.arena is not None:  # last, and alone: the arena holds whatever else asks
+            walls = wall_cuts(self.arena[0], s, self.arena[1], self.limits, applied)
+            u = safe_input(model, dt, walls, s, u, brake, escapes)
+        return u
 
 
 def safe_input(
