@@ -254,6 +254,15 @@ def test_calmness_counts_reversing_and_turn_rate_flips_by_hand():
     assert calmness(run) == (3, 9)  # |w| of 0.0 and 0.01 is no turn, and counts no flip
 
 
+def test_the_summary_warns_of_a_run_that_chatters(tmp_path):
+    _, parked = run(scenario(tmp_path, NEAR.format(t=0.0)))
+    calm = result(parked)
+    assert calm["w_sign_changes_max"] < 3 and "chatters" not in summary(calm)
+    shaky = dict(calm, w_sign_changes_max=9, reversals=12)
+    assert "WARNING: the run chatters: 9 sign changes of w within one second" in summary(shaky)
+    assert "12 steps backwards" in summary(shaky)
+
+
 def test_a_run_says_what_its_replans_cost_and_the_periods_they_missed(tmp_path, monkeypatch):
     """replan_time_ms and missed_periods: a replan made to take 0.25 s (2.5 periods) is in
     both, and in the summary; the same run without replanning has neither."""

@@ -347,6 +347,10 @@ def calmness(sim: RunRecord) -> tuple[int, int]:
     return int(np.sum(v < -0.05)), int(counts.max(initial=0))
 
 
+CHATTER = 3
+"""Sign changes of w within one second from which :func:`summary` warns that a run chatters."""
+
+
 def summary(res: dict[str, Any]) -> str:
     """A few human-readable lines about one result: outcome, safety, tracking, energy, step
     and solver times, statuses.
@@ -383,6 +387,13 @@ def summary(res: dict[str, Any]) -> str:
         f"solver median {res['solve_time_ms']['median']:.3f} ms",
         f"  status {res['status_counts']}",
     ]
+    flips = res.get("w_sign_changes_max", 0)
+    if flips >= CHATTER:
+        lines.insert(
+            2,
+            f"  WARNING: the run chatters: {flips} sign changes of w within one second "
+            f"(calm runs have at most {CHATTER - 1}), {res.get('reversals', 0)} steps backwards",
+        )
     if replanning:
         lines.insert(
             -1,
