@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from datetime import date
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
@@ -74,6 +75,35 @@ def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
         f"{', '.join(versions)}. The machine is shared, so compare ratios within this table, "
         f"not absolute times across runs."
     )
+
+
+def add_run_options(parser: Any) -> None:
+    """The options of a benchmark that runs tasks in a pool and writes a page beside the rows
+    of the tree before: ``--workers``, ``--rows``, ``--before`` and ``--out``."""
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--rows", default=None, help="also keep the rows here (JSON)")
+    parser.add_argument("--before", default=None, help="rows of the tree before (JSON)")
+    parser.add_argument("--out", default=None, help="the page to write (markdown)")
+
+
+def run_all(run: Any, todo: Sequence[dict[str, Any]], workers: int) -> dict[str, dict[str, Any]]:
+    """Each task's row by its key, ``run`` in a pool of ``workers`` processes; a line per row
+    as it comes."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    rows: dict[str, dict[str, Any]] = {}
+    with ProcessPoolExecutor(workers) as pool:
+        for k, row in enumerate(pool.map(run, todo, chunksize=1)):
+            rows[row["key"]] = row
+            print(f"{k + 1}/{len(todo)} {row['key']}", flush=True)
+    return rows
+
+
+def page_head(title: str, script: str, minutes: float, packages: Sequence[str]) -> list[str]:
+    """A page's first lines: its title, the command that wrote it (this process's arguments)
+    with the minutes it took, and the machine note."""
+    command = " ".join([f"python benchmarks/{script}", *sys.argv[1:]])
+    return [f"# {title}", "", f"`{command}`, {minutes:.1f} min.", "", machine_note(packages), ""]
 
 
 def write_page(path: str | Path, text: str, keep_from: str | None = None) -> Path:

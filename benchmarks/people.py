@@ -23,16 +23,22 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import json
-import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from _common import machine_note, markdown_table, write_page  # first: see _common
+from _common import (  # first: see _common
+    add_run_options,
+    markdown_table,
+    page_head,
+    run_all,
+    write_page,
+)
 
 NOTES = "## Notes"
+PACKAGES = ("numpy", "scipy", "osqp", "piqp", "casadi")  # the versions a page names
+CHATTER = 3  # sign changes of w in a second: linmpc.sim.metrics.CHATTER
 CASES = ("crossing", "crossing_pair", "along_path")
 HARD = ("head_on_5", "head_on_10", "head_on_offset", "crossing_45", "crossing_90", "crossing_two")
 KEEP = (
@@ -42,6 +48,8 @@ KEEP = (
     "min_clearance_m",
     "time_to_goal_s",
     "termination",
+    "w_sign_changes_max",
+    "reversals",
     "step_time_ms.median",
     "step_time_ms.max",
     "error",
@@ -137,6 +145,7 @@ def page(
             base = alone.get(f"{r['name']}|{reference}")
             if base and base.get("time_to_goal_s") and r.get("time_to_goal_s"):
                 ratios.append(r["time_to_goal_s"] / base["time_to_goal_s"])
+        shaky = sum(1 for r in runs if (r.get("w_sign_changes_max") or 0) >= CHATTER)
         steps = [r["step_time_ms.median"] for r in runs if r.get("step_time_ms.median")]
         peak = [r["step_time_ms.max"] for r in runs if r.get("step_time_ms.max")]
         then = earlier.get((family, controller, horizon, reference))
@@ -156,6 +165,7 @@ def page(
                 f"{min(clear):+.3f}" if clear else "-",
                 f"{np.median(ratios):.2f}" if ratios else "-",
                 str(missed),
+                str(shaky),
                 f"{np.median(steps):.3f} / {max(peak):.1f}" if steps else "-",
             ]
         )
@@ -170,16 +180,16 @@ def page(
         "least clearance m",
         "time / alone, median",
         "not reached",
+        "runs that chatter",
         "step median / max ms",
     ]
-    command = " ".join(["python benchmarks/people.py", *sys.argv[1:]])
     text = [
-        "# Among people: crowds, crossings, head-on and overtaking discs",
-        "",
-        f"`{command}`, {minutes:.1f} min.",
-        "",
-        machine_note(("numpy", "scipy", "osqp", "piqp", "casadi")),
-        "",
+        *page_head(
+            "Among people: crowds, crossings, head-on and overtaking discs",
+            "people.py",
+            minutes,
+            PACKAGES,
+        ),
         f"*crowds*: {args.crowds} walks of 34 m through 4 to 16 people of "
         "`linmpc.scenarios.generate.random_crowd` (seeds `[seed, k]`): walkers crossing the "
         "robot's way about when it gets there, people coming at it, faster people from behind "
@@ -189,7 +199,8 @@ def page(
         "behind, on the robot's line) beside them. A colliding sample is at fault where the "
         "robot moved towards what it touched (`collisions_at_fault`); *time / alone* is the "
         "time to goal over the same walk without its people (LTV, osqp, N = 20, the same "
-        "reference).",
+        "reference); a run *chatters* where w changes sign 3 or more times within one second "
+        "(`w_sign_changes_max`).",
         "",
         markdown_table(head, table),
     ]
@@ -224,18 +235,11 @@ def main() -> None:
     parser.add_argument("--horizons", default="10,20,40")
     parser.add_argument("--controllers", default="ltv:osqp,ltv:piqp,nmpc:ipopt")
     parser.add_argument("--references", default="time,progress")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--rows", default=None, help="also keep the rows here (JSON)")
-    parser.add_argument("--before", default=None, help="rows of the tree before (JSON)")
-    parser.add_argument("--out", default=None, help="the page to write (markdown)")
+    add_run_options(parser)
     args = parser.parse_args()
     todo = tasks(args)
     started = time.perf_counter()
-    rows: dict[str, dict[str, Any]] = {}
-    with ProcessPoolExecutor(args.workers) as pool:
-        for k, row in enumerate(pool.map(run, todo, chunksize=1)):
-            rows[row["key"]] = row
-            print(f"{k + 1}/{len(todo)} {row['key']}", flush=True)
+    rows = run_all(run, todo, args.workers)
     if args.rows:
         Path(args.rows).write_text(json.dumps(rows, indent=1))
     before = json.loads(Path(args.before).read_text()) if args.before else None

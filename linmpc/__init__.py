@@ -51,6 +51,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr_
     )
     from linmpc.obstacles import Box, Circle, ObstacleSet, Polygon
     from linmpc.reference.timed import Reference
+    from linmpc.scenarios import generate
     from linmpc.scenarios.factory import make_tracker
     from linmpc.scenarios.files import load_scenario
     from linmpc.scenarios.planning import plan, plan_path
@@ -91,6 +92,8 @@ _LAZY = {
     "from_log": "linmpc.sim.log",
 }
 """Each public name and the module that defines it, imported on first use."""
+_MODULES = {"generate": "linmpc.scenarios.generate"}
+"""Modules by a short public name: ``linmpc.generate.random_crowd(rng)``."""
 
 
 def __getattr__(name: str) -> Any:
@@ -98,8 +101,12 @@ def __getattr__(name: str) -> Any:
     first use so that ``import linmpc`` stays light."""
     import importlib
 
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
+    if name in _LAZY or name in _MODULES:
+        value = (
+            importlib.import_module(_MODULES[name])
+            if name in _MODULES
+            else getattr(importlib.import_module(_LAZY[name]), name)
+        )
         globals()[name] = value  # the next use is a plain attribute
         return value
     if not name.startswith("_"):  # a submodule, as ``import linmpc.scenarios.files`` would give it
@@ -112,7 +119,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_LAZY])
+    return sorted([*globals(), *_LAZY, *_MODULES])
 
 
 __all__ = [
@@ -140,6 +147,7 @@ __all__ = [
     "euler_step",
     "exact_step",
     "from_log",
+    "generate",
     "load_scenario",
     "make_model",
     "make_tracker",

@@ -19,8 +19,10 @@ class Gap:
     Attributes
     ----------
     width : float
-        Clear width of the passage there, metres (to a cell: a corridor of k free cells between
-        blocked ones is k cells wide when k is odd, k - 1 when it is even).
+        Clear width of the passage there, metres: the shortest run of free cells through the
+        cell across it (along a row, a column or a diagonal), k cells of a row or column being
+        k cells wide. The obstacles' own edges may add up to a cell (a cell an obstacle only
+        touches counts as blocked).
     cell : (row, col)
         The cell at the narrowest point.
     """
@@ -74,7 +76,21 @@ def narrowest_gap(grid: OccupancyGrid, start: Sequence[int], goal: Sequence[int]
     level = float(levels[lo])
     way = astar(OccupancyGrid(dist < level, grid.resolution, grid.origin), s, g)
     narrowest = way.cells[int(np.argmin(dist[way.cells[:, 0], way.cells[:, 1]]))]
-    return Gap(
-        float((2.0 * dist[tuple(narrowest)] - 1.0) * grid.resolution),
-        (int(narrowest[0]), int(narrowest[1])),
-    )
+    at = (int(narrowest[0]), int(narrowest[1]))
+    return Gap(_run_width(free, at) * grid.resolution, at)
+
+
+def _run_width(free: np.ndarray, cell: tuple[int, int]) -> float:
+    """The shortest run of free cells through ``cell``, along a row, a column or either
+    diagonal (a diagonal step counting sqrt(2)), in cells."""
+    rows, cols = free.shape
+    best = np.inf
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        count = 1
+        for sign in (1, -1):
+            r, c = cell[0] + sign * dr, cell[1] + sign * dc
+            while 0 <= r < rows and 0 <= c < cols and free[r, c]:
+                count += 1
+                r, c = r + sign * dr, c + sign * dc
+        best = min(best, count * float(np.hypot(dr, dc)))
+    return float(best)

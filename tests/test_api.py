@@ -41,6 +41,7 @@ FRONT_DOOR = {
     "euler_step",
     "exact_step",
     "from_log",
+    "generate",
     "load_scenario",
     "make_model",
     "make_tracker",

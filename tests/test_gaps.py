@@ -40,12 +40,28 @@ def test_the_gap_is_the_bottleneck_of_the_widest_way(rows, cols, density, seed):
         assert not _joined(~occ, a, b)
         return
     dist = ndimage.distance_transform_edt(np.pad(~occ, 1, constant_values=False))[1:-1, 1:-1]
-    level = (gap.width / 0.25 + 1.0) / 2.0
-    assert dist[gap.cell] == pytest.approx(level)
+    level = dist[gap.cell]
     # The bottleneck: a way exists through cells at least this far from every blocked one, and
     # none through cells farther.
     assert _joined(dist >= level - 1e-9, a, b)
     assert not _joined(dist > level + 1e-9, a, b)
+    # Its width: the shortest run of free cells through it, by row, column or diagonal.
+    runs = []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        line = [
+            (gap.cell[0] + k * dr, gap.cell[1] + k * dc)
+            for k in range(-max(rows, cols), max(rows, cols) + 1)
+        ]
+        inside = [bool(0 <= r < rows and 0 <= c < cols and not occ[r, c]) for r, c in line]
+        mid = max(rows, cols)
+        lo = mid
+        while lo > 0 and inside[lo - 1]:
+            lo -= 1
+        hi = mid
+        while hi < len(line) - 1 and inside[hi + 1]:
+            hi += 1
+        runs.append((hi - lo + 1) * np.hypot(dr, dc))
+    assert gap.width == pytest.approx(0.25 * min(runs))
 
 
 def test_a_corridor_is_as_wide_as_its_free_cells():

@@ -158,10 +158,10 @@ def test_unreachable_names_the_gap_the_robot_is_too_wide_for(tmp_path):
     with pytest.raises(PlanningError) as err:
         plan(load_scenario(write_scenario(tmp_path, body, text)))
     msg = str(err.value)
-    assert "passes a gap about 0.50 m wide at (" in msg  # 6 cells: even, so one cell less
+    assert "passes a gap about 0.60 m wide at (" in msg  # the door's 6 free cells
     x, y = (float(v) for v in msg.split("wide at (")[1].split(")")[0].split(", "))
     assert 2.8 <= x <= 3.2 and 3.4 <= y <= 4.0  # in the door (image rows 20-25)
-    assert "narrower than the 0.84 m the robot needs" in msg
+    assert "narrower than the 0.74 m the robot needs" in msg  # 2 x 0.35 + 0.04 (0.1 m cells)
     assert plan(load_scenario(write_scenario(tmp_path, "[robot]\nradius = 0.2\n" + ends, text)))
 
 
@@ -197,5 +197,5 @@ def test_the_cli_prints_the_warning_on_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and err[0].startswith("linmpc: warning: ")
     assert "0.5 m robot is assumed" in err[0]
-    assert "passes a gap about 0.90 m wide" in err[1]  # 10 free cells: 1 m, less a cell
-    assert "narrower than the 1.14 m the robot needs" in err[1]
+    assert "passes a gap about 1.00 m wide" in err[1]  # 10 free cells: 1 m
+    assert "narrower than the 1.04 m the robot needs" in err[1]

@@ -196,17 +196,17 @@ def static_sets(draw: st.DrawFn) -> ObstacleSet:
 @settings(max_examples=60, deadline=None)
 @given(static_sets(), st.floats(0.1, 0.8))
 def test_the_detours_windowed_clearances_agree_with_every_obstacle(static, reach):
-    """The detour's local free cells (boxes by their grown blocks) and its path clearances (a
-    chunk at a time, against the obstacles in reach) agree with every obstacle's distance to
-    every point, at the thresholds the detour reads."""
-    from linmpc.constraints.detour import GRID, _free_cells, _path_clearance
+    """The detour's local cell clearances (boxes by their grown blocks, capped at the reach)
+    and its path clearances (a chunk at a time, against the obstacles in reach) agree with
+    every obstacle's distance to every point, at the thresholds the detour reads."""
+    from linmpc.constraints.detour import GRID, _cell_clearance, _path_clearance
 
     corner, rows, cols = np.array([1.3, 0.7]), 60, 70
     gx, gy = np.meshgrid(corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows))
     centres = np.column_stack([gx.ravel(), gy.ravel()])
     full = static.least_clearance(centres, np.zeros(len(centres)))
-    free = _free_cells(static, centres, corner, rows, cols, reach)
-    np.testing.assert_array_equal(free, full >= reach)
+    cells = _cell_clearance(static, centres, corner, rows, cols, reach)
+    np.testing.assert_allclose(cells, np.clip(full, 0.0, reach), atol=1e-12)
     path = np.column_stack([np.linspace(0.0, 12.0, 150), np.linspace(12.0, 3.0, 150)])
     clear = _path_clearance(static, path, reach)
     exact = static.least_clearance(path, np.zeros(len(path)))

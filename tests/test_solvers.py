@@ -155,12 +155,13 @@ def test_infeasible_status_triggers_fallback():
         before = ObstacleSet(obs).clearance(state[None, :2], [t]).min(initial=np.inf) - radius
         if before > 0.0:
             np.testing.assert_array_equal(u, [0.0, 0.0])
+            kinds.add("braked")
         else:
             after = tr.model.step(state, u, tr.config.step)[:2]
-            assert ObstacleSet(obs).clearance(after[None], [t]).min() - radius > before
-            assert u[0] != 0.0
-        kinds.add(before > 0.0)
-    assert kinds == {True, False}  # both cases were met
+            deeper = before - (ObstacleSet(obs).clearance(after[None], [t]).min() - radius)
+            assert deeper <= 1e-9, deeper
+            kinds.add("backed out" if deeper < -1e-3 else "held")
+    assert {"braked", "backed out"} <= kinds  # both cases were met
 
 
 def test_entry_point_plugin_is_found_by_name():

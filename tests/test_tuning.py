@@ -76,13 +76,11 @@ def test_a_way_round_leaves_the_path_about_a_metre_before_the_obstacle(r, dy, x)
     assert x - edge - off[0, 0] >= 0.9 and off[-1, 0] - (x + edge) >= 0.9
 
 
-def test_a_gap_a_cell_wider_than_the_way_round_needs_is_found():
+def test_a_gap_a_cell_wider_than_the_robot_needs_is_found():
     """``GRID``: the local search's cells are fine enough to find a gap 0.1 m wider than the
-    way round needs (its inflation and ``ROOM`` on both sides), off the path (0.4 m cells: the
-    way is taken for sealed)."""
-    from linmpc.constraints.detour import ROOM
-
-    width = 2 * (0.33 + ROOM) + 0.1
+    robot needs (its inflation on both sides; ``ROOM`` is a preference, not a filter), off the
+    path (0.4 m cells: the way is taken for sealed)."""
+    width = 2 * 0.33 + 0.1
     centre = 1.37
     wall = [Box(9.5, -6.0, 10.5, centre - width / 2), Box(9.5, centre + width / 2, 10.5, 6.0)]
     path = np.array([[0.0, 0.0], [20.0, 0.0]])
@@ -90,6 +88,24 @@ def test_a_gap_a_cell_wider_than_the_way_round_needs_is_found():
     assert found.sides, "the gap was not found"
     through = found.path[np.abs(found.path[:, 0] - 10.0) < 0.5]
     assert np.abs(through[:, 1] - centre).max() < width / 2
+
+
+def test_the_way_round_keeps_its_room_where_there_is_room():
+    """``ROOM`` and ``CRAMPED``: round a disc on the path in the open, the way keeps the
+    robot's inflation and ``ROOM`` off it; between two boxes with less room than that (but
+    room for the robot), it passes the gap down its middle."""
+    from linmpc.constraints.detour import ROOM
+
+    path = np.array([[0.0, 0.0], [20.0, 0.0]])
+    disc = ObstacleSet([Circle(10.0, 0.0, 0.5)])
+    found = detour(path, disc, 0.33, (-2.0, -6.0, 22.0, 6.0))
+    d = np.hypot(found.path[:, 0] - 10.0, found.path[:, 1]) - 0.5
+    assert d.min() >= 0.33 + ROOM - 0.08  # the local grid's rounding
+    width = 2 * 0.33 + 0.15  # room for the robot, not for ROOM on both sides
+    gap = [Box(9.5, -6.0, 10.5, -width / 2), Box(9.5, width / 2, 10.5, 6.0), Circle(5.0, 0, 0.3)]
+    through = detour(path, ObstacleSet(gap), 0.33, (-2.0, -6.0, 22.0, 6.0)).path
+    at = through[np.abs(through[:, 0] - 10.0) < 0.5]
+    assert np.abs(at[:, 1]).max() < 0.08  # down the middle: the most room there is
 
 
 def test_a_region_between_two_walls_and_a_disc_keeps_all_three_out():

@@ -18,8 +18,8 @@ EXTRAS = {"plot_13_irsim": "irsim", "plot_14_mujoco": "mujoco"}
 """Tutorials that need a simulator of an optional extra: the module each imports."""
 
 
-def test_there_are_fifteen_tutorials():
-    assert len(TUTORIALS) == 15
+def test_there_are_sixteen_tutorials():
+    assert len(TUTORIALS) == 16
 
 
 @pytest.mark.parametrize("script", TUTORIALS, ids=[p.stem for p in TUTORIALS])

@@ -2,14 +2,18 @@
 (see :doc:`/concepts/regions`).
 
 A surprise on the path, with no replanning, leaves the path through an obstacle. Each stretch of
-path that runs into one, widened to where the path is clear again, is replaced by the shortest
+path that runs into one, widened to where the path is clear again, is replaced by the cheapest
 way round it on a local grid (:data:`GRID` cells, :data:`REACH` metres round the stretch): a
-cell is free where every static obstacle clears its centre by the robot's radius, its margin and
-:data:`ROOM` (their own clearances), and Dijkstra's search (:mod:`scipy.sparse.csgraph`) and
-string pulling give the way. So the way round takes whichever side, and round
-whichever neighbours, is shortest, and never through a gap the robot does not fit. Where there
-is no way round, the stretch is left as it is: the way is sealed, and the region of that piece
-becomes a wall in front of the obstacle.
+cell is free where the robot fits, every static obstacle clearing its centre by the robot's
+radius and its margin (less half a cell's diagonal, the grid's own rounding: the planner's
+notion of a gap the robot fits through), and a step costs its length, more where the cells
+have less than :data:`ROOM` beyond that (:data:`CRAMPED`). Dijkstra's search
+(:mod:`scipy.sparse.csgraph`) and string pulling, which keeps the room the search found, give
+the way. So the way round takes whichever side, and round whichever neighbours, costs least; it
+keeps its room where there is room, and passes a gap the robot fits through where there is
+none: extra room is a preference, never a filter. Where there is no way round, the stretch is
+left as it is: the way is sealed, the region of that piece becomes a wall in front of the
+obstacle, and the tracker says so once.
 
 The detour decides the passing side once, from the path, and both controllers use it: the
 tracker's regions are built along the detour, and the NMPC starts from it.
@@ -29,12 +33,19 @@ from scipy.sparse.csgraph import dijkstra
 from linmpc.obstacles.base import Array
 
 ROOM = 0.2
-"""Metres the detour clears the grown obstacles by."""
+"""Metres beyond the robot's inflation the way round keeps off the obstacles where it can."""
+CRAMPED = 4.0
+"""How much dearer a step is per metre with no room at all (the cost grows linearly from 0 at
+:data:`ROOM` of room): a way with room is taken unless it is several times longer."""
 REACH = 4.0
 """Metres: how far round the stretch the local search looks."""
 GRID = 0.1
 """Metres: the local search's cell size, and the spacing of the path's samples it is worked out
 on, so that a stretch and its way round are measured alike."""
+FIT_ROUNDING = 0.5 * np.sqrt(2.0) * GRID
+"""Metres: a cell's centre may lie this much nearer an obstacle than the robot's inflation and
+still count as free, as the planner's inflation allows for its cells: a gap the robot fits
+through holds a cell of the local grid wherever it lies on it."""
 LEAD = 1.0
 """Metres of clear path before and after a stretch that its way round may also replace: room
 to leave the path gently, not in a hook at the obstacle."""
@@ -79,11 +90,15 @@ class Detour:
         way round leaves it on the right; an obstacle with no way round is left out.
     stretches : list of (ndarray (k, 2), ndarray (j, 2))
         Each stretch of the input path that was replaced, and the way round that replaced it.
+    sealed : list of (x, y)
+        Where the path runs deepest into an obstacle with no way round (metres): the robot does
+        not fit past it.
     """
 
     path: Array
     sides: dict[int, float] = field(default_factory=dict)
     stretches: list[tuple[Array, Array]] = field(default_factory=list)
+    sealed: list[tuple[float, float]] = field(default_factory=list)
 
     @functools.cached_property
     def _measures(self) -> list[tuple[Array, Array, Array, Array]]:
@@ -180,12 +195,16 @@ def detour(
             spans[-1][1] = max(spans[-1][1], hi)
         else:
             spans.append([lo, hi])
+    sealed: list[tuple[float, float]] = []
     for lo, hi in reversed(spans):
         way = _aside(out, lo, hi, static, inflation, arena, sides)
         if way is not None:
             stretches.insert(0, (out[lo : hi + 1].copy(), way))
             out = np.vstack([out[:lo], way, out[hi + 1 :]])
-    return Detour(out, sides, stretches)
+        else:
+            deepest = lo + int(np.argmin(clear[lo : hi + 1]))
+            sealed.insert(0, (float(out[deepest, 0]), float(out[deepest, 1])))
+    return Detour(out, sides, stretches, sealed)
 
 
 CHUNK = 40
@@ -234,19 +253,22 @@ def _aside(
     cols, rows = (int(v) for v in np.maximum(np.ceil((far - corner) / GRID), 1))
     gx, gy = np.meshgrid(corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows))
     centres = np.column_stack([gx.ravel(), gy.ravel()])
-    free = _free_cells(static, centres, corner, rows, cols, inflation + ROOM)
+    clear = _cell_clearance(static, centres, corner, rows, cols, inflation + ROOM)
+    free = clear >= inflation - FIT_ROUNDING
     ends = [_nearest_free(p, corner, free, rows, cols) for p in (pts[lo], pts[hi])]
     if ends[0] is None or ends[1] is None:
         return None
-    graph = _grid_graph(free.reshape(rows, cols))
+    room = np.clip((clear - inflation) / ROOM, 0.0, 1.0)  # 1 with ROOM to spare, 0 with none
+    graph = _grid_graph(free.reshape(rows, cols), 1.0 + CRAMPED * (1.0 - room.reshape(rows, cols)))
     dist, pred = dijkstra(graph, indices=ends[0], return_predecessors=True)
     if not np.isfinite(dist[ends[1]]):
         return None
     chain = [ends[1]]
     while chain[-1] != ends[0]:
         chain.append(int(pred[chain[-1]]))
-    cells = centres[chain[::-1]]
-    way = resample(np.vstack([pts[lo], _pulled(cells, corner, free, rows, cols), pts[hi]]))
+    chain.reverse()
+    pulled = _pulled(centres[chain], clear[chain], corner, clear, rows, cols)
+    way = resample(np.vstack([pts[lo], pulled, pts[hi]]))
     # Which side the way round leaves the obstacle the path runs into deepest on.
     near = static.near(stretch, np.zeros(len(stretch)), inflation)
     clear = near.clearance(stretch, np.zeros(len(stretch)))
@@ -258,25 +280,25 @@ def _aside(
     return way
 
 
-def _free_cells(
+def _cell_clearance(
     static: Any, centres: Array, corner: Array, rows: int, cols: int, reach: float
-) -> NDArray[np.bool_]:
-    """Which of the local grid's cell ``centres`` (rows x cols from ``corner``, flattened) are
-    at least ``reach`` from every static obstacle.
+) -> Array:
+    """The clearance of each of the local grid's cell ``centres`` (rows x cols from ``corner``,
+    flattened) from the static obstacles, metres, capped at ``reach`` (0 inside one).
 
-    Only the obstacles within reach of the grid count. A box blocks the cells of its own
-    block grown by ``reach``, each tested against it alone: on a map's thousands of boxes the
+    Only the obstacles within reach of the grid count. A box is measured on the cells of its
+    own block grown by ``reach``, each against it alone: on a map's thousands of boxes the
     distance from every cell to every box in reach took 0.2 to 0.4 s a detour (2000 x 2000
-    cells at 5 cm); the boxes' blocks take milliseconds. The other kinds are few, and tested
+    cells at 5 cm); the boxes' blocks take milliseconds. The other kinds are few, and measured
     as before, every cell against each."""
     from linmpc.obstacles.set import ObstacleSet
 
     zero = np.zeros(len(centres))
     local = static.near(centres, zero, reach)
-    blocked = np.zeros((rows, cols), dtype=bool)
+    clear = np.full((rows, cols), reach)
     xs, ys = corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows)
     for x0, y0, x1, y1 in local.box_bounds:
-        # A cell more either side: the distance test below decides, not the rounding of x1 + reach.
+        # A cell more either side: the distance below decides, not the rounding of x1 + reach.
         j0, j1 = np.searchsorted(xs, (x0 - reach, x1 + reach), side="left")
         i0, i1 = np.searchsorted(ys, (y0 - reach, y1 + reach), side="left")
         j0, j1, i0, i1 = max(j0 - 1, 0), min(j1 + 1, cols), max(i0 - 1, 0), min(i1 + 1, rows)
@@ -284,12 +306,13 @@ def _free_cells(
             continue
         dx = np.maximum(np.maximum(x0 - xs[j0:j1], xs[j0:j1] - x1), 0.0)
         dy = np.maximum(np.maximum(y0 - ys[i0:i1], ys[i0:i1] - y1), 0.0)
-        blocked[i0:i1, j0:j1] |= np.hypot(dy[:, None], dx[None, :]) < reach
-    free = ~blocked.ravel()
+        block = clear[i0:i1, j0:j1]
+        np.minimum(block, np.hypot(dy[:, None], dx[None, :]), out=block)
+    out = clear.ravel()
     others = ObstacleSet([*local.circles, *local.polygons])
     if len(others):
-        free &= others.least_clearance(centres, zero) >= reach
-    return free
+        np.minimum(out, np.maximum(others.least_clearance(centres, zero), 0.0), out=out)
+    return out
 
 
 def _cell(p: Array, corner: Array, rows: int, cols: int) -> int | None:
@@ -313,9 +336,9 @@ def _nearest_free(
     return int(idx[k]) if d[k] <= 1.0 else None
 
 
-def _grid_graph(free: NDArray[np.bool_]) -> sparse.csr_matrix:
+def _grid_graph(free: NDArray[np.bool_], factor: Array) -> sparse.csr_matrix:
     """The 8-connected graph of the free cells (a diagonal step needs both cells beside it
-    free), edge weights in metres."""
+    free), edge weights in metres times the mean of the two cells' ``factor``."""
     rows, cols = free.shape
     index = np.arange(rows * cols).reshape(rows, cols)
     heads, tails, weights = [], [], []
@@ -327,27 +350,47 @@ def _grid_graph(free: NDArray[np.bool_]) -> sparse.csr_matrix:
             a &= free[r0 + dr : r1 + dr, c0:c1] & free[r0:r1, c0 + dc : c1 + dc]
         heads.append(index[r0:r1, c0:c1][a])
         tails.append(index[r0 + dr : r1 + dr, c0 + dc : c1 + dc][a])
-        weights.append(np.full(int(a.sum()), GRID * float(np.hypot(dr, dc))))
+        mean = 0.5 * (factor[r0:r1, c0:c1][a] + factor[r0 + dr : r1 + dr, c0 + dc : c1 + dc][a])
+        weights.append(GRID * float(np.hypot(dr, dc)) * mean)
     h, t, w = np.concatenate(heads), np.concatenate(tails), np.concatenate(weights)
     n = rows * cols
     return sparse.csr_matrix((np.r_[w, w], (np.r_[h, t], np.r_[t, h])), shape=(n, n))
 
 
-def _pulled(cells: Array, corner: Array, free: NDArray[np.bool_], rows: int, cols: int) -> Array:
-    """The cell path with every waypoint dropped that a straight line over free cells makes
-    unnecessary (greedy string pulling)."""
+def _pulled(cells: Array, along: Array, corner: Array, clear: Array, rows: int, cols: int) -> Array:
+    """The cell path with every waypoint dropped that a straight line makes unnecessary
+    (greedy string pulling), the line keeping the room of the cells it replaces: over cells at
+    least as clear as the least clear of them, up to :data:`ROOM` beyond the inflation (so the
+    way hugs an obstacle only where the search had to).
 
-    def seen(a: Array, b: Array) -> bool:
+    Parameters
+    ----------
+    cells : array (k, 2)
+        The search's cells, metres.
+    along : array (k,)
+        Their clearances, metres.
+    corner : array (2,)
+        The local grid's corner, metres.
+    clear : array (rows * cols,)
+        Every cell's clearance, metres (capped at the inflation plus :data:`ROOM`).
+    rows, cols : int
+        The grid's size.
+    """
+    cap = float(clear.max(initial=0.0))
+
+    def seen(i: int, j: int) -> bool:
+        a, b = cells[i], cells[j]
+        need = min(float(along[i : j + 1].min()), cap)
         n = max(2, int(np.ceil(float(np.hypot(*(b - a))) / (0.5 * GRID))) + 1)
         line = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
         c, r = np.round((line - corner) / GRID).astype(int).T
         inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        return bool(inside.all() and free[r * cols + c].all())
+        return bool(inside.all() and (clear[r * cols + c] >= need).all())
 
     out, i = [cells[0]], 0
     while i < len(cells) - 1:
         j = len(cells) - 1
-        while j > i + 1 and not seen(cells[i], cells[j]):
+        while j > i + 1 and not seen(i, j):
             j -= 1
         out.append(cells[j])
         i = j

@@ -22,6 +22,7 @@ and one set of static obstacles.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,6 +35,8 @@ from linmpc.obstacles.circle import Circle
 from linmpc.obstacles.polygon import Polygon
 from linmpc.obstacles.set import ObstacleSet
 from linmpc.reference.polyline import simplify
+
+log = logging.getLogger("linmpc")
 
 PIECE = 1.0
 """Metres: the longest piece of path one region holds."""
@@ -331,6 +334,7 @@ class Layers:
     def __init__(self) -> None:
         self._split: tuple[ObstacleSet, ObstacleSet, ObstacleSet, IntArray] | None = None
         self._corridor: tuple[object, ObstacleSet, Corridor] | None = None
+        self._said_sealed: set[tuple[float, float]] = set()  # (see corridor)
 
     def split(self, obs: ObstacleSet) -> tuple[ObstacleSet, ObstacleSet, IntArray]:
         """The static obstacles of ``obs``, its moving discs, and the moving discs' columns in
@@ -387,4 +391,16 @@ class Layers:
         states = path.states  # type: ignore[attr-defined]
         corridor = Corridor(states[:, :2], static, inflation, arena)
         self._corridor = (path, static, corridor)
+        for x, y in corridor.detour.sealed:
+            where = (round(x, 1), round(y, 1))
+            if where not in self._said_sealed:
+                self._said_sealed.add(where)
+                log.warning(
+                    "the way at (%.2f, %.2f) is sealed: the robot (%.2f m radius with its "
+                    "margin) does not fit past the obstacle there, and parks in front of it "
+                    'unless a replan ([navigation] replan = "blocked") finds another path',
+                    x,
+                    y,
+                    inflation,
+                )
         return corridor

@@ -171,9 +171,22 @@ def safe_input(
         # A moving disc that comes on, or the leave rule (a robot overlapping an obstacle backs
         # out), asks for a motion that braking does not make. (Braking always, a robot that
         # started inside a surprise stayed there, and one that a disc walked into stood still.)
-        safe = min([brake, *escapes()], key=shortfall)
-        if not keeps(safe, SAFE_TOLERANCE):  # none keeps them: the one that comes nearest
-            return u if shortfall(u) <= shortfall(safe) else safe
+        options = [brake, *escapes()]
+        safe = min(options, key=shortfall)
+        if not keeps(safe, SAFE_TOLERANCE):
+            # None keeps them (boxed in): the one that comes nearest of those that move
+            # towards nothing the robot already breaks a cut of, so that a contact it cannot
+            # avoid never finds it driving into what it touches.
+            here = normals[:, 0] * s[0] + normals[:, 1] * s[1]
+            broken = offsets - here > SAFE_TOLERANCE
+
+            def away(v: Array) -> bool:
+                step = model.step(s, v, dt)[:2] - s[:2]
+                drift = normals[broken, 0] * step[0] + normals[broken, 1] * step[1]
+                return bool((drift >= -SAFE_TOLERANCE).all())
+
+            allowed = [v for v in (u, *options) if away(v)] or [brake]
+            return min(allowed, key=shortfall)
     lo, hi = 0.0, 1.0  # the share of u: lo keeps the cuts, hi does not
     for _ in range(SAFE_STEPS):
         mid = 0.5 * (lo + hi)

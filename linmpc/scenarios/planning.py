@@ -390,12 +390,17 @@ def _why_unreachable(
                     'unknown cells exists (arena.unknown = "free" would open it)'
                 )
         return "the goal is enclosed: no free cells join it to the start, even for a point robot"
-    need = 2.0 * inflation_radius(scenario)
+    # A run of k free cells holds a free centre of the inflated grid where (k + 1) / 2 cells
+    # reach past the inflation: k cells of width above twice the inflation, less a cell.
+    need = 2.0 * inflation_radius(scenario) - scenario.resolution
     x, y = grid.centers([gap.cell])[0]
+    cells = round(gap.width / scenario.resolution)
     return (
-        f"the widest way to it passes a gap about {gap.width:.2f} m wide at ({x:.2f}, {y:.2f}), "
-        f"narrower than the {need:.2f} m the robot needs (twice its {scenario.radius:g} m "
-        "radius plus half a planner cell)"
+        f"the widest way to it passes a gap about {gap.width:.2f} m wide at ({x:.2f}, {y:.2f}) "
+        f"({cells} free cells of {scenario.resolution:g} m; an obstacle's edge within a cell "
+        f"makes the cell blocked), narrower than the {need:.2f} m the robot needs (twice its "
+        f"{scenario.radius:g} m radius, and {need - 2.0 * scenario.radius:.2f} m for the grid's "
+        "rounding)"
     )
 
 
