@@ -270,3 +270,11 @@ def test_a_rounded_corner_is_a_circular_arc_to_a_centimetre():
     r = float(np.median((a + b) + np.sqrt(2.0 * a * b)))
     dist = np.hypot(corner[:, 0] - (10.0 - r), corner[:, 1] - r)
     assert np.abs(dist - r).max() < 0.01
+
+
+def test_a_squeeze_between_discs_is_left_for_the_way_with_room():
+    """``CRAMPED``: on ``diagonal`` (a slalom of discs) the way round keeps its room and the
+    robot arrives in 67 s; at 4, 10 or 20 it squeezed between two discs and took 109 s."""
+    res = Task("diagonal", "diagonal", "ltv:osqp", 20).run()[1]
+    assert res["reached_goal"] and res["collisions"] == 0
+    assert res["time_to_goal_s"] < 80.0, res["time_to_goal_s"]

@@ -34,9 +34,11 @@ from linmpc.obstacles.base import Array
 
 ROOM = 0.2
 """Metres beyond the robot's inflation the way round keeps off the obstacles where it can."""
-CRAMPED = 4.0
+CRAMPED = 40.0
 """How much dearer a step is per metre with no room at all (the cost grows linearly from 0 at
-:data:`ROOM` of room): a way with room is taken unless it is several times longer."""
+:data:`ROOM` of room): a squeeze is taken only where the way with room is tens of times longer,
+or there is none (at 4, `diagonal`'s way squeezed between two discs: 109 s to the goal, not 67;
+docs/benchmarks/tuning.md)."""
 REACH = 4.0
 """Metres: how far round the stretch the local search looks."""
 GRID = 0.1
