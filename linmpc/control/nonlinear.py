@@ -331,6 +331,9 @@ class NMPC(RecedingHorizon):
                     lam_x0=lam_x,
                     lam_g0=lam_g,
                 )
+                # CasADi's matrices to numpy's while a Ctrl-C is still held: raised inside
+                # their __array__, it escapes as a SystemError, not as an interrupt.
+                sol = {key: np.asarray(value) for key, value in sol.items()}
             stats = self._solver.stats()
             status = _STATUS.get(stats["return_status"], FAILED)
             iterations = int(stats.get("iter_count", 0))
