@@ -77,6 +77,14 @@ def machine_note(packages: Sequence[str] = ("numpy", "scipy", "osqp")) -> str:
     )
 
 
+def scratch(name: str) -> Path:
+    """A benchmark's scratch folder, ``linmpc-NAME`` under ``$TMPDIR`` (or /tmp), made if it is
+    not there."""
+    folder = Path(os.environ.get("TMPDIR", "/tmp")) / f"linmpc-{name}"
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
 def add_run_options(parser: Any) -> None:
     """The options of a benchmark that runs tasks in a pool and writes a page beside the rows
     of the tree before: ``--workers``, ``--rows``, ``--before`` and ``--out``."""

@@ -9,12 +9,18 @@ alone, so that the animation's own share shows.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
-from _common import CLI, machine_note, markdown_table, timed, write_page  # first: see _common
+from _common import (  # first: see _common
+    CLI,
+    machine_note,
+    markdown_table,
+    scratch,
+    timed,
+    write_page,
+)
 
 HERE = Path(__file__).resolve().parents[1]
 
@@ -26,8 +32,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default="docs/benchmarks/animation.md")
     args = parser.parse_args()
-    scratch = Path(os.environ.get("TMPDIR", "/tmp")) / "linmpc-animation"
-    scratch.mkdir(exist_ok=True)
+    folder = scratch("animation")
     run = [sys.executable, "-c", CLI, "run", args.scenario, "--no-plots"]
     cases = {
         "the run alone": run,
@@ -48,7 +53,7 @@ def main() -> None:
         times: dict[str, list[float]] = {"old": [], "new": []}
         for _ in range(args.repeats):
             for name, tree in trees.items():
-                times[name].append(timed(tree, cmd, scratch))
+                times[name].append(timed(tree, cmd, folder))
         medians[label] = {k: float(np.median(v)) for k, v in times.items()}
         print(label, medians[label], flush=True)
     alone = medians["the run alone"]

@@ -11,12 +11,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-from _common import machine_note, markdown_table, tree_env, write_page  # first: see _common
+from _common import (  # first: see _common
+    machine_note,
+    markdown_table,
+    scratch,
+    tree_env,
+    write_page,
+)
 
 HERE = Path(__file__).resolve().parents[1]
 
@@ -77,14 +82,13 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--out", default="docs/benchmarks/sensor_arrays.md")
     args = parser.parse_args()
-    scratch = Path(os.environ.get("TMPDIR", "/tmp")) / "linmpc-sensor-arrays"
-    scratch.mkdir(exist_ok=True)
+    folder = scratch("sensor-arrays")
     trees = {"old": Path(args.old).resolve(), "new": HERE}
     rows = []
     for laps in (1, 4):
         for fresh in (False, True):
             for name, tree in trees.items():
-                m = measure(tree, laps, args.steps, fresh, scratch)
+                m = measure(tree, laps, args.steps, fresh, folder)
                 rows.append(
                     [
                         f"{m['path_m']:.0f} m",

@@ -7,12 +7,18 @@ tree (each command run in a fresh process, alternating the trees, medians of ``-
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
-from _common import CLI, machine_note, markdown_table, timed, write_page  # first: see _common
+from _common import (  # first: see _common
+    CLI,
+    machine_note,
+    markdown_table,
+    scratch,
+    timed,
+    write_page,
+)
 
 HERE = Path(__file__).resolve().parents[1]
 TINY = (
@@ -27,9 +33,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--out", default="docs/benchmarks/startup.md")
     args = parser.parse_args()
-    scratch = Path(os.environ.get("TMPDIR", "/tmp")) / "linmpc-startup"
-    scratch.mkdir(exist_ok=True)
-    (scratch / "tiny.toml").write_text(TINY)
+    folder = scratch("startup")
+    (folder / "tiny.toml").write_text(TINY)
     py = sys.executable
     cases = {
         "import linmpc": [py, "-c", "import linmpc"],
@@ -60,7 +65,7 @@ def main() -> None:
         times: dict[str, list[float]] = {"old": [], "new": []}
         for _ in range(args.repeats):
             for name, tree in trees.items():
-                times[name].append(timed(tree, cmd, scratch))
+                times[name].append(timed(tree, cmd, folder))
         old, new = (float(np.median(times[k])) for k in ("old", "new"))
         rows.append([label, f"{old:.3f}", f"{new:.3f}", f"{new / old:.2f}"])
         print(rows[-1], flush=True)

@@ -143,7 +143,7 @@ def disc_normals(discs: Discs, p: Array, ctx: CutContext) -> tuple[Array, Array,
     # The robot's direction from each centre, w, and the tangents through the robot: w turned
     # by the angle whose cosine is grown / |e| (none from inside the grown disc). A moving
     # disc's centre is where it is now.
-    origin = centre if discs.static_centres is not None else frame_origins(discs, ctx.now)
+    origin = centre if discs.static_centres is not None else discs.centres(np.array([ctx.now]))
     ex = position[0] - origin[..., 0]
     ey = position[1] - origin[..., 1]
     e = np.hypot(ex, ey)
@@ -178,19 +178,6 @@ def growth_of(discs: Discs, grow: Array) -> Array:
         Metres, per stage (:func:`prediction_growth`).
     """
     return np.asarray(grow[:, None] * discs.moves[None, :])
-
-
-def frame_origins(discs: Discs, now: float) -> Array:
-    """The discs' centres at ``now`` (1, k, 2), metres: the origins of their own frames.
-
-    Parameters
-    ----------
-    discs : Discs
-        The discs.
-    now : float
-        Seconds.
-    """
-    return discs.centres(np.array([now]))
 
 
 def passing_side(

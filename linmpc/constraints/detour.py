@@ -255,12 +255,12 @@ def _aside(
     cols, rows = (int(v) for v in np.maximum(np.ceil((far - corner) / GRID), 1))
     gx, gy = np.meshgrid(corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows))
     centres = np.column_stack([gx.ravel(), gy.ravel()])
-    clear = _cell_clearance(static, centres, corner, rows, cols, inflation + ROOM)
-    free = clear >= inflation - FIT_ROUNDING
+    cells = _cell_clearance(static, centres, corner, rows, cols, inflation + ROOM)
+    free = cells >= inflation - FIT_ROUNDING
     ends = [_nearest_free(p, corner, free, rows, cols) for p in (pts[lo], pts[hi])]
     if ends[0] is None or ends[1] is None:
         return None
-    room = np.clip((clear - inflation) / ROOM, 0.0, 1.0)  # 1 with ROOM to spare, 0 with none
+    room = np.clip((cells - inflation) / ROOM, 0.0, 1.0)  # 1 with ROOM to spare, 0 with none
     graph = _grid_graph(free.reshape(rows, cols), 1.0 + CRAMPED * (1.0 - room.reshape(rows, cols)))
     dist, pred = dijkstra(graph, indices=ends[0], return_predecessors=True)
     if not np.isfinite(dist[ends[1]]):
@@ -269,7 +269,7 @@ def _aside(
     while chain[-1] != ends[0]:
         chain.append(int(pred[chain[-1]]))
     chain.reverse()
-    pulled = _pulled(centres[chain], clear[chain], corner, clear, rows, cols)
+    pulled = _pulled(centres[chain], cells[chain], corner, cells, rows, cols)
     way = resample(np.vstack([pts[lo], pulled, pts[hi]]))
     # Which side the way round leaves the obstacle the path runs into deepest on.
     near = static.near(stretch, np.zeros(len(stretch)), inflation)

@@ -9,6 +9,7 @@ the first free one being ``M - free``.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -242,8 +243,7 @@ def wall_cuts(
     hard = np.minimum(here + gap / limits.stop_factor, braked)
     out = gap > 0.0
     if out.any():
-        ends = np.array([model.step(s, u, dt)[:2] for u in escape_inputs(s, limits, u_prev)])
-        hard[out] = np.minimum(bound[out], (WALLS[out] @ ends.T).max(axis=1))
+        hard[out] = np.minimum(bound[out], escape_reach(WALLS[out], s, limits, u_prev))
     return WALLS.copy(), hard
 
 
@@ -263,9 +263,32 @@ def escape_inputs(s: Array, limits: Limits, u_prev: Array) -> list[Array]:
     """
     model = limits.model
     bound = model.input_bounds(limits.v_max, limits.w_max)
-    corners = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=model.nu)))
-    inputs = [model.brake(s, limits.dt), *(corners * bound)]
+    inputs = [model.brake(s, limits.dt), *(_corners(model.nu) * bound)]
     return [limits.clip(s, u, u_prev) for u in inputs]
+
+
+@functools.cache
+def _corners(nu: int) -> Array:
+    """Every input in {-1, 0, 1}^nu, a row each (the input box's corners and edges, scaled)."""
+    corners = np.array(list(itertools.product((-1.0, 0.0, 1.0), repeat=nu)))
+    corners.setflags(write=False)
+    return corners
+
+
+def escape_reach(normals: Array, s: Array, limits: Limits, u_prev: Array) -> Array:
+    """The farthest along each of ``normals`` (k, 2) that any of the :func:`escape_inputs`
+    takes the robot's position in one step from state ``s``, metres (k,).
+
+    Parameters
+    ----------
+    normals : array (k, 2)
+        Unit directions.
+    s, limits, u_prev
+        As for :func:`escape_inputs`.
+    """
+    model, dt = limits.model, limits.dt
+    ends = np.array([model.step(s, u, dt)[:2] for u in escape_inputs(s, limits, u_prev)])
+    return np.asarray((normals @ ends.T).max(axis=1))
 
 
 def first_stage_rows(
@@ -354,8 +377,7 @@ def first_stage_rows(
     hard = np.minimum(target, n0[:, 0] * x1[0] + n0[:, 1] * x1[1])
     moves = np.isin(cols, moving_columns(near))
     if moves.any():
-        ends = np.array([model.step(s, u, dt)[:2] for u in escape_inputs(s, limits, u_prev)])
-        best = (n0[moves] @ ends.T).max(axis=1)  # the farthest any input gets from each
+        best = escape_reach(n0[moves], s, limits, u_prev)  # the farthest any input gets
         hard[moves] = np.minimum(here[moves] + gap[moves], best)
     inside = (gap > radius - overlap) & ~moves  # the robot's own disc overlaps the obstacle
     if inside.any():

@@ -136,6 +136,9 @@ class NMPC(RecedingHorizon):
         reference, config = planned(reference, config)
         super().__init__(reference, with_overrides(config, overrides, "NMPC"))
         self._ca = ca
+        cfg = self.config
+        lead = cfg.step * np.arange(1, cfg.horizon + 1)  # each stage's seconds from now
+        self._grow = prediction_growth(lead, cfg.prediction_growth, cfg.prediction_growth_max)
         self._sizes: dict[Any, int] = {Circle: Circle.nlp_size}
         if boxes:
             self._sizes[Box] = Box.nlp_size
@@ -384,14 +387,11 @@ class NMPC(RecedingHorizon):
             cols = near.columns(kind)
             if clear is not None and cols.stop > cols.start:
                 order = np.argsort(clear[:, cols], axis=1)[:, :M]
-                params = groups[kind].nlp_params(times, size)  # (N or 1, count, size)
                 group = groups[kind]
+                params = group.nlp_params(times, size)  # (N or 1, count, size)
                 if isinstance(group, Discs) and params.shape[0] > 1:  # moving: grown
-                    lead = prediction_growth(
-                        times - t, cfg.prediction_growth, cfg.prediction_growth_max
-                    )
                     params = params.copy()
-                    params[:, :, 2] += growth_of(group, lead)
+                    params[:, :, 2] += growth_of(group, self._grow)
                 k = order.shape[1]
                 rows = np.arange(N)[:, None] if params.shape[0] > 1 else np.zeros((N, 1), int)
                 slots[:, :, :k] = params[rows, order].transpose(2, 0, 1)

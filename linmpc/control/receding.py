@@ -111,11 +111,10 @@ class RecedingHorizon(ABC):
         self.config = config
         self.model = config.model
         self.guide = Guide(self._checked(reference), config)
+        arena = None if config.arena is None else (config.arena, config.robot_radius)
         self.safety = SafetyFilter(
-            config.model, self._dt, config.v_max, config.w_max, config.max_fallbacks
+            config.model, self._dt, config.v_max, config.w_max, config.max_fallbacks, arena
         )
-        if config.arena is not None:
-            self.safety.arena = (config.arena, config.robot_radius)
         self._feed = Feed()
         self._logged: set[str] = set()
         self._stepping = threading.Lock()

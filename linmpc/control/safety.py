@@ -44,24 +44,29 @@ class SafetyFilter:
         Speed (m/s) and turn-rate (rad/s) limits.
     max_fallbacks : int
         Failed solves in a row served from the shifted previous plan before braking.
+    arena : ((xmin, ymin, xmax, ymax), radius), optional
+        The arena the robot's centre keeps ``radius`` metres inside, whatever else the input
+        must keep (:func:`~linmpc.constraints.rows.wall_cuts`).
 
     Attributes
     ----------
     failures : int
         Failed solves in a row.
-    arena : ((xmin, ymin, xmax, ymax), radius) or None
-        The arena the robot's centre keeps ``radius`` metres inside, whatever else the input
-        must keep (:func:`~linmpc.constraints.rows.wall_cuts`), or None.
     """
 
     def __init__(
-        self, model: Model, dt: float, v_max: float, w_max: float, max_fallbacks: int
+        self,
+        model: Model,
+        dt: float,
+        v_max: float,
+        w_max: float,
+        max_fallbacks: int,
+        arena: tuple[tuple[float, float, float, float], float] | None = None,
     ) -> None:
         self.model, self.dt = model, dt
-        self.v_max, self.w_max = v_max, w_max
         self.max_fallbacks = max_fallbacks
         self.limits = Limits.of(model, dt, v_max, w_max)
-        self.arena: tuple[tuple[float, float, float, float], float] | None = None
+        self.arena = arena
         self.failures = 0
 
     def reset(self) -> None:
@@ -105,20 +110,19 @@ class SafetyFilter:
         hard : (normals (k, 2), offsets (k,)) or None
             The step's hard stage-1 cuts ``n' p_1 >= b``, or None when the controller has none.
         """
-        model, dt = self.model, self.dt
-        chosen = model.brake(s, dt) if planned is None else planned
-        u = model.clip(s, chosen, applied, dt, self.v_max, self.w_max)
+        model, dt, limits = self.model, self.dt, self.limits
+        u = limits.clip(s, model.brake(s, dt) if planned is None else planned, applied)
         if hard is None and self.arena is None:
             return u
-        brake = model.clip(s, model.brake(s, dt), applied, dt, self.v_max, self.w_max)
+        brake = limits.clip(s, model.brake(s, dt), applied)
 
         def escapes() -> list[Array]:
-            return escape_inputs(s, self.limits, applied)
+            return escape_inputs(s, limits, applied)
 
         if hard is not None:
             u = safe_input(model, dt, hard, s, u, brake, escapes)
         if self.arena is not None:  # last, and alone: the arena holds whatever else asks
-            walls = wall_cuts(self.arena[0], s, self.arena[1], self.limits, applied)
+            walls = wall_cuts(self.arena[0], s, self.arena[1], limits, applied)
             u = safe_input(model, dt, walls, s, u, brake, escapes)
         return u
 
