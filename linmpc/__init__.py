@@ -49,7 +49,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr_
         wheel_speeds,
         wrap_angle,
     )
-    from linmpc.obstacles import Box, Circle, ObstacleSet, Polygon
+    from linmpc.obstacles import Box, Circle, LaserScan, ObstacleSet, Points, Polygon
     from linmpc.reference.timed import Reference
     from linmpc.scenarios import generate
     from linmpc.scenarios.factory import make_tracker
@@ -78,7 +78,9 @@ _LAZY = {
         ),
         "linmpc.models",
     ),
-    **dict.fromkeys(("Box", "Circle", "ObstacleSet", "Polygon"), "linmpc.obstacles"),
+    **dict.fromkeys(
+        ("Box", "Circle", "LaserScan", "ObstacleSet", "Points", "Polygon"), "linmpc.obstacles"
+    ),
     "Reference": "linmpc.reference.timed",
     "available_solvers": "linmpc.solvers",
     "register": "linmpc.solvers",
@@ -128,12 +130,14 @@ __all__ = [
     "ConfigError",
     "DiffDrive",
     "LTVTracker",
+    "LaserScan",
     "LinmpcError",
     "MPCConfig",
     "MissingDependency",
     "Model",
     "ObstacleSet",
     "PlanningError",
+    "Points",
     "Polygon",
     "Reference",
     "ScenarioError",

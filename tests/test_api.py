@@ -22,12 +22,14 @@ FRONT_DOOR = {
     "ConfigError",
     "DiffDrive",
     "LTVTracker",
+    "LaserScan",
     "LinmpcError",
     "MPCConfig",
     "MissingDependency",
     "Model",
     "ObstacleSet",
     "PlanningError",
+    "Points",
     "Polygon",
     "Reference",
     "ScenarioError",
@@ -57,7 +59,9 @@ FRONT_DOOR = {
 ROOM_NAMES = {
     "linmpc.solvers": {"available_solvers", "register", "make_backend", "from_function"},
     "linmpc.models": {"MODELS", "Model", "Unicycle", "DiffDrive", "make_model"},
-    "linmpc.obstacles": {"KINDS", "Obstacle", "Circle", "Box", "Polygon", "ObstacleSet"},
+    "linmpc.obstacles": {
+        *("KINDS", "Obstacle", "Circle", "Box", "Polygon", "Points", "LaserScan", "ObstacleSet"),
+    },
     "planners": {"OccupancyGrid", "astar", "GridPath", "NoPathError"},
 }
 """Names the docs import from a room's package."""

@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from linmpc import Box, Circle, LTVTracker, Polygon, Reference, exact_step
+from linmpc import Box, Circle, LaserScan, LTVTracker, Points, Polygon, Reference, exact_step
 
 STEPS = 1000
 
@@ -44,6 +44,13 @@ def _inputs() -> dict[str, Callable[[int, np.random.Generator], object]]:
         "a 24-beam scan as discs": lambda k, rng: np.column_stack(
             [rng.uniform(3.0, 15.0, 24), rng.uniform(-3.0, 3.0, 24), np.full(24, 0.05)]
         ),
+        "a 360-beam LaserScan": lambda k, rng: LaserScan(
+            rng.uniform(1.5, 6.0, 360), -np.pi, np.pi / 180, range_max=5.0, pose=(0.02 * k, 0, 0)
+        ),
+        "Points and a disc": lambda k, rng: [
+            Points(rng.uniform(3.0, 15.0, (200, 2)) + np.array([0.0, 2.0])),
+            Circle(*discs(k, rng)[1]),
+        ],
     }
 
 

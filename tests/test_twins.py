@@ -186,6 +186,19 @@ def swept_window_case(fn: Callable[..., Any], kernel: Counted, rng: Rng) -> tupl
     return both("swept_window", kernel, lambda: fn(s, lo, hi, times))
 
 
+def spread_case(fn: Callable[..., Any], kernel: Counted, rng: Rng) -> tuple[Any, Any]:
+    k = int(rng.integers(1, 400))
+    xy = rng.uniform(0, 5, (k, 2))
+    if rng.random() < 0.5:  # a straight wall with a millimetre's noise, and a point on p
+        xy[: k // 2, 1] = 1.0 + rng.normal(0, 1e-3, k // 2)
+    p = rng.uniform(0, 5, (int(rng.integers(1, 25)), 2))
+    p[0] = xy[0]
+    radii = rng.uniform(0, 0.3, k) * (rng.random() < 0.5)
+    count, inflation = int(rng.integers(1, 9)), float(rng.uniform(0, 0.5))
+    within = [np.inf, float(rng.uniform(0.5, 4))][int(rng.integers(0, 2))]
+    return both("spread", kernel, lambda: fn(xy, radii, p, inflation, count, within))
+
+
 def first_stage_case(fn: Callable[..., Any], kernel: Counted, rng: Rng) -> tuple[Any, Any]:
     n = int(rng.integers(1, 10))
     obs: list[Any] = [Circle(*rng.uniform(0, 4, 2), float(rng.uniform(0.1, 0.8))) for _ in range(n)]
@@ -386,6 +399,7 @@ CASES: dict[str, Case] = {
     "in_window": in_window_case,
     "swept_window": swept_window_case,
     "first_stage": first_stage_case,
+    "spread": spread_case,
     "disc_cuts": disc_cuts_case,
     "stages": stages_case,
     "region_rows": region_rows_case,

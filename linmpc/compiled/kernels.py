@@ -17,6 +17,7 @@ the same numbers to the last bit (``tests/test_twins.py`` checks every one, on g
   (``first_stage``) and the discs' cuts (``disc_cuts``);
 * :mod:`~linmpc.compiled.regions`: each stage's piece of the path and its region's lines
   (``stages``, ``region_rows``);
+* :mod:`~linmpc.compiled.points`: the lines among a point cloud (``spread``);
 * :mod:`~linmpc.compiled.assembly`: the gather into the QP's values and the deviation shift
   (``assemble``);
 * :mod:`~linmpc.compiled.progress`: the progress reference's window and rows
@@ -157,9 +158,9 @@ def load() -> None:
 
 def twins() -> tuple[Twin, ...]:
     """Every twin the loops' modules declare, module by module in their order."""
-    from linmpc.compiled import assembly, cuts, nearest, progress, regions, window
+    from linmpc.compiled import assembly, cuts, nearest, points, progress, regions, window
 
-    modules = (nearest, window, cuts, regions, assembly, progress)
+    modules = (nearest, window, cuts, regions, points, assembly, progress)
     return tuple(v for m in modules for v in vars(m).values() if isinstance(v, Twin))
 
 

@@ -329,12 +329,16 @@ class Corridor:
 class Layers:
     """A tracker's view of the obstacles it is given: the static ones and the moving discs
     apart (kept while the same obstacles come back), and the :class:`Corridor` of the path in
-    use (kept while the path and the static obstacles stay the same)."""
+    use (kept while the path and the static obstacles stay the same). Point clouds are in
+    neither layer: their lines are built at every step, at each stage
+    (:func:`~linmpc.obstacles.points.spread`)."""
 
     def __init__(self) -> None:
         self._split: tuple[ObstacleSet, ObstacleSet, ObstacleSet, IntArray] | None = None
         self._corridor: tuple[object, ObstacleSet, Corridor] | None = None
         self._said_sealed: set[tuple[float, float]] = set()  # (see corridor)
+        self._none = ObstacleSet()  # the layers of a step with a sensor's points alone
+        self._no_columns = np.zeros(0, dtype=np.intp)
 
     def split(self, obs: ObstacleSet) -> tuple[ObstacleSet, ObstacleSet, IntArray]:
         """The static obstacles of ``obs``, its moving discs, and the moving discs' columns in
@@ -348,6 +352,13 @@ class Layers:
         last = self._split
         if last is not None and (last[0] is obs or last[0].numbered_like(obs)):
             return last[1], last[2], last[3]
+        clouds = obs.clouds
+        if clouds is not None and len(clouds) == len(obs):  # a sensor's points alone
+            if last is not None:
+                last[1].forget()
+                last[2].forget()
+            self._split = (obs, self._none, self._none, self._no_columns)
+            return self._none, self._none, self._no_columns
         discs = obs.circles
         moves = np.array([c.velocity != (0.0, 0.0) for c in discs], dtype=bool)
         moving_cols = np.flatnonzero(moves).astype(np.intp)  # discs lead the columns

@@ -19,6 +19,7 @@ import numpy as np
 from linmpc.compiled import kernels
 from linmpc.obstacles.base import Array, IntArray
 from linmpc.obstacles.circle import Discs
+from linmpc.obstacles.set import thinned
 
 if TYPE_CHECKING:
     from linmpc.constraints.regions import Corridor
@@ -354,7 +355,7 @@ def first_stage_rows(
     M = normal.shape[1]
     normal[0], offset[0], ids[0] = 0.0, -np.inf, -1
     when = np.array([t + dt])
-    near = obs.near(s[None, :2], when, limits.v_max * dt + radius + 1.0)
+    near = thinned(obs.near(s[None, :2], when, limits.v_max * dt + radius + 1.0), s[:2], radius, M)
     if not len(near):
         return np.zeros((0, 2)), np.zeros(0)
     surface, n, clear = near.nearest(s[None, :2], when)

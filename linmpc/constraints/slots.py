@@ -17,10 +17,11 @@ import numpy as np
 
 from linmpc.constraints import rows as cut_rows
 from linmpc.constraints.cuts import nearest_cuts, prediction_growth
-from linmpc.constraints.regions import PIECE, Corridor, Layers
+from linmpc.constraints.regions import LOCAL, PIECE, Corridor, Layers
 from linmpc.obstacles import ObstacleSet
 from linmpc.obstacles.base import Array, IntArray
 from linmpc.obstacles.circle import Discs
+from linmpc.obstacles.points import spread
 
 Arena = tuple[float, float, float, float]
 
@@ -196,6 +197,7 @@ class CutSlots:
         if len(moving):
             self._moving_cuts(moving, moving_cols, s, t, points, nominal)
         cut_rows.escape_rows(static, s, t, cfg.robot_radius, inflation, free, normal, offset, ids)
+        self._cloud_rows(obs, points, inflation, share=len(static) > 0)
         if len(static):
             corridor = layers.corridor(path, static, inflation, cfg.arena)
             self._region_rows(corridor, s, nominal)
@@ -240,6 +242,26 @@ class CutSlots:
         self.offset[:, :k] = np.where(reach, b_m, -np.inf)
         self.ids[:, :k] = np.where(reach, moving_cols[src], -1)
         self._free -= reach.sum(axis=1)
+
+    def _cloud_rows(self, obs: ObstacleSet, points: Array, inflation: float, share: bool) -> None:
+        """The point clouds' lines into the free slots of every stage after the first, at its
+        nominal point (:func:`~linmpc.obstacles.points.spread`: a wall of a thousand hits is one
+        line), of the points within a region's local box's reach of it. Beside a map's corridor
+        they take at most half of a stage's free slots, the corridor's lines the rest."""
+        clouds = obs.clouds
+        free = (self._free[1:] + 1) // 2 if share else self._free[1:]
+        count = int(free.max(initial=0))
+        if clouds is None or not count:
+            return
+        picks, n, b = spread(clouds.xy, clouds.r, points[1:], inflation, count, within=LOCAL)
+        M = self.settings.obstacle_slots
+        stage, line = np.nonzero((picks >= 0) & (np.arange(count)[None, :] < free[:, None]))
+        slot = M - self._free[1:][stage] + line
+        rows = stage + 1
+        self.normal[rows, slot] = n[stage, line]
+        self.offset[rows, slot] = b[stage, line]
+        self.ids[rows, slot] = obs.point_columns.start + picks[stage, line]
+        np.subtract.at(self._free, rows, 1)
 
     def moved(self, y: Array, rows: slice) -> Array:
         """The previous step's duals ``y`` with each cut's dual moved to the slot its obstacle

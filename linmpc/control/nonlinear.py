@@ -30,6 +30,7 @@ from linmpc.control.receding import Planned, RecedingHorizon, planned
 from linmpc.errors import MissingDependency, install_line
 from linmpc.obstacles import Box, Circle, ObstacleSet
 from linmpc.obstacles.circle import Discs
+from linmpc.obstacles.points import Clouds, spread
 from linmpc.reference.timed import Reference
 from linmpc.solvers.base import FAILED, INACCURATE, INFEASIBLE, SOLVED, describe
 
@@ -386,15 +387,24 @@ class NMPC(RecedingHorizon):
             slots = np.broadcast_to(parked[:, None, None], (size, N, M)).copy()
             cols = near.columns(kind)
             if clear is not None and cols.stop > cols.start:
-                order = np.argsort(clear[:, cols], axis=1)[:, :M]
                 group = groups[kind]
+                if isinstance(group, Clouds):  # the points that bound the free space, not a
+                    # wall's M nearest hits (spread), the rest of the slots parked
+                    inflation = cfg.robot_radius + cfg.obstacle_margin
+                    order = spread(group.xy, group.r, nominal, inflation, M)[0]
+                    keep = order >= 0
+                    order = np.where(keep, order, 0)
+                else:
+                    order = np.argsort(clear[:, cols], axis=1)[:, :M]
+                    keep = np.ones(order.shape, dtype=bool)
                 params = group.nlp_params(times, size)  # (N or 1, count, size)
                 if isinstance(group, Discs) and params.shape[0] > 1:  # moving: grown
                     params = params.copy()
                     params[:, :, 2] += growth_of(group, self._grow)
                 k = order.shape[1]
                 rows = np.arange(N)[:, None] if params.shape[0] > 1 else np.zeros((N, 1), int)
-                slots[:, :, :k] = params[rows, order].transpose(2, 0, 1)
+                chosen = params[rows, order].transpose(2, 0, 1)
+                slots[:, :, :k] = np.where(keep[None], chosen, slots[:, :, :k])
             out.append(slots.reshape(size, N * M))
         return out
 

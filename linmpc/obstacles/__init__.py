@@ -11,6 +11,8 @@ The package, a module each:
 
 - :mod:`~linmpc.obstacles.base`: the :class:`Obstacle` protocol, and a kind's group of packed
   arrays (:class:`~linmpc.obstacles.base.Group`);
+- :mod:`~linmpc.obstacles.points`: obstacle points as a sensor gives them (a cloud, a laser
+  scan), and the few lines that bound the free space among them;
 - :mod:`~linmpc.obstacles.circle`, :mod:`~linmpc.obstacles.box`,
   :mod:`~linmpc.obstacles.polygon`: each kind, its geometry vectorised, its CasADi distance for
   the NMPC and its cells for the planner;
@@ -25,7 +27,18 @@ from linmpc.obstacles.base import Obstacle
 from linmpc.obstacles.box import Box
 from linmpc.obstacles.circle import Circle
 from linmpc.obstacles.nlp import SHARPNESS
+from linmpc.obstacles.points import LaserScan, Points
 from linmpc.obstacles.polygon import Polygon
 from linmpc.obstacles.set import KINDS, ObstacleSet
 
-__all__ = ["KINDS", "SHARPNESS", "Box", "Circle", "Obstacle", "ObstacleSet", "Polygon"]
+__all__ = [
+    "KINDS",
+    "SHARPNESS",
+    "Box",
+    "Circle",
+    "LaserScan",
+    "Obstacle",
+    "ObstacleSet",
+    "Points",
+    "Polygon",
+]

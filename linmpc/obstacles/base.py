@@ -371,11 +371,15 @@ def per_point(values: ArrayLike, shape: tuple[int, ...], name: str) -> Array:
 
 
 def contiguous(*arrays: Array) -> tuple[Array, ...]:
-    """``arrays`` as C-ordered float64 (copies only where they are not), for a compiled loop.
+    """``arrays`` as writable C-ordered float64 (copies only where they are not), for a
+    compiled loop.
 
     Parameters
     ----------
     *arrays : ndarray
         Arrays of numbers.
     """
-    return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+    out = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+    # A compiled loop's signature takes writable arrays; a read-only one (a Points' own) is
+    # copied.
+    return tuple(a if a.flags.writeable else a.copy() for a in out)

@@ -18,9 +18,10 @@ from linmpc.obstacles import distance, window
 from linmpc.obstacles.base import Array, Group, IntArray, Obstacle, as_shape
 from linmpc.obstacles.box import Box, Boxes
 from linmpc.obstacles.circle import Circle, Discs
+from linmpc.obstacles.points import Clouds, Points, sensed
 from linmpc.obstacles.polygon import Polygon
 
-KINDS: tuple[type[Any], ...] = (Circle, Box, Polygon)
+KINDS: tuple[type[Any], ...] = (Circle, Box, Polygon, Points)
 """The obstacle kinds, in the order of their columns in a set."""
 
 _SUBSET_CACHE = 64  # distinct subsets that near() keeps per set
@@ -32,34 +33,22 @@ class ObstacleSet:
     """Obstacles packed into arrays for vectorised distance and cut computations.
 
     The columns of every per-obstacle result (clearances, cuts) follow :attr:`obstacles`: the
-    discs, then the boxes, then the polygons (:data:`KINDS`), each kind in the order given.
+    discs, then the boxes, then the polygons, then the points of the point clouds
+    (:data:`KINDS`), each kind in the order given. A cloud (:class:`~linmpc.Points`, or a
+    :class:`~linmpc.LaserScan`'s hits) is one obstacle with a column per point.
 
     Parameters
     ----------
-    obstacles : iterable of Circle, Box or Polygon, or an array (see :meth:`from_array`)
-        What the controller sees.
+    obstacles : iterable of Circle, Box, Polygon, Points or LaserScan, or an array
+        What the controller sees; an item may be an (x, y, r) row, an array as
+        :meth:`from_array` reads it, or a live :class:`planners.OccupancyGrid` (its occupied
+        cells, :meth:`~linmpc.Points.from_grid`).
+    t : float
+        Seconds: the time of the positions of the moving discs given as array rows.
     """
 
-    def __init__(self, obstacles: Iterable[Obstacle] | ArrayLike = ()) -> None:
-        by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
-        if isinstance(obstacles, np.ndarray):
-            by_kind.update(_from_rows(obstacles, 0.0))
-        elif not isinstance(obstacles, Iterable):
-            raise ConfigError(
-                "obstacles must be obstacles (Circle, Box, Polygon), (x, y, r) rows or an array, "
-                f"got {type(obstacles).__name__}: {obstacles!r}"
-            )
-        else:
-            for i, ob in enumerate(obstacles):
-                kind = type(ob) if type(ob) in by_kind else _kind_of(ob)
-                if kind is not None:
-                    by_kind[kind].append(ob)
-                elif isinstance(ob, Sequence) and len(ob) == 3:
-                    by_kind[Circle].append(Circle(*ob))
-                else:
-                    raise ConfigError(
-                        f"obstacles[{i}] must be a Circle, a Box, a Polygon or (x, y, r): {ob!r}"
-                    )
+    def __init__(self, obstacles: Iterable[Obstacle] | ArrayLike = (), t: float = 0.0) -> None:
+        by_kind = _by_kind(obstacles, t)
         groups = [kind.group(members) for kind, members in by_kind.items() if members]
         self._build(groups, None, None)
 
@@ -101,15 +90,7 @@ class ObstacleSet:
         ConfigError
             An array of another shape, or a value that is not a finite number.
         """
-        by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
-        for rows in arrays:
-            for kind, members in _from_rows(rows, t).items():
-                by_kind[kind] += members
-        sub = cls.__new__(cls)
-        sub._build(
-            [kind.group(members) for kind, members in by_kind.items() if members], None, None
-        )
-        return sub
+        return cls([_array_of(rows) for rows in arrays], t)
 
     @classmethod
     def _of(cls, groups: list[Group], source: IntArray, whole: ObstacleSet) -> ObstacleSet:
@@ -224,6 +205,23 @@ class ObstacleSet:
     circle_columns = property(lambda self: self.columns(Circle), doc="The discs' columns.")
     box_columns = property(lambda self: self.columns(Box), doc="The boxes' columns.")
     polygon_columns = property(lambda self: self.columns(Polygon), doc="The polygons' columns.")
+    point_columns = property(lambda self: self.columns(Points), doc="The points' columns.")
+
+    @property
+    def since(self) -> Array:
+        """Each column's time from which it counts (n,), seconds: a disc's ``t0`` (a surprise's
+        appearance), 0 for the rest, which are there from the start."""
+        out = np.zeros(self._n)
+        discs = self._kinds.get(Circle)
+        if isinstance(discs, Discs):
+            out[self.circle_columns] = discs.c[:, 4]
+        return out
+
+    @property
+    def clouds(self) -> Clouds | None:
+        """The point clouds' points, packed (their ``xy`` and radii ``r``), or None."""
+        clouds = self._kinds.get(Points)
+        return clouds if isinstance(clouds, Clouds) else None
 
     @property
     def radii(self) -> Array:
@@ -439,6 +437,32 @@ class ObstacleSet:
         return distance.least(self, points, times, since)
 
 
+def thinned(obs: ObstacleSet, at: Array, inflation: float, count: int) -> ObstacleSet:
+    """``obs`` with its clouds cut down to the few points that bound the free space at ``at``
+    (:meth:`~linmpc.obstacles.points.Clouds.thinned`): a step's nearest obstacles are a wall's
+    one point, not its hundred.
+
+    Parameters
+    ----------
+    obs : ObstacleSet
+        A step's obstacles near the robot.
+    at : array (2,)
+        The robot's position, metres.
+    inflation : float
+        Metres the points are grown by.
+    count : int
+        The most points kept.
+    """
+    clouds = obs.clouds
+    if clouds is None or len(clouds) <= 1:
+        return obs
+    kept, pick = clouds.thinned(at, inflation, count)
+    groups = [*(g for g in obs._groups if g.kind is not Points), kept]
+    start = obs.point_columns.start
+    source = np.r_[obs._source[:start], obs._source[start + pick]]
+    return ObstacleSet._of(groups, source, obs if obs._whole is None else obs._whole)
+
+
 def _swept_rows(
     groups: list[Group], starts: list[int], n: int
 ) -> tuple[Array, Array, IntArray] | None:
@@ -483,7 +507,7 @@ class Feed:
 
         Parameters
         ----------
-        obstacles : ObstacleSet, iterable of obstacles, array, or None
+        obstacles : ObstacleSet, obstacles, Points, LaserScan, array, a list of these, or None
             What the loop hands over.
         t : float
             The step's time, seconds.
@@ -524,11 +548,12 @@ class Feed:
             return self._empty
         _within_cap(count, read_to_the_cap=iterator)
         try:
-            return self._new(ObstacleSet(obstacles))  # type: ignore[arg-type]
+            return self._new(ObstacleSet(obstacles, t))  # type: ignore[arg-type]
         except TypeError:
             raise ConfigError(
-                "obstacles must be an ObstacleSet, obstacle objects, an (n, 3), (n, 4) or (n, 5) "
-                f"array, or None; got {type(obstacles).__name__}"
+                "obstacles must be an ObstacleSet, obstacle objects (Points and LaserScan among "
+                "them), an (n, 3), (n, 4) or (n, 5) array, or None; got "
+                f"{type(obstacles).__name__}"
             ) from None
 
 
@@ -545,12 +570,17 @@ def _within_cap(count: int, read_to_the_cap: bool = False) -> None:
         )
 
 
-def _from_rows(rows: ArrayLike, t: float) -> dict[type[Any], list[Any]]:
-    """The obstacles of an array's rows, by kind (see :meth:`ObstacleSet.from_array`)."""
+def _array_of(rows: ArrayLike) -> Array:
+    """``rows`` as a float array, or a :class:`~linmpc.errors.ConfigError` naming them."""
     try:
-        arr = np.asarray(rows, dtype=float)
+        return np.asarray(rows, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(f"obstacles must be an array of numbers, got {rows!r}") from None
+
+
+def _from_rows(rows: ArrayLike, t: float) -> dict[type[Any], list[Any]]:
+    """The obstacles of an array's rows, by kind (see :meth:`ObstacleSet.from_array`)."""
+    arr = _array_of(rows)
     if arr.size == 0:
         return {}
     if arr.ndim != 2 or arr.shape[1] not in (3, 4, 5):
@@ -566,6 +596,43 @@ def _from_rows(rows: ArrayLike, t: float) -> dict[type[Any], list[Any]]:
     if arr.shape[1] == 3:
         return {Circle: [Circle(*row) for row in arr.tolist()]}
     return {Circle: [Circle(x, y, r, (vx, vy), t) for x, y, r, vx, vy in arr.tolist()]}
+
+
+def _by_kind(obstacles: object, t: float) -> dict[type[Any], list[Any]]:
+    """What :class:`ObstacleSet` is given, as obstacles by kind (:data:`KINDS`)."""
+    items: Iterable[Any]
+    cloud = sensed(obstacles)
+    if cloud is not None:
+        items = [cloud]
+    elif isinstance(obstacles, np.ndarray):
+        items = [obstacles]
+    elif isinstance(obstacles, Iterable):
+        items = obstacles
+    else:
+        raise ConfigError(
+            "obstacles must be obstacles (Circle, Box, Polygon, Points, LaserScan), (x, y, r)"
+            f" rows or an array, got {type(obstacles).__name__}: {obstacles!r}"
+        )
+    by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
+    for i, ob in enumerate(items):
+        kind = type(ob) if type(ob) in by_kind else _kind_of(ob)
+        cloud = sensed(ob)
+        if cloud is not None:
+            if len(cloud):  # a scan with no hit holds nothing
+                by_kind[Points].append(cloud)
+        elif kind is not None:
+            by_kind[kind].append(ob)
+        elif isinstance(ob, np.ndarray):
+            for rows_kind, members in _from_rows(ob, t).items():
+                by_kind[rows_kind] += members
+        elif isinstance(ob, Sequence) and len(ob) == 3:
+            by_kind[Circle].append(Circle(*ob))
+        else:
+            raise ConfigError(
+                f"obstacles[{i}] must be a Circle, a Box, a Polygon, Points, a LaserScan, an"
+                f" array of rows or (x, y, r): {ob!r}"
+            )
+    return by_kind
 
 
 def _kind_of(ob: object) -> type[Any] | None:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from linmpc.errors import ConfigError, LinmpcError, ScenarioError
-from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Polygon
+from linmpc.obstacles import Box, Circle, Obstacle, ObstacleSet, Points, Polygon
 from linmpc.scenarios.files import KEYS, parse_scenario
 from linmpc.scenarios.scenario import Scenario
 from planners import OccupancyGrid
@@ -40,8 +40,8 @@ def scenario_from(
     goal : (x, y) or (x, y, theta)
         Goal position, metres. A pose, as simulators give one, is taken too; its heading is
         not planned for: the path ends at (x, y), at whatever heading it arrives.
-    obstacles : iterable of Circle, Box or Polygon, an ObstacleSet, or an array
-        Known to the planner: (n, 3) discs, (n, 4) boxes (see
+    obstacles : iterable of Circle, Box, Polygon, Points or LaserScan, an ObstacleSet, or an array
+        Known to the planner (a scan as its hits): (n, 3) discs, (n, 4) boxes (see
         :meth:`~linmpc.obstacles.ObstacleSet.from_array`). A moving disc ((n, 5) rows, or a
         Circle with a velocity) is no planner obstacle: it becomes a surprise seen from t = 0.
     arena : (xmin, ymin, xmax, ymax) or planners.OccupancyGrid
@@ -145,6 +145,8 @@ def _entry(ob: Obstacle) -> tuple[str, dict[str, Any]]:
         return "rectangles", {"x0": ob.x0, "y0": ob.y0, "x1": ob.x1, "y1": ob.y1}
     if isinstance(ob, Polygon):
         return "polygons", {"points": [list(p) for p in ob.points]}
+    if isinstance(ob, Points):
+        return "points", {"xy": ob.xy.tolist()}
     raise ConfigError(f"cannot plan round {ob!r}")
 
 

@@ -21,6 +21,7 @@ from linmpc import defaults
 from linmpc.errors import LinmpcError, ScenarioError, ScenarioWarning, install_line
 from linmpc.models import MODELS, Model, make_model, wrap_angle
 from linmpc.obstacles import Box, Circle, Polygon
+from linmpc.scenarios import sensed as sensed_tables
 from linmpc.scenarios.placement import check_placement
 from linmpc.scenarios.scenario import Scenario, Surprise
 from linmpc.scenarios.settings import (
@@ -47,7 +48,7 @@ MPC_KEYS: dict[str, type] = {k: kind for k, (kind, _) in _MPC_FIELDS.items()}
 KEYS: dict[str, frozenset[str]] = {
     "": frozenset(
         {"name", "arena", "robot", "start", "goal", "obstacles", "rectangles", "polygons"}
-        | {"surprises"}
+        | {"surprises", "points", "scans"}
         | {"mpc", "sim", "planner", "navigation"}
     ),
     "arena": frozenset({"width", "height", "resolution", "origin", "map", "unknown"}),
@@ -60,6 +61,10 @@ KEYS: dict[str, frozenset[str]] = {
     "obstacles": frozenset({"x", "y", "radius"}),
     "rectangles": frozenset({"x0", "y0", "x1", "y1", "xmin", "ymin", "xmax", "ymax"}),
     "polygons": frozenset({"points"}),
+    "points": frozenset({"xy", "file"}),
+    "scans": frozenset(
+        {"ranges", "file", "angle_min", "angle_increment", "range_min", "range_max", "pose"}
+    ),
     "surprises": frozenset({"on_path", "x", "y", "radius", "appear_at", "velocity"}),
     "mpc": frozenset(MPC_KEYS),
     "planner": frozenset(f.name for f in fields(PlannerSettings)),
@@ -288,6 +293,10 @@ def parse_scenario(
     goal = (gl.number("x"), gl.number("y"))
     tolerance = gl.number("tolerance", defaults.GOAL_TOLERANCE, low=0, strict=True)
     obstacles, rectangles, polygons = _known(source, data)
+    sensed = (
+        *(sensed_tables.points(r) for r in _array(source, data, "points")),
+        *(sensed_tables.scan(r) for r in _array(source, data, "scans")),
+    )
     surprises = tuple(_surprise(r) for r in _array(source, data, "surprises"))
     mpc = _mpc(table("mpc"))
     _check_speeds(table("mpc"), mpc, v_max)
@@ -328,6 +337,7 @@ def parse_scenario(
         else tuple(Box(*(float(v) for v in row)) for row in map_grid.boxes()),
         model=model,
         polygons=polygons,
+        points=sensed,
         navigation=_navigation(table("navigation")),
     )
     check_placement(scenario)

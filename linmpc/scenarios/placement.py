@@ -39,7 +39,7 @@ def check_placement(sc: Scenario) -> None:
             ("polygons", sc.polygons),
         )
         for i in range(len(items))
-    ]
+    ] + [f"points[{i}]" for i, cloud in enumerate(sc.points) for _ in range(len(cloud))]
     cells = ObstacleSet(sc.map_boxes)
     x0, y0, x1, y1 = sc.bounds
     r = sc.radius

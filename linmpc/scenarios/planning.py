@@ -142,7 +142,13 @@ def plan(scenario: Scenario | str | Path, *, start_speed: float = 0.0) -> Plan:
     occupied = np.zeros(empty.shape, dtype=bool)
     if scenario.map_grid is not None:
         occupied |= scenario.map_grid.occupied
-    occupied |= rasterise((*scenario.obstacles, *scenario.rectangles, *scenario.polygons), empty)
+    shapes: tuple[Obstacle, ...] = (
+        *scenario.obstacles,
+        *scenario.rectangles,
+        *scenario.polygons,
+        *scenario.points,
+    )
+    occupied |= rasterise(shapes, empty)
     unknown = None if scenario.map_grid is None else scenario.map_grid.unknown
     grid = planners.OccupancyGrid(occupied, empty.resolution, empty.origin, unknown)
     inflated = _inflated(grid, inflation_radius(scenario))
@@ -225,7 +231,7 @@ def plan_path(
     goal : (x, y) or (x, y, theta)
         Goal, metres; a pose's heading is not planned for (see
         :func:`linmpc.scenarios.arguments.scenario_from`).
-    obstacles : iterable of Circle, Box or Polygon, or an array
+    obstacles : iterable of Circle, Box, Polygon, Points or LaserScan, or an array
         Known to the planner; see :func:`linmpc.scenarios.arguments.scenario_from`.
     arena : (xmin, ymin, xmax, ymax) or planners.OccupancyGrid
         The world, metres.

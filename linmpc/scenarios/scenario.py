@@ -12,7 +12,7 @@ from linmpc import defaults
 from linmpc.control.config import MPCConfig
 from linmpc.errors import ConfigError, ScenarioError
 from linmpc.models import Model, Unicycle
-from linmpc.obstacles import Box, Circle, Obstacle, Polygon
+from linmpc.obstacles import Box, Circle, Obstacle, Points, Polygon
 from linmpc.scenarios.settings import (
     MPCSettings,
     NavigationSettings,
@@ -104,6 +104,8 @@ class Scenario:
         The robot model of ``[robot] model`` with its parameters; the unicycle by default.
     polygons : tuple of Polygon
         Known convex polygons.
+    points : tuple of Points
+        Known obstacle points: ``[[points]]`` clouds and ``[[scans]]``' hits.
     navigation : NavigationSettings
         The ``[navigation]`` table: replanning and sensing (off, and everything seen, without
         it).
@@ -135,13 +137,15 @@ class Scenario:
     map_boxes: tuple[Box, ...] = ()
     model: Model = field(default_factory=Unicycle)
     polygons: tuple[Polygon, ...] = ()
+    points: tuple[Points, ...] = ()
     navigation: NavigationSettings = field(default_factory=NavigationSettings)
     load_time_s: float = 0.0
 
     @property
     def known_obstacles(self) -> tuple[Obstacle, ...]:
-        """Every obstacle the planner knows: discs, boxes, polygons, then the map's boxes."""
-        return (*self.obstacles, *self.rectangles, *self.polygons, *self.map_boxes)
+        """Every obstacle the planner knows: discs, boxes, polygons, point clouds, then the
+        map's boxes."""
+        return (*self.obstacles, *self.rectangles, *self.polygons, *self.points, *self.map_boxes)
 
     def with_known(self, extra: Iterable[Obstacle]) -> Scenario:
         """This scenario with ``extra`` obstacles known to the planner too, each in the table of
@@ -150,7 +154,7 @@ class Scenario:
         Parameters
         ----------
         extra : iterable of Obstacle
-            Circles, boxes and polygons.
+            Circles, boxes, polygons and point clouds.
         """
         extra = tuple(extra)
         return replace(
@@ -158,6 +162,7 @@ class Scenario:
             obstacles=(*self.obstacles, *(ob for ob in extra if isinstance(ob, Circle))),
             rectangles=(*self.rectangles, *(ob for ob in extra if isinstance(ob, Box))),
             polygons=(*self.polygons, *(ob for ob in extra if isinstance(ob, Polygon))),
+            points=(*self.points, *(ob for ob in extra if isinstance(ob, Points))),
             surprises=(),
         )
 

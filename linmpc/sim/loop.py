@@ -212,8 +212,7 @@ def clearances(
     radius = plan.scenario.radius
     to_known = ObstacleSet(plan.known).least_clearance(points, times) - radius
     seen = ObstacleSet([*plan.surprises, *extra])
-    since = [getattr(ob, "t0", 0.0) for ob in seen.obstacles]  # a box is there from 0
-    to_all = np.minimum(to_known, seen.least_clearance(points, times, since) - radius)
+    to_all = np.minimum(to_known, seen.least_clearance(points, times, seen.since) - radius)
     collisions = int(np.count_nonzero(to_all < 0))
     return collisions, float(to_all.min(initial=np.inf)), float(to_known.min(initial=np.inf))
 
@@ -245,7 +244,7 @@ def collisions_at_fault(
     """
     radius = plan.scenario.radius
     every = ObstacleSet([*plan.known, *plan.surprises, *extra])
-    since = np.array([getattr(ob, "t0", 0.0) for ob in every.obstacles])
+    since = every.since
     step = np.diff(points, axis=0, prepend=points[:1])
     span = np.diff(times, prepend=times[:1])
     motion = step / np.where(span > 0.0, span, np.inf)[:, None]  # m/s into each sample

@@ -584,7 +584,7 @@ def _nearest_steps(sim: SimResult, count: int = 3) -> list[int]:
     if not obstacles:
         return [int(k) for k in np.linspace(0, K - 1, count + 2)[1:-1]]
     everything = ObstacleSet(obstacles)
-    since = [getattr(ob, "t0", 0.0) for ob in everything.obstacles]  # a box is there from 0
+    since = everything.since
     clear = everything.least_clearance(sim.states[:K, :2], sim.times[:K], since)
     gap = max(1, round(1.0 / sim.plan.reference.dt))
     chosen: list[int] = []
