@@ -56,6 +56,7 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time, __getattr_
     from linmpc.scenarios.files import load_scenario
     from linmpc.scenarios.planning import plan, plan_path
     from linmpc.sim.log import from_log
+    from linmpc.sim.recorder import Recorder
     from linmpc.sim.run import simulate
     from linmpc.solvers import available_solvers, register
 
@@ -92,6 +93,7 @@ _LAZY = {
     "make_tracker": "linmpc.scenarios.factory",
     "simulate": "linmpc.sim.run",
     "from_log": "linmpc.sim.log",
+    "Recorder": "linmpc.sim.recorder",
 }
 """Each public name and the module that defines it, imported on first use."""
 _MODULES = {"generate": "linmpc.scenarios.generate"}
@@ -139,6 +141,7 @@ __all__ = [
     "PlanningError",
     "Points",
     "Polygon",
+    "Recorder",
     "Reference",
     "ScenarioError",
     "ScenarioWarning",

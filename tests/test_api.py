@@ -31,6 +31,7 @@ FRONT_DOOR = {
     "PlanningError",
     "Points",
     "Polygon",
+    "Recorder",
     "Reference",
     "ScenarioError",
     "ScenarioWarning",

@@ -274,3 +274,30 @@ def test_a_step_takes_a_live_grid_and_a_mixed_list():
         s = linmpc.exact_step(s, u, 0.1)
         assert cells.least_clearance(s[None, :2], [0.0])[0] >= tracker.config.robot_radius - 1e-6
     assert s[0] < 3.0 - tracker.config.robot_radius  # the wall is across its way: it waits
+
+
+def test_a_logged_run_with_moving_discs_per_step_and_jitter_is_scored_as_it_was():
+    """A loop of one's own, its clock jittering by 2 ms, a disc crossing the robot's way given as
+    an (n, 5) row at every step: the Recorder's log scores the contact the loop's own check
+    finds, step by step, and the same log without the disc has none."""
+    planned = linmpc.plan_path((0, 0, 0), (8, 0), arena=(-1, -3, 9, 3))
+    tracker = linmpc.make_tracker(planned)
+    recorder, rng = linmpc.Recorder(), np.random.default_rng(3)
+    state, t, touching = np.array([0.0, 0.0, 0.0]), 0.0, 0
+    for k in range(60):
+        disc = np.array([[4.0, -2.0 + 0.5 * t, 0.4, 0.0, 0.5]])  # crosses at 4 m, 8 s in
+        u, record = tracker.step(state, t, None)  # the tracker is blind to it
+        recorder.add(t, state, u, disc, record)
+        state = linmpc.exact_step(state, u, 0.1)
+        t = round(0.1 * (k + 1) + rng.uniform(-0.002, 0.002), 6)
+        centre = disc[0, :2] + disc[0, 3:] * (t - recorder.times[-1])
+        touching += np.hypot(*(state[:2] - centre)) < 0.4 + planned.scenario.radius
+    recorder.end(t, state)
+    log = recorder.log()
+    assert len(log["obstacles"]) == len(log["controls"]) == 60
+    run = recorder.score(planned)
+    assert touching > 0 and run.collisions >= touching  # substeps: at least the states'
+    blind = linmpc.from_log(planned, log["times"], log["states"], log["controls"])
+    assert blind.collisions == 0
+    with pytest.raises(ConfigError, match="one entry per logged state"):
+        linmpc.from_log(planned, log["times"], log["states"], log["controls"], obstacles=[None] * 7)

@@ -34,7 +34,21 @@ def line_through(
     """The line of point ``i`` seen from (px, py), ``r`` from it, among the ``left`` points
     still alive: its normal, its base (the point's disc's far side along it, before the
     inflation) and the shift that holds the points it covers; turned along the chord of the
-    wall about it where that keeps (px, py) inside (:func:`spread_loop`)."""
+    wall about it where that keeps (px, py) inside (:func:`spread_loop`).
+
+    Parameters
+    ----------
+    xy, radii : arrays (k, 2), (k,)
+        The points and their radii, metres.
+    alive : array (k,) of intp
+        The rows still alive, the first ``left`` of it.
+    left, i : int
+        How many are alive, and the line's point.
+    px, py, r : float
+        Where the line is seen from, and its distance from the point, metres.
+    inflation, flat, stretch, fit : float
+        Metres (:func:`spread_loop`).
+    """
     qx, qy = xy[i, 0], xy[i, 1]
     if r > 1e-9:
         nx, ny = (px - qx) / max(r, 1e-12), (py - qy) / max(r, 1e-12)

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from linmpc import defaults
 from linmpc.errors import ConfigError
 from linmpc.models import Model
-from linmpc.obstacles import Obstacle
+from linmpc.obstacles import ObstacleSet
 from linmpc.scenarios.planning import Plan
 from linmpc.sim.loop import clearances, collisions_at_fault
 from linmpc.sim.result import SimResult
@@ -34,7 +34,7 @@ def from_log(
     model: Model | None = None,
     samples: ArrayLike | None = None,
     sample_times: ArrayLike | None = None,
-    obstacles: Sequence[Obstacle] = (),
+    obstacles: Any = (),
     controller: str = "external",
     solver: str = "",
     horizon: int = 0,
@@ -69,9 +69,13 @@ def from_log(
         ``states`` by default.
     sample_times : array (S,), optional
         Their times in seconds (needed with ``samples``).
-    obstacles : sequence of Obstacle, optional
-        Obstacles of the other simulator beyond the plan's known ones and surprises (each
-        counted from its ``t0``, if it has one).
+    obstacles : sequence, optional
+        Obstacles of the other simulator beyond the plan's known ones and surprises: obstacle
+        objects for the whole run (each counted from its ``t0``, if it has one), or one entry
+        per logged state (or per control) of any form :meth:`linmpc.LTVTracker.step` takes
+        (an array, a list, a ``LaserScan``, ``None``, ...), each counted from its state's time
+        to the next (moving discs as rows placed at that time): what a sensor saw, step by
+        step.
     controller, solver : str
         What ran, for the result ("external" by default).
     horizon : int
@@ -99,15 +103,7 @@ def from_log(
         )
     x = _checked("states", _columns_as_rows(states), (len(t), model.nx))
     u = _checked("controls", controls, (len(t) - 1, model.nu))
-    dt = plan.reference.dt
-    periods = np.diff(t)
-    if t[0] != 0.0 or np.abs(periods - dt).max() > JITTER * dt:
-        worst = float(periods[np.argmax(np.abs(periods - dt))])
-        raise ConfigError(
-            f"times must start at 0 and be one control period ({dt:g} s) apart, within "
-            f"{JITTER:.0%} of it (a clock's jitter); got {t[0]:g} s first and a period of "
-            f"{worst:g} s"
-        )
+    _check_clock(t, plan.reference.dt)
     if samples is None:
         pts, pts_t = x[:, :2], t
     else:
@@ -115,8 +111,15 @@ def from_log(
         if sample_times is None:
             raise ConfigError("samples need their sample_times")
         pts_t = _checked("sample_times", sample_times, (len(pts),))
-    collisions, min_clear, min_known = clearances(plan, pts, pts_t, obstacles)
-    at_fault = collisions_at_fault(plan, pts, pts_t, obstacles) if collisions else 0
+    if isinstance(obstacles, np.ndarray):  # rows for the whole run: (n, 3) discs, ...
+        obstacles = list(ObstacleSet(obstacles))
+    if _per_step(obstacles, len(t)):
+        collisions, min_clear, min_known, at_fault = _scored_per_step(
+            plan, pts, pts_t, t, obstacles
+        )
+    else:
+        collisions, min_clear, min_known = clearances(plan, pts, pts_t, obstacles)
+        at_fault = collisions_at_fault(plan, pts, pts_t, obstacles) if collisions else 0
     sc = plan.scenario
     near = np.hypot(*(x[1:, :2] - np.asarray(sc.goal)).T) <= sc.goal_tolerance
     velocities = np.asarray(model.velocities(x[1:], u), dtype=float).reshape(-1, 2)
@@ -144,6 +147,70 @@ def from_log(
         [(0.0, plan.reference)],
         collisions_at_fault=at_fault,
     )
+
+
+def _check_clock(t: Array, dt: float) -> None:
+    """Logged times start at 0 and are one control period ``dt`` apart, within
+    :data:`JITTER` of it; a ConfigError otherwise."""
+    periods = np.diff(t)
+    if t[0] != 0.0 or np.abs(periods - dt).max() > JITTER * dt:
+        worst = float(periods[np.argmax(np.abs(periods - dt))])
+        raise ConfigError(
+            f"times must start at 0 and be one control period ({dt:g} s) apart, within "
+            f"{JITTER:.0%} of it (a clock's jitter); got {t[0]:g} s first and a period of "
+            f"{worst:g} s"
+        )
+
+
+def _per_step(obstacles: Sequence[Any], states: int) -> bool:
+    """Whether ``obstacles`` is one entry per logged state or control (anything but a run's
+    own obstacle objects: an array, a list, None, a set, a scan), or obstacles for the whole
+    run; a ConfigError when it is per step but of neither length."""
+    from linmpc.obstacles import Box, Circle, Polygon
+
+    if not len(obstacles):
+        return False
+    if all(isinstance(ob, Circle | Box | Polygon) for ob in obstacles):
+        return False
+    if len(obstacles) not in (states, states - 1):
+        raise ConfigError(
+            f"obstacles per step must be one entry per logged state ({states}) or per control "
+            f"({states - 1}), got {len(obstacles)}"
+        )
+    return True
+
+
+def _scored_per_step(
+    plan: Plan, pts: Array, pts_t: Array, t: Array, obstacles: Sequence[Any]
+) -> tuple[int, float, float, int]:
+    """The collisions, least clearances and collisions at fault of samples ``pts`` at
+    ``pts_t``, each against the plan's obstacles and those logged for its step (the last
+    state at or before it)."""
+    radius = plan.scenario.radius
+    _, _, min_known = clearances(plan, pts, pts_t)
+    planned = ObstacleSet([*plan.known, *plan.surprises])
+    to_all = planned.least_clearance(pts, pts_t, planned.since)
+    step = np.clip(np.searchsorted(t, pts_t + 1e-9, side="right") - 1, 0, len(obstacles) - 1)
+    sets = []
+    for k, seen in enumerate(obstacles):
+        mine = np.flatnonzero(step == k)
+        try:
+            sets.append(ObstacleSet([] if seen is None else seen, float(t[k])))
+        except ConfigError as exc:
+            raise ConfigError(f"obstacles[{k}]: {exc}") from None
+        if mine.size and len(sets[-1]):
+            near = sets[-1].least_clearance(pts[mine], pts_t[mine], sets[-1].since)
+            to_all[mine] = np.minimum(to_all[mine], near)
+    to_all = to_all - radius
+    hits = np.flatnonzero(to_all < 0)
+    at_fault = 0
+    for k in np.unique(step[hits]):
+        # The step's samples with the one before, whose motion is none: it is never at fault.
+        mine = np.flatnonzero(step == k)
+        mine = np.r_[mine[0] - 1, mine] if mine[0] > 0 else mine
+        extra = list(sets[k])
+        at_fault += collisions_at_fault(plan, pts[mine], pts_t[mine], extra)
+    return int(hits.size), float(to_all.min(initial=np.inf)), min_known, at_fault
 
 
 def _columns_as_rows(states: ArrayLike) -> ArrayLike:
