@@ -80,6 +80,7 @@ MAX_STALLED_REPLANS = 3  # replans for a stall, with no progress between them, b
 
 # Bounds on sizes that cost memory or time (see docs/scenario-format.md, "Limits").
 MAX_HORIZON = 1000
+MAX_INPUT_DELAY = 1.0  # s: a drive's delay the tracker predicts across (a second is 10 steps)
 """Largest horizon N: the QP grows linearly with N, and at N = 1000 a step takes tens of ms
 (docs/benchmarks/tuning.md)."""
 MAX_COORDINATE = 1e6

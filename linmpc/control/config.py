@@ -130,6 +130,11 @@ class MPCConfig:
         Per-step budget for the solver in seconds. A solve that runs past it counts as failed
         (the fallback serves the step). It is passed to a solver that can stop itself at it
         (OSQP) and refused, with a :class:`~linmpc.errors.ConfigError`, for one that cannot.
+    input_delay : float
+        Seconds between the state a command is computed from and the moment the drive applies
+        it (0: at once; at most :data:`linmpc.defaults.MAX_INPUT_DELAY`). The tracker predicts
+        the state at that moment from the commands already sent, and plans from there
+        (:mod:`linmpc.control.delay`). A scenario's ``[robot] input_delay``.
     formulation : {"sparse", "condensed"}
         "sparse" keeps the states as variables (banded, for sparse solvers); "condensed"
         eliminates them and gives a dense QP in the inputs (for dense active-set solvers).
@@ -172,6 +177,7 @@ class MPCConfig:
     goal_reapproach: float = defaults.GOAL_REAPPROACH
     goal_tolerance: float = defaults.GOAL_TOLERANCE
     time_limit: float | None = None
+    input_delay: float = 0.0
     formulation: str = "sparse"
     solver: str = defaults.SOLVER
     solver_options: Mapping[str, Any] = field(default_factory=dict)
@@ -254,6 +260,16 @@ class MPCConfig:
             or self.time_limit <= 0
         ):
             raise ConfigError(f"time_limit must be None or seconds > 0, got {self.time_limit!r}")
+        d = self.input_delay
+        if (
+            isinstance(d, bool)
+            or not isinstance(d, int | float)
+            or not 0 <= d <= defaults.MAX_INPUT_DELAY
+        ):
+            raise ConfigError(
+                f"input_delay must be seconds from 0 to {defaults.MAX_INPUT_DELAY:g} "
+                f"(linmpc.defaults.MAX_INPUT_DELAY), got {d!r}"
+            )
         for name in ("cruise_speed", "arrival_time"):
             v = getattr(self, name)
             if v is not None and (

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from linmpc.control.config import MPCConfig
 from linmpc.control.controller import Attempt, StepRecord
+from linmpc.control.delay import Commands
 from linmpc.control.guide import Guide, at_rest
 from linmpc.control.safety import FALLBACK_BRAKE, SafetyFilter
 from linmpc.errors import ConfigError
@@ -116,6 +117,8 @@ class RecedingHorizon(ABC):
             config.model, self._dt, config.v_max, config.w_max, config.max_fallbacks, arena
         )
         self._feed = Feed()
+        self._commands = Commands(config.model, config.input_delay) if config.input_delay else None
+        self._rebase_from: float | None = None  # the old clock's last time, after follow()
         self._logged: set[str] = set()
         self._stepping = threading.Lock()
         self._cpu_start = 0.0  # time.thread_time() when the step began
@@ -194,6 +197,9 @@ class RecedingHorizon(ABC):
         self._applied = np.zeros(self.model.nu)
         self.safety.reset()
         self.guide.reset()
+        self._rebase_from = None
+        if self._commands is not None:
+            self._commands.reset()
 
     def follow(self, reference: Reference) -> None:
         """Track ``reference`` from now on (a new plan, say), on its own clock.
@@ -208,7 +214,7 @@ class RecedingHorizon(ABC):
         """
         self.guide.follow(self._checked(reference))
         self._plan = None
-        self._t_prev = None
+        self._rebase_from, self._t_prev = self._t_prev, None
         self._on_failure()  # the warm start belongs to the old plan
 
     def follows(self, t: float) -> bool:
@@ -276,7 +282,10 @@ class RecedingHorizon(ABC):
         try:
             self._cpu_start = time.thread_time()
             start, s, t, obs, ref_s, ref_u = self._begin(state, t, obstacles)
-            return self._conclude(start, t, s, self._attempt(s, t, obs, ref_s, ref_u))
+            u, record = self._conclude(start, t, s, self._attempt(s, t, obs, ref_s, ref_u))
+            if self._commands is not None:
+                self._commands.send(t - self._commands.delay, u)
+            return u, record
         finally:
             self._stepping.release()
 
@@ -314,9 +323,16 @@ class RecedingHorizon(ABC):
             raise ConfigError(
                 f"t must be finite and at least 0 (seconds on the reference's clock), got {t!r}"
             )
+        measured_at = t
+        obs = self._feed(obstacles, measured_at)
+        if self._commands is not None:  # plan from where the robot is when u takes effect
+            t = measured_at + self._commands.delay
+            if self._rebase_from is not None:  # a new reference: its clock, one step on
+                self._commands.shift(t - self._rebase_from - self._dt)
+                self._rebase_from = None
+            s = self._commands.ahead(s, measured_at, t)
         if self._t_prev is not None and t < self._t_prev - 0.5 * self._dt:
             self._went_back(t)
-        obs = self._feed(obstacles, t)
         if self.guide.choose(s, t):
             self._plan = None  # the old plan was made for the old reference
         ref_s, ref_u = self.guide.window(s, t, obs, self.follows(t))

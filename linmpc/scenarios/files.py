@@ -45,6 +45,9 @@ MPC_KEYS: dict[str, type] = {k: kind for k, (kind, _) in _MPC_FIELDS.items()}
 ``[arena]`` set, and the ReferenceSettings fields as ``reference_*`` (see
 :func:`linmpc.scenarios.settings.mpc_table_kinds`)."""
 
+ROBOT_KEYS = ("radius", "v_max", "w_max", "mass", "model", "input_delay")
+"""``[robot]``'s own keys; the rest it may hold are its model's parameters."""
+
 KEYS: dict[str, frozenset[str]] = {
     "": frozenset(
         {"name", "arena", "robot", "start", "goal", "obstacles", "rectangles", "polygons"}
@@ -53,8 +56,7 @@ KEYS: dict[str, frozenset[str]] = {
     ),
     "arena": frozenset({"width", "height", "resolution", "origin", "map", "unknown"}),
     "robot": frozenset(
-        {"radius", "v_max", "w_max", "mass", "model"}
-        | {name for cls in MODELS.values() for name in cls.parameters()}
+        set(ROBOT_KEYS) | {name for cls in MODELS.values() for name in cls.parameters()}
     ),
     "start": frozenset({"x", "y", "theta"}),
     "goal": frozenset({"x", "y", "tolerance"}),
@@ -338,6 +340,7 @@ def parse_scenario(
         model=model,
         polygons=polygons,
         points=sensed,
+        input_delay=_input_delay(table("robot")),
         navigation=_navigation(table("navigation")),
     )
     check_placement(scenario)
@@ -388,6 +391,17 @@ def _robot(robot: _Reader, source: str, on_map: bool) -> tuple[float, float, flo
     w_max = robot.number("w_max", defaults.W_MAX, low=0, strict=True)
     mass = robot.number("mass", defaults.MASS, low=0, strict=True)
     return radius, v_max, w_max, mass, _model(robot)
+
+
+def _input_delay(robot: _Reader) -> float:
+    """``[robot] input_delay``, seconds from 0 to :data:`linmpc.defaults.MAX_INPUT_DELAY`."""
+    delay = robot.number("input_delay", 0.0, low=0)
+    if delay > defaults.MAX_INPUT_DELAY:
+        raise robot.error(
+            f"robot.input_delay must be at most {defaults.MAX_INPUT_DELAY:g} s "
+            f"(linmpc.defaults.MAX_INPUT_DELAY), got {delay:g}"
+        )
+    return delay
 
 
 def _known(
@@ -604,11 +618,7 @@ def _model(robot: _Reader) -> Model:
     if name not in MODELS:
         raise robot.error(f"robot.model {name!r} is unknown; allowed: {', '.join(sorted(MODELS))}")
     own = MODELS[name].parameters()
-    others = sorted(
-        k
-        for k in robot.table
-        if k in KEYS["robot"] - {"radius", "v_max", "w_max", "mass", "model"} and k not in own
-    )
+    others = sorted(k for k in robot.table if k in KEYS["robot"] - set(ROBOT_KEYS) and k not in own)
     if others:
         raise robot.error(
             f"robot.{others[0]} is not a parameter of model {name!r}; "

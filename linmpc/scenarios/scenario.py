@@ -106,6 +106,9 @@ class Scenario:
         Known convex polygons.
     points : tuple of Points
         Known obstacle points: ``[[points]]`` clouds and ``[[scans]]``' hits.
+    input_delay : float
+        ``[robot] input_delay``: seconds the drive takes to apply a command (the plant delays
+        it, and the tracker predicts across it).
     navigation : NavigationSettings
         The ``[navigation]`` table: replanning and sensing (off, and everything seen, without
         it).
@@ -138,6 +141,7 @@ class Scenario:
     model: Model = field(default_factory=Unicycle)
     polygons: tuple[Polygon, ...] = ()
     points: tuple[Points, ...] = ()
+    input_delay: float = 0.0
     navigation: NavigationSettings = field(default_factory=NavigationSettings)
     load_time_s: float = 0.0
 
@@ -186,16 +190,17 @@ class Scenario:
         ScenarioError
             A setting MPCConfig refuses, named with the scenario's file.
         """
+        given = {
+            "v_max": self.v_max,
+            "w_max": self.w_max,
+            "robot_radius": self.radius,
+            "arena": self.bounds,
+            "model": self.model,
+            "goal_tolerance": self.goal_tolerance,
+            "input_delay": self.input_delay,
+        }
         changes = {k: v for k, v in overrides.items() if v is not None}
         try:
-            return self.mpc.config(
-                v_max=self.v_max,
-                w_max=self.w_max,
-                robot_radius=self.radius,
-                arena=self.bounds,
-                model=self.model,
-                goal_tolerance=self.goal_tolerance,
-                **changes,
-            )
+            return self.mpc.config(**{**given, **changes})
         except ConfigError as exc:
             raise ScenarioError(f"{self.source}: [mpc] {exc}") from None

@@ -137,7 +137,9 @@ class ReferenceSettings:
             check_number(REFERENCE_PREFIX + f.name, getattr(self, f.name), strict=True)
 
 
-FROM_OTHER_TABLES = ("v_max", "w_max", "robot_radius", "arena", "model", "goal_tolerance")
+FROM_OTHER_TABLES = (
+    *("v_max", "w_max", "robot_radius", "arena", "model", "goal_tolerance", "input_delay"),
+)
 """MPCConfig fields a scenario sets from ``[robot]``, ``[arena]`` and ``[goal]``, not from
 ``[mpc]``."""
 

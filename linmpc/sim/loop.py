@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from linmpc import defaults
 from linmpc.control.controller import Controller
+from linmpc.control.delay import Commands
 from linmpc.errors import ConfigError
 from linmpc.models import Model
 from linmpc.obstacles import Obstacle, ObstacleSet
@@ -66,6 +67,7 @@ def closed_loop(
     substeps: int = defaults.COLLISION_SUBSTEPS,
     max_time: float | None = None,
     model: Model | None = None,
+    input_delay: float | None = None,
 ) -> SimResult:
     """Run ``controller`` in closed loop on the model's plant until the goal, ``max_time``, or
     the controller's own stop (its ``termination``).
@@ -85,6 +87,10 @@ def closed_loop(
         Seconds; defaults to the scenario's ``sim.max_time``.
     model : Model, optional
         The plant; by default the controller's ``model``.
+    input_delay : float, optional
+        Seconds the plant's drive takes to apply each input (:class:`~linmpc.control.delay.
+        Commands`; the logged input of a step is the one in effect at its middle); by default
+        the scenario's ``[robot] input_delay``.
     """
     if model is None:
         model = controller.model
@@ -100,6 +106,8 @@ def closed_loop(
             f"substeps must be a whole number from 1 to {defaults.MAX_SUBSTEPS}, got {substeps!r}"
         )
     fractions = np.arange(1, substeps + 1) / substeps
+    delay = sc.input_delay if input_delay is None else float(input_delay)
+    drive = Commands(model, delay) if delay > 0 else None
 
     state = model.initial_state(sc.start)
     nx, nu = model.nx, model.nu
@@ -120,11 +128,16 @@ def closed_loop(
         beside = getattr(controller, "beside_time_s", 0.0) - beside
         loop_times.append(time.perf_counter() - started - beside)
         u = np.asarray(u, dtype=float)
-        sub = model.plant_step(
-            np.broadcast_to(state, (substeps, nx)),
-            np.broadcast_to(u, (substeps, nu)),
-            fractions * dt,
-        )
+        if drive is None:
+            sub = model.plant_step(
+                np.broadcast_to(state, (substeps, nx)),
+                np.broadcast_to(u, (substeps, nu)),
+                fractions * dt,
+            )
+        else:  # the drive applies u later: what it was sent before drives it meanwhile
+            drive.send(t, u)
+            sub = np.array([drive.ahead(state, t, t + f * dt) for f in fractions])
+            u = drive.in_effect(t + 0.5 * dt)
         samples.extend(sub)
         state = sub[-1].copy()
         times.append(t + dt)
