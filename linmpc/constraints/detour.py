@@ -288,30 +288,42 @@ def _cell_clearance(
     """The clearance of each of the local grid's cell ``centres`` (rows x cols from ``corner``,
     flattened) from the static obstacles, metres, capped at ``reach`` (0 inside one).
 
-    Only the obstacles within reach of the grid count. A box is measured on the cells of its
-    own block grown by ``reach``, each against it alone: on a map's thousands of boxes the
-    distance from every cell to every box in reach took 0.2 to 0.4 s a detour (2000 x 2000
-    cells at 5 cm); the boxes' blocks take milliseconds. The other kinds are few, and measured
-    as before, every cell against each."""
+    Only the obstacles within reach of the grid count. A box or a disc is measured on the
+    cells of its own block grown by ``reach``, each against it alone: on a map's thousands of
+    boxes the distance from every cell to every box in reach took 0.2 to 0.4 s a detour (2000 x
+    2000 cells at 5 cm), and a surprise's disc 15 ms of a step's 40 among a scenario's discs;
+    the blocks take milliseconds. Polygons are few, and measured every cell against each."""
     from linmpc.obstacles.set import ObstacleSet
 
     zero = np.zeros(len(centres))
     local = static.near(centres, zero, reach)
     clear = np.full((rows, cols), reach)
     xs, ys = corner[0] + GRID * np.arange(cols), corner[1] + GRID * np.arange(rows)
-    for x0, y0, x1, y1 in local.box_bounds:
-        # A cell more either side: the distance below decides, not the rounding of x1 + reach.
+
+    def block_of(x0: float, y0: float, x1: float, y1: float) -> tuple[int, int, int, int]:
+        # A cell more either side: the distance decides, not the rounding of x1 + reach.
         j0, j1 = np.searchsorted(xs, (x0 - reach, x1 + reach), side="left")
         i0, i1 = np.searchsorted(ys, (y0 - reach, y1 + reach), side="left")
-        j0, j1, i0, i1 = max(j0 - 1, 0), min(j1 + 1, cols), max(i0 - 1, 0), min(i1 + 1, rows)
+        return max(i0 - 1, 0), min(i1 + 1, rows), max(j0 - 1, 0), min(j1 + 1, cols)
+
+    for x0, y0, x1, y1 in local.box_bounds:
+        i0, i1, j0, j1 = block_of(x0, y0, x1, y1)
         if j0 >= j1 or i0 >= i1:
             continue
         dx = np.maximum(np.maximum(x0 - xs[j0:j1], xs[j0:j1] - x1), 0.0)
         dy = np.maximum(np.maximum(y0 - ys[i0:i1], ys[i0:i1] - y1), 0.0)
         block = clear[i0:i1, j0:j1]
         np.minimum(block, np.hypot(dy[:, None], dx[None, :]), out=block)
+    for disc in local.circles:  # (the static layer's discs stand still)
+        cx, cy, r = disc.x, disc.y, disc.radius
+        i0, i1, j0, j1 = block_of(cx - r, cy - r, cx + r, cy + r)
+        if j0 >= j1 or i0 >= i1:
+            continue
+        gap = np.hypot(xs[None, j0:j1] - cx, ys[i0:i1, None] - cy) - r
+        block = clear[i0:i1, j0:j1]
+        np.minimum(block, np.maximum(gap, 0.0), out=block)
     out = clear.ravel()
-    others = ObstacleSet([*local.circles, *local.polygons])
+    others = ObstacleSet(list(local.polygons))
     if len(others):
         np.minimum(out, np.maximum(others.least_clearance(centres, zero), 0.0), out=out)
     return out
@@ -380,20 +392,26 @@ def _pulled(cells: Array, along: Array, corner: Array, clear: Array, rows: int, 
     """
     cap = float(clear.max(initial=0.0))
 
-    def seen(i: int, j: int) -> bool:
-        a, b = cells[i], cells[j]
-        need = min(float(along[i : j + 1].min()), cap)
-        n = max(2, int(np.ceil(float(np.hypot(*(b - a))) / (0.5 * GRID))) + 1)
-        line = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-        c, r = np.round((line - corner) / GRID).astype(int).T
+    def farthest_seen(i: int) -> int:
+        """The last cell a straight line from cell ``i`` reaches over cells as clear as those
+        it replaces (the next cell, if none further): every line from ``i`` tested at once,
+        each sampled at half a cell."""
+        a, js = cells[i], np.arange(i + 2, len(cells))
+        need = np.minimum(np.minimum.accumulate(along[i:]), cap)[js - i]
+        counts = np.maximum(2, np.ceil(np.hypot(*(cells[js] - a).T) / (0.5 * GRID)) + 1)
+        # Each line's np.linspace(0, 1, n), padded with its end to the longest's length.
+        k = np.arange(int(counts.max(initial=2)))[None, :]
+        t = np.where(k >= counts[:, None] - 1, 1.0, k * (1.0 / (counts[:, None] - 1)))
+        line = a + t[:, :, None] * (cells[js] - a)[:, None, :]
+        c, r = np.moveaxis(np.round((line - corner) / GRID).astype(int), 2, 0)
         inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        return bool(inside.all() and (clear[r * cols + c] >= need).all())
+        cell = np.where(inside, r * cols + c, 0)
+        ok = (inside & (clear[cell] >= need[:, None])).all(axis=1)
+        reached = np.flatnonzero(ok)
+        return int(js[reached[-1]]) if reached.size else i + 1
 
     out, i = [cells[0]], 0
     while i < len(cells) - 1:
-        j = len(cells) - 1
-        while j > i + 1 and not seen(i, j):
-            j -= 1
-        out.append(cells[j])
-        i = j
+        i = farthest_seen(i)
+        out.append(cells[i])
     return np.asarray(out)
