@@ -120,7 +120,7 @@ def test_docs_build_with_warnings_as_errors(site: Path) -> None:
     for name in ("linmpc.scenarios.planning.plan", "linmpc.control.tracker.LTVTracker"):
         assert f'href="api/{name.rsplit(".", 1)[0]}.html#{name}"' in calls, name
     tutorials = sorted(p for p in pages if p.startswith("auto_examples/plot_"))
-    assert len(tutorials) == 16, tutorials
+    assert len(tutorials) == 17, tutorials
     # Nothing is fetched from the network: MathJax is the local copy.
     qp = (site / "concepts" / "qp.html").read_text()
     assert "_static/mathjax/tex-svg-full.js" in qp and "cdn" not in qp.lower()

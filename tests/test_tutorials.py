@@ -14,12 +14,12 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 TUTORIALS = sorted(EXAMPLES.glob("plot_*.py"))
 
 
-EXTRAS = {"plot_13_irsim": "irsim", "plot_14_mujoco": "mujoco"}
+EXTRAS = {"plot_13_irsim": "irsim", "plot_14_mujoco": "mujoco", "plot_17_pybullet_scan": "pybullet"}
 """Tutorials that need a simulator of an optional extra: the module each imports."""
 
 
-def test_there_are_sixteen_tutorials():
-    assert len(TUTORIALS) == 16
+def test_there_are_seventeen_tutorials():
+    assert len(TUTORIALS) == 17
 
 
 @pytest.mark.parametrize("script", TUTORIALS, ids=[p.stem for p in TUTORIALS])
