@@ -59,10 +59,9 @@ def line_through(
     lo, hi, t_lo, t_hi = -1, -1, math.inf, -math.inf
     for m in range(left):
         j = alive[m]
-        if (
-            math.hypot(xy[j, 0] - qx, xy[j, 1] - qy) <= stretch
-            and xy[j, 0] * nx + xy[j, 1] * ny + radii[j] <= base + fit
-        ):
+        if (xy[j, 0] - qx) ** 2 + (xy[j, 1] - qy) ** 2 <= stretch * stretch and xy[j, 0] * nx + xy[
+            j, 1
+        ] * ny + radii[j] <= base + fit:
             t = xy[j, 1] * nx - xy[j, 0] * ny
             if t < t_lo:
                 lo, t_lo = j, t

@@ -396,8 +396,10 @@ class Clouds(Group):
         return all(a.shape == b.shape and np.array_equal(a, b) for a, b in pairs)
 
     def bbox(self) -> Array:
-        lo, hi = self.xy.T - self.r, self.xy.T + self.r
-        return np.ascontiguousarray(np.vstack([lo, hi]))
+        box = np.empty((4, len(self.xy)))
+        np.subtract(self.xy.T, self.r, out=box[:2])
+        np.add(self.xy.T, self.r, out=box[2:])
+        return box
 
     def nearest(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
         d = p[:, None, :] - self.xy[None]
@@ -513,7 +515,7 @@ def spread(
         along = x * n[:, 0, None] + y * n[:, 1, None] + radii[None]
         base = along[rows, i]
         # The ends of the stretch of wall about the hit set the line's direction.
-        about = np.hypot(x - q[:, 0, None], y - q[:, 1, None]) <= STRETCH
+        about = (x - q[:, 0, None]) ** 2 + (y - q[:, 1, None]) ** 2 <= STRETCH * STRETCH
         ends = alive & about & (along <= base[:, None] + FIT)
         t = y * n[:, 0, None] - x * n[:, 1, None]
         lo = np.argmin(np.where(ends, t, np.inf), axis=1)
