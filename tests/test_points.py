@@ -301,3 +301,17 @@ def test_a_logged_run_with_moving_discs_per_step_and_jitter_is_scored_as_it_was(
     assert blind.collisions == 0
     with pytest.raises(ConfigError, match="one entry per logged state"):
         linmpc.from_log(planned, log["times"], log["states"], log["controls"], obstacles=[None] * 7)
+
+
+def test_a_hostile_scan_or_cloud_gets_a_clear_error_and_an_empty_one_holds_nothing():
+    ref = linmpc.Reference.from_path([[0.0, 0.0], [5.0, 0.0]], dt=0.1)
+    tracker = linmpc.LTVTracker(ref)
+    with pytest.raises(ConfigError, match=r"scan beam 0: range 1e\+300 m"):
+        tracker.step([0, 0, 0], 0.0, LaserScan([1e300, 1.0], 0.0, 0.1, pose=(0, 0, 0)))
+    for huge in (LaserScan(np.ones(20000), 0.0, 1e-4, pose=(0, 0, 0)), Points(np.ones((20000, 2)))):
+        with pytest.raises(ConfigError, match="more than 10000 given to one step"):
+            tracker.step([0, 0, 0], 0.1, huge)
+    blind = LaserScan(np.full(100, np.inf), 0.0, 0.01, pose=(0, 0, 0))
+    assert len(ObstacleSet([blind])) == 0 and len(ObstacleSet([Points(np.zeros((0, 2)))])) == 0
+    u, _ = tracker.step([0, 0, 0], 0.2, blind)
+    assert np.isfinite(u).all()

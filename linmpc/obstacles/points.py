@@ -317,15 +317,33 @@ class LaserScan:
         c, s = np.cos(rt), np.sin(rt)
         return rx + c * sx - s * sy, ry + s * sx + c * sy, rt + st
 
+    def __len__(self) -> int:
+        return len(self.ranges)  # (beams: what a step's cap on obstacles counts)
+
     def points(self) -> Points:
-        """The hits as :class:`Points` in the world."""
+        """The hits as :class:`Points` in the world.
+
+        Raises
+        ------
+        ConfigError
+            A hit beyond :data:`linmpc.defaults.MAX_COORDINATE` of the origin, naming its beam.
+        """
         r = self.ranges
         with np.errstate(invalid="ignore"):
             hit = np.isfinite(r) & (r >= self.range_min) & (r < self.range_max)
         x, y, theta = self.pose
-        a = theta + self.angle_min + self.angle_increment * np.flatnonzero(hit)
+        beams = np.flatnonzero(hit)
+        a = theta + self.angle_min + self.angle_increment * beams
         rh = r[hit]
-        return Points(np.column_stack([x + rh * np.cos(a), y + rh * np.sin(a)]))
+        xy = np.column_stack([x + rh * np.cos(a), y + rh * np.sin(a)])
+        far = np.flatnonzero(~(np.abs(xy) <= defaults.MAX_COORDINATE).all(axis=1))
+        if far.size:
+            i = int(beams[far[0]])
+            raise ConfigError(
+                f"scan beam {i}: range {float(r[i])!r} m from {self.pose} reaches beyond "
+                f"{defaults.MAX_COORDINATE:g} m of the origin"
+            )
+        return Points(xy)
 
     def __repr__(self) -> str:
         return f"LaserScan({len(self.ranges)} beams at {self.pose})"
