@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from linmpc import defaults
+from linmpc.control.footprint import circumscribed_radius, footprint_of
 from linmpc.errors import ConfigError
 from linmpc.models import Model, Unicycle
 from linmpc.models.weights import CostWeights, ProgressWeights, QPWeights
@@ -135,6 +136,11 @@ class MPCConfig:
         it (0: at once; at most :data:`linmpc.defaults.MAX_INPUT_DELAY`). The tracker predicts
         the state at that moment from the commands already sent, and plans from there
         (:mod:`linmpc.control.delay`). A scenario's ``[robot] input_delay``.
+    footprint : mapping, sequence of (x, y), or None
+        The robot's outline in its own frame (:func:`linmpc.control.footprint.footprint_of`:
+        ``{"length": ..., "width": ...}`` or convex vertices), kept as its vertices; with it,
+        ``robot_radius`` is the footprint's circumscribed disc about the reference point (the
+        tracker holds the robot to that disc). A scenario's ``[robot] footprint``.
     formulation : {"sparse", "condensed"}
         "sparse" keeps the states as variables (banded, for sparse solvers); "condensed"
         eliminates them and gives a dense QP in the inputs (for dense active-set solvers).
@@ -178,6 +184,7 @@ class MPCConfig:
     goal_tolerance: float = defaults.GOAL_TOLERANCE
     time_limit: float | None = None
     input_delay: float = 0.0
+    footprint: Any = None
     formulation: str = "sparse"
     solver: str = defaults.SOLVER
     solver_options: Mapping[str, Any] = field(default_factory=dict)
@@ -189,6 +196,10 @@ class MPCConfig:
         return super().__new__(cls)
 
     def __post_init__(self) -> None:
+        if self.footprint is not None:
+            outline = footprint_of(self.footprint)
+            object.__setattr__(self, "footprint", outline)
+            object.__setattr__(self, "robot_radius", circumscribed_radius(outline))
         self._check_sizes()
         self._check_numbers()
         self._check_times()

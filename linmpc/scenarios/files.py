@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from linmpc import defaults
+from linmpc.control.footprint import Footprint, circumscribed_radius, footprint_of
 from linmpc.errors import LinmpcError, ScenarioError, ScenarioWarning, install_line
 from linmpc.models import MODELS, Model, make_model, wrap_angle
 from linmpc.obstacles import Box, Circle, Polygon
@@ -45,7 +46,7 @@ MPC_KEYS: dict[str, type] = {k: kind for k, (kind, _) in _MPC_FIELDS.items()}
 ``[arena]`` set, and the ReferenceSettings fields as ``reference_*`` (see
 :func:`linmpc.scenarios.settings.mpc_table_kinds`)."""
 
-ROBOT_KEYS = ("radius", "v_max", "w_max", "mass", "model", "input_delay")
+ROBOT_KEYS = ("radius", "v_max", "w_max", "mass", "model", "input_delay", "footprint")
 """``[robot]``'s own keys; the rest it may hold are its model's parameters."""
 
 KEYS: dict[str, frozenset[str]] = {
@@ -281,7 +282,9 @@ def parse_scenario(
 
     name = top.string("name", Path(source).stem or "scenario") or "scenario"
     width, height, resolution, origin, map_grid = _arena(table("arena"), source, grid)
-    radius, v_max, w_max, mass, model = _robot(table("robot"), source, map_grid is not None)
+    radius, v_max, w_max, mass, model, outline = _robot(
+        table("robot"), source, map_grid is not None
+    )
     for key in ("start", "goal"):
         if key not in data:
             raise top.error(f"missing [{key}] table")
@@ -341,6 +344,7 @@ def parse_scenario(
         polygons=polygons,
         points=sensed,
         input_delay=_input_delay(table("robot")),
+        footprint=outline,
         navigation=_navigation(table("navigation")),
     )
     check_placement(scenario)
@@ -377,10 +381,16 @@ def _arena(
     return width, height, resolution, origin, map_grid
 
 
-def _robot(robot: _Reader, source: str, on_map: bool) -> tuple[float, float, float, float, Model]:
-    """The ``[robot]`` table: its radius, limits, mass and model."""
+def _robot(
+    robot: _Reader, source: str, on_map: bool
+) -> tuple[float, float, float, float, Model, Footprint | None]:
+    """The ``[robot]`` table: its radius (its footprint's disc, with one), limits, mass, model
+    and footprint."""
     radius = robot.number("radius", defaults.ROBOT_RADIUS, low=0, strict=True)
-    if on_map and "radius" not in robot.table:
+    outline = _footprint(robot)
+    if outline is not None:
+        radius = circumscribed_radius(outline)
+    elif on_map and "radius" not in robot.table:
         warnings.warn(
             f"{source}: a map scenario without [robot] radius: the paper's "
             f"{defaults.ROBOT_RADIUS:g} m robot is assumed; give your robot's radius",
@@ -390,7 +400,26 @@ def _robot(robot: _Reader, source: str, on_map: bool) -> tuple[float, float, flo
     v_max = robot.number("v_max", defaults.V_MAX, low=0, strict=True)
     w_max = robot.number("w_max", defaults.W_MAX, low=0, strict=True)
     mass = robot.number("mass", defaults.MASS, low=0, strict=True)
-    return radius, v_max, w_max, mass, _model(robot)
+    return radius, v_max, w_max, mass, _model(robot), outline
+
+
+def _footprint(robot: _Reader) -> Footprint | None:
+    """``[robot] footprint``'s vertices, or None without one; with ``radius`` too, the
+    footprint's disc is the robot's (said once, as a ScenarioWarning)."""
+    if "footprint" not in robot.table:
+        return None
+    try:
+        outline = footprint_of(robot.table["footprint"], "robot.footprint")
+    except LinmpcError as exc:
+        raise robot.error(str(exc)) from None
+    if "radius" in robot.table:
+        warnings.warn(
+            f"{robot.source}: [robot] radius and footprint both given: the footprint's disc "
+            f"({circumscribed_radius(outline):.3g} m about the reference point) is the robot's",
+            ScenarioWarning,
+            stacklevel=4,
+        )
+    return outline
 
 
 def _input_delay(robot: _Reader) -> float:

@@ -109,6 +109,9 @@ class Scenario:
     input_delay : float
         ``[robot] input_delay``: seconds the drive takes to apply a command (the plant delays
         it, and the tracker predicts across it).
+    footprint : tuple of (x, y) or None
+        ``[robot] footprint``'s vertices in the robot's frame; with one, ``radius`` is its
+        circumscribed disc about the reference point.
     navigation : NavigationSettings
         The ``[navigation]`` table: replanning and sensing (off, and everything seen, without
         it).
@@ -142,6 +145,7 @@ class Scenario:
     polygons: tuple[Polygon, ...] = ()
     points: tuple[Points, ...] = ()
     input_delay: float = 0.0
+    footprint: tuple[tuple[float, float], ...] | None = None
     navigation: NavigationSettings = field(default_factory=NavigationSettings)
     load_time_s: float = 0.0
 
@@ -198,6 +202,7 @@ class Scenario:
             "model": self.model,
             "goal_tolerance": self.goal_tolerance,
             "input_delay": self.input_delay,
+            "footprint": self.footprint,
         }
         changes = {k: v for k, v in overrides.items() if v is not None}
         try:

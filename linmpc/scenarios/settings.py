@@ -139,6 +139,7 @@ class ReferenceSettings:
 
 FROM_OTHER_TABLES = (
     *("v_max", "w_max", "robot_radius", "arena", "model", "goal_tolerance", "input_delay"),
+    "footprint",
 )
 """MPCConfig fields a scenario sets from ``[robot]``, ``[arena]`` and ``[goal]``, not from
 ``[mpc]``."""
