@@ -10,8 +10,7 @@ over the same walk without the crowd, runs that never arrive, and step times.
 ``--before`` takes the rows (``--rows``) of the same command run on the tree before a change,
 and puts its runs without a collision and colliding samples beside each row.
 
-Reactive crowds (people who see the robot, from a crowd model) are not run yet: see the page's
-notes.
+Reactive crowds (people who see the robot, from a crowd model) are benchmarks/reactive.py's.
 """
 
 from __future__ import annotations
