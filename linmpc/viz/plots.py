@@ -15,6 +15,7 @@ from linmpc.constraints.cuts import stage_cuts
 from linmpc.defaults import MAX_FIGURE_DPI
 from linmpc.errors import ConfigError, MissingDependency, install_line
 from linmpc.io import atomic_write
+from linmpc.obstacles.points import Points
 from linmpc.scenarios.files import safe_name
 from linmpc.scenarios.planning import Plan
 from linmpc.sim.metrics import kinetic_energy, reference_positions, tracking_errors
@@ -156,7 +157,10 @@ def draw_map(ax: Any, plan: Plan, *, surprises: bool = True) -> None:
     drawn = {id(b) for b in sc.map_boxes}  # the map's image shows those
     for i, ob in enumerate(ob for ob in plan.known if id(ob) not in drawn):
         label = "known obstacle" if i == 0 else None
-        ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35", label=label))
+        if isinstance(ob, Points):  # a cloud is its points, not the polygon through them
+            ax.plot(*ob.xy.T, ".", ms=2, color="0.35", label=label)
+        else:
+            ax.add_patch(plt.Polygon(ob.outline(), closed=True, color="0.35", label=label))
     if surprises:
         _draw_surprises(ax, plan)
     ax.plot(*sc.start[:2], "go", label="start")
