@@ -23,6 +23,7 @@ from linmpc import defaults
 from linmpc.compiled import kernels
 from linmpc.errors import ConfigError
 from linmpc.obstacles.base import Array, Group, IntArray, contiguous, finite
+from linmpc.obstacles.circle import Circle
 from linmpc.obstacles.nlp import FAR
 
 if TYPE_CHECKING:
@@ -224,7 +225,8 @@ class Points:
 
     @staticmethod
     def casadi_distance(ca: Any, x: Any, y: Any, params: Any, inflation: Any) -> Any:
-        """``|p - q| - (radius + inflation)`` for the point q = (params[0], params[1]).
+        """The disc's distance (:meth:`~linmpc.obstacles.Circle.casadi_distance`): each point is
+        a disc of the cloud's radius.
 
         Parameters
         ----------
@@ -237,7 +239,7 @@ class Points:
         inflation : float or casadi.SX
             Robot radius plus margin.
         """
-        return ca.sqrt((x - params[0]) ** 2 + (y - params[1]) ** 2) - (params[2] + inflation)
+        return Circle.casadi_distance(ca, x, y, params, inflation)
 
 
 class LaserScan:
