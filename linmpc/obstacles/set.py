@@ -616,7 +616,7 @@ def _by_kind(obstacles: object, t: float) -> dict[type[Any], list[Any]]:
     by_kind: dict[type[Any], list[Any]] = {kind: [] for kind in KINDS}
     for i, ob in enumerate(items):
         kind = type(ob) if type(ob) in by_kind else _kind_of(ob)
-        cloud = sensed(ob)
+        cloud = sensed(ob) if kind is None or kind is Points else None  # (a scan, a grid)
         if cloud is not None:
             if len(cloud):  # a scan with no hit holds nothing
                 by_kind[Points].append(cloud)
