@@ -200,17 +200,7 @@ class Discs(Group):
             out = nearest_outputs(len(p), len(self.r))
             kernel(*contiguous(p, t, fb, self.c, self.r), *out)
             return out
-        centre = self.centres(t)
-        d = p[:, None, :] - centre
-        dist = np.hypot(d[..., 0], d[..., 1])
-        at_centre = dist < 1e-9
-        if at_centre.any():
-            safe = np.where(at_centre, 1.0, dist)
-            n = np.where(at_centre[..., None], fb[:, None, :], d / safe[..., None])
-        else:
-            n = d / dist[..., None]
-        surface = centre + n * self.r[None, :, None]
-        return surface, n, dist - self.r[None, :]
+        return on_discs(p, self.centres(t), self.r, fb)
 
     def nlp_params(self, times: Array, size: int) -> Array:
         centres = self.centres(times)
@@ -219,3 +209,30 @@ class Discs(Group):
 
 
 Circle.group = Discs
+
+
+def on_discs(p: Array, centre: Array, r: Array, fb: Array) -> tuple[Array, Array, Array]:
+    """The discs' nearest surface points to each of ``p`` (P, k, 2), the unit normals towards
+    the points (P, k, 2) and the clearances (P, k), metres: the geometry of
+    :meth:`Discs.nearest`, for any discs (a point cloud's too).
+
+    Parameters
+    ----------
+    p : ndarray (P, 2)
+        Points, metres.
+    centre : ndarray (P, k, 2) or (1, k, 2)
+        The discs' centres at each point's time, metres.
+    r : ndarray (k,)
+        Their radii, metres.
+    fb : ndarray (P, 2)
+        The normal where a point is at a centre.
+    """
+    d = p[:, None, :] - centre
+    dist = np.hypot(d[..., 0], d[..., 1])
+    at_centre = dist < 1e-9
+    if at_centre.any():
+        safe = np.where(at_centre, 1.0, dist)
+        n = np.where(at_centre[..., None], fb[:, None, :], d / safe[..., None])
+    else:
+        n = d / dist[..., None]
+    return centre + n * r[None, :, None], n, dist - r[None, :]

@@ -23,7 +23,7 @@ from linmpc import defaults
 from linmpc.compiled import kernels
 from linmpc.errors import ConfigError
 from linmpc.obstacles.base import Array, Group, IntArray, contiguous, finite
-from linmpc.obstacles.circle import Circle
+from linmpc.obstacles.circle import Circle, on_discs
 from linmpc.obstacles.nlp import FAR
 
 if TYPE_CHECKING:
@@ -422,14 +422,7 @@ class Clouds(Group):
         return box
 
     def nearest(self, p: Array, t: Array, fb: Array) -> tuple[Array, Array, Array]:
-        d = p[:, None, :] - self.xy[None]
-        dist = np.hypot(d[..., 0], d[..., 1])
-        on = dist < 1e-9
-        if on.any():
-            n = np.where(on[..., None], fb[:, None, :], d / np.where(on, 1.0, dist)[..., None])
-        else:
-            n = d / dist[..., None]
-        return self.xy[None] + n * self.r[None, :, None], n, dist - self.r[None]
+        return on_discs(p, self.xy[None], self.r, fb)  # each point a disc of its radius
 
     def nlp_params(self, times: Array, size: int) -> Array:
         params = np.zeros((1, len(self.xy), size))

@@ -14,7 +14,7 @@ from linmpc.errors import ConfigError
 from linmpc.models import Model
 from linmpc.obstacles import ObstacleSet
 from linmpc.scenarios.planning import Plan
-from linmpc.sim.loop import clearances, collisions_at_fault
+from linmpc.sim.loop import clearances, collisions_at_fault, sample_clearances
 from linmpc.sim.result import SimResult
 
 Array = NDArray[np.float64]
@@ -187,9 +187,7 @@ def _scored_per_step(
     ``pts_t``, each against the plan's obstacles and those logged for its step (the last
     state at or before it)."""
     radius = plan.scenario.radius
-    _, _, min_known = clearances(plan, pts, pts_t)
-    planned = ObstacleSet([*plan.known, *plan.surprises])
-    to_all = planned.least_clearance(pts, pts_t, planned.since)
+    to_all, to_known = sample_clearances(plan, pts, pts_t)
     step = np.clip(np.searchsorted(t, pts_t + 1e-9, side="right") - 1, 0, len(obstacles) - 1)
     sets = []
     for k, seen in enumerate(obstacles):
@@ -200,8 +198,7 @@ def _scored_per_step(
             raise ConfigError(f"obstacles[{k}]: {exc}") from None
         if mine.size and len(sets[-1]):
             near = sets[-1].least_clearance(pts[mine], pts_t[mine], sets[-1].since)
-            to_all[mine] = np.minimum(to_all[mine], near)
-    to_all = to_all - radius
+            to_all[mine] = np.minimum(to_all[mine], near - radius)
     hits = np.flatnonzero(to_all < 0)
     at_fault = 0
     for k in np.unique(step[hits]):
@@ -210,7 +207,8 @@ def _scored_per_step(
         mine = np.r_[mine[0] - 1, mine] if mine[0] > 0 else mine
         extra = list(sets[k])
         at_fault += collisions_at_fault(plan, pts[mine], pts_t[mine], extra)
-    return int(hits.size), float(to_all.min(initial=np.inf)), min_known, at_fault
+    least_known = float(to_known.min(initial=np.inf))
+    return int(hits.size), float(to_all.min(initial=np.inf)), least_known, at_fault
 
 
 def _columns_as_rows(states: ArrayLike) -> ArrayLike:

@@ -222,12 +222,33 @@ def clearances(
     extra : sequence of Obstacle
         Further obstacles (another simulator's).
     """
+    to_all, to_known = sample_clearances(plan, points, times, extra)
+    collisions = int(np.count_nonzero(to_all < 0))
+    return collisions, float(to_all.min(initial=np.inf)), float(to_known.min(initial=np.inf))
+
+
+def sample_clearances(
+    plan: Plan, points: Array, times: Array, extra: Sequence[Obstacle] = ()
+) -> tuple[Array, Array]:
+    """Each sample's clearance (S,) from every obstacle of :func:`clearances` and from the
+    known ones alone, metres, the robot's radius taken off (negative: overlapping).
+
+    Parameters
+    ----------
+    plan : Plan
+        The planned scenario.
+    points : array (S, 2)
+        The robot's positions, metres.
+    times : array (S,)
+        Their times, seconds.
+    extra : sequence of Obstacle
+        Further obstacles (another simulator's), each from its ``t0`` if it has one.
+    """
     radius = plan.scenario.radius
     to_known = ObstacleSet(plan.known).least_clearance(points, times) - radius
     seen = ObstacleSet([*plan.surprises, *extra])
     to_all = np.minimum(to_known, seen.least_clearance(points, times, seen.since) - radius)
-    collisions = int(np.count_nonzero(to_all < 0))
-    return collisions, float(to_all.min(initial=np.inf)), float(to_known.min(initial=np.inf))
+    return to_all, to_known
 
 
 FAULT_CHUNK = 256
